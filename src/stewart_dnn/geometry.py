@@ -1,0 +1,304 @@
+"""Platform geometry: attachment points, stroke, home pose; presets; TOML/JSON files (Sec. III-A).
+
+``a_i`` (``base_points``) are in the base frame, ``b'_i`` (``platform_points``) in the platform
+frame; leg ``i`` joins ``a_i`` to ``b_i = p + R b'_i`` (eq 9-10). Legs are indexed 0..5 in the
+paper's order.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .pose import Pose
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["Geometry"]
+
+_KEYS = ("name", "base_points", "platform_points", "stroke", "home_height")
+# Points closer than this (m) count as the same point when checking for repeated legs.
+_SAME_POINT = 1e-9
+# A home-pose Jacobian with a condition number above this is treated as singular.
+_SINGULAR_COND = 1e8
+
+
+def _points(value: object, key: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{key}: expected a 6×3 array of numbers ({exc})") from None
+    if arr.shape != (6, 3):
+        raise ValueError(f"{key}: expected shape (6, 3), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{key}: contains NaN or infinite entries")
+    arr.setflags(write=False)
+    return arr
+
+
+def _collinear(points: np.ndarray) -> bool:
+    centred = points - points.mean(axis=0)
+    s = np.linalg.svd(centred, compute_uv=False)
+    return bool(s[1] <= 1e-9 * max(1.0, s[0]))
+
+
+@dataclass(frozen=True, eq=False)
+class Geometry:
+    """A six-leg Stewart platform.
+
+    Parameters
+    ----------
+    base_points : (6, 3) array
+        ``a_i`` in the base frame (m).
+    platform_points : (6, 3) array
+        ``b'_i`` in the platform frame (m).
+    stroke : (r_min, r_max), optional
+        Leg length range (m), ``0 < r_min < r_max``.
+    name : str
+        A label.
+    home_height : float, optional
+        Height of the home pose ``(0, 0, h)``, ``R = I``. When omitted: the height at which
+        the mean leg length is mid-stroke if a stroke is given, else the largest base radius.
+    """
+
+    base_points: np.ndarray
+    platform_points: np.ndarray
+    stroke: tuple[float, float] | None = None
+    name: str = ""
+    home_height: float | None = None
+
+    def __post_init__(self) -> None:
+        a = _points(self.base_points, "base_points")
+        b = _points(self.platform_points, "platform_points")
+        object.__setattr__(self, "base_points", a)
+        object.__setattr__(self, "platform_points", b)
+        if not isinstance(self.name, str):
+            raise ValueError(f"name: expected a string, got {type(self.name).__name__}")
+        if self.stroke is not None:
+            try:
+                lo, hi = (float(v) for v in self.stroke)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"stroke: expected (r_min, r_max), got {self.stroke!r}"
+                ) from None
+            if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 < lo < hi):
+                raise ValueError(f"stroke: need 0 < r_min < r_max, got ({lo}, {hi})")
+            object.__setattr__(self, "stroke", (lo, hi))
+        if _collinear(b):
+            raise ValueError("platform_points: all six points are collinear (degenerate layout)")
+        if _collinear(a):
+            raise ValueError("base_points: all six points are collinear (degenerate layout)")
+        for i in range(6):
+            for j in range(i + 1, 6):
+                if (
+                    np.linalg.norm(a[i] - a[j]) < _SAME_POINT
+                    and np.linalg.norm(b[i] - b[j]) < _SAME_POINT
+                ):
+                    raise ValueError(f"legs {i} and {j} are the same leg (same a_i and b'_i)")
+        if self.home_height is not None:
+            h = float(self.home_height)
+            if not np.isfinite(h) or h <= 0.0:
+                raise ValueError(f"home_height: expected a positive number, got {h}")
+            object.__setattr__(self, "home_height", h)
+        else:
+            object.__setattr__(self, "home_height", self._default_home_height())
+        self._check_home()
+
+    def _default_home_height(self) -> float:
+        if self.stroke is None:
+            return float(np.max(np.linalg.norm(self.base_points[:, :2], axis=1)))
+        target = 0.5 * (self.stroke[0] + self.stroke[1])
+        # Mean leg length is increasing in h above the base; bisection is robust and cheap.
+        lo, hi = 1e-6, 10.0 * self.stroke[1]
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            d = self.platform_points + np.array([0.0, 0.0, mid]) - self.base_points
+            if np.mean(np.linalg.norm(d, axis=1)) < target:
+                lo = mid
+            else:
+                hi = mid
+        return 0.5 * (lo + hi)
+
+    def _check_home(self) -> None:
+        from .kinematics import jacobian, leg_lengths
+
+        home = self.home()
+        r = leg_lengths(self, home)
+        if np.min(r) <= 1e-9:
+            raise ValueError("home_height: a leg has zero length at the home pose")
+        cond = np.linalg.cond(jacobian(self, home))
+        if not np.isfinite(cond) or cond > _SINGULAR_COND:
+            raise ValueError(
+                f"the layout is singular at its home pose (Jacobian condition {cond:.3g})"
+            )
+
+    # ------------------------------------------------------------------ presets
+    @classmethod
+    def paper(cls) -> Geometry:
+        """The platform of Sec. VII-A, points exactly as listed.
+
+        The paper says the platform circle has radius 1.0 m, but the listed ``b'_i`` lie on
+        radius 0.75 m (errata 4); the base points come in coincident pairs (a 6-3 layout).
+        The home height 1.0 m is ours (the paper gives no initial pose).
+        """
+        a = [
+            [0.3750, 0.6495, 0.0],
+            [0.3750, -0.6495, 0.0],
+            [-0.7500, 0.0000, 0.0],
+            [0.3750, 0.6495, 0.0],
+            [0.3750, -0.6495, 0.0],
+            [-0.7500, 0.0000, 0.0],
+        ]
+        b = [
+            [0.7386, 0.1302, 0.0],
+            [0.7386, -0.1302, 0.0],
+            [-0.4821, 0.5745, 0.0],
+            [-0.2565, 0.7048, 0.0],
+            [-0.2565, -0.7048, 0.0],
+            [-0.4821, -0.5745, 0.0],
+        ]
+        return cls(a, b, name="paper", home_height=1.0)
+
+    @classmethod
+    def symmetric(
+        cls,
+        base_radius: float,
+        platform_radius: float,
+        base_spread_deg: float,
+        platform_spread_deg: float,
+        stroke: tuple[float, float] | None = None,
+        home_height: float | None = None,
+        name: str = "symmetric",
+    ) -> Geometry:
+        """The common 6-6 hexapod: three pairs of points on each circle.
+
+        With ``k = i // 2`` and ``s = -1`` for even ``i``, ``+1`` for odd ``i``, leg ``i`` has::
+
+            a_i  at angle 120°·k        + s·β/2        on the base circle (radius R_b)
+            b'_i at angle 120°·k + s·60° − s·γ/2      on the platform circle (radius R_p)
+
+        ``β = base_spread_deg`` is the angle between the two base points of a pair (pairs
+        centred at 0°, 120°, 240°), ``γ = platform_spread_deg`` the angle between the two
+        platform points of a pair (pairs centred at 60°, 180°, 300°). Each leg runs from a
+        base pair to the neighbouring platform pair, so legs cross in the familiar zig-zag::
+
+                     b'1  b'2              platform pair at 60°: b'_1 (odd leg 1, k=0)
+                    /        \\                                  b'_2 (even leg 2, k=1)
+                  a0 a1    a2 a3           base pairs at 0° (a0, a1), 120° (a2, a3)
+
+        Both spreads must lie in ``[0°, 120°)``; ``β = 0`` gives a 3-6 layout.
+        """
+        for key, val in (("base_radius", base_radius), ("platform_radius", platform_radius)):
+            if not (np.isfinite(val) and val > 0):
+                raise ValueError(f"{key}: expected a positive number, got {val}")
+        for key, val in (
+            ("base_spread_deg", base_spread_deg),
+            ("platform_spread_deg", platform_spread_deg),
+        ):
+            if not (np.isfinite(val) and 0.0 <= val < 120.0):
+                raise ValueError(f"{key}: expected a value in [0, 120), got {val}")
+        i = np.arange(6)
+        k = i // 2
+        s = np.where(i % 2 == 0, -1.0, 1.0)
+        beta = np.deg2rad(base_spread_deg)
+        gamma = np.deg2rad(platform_spread_deg)
+        ang_a = np.deg2rad(120.0) * k + s * beta / 2
+        ang_b = np.deg2rad(120.0) * k + s * (np.deg2rad(60.0) - gamma / 2)
+        a = np.stack([base_radius * np.cos(ang_a), base_radius * np.sin(ang_a), 0 * ang_a], 1)
+        b = np.stack(
+            [platform_radius * np.cos(ang_b), platform_radius * np.sin(ang_b), 0 * ang_b], 1
+        )
+        return cls(a, b, stroke=stroke, name=name, home_height=home_height)
+
+    # ------------------------------------------------------------------ poses
+    def home(self) -> Pose:
+        """Home pose: ``p = (0, 0, home_height)``, ``R = I``."""
+        return Pose(np.array([0.0, 0.0, self.home_height]), np.eye(3))
+
+    def within_stroke(self, lengths: np.ndarray, tol: float = 0.0) -> bool:
+        """True when every length lies in ``[r_min - tol, r_max + tol]`` (always without stroke)."""
+        if self.stroke is None:
+            return True
+        lengths = np.asarray(lengths)
+        return bool(np.all(lengths >= self.stroke[0] - tol) and np.all(lengths <= self.stroke[1] + tol))
+
+    # ------------------------------------------------------------------ files
+    def to_dict(self) -> dict:
+        d: dict = {
+            "name": self.name,
+            "base_points": self.base_points.tolist(),
+            "platform_points": self.platform_points.tolist(),
+            "home_height": self.home_height,
+        }
+        if self.stroke is not None:
+            d["stroke"] = list(self.stroke)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "geometry") -> Geometry:
+        """Build from a mapping with keys ``name, base_points, platform_points, stroke,
+        home_height``; unknown or missing keys are errors naming the key."""
+        if not isinstance(data, dict):
+            raise ValueError(f"{source}: expected a table of keys, got {type(data).__name__}")
+        unknown = sorted(set(data) - set(_KEYS))
+        if unknown:
+            raise ValueError(f"{source}: unknown key {unknown[0]!r} (allowed: {', '.join(_KEYS)})")
+        for key in ("base_points", "platform_points"):
+            if key not in data:
+                raise ValueError(f"{source}: missing key {key!r}")
+        return cls(
+            data["base_points"],
+            data["platform_points"],
+            stroke=data.get("stroke"),
+            name=data.get("name", ""),
+            home_height=data.get("home_height"),
+        )
+
+    @classmethod
+    def load(cls, path: str | Path) -> Geometry:
+        """Read a ``.toml`` or ``.json`` file written by :meth:`save` (or by hand)."""
+        path = Path(path)
+        text = path.read_text()
+        if path.suffix == ".json":
+            data = json.loads(text)
+        elif path.suffix == ".toml":
+            data = tomllib.loads(text)
+        else:
+            raise ValueError(f"{path}: expected a .toml or .json file")
+        return cls.from_dict(data, source=str(path))
+
+    def save(self, path: str | Path) -> None:
+        """Write to ``.toml`` or ``.json`` (chosen by the suffix); :meth:`load` reads it back."""
+        path = Path(path)
+        d = self.to_dict()
+        if path.suffix == ".json":
+            path.write_text(json.dumps(d, indent=2) + "\n")
+        elif path.suffix == ".toml":
+            path.write_text(_to_toml(d))
+        else:
+            raise ValueError(f"{path}: expected a .toml or .json file")
+
+    def __repr__(self) -> str:
+        return f"Geometry(name={self.name!r}, stroke={self.stroke}, home_height={self.home_height:.4g})"
+
+
+def _to_toml(d: dict) -> str:
+    lines = []
+    for key, val in d.items():
+        if isinstance(val, str):
+            lines.append(f"{key} = {json.dumps(val)}")
+        elif isinstance(val, list) and val and isinstance(val[0], list):
+            rows = ",\n".join("  [" + ", ".join(repr(float(x)) for x in row) + "]" for row in val)
+            lines.append(f"{key} = [\n{rows},\n]")
+        elif isinstance(val, list):
+            lines.append(f"{key} = [" + ", ".join(repr(float(x)) for x in val) + "]")
+        else:
+            lines.append(f"{key} = {float(val)!r}")
+    return "\n".join(lines) + "\n"

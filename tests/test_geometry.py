@@ -1,0 +1,111 @@
+import json
+
+import numpy as np
+import pytest
+
+from stewart_dnn import Geometry, leg_lengths
+
+
+def test_paper_geometry_as_listed():
+    g = Geometry.paper()
+    # Errata 4: the b'_i lie on radius 0.75 m, not the stated 1.0 m; base points are paired.
+    np.testing.assert_allclose(np.linalg.norm(g.platform_points, axis=1), 0.75, atol=1e-4)
+    np.testing.assert_allclose(np.linalg.norm(g.base_points, axis=1), 0.75, atol=1e-4)
+    for i in range(3):
+        np.testing.assert_array_equal(g.base_points[i], g.base_points[i + 3])
+    assert g.platform_points[0].tolist() == [0.7386, 0.1302, 0.0]
+
+
+def test_symmetric_angles():
+    g = Geometry.symmetric(1.0, 0.5, 20.0, 30.0)
+    ang_a = np.rad2deg(np.arctan2(g.base_points[:, 1], g.base_points[:, 0]))
+    ang_b = np.rad2deg(np.arctan2(g.platform_points[:, 1], g.platform_points[:, 0]))
+    np.testing.assert_allclose(ang_a, [-10, 10, 110, 130, -130, -110], atol=1e-12)
+    np.testing.assert_allclose(ang_b, [-45, 45, 75, 165, -165, -75], atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(g.platform_points, axis=1), 0.5)
+
+
+def test_default_home_height_is_mid_stroke():
+    g = Geometry.symmetric(0.5, 0.3, 20, 30, stroke=(0.4, 0.8))
+    assert np.mean(leg_lengths(g, g.home())) == pytest.approx(0.6, abs=1e-9)
+    assert g.within_stroke(leg_lengths(g, g.home()))
+    assert not g.within_stroke(np.full(6, 0.9))
+
+
+@pytest.mark.parametrize("suffix", [".toml", ".json"])
+def test_save_load_round_trip(tmp_path, suffix):
+    g = Geometry.symmetric(0.5, 0.3, 20, 30, stroke=(0.4, 0.8), name="mine")
+    path = tmp_path / f"g{suffix}"
+    g.save(path)
+    h = Geometry.load(path)
+    np.testing.assert_array_equal(h.base_points, g.base_points)
+    np.testing.assert_array_equal(h.platform_points, g.platform_points)
+    assert h.stroke == g.stroke and h.name == "mine" and h.home_height == g.home_height
+
+
+def test_load_errors_name_the_key(tmp_path):
+    g = Geometry.paper().to_dict()
+    bad = dict(g, colour="red")
+    p = tmp_path / "bad.json"
+    p.write_text(json.dumps(bad))
+    with pytest.raises(ValueError, match="unknown key 'colour'"):
+        Geometry.load(p)
+    bad = dict(g, base_points=g["base_points"][:5])
+    p.write_text(json.dumps(bad))
+    with pytest.raises(ValueError, match=r"base_points: expected shape \(6, 3\)"):
+        Geometry.load(p)
+    del g["platform_points"]
+    p.write_text(json.dumps(g))
+    with pytest.raises(ValueError, match="missing key 'platform_points'"):
+        Geometry.load(p)
+    t = tmp_path / "bad.toml"
+    t.write_text('name = "x"\nbase_points = 3\nplatform_points = 3\n')
+    with pytest.raises(ValueError, match="base_points"):
+        Geometry.load(t)
+    y = tmp_path / "g.yaml"
+    y.write_text("")
+    with pytest.raises(ValueError, match=".toml or .json"):
+        Geometry.load(y)
+
+
+def _pts():
+    g = Geometry.paper()
+    return np.array(g.base_points), np.array(g.platform_points)
+
+
+@pytest.mark.parametrize(
+    "mutate, match",
+    [
+        (lambda a, b: (a[:5], b), "base_points: expected shape"),
+        (lambda a, b: (a, np.where(np.isnan(b), 0, np.nan)), "platform_points: contains NaN"),
+        (lambda a, b: (a, np.outer(np.arange(6), [1.0, 2.0, 0.0])), "platform_points: all six"),
+        (lambda a, b: (np.outer(np.arange(6), [1.0, 0.0, 0.0]), b), "base_points: all six"),
+        (lambda a, b: (a, np.vstack([b[:3], b[0:1], b[4:]])), "legs 0 and 3 are the same leg"),
+    ],
+)
+def test_invalid_geometry(mutate, match):
+    a, b = mutate(*_pts())
+    with pytest.raises(ValueError, match=match):
+        Geometry(a, b)
+
+
+@pytest.mark.parametrize("stroke", [(0.8, 0.4), (0.0, 1.0), (-1.0, 1.0), (np.nan, 1.0), (1.0,)])
+def test_invalid_stroke(stroke):
+    a, b = _pts()
+    with pytest.raises(ValueError, match="stroke"):
+        Geometry(a, b, stroke=stroke)
+
+
+def test_singular_layout_rejected():
+    # Platform points straight above the base points: all legs vertical, so a horizontal
+    # translation changes no leg length; the Jacobian has rank 3 at home.
+    a = np.array(Geometry.symmetric(0.5, 0.3, 20, 30).base_points)
+    with pytest.raises(ValueError, match="singular"):
+        Geometry(a, a.copy(), home_height=1.0)
+
+
+def test_invalid_symmetric_parameters():
+    with pytest.raises(ValueError, match="base_radius"):
+        Geometry.symmetric(-1, 0.5, 20, 20)
+    with pytest.raises(ValueError, match="platform_spread_deg"):
+        Geometry.symmetric(1, 0.5, 20, 130)
