@@ -112,9 +112,9 @@ def test_errata2_euler_rate_reading_fails():
         W = Qdot @ pose.rotation.T
         omega = np.array([W[2, 1], W[0, 2], W[1, 0]])
         J = jacobian(g, pose)
-        rel = lambda x: np.linalg.norm(x - fd) / np.linalg.norm(fd)  # noqa: E731
-        worst_euler = max(worst_euler, rel(J @ np.r_[v, thdot]))
-        worst_omega = max(worst_omega, rel(J @ np.r_[v, omega]))
+        nfd = np.linalg.norm(fd)
+        worst_euler = max(worst_euler, np.linalg.norm(J @ np.r_[v, thdot] - fd) / nfd)
+        worst_omega = max(worst_omega, np.linalg.norm(J @ np.r_[v, omega] - fd) / nfd)
     assert worst_omega < 1e-6
     assert worst_euler > 1e-2
 

@@ -227,7 +227,8 @@ class Geometry:
         if self.stroke is None:
             return True
         lengths = np.asarray(lengths)
-        return bool(np.all(lengths >= self.stroke[0] - tol) and np.all(lengths <= self.stroke[1] + tol))
+        lo, hi = self.stroke
+        return bool(np.all(lengths >= lo - tol) and np.all(lengths <= hi + tol))
 
     # ------------------------------------------------------------------ files
     def to_dict(self) -> dict:
@@ -286,7 +287,8 @@ class Geometry:
             raise ValueError(f"{path}: expected a .toml or .json file")
 
     def __repr__(self) -> str:
-        return f"Geometry(name={self.name!r}, stroke={self.stroke}, home_height={self.home_height:.4g})"
+        return (f"Geometry(name={self.name!r}, stroke={self.stroke}, "
+                f"home_height={self.home_height:.4g})")
 
 
 def _to_toml(d: dict) -> str:

@@ -1,0 +1,238 @@
+"""The redundancy-resolution QP of eq (23) and the solution type every solver returns.
+
+::
+
+    min_(π̇, τ)  ½ π̇ᵀ Λ1 π̇ + ½ τᵀ Λ2 τ          (23a)
+    s.t.         τ = A1 π̇                        (23b)
+                 α = A2 π̇                        (23c)
+                 B τ ≤ b                          (23d)
+
+with the KKT conditions of eq (24)::
+
+    Λ1 π̇ − A1ᵀ λ1 − A2ᵀ λ2 = 0                  (24a)
+    Λ2 τ + λ1 + Bᵀ μ = 0                         (24b)
+    τ = A1 π̇,  α = A2 π̇                          (24c, 24d)
+    μ ≥ 0,  B τ ≤ b,  μᵢ (B τ − b)ᵢ = 0          (24e)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .geometry import Geometry
+from .kinematics import jacobian
+from .limits import Limit, stack_limits
+from .pose import Pose
+from .tasks import Task, stack_tasks
+
+__all__ = ["RedundancyQP", "Solution", "KKT_KEYS", "kkt_residuals_kernel"]
+
+KKT_KEYS = (
+    "stationarity_pose",  # (24a)
+    "stationarity_tau",  # (24b)
+    "leg_equality",  # (24c)
+    "task_equality",  # (24d)
+    "inequality",  # (23d) violation
+    "dual_feasibility",  # μ ≥ 0 violation
+    "complementarity",  # μᵢ (Bτ − b)ᵢ
+)
+
+
+def kkt_residuals_kernel(
+    A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray, b: np.ndarray,
+    L1: np.ndarray, L2: np.ndarray,
+    pose_rate: np.ndarray, tau: np.ndarray, lam1: np.ndarray, lam2: np.ndarray, mu: np.ndarray,
+) -> np.ndarray:
+    """The seven KKT residuals of eq (24) as max-norms, in the order of :data:`KKT_KEYS`."""
+    out = np.zeros(7)
+    out[0] = np.max(np.abs(L1 @ pose_rate - A1.T @ lam1 - A2.T @ lam2))
+    out[1] = np.max(np.abs(L2 @ tau + lam1 + B.T @ mu))
+    out[2] = np.max(np.abs(tau - A1 @ pose_rate))
+    out[3] = np.max(np.abs(alpha - A2 @ pose_rate))
+    if B.shape[0]:
+        slack = B @ tau - b
+        out[4] = max(0.0, np.max(slack))
+        out[5] = max(0.0, -np.min(mu))
+        out[6] = np.max(np.abs(mu * slack))
+    return out
+
+
+def _matrix(value: object, shape: tuple[int | None, int], key: str) -> np.ndarray:
+    arr = np.array(value, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != shape[1] or (
+        shape[0] is not None and arr.shape[0] != shape[0]
+    ):
+        want = f"({shape[0] if shape[0] is not None else 'n'}, {shape[1]})"
+        raise ValueError(f"{key}: expected shape {want}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{key}: contains NaN or infinite entries")
+    arr.setflags(write=False)
+    return arr
+
+
+def _vector(value: object, n: int, key: str) -> np.ndarray:
+    arr = np.array(value, dtype=np.float64).reshape(-1)
+    if arr.shape != (n,):
+        raise ValueError(f"{key}: expected {n} values, got shape {np.shape(value)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{key}: contains NaN or infinite entries")
+    arr.setflags(write=False)
+    return arr
+
+
+def _spd(value: object, key: str) -> np.ndarray:
+    if value is None:
+        arr = np.eye(6)
+        arr.setflags(write=False)
+        return arr
+    arr = _matrix(value, (6, 6), key)
+    if np.max(np.abs(arr - arr.T)) > 1e-12 * max(1.0, np.max(np.abs(arr))):
+        raise ValueError(f"{key}: weight matrix is not symmetric")
+    try:
+        np.linalg.cholesky(arr)
+    except np.linalg.LinAlgError:
+        raise ValueError(f"{key}: weight matrix is not positive definite") from None
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class RedundancyQP:
+    """One instant's QP (eq 23). ``L1``, ``L2`` are ``Λ1``, ``Λ2`` (default identity).
+
+    Shapes: ``A1`` (6, 6), ``A2`` (m, 6) with 0 < m ≤ 6 and full row rank, ``alpha`` (m,),
+    ``B`` (k, 6), ``b`` (k,) with k ≥ 0. All arrays are copied read-only.
+    """
+
+    A1: np.ndarray
+    A2: np.ndarray
+    alpha: np.ndarray
+    B: np.ndarray
+    b: np.ndarray
+    L1: np.ndarray | None = None
+    L2: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        A1 = _matrix(self.A1, (6, 6), "A1")
+        A2 = _matrix(np.atleast_2d(self.A2), (None, 6), "A2")
+        m = A2.shape[0]
+        if not 0 < m <= 6:
+            raise ValueError(f"A2: needs 0 < m <= 6 task rows, got {m}")
+        if np.linalg.matrix_rank(A2) < m:
+            raise ValueError(f"A2: the {m} task rows are linearly dependent")
+        B = np.array(self.B, dtype=np.float64)
+        B = _matrix(B.reshape(0, 6) if B.size == 0 else B, (None, 6), "B")
+        object.__setattr__(self, "A1", A1)
+        object.__setattr__(self, "A2", A2)
+        object.__setattr__(self, "alpha", _vector(self.alpha, m, "alpha"))
+        object.__setattr__(self, "B", B)
+        object.__setattr__(self, "b", _vector(self.b, B.shape[0], "b"))
+        object.__setattr__(self, "L1", _spd(self.L1, "L1"))
+        object.__setattr__(self, "L2", _spd(self.L2, "L2"))
+
+    @property
+    def m(self) -> int:
+        """Task dimension."""
+        return self.A2.shape[0]
+
+    @property
+    def k(self) -> int:
+        """Number of inequality rows."""
+        return self.B.shape[0]
+
+    @classmethod
+    def build(
+        cls,
+        geometry: Geometry,
+        pose: Pose,
+        tasks: Task | Sequence[Task],
+        limits: Limit | Sequence[Limit] = (),
+        L1: np.ndarray | None = None,
+        L2: np.ndarray | None = None,
+    ) -> RedundancyQP:
+        """The QP at ``pose``: ``A1`` from eq (19), tasks and limits stacked."""
+        A2, alpha = stack_tasks(tasks, pose)
+        B, b = stack_limits(limits, geometry, pose)
+        return cls(jacobian(geometry, pose), A2, alpha, B, b, L1, L2)
+
+    def objective(self, pose_rate: np.ndarray, tau: np.ndarray) -> float:
+        """Eq (23a)."""
+        return float(0.5 * pose_rate @ self.L1 @ pose_rate + 0.5 * tau @ self.L2 @ tau)
+
+    def kkt_residual(self, solution: Solution) -> dict[str, float]:
+        """The KKT residuals of eq (24) for ``solution`` (max-norms), plus ``"max"``."""
+        vals = kkt_residuals_kernel(
+            self.A1, self.A2, self.alpha, self.B, self.b, self.L1, self.L2,
+            solution.pose_rate, solution.tau, solution.lambda1, solution.lambda2, solution.mu,
+        )
+        out = dict(zip(KKT_KEYS, (float(v) for v in vals), strict=True))
+        out["max"] = float(np.max(vals))
+        return out
+
+    def to_qpsolvers(self):
+        """The QP over ``z = (π̇, τ)`` as a ``qpsolvers.Problem``.
+
+        ``P = diag(Λ1, Λ2)``, ``q = 0``, ``A z = [0; α]`` with ``A = [[A1, −I], [A2, 0]]``,
+        ``G z ≤ h`` with ``G = [0, B]``, ``h = b``. Dual map to the paper's multipliers:
+        ``λ1 = −y[:6]``, ``λ2 = −y[6:]``, ``μ = z``.
+        """
+        from qpsolvers import Problem
+
+        m, k = self.m, self.k
+        P = np.zeros((12, 12))
+        P[:6, :6] = self.L1
+        P[6:, 6:] = self.L2
+        A = np.zeros((6 + m, 12))
+        A[:6, :6] = self.A1
+        A[:6, 6:] = -np.eye(6)
+        A[6:, :6] = self.A2
+        beq = np.concatenate([np.zeros(6), self.alpha])
+        if k:
+            G = np.zeros((k, 12))
+            G[:, 6:] = self.B
+            return Problem(P, np.zeros(12), G, np.array(self.b), A, beq)
+        return Problem(P, np.zeros(12), None, None, A, beq)
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """What every solver returns for a :class:`RedundancyQP`.
+
+    ``status`` is ``"optimal"``, ``"max_iter"``, ``"infeasible"``, ``"failed"`` or, for the
+    baseline that ignores limits, ``"unconstrained"``. ``kkt_residual`` is the max of
+    :meth:`RedundancyQP.kkt_residual`; ``kkt`` holds its parts.
+    """
+
+    tau: np.ndarray
+    pose_rate: np.ndarray
+    lambda1: np.ndarray
+    lambda2: np.ndarray
+    mu: np.ndarray
+    status: str
+    iterations: int
+    kkt_residual: float
+    method: str = ""
+    kkt: dict[str, float] = field(default_factory=dict)
+    state: np.ndarray | None = None  # the network state [λ1, λ2, μ] where one exists
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "optimal"
+
+    @classmethod
+    def make(
+        cls, qp: RedundancyQP, tau, pose_rate, lambda1, lambda2, mu, status: str,
+        iterations: int, method: str, state: np.ndarray | None = None,
+    ) -> Solution:
+        """A solution whose residuals are computed against ``qp`` (so they are never claimed)."""
+        sol = cls(
+            np.asarray(tau, float), np.asarray(pose_rate, float), np.asarray(lambda1, float),
+            np.asarray(lambda2, float), np.asarray(mu, float), status, int(iterations), np.nan,
+            method, {}, state,
+        )
+        kkt = qp.kkt_residual(sol)
+        object.__setattr__(sol, "kkt", kkt)
+        object.__setattr__(sol, "kkt_residual", kkt["max"])
+        return sol

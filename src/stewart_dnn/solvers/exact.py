@@ -1,0 +1,51 @@
+"""Exact solution of eq (23) with qpsolvers (daqp by default)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linprog
+
+from ..qp import RedundancyQP, Solution
+
+__all__ = ["solve_exact", "is_feasible"]
+
+# daqp's default primal tolerance (1e-6) lets a constraint be violated by up to 1e-6 before
+# it enters the active set, which would cap agreement with the network at ~1e-6; 1e-12 is
+# far below the 1e-7 comparisons we make and well above round-off for O(1) data.
+_DAQP_OPTIONS = {"primal_tol": 1e-12}
+
+
+def is_feasible(qp: RedundancyQP) -> bool:
+    """Whether some ``π̇`` meets ``A2 π̇ = α`` and ``B A1 π̇ ≤ b`` (an LP, HiGHS)."""
+    if qp.k == 0:
+        return True
+    res = linprog(np.zeros(6), A_ub=qp.B @ qp.A1, b_ub=qp.b, A_eq=qp.A2, b_eq=qp.alpha,
+                  bounds=[(None, None)] * 6, method="highs")
+    return res.status != 2
+
+
+def solve_exact(qp: RedundancyQP, solver: str = "daqp", **options) -> Solution:
+    """Solve eq (23) over ``(π̇, τ)`` with the qpsolvers backend ``solver``."""
+    import qpsolvers
+
+    if solver not in qpsolvers.available_solvers:
+        raise ValueError(
+            f"solver: {solver!r} is not an installed qpsolvers backend "
+            f"(available: {', '.join(qpsolvers.available_solvers)})"
+        )
+    if solver == "daqp":
+        options = {**_DAQP_OPTIONS, **options}
+    problem = qp.to_qpsolvers()
+    sol = qpsolvers.solve_problem(problem, solver=solver, **options)
+    m, k = qp.m, qp.k
+    if not sol.found or sol.x is None:
+        status = "infeasible" if not is_feasible(qp) else "failed"
+        z = np.zeros(6)
+        return Solution.make(qp, z, z, z, np.zeros(m), np.zeros(k), status, 0, f"exact:{solver}")
+    y = np.asarray(sol.y) if sol.y is not None else np.zeros(6 + m)
+    mu = np.asarray(sol.z) if (k and sol.z is not None) else np.zeros(k)
+    x = np.asarray(sol.x)
+    return Solution.make(
+        qp, x[6:], x[:6], -y[:6], -y[6:], mu, "optimal",
+        int(sol.extras.get("iter", 0)) if isinstance(sol.extras, dict) else 0, f"exact:{solver}",
+    )
