@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -34,6 +35,74 @@ def _cmd_ik(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (np.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return v
+
+
+def _nonneg(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (np.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"expected a non-negative number, got {text!r}")
+    return v
+
+
+def _progress_printer(label: str, enabled: bool):
+    if not enabled:
+        return None
+
+    def progress(frac: float) -> None:
+        print(f"\r{label}: {100 * frac:5.1f} %", end="", file=sys.stderr, flush=True)
+
+    return progress
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .scenario import Scenario
+    from .simulate import simulate
+
+    sc = Scenario.load(args.scenario)  # errors in the file stop here, before any computation
+    show = not args.json and sys.stderr.isatty()
+    res = simulate(sc, mode=args.mode, solver=args.solver, gain=args.gain, rate=args.rate,
+                   eps=args.eps, eta=args.eta, duration=args.duration,
+                   progress=_progress_printer(sc.name, show))
+    if show:
+        print(file=sys.stderr)
+    if args.out:
+        from .plots import save_figures
+
+        d = res.save(args.out)
+        save_figures(res, d)
+    if args.json:
+        print(json.dumps(res.summary()))
+    else:
+        print(f"{res.label}")
+        for k, v in res.metrics.items():
+            print(f"  {k:30s} {v:.6g}" if isinstance(v, float) else f"  {k:30s} {v}")
+        if args.out:
+            print(f"wrote {args.out}")
+    return 0
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .report import reproduce, update_readme
+
+    rows = reproduce(args.out, figures=not args.no_figures)
+    if args.readme:
+        update_readme(args.readme, rows)
+        print(f"updated the table in {args.readme}", file=sys.stderr)
+    print((Path(args.out) / "summary.md").read_text(), end="")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="stewart-dnn",
@@ -49,6 +118,29 @@ def build_parser() -> argparse.ArgumentParser:
     ik.add_argument("--euler-deg", type=float, nargs=3, default=[0.0, 0.0, 0.0],
                     metavar=("TX", "TY", "TZ"), help="paper Euler angles (eq 8), degrees")
     ik.set_defaults(func=_cmd_ik)
+
+    sim = sub.add_parser("simulate", help="run one scenario (circle, infinity, square or a file)")
+    sim.add_argument("scenario", help="circle | infinity | square | path/to/scenario.toml")
+    sim.add_argument("--mode", choices=["continuous", "sampled"],
+                     help="continuous: network ODE + plant (paper); sampled: fixed-rate "
+                     "controller (default: the scenario's)")
+    sim.add_argument("--solver", choices=["dnn", "exact", "pinv"],
+                     help="QP solver (sampled mode; continuous is dnn only)")
+    sim.add_argument("--gain", type=_nonneg, help="K (1/s) of α = ṗd + K(pd − p)")
+    sim.add_argument("--rate", type=_positive, help="control / sample rate, Hz")
+    sim.add_argument("--eps", type=_positive, help="network scaling factor ε, s")
+    sim.add_argument("--eta", type=_positive, help="leg-speed bound η, m/s")
+    sim.add_argument("--duration", type=_positive, help="run length, s")
+    sim.add_argument("--out", help="directory for series, metrics and figures")
+    sim.add_argument("--json", action="store_true",
+                     help="print exactly one JSON object with the metrics")
+    sim.set_defaults(func=_cmd_simulate)
+
+    rep = sub.add_parser("reproduce", help="the paper's experiments, baselines and a table")
+    rep.add_argument("--out", default="reproduce-out", help="output directory")
+    rep.add_argument("--readme", help="also rewrite the table between the markers in this file")
+    rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    rep.set_defaults(func=_cmd_reproduce)
     return parser
 
 

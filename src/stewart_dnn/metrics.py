@@ -1,0 +1,64 @@
+"""Metrics of a run, computed from its recorded series (one place, for every mode and solver).
+
+* ``max_error_m``, ``rms_error_m``: ``|p_d − p|`` over the run; ``max_error_after_transient_m``
+  after the first ``TRANSIENT_S`` (0.1 s), when the network started from zero has caught up.
+* ``max_abs_tau``: the largest leg rate the solver asked for (before any clipping);
+  ``max_abs_command``: the largest one sent to the legs; ``eta``: the bound.
+* ``max_bound_violation``: ``max(|τ_sent| − η, 0)``; ``clipped_ticks`` and ``max_clip``: how
+  often and by how much the solver's ``τ`` had to be clipped to the box (sampled mode).
+* ``energy``: ``∫ ½π̇ᵀΛ1π̇ + ½τᵀΛ2τ dt`` (eq 23a) of the solver's answers, trapezoidal.
+* sampled: ``max_kkt_residual``, ``mean_iterations``, ``max_iterations``, and, when each
+  tick was also solved exactly, ``max_gap_to_exact`` = ``max_t |τ_dnn − τ_exact|``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["compute_metrics", "TRANSIENT_S"]
+
+TRANSIENT_S = 0.1
+# Clips smaller than this (m/s) are round-off of a solution that sits on the bound.
+CLIP_ROUNDOFF = 1e-12
+
+
+def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,
+                    extra: dict) -> dict[str, float | int | str]:
+    t = series["t"]
+    err = np.linalg.norm(series["error"], axis=1)
+    after = t > TRANSIENT_S
+    eta = float(scenario.eta)
+    tau_sent = series["tau"]
+    tau_solver = series["tau_solver"]
+    out: dict[str, float | int | str] = {
+        "max_error_m": float(np.max(err)),
+        "rms_error_m": float(np.sqrt(np.mean(err**2))),
+        "max_error_after_transient_m": float(np.max(err[after])) if after.any() else float("nan"),
+        "final_error_m": float(err[-1]),
+        "max_abs_tau": float(np.max(np.abs(tau_solver))),
+        "max_abs_command": float(np.max(np.abs(tau_sent))),
+        "eta": eta,
+        "max_bound_violation": float(max(0.0, np.max(np.abs(tau_sent)) - eta)),
+        "energy": float(np.trapezoid(series["objective"], t)) if hasattr(np, "trapezoid")
+        else float(np.trapz(series["objective"], t)),
+        "wall_s": float(wall_s),
+        "samples": int(len(t)),
+    }
+    if "clip" in series:
+        clip = series["clip"]
+        out["clipped_ticks"] = int(np.sum(clip > CLIP_ROUNDOFF))
+        out["max_clip"] = float(np.max(clip))
+    else:
+        out["clipped_ticks"] = 0
+        out["max_clip"] = 0.0
+    if "kkt_residual" in series:
+        out["max_kkt_residual"] = float(np.max(series["kkt_residual"]))
+        out["mean_iterations"] = float(np.mean(series["iterations"]))
+        out["max_iterations"] = int(np.max(series["iterations"]))
+        gap = series["gap_to_exact"]
+        if np.all(np.isnan(gap)):
+            out["max_gap_to_exact"] = float("nan")
+        else:
+            out["max_gap_to_exact"] = float(np.nanmax(gap))
+    out.update(extra)
+    return out

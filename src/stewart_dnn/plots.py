@@ -1,0 +1,114 @@
+"""The paper's figure sets for one run (matplotlib, headless).
+
+* :func:`plot_tracking`: (a) desired vs actual path in 3-D, (b) error components vs time
+  (Figs 3, 6, 9);
+* :func:`plot_states`: (a) θ (paper Euler angles), (b) p, (c) τ with ±η dashed, (d) r
+  (Figs 4, 7, 10);
+* :func:`plot_network`: (a) λ1, (b) λ2, (c) μ (Figs 5, 8, 11).
+
+:func:`save_figures` writes all three as PNG files.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless: figures go to files, never to a screen
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .result import Result  # noqa: E402
+
+__all__ = ["plot_tracking", "plot_states", "plot_network", "save_figures"]
+
+
+def _title(result: Result) -> str:
+    sc = result.scenario
+    return (f"{sc.name}: {sc.mode}, solver {sc.solver}, K = {sc.gain:g} 1/s, "
+            f"η = {sc.eta:g} m/s, ε = {sc.eps:g} s")
+
+
+def _lines(ax, t, y, label: str, unit: str) -> None:
+    y = np.atleast_2d(y.T).T
+    for j in range(y.shape[1]):
+        ax.plot(t, y[:, j], lw=1.2, label=f"{label}({j + 1})")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(f"{label} ({unit})" if unit else label)
+    ax.grid(alpha=0.3)
+    if y.shape[1] <= 12:
+        ax.legend(fontsize=6, ncol=min(6, y.shape[1]), loc="best")
+
+
+def plot_tracking(result: Result):
+    """Figs 3, 6, 9: (a) 3-D path, desired dashed; (b) error components e = p_d − p (m)."""
+    s = result.series
+    fig = plt.figure(figsize=(11, 4.5))
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    ax.plot(*s["p_d"].T, "r--", lw=1.2, label="desired")
+    ax.plot(*s["p"].T, "b-", lw=1.0, label="actual")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.set_title("(a) end-effector path")
+    ax.legend(fontsize=8)
+    ax2 = fig.add_subplot(1, 2, 2)
+    _lines(ax2, s["t"], s["error"], "e", "m")
+    ax2.set_title(f"(b) tracking error, max |e| = {result.metrics['max_error_m']:.3g} m")
+    fig.suptitle(_title(result), fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def plot_states(result: Result):
+    """Figs 4, 7, 10: θ (rad), p (m), τ (m/s) with ±η dashed, r (m)."""
+    s = result.series
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+    t = s["t"]
+    _lines(axes[0, 0], t, s["theta"], "θ", "rad")
+    axes[0, 0].set_title("(a) platform orientation θ (paper Euler angles, eq 8)")
+    _lines(axes[0, 1], t, s["p"], "p", "m")
+    axes[0, 1].set_title("(b) end-effector position p")
+    _lines(axes[1, 0], t, s["tau"], "τ", "m/s")
+    eta = result.scenario.eta
+    for sign in (1, -1):
+        axes[1, 0].axhline(sign * eta, color="r", ls="--", lw=1.0)
+    axes[1, 0].set_title(f"(c) leg speeds τ, bound ±η = ±{eta:g} m/s dashed")
+    _lines(axes[1, 1], t, s["r"], "r", "m")
+    axes[1, 1].set_title("(d) leg lengths r")
+    fig.suptitle(_title(result), fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def plot_network(result: Result):
+    """Figs 5, 8, 11: the dual variables λ1, λ2, μ."""
+    s = result.series
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    t = s["t"]
+    for ax, key, label, title in (
+        (axes[0], "lambda1", "λ1", "(a) λ1 (leg-rate equality, eq 23b)"),
+        (axes[1], "lambda2", "λ2", "(b) λ2 (task equality, eq 23c)"),
+        (axes[2], "mu", "μ", "(c) μ (speed bounds, eq 23d)"),
+    ):
+        _lines(ax, t, s[key], label, "")
+        ax.set_title(title, fontsize=9)
+    fig.suptitle(_title(result), fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def save_figures(result: Result, directory: str | Path, prefix: str = "") -> list[Path]:
+    """Write ``{prefix}tracking.png``, ``{prefix}states.png``, ``{prefix}network.png``."""
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, fn in (("tracking", plot_tracking), ("states", plot_states),
+                     ("network", plot_network)):
+        fig = fn(result)
+        path = d / f"{prefix}{name}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths

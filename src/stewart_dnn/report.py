@@ -1,0 +1,155 @@
+"""``reproduce``: the paper's Sec. VII, faithfully and as a sampled controller, with baselines.
+
+Runs (see :data:`RUNS`): the three scenarios paper-faithfully (continuous, K = 0); each as a
+1 kHz sampled controller with feedback using the network, the exact QP and the pinv
+baseline; and a "tight bound" circle (η = 0.22 m/s, where the bound is active), including
+one sampled run of the pure network dynamics (no polish) to show what the budget buys.
+Writes ``summary.json``, ``summary.md`` and every run's series, metrics and figures.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .plots import save_figures
+from .scenario import Scenario
+from .simulate import simulate
+
+__all__ = ["RUNS", "Run", "reproduce", "markdown_table", "README_BEGIN", "README_END",
+           "update_readme"]
+
+TIGHT_ETA = 0.22  # m/s: below the circle's unconstrained peak leg speed (≈0.239 m/s)
+# Our targets for the sampled controller with feedback (the issue's, not the paper's).
+SAMPLED_TARGET_M = {"circle": 1e-4, "infinity": 1e-4, "square": 1e-3}
+
+
+@dataclass(frozen=True)
+class Run:
+    scenario: str
+    mode: str
+    solver: str
+    overrides: dict = field(default_factory=dict)
+    note: str = ""
+
+    @property
+    def tight(self) -> bool:
+        return "eta" in self.overrides
+
+
+def _runs() -> list[Run]:
+    runs = [Run(s, "continuous", "dnn", note="paper-faithful") for s in
+            ("circle", "infinity", "square")]
+    for s in ("circle", "infinity", "square"):
+        runs += [Run(s, "sampled", solver) for solver in ("dnn", "exact", "pinv")]
+    tight = {"eta": TIGHT_ETA}
+    runs += [
+        Run("circle", "continuous", "dnn", tight, "tight bound"),
+        Run("circle", "sampled", "dnn", tight, "tight bound"),
+        Run("circle", "sampled", "exact", tight, "tight bound"),
+        Run("circle", "sampled", "pinv", tight, "tight bound"),
+        Run("circle", "sampled", "dnn", {**tight, "polish": False},
+            "tight bound, pure dynamics"),
+    ]
+    return runs
+
+
+RUNS = _runs()
+
+
+def _target(run: Run, scenario: Scenario) -> tuple[float | None, str, str]:
+    """(bound, which error metric it applies to, where it comes from)."""
+    if run.mode == "continuous":
+        return scenario.paper_max_error_m, "max_error_m", "paper"
+    if run.solver == "pinv" or run.overrides.get("polish") is False:
+        return None, "", ""
+    return SAMPLED_TARGET_M[run.scenario], "max_error_after_transient_m", "ours"
+
+
+def reproduce(out: str | Path = "reproduce-out", runs: list[Run] | None = None,
+              figures: bool = True, log: Callable[[str], None] | None = None) -> list[dict]:
+    """Run ``runs`` (default :data:`RUNS`), write everything under ``out``; return the rows."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    runs = RUNS if runs is None else runs
+    rows = []
+    t0 = time.perf_counter()
+    for i, run in enumerate(runs, 1):
+        sc = Scenario.load(run.scenario)
+        log(f"[{i}/{len(runs)}] {run.scenario} {run.mode} {run.solver} "
+            f"{' '.join(f'{k}={v}' for k, v in run.overrides.items())} ...")
+        res = simulate(sc, mode=run.mode, solver=run.solver, **run.overrides)
+        label = res.label + ("-pure" if run.overrides.get("polish") is False else "")
+        run_dir = out / "runs" / label
+        res.save(run_dir)
+        if figures:
+            save_figures(res, run_dir)
+        bound, metric, source = _target(run, res.scenario)
+        row = res.summary()
+        m = res.metrics
+        row.update({
+            "label": label, "note": run.note, "target_m": bound, "target_metric": metric,
+            "target_source": source, "paper_quote": res.scenario.paper_quote if source == "paper"
+            else "",
+            "meets_target": None if bound is None else bool(m[metric] < bound),
+            "exceeds_eta": bool(m["max_abs_tau"] > m["eta"] * (1 + 1e-6)),
+            "tau_over_eta": m["max_abs_tau"] / m["eta"],
+            "dir": str(run_dir.relative_to(out)),
+        })
+        rows.append(row)
+        log(f"      max error {m['max_error_m']:.3g} m, max|τ|/η {row['tau_over_eta']:.3f}, "
+            f"{m['wall_s']:.1f} s")
+    (out / "summary.json").write_text(json.dumps(rows, indent=2) + "\n")
+    (out / "summary.md").write_text(markdown_table(rows) + "\n")
+    log(f"done: {len(rows)} runs in {time.perf_counter() - t0:.0f} s; wrote {out}/summary.md")
+    return rows
+
+
+def _fmt(v, spec: str = ".3g") -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "–"
+    return format(v, spec)
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """The summary table: ours vs the paper (and vs our targets for the sampled runs)."""
+    head = ("| scenario | mode | solver | K (1/s) | η (m/s) | max error (m) | after 0.1 s (m) "
+            "| target (m) | met | max\\|τ\\|/η | bound violation (m/s) | clipped ticks "
+            "| max gap to exact | mean iters | wall (s) |")
+    lines = [head, "|" + "---|" * 15]
+    for r in rows:
+        m = r["metrics"]
+        target = ("–" if r["target_m"] is None
+                  else f"< {r['target_m']:g} ({r['target_source']})")
+        met = {None: "–", True: "yes", False: "**no**"}[r["meets_target"]]
+        tau = _fmt(r["tau_over_eta"], ".3f") + (" (exceeds)" if r["exceeds_eta"] else "")
+        solver = r["solver"] + (" (pure)" if "pure" in r["note"] else "")
+        lines.append(
+            f"| {r['scenario']} | {r['mode']} | {solver} | {r['gain']:g} | {r['eta']:g} "
+            f"| {_fmt(m['max_error_m'])} | {_fmt(m['max_error_after_transient_m'])} "
+            f"| {target} | {met} | {tau} | {_fmt(m['max_bound_violation'])} "
+            f"| {m['clipped_ticks']} | {_fmt(m.get('max_gap_to_exact'))} "
+            f"| {_fmt(m.get('mean_iterations'), '.1f')} | {_fmt(m['wall_s'], '.1f')} |"
+        )
+    return "\n".join(lines)
+
+
+README_BEGIN = "<!-- reproduce:begin (written by `stewart-dnn reproduce --readme`) -->"
+README_END = "<!-- reproduce:end -->"
+
+
+def update_readme(readme: str | Path, rows: list[dict]) -> None:
+    """Replace the block between the reproduce markers in ``readme`` with the table."""
+    path = Path(readme)
+    text = path.read_text()
+    if README_BEGIN not in text or README_END not in text:
+        raise ValueError(f"{path}: no reproduce markers ({README_BEGIN} ... {README_END})")
+    head, rest = text.split(README_BEGIN, 1)
+    _, tail = rest.split(README_END, 1)
+    path.write_text(f"{head}{README_BEGIN}\n{markdown_table(rows)}\n{README_END}{tail}")
