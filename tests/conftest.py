@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from hypothesis import assume
 from hypothesis import strategies as st
 
 from stewart_dnn import Geometry, Pose
@@ -23,9 +24,19 @@ def random_pose_near(geometry: Geometry, rng: np.random.Generator, dp: float = 0
 
 @st.composite
 def symmetric_geometries(draw):
-    rb = draw(st.floats(0.3, 1.0))
-    rp = draw(st.floats(0.2, 0.9)) * rb
-    beta = draw(st.floats(5.0, 60.0))
-    gamma = draw(st.floats(5.0, 60.0))
-    h = draw(st.floats(0.6, 1.4)) * rb
-    return Geometry.symmetric(rb, rp, beta, gamma, home_height=h)
+    """Hexapods of the paper's size class (base radius 0.5-1 m), so that ±0.1 m / ±15° stays
+    inside one assembly mode's basin from home. On a 0.3 m base with a 0.08 m platform at
+    0.23 m, such an offset reaches a pose whose lengths Newton from home resolves into the
+    other assembly mode (35° away): both are correct FK solutions. Spreads stay below 45°:
+    as both approach 60° the points form two regular hexagons, a family that is near-singular
+    across the workspace (Jacobian condition 1e3 at ±0.1 m), where assembly modes crowd."""
+    rb = draw(st.floats(0.5, 1.0))
+    rp = draw(st.floats(0.4, 0.9)) * rb
+    beta = draw(st.floats(5.0, 45.0))
+    gamma = draw(st.floats(5.0, 45.0))
+    h = draw(st.floats(0.8, 1.4)) * rb
+    try:
+        return Geometry.symmetric(rb, rp, beta, gamma, home_height=h)
+    except ValueError as exc:  # a singular layout is rejected by Geometry; draw another
+        assume(False)
+        raise AssertionError from exc

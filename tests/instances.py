@@ -1,12 +1,11 @@
 """Random feasible QP instances with active leg-speed bounds, shared by the solver tests."""
 
 import numpy as np
-from scipy.optimize import linprog
 
 from stewart_dnn import Geometry
 from stewart_dnn.limits import LegSpeedLimit, LinearLimit
 from stewart_dnn.qp import RedundancyQP
-from stewart_dnn.solvers import solve
+from stewart_dnn.solvers import minimum_speed_bound, solve
 from stewart_dnn.tasks import HeightTask, LinearTask, OrientationTask, PositionTask
 
 from .conftest import random_pose_near
@@ -42,17 +41,6 @@ def random_tasks(rng, pose):
     return [LinearTask(rng.normal(size=(m, 6)), rng.normal(size=m) * 0.2)]
 
 
-def min_max_tau(qp_free):
-    """Smallest achievable max |τ| for the task of ``qp_free`` (an LP over (π̇, t))."""
-    A1, A2, alpha = qp_free.A1, qp_free.A2, qp_free.alpha
-    c = np.r_[np.zeros(6), 1.0]
-    A_ub = np.block([[A1, -np.ones((6, 1))], [-A1, -np.ones((6, 1))]])
-    A_eq = np.c_[A2, np.zeros((A2.shape[0], 1))]
-    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(12), A_eq=A_eq, b_eq=alpha,
-                  bounds=[(None, None)] * 7, method="highs")
-    return res.fun
-
-
 def random_instance(seed, weights=True, extra_limit=False):
     """A feasible QP whose leg-speed bound lies strictly between the smallest achievable max
     |τ| and the baseline's max |τ|, so some bounds are active at the optimum."""
@@ -63,7 +51,7 @@ def random_instance(seed, weights=True, extra_limit=False):
     L1 = random_spd(rng) if weights else None
     L2 = random_spd(rng) if weights else None
     free = RedundancyQP.build(g, pose, tasks, [], L1, L2)
-    lo = min_max_tau(free)
+    lo = minimum_speed_bound(free)
     hi = np.max(np.abs(solve(free, "pinv").tau))
     eta = lo + rng.uniform(0.2, 0.8) * (hi - lo)
     limits = [LegSpeedLimit(eta)]

@@ -76,10 +76,10 @@ def forward_kinematics_kernel(
     R = R0.copy()
     it = 0
     res = np.inf
+    d = leg_vectors_kernel(a, bp, p, R)
+    f = lengths - np.sqrt(np.sum(d * d, axis=1))
+    cost = f @ f
     for it in range(1, max_iter + 1):
-        d = leg_vectors_kernel(a, bp, p, R)
-        r = np.sqrt(np.sum(d * d, axis=1))
-        f = lengths - r
         res = np.max(np.abs(f))
         if res <= tol:
             return p, R, res, it - 1, 0
@@ -88,10 +88,24 @@ def forward_kinematics_kernel(
             delta = np.linalg.solve(J, f)
         except np.linalg.LinAlgError:
             break
-        if not np.all(np.isfinite(delta)) or np.max(np.abs(delta)) > 1.0:
+        if not np.all(np.isfinite(delta)):
             break
-        p = p + delta[:3]
-        R = so3_exp(delta[3:]) @ R
+        # Backtracking on |f|²: a full Newton step far from the solution can jump to
+        # another assembly mode; shortening it until the residual drops keeps the
+        # iterate in the basin of the pose nearest the guess.
+        step = 1.0
+        for _ in range(30):
+            p_new = p + step * delta[:3]
+            R_new = so3_exp(step * delta[3:]) @ R
+            d = leg_vectors_kernel(a, bp, p_new, R_new)
+            f_new = lengths - np.sqrt(np.sum(d * d, axis=1))
+            cost_new = f_new @ f_new
+            if cost_new < cost or cost_new == 0.0:
+                break
+            step *= 0.5
+        else:
+            break
+        p, R, f, cost = p_new, R_new, f_new, cost_new
     # Damped least squares: slower but globally more robust near singular poses or from a
     # poor guess. The damping follows the classic Levenberg-Marquardt accept/reject rule.
     d = leg_vectors_kernel(a, bp, p, R)

@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.integrate import trapezoid
 
 __all__ = ["compute_metrics", "TRANSIENT_S"]
 
@@ -39,8 +40,7 @@ def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,
         "max_abs_command": float(np.max(np.abs(tau_sent))),
         "eta": eta,
         "max_bound_violation": float(max(0.0, np.max(np.abs(tau_sent)) - eta)),
-        "energy": float(np.trapezoid(series["objective"], t)) if hasattr(np, "trapezoid")
-        else float(np.trapz(series["objective"], t)),
+        "energy": float(trapezoid(series["objective"], t)),
         "wall_s": float(wall_s),
         "samples": int(len(t)),
     }

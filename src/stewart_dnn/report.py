@@ -130,12 +130,13 @@ def markdown_table(rows: list[dict]) -> str:
         met = {None: "–", True: "yes", False: "**no**"}[r["meets_target"]]
         tau = _fmt(r["tau_over_eta"], ".3f") + (" (exceeds)" if r["exceeds_eta"] else "")
         solver = r["solver"] + (" (pure)" if "pure" in r["note"] else "")
+        iters = _fmt(m.get("mean_iterations"), ".1f") if r["solver"] == "dnn" else "–"
         lines.append(
             f"| {r['scenario']} | {r['mode']} | {solver} | {r['gain']:g} | {r['eta']:g} "
             f"| {_fmt(m['max_error_m'])} | {_fmt(m['max_error_after_transient_m'])} "
             f"| {target} | {met} | {tau} | {_fmt(m['max_bound_violation'])} "
             f"| {m['clipped_ticks']} | {_fmt(m.get('max_gap_to_exact'))} "
-            f"| {_fmt(m.get('mean_iterations'), '.1f')} | {_fmt(m['wall_s'], '.1f')} |"
+            f"| {iters} | {_fmt(m['wall_s'], '.1f')} |"
         )
     return "\n".join(lines)
 

@@ -23,6 +23,7 @@ from scipy.integrate import solve_ivp
 
 from .controller import Controller
 from .kinematics import forward_kinematics_kernel, jacobian_kernel
+from .limits import stack_limits
 from .metrics import compute_metrics
 from .plants import KinematicPlant
 from .pose import paper_euler_angles
@@ -30,7 +31,6 @@ from .result import Result
 from .scenario import MODES, Scenario, ScenarioError
 from .solvers import METHODS
 from .solvers.dnn import network_derivative_kernel, network_matrices
-from .limits import stack_limits
 from .tasks import PositionTask, stack_tasks
 
 __all__ = ["simulate"]

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 from ..qp import RedundancyQP, Solution
 from .dnn import DualNeuralNetwork, solve_dnn
-from .exact import is_feasible, solve_exact
+from .exact import is_feasible, minimum_speed_bound, solve_exact
 from .pinv import solve_pinv
 
 __all__ = ["solve", "METHODS", "DualNeuralNetwork", "solve_dnn", "solve_exact", "solve_pinv",
-           "is_feasible"]
+           "is_feasible", "minimum_speed_bound"]
 
 METHODS = ("dnn", "exact", "pinv")
 

@@ -7,7 +7,7 @@ from scipy.optimize import linprog
 
 from ..qp import RedundancyQP, Solution
 
-__all__ = ["solve_exact", "is_feasible"]
+__all__ = ["solve_exact", "is_feasible", "minimum_speed_bound"]
 
 # daqp's default primal tolerance (1e-6) lets a constraint be violated by up to 1e-6 before
 # it enters the active set, which would cap agreement with the network at ~1e-6; 1e-12 is
@@ -22,6 +22,22 @@ def is_feasible(qp: RedundancyQP) -> bool:
     res = linprog(np.zeros(6), A_ub=qp.B @ qp.A1, b_ub=qp.b, A_eq=qp.A2, b_eq=qp.alpha,
                   bounds=[(None, None)] * 6, method="highs")
     return res.status != 2
+
+
+def minimum_speed_bound(qp: RedundancyQP) -> float:
+    """The smallest ``η`` for which ``|τ_i| ≤ η`` admits the task ``A2 π̇ = α`` (an LP).
+
+    ``min t`` over ``(π̇, t)`` s.t. ``−t ≤ A1 π̇ ≤ t``, ``A2 π̇ = α``; ``qp``'s own limits are
+    ignored. A leg-speed bound below this makes the QP infeasible.
+    """
+    ones = np.ones((6, 1))
+    A_ub = np.block([[qp.A1, -ones], [-qp.A1, -ones]])
+    A_eq = np.hstack([qp.A2, np.zeros((qp.m, 1))])
+    res = linprog(np.r_[np.zeros(6), 1.0], A_ub=A_ub, b_ub=np.zeros(12), A_eq=A_eq,
+                  b_eq=qp.alpha, bounds=[(None, None)] * 7, method="highs")
+    if res.status != 0:
+        raise ValueError(f"minimum_speed_bound: the LP failed ({res.message})")
+    return float(res.fun)
 
 
 def solve_exact(qp: RedundancyQP, solver: str = "daqp", **options) -> Solution:

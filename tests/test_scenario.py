@@ -1,0 +1,99 @@
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from stewart_dnn.scenario import PAPER_SCENARIOS, Scenario, ScenarioError
+
+
+def shipped(name):
+    return resources.files("stewart_dnn.scenarios").joinpath(f"{name}.toml").read_text()
+
+
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
+def test_shipped_scenarios_load(name):
+    sc = Scenario.load(name)
+    assert sc.name == name
+    assert sc.mode == "continuous" and sc.gain == 0.0 and sc.solver == "dnn"
+    # Paper-faithful start (errata 6): on the path's first point with R = I.
+    np.testing.assert_allclose(sc.initial_pose.position, sc.trajectory.position(0.0))
+    np.testing.assert_array_equal(sc.initial_pose.rotation, np.eye(3))
+    assert sc.paper_max_error_m is not None and sc.paper_quote
+
+
+def test_paper_values():
+    c, i, s = (Scenario.load(n) for n in PAPER_SCENARIOS)
+    assert (c.eta, c.eps, c.duration) == (0.25, 0.01, 2.0)
+    assert (i.eta, i.eps, i.trajectory.period) == (0.25, 0.01, 4.0)
+    assert (s.eta, s.eps, s.trajectory.edge_time) == (0.6, 0.001, 0.3)
+    assert c.trajectory.radius == 0.08 and i.trajectory.a == 0.15 and s.trajectory.side == 0.08
+
+
+def test_interpreted_values_quote_the_paper():
+    # Every value that contradicts the paper's text keeps the paper's words beside it.
+    assert '"at the speed of 2 m/s"' in shipped("circle")
+    assert '"at a constant speed 1 m/s"' in shipped("infinity")
+    assert '"at the desired speed 1.0 m/s"' in shipped("square")
+
+
+def mutate(name, old, new):
+    text = shipped(name)
+    assert old in text
+    return text.replace(old, new, 1)
+
+
+@pytest.mark.parametrize("old, new, match", [
+    ("radius = 0.08", "radius = 0.08\ncolour = 1", "trajectory.colour: unknown key"),
+    ("eta = 0.25", "eta = \"fast\"", "controller.eta: expected a number"),
+    ("eta = 0.25", "eta = nan", "controller.eta: expected a finite number"),
+    ("eps = 0.01", "eps = inf", "controller.eps: expected a finite number"),
+    ("eps = 0.01", "eps = -0.01", "controller.eps: expected a positive"),
+    ("duration = 2.0", "duration = 2.0\nspeed = 3", "run.speed: unknown key"),
+    ("mode = \"continuous\"", "mode = \"fast\"", "run.mode"),
+    ("[run]", "[run]\nsolver = \"magic\"", "run.solver"),
+    ("center = [-0.04, 0.06, 1.05]", "center = [-0.04, 0.06]", "trajectory.center"),
+    ("type = \"circle\"", "type = \"hexagon\"", "trajectory.type"),
+    ("radius = 0.08", "radius = -0.08", "trajectory.radius"),
+    ("name = \"circle\"", "name = \"circle\"\nextra = 1", "extra: unknown key"),
+    ("max_iter = 5000", "max_iter = 0.5", "sampled.max_iter"),
+    ("preset = \"paper\"", "preset = \"mine\"", "geometry.preset"),
+    ("[controller]", "[controller]\nL1 = [1, 1, 1, 1, 1, -1]", "controller.L1"),
+])
+def test_bad_file_names_the_key(old, new, match):
+    with pytest.raises(ScenarioError, match=match):
+        Scenario.from_toml(mutate("circle", old, new), source="bad.toml")
+
+
+def test_initial_pose_outside_stroke(tmp_path):
+    text = mutate("circle", "preset = \"paper\"", (
+        "base_points = [[0.375, 0.6495, 0], [0.375, -0.6495, 0], [-0.75, 0, 0], "
+        "[0.375, 0.6495, 0], [0.375, -0.6495, 0], [-0.75, 0, 0]]\n"
+        "platform_points = [[0.7386, 0.1302, 0], [0.7386, -0.1302, 0], [-0.4821, 0.5745, 0], "
+        "[-0.2565, 0.7048, 0], [-0.2565, -0.7048, 0], [-0.4821, -0.5745, 0]]\n"
+        "stroke = [0.9, 1.1]\nhome_height = 0.95"))
+    with pytest.raises(ScenarioError, match="initial: .*outside the stroke"):
+        Scenario.from_toml(text)
+
+
+def test_load_file_and_geometry_file(tmp_path):
+    from stewart_dnn import Geometry
+
+    Geometry.paper().save(tmp_path / "g.toml")
+    text = mutate("circle", "preset = \"paper\"", "file = \"g.toml\"")
+    (tmp_path / "s.toml").write_text(text)
+    sc = Scenario.load(tmp_path / "s.toml")
+    np.testing.assert_array_equal(sc.geometry.base_points, Geometry.paper().base_points)
+    with pytest.raises(ScenarioError, match="no such scenario"):
+        Scenario.load(tmp_path / "missing.toml")
+    (tmp_path / "bad.toml").write_text("this is = = not toml")
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        Scenario.load(tmp_path / "bad.toml")
+
+
+def test_overrides():
+    sc = Scenario.load("circle").with_overrides(eta=0.22, gain=None)
+    assert sc.eta == 0.22 and sc.gain == 0.0
+    with pytest.raises(ScenarioError, match="speed: not a scenario setting"):
+        Scenario.load("circle").with_overrides(speed=1)
+    with pytest.raises(ScenarioError, match="eta"):
+        Scenario.load("circle").with_overrides(eta=-1.0)

@@ -1,0 +1,95 @@
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from stewart_dnn.trajectories import Circle, FromFunction, FromSamples, Infinity, Square
+
+
+def fd_velocity(traj, t, h=1e-6):
+    return (traj.position(t + h) - traj.position(t - h)) / (2 * h)
+
+
+def local(traj, p, tilt_deg):
+    R = Rotation.from_euler("x", tilt_deg, degrees=True).as_matrix()
+    return (p - traj.center) @ R
+
+
+@pytest.mark.parametrize("traj", [
+    Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0),
+    Infinity([-0.04, 0.06, 1.05], 0.15, 45, 4.0),
+])
+def test_velocity_is_derivative_and_vectorised(traj):
+    t = np.linspace(0.01, 3.9, 50)
+    p, v = traj(t)
+    assert p.shape == (50, 3) and v.shape == (50, 3)
+    np.testing.assert_allclose(v, fd_velocity(traj, t), atol=1e-8)
+    p0, v0 = traj(0.7)
+    assert p0.shape == (3,) and v0.shape == (3,)
+    np.testing.assert_array_equal(p0, traj(np.array([0.7]))[0][0])
+
+
+def test_circle_geometry():
+    c = Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0)
+    t = np.linspace(0, 2, 101)
+    q = local(c, c.position(t), 45)
+    np.testing.assert_allclose(np.linalg.norm(q[:, :2], axis=1), 0.08, atol=1e-15)
+    np.testing.assert_allclose(q[:, 2], 0, atol=1e-15)
+    np.testing.assert_allclose(c.position(0.0), [0.04, 0.06, 1.05], atol=1e-15)
+    np.testing.assert_allclose(c.position(2.0), c.position(0.0), atol=1e-15)  # one lap in 2 s
+    np.testing.assert_allclose(np.linalg.norm(c.velocity(t), axis=1), 2 * np.pi * 0.08 / 2)
+
+
+def test_infinity_is_gerono_lemniscate():
+    inf = Infinity([-0.04, 0.06, 1.05], 0.15, 45, 4.0)
+    q = local(inf, inf.position(np.linspace(0, 4, 401)), 45)
+    x, y = q[:, 0], q[:, 1]
+    np.testing.assert_allclose(x**4, 0.15**2 * (x**2 - y**2), atol=1e-15)
+    np.testing.assert_allclose(q[:, 2], 0, atol=1e-15)
+    assert np.max(np.abs(x)) == pytest.approx(0.15, abs=1e-6)
+
+
+def test_square_corners_and_speed():
+    sq = Square([0.15, 0.075, 0.74], 0.08, 60, 0.3)
+    corners = [local(sq, sq.position(t), 60)[:2] for t in (0, 0.3, 0.6, 0.9, 1.2)]
+    np.testing.assert_allclose(corners, [[0.04, 0.04], [-0.04, 0.04], [-0.04, -0.04],
+                                         [0.04, -0.04], [0.04, 0.04]], atol=1e-12)
+    t = np.linspace(0, 2, 1001)
+    np.testing.assert_allclose(np.linalg.norm(sq.velocity(t), axis=1), 0.08 / 0.3)
+    # Counter-clockwise in the tilted plane: the local z of p × v is positive.
+    q, dq = local(sq, sq.position(t), 60), sq.velocity(t) @ Rotation.from_euler(
+        "x", 60, degrees=True).as_matrix()
+    assert np.all(q[:, 0] * dq[:, 1] - q[:, 1] * dq[:, 0] > 0)
+    # Velocity switches at the corners: just before and after 0.3 s differ by 90°.
+    v1, v2 = sq.velocity(0.3 - 1e-9), sq.velocity(0.3 + 1e-9)
+    assert abs(v1 @ v2) < 1e-12
+
+
+def test_from_function_and_samples():
+    c = Circle([0, 0, 1], 0.1, 30, 1.0)
+    f = FromFunction(lambda t: c(t))
+    t = np.linspace(0, 1, 7)
+    np.testing.assert_allclose(f(t)[0], c(t)[0])
+    ts = np.linspace(0, 1, 401)
+    s = FromSamples(ts, c.position(ts))
+    tq = np.linspace(0.05, 0.95, 37)
+    np.testing.assert_allclose(s(tq)[0], c(tq)[0], atol=1e-8)
+    np.testing.assert_allclose(s(tq)[1], c(tq)[1], atol=1e-5)
+    assert np.all(s.velocity(np.array([1.5])) == 0)
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: Circle([0, 0], 0.1), "center"),
+    (lambda: Circle([0, 0, 1], -0.1), "radius"),
+    (lambda: Infinity([0, 0, 1], 0.1, period=0), "period"),
+    (lambda: Square([0, 0, 1], 0.1, edge_time=np.nan), "edge_time"),
+    (lambda: FromSamples([0, 0], np.zeros((2, 3))), "increasing"),
+    (lambda: FromSamples([0, 1], np.zeros((3, 3))), "p: expected shape"),
+])
+def test_invalid_trajectories(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+def test_invalid_time():
+    with pytest.raises(ValueError, match="t: contains NaN"):
+        Circle([0, 0, 1], 0.1)(np.nan)
