@@ -60,7 +60,7 @@ def test_so3_exp_matches_scipy():
 @pytest.mark.parametrize(
     "position, rotation, match",
     [
-        ([0, 0], np.eye(3), "position: expected shape"),
+        ([0, 0], np.eye(3), "position: expected 3 values"),
         ([0, np.nan, 0], np.eye(3), "position: contains NaN"),
         ([0, 0, 0], np.eye(2), "rotation: expected shape"),
         ([0, 0, 0], 2 * np.eye(3), "rotation: not orthonormal"),

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._validate import as_matrix
 from .pose import Pose
 
 if sys.version_info >= (3, 11):
@@ -28,19 +29,6 @@ _KEYS = ("name", "base_points", "platform_points", "stroke", "home_height")
 _SAME_POINT = 1e-9
 # A home-pose Jacobian with a condition number above this is treated as singular.
 _SINGULAR_COND = 1e8
-
-
-def _points(value: object, key: str) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{key}: expected a 6×3 array of numbers ({exc})") from None
-    if arr.shape != (6, 3):
-        raise ValueError(f"{key}: expected shape (6, 3), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{key}: contains NaN or infinite entries")
-    arr.setflags(write=False)
-    return arr
 
 
 def _collinear(points: np.ndarray) -> bool:
@@ -75,8 +63,8 @@ class Geometry:
     home_height: float | None = None
 
     def __post_init__(self) -> None:
-        a = _points(self.base_points, "base_points")
-        b = _points(self.platform_points, "platform_points")
+        a = as_matrix(self.base_points, 3, "base_points", rows=6)
+        b = as_matrix(self.platform_points, 3, "platform_points", rows=6)
         object.__setattr__(self, "base_points", a)
         object.__setattr__(self, "platform_points", b)
         if not isinstance(self.name, str):

@@ -11,6 +11,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from ._validate import as_array, as_matrix, as_vector
 from .geometry import Geometry
 from .pose import Pose
 
@@ -31,14 +32,10 @@ class LegSpeedLimit:
     eta: float | np.ndarray
 
     def __post_init__(self) -> None:
-        eta = np.array(self.eta, dtype=np.float64)
-        if eta.ndim == 0:
-            eta = np.full(6, float(eta))
-        if eta.shape != (6,):
-            raise ValueError(f"eta: expected a number or 6 values, got shape {np.shape(self.eta)}")
-        if not np.all(np.isfinite(eta)) or np.any(eta <= 0):
-            raise ValueError(f"eta: leg-speed bounds must be positive and finite, got {eta}")
-        eta.setflags(write=False)
+        eta = as_array(self.eta, "eta")
+        eta = as_vector(np.full(6, eta) if eta.ndim == 0 else eta, 6, "eta")
+        if np.any(eta <= 0):
+            raise ValueError(f"eta: leg-speed bounds must be positive, got {eta}")
         object.__setattr__(self, "eta", eta)
 
     def matrices(self, geometry: Geometry, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
@@ -53,20 +50,9 @@ class LinearLimit:
     b: np.ndarray
 
     def __post_init__(self) -> None:
-        B = np.array(self.B, dtype=np.float64)
-        if B.ndim == 1:
-            B = B[None, :]
-        if B.ndim != 2 or B.shape[1] != 6 or B.shape[0] == 0:
-            raise ValueError(f"B: expected shape (k, 6) with k >= 1, got {np.shape(self.B)}")
-        b = np.array(self.b, dtype=np.float64).reshape(-1)
-        if b.shape != (B.shape[0],):
-            raise ValueError(f"b: expected {B.shape[0]} values, got shape {np.shape(self.b)}")
-        for key, arr in (("B", B), ("b", b)):
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{key}: contains NaN or infinite entries")
-            arr.setflags(write=False)
+        B = as_matrix(self.B, 6, "B")
         object.__setattr__(self, "B", B)
-        object.__setattr__(self, "b", b)
+        object.__setattr__(self, "b", as_vector(self.b, B.shape[0], "b"))
 
     def matrices(self, geometry: Geometry, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         return np.array(self.B), np.array(self.b)

@@ -30,7 +30,9 @@ def _title(result: Result) -> str:
             f"η = {sc.eta:g} m/s, ε = {sc.eps:g} s")
 
 
-def _lines(ax, t, y, label: str, unit: str) -> None:
+def _lines(ax, t, y, label: str, unit: str, title: str = "") -> None:
+    if title:
+        ax.set_title(title, fontsize=9)
     y = np.atleast_2d(y.T).T
     for j in range(y.shape[1]):
         ax.plot(t, y[:, j], lw=1.2, label=f"{label}({j + 1})")
@@ -54,8 +56,8 @@ def plot_tracking(result: Result):
     ax.set_title("(a) end-effector path")
     ax.legend(fontsize=8)
     ax2 = fig.add_subplot(1, 2, 2)
-    _lines(ax2, s["t"], s["error"], "e", "m")
-    ax2.set_title(f"(b) tracking error, max |e| = {result.metrics['max_error_m']:.3g} m")
+    _lines(ax2, s["t"], s["error"], "e", "m",
+           f"(b) tracking error, max |e| = {result.metrics['max_error_m']:.3g} m")
     fig.suptitle(_title(result), fontsize=9)
     fig.tight_layout()
     return fig
@@ -65,18 +67,16 @@ def plot_states(result: Result):
     """Figs 4, 7, 10: θ (rad), p (m), τ (m/s) with ±η dashed, r (m)."""
     s = result.series
     fig, axes = plt.subplots(2, 2, figsize=(11, 7))
-    t = s["t"]
-    _lines(axes[0, 0], t, s["theta"], "θ", "rad")
-    axes[0, 0].set_title("(a) platform orientation θ (paper Euler angles, eq 8)")
-    _lines(axes[0, 1], t, s["p"], "p", "m")
-    axes[0, 1].set_title("(b) end-effector position p")
-    _lines(axes[1, 0], t, s["tau"], "τ", "m/s")
     eta = result.scenario.eta
+    for ax, key, label, unit, title in (
+        (axes[0, 0], "theta", "θ", "rad", "(a) platform orientation θ (paper Euler angles, eq 8)"),
+        (axes[0, 1], "p", "p", "m", "(b) end-effector position p"),
+        (axes[1, 0], "tau", "τ", "m/s", f"(c) leg speeds τ, bound ±η = ±{eta:g} m/s dashed"),
+        (axes[1, 1], "r", "r", "m", "(d) leg lengths r"),
+    ):
+        _lines(ax, s["t"], s[key], label, unit, title)
     for sign in (1, -1):
         axes[1, 0].axhline(sign * eta, color="r", ls="--", lw=1.0)
-    axes[1, 0].set_title(f"(c) leg speeds τ, bound ±η = ±{eta:g} m/s dashed")
-    _lines(axes[1, 1], t, s["r"], "r", "m")
-    axes[1, 1].set_title("(d) leg lengths r")
     fig.suptitle(_title(result), fontsize=9)
     fig.tight_layout()
     return fig
@@ -86,14 +86,12 @@ def plot_network(result: Result):
     """Figs 5, 8, 11: the dual variables λ1, λ2, μ."""
     s = result.series
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
-    t = s["t"]
     for ax, key, label, title in (
         (axes[0], "lambda1", "λ1", "(a) λ1 (leg-rate equality, eq 23b)"),
         (axes[1], "lambda2", "λ2", "(b) λ2 (task equality, eq 23c)"),
         (axes[2], "mu", "μ", "(c) μ (speed bounds, eq 23d)"),
     ):
-        _lines(ax, t, s[key], label, "")
-        ax.set_title(title, fontsize=9)
+        _lines(ax, s["t"], s[key], label, "", title)
     fig.suptitle(_title(result), fontsize=9)
     fig.tight_layout()
     return fig

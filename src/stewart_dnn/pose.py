@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ._validate import as_matrix, as_vector
+
 __all__ = [
     "Pose",
     "skew",
@@ -90,11 +92,7 @@ def _as_rotation_matrix(rotation: object) -> np.ndarray:
         if not rotation.single:
             raise ValueError("rotation: expected a single Rotation, got a stack")
         return rotation.as_matrix()
-    R = np.asarray(rotation, dtype=np.float64)
-    if R.shape != (3, 3):
-        raise ValueError(f"rotation: expected shape (3, 3), got {R.shape}")
-    if not np.all(np.isfinite(R)):
-        raise ValueError("rotation: contains NaN or infinite entries")
+    R = as_matrix(rotation, 3, "rotation", rows=3)
     err = np.max(np.abs(R.T @ R - np.eye(3)))
     if err > _ORTHO_TOL:
         raise ValueError(f"rotation: not orthonormal (max |RᵀR - I| = {err:.3g})")
@@ -116,13 +114,8 @@ class Pose:
     rotation: np.ndarray
 
     def __post_init__(self) -> None:
-        p = np.array(self.position, dtype=np.float64)
-        if p.shape != (3,):
-            raise ValueError(f"position: expected shape (3,), got {p.shape}")
-        if not np.all(np.isfinite(p)):
-            raise ValueError("position: contains NaN or infinite entries")
+        p = as_vector(self.position, 3, "position")
         R = np.array(_as_rotation_matrix(self.rotation), dtype=np.float64)
-        p.setflags(write=False)
         R.setflags(write=False)
         object.__setattr__(self, "position", p)
         object.__setattr__(self, "rotation", R)
@@ -142,11 +135,7 @@ class Pose:
         ``convention="paper"``: ``θ = (θx, θy, θz)`` with eq (8) (``Qz`` corrected). Any other
         value is passed to ``scipy.spatial.transform.Rotation.from_euler`` as its sequence.
         """
-        angles = np.asarray(angles, dtype=np.float64)
-        if angles.shape != (3,):
-            raise ValueError(f"angles: expected shape (3,), got {angles.shape}")
-        if not np.all(np.isfinite(angles)):
-            raise ValueError("angles: contains NaN or infinite entries")
+        angles = as_vector(angles, 3, "angles")
         if degrees:
             angles = np.deg2rad(angles)
         if convention == "paper":

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._validate import as_matrix, as_vector
 from .geometry import Geometry
 from .kinematics import jacobian
 from .limits import Limit, stack_limits
@@ -60,35 +61,12 @@ def kkt_residuals_kernel(
     return out
 
 
-def _matrix(value: object, shape: tuple[int | None, int], key: str) -> np.ndarray:
-    arr = np.array(value, dtype=np.float64)
-    if arr.ndim != 2 or arr.shape[1] != shape[1] or (
-        shape[0] is not None and arr.shape[0] != shape[0]
-    ):
-        want = f"({shape[0] if shape[0] is not None else 'n'}, {shape[1]})"
-        raise ValueError(f"{key}: expected shape {want}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{key}: contains NaN or infinite entries")
-    arr.setflags(write=False)
-    return arr
-
-
-def _vector(value: object, n: int, key: str) -> np.ndarray:
-    arr = np.array(value, dtype=np.float64).reshape(-1)
-    if arr.shape != (n,):
-        raise ValueError(f"{key}: expected {n} values, got shape {np.shape(value)}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{key}: contains NaN or infinite entries")
-    arr.setflags(write=False)
-    return arr
-
-
 def _spd(value: object, key: str) -> np.ndarray:
     if value is None:
         arr = np.eye(6)
         arr.setflags(write=False)
         return arr
-    arr = _matrix(value, (6, 6), key)
+    arr = as_matrix(value, 6, key, rows=6)
     if np.max(np.abs(arr - arr.T)) > 1e-12 * max(1.0, np.max(np.abs(arr))):
         raise ValueError(f"{key}: weight matrix is not symmetric")
     try:
@@ -115,20 +93,19 @@ class RedundancyQP:
     L2: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        A1 = _matrix(self.A1, (6, 6), "A1")
-        A2 = _matrix(np.atleast_2d(self.A2), (None, 6), "A2")
+        A1 = as_matrix(self.A1, 6, "A1", rows=6)
+        A2 = as_matrix(self.A2, 6, "A2", max_rows=6)
         m = A2.shape[0]
-        if not 0 < m <= 6:
-            raise ValueError(f"A2: needs 0 < m <= 6 task rows, got {m}")
         if np.linalg.matrix_rank(A2) < m:
             raise ValueError(f"A2: the {m} task rows are linearly dependent")
-        B = np.array(self.B, dtype=np.float64)
-        B = _matrix(B.reshape(0, 6) if B.size == 0 else B, (None, 6), "B")
+        B = np.asarray(self.B)
+        B = np.zeros((0, 6)) if B.size == 0 else as_matrix(B, 6, "B")
         object.__setattr__(self, "A1", A1)
         object.__setattr__(self, "A2", A2)
-        object.__setattr__(self, "alpha", _vector(self.alpha, m, "alpha"))
+        object.__setattr__(self, "alpha", as_vector(self.alpha, m, "alpha"))
         object.__setattr__(self, "B", B)
-        object.__setattr__(self, "b", _vector(self.b, B.shape[0], "b"))
+        object.__setattr__(self, "b", as_vector(self.b, B.shape[0], "b") if B.shape[0]
+                           else np.zeros(0))
         object.__setattr__(self, "L1", _spd(self.L1, "L1"))
         object.__setattr__(self, "L2", _spd(self.L2, "L2"))
 

@@ -12,6 +12,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from ._validate import as_matrix, as_vector
 from .pose import Pose, skew
 
 __all__ = [
@@ -23,16 +24,6 @@ __all__ = [
     "LinearTask",
     "stack_tasks",
 ]
-
-
-def _vector(value: object, n: int, key: str) -> np.ndarray:
-    arr = np.atleast_1d(np.array(value, dtype=np.float64))
-    if arr.shape != (n,):
-        raise ValueError(f"{key}: expected {n} values, got shape {np.shape(value)}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{key}: contains NaN or infinite entries")
-    arr.setflags(write=False)
-    return arr
 
 
 @runtime_checkable
@@ -54,8 +45,8 @@ class PositionTask:
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "velocity", _vector(self.velocity, 3, "velocity"))
-        object.__setattr__(self, "offset", _vector(self.offset, 3, "offset"))
+        object.__setattr__(self, "velocity", as_vector(self.velocity, 3, "velocity"))
+        object.__setattr__(self, "offset", as_vector(self.offset, 3, "offset"))
 
     def matrices(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         A2 = np.zeros((3, 6))
@@ -73,7 +64,7 @@ class HeightTask:
     rate: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "rate", float(_vector(self.rate, 1, "rate")[0]))
+        object.__setattr__(self, "rate", float(as_vector(self.rate, 1, "rate")[0]))
 
     def matrices(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         return np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]]), np.array([self.rate])
@@ -87,7 +78,7 @@ class OrientationTask:
 
     def __post_init__(self) -> None:
         object.__setattr__(
-            self, "angular_velocity", _vector(self.angular_velocity, 3, "angular_velocity")
+            self, "angular_velocity", as_vector(self.angular_velocity, 3, "angular_velocity")
         )
 
     def matrices(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
@@ -103,7 +94,7 @@ class PoseTask:
     twist: np.ndarray
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "twist", _vector(self.twist, 6, "twist"))
+        object.__setattr__(self, "twist", as_vector(self.twist, 6, "twist"))
 
     def matrices(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         return np.eye(6), np.array(self.twist)
@@ -117,16 +108,9 @@ class LinearTask:
     alpha: np.ndarray
 
     def __post_init__(self) -> None:
-        A2 = np.array(self.A2, dtype=np.float64)
-        if A2.ndim == 1:
-            A2 = A2[None, :]
-        if A2.ndim != 2 or A2.shape[1] != 6 or not 0 < A2.shape[0] <= 6:
-            raise ValueError(f"A2: expected shape (m, 6) with 0 < m <= 6, got {np.shape(self.A2)}")
-        if not np.all(np.isfinite(A2)):
-            raise ValueError("A2: contains NaN or infinite entries")
-        A2.setflags(write=False)
+        A2 = as_matrix(self.A2, 6, "A2", max_rows=6)
         object.__setattr__(self, "A2", A2)
-        object.__setattr__(self, "alpha", _vector(self.alpha, A2.shape[0], "alpha"))
+        object.__setattr__(self, "alpha", as_vector(self.alpha, A2.shape[0], "alpha"))
 
     def matrices(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         return np.array(self.A2), np.array(self.alpha)

@@ -14,6 +14,8 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
+from ._validate import as_positive, as_vector
+
 __all__ = ["Trajectory", "Circle", "Infinity", "Square", "FromFunction", "FromSamples"]
 
 
@@ -24,20 +26,6 @@ def _times(t: float | np.ndarray) -> tuple[np.ndarray, bool]:
     if not np.all(np.isfinite(arr)):
         raise ValueError("t: contains NaN or infinite entries")
     return np.atleast_1d(arr), arr.ndim == 0
-
-
-def _positive(value: float, key: str) -> float:
-    v = float(value)
-    if not (np.isfinite(v) and v > 0):
-        raise ValueError(f"{key}: expected a positive number, got {value}")
-    return v
-
-
-def _point(value: object, key: str) -> np.ndarray:
-    arr = np.array(value, dtype=np.float64)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{key}: expected 3 finite numbers, got {value!r}")
-    return arr
 
 
 class Trajectory:
@@ -62,11 +50,11 @@ class _PlanarCurve(Trajectory):
     """``c + Rx(tilt) [x(s), y(s), 0]`` for a planar curve with phase ``s = 2π t / period``."""
 
     def __init__(self, center, tilt_deg: float, period: float) -> None:
-        self.center = _point(center, "center")
+        self.center = as_vector(center, 3, "center")
         self.tilt_deg = float(tilt_deg)
         if not np.isfinite(self.tilt_deg):
             raise ValueError(f"tilt_deg: expected a finite number, got {tilt_deg}")
-        self.period = _positive(period, "period")
+        self.period = as_positive(period, "period")
         self._R = Rotation.from_euler("x", self.tilt_deg, degrees=True).as_matrix()
 
     def _planar(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
@@ -86,7 +74,7 @@ class Circle(_PlanarCurve):
 
     def __init__(self, center, radius: float, tilt_deg: float = 0.0, period: float = 1.0):
         super().__init__(center, tilt_deg, period)
-        self.radius = _positive(radius, "radius")
+        self.radius = as_positive(radius, "radius")
 
     def _planar(self, s):
         r = self.radius
@@ -100,7 +88,7 @@ class Infinity(_PlanarCurve):
 
     def __init__(self, center, a: float, tilt_deg: float = 0.0, period: float = 1.0):
         super().__init__(center, tilt_deg, period)
-        self.a = _positive(a, "a")
+        self.a = as_positive(a, "a")
 
     def _planar(self, s):
         a = self.a
@@ -114,10 +102,10 @@ class Square(Trajectory):
     At a corner time the velocity of the edge that starts there is returned."""
 
     def __init__(self, center, side: float, tilt_deg: float = 0.0, edge_time: float = 0.3):
-        self.center = _point(center, "center")
-        self.side = _positive(side, "side")
+        self.center = as_vector(center, 3, "center")
+        self.side = as_positive(side, "side")
         self.tilt_deg = float(tilt_deg)
-        self.edge_time = _positive(edge_time, "edge_time")
+        self.edge_time = as_positive(edge_time, "edge_time")
         self._R = Rotation.from_euler("x", self.tilt_deg, degrees=True).as_matrix()
         h = self.side / 2
         self._corners = np.array([[h, h], [-h, h], [-h, -h], [h, -h]])
@@ -146,8 +134,8 @@ class FromFunction(Trajectory):
         v = np.empty((len(t), 3))
         for j, tj in enumerate(t):
             pj, vj = self.f(float(tj))
-            p[j] = _point(pj, "f(t)[0]")
-            v[j] = _point(vj, "f(t)[1]")
+            p[j] = as_vector(pj, 3, "f(t)[0]")
+            v[j] = as_vector(vj, 3, "f(t)[1]")
         return p, v
 
 
