@@ -56,7 +56,7 @@ def test_fk_from_any_nearby_guess(seed):
 
 def test_leg_vectors_eq10():
     g = Geometry.paper()
-    pose = Pose.from_euler([0.01, 0.02, 1.0], [0.1, 0.2, 0.3])
+    pose = Pose.from_euler([0.1, 0.2, 0.3], position=[0.01, 0.02, 1.0])
     d = leg_vectors(g, pose)
     for i in range(6):
         expected = pose.position + pose.rotation @ g.platform_points[i] - g.base_points[i]

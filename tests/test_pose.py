@@ -21,7 +21,7 @@ def test_eq8_matches_paper_matrices_and_round_trips():
         Q = paper_euler_matrix(th)
         np.testing.assert_allclose(Q, paper_matrices(*th), atol=1e-14)
         np.testing.assert_allclose(paper_euler_angles(Q), th, atol=1e-12)
-        pose = Pose.from_euler(np.zeros(3), th)
+        pose = Pose.from_euler(th)
         np.testing.assert_allclose(pose.euler(), th, atol=1e-12)
 
 
@@ -45,7 +45,7 @@ def test_scipy_rotation_accepted_and_returned():
     pose = Pose([0, 0, 1], r)
     np.testing.assert_allclose(pose.rotation, r.as_matrix())
     assert np.allclose(pose.as_rotation().as_rotvec(), [0.1, -0.2, 0.3])
-    p2 = Pose.from_euler([0, 0, 1], [10, 20, 30], convention="xyz", degrees=True)
+    p2 = Pose.from_euler([10, 20, 30], "xyz", position=[0, 0, 1], degrees=True)
     np.testing.assert_allclose(p2.euler("xyz", degrees=True), [10, 20, 30], atol=1e-10)
 
 
@@ -75,6 +75,6 @@ def test_invalid_pose(position, rotation, match):
 
 def test_invalid_euler():
     with pytest.raises(ValueError, match="angles"):
-        Pose.from_euler([0, 0, 0], [0, 0])
+        Pose.from_euler([0, 0])
     with pytest.raises(ValueError, match="angles: contains NaN"):
-        Pose.from_euler([0, 0, 0], [0, np.inf, 0])
+        Pose.from_euler([0, np.inf, 0])

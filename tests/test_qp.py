@@ -22,7 +22,7 @@ def qp():
 
 def test_build_stacks_tasks_and_limits():
     g = Geometry.paper()
-    pose = Pose.from_euler([0.01, 0, 1.0], [0.05, 0, 0.1])
+    pose = Pose.from_euler([0.05, 0, 0.1], position=[0.01, 0, 1.0])
     q = RedundancyQP.build(g, pose, [PositionTask([1, 2, 3])],
                            [LegSpeedLimit(0.2), LinearLimit(np.ones((1, 6)), [0.3])])
     np.testing.assert_array_equal(q.A1, jacobian(g, pose))
@@ -35,7 +35,7 @@ def test_build_stacks_tasks_and_limits():
 
 
 def test_position_task_with_offset_is_point_velocity():
-    pose = Pose.from_euler([0.0, 0.0, 1.0], [0.2, -0.1, 0.3])
+    pose = Pose.from_euler([0.2, -0.1, 0.3], position=[0.0, 0.0, 1.0])
     off = np.array([0.1, -0.2, 0.05])
     A2, _ = PositionTask([0, 0, 0], offset=off).matrices(pose)
     twist = np.array([0.1, -0.2, 0.3, 0.4, -0.5, 0.6])

@@ -63,7 +63,7 @@ def _check_lyapunov(qp, rng):
     assert ev[0] >= -1e-12 * ev[-1]  # and positive semi-definite (eq 46)
     x0 = rng.normal(size=net.size)
     x0[net.n_free:] = np.abs(x0[net.n_free:])  # μ ≥ 0
-    _, path = net.integrate(x0, duration=400 * net.eps * net.step, return_path=True)
+    _, path = net.integrate(x0, duration=300 * net.eps * net.step, return_path=True)
     f = np.array([net.lyapunov(x) for x in path])
     scale = np.maximum(np.abs(f[:-1]), 1.0)
     assert np.all(np.diff(f) <= 1e-12 * scale), np.max(np.diff(f) / scale)
@@ -78,7 +78,7 @@ def _check_lyapunov(qp, rng):
 
 def test_theorem2_lyapunov_decreases(instances):
     rng = np.random.default_rng(7)
-    for qp in instances[:60]:
+    for qp in instances:
         _check_lyapunov(qp, rng)
 
 

@@ -23,7 +23,7 @@ def _cmd_ik(args: argparse.Namespace) -> int:
     from .pose import Pose
 
     g = Geometry.load(args.geometry) if args.geometry else Geometry.paper()
-    pose = Pose.from_euler(args.position, args.euler_deg, degrees=True)
+    pose = Pose.from_euler(args.euler_deg, position=args.position, degrees=True)
     out = {
         "geometry": g.name,
         "position_m": pose.position.tolist(),

@@ -30,6 +30,12 @@ def _title(result: Result) -> str:
             f"η = {sc.eta:g} m/s, ε = {sc.eps:g} s")
 
 
+def _finish(fig, result: Result):
+    fig.suptitle(_title(result), fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
 def _lines(ax, t, y, label: str, unit: str, title: str = "") -> None:
     if title:
         ax.set_title(title, fontsize=9)
@@ -58,9 +64,7 @@ def plot_tracking(result: Result):
     ax2 = fig.add_subplot(1, 2, 2)
     _lines(ax2, s["t"], s["error"], "e", "m",
            f"(b) tracking error, max |e| = {result.metrics['max_error_m']:.3g} m")
-    fig.suptitle(_title(result), fontsize=9)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, result)
 
 
 def plot_states(result: Result):
@@ -77,9 +81,7 @@ def plot_states(result: Result):
         _lines(ax, s["t"], s[key], label, unit, title)
     for sign in (1, -1):
         axes[1, 0].axhline(sign * eta, color="r", ls="--", lw=1.0)
-    fig.suptitle(_title(result), fontsize=9)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, result)
 
 
 def plot_network(result: Result):
@@ -92,9 +94,7 @@ def plot_network(result: Result):
         (axes[2], "mu", "μ", "(c) μ (speed bounds, eq 23d)"),
     ):
         _lines(ax, s["t"], s[key], label, "", title)
-    fig.suptitle(_title(result), fontsize=9)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, result)
 
 
 def save_figures(result: Result, directory: str | Path, prefix: str = "") -> list[Path]:

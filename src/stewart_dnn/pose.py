@@ -127,14 +127,16 @@ class Pose:
 
     @classmethod
     def from_euler(
-        cls, position: np.ndarray, angles: np.ndarray, convention: str = "paper",
+        cls, angles: np.ndarray, convention: str = "paper", position: np.ndarray | None = None,
         degrees: bool = False,
     ) -> Pose:
-        """Pose from Euler angles.
+        """Pose from Euler angles, at ``position`` (default the origin).
 
         ``convention="paper"``: ``θ = (θx, θy, θz)`` with eq (8) (``Qz`` corrected). Any other
         value is passed to ``scipy.spatial.transform.Rotation.from_euler`` as its sequence.
         """
+        if position is None:
+            position = np.zeros(3)
         angles = as_vector(angles, 3, "angles")
         if degrees:
             angles = np.deg2rad(angles)

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -163,7 +163,6 @@ class Scenario:
     paper_max_error_m: float | None = None
     paper_quote: str = ""
     source: str = ""
-    extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -262,7 +261,8 @@ class Scenario:
         initial = None
         if init:
             p0 = init.get("position", traj(0.0)[0])
-            initial = Pose.from_euler(p0, init.get("euler_deg", np.zeros(3)), degrees=True)
+            initial = Pose.from_euler(init.get("euler_deg", np.zeros(3)), position=p0,
+                                      degrees=True)
         kw: dict[str, Any] = dict(
             name=vals[""].get("name", Path(source).stem if source else "scenario"),
             description=vals[""].get("description", ""),

@@ -22,7 +22,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .controller import Controller
-from .kinematics import forward_kinematics_kernel, jacobian_kernel
+from .kinematics import KinematicsError, forward_kinematics_kernel, jacobian_kernel
 from .limits import stack_limits
 from .metrics import compute_metrics
 from .plants import KinematicPlant
@@ -115,8 +115,8 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     def network_at(t: float, r: np.ndarray, x: np.ndarray):
         p, R, res, _, status = forward_kinematics_kernel(a, bp, r, last[0], last[1], 1e-12, 50)
         if status != 0:
-            raise ScenarioError(f"t = {t:.4f} s: the legs reached lengths with no pose "
-                                f"(residual {res:.3g} m)")
+            raise KinematicsError(f"t = {t:.4f} s: the legs reached lengths with no pose "
+                                  f"(residual {res:.3g} m)")
         last[0], last[1] = p, R
         A1 = jacobian_kernel(a, bp, p, R)
         pd, vd = traj(t)
