@@ -59,6 +59,9 @@ class Controller:
         End-effector point in the platform frame (default the origin, as in Sec. VII-A).
     eps, tol, max_iter
         Network ``ε`` (s), KKT tolerance per tick and Euler-step budget per tick.
+    polish
+        Let :meth:`DualNeuralNetwork.equilibrium` solve for the rest point once the clamping
+        pattern settles (default); ``False`` runs the pure dynamics.
     compare_exact
         Also solve each tick's QP exactly and record the gap (for checking the network).
     """
@@ -79,7 +82,7 @@ class Controller:
         max_iter: int = 5000,
         exact_solver: str = "daqp",
         compare_exact: bool = False,
-        polish: bool = False,
+        polish: bool = True,
     ) -> None:
         if solver not in METHODS:
             raise ValueError(f"solver: expected one of {', '.join(METHODS)}, got {solver!r}")
@@ -93,7 +96,7 @@ class Controller:
             raise ValueError(f"trajectory: expected a Trajectory, got {type(trajectory).__name__}")
         self.geometry = geometry
         self.trajectory = trajectory
-        self.limits = [limits] if isinstance(limits, Limit) else list(limits)
+        self.limits = [limits] if hasattr(limits, "matrices") else list(limits)
         self.solver = solver
         self.gain = float(gain)
         self.tasks = list(tasks)

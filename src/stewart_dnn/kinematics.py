@@ -50,7 +50,10 @@ def jacobian_kernel(a: np.ndarray, bp: np.ndarray, p: np.ndarray, R: np.ndarray)
     r = np.sqrt(np.sum(d * d, axis=1))
     J = np.empty((6, 6))
     J[:, :3] = d
-    J[:, 3:] = np.cross(Rb, d)
+    # (R b'_i) × d_i written out: np.cross costs more than the rest of the kernel.
+    J[:, 3] = Rb[:, 1] * d[:, 2] - Rb[:, 2] * d[:, 1]
+    J[:, 4] = Rb[:, 2] * d[:, 0] - Rb[:, 0] * d[:, 2]
+    J[:, 5] = Rb[:, 0] * d[:, 1] - Rb[:, 1] * d[:, 0]
     return J / r[:, None]
 
 

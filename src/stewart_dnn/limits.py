@@ -62,11 +62,11 @@ def stack_limits(
     limits: Limit | list[Limit] | tuple[Limit, ...], geometry: Geometry, pose: Pose
 ) -> tuple[np.ndarray, np.ndarray]:
     """Stack the rows of several limits into one ``(B, b)``; no limits gives ``k = 0``."""
-    if isinstance(limits, Limit):
+    if hasattr(limits, "matrices"):  # see stack_tasks on why not isinstance
         limits = [limits]
     rows, rhs = [np.zeros((0, 6))], [np.zeros(0)]
     for i, lim in enumerate(limits):
-        if not isinstance(lim, Limit):
+        if not hasattr(lim, "matrices"):
             raise ValueError(f"limits[{i}]: {type(lim).__name__} has no matrices() method")
         B, b = lim.matrices(geometry, pose)
         rows.append(B)

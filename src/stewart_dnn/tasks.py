@@ -120,14 +120,16 @@ def stack_tasks(
     tasks: Task | list[Task] | tuple[Task, ...], pose: Pose
 ) -> tuple[np.ndarray, np.ndarray]:
     """Stack the rows of several tasks into one ``(A2, α)``; 0 < m ≤ 6 overall."""
-    if isinstance(tasks, Task):
+    # hasattr, not isinstance(·, Task): a runtime Protocol check costs ~10 µs per task,
+    # and this runs every control tick.
+    if hasattr(tasks, "matrices"):
         tasks = [tasks]
     tasks = list(tasks)
     if not tasks:
         raise ValueError("tasks: at least one task is needed")
     rows, rhs = [], []
     for i, task in enumerate(tasks):
-        if not isinstance(task, Task):
+        if not hasattr(task, "matrices"):
             raise ValueError(f"tasks[{i}]: {type(task).__name__} has no matrices(pose) method")
         A2, alpha = task.matrices(pose)
         rows.append(A2)
