@@ -22,3 +22,13 @@ def test_three_solvers_example_output_is_in_readme():
     readme = (ROOT / "README.md").read_text()
     for line in out.strip().splitlines():
         assert line in readme, line
+
+
+def test_example_scenario_runs():
+    from stewart_dnn.simulate import simulate
+
+    res = simulate(str(ROOT / "examples" / "my_hexapod.toml"), duration=0.3)
+    m = res.metrics
+    assert res.scenario.geometry.stroke == (0.45, 0.75)
+    assert m["max_bound_violation"] == 0.0 and m["max_gap_to_exact"] < 1e-6
+    assert m["max_error_after_transient_m"] < 1e-4
