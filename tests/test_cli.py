@@ -63,3 +63,14 @@ def test_bad_scenario_file_rejected_before_computation(tmp_path, monkeypatch):
     monkeypatch.setattr(sim, "simulate", lambda *a, **k: called.append(1))
     assert cli.main(["simulate", str(bad)]) == 2
     assert not called
+
+
+def test_ik_then_fk_round_trip(capsys):
+    assert cli.main(["ik", "--position", "0.01", "0.02", "1.03", "--euler-deg", "1", "2",
+                     "3"]) == 0
+    lengths = json.loads(capsys.readouterr().out)["leg_lengths_m"]
+    assert cli.main(["fk", *map(str, lengths)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["position_m"] == pytest.approx([0.01, 0.02, 1.03], abs=1e-10)
+    assert out["euler_paper_deg"] == pytest.approx([1, 2, 3], abs=1e-8)
+    assert cli.main(["fk", "0.5", "3", "0.5", "3", "0.5", "3"]) == 2  # unreachable

@@ -35,6 +35,25 @@ def _cmd_ik(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_fk(args: argparse.Namespace) -> int:
+    from .geometry import Geometry
+    from .kinematics import forward_kinematics
+
+    g = Geometry.load(args.geometry) if args.geometry else Geometry.paper()
+    res = forward_kinematics(g, np.array(args.lengths), full_output=True)
+    out = {
+        "geometry": g.name,
+        "leg_lengths_m": list(args.lengths),
+        "position_m": res.pose.position.tolist(),
+        "euler_paper_deg": np.rad2deg(res.pose.euler()).tolist(),
+        "rotation": res.pose.rotation.tolist(),
+        "residual_m": res.residual,
+        "iterations": res.iterations,
+    }
+    print(json.dumps(out, indent=2))
+    return 0
+
+
 def _positive(text: str) -> float:
     try:
         v = float(text)
@@ -118,6 +137,11 @@ def build_parser() -> argparse.ArgumentParser:
     ik.add_argument("--euler-deg", type=float, nargs=3, default=[0.0, 0.0, 0.0],
                     metavar=("TX", "TY", "TZ"), help="paper Euler angles (eq 8), degrees")
     ik.set_defaults(func=_cmd_ik)
+
+    fk = sub.add_parser("fk", help="the pose for six leg lengths (Newton from the home pose)")
+    fk.add_argument("lengths", type=_positive, nargs=6, metavar="R", help="leg lengths, m")
+    fk.add_argument("--geometry", help="geometry file (.toml/.json); default: the paper's")
+    fk.set_defaults(func=_cmd_fk)
 
     sim = sub.add_parser("simulate", help="run one scenario (circle, infinity, square or a file)")
     sim.add_argument("scenario", help="circle | infinity | square | path/to/scenario.toml")
