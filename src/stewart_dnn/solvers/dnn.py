@@ -107,6 +107,8 @@ def polish_kernel(x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int) -> n
     S = np.concatenate((np.arange(n_free), n_free + np.flatnonzero(y[n_free:] > 0.0)))
     out = np.zeros_like(x)
     out[S] = np.linalg.lstsq(M[np.ix_(S, S)], -c[S], rcond=None)[0]
+    # Keep the state in Ω (eq 41); a μ that comes out negative fails the KKT check anyway.
+    out[n_free:] = np.maximum(out[n_free:], 0.0)
     return out
 
 
@@ -219,8 +221,8 @@ class DualNeuralNetwork:
         Euler steps, whichever comes first (it never loops forever).
 
         The dynamics converge at the rate of the smallest eigenvalue of ``M`` restricted to
-        the final active set, which can be 1e-5 of the largest (nearly degenerate active
-        sets), i.e. millions of steps. With ``polish`` (default), whenever the network's
+        the final active set, which can be 1e-5 of the largest or less (nearly degenerate
+        active sets), i.e. millions of steps. With ``polish`` (default), whenever the network's
         clamping pattern (which ``μ`` the projection passes) has been the same for
         ``check_every`` steps, the rest point with that pattern is solved for directly
         (:func:`polish_kernel`) and accepted only if it meets ``tol``: it is then an
