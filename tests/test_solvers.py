@@ -137,14 +137,14 @@ def test_infeasible_never_nan_never_hangs():
 
 
 def test_other_backend_by_name_and_unknown_backend():
-    import qpsolvers
-
-    qp, _ = random_instance(3)
-    others = [s for s in qpsolvers.available_solvers if s != "daqp"]
-    for name in others[:2]:
-        sol = solve(qp, "exact", solver=name)
-        if sol.status == "optimal":
-            np.testing.assert_allclose(sol.tau, solve(qp, "exact").tau, atol=1e-5)
+    # clarabel (an interior-point solver, in the test extra) must agree with daqp (active
+    # set) to its own tolerance (~1e-8 relative): two independent exact answers.
+    for seed in range(10):
+        qp, _ = random_instance(seed)
+        sol = solve(qp, "exact", solver="clarabel")
+        assert sol.status == "optimal" and sol.method == "exact:clarabel"
+        np.testing.assert_allclose(sol.tau, solve(qp, "exact").tau, atol=1e-6)
+        assert sol.kkt_residual < 1e-6
     with pytest.raises(ValueError, match="not an installed qpsolvers backend"):
         solve(qp, "exact", solver="no-such-solver")
     with pytest.raises(ValueError, match="method"):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy.optimize import linprog
 
@@ -52,7 +54,10 @@ def solve_exact(qp: RedundancyQP, solver: str = "daqp", **options) -> Solution:
     if solver == "daqp":
         options = {**_DAQP_OPTIONS, **options}
     problem = qp.to_qpsolvers()
-    sol = qpsolvers.solve_problem(problem, solver=solver, **options)
+    with warnings.catch_warnings():
+        # Sparse backends convert our 12×12 dense matrices; at this size that costs nothing.
+        warnings.filterwarnings("ignore", message="Converted matrix")
+        sol = qpsolvers.solve_problem(problem, solver=solver, **options)
     m, k = qp.m, qp.k
     if not sol.found or sol.x is None:
         status = "infeasible" if not is_feasible(qp) else "failed"
