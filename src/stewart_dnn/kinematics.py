@@ -43,8 +43,15 @@ def leg_vectors_kernel(a: np.ndarray, bp: np.ndarray, p: np.ndarray, R: np.ndarr
 def jacobian_kernel(a: np.ndarray, bp: np.ndarray, p: np.ndarray, R: np.ndarray) -> np.ndarray:
     """``A1`` of eq (19) read with ``ω`` (errata 2): row i is ``[d_iᵀ, ((R b'_i) × d_i)ᵀ] / r_i``.
 
-    Returns ``nan`` rows for zero-length legs; callers check :func:`jacobian` does.
+    Returns ``nan`` rows for zero-length legs; :func:`jacobian` checks for them.
     """
+    return jacobian_lengths_kernel(a, bp, p, R)[0]
+
+
+def jacobian_lengths_kernel(
+    a: np.ndarray, bp: np.ndarray, p: np.ndarray, R: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(A1, r)``: the Jacobian of eq (19) and the leg lengths of eq (11) it divides by."""
     Rb = bp @ R.T
     d = p + Rb - a
     r = np.sqrt(np.sum(d * d, axis=1))
@@ -54,7 +61,7 @@ def jacobian_kernel(a: np.ndarray, bp: np.ndarray, p: np.ndarray, R: np.ndarray)
     J[:, 3] = Rb[:, 1] * d[:, 2] - Rb[:, 2] * d[:, 1]
     J[:, 4] = Rb[:, 2] * d[:, 0] - Rb[:, 0] * d[:, 2]
     J[:, 5] = Rb[:, 0] * d[:, 1] - Rb[:, 1] * d[:, 0]
-    return J / r[:, None]
+    return J / r[:, None], r
 
 
 def forward_kinematics_kernel(
@@ -172,13 +179,15 @@ def jacobian(geometry: Geometry, pose: Pose) -> np.ndarray:
 
     Raises :class:`KinematicsError` when a leg has zero length.
     """
-    r = leg_lengths(geometry, pose)
+    _check(geometry, pose)
+    with np.errstate(divide="ignore", invalid="ignore"):  # zero legs are reported below
+        J, r = jacobian_lengths_kernel(
+            geometry.base_points, geometry.platform_points, pose.position, pose.rotation
+        )
     if np.min(r) < _MIN_LENGTH:
         i = int(np.argmin(r))
         raise KinematicsError(f"leg {i} has zero length ({r[i]:.3g} m): the Jacobian is undefined")
-    return jacobian_kernel(
-        geometry.base_points, geometry.platform_points, pose.position, pose.rotation
-    )
+    return J
 
 
 @dataclass(frozen=True)
