@@ -58,7 +58,10 @@ def test_bad_scenario_file_rejected_before_computation(tmp_path, monkeypatch):
     bad = tmp_path / "bad.toml"
     bad.write_text(text.replace("eta = 0.25", "eta = -0.25"))
     called = []
-    import stewart_dnn.simulate as sim
+    import importlib
+
+    # the module, not the function re-exported under the same name by the package
+    sim = importlib.import_module("stewart_dnn.simulate")
 
     monkeypatch.setattr(sim, "simulate", lambda *a, **k: called.append(1))
     assert cli.main(["simulate", str(bad)]) == 2

@@ -174,11 +174,11 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    from .kinematics import KinematicsError
+    from .errors import StewartDnnError
 
     try:
         return int(args.func(args))
-    except (ValueError, KinematicsError, OSError) as exc:
+    except (StewartDnnError, ValueError, OSError) as exc:
         print(f"stewart-dnn: error: {exc}".splitlines()[0], file=sys.stderr)
         return 2
 

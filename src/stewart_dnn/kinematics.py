@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import KinematicsError
 from .geometry import Geometry
 from .pose import Pose, so3_exp
 
@@ -28,10 +29,6 @@ __all__ = [
 
 # A leg shorter than this (m) has no direction: the Jacobian row (eq 17) divides by r_i.
 _MIN_LENGTH = 1e-9
-
-
-class KinematicsError(Exception):
-    """A pose or a set of leg lengths that the kinematics cannot handle."""
 
 
 # ---------------------------------------------------------------------- kernels

@@ -13,13 +13,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")  # headless: figures go to files, never to a screen
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+# Figure objects, not pyplot: figures go to files and importing this module leaves the
+# user's matplotlib backend alone.
+from matplotlib.figure import Figure
 
-from .result import Result  # noqa: E402
+from .result import Result
 
 __all__ = ["plot_tracking", "plot_states", "plot_network", "save_figures"]
 
@@ -52,7 +52,7 @@ def _lines(ax, t, y, label: str, unit: str, title: str = "") -> None:
 def plot_tracking(result: Result):
     """Figs 3, 6, 9: (a) 3-D path, desired dashed; (b) error components e = p_d − p (m)."""
     s = result.series
-    fig = plt.figure(figsize=(11, 4.5))
+    fig = Figure(figsize=(11, 4.5))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     ax.plot(*s["p_d"].T, "r--", lw=1.2, label="desired")
     ax.plot(*s["p"].T, "b-", lw=1.0, label="actual")
@@ -70,7 +70,8 @@ def plot_tracking(result: Result):
 def plot_states(result: Result):
     """Figs 4, 7, 10: θ (rad), p (m), τ (m/s) with ±η dashed, r (m)."""
     s = result.series
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+    fig = Figure(figsize=(11, 7))
+    axes = fig.subplots(2, 2)
     eta = result.scenario.eta
     for ax, key, label, unit, title in (
         (axes[0, 0], "theta", "θ", "rad", "(a) platform orientation θ (paper Euler angles, eq 8)"),
@@ -87,7 +88,8 @@ def plot_states(result: Result):
 def plot_network(result: Result):
     """Figs 5, 8, 11: the dual variables λ1, λ2, μ."""
     s = result.series
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    fig = Figure(figsize=(13, 4))
+    axes = fig.subplots(1, 3)
     for ax, key, label, title in (
         (axes[0], "lambda1", "λ1", "(a) λ1 (leg-rate equality, eq 23b)"),
         (axes[1], "lambda2", "λ2", "(b) λ2 (task equality, eq 23c)"),
@@ -107,6 +109,5 @@ def save_figures(result: Result, directory: str | Path, prefix: str = "") -> lis
         fig = fn(result)
         path = d / f"{prefix}{name}.png"
         fig.savefig(path, dpi=110)
-        plt.close(fig)
         paths.append(path)
     return paths

@@ -27,8 +27,9 @@ from typing import Any
 
 import numpy as np
 
+from .errors import KinematicsError, ScenarioError
 from .geometry import Geometry
-from .kinematics import KinematicsError, leg_lengths
+from .kinematics import leg_lengths
 from .limits import LegSpeedLimit
 from .pose import Pose
 from .solvers import METHODS
@@ -43,10 +44,6 @@ __all__ = ["Scenario", "ScenarioError", "PAPER_SCENARIOS", "MODES"]
 
 PAPER_SCENARIOS = ("circle", "infinity", "square")
 MODES = ("continuous", "sampled")
-
-
-class ScenarioError(ValueError):
-    """A scenario file or override that is wrong; the message names the key."""
 
 
 _TRAJ_KEYS = {

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import Geometry
-from .kinematics import KinematicsError, forward_kinematics_kernel, leg_lengths
-from .pose import Pose
+from ..geometry import Geometry
+from ..kinematics import KinematicsError, forward_kinematics_kernel, leg_lengths
+from ..pose import Pose
 
 __all__ = ["KinematicPlant"]
 

@@ -1,0 +1,45 @@
+import sys
+
+import pytest
+
+import stewart_dnn
+from stewart_dnn import KinematicsError, ScenarioError, SolverError, StewartDnnError, cli
+
+
+def test_one_base_class_and_value_errors_stay_value_errors():
+    for cls in (KinematicsError, ScenarioError, SolverError):
+        assert issubclass(cls, StewartDnnError)
+    assert issubclass(ScenarioError, ValueError)
+    assert issubclass(SolverError, ValueError)
+
+
+def test_core_is_reexported_and_plots_are_not_imported():
+    for name in ("RedundancyQP", "solve", "Solution", "DualNeuralNetwork", "PositionTask",
+                 "LegSpeedLimit", "Circle", "Controller", "KinematicPlant", "Scenario",
+                 "simulate", "Result"):
+        assert hasattr(stewart_dnn, name), name
+    assert "stewart_dnn.plots" not in sys.modules or "matplotlib.pyplot" not in sys.modules
+
+
+def test_cli_catches_the_base_class(monkeypatch, capsys):
+    def boom(args):
+        raise KinematicsError("leg 3 is broken")
+
+    parser = cli.build_parser()
+    monkeypatch.setattr(cli, "build_parser", lambda: parser)
+    args = parser.parse_args(["ik"])
+    monkeypatch.setattr(args, "func", boom, raising=False)
+    monkeypatch.setattr(parser, "parse_args", lambda argv=None: args)
+    assert cli.main(["ik"]) == 2
+    assert "leg 3 is broken" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("mod", ["stewart_dnn.plots"])
+def test_importing_plots_keeps_the_backend(mod):
+    import importlib
+
+    import matplotlib
+
+    before = matplotlib.get_backend()
+    importlib.import_module(mod)
+    assert matplotlib.get_backend() == before
