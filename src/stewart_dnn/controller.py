@@ -16,12 +16,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _kernels as K
 from .geometry import Geometry
-from .limits import LegSpeedLimit, Limit
+from .limits import LegSpeedLimit, Limit, affine_rows
 from .pose import Pose
-from .qp import RedundancyQP, Solution
+from .qp import KKT_KEYS, RedundancyQP, Solution
 from .solvers import METHODS, solve
-from .solvers.dnn import DualNeuralNetwork
+from .solvers.dnn import DualNeuralNetwork, cholesky_factor
+from .solvers.exact import solve_exact
 from .tasks import PositionTask, Task
 from .trajectories import Trajectory
 
@@ -94,6 +96,8 @@ class Controller:
             raise ValueError(f"tol, max_iter: expected positive values, got {tol}, {max_iter}")
         if not isinstance(trajectory, Trajectory):
             raise ValueError(f"trajectory: expected a Trajectory, got {type(trajectory).__name__}")
+        if not isinstance(geometry, Geometry):
+            raise ValueError(f"geometry: expected a Geometry, got {type(geometry).__name__}")
         self.geometry = geometry
         self.trajectory = trajectory
         self.limits = [limits] if hasattr(limits, "matrices") else list(limits)
@@ -101,51 +105,200 @@ class Controller:
         self.gain = float(gain)
         self.tasks = list(tasks)
         self.offset = np.zeros(3) if offset is None else np.asarray(offset, dtype=np.float64)
+        # Validated (symmetric positive definite) once, here, and factorised once.
+        ref = RedundancyQP(np.eye(6), np.eye(3, 6), np.zeros(3), np.zeros((0, 6)), np.zeros(0),
+                           L1, L2)
         self.L1, self.L2 = L1, L2
+        self._L1, self._L2 = ref.L1, ref.L2
         self.eps, self.tol, self.max_iter = float(eps), float(tol), int(max_iter)
         self.exact_solver = exact_solver
         self.compare_exact = compare_exact
         self.polish = polish
         etas = [lim.eta for lim in self.limits if isinstance(lim, LegSpeedLimit)]
         self.box = np.min(etas, axis=0) if etas else None
-        self.state: np.ndarray | None = None
-        self.last: Tick | None = None
+        self._pack()
+
+    # ------------------------------------------------------------------ set-up
+    def _pack(self) -> None:
+        """Lay out the constants, the warm state and the scratch in one buffer (see
+        :mod:`stewart_dnn._kernels`, "packed controller")."""
+        aff = affine_rows(self.limits, self.geometry)
+        # The compiled tick handles the position task and limits of the form B τ ≤ b0 + S r;
+        # anything else is stacked in Python per tick.
+        self._packed = aff is not None and not self.tasks
+        B, b0, S = aff if aff is not None else (np.zeros((0, 6)), np.zeros(0), np.zeros((0, 6)))
+        k = B.shape[0]
+        sizes = K.segment_sizes(k)
+        shapes = K.segment_shapes(k)
+        iw = np.zeros(K.IW_SIZE, dtype=np.int64)
+        iw[K.IW_K], iw[K.IW_MAX_ITER] = k, self.max_iter
+        iw[K.IW_CHECK], iw[K.IW_POLISH] = 10, int(bool(self.polish))
+        off = 0
+        for j, name in enumerate(K._SEGMENTS):
+            iw[4 + j] = off
+            off += sizes[name]
+        ws = np.zeros(off)
+        views = {}
+        for j, name in enumerate(K._SEGMENTS):
+            o = int(iw[4 + j])
+            views[name] = ws[o:o + sizes[name]].reshape(shapes[name])
+        g = self.geometry
+        views["a"][:] = g.base_points
+        views["bp"][:] = g.platform_points
+        views["offset"][:] = self.offset
+        views["L1"][:] = self._L1
+        views["L2"][:] = self._L2
+        views["L1c"][:] = cholesky_factor(self._L1)
+        views["L2c"][:] = cholesky_factor(self._L2)
+        views["box"][:] = self.box if self.box is not None else np.inf
+        views["B"][:] = B
+        views["b0"][:] = b0
+        views["S"][:] = S
+        views["scal"][:] = (self.gain, self.tol)
+        self._ws, self._iw, self._v = ws, iw, views
+        self._k = k
+        self._pd, self._vd = np.zeros(3), np.zeros(3)
+        self._started = False
+        self._last: Tick | None = None
+        self._tick: tuple | None = None
 
     def reset(self) -> None:
         """Forget the network state (the next tick starts from zero, like the paper)."""
-        self.state = None
-        self.last = None
+        self._v["x"][:] = 0.0
+        self._started = False
+        self._last = None
+        self._tick = None
 
+    @property
+    def state(self) -> np.ndarray | None:
+        """The network state ``[λ1, λ2, μ]`` kept between ticks (``None`` before the first)."""
+        return self._v["x"].copy() if self._started else None
+
+    # ------------------------------------------------------------------ the QP of a tick
     def task_velocity(self, t: float, pose: Pose) -> np.ndarray:
         """``α = ṗ_d(t) + K (p_d(t) − p)`` for the end-effector point."""
         pd, vd = self.trajectory(t)
         return vd + self.gain * (pd - pose.transform(self.offset))
 
     def build_qp(self, t: float, pose: Pose) -> RedundancyQP:
+        """The (validated) QP of eq (23) this controller solves at ``t`` and ``pose``."""
         tasks = [PositionTask(self.task_velocity(t, pose), self.offset), *self.tasks]
         return RedundancyQP.build(self.geometry, pose, tasks, self.limits, self.L1, self.L2)
 
+    # ------------------------------------------------------------------ ticks
     def step(self, t: float, pose: Pose) -> np.ndarray:
         """One tick at time ``t`` (s) with measured ``pose``: the leg-rate command (6,), m/s."""
-        qp = self.build_qp(t, pose)
+        if not isinstance(pose, Pose):
+            raise ValueError(f"pose: expected a Pose, got {type(pose).__name__}")
+        tau = self.step_arrays(t, pose.position, pose.rotation).copy()
+        _ = self.last  # the Tick is built once, now, from this tick's buffers
+        return tau
+
+    def step_arrays(self, t: float, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        """One tick from arrays: ``position`` (3,), ``rotation`` (3, 3) of the measured pose.
+
+        Returns the command ``τ`` (6,) in the controller's own buffer: it is overwritten by
+        the next tick (copy it to keep it). With the network, the position task and limits of
+        the affine form (every built-in one), the whole tick is one compiled call that
+        allocates nothing.
+        """
+        if not (type(position) is np.ndarray and position.shape == (3,)
+                and position.dtype == np.float64):
+            position = _as_array(position, (3,), "position")
+        if not (type(rotation) is np.ndarray and rotation.shape == (3, 3)
+                and rotation.dtype == np.float64):
+            rotation = _as_array(rotation, (3, 3), "rotation")
+        if not (t - t == 0.0):  # finite, and a number
+            raise ValueError(f"t: expected a finite time, got {t!r}")
+        self.trajectory.at_into(t, self._pd, self._vd)
+        self._last = None
+        if self._packed and self.solver == "dnn":
+            it, res, clip = K.controller_tick_packed(self._ws, self._iw, position, rotation,
+                                                     self._pd, self._vd)
+            if it < 0:
+                raise ValueError("position, rotation: contain NaN or infinite entries")
+            self._started = True
+            self._tick = (float(t), int(it), float(res), float(clip), None)
+            return self._v["tau"]
+        return self._step_general(t, position, rotation)
+
+    def _step_general(self, t: float, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(rotation))):
+            raise ValueError("position, rotation: contain NaN or infinite entries")
+        v = self._v
+        if self._packed:
+            K.assemble_packed(self._ws, self._iw, position, rotation, self._pd, self._vd)
+            qp = _UncheckedQP(v["J"], v["A2"], v["alpha"], v["B"], v["b"], self._L1, self._L2)
+        else:
+            qp = self.build_qp(t, Pose._trusted(position, rotation))
         if self.solver == "dnn":
             net = DualNeuralNetwork(qp, self.eps)
-            x0 = self.state if (self.state is not None and self.state.size == net.size) else None
+            x0 = self._v["x"] if (self._started and self._v["x"].size == net.size) else None
             x, it, _ = net.equilibrium(x0, tol=self.tol, max_iter=self.max_iter,
                                        polish=self.polish)
             sol = net.solution(x, it, self.tol)
-            self.state = x
+            if x.size == self._v["x"].size:
+                self._v["x"][:] = x
+        elif self.solver == "exact":
+            sol = solve_exact(qp, solver=self.exact_solver)
         else:
-            opts = {"solver": self.exact_solver} if self.solver == "exact" else {}
-            sol = solve(qp, self.solver, **opts)
-        tau = sol.tau
+            sol = solve(qp, "pinv")
+        self._started = True
+        tau_s = sol.tau
+        tau = self._v["tau"]
+        tau[:] = tau_s
         clip = 0.0
         if self.box is not None:
-            clip = float(max(0.0, np.max(np.abs(tau) - self.box)))
-            tau = np.clip(tau, -self.box, self.box)
+            clip = float(max(0.0, np.max(np.abs(tau_s) - self.box)))
+            np.clip(tau_s, -self.box, self.box, out=tau)
+        self._tick = (float(t), sol.iterations, sol.kkt_residual, clip, (sol, qp))
+        return tau
+
+    @property
+    def last(self) -> Tick | None:
+        """What the last tick did (built on first access, then kept)."""
+        if self._last is None and self._tick is not None:
+            self._last = self._build_tick()
+        return self._last
+
+    def _build_tick(self) -> Tick:
+        t, it, res, clip, general = self._tick
+        v = self._v
+        if general is not None:
+            sol, qp = general
+        else:
+            x = v["x"].copy()
+            kkt = dict(zip(KKT_KEYS, (float(q) for q in v["kkt"]), strict=True))
+            kkt["max"] = float(np.max(v["kkt"]))
+            status = "optimal" if kkt["max"] <= self.tol else "max_iter"
+            sol = Solution(v["tau_solver"].copy(), v["pr"].copy(), x[:6].copy(), x[6:9].copy(),
+                           x[9:].copy(), status, it, kkt["max"], "dnn", kkt, x)
+            qp = None
         gap = np.nan
         if self.compare_exact:
-            ex = solve(qp, "exact", solver=self.exact_solver)
+            if qp is None:
+                qp = _UncheckedQP(v["J"].copy(), v["A2"].copy(), v["alpha"].copy(), v["B"],
+                                  v["b"].copy(), self._L1, self._L2)
+            ex = solve_exact(qp, solver=self.exact_solver)
             gap = float(np.max(np.abs(sol.tau - ex.tau))) if ex.ok else np.inf
-        self.last = Tick(float(t), tau, sol, clip, gap)
-        return tau
+        return Tick(t, v["tau"].copy(), sol, clip, gap)
+
+
+def _as_array(value: object, shape: tuple[int, ...], key: str) -> np.ndarray:
+    try:
+        arr = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{key}: expected numbers of shape {shape}, got {value!r}") from None
+    if arr.shape != shape:
+        raise ValueError(f"{key}: expected shape {shape}, got {arr.shape}")
+    return arr
+
+
+class _UncheckedQP(RedundancyQP):
+    """A :class:`RedundancyQP` from arrays the controller assembled itself at construction-
+    validated sizes: the per-tick path skips the rank and SPD checks (done once)."""
+
+    def __init__(self, A1, A2, alpha, B, b, L1, L2) -> None:  # noqa: D107
+        for name, val in (("A1", A1), ("A2", A2), ("alpha", alpha), ("B", B), ("b", b),
+                          ("L1", L1), ("L2", L2)):
+            object.__setattr__(self, name, val)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _kernels as K
 from ._validate import as_matrix
 from .pose import Pose
 
@@ -115,13 +116,12 @@ class Geometry:
         return 0.5 * (lo + hi)
 
     def _check_home(self) -> None:
-        from .kinematics import jacobian, leg_lengths
-
         home = self.home()
-        r = leg_lengths(self, home)
+        J, r = K.jacobian_lengths(self.base_points, self.platform_points, home.position,
+                                  home.rotation)
         if np.min(r) <= 1e-9:
             raise ValueError("home_height: a leg has zero length at the home pose")
-        cond = np.linalg.cond(jacobian(self, home))
+        cond = np.linalg.cond(J)
         if not np.isfinite(cond) or cond > _SINGULAR_COND:
             raise ValueError(
                 f"the layout is singular at its home pose (Jacobian condition {cond:.3g})"

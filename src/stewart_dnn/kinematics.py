@@ -1,8 +1,7 @@
 """Inverse kinematics, velocity Jacobian and forward kinematics (eq 10-19).
 
-The public functions take a :class:`Geometry` and a :class:`Pose`, validate, and call plain
-array kernels (``*_kernel``) that hold the math once and contain no Python objects, so the
-per-tick path can later be compiled (numba) or batched without a second copy.
+The public functions take a :class:`Geometry` and a :class:`Pose`, validate, and call the
+compiled kernels of :mod:`stewart_dnn._kernels`, which hold the math once.
 """
 
 from __future__ import annotations
@@ -11,9 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _kernels as K
 from .errors import KinematicsError
 from .geometry import Geometry
-from .pose import Pose, so3_exp
+from .pose import Pose
 
 __all__ = [
     "KinematicsError",
@@ -22,129 +22,22 @@ __all__ = [
     "leg_lengths",
     "jacobian",
     "forward_kinematics",
-    "leg_vectors_kernel",
-    "jacobian_kernel",
-    "forward_kinematics_kernel",
+    "fk_kernel",
 ]
 
 # A leg shorter than this (m) has no direction: the Jacobian row (eq 17) divides by r_i.
 _MIN_LENGTH = 1e-9
 
 
-# ---------------------------------------------------------------------- kernels
-def leg_vectors_kernel(a: np.ndarray, bp: np.ndarray, p: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """``d_i = p + R b'_i − a_i`` (eq 10), rows of a (6, 3) array."""
-    return p + bp @ R.T - a
-
-
-def jacobian_kernel(a: np.ndarray, bp: np.ndarray, p: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """``A1`` of eq (19) read with ``ω`` (errata 2): row i is ``[d_iᵀ, ((R b'_i) × d_i)ᵀ] / r_i``.
-
-    Returns ``nan`` rows for zero-length legs; :func:`jacobian` checks for them.
-    """
-    return jacobian_lengths_kernel(a, bp, p, R)[0]
-
-
-def jacobian_lengths_kernel(
-    a: np.ndarray, bp: np.ndarray, p: np.ndarray, R: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """``(A1, r)``: the Jacobian of eq (19) and the leg lengths of eq (11) it divides by."""
-    Rb = bp @ R.T
-    d = p + Rb - a
-    r = np.sqrt(np.sum(d * d, axis=1))
-    J = np.empty((6, 6))
-    J[:, :3] = d
-    # (R b'_i) × d_i written out: np.cross costs more than the rest of the kernel.
-    J[:, 3] = Rb[:, 1] * d[:, 2] - Rb[:, 2] * d[:, 1]
-    J[:, 4] = Rb[:, 2] * d[:, 0] - Rb[:, 0] * d[:, 2]
-    J[:, 5] = Rb[:, 0] * d[:, 1] - Rb[:, 1] * d[:, 0]
-    return J / r[:, None], r
-
-
-def forward_kinematics_kernel(
-    a: np.ndarray,
-    bp: np.ndarray,
-    lengths: np.ndarray,
-    p0: np.ndarray,
-    R0: np.ndarray,
-    tol: float,
-    max_iter: int,
-) -> tuple[np.ndarray, np.ndarray, float, int, int]:
-    """Newton's method on the twist, then Levenberg-Marquardt if Newton stalls.
-
-    Solves ``|p + R b'_i − a_i| = r_i`` (eq 11) for ``(p, R)``. Each step solves
-    ``A1 δ = r − r(p, R)`` (eq 18 as a linearisation) and updates ``p ← p + δv``,
-    ``R ← exp([δω]×) R``, which keeps ``R`` exactly in SO(3).
-
-    Returns ``(p, R, residual, iterations, status)``; ``residual`` is ``max_i |r_i(p,R) − r_i|``
-    (m); status 0 converged, 1 not converged.
-    """
-    p = p0.copy()
-    R = R0.copy()
-    it = 0
-    res = np.inf
-    d = leg_vectors_kernel(a, bp, p, R)
-    f = lengths - np.sqrt(np.sum(d * d, axis=1))
-    cost = f @ f
-    for it in range(1, max_iter + 1):
-        res = np.max(np.abs(f))
-        if res <= tol:
-            return p, R, res, it - 1, 0
-        J = jacobian_kernel(a, bp, p, R)
-        try:
-            delta = np.linalg.solve(J, f)
-        except np.linalg.LinAlgError:
-            break
-        if not np.all(np.isfinite(delta)):
-            break
-        # Backtracking on |f|²: a full Newton step far from the solution can jump to
-        # another assembly mode; shortening it until the residual drops keeps the
-        # iterate in the basin of the pose nearest the guess.
-        step = 1.0
-        for _ in range(30):
-            p_new = p + step * delta[:3]
-            R_new = so3_exp(step * delta[3:]) @ R
-            d = leg_vectors_kernel(a, bp, p_new, R_new)
-            f_new = lengths - np.sqrt(np.sum(d * d, axis=1))
-            cost_new = f_new @ f_new
-            if cost_new < cost or cost_new == 0.0:
-                break
-            step *= 0.5
-        else:
-            break
-        p, R, f, cost = p_new, R_new, f_new, cost_new
-    # Damped least squares: slower but globally more robust near singular poses or from a
-    # poor guess. The damping follows the classic Levenberg-Marquardt accept/reject rule.
-    d = leg_vectors_kernel(a, bp, p, R)
-    f = lengths - np.sqrt(np.sum(d * d, axis=1))
-    cost = f @ f
-    if not np.isfinite(cost):
-        p, R = p0.copy(), R0.copy()
-        d = leg_vectors_kernel(a, bp, p, R)
-        f = lengths - np.sqrt(np.sum(d * d, axis=1))
-        cost = f @ f
-    lam = 1e-3
-    for k in range(1, 20 * max_iter + 1):
-        res = np.max(np.abs(f))
-        if res <= tol:
-            return p, R, res, it + k - 1, 0
-        J = jacobian_kernel(a, bp, p, R)
-        JtJ = J.T @ J
-        g = J.T @ f
-        delta = np.linalg.solve(JtJ + lam * np.diag(np.diag(JtJ) + 1e-12), g)
-        p_new = p + delta[:3]
-        R_new = so3_exp(delta[3:]) @ R
-        d = leg_vectors_kernel(a, bp, p_new, R_new)
-        f_new = lengths - np.sqrt(np.sum(d * d, axis=1))
-        cost_new = f_new @ f_new
-        if np.isfinite(cost_new) and cost_new < cost:
-            p, R, f, cost = p_new, R_new, f_new, cost_new
-            lam = max(lam / 10.0, 1e-12)
-        else:
-            lam *= 10.0
-            if lam > 1e12:
-                break
-    return p, R, float(np.max(np.abs(f))), it + k, 1
+def fk_kernel(a: np.ndarray, bp: np.ndarray, lengths: np.ndarray, p0: np.ndarray,
+              R0: np.ndarray, tol: float, max_iter: int
+              ) -> tuple[np.ndarray, np.ndarray, float, int, int]:
+    """:func:`~stewart_dnn._kernels.forward_kinematics_into` on copies of the guess:
+    ``(p, R, residual, iterations, status)`` (status 0 converged)."""
+    p = np.array(p0, dtype=np.float64)
+    R = np.array(R0, dtype=np.float64)
+    res, it, status = K.forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter)
+    return p, R, float(res), int(it), int(status)
 
 
 # ---------------------------------------------------------------------- public API
@@ -158,7 +51,7 @@ def _check(geometry: Geometry, pose: Pose) -> None:
 def leg_vectors(geometry: Geometry, pose: Pose) -> np.ndarray:
     """Leg vectors ``d_i = p + R b'_i − a_i`` (eq 10), shape (6, 3)."""
     _check(geometry, pose)
-    return leg_vectors_kernel(
+    return K.leg_vectors(
         geometry.base_points, geometry.platform_points, pose.position, pose.rotation
     )
 
@@ -178,7 +71,7 @@ def jacobian(geometry: Geometry, pose: Pose) -> np.ndarray:
     """
     _check(geometry, pose)
     with np.errstate(divide="ignore", invalid="ignore"):  # zero legs are reported below
-        J, r = jacobian_lengths_kernel(
+        J, r = K.jacobian_lengths(
             geometry.base_points, geometry.platform_points, pose.position, pose.rotation
         )
     if np.min(r) < _MIN_LENGTH:
@@ -230,7 +123,7 @@ def forward_kinematics(
         guess = geometry.home()
     elif not isinstance(guess, Pose):
         raise ValueError(f"guess: expected a Pose, got {type(guess).__name__}")
-    p, R, res, it, status = forward_kinematics_kernel(
+    p, R, res, it, status = fk_kernel(
         geometry.base_points,
         geometry.platform_points,
         lengths,

@@ -6,6 +6,7 @@ Each limit is a frozen dataclass whose :meth:`matrices` gives its rows ``(B, b)`
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -15,7 +16,7 @@ from ._validate import as_array, as_matrix, as_vector
 from .geometry import Geometry
 from .pose import Pose
 
-__all__ = ["Limit", "LegSpeedLimit", "LinearLimit", "stack_limits"]
+__all__ = ["Limit", "LegSpeedLimit", "LinearLimit", "stack_limits", "affine_rows"]
 
 
 @runtime_checkable
@@ -38,6 +39,11 @@ class LegSpeedLimit:
             raise ValueError(f"eta: leg-speed bounds must be positive, got {eta}")
         object.__setattr__(self, "eta", eta)
 
+    def affine(self, geometry: Geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(B, b0, S)`` with ``b = b0 + S r`` (see :func:`affine_rows`)."""
+        return np.vstack([np.eye(6), -np.eye(6)]), np.concatenate([self.eta, self.eta]), \
+            np.zeros((12, 6))
+
     def matrices(self, geometry: Geometry, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         return np.vstack([np.eye(6), -np.eye(6)]), np.concatenate([self.eta, self.eta])
 
@@ -54,8 +60,28 @@ class LinearLimit:
         object.__setattr__(self, "B", B)
         object.__setattr__(self, "b", as_vector(self.b, B.shape[0], "b"))
 
+    def affine(self, geometry: Geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return np.array(self.B), np.array(self.b), np.zeros((self.B.shape[0], 6))
+
     def matrices(self, geometry: Geometry, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         return np.array(self.B), np.array(self.b)
+
+
+def affine_rows(limits: Sequence, geometry: Geometry
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The stacked limits as ``B τ ≤ b0 + S r`` (``r`` the current leg lengths), or ``None``
+    when some limit has no ``affine(geometry)`` form (then it is stacked per tick).
+
+    Every built-in limit of eq (22) is of this form, with ``B`` and ``S`` constant, so the
+    per-tick path needs only ``b = b0 + S r``.
+    """
+    if not all(hasattr(lim, "affine") for lim in limits):
+        return None
+    rows = [lim.affine(geometry) for lim in limits]
+    if not rows:
+        return np.zeros((0, 6)), np.zeros(0), np.zeros((0, 6))
+    return (np.vstack([r[0] for r in rows]), np.concatenate([r[1] for r in rows]),
+            np.vstack([r[2] for r in rows]))
 
 
 def stack_limits(

@@ -82,9 +82,10 @@ def paper_euler_angles(R: np.ndarray) -> np.ndarray:
 
     Each factor of eq (8) is an active rotation by ``-θ``, so ``Q = Rz(-θz) Ry(-θy)
     Rx(-θx)``, which is scipy's intrinsic ``"ZYX"`` sequence of ``(-θz, -θy, -θx)``.
+    A stack ``(N, 3, 3)`` gives ``(N, 3)``.
     """
     zyx = Rotation.from_matrix(R).as_euler("ZYX")
-    return -zyx[::-1].copy()
+    return -zyx[..., ::-1].copy()
 
 
 def _as_rotation_matrix(rotation: object) -> np.ndarray:
@@ -119,6 +120,19 @@ class Pose:
         R.setflags(write=False)
         object.__setattr__(self, "position", p)
         object.__setattr__(self, "rotation", R)
+
+    @classmethod
+    def _trusted(cls, position: np.ndarray, rotation: np.ndarray) -> Pose:
+        """A pose from arrays the package made itself (a rotation from FK or an exp map),
+        copied read-only without the orthonormality check: the per-tick path."""
+        pose = object.__new__(cls)
+        p = np.array(position, dtype=np.float64)
+        R = np.array(rotation, dtype=np.float64)
+        p.setflags(write=False)
+        R.setflags(write=False)
+        object.__setattr__(pose, "position", p)
+        object.__setattr__(pose, "rotation", R)
+        return pose
 
     @classmethod
     def identity(cls, position: np.ndarray | None = None) -> Pose:

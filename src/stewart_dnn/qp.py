@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _kernels as K
 from ._validate import as_matrix, as_vector
 from .geometry import Geometry
 from .kinematics import jacobian
@@ -47,17 +48,10 @@ def kkt_residuals_kernel(
     L1: np.ndarray, L2: np.ndarray,
     pose_rate: np.ndarray, tau: np.ndarray, lam1: np.ndarray, lam2: np.ndarray, mu: np.ndarray,
 ) -> np.ndarray:
-    """The seven KKT residuals of eq (24) as max-norms, in the order of :data:`KKT_KEYS`."""
+    """The seven KKT residuals of eq (24) as max-norms, in the order of :data:`KKT_KEYS`
+    (the compiled :func:`~stewart_dnn._kernels.kkt_residuals_into`)."""
     out = np.zeros(7)
-    out[0] = np.max(np.abs(L1 @ pose_rate - A1.T @ lam1 - A2.T @ lam2))
-    out[1] = np.max(np.abs(L2 @ tau + lam1 + B.T @ mu))
-    out[2] = np.max(np.abs(tau - A1 @ pose_rate))
-    out[3] = np.max(np.abs(alpha - A2 @ pose_rate))
-    if B.shape[0]:
-        slack = B @ tau - b
-        out[4] = max(0.0, np.max(slack))
-        out[5] = max(0.0, -np.min(mu))
-        out[6] = np.max(np.abs(mu * slack))
+    K.kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pose_rate, tau, lam1, lam2, mu, out)
     return out
 
 
@@ -204,12 +198,9 @@ class Solution:
         iterations: int, method: str, state: np.ndarray | None = None,
     ) -> Solution:
         """A solution whose residuals are computed against ``qp`` (so they are never claimed)."""
-        sol = cls(
-            np.asarray(tau, float), np.asarray(pose_rate, float), np.asarray(lambda1, float),
-            np.asarray(lambda2, float), np.asarray(mu, float), status, int(iterations), np.nan,
-            method, {}, state,
-        )
-        kkt = qp.kkt_residual(sol)
-        object.__setattr__(sol, "kkt", kkt)
-        object.__setattr__(sol, "kkt_residual", kkt["max"])
-        return sol
+        arrays = [np.asarray(v, dtype=np.float64) for v in (tau, pose_rate, lambda1, lambda2, mu)]
+        vals = kkt_residuals_kernel(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2,
+                                    arrays[1], arrays[0], arrays[2], arrays[3], arrays[4])
+        kkt = dict(zip(KKT_KEYS, (float(v) for v in vals), strict=True))
+        kkt["max"] = float(np.max(vals))
+        return cls(*arrays, status, int(iterations), kkt["max"], method, kkt, state)

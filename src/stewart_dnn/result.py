@@ -27,6 +27,8 @@ class Result:
     scenario: object
     series: dict[str, np.ndarray]
     metrics: dict
+    status: str = "ok"  # "ok", or "failed" when the run stopped early (see ``message``)
+    message: str = ""
 
     def __getattr__(self, name: str) -> np.ndarray:
         series = self.__dict__.get("series", {})
@@ -44,6 +46,7 @@ class Result:
         return {
             "scenario": sc.name, "mode": sc.mode, "solver": sc.solver, "gain": sc.gain,
             "eta": sc.eta, "eps": sc.eps, "rate": sc.rate, "duration": sc.duration,
+            "status": self.status, "message": self.message,
             "metrics": {k: _jsonable(v) for k, v in self.metrics.items()},
             "paper_max_error_m": sc.paper_max_error_m,
         }

@@ -9,7 +9,11 @@ Two modes (design notes, "Two ways to run the network"):
   time"). Samples are recorded at ``rate`` Hz. Only ``solver="dnn"`` exists in this mode.
 * ``"sampled"`` (a real controller): a :class:`~stewart_dnn.controller.Controller` ticks at
   ``rate`` Hz against a :class:`~stewart_dnn.plants.KinematicPlant`; each command is held for
-  one period. Any solver.
+  one period. Any solver. With the network the whole loop (controller and plant) runs in
+  compiled code (:func:`stewart_dnn._kernels.batch_loop`), the trajectory sampled beforehand
+  in chunks; ``loop="python"`` runs the same ticks one :meth:`Controller.step` at a time.
+
+:func:`simulate_batch` runs many sampled scenarios in lockstep, in parallel over platforms.
 """
 
 from __future__ import annotations
@@ -21,19 +25,22 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from . import _kernels as K
 from .controller import Controller
-from .kinematics import KinematicsError, forward_kinematics_kernel, jacobian_kernel
-from .limits import stack_limits
+from .errors import KinematicsError, ScenarioError
+from .limits import affine_rows, stack_limits
 from .metrics import compute_metrics
 from .plants import KinematicPlant
 from .pose import paper_euler_angles
 from .result import Result
-from .scenario import MODES, Scenario, ScenarioError
+from .scenario import MODES, Scenario
 from .solvers import METHODS
-from .solvers.dnn import network_derivative_kernel, network_matrices
+from .solvers.dnn import cholesky_factor
 from .tasks import PositionTask, stack_tasks
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "simulate_batch", "LOOPS"]
+
+LOOPS = ("auto", "python")
 
 Progress = Callable[[float], None]
 
@@ -44,6 +51,7 @@ def simulate(
     solver: str | None = None,
     progress: Progress | None = None,
     compare_exact: bool | None = None,
+    loop: str = "auto",
     **overrides: Any,
 ) -> Result:
     """Run ``scenario`` (a :class:`Scenario` or a name/path for :meth:`Scenario.load`).
@@ -53,8 +61,12 @@ def simulate(
     sampled mode the gain is ``overrides["gain"]`` if given, else the scenario's
     ``sampled_gain``. ``compare_exact`` (default: on for sampled ``dnn`` runs) solves every
     tick's QP exactly too and reports ``max_gap_to_exact``. ``progress(fraction)`` is called
-    now and then.
+    now and then. ``loop="auto"`` runs a sampled network run as one compiled loop;
+    ``loop="python"`` ticks :class:`Controller` and :class:`KinematicPlant` from Python (the
+    two agree to round-off).
     """
+    if loop not in LOOPS:
+        raise ScenarioError(f"loop: expected one of {', '.join(LOOPS)}, got {loop!r}")
     if not isinstance(scenario, Scenario):
         scenario = Scenario.load(scenario)
     mode = mode or scenario.mode
@@ -74,6 +86,11 @@ def simulate(
         return _continuous(sc, progress)
     if compare_exact is None:
         compare_exact = solver == "dnn"
+    if loop == "auto" and _compilable(sc):
+        res = _run_compiled([sc], "series", progress, compare_exact)[0]
+        if res.status != "ok":
+            raise KinematicsError(res.message)
+        return res
     return _sampled(sc, progress, compare_exact)
 
 
@@ -85,7 +102,7 @@ def _record(sc: Scenario, ts, ps, Rs, rs, taus, xs, m: int, extra: dict) -> dict
         "p_d": pd,
         "v_d": vd,
         "error": pd - ps,
-        "theta": np.array([paper_euler_angles(R) for R in Rs]),
+        "theta": paper_euler_angles(np.asarray(Rs)) if len(Rs) else np.zeros((0, 3)),
         "tau": taus,
         "r": rs,
         "lambda1": xs[:, :6],
@@ -103,6 +120,8 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     pose0 = sc.initial_pose
     plant = KinematicPlant(g, pose0)  # checks the stroke at the start
     A2, _ = stack_tasks([PositionTask(np.zeros(3))], pose0)
+    A2 = np.ascontiguousarray(A2)
+    offset = np.zeros(3)
     B, b = stack_limits(sc.limits, g, pose0)
     L1 = np.eye(6) if sc.L1 is None else sc.L1
     L2 = np.eye(6) if sc.L2 is None else sc.L2
@@ -112,25 +131,35 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     gain, eps = sc.gain, sc.eps
     t_report = [0.0]
 
+    L1c, L2c = cholesky_factor(L1), cholesky_factor(L2)
+    pd, vd = np.empty(3), np.empty(3)
+    A1, rr, alpha = np.empty((6, 6)), np.empty(6), np.empty(3)
+    M, c, G, H = np.empty((n, n)), np.empty(n), np.empty((6, n)), np.empty((6, n))
+    pr, tau = np.empty(6), np.empty(6)
+
     def network_at(t: float, r: np.ndarray, x: np.ndarray):
-        p, R, res, _, status = forward_kinematics_kernel(a, bp, r, last[0], last[1], 1e-12, 50)
+        p, R = last[0].copy(), last[1].copy()
+        res, _, status = K.forward_kinematics_into(a, bp, r, p, R, 1e-12, 50)
         if status != 0:
             raise KinematicsError(f"t = {t:.4f} s: the legs reached lengths with no pose "
                                   f"(residual {res:.3g} m)")
         last[0], last[1] = p, R
-        A1 = jacobian_kernel(a, bp, p, R)
-        pd, vd = traj(t)
-        alpha = vd + gain * (pd - p)
-        M, c, G = network_matrices(A1, A2, alpha, B, b, L1, L2)
-        return p, R, A1, M, c, G
+        K.jacobian_into(a, bp, p, R, A1, rr)
+        traj.at_into(t, pd, vd)
+        K.position_task_into(p, R, offset, pd, vd, gain, A2, alpha)
+        K.network_matrices_into(A1, A2, alpha, B, b, L1c, L2c, M, c, G, H)
+        return p, R
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         x, r = y[:n], y[n:]
-        _, _, A1, M, c, G = network_at(t, r, x)
+        network_at(t, r, x)
         if progress is not None and t - t_report[0] > 0.05 * sc.duration:
             t_report[0] = t
             progress(t / sc.duration)
-        return np.concatenate([network_derivative_kernel(x, M, c, 6 + m, eps), A1 @ (G @ x)])
+        out = np.empty(n + 6)
+        K.network_derivative_into(x, M, c, 6 + m, eps, out[:n])
+        K.network_output_into(x, G, A1, pr, out[n:])
+        return out
 
     n_samples = int(round(sc.duration * sc.rate)) + 1
     ts = np.linspace(0.0, sc.duration, n_samples)
@@ -148,13 +177,12 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     last[0], last[1] = np.array(pose0.position), np.array(pose0.rotation)
     ps, Rs, taus, objs = [], [], [], []
     for t, y in zip(sol.t, sol.y.T, strict=True):
-        x, r = y[:n], y[n:]
-        p, R, A1, _, _, G = network_at(t, r, x)
-        pr = G @ x
-        tau = A1 @ pr
+        x, r = np.ascontiguousarray(y[:n]), y[n:]
+        p, R = network_at(t, r, x)
+        K.network_output_into(x, G, A1, pr, tau)
         ps.append(p)
         Rs.append(R)
-        taus.append(tau)
+        taus.append(tau.copy())
         objs.append(0.5 * pr @ L1 @ pr + 0.5 * tau @ L2 @ tau)
     xs = sol.y[:n].T
     series = _record(sc, sol.t, np.array(ps), Rs, sol.y[n:].T, np.array(taus), xs, m,
@@ -164,6 +192,8 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
 
 
 def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Result:
+    """The sampled run ticked from Python: :meth:`Controller.step` then
+    :meth:`KinematicPlant.apply`, one tick at a time (any solver)."""
     g = sc.geometry
     plant = KinematicPlant(g, sc.initial_pose)
     ctrl = Controller(g, sc.trajectory, sc.limits, solver=sc.solver, gain=sc.gain,
@@ -212,3 +242,215 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
                          "gap_to_exact": np.array(cols["gap"]),
                      })
     return Result(sc, series, compute_metrics(sc, series, wall, {}))
+
+
+# ---------------------------------------------------------------------- compiled loops
+_RUN_MESSAGES = {
+    K.RUN_STROKE: "a leg command would take a leg outside its stroke",
+    K.RUN_FK: "the legs reached lengths with no pose (forward kinematics failed)",
+}
+# Trajectory samples held at once for a batch (platforms × ticks): bounds the memory of the
+# pre-computed p_d, ṗ_d to ~100 MB whatever the batch size or the run length.
+_CHUNK_SAMPLES = 1 << 21
+
+
+def _compilable(sc: Scenario) -> bool:
+    """Whether the run fits the compiled loop: network, built-in (affine) limits."""
+    return sc.mode == "sampled" and sc.solver == "dnn" and \
+        affine_rows(sc.limits, sc.geometry) is not None
+
+
+def _n_ticks(sc: Scenario) -> int:
+    return int(round(sc.duration * sc.rate)) + 1
+
+
+def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
+                   record: str = "series") -> list[Result]:
+    """Run N sampled network scenarios in lockstep in compiled code, parallel over platforms.
+
+    The scenarios must share ``rate`` and ``duration``; geometry, trajectory, ``η``, ``ε``,
+    ``K`` (``sampled_gain``), ``Λ1``, ``Λ2``, tolerance and initial pose may differ. Each
+    result equals ``simulate(sc, mode="sampled", solver="dnn", compare_exact=False)``.
+    ``record="series"`` keeps every tick (memory O(N × ticks)); ``"metrics"`` keeps only the
+    metrics (memory O(N)). ``threads`` caps numba's threads (default: all cores). A scenario
+    whose run fails (a leg would leave its stroke, no pose for the legs) stops alone:
+    its result has ``status = "failed"``, the reason in ``message`` and the metrics of the
+    ticks it ran.
+    """
+    if record not in ("series", "metrics"):
+        raise ScenarioError(f"record: expected 'series' or 'metrics', got {record!r}")
+    scenarios = list(scenarios)
+    if not scenarios:
+        return []
+    prepared = []
+    for i, sc in enumerate(scenarios):
+        if not isinstance(sc, Scenario):
+            raise ScenarioError(f"scenarios[{i}]: expected a Scenario, got {type(sc).__name__}")
+        sc = sc.with_overrides(mode="sampled", solver="dnn", gain=sc.sampled_gain)
+        if not _compilable(sc):
+            raise ScenarioError(f"scenarios[{i}]: its limits have no compiled form")
+        prepared.append(sc)
+    rate, duration = prepared[0].rate, prepared[0].duration
+    for i, sc in enumerate(prepared):
+        if sc.rate != rate or sc.duration != duration:
+            raise ScenarioError(f"scenarios[{i}]: rate and duration must be those of "
+                                f"scenarios[0] ({rate:g} Hz, {duration:g} s)")
+    if threads is not None:
+        import numba
+
+        if not (isinstance(threads, int) and 1 <= threads <= numba.config.NUMBA_NUM_THREADS):
+            raise ScenarioError(f"threads: expected 1..{numba.config.NUMBA_NUM_THREADS}, "
+                                f"got {threads!r}")
+        before = numba.get_num_threads()
+        numba.set_num_threads(threads)
+        try:
+            return _run_compiled(prepared, record, None)
+        finally:
+            numba.set_num_threads(before)
+    return _run_compiled(prepared, record, None)
+
+
+def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
+                  compare_exact: bool = False) -> list[Result]:
+    N = len(scs)
+    T = _n_ticks(scs[0])
+    dt = 1.0 / scs[0].rate
+    ts = np.arange(T) * dt
+    rows = [affine_rows(sc.limits, sc.geometry) for sc in scs]
+    kk = np.array([r[0].shape[0] for r in rows], dtype=np.int64)
+    kmax = int(kk.max())
+    nmax = 9 + kmax
+    a = np.array([sc.geometry.base_points for sc in scs])
+    bp = np.array([sc.geometry.platform_points for sc in scs])
+    lo = np.array([sc.geometry.stroke[0] if sc.geometry.stroke else -np.inf for sc in scs])
+    hi = np.array([sc.geometry.stroke[1] if sc.geometry.stroke else np.inf for sc in scs])
+    offset = np.zeros((N, 3))
+    L1 = np.array([np.eye(6) if sc.L1 is None else sc.L1 for sc in scs])
+    L2 = np.array([np.eye(6) if sc.L2 is None else sc.L2 for sc in scs])
+    L1c = np.array([cholesky_factor(m) for m in L1])
+    L2c = np.array([cholesky_factor(m) for m in L2])
+    B = np.zeros((N, kmax, 6))
+    b0 = np.zeros((N, kmax))
+    S = np.zeros((N, kmax, 6))
+    box = np.full((N, 6), np.inf)
+    for i, (Bi, b0i, Si) in enumerate(rows):
+        B[i, :kk[i]], b0[i, :kk[i]], S[i, :kk[i]] = Bi, b0i, Si
+        etas = [lim.eta for lim in scs[i].limits if hasattr(lim, "eta")]
+        if etas:
+            box[i] = np.min(etas, axis=0)
+    gain = np.array([sc.gain for sc in scs], dtype=np.float64)
+    tol = np.array([sc.tol for sc in scs], dtype=np.float64)
+    max_iter = np.array([sc.max_iter for sc in scs], dtype=np.int64)
+    polish = np.array([sc.polish for sc in scs], dtype=np.bool_)
+    p = np.array([sc.initial_pose.position for sc in scs])
+    R = np.array([sc.initial_pose.rotation for sc in scs])
+    r = np.empty((N, 6))
+    for i in range(N):
+        plant = KinematicPlant(scs[i].geometry, scs[i].initial_pose)  # checks the stroke
+        r[i] = plant.lengths
+    x = np.zeros((N, nmax))
+    alive = np.ones(N, dtype=np.bool_)
+    status = np.zeros(N, dtype=np.int64)
+    done = np.zeros(N, dtype=np.int64)
+    acc = np.zeros((N, K.ACC_SIZE))
+    series = record == "series"
+    L = T if series else 0
+    rec = {
+        "p": np.zeros((N, L, 3)), "R": np.zeros((N, L, 3, 3)), "r": np.zeros((N, L, 6)),
+        "tau": np.zeros((N, L, 6)), "tau_solver": np.zeros((N, L, 6)),
+        "x": np.zeros((N, L, nmax)), "objective": np.zeros((N, L)),
+        "kkt": np.zeros((N, L)), "iterations": np.zeros((N, L), dtype=np.int64),
+        "clip": np.zeros((N, L)),
+    }
+    chunk = max(16, min(T, _CHUNK_SAMPLES // N))
+    wall0 = time.perf_counter()
+    for i0 in range(0, T, chunk):
+        i1 = min(T, i0 + chunk)
+        pd = np.empty((N, i1 - i0, 3))
+        vd = np.empty((N, i1 - i0, 3))
+        for i, sc in enumerate(scs):
+            if alive[i]:
+                pd[i], vd[i] = sc.trajectory(ts[i0:i1])
+        sl = slice(i0, i1) if series else slice(0, 0)
+        K.batch_loop(a, bp, lo, hi, offset, L1, L2, L1c, L2c, B, b0, S, kk, box, gain, tol,
+                     max_iter, 10, polish, dt, pd, vd, i0, T, p, R, r, x, alive, status, done,
+                     rec["p"][:, sl], rec["R"][:, sl], rec["r"][:, sl], rec["tau"][:, sl],
+                     rec["tau_solver"][:, sl], rec["x"][:, sl], rec["objective"][:, sl],
+                     rec["kkt"][:, sl], rec["iterations"][:, sl], rec["clip"][:, sl], acc,
+                     series)
+        if progress is not None:
+            progress(i1 / T)
+        if not alive.any():
+            break
+    wall = (time.perf_counter() - wall0) / N
+    out = []
+    for i, sc in enumerate(scs):
+        ok = status[i] == K.RUN_OK
+        message = "" if ok else (f"t = {(done[i] - 1) * dt:.4f} s: "
+                                 f"{_RUN_MESSAGES.get(int(status[i]), 'the run failed')}")
+        if series:
+            n_i = int(done[i])
+            m_x = 9 + int(kk[i])
+            xs = rec["x"][i, :n_i, :m_x]
+            s = _record(sc, ts[:n_i], rec["p"][i, :n_i], rec["R"][i, :n_i],
+                        rec["r"][i, :n_i], rec["tau"][i, :n_i], xs, 3, {
+                            "tau_solver": rec["tau_solver"][i, :n_i],
+                            "objective": rec["objective"][i, :n_i],
+                            "kkt_residual": rec["kkt"][i, :n_i],
+                            "iterations": rec["iterations"][i, :n_i].astype(float),
+                            "clip": rec["clip"][i, :n_i],
+                            "gap_to_exact": _gap_to_exact(sc, ts[:n_i], rec["p"][i, :n_i],
+                                                          rec["R"][i, :n_i],
+                                                          rec["tau_solver"][i, :n_i])
+                            if compare_exact else np.full(n_i, np.nan),
+                        })
+            metrics = compute_metrics(sc, s, wall, {})
+        else:
+            s = {}
+            metrics = metrics_from_acc(sc, acc[i], wall)
+        out.append(Result(sc, s, metrics, "ok" if ok else "failed", message))
+    return out
+
+
+def metrics_from_acc(sc: Scenario, acc: np.ndarray, wall_s: float) -> dict:
+    """The metrics of :func:`~stewart_dnn.metrics.compute_metrics` from the running sums
+    that the compiled loop keeps when no series is recorded (``record="metrics"``)."""
+    n = int(acc[K.ACC_TICKS])
+    eta = float(sc.eta)
+    return {
+        "max_error_m": float(acc[K.ACC_ERR_MAX]),
+        "rms_error_m": float(np.sqrt(acc[K.ACC_ERR_SQ] / max(n, 1))),
+        "max_error_after_transient_m": float(acc[K.ACC_ERR_MAX_AFTER])
+        if acc[K.ACC_AFTER_ANY] else float("nan"),
+        "final_error_m": float(acc[K.ACC_ERR_FINAL]),
+        "max_abs_tau": float(acc[K.ACC_TAU_SOLVER_MAX]),
+        "max_abs_command": float(acc[K.ACC_TAU_SENT_MAX]),
+        "eta": eta,
+        "max_bound_violation": float(max(0.0, acc[K.ACC_TAU_SENT_MAX] - eta)),
+        "energy": float(acc[K.ACC_ENERGY]),
+        "wall_s": float(wall_s),
+        "samples": n,
+        "clipped_ticks": int(acc[K.ACC_CLIPPED]),
+        "max_clip": float(acc[K.ACC_CLIP_MAX]),
+        "max_kkt_residual": float(acc[K.ACC_KKT_MAX]),
+        "mean_iterations": float(acc[K.ACC_ITER_SUM] / max(n, 1)),
+        "max_iterations": int(acc[K.ACC_ITER_MAX]),
+        "max_gap_to_exact": float("nan"),
+    }
+
+
+def _gap_to_exact(sc: Scenario, ts: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
+                  tau_solver: np.ndarray) -> np.ndarray:
+    """``max |τ − τ_exact|`` per tick, each tick's QP solved exactly (daqp).
+
+    The QP of a tick is a function of its time and measured pose, so it is rebuilt after the
+    compiled loop, exactly as a :class:`Controller` with ``compare_exact`` builds it.
+    """
+    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, solver="exact", gain=sc.gain,
+                      L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol, max_iter=sc.max_iter)
+    gap = np.empty(len(ts))
+    for i, t in enumerate(ts):
+        ctrl.step_arrays(float(t), np.ascontiguousarray(ps[i]), np.ascontiguousarray(Rs[i]))
+        sol = ctrl.last.solution
+        gap[i] = float(np.max(np.abs(tau_solver[i] - sol.tau))) if sol.ok else np.inf
+    return gap

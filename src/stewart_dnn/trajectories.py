@@ -7,6 +7,7 @@ the closed paths repeat.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -14,6 +15,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
+from . import _kernels as K
 from ._validate import as_positive, as_vector
 
 __all__ = ["Trajectory", "Circle", "Infinity", "Square", "FromFunction", "FromSamples"]
@@ -39,6 +41,15 @@ class Trajectory:
     def _eval(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
         raise NotImplementedError
 
+    def at_into(self, t: float, p: np.ndarray, v: np.ndarray) -> None:
+        """``p_d(t)``, ``ṗ_d(t)`` for one time ``t``, written into ``p`` and ``v`` (3,).
+
+        The controller's per-tick call: the built-in curves do it without allocating.
+        """
+        pp, vv = self(t)
+        p[:] = pp
+        v[:] = vv
+
     def position(self, t: float | np.ndarray) -> np.ndarray:
         return self(t)[0]
 
@@ -59,6 +70,16 @@ class _PlanarCurve(Trajectory):
 
     def _planar(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
         raise NotImplementedError
+
+    def _planar_at(self, s: float) -> tuple[float, float, float, float]:
+        """``x, y, dx/ds, dy/ds`` at one phase (the scalar form of :meth:`_planar`)."""
+        xy, dxy = self._planar(np.array([s]))
+        return xy[0, 0], xy[0, 1], dxy[0, 0], dxy[0, 1]
+
+    def at_into(self, t: float, p: np.ndarray, v: np.ndarray) -> None:
+        w = 2 * math.pi / self.period
+        x, y, dx, dy = self._planar_at(w * max(t, 0.0))
+        K.planar_point_into(self.center, self._R, x, y, w * dx, w * dy, p, v)
 
     def _eval(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.maximum(t, 0.0)
@@ -81,6 +102,10 @@ class Circle(_PlanarCurve):
         return (np.column_stack([r * np.cos(s), r * np.sin(s)]),
                 np.column_stack([-r * np.sin(s), r * np.cos(s)]))
 
+    def _planar_at(self, s):
+        r, c, sn = self.radius, math.cos(s), math.sin(s)
+        return r * c, r * sn, -r * sn, r * c
+
 
 class Infinity(_PlanarCurve):
     """The lemniscate of Gerono ``x⁴ = a²(x² − y²)`` as ``(a sin s, a sin s cos s)``,
@@ -94,6 +119,10 @@ class Infinity(_PlanarCurve):
         a = self.a
         return (np.column_stack([a * np.sin(s), a * np.sin(s) * np.cos(s)]),
                 np.column_stack([a * np.cos(s), a * np.cos(2 * s)]))
+
+    def _planar_at(self, s):
+        a, c, sn = self.a, math.cos(s), math.sin(s)
+        return a * sn, a * sn * c, a * c, a * math.cos(2 * s)
 
 
 class Square(Trajectory):
@@ -121,6 +150,15 @@ class Square(Trajectory):
         local = np.column_stack([xy, np.zeros(len(t))])
         dlocal = np.column_stack([dxy, np.zeros(len(t))])
         return self.center + local @ self._R.T, dlocal @ self._R.T
+
+    def at_into(self, t: float, p: np.ndarray, v: np.ndarray) -> None:
+        t = max(t, 0.0)
+        k = math.floor(t / self.edge_time)
+        u = t / self.edge_time - k
+        i = int(k) % 4
+        (x0, y0), (x1, y1) = self._corners[i], self._corners[(i + 1) % 4]
+        K.planar_point_into(self.center, self._R, x0 + u * (x1 - x0), y0 + u * (y1 - y0),
+                            (x1 - x0) / self.edge_time, (y1 - y0) / self.edge_time, p, v)
 
 
 @dataclass

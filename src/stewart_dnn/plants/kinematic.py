@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _kernels as K
+from ..errors import KinematicsError
 from ..geometry import Geometry
-from ..kinematics import KinematicsError, forward_kinematics_kernel, leg_lengths
+from ..kinematics import leg_lengths
 from ..pose import Pose
 
 __all__ = ["KinematicPlant"]
@@ -31,9 +33,12 @@ class KinematicPlant:
         self.geometry = geometry
         r0 = leg_lengths(geometry, pose0)
         self._check_stroke(r0, "pose0")
-        self._r = r0
+        self._r = np.array(r0)
         self._p = np.array(pose0.position)
         self._R = np.array(pose0.rotation)
+        self._a, self._bp = geometry.base_points, geometry.platform_points
+        lo, hi = geometry.stroke if geometry.stroke is not None else (-np.inf, np.inf)
+        self._lo, self._hi = float(lo), float(hi)
 
     def _check_stroke(self, r: np.ndarray, what: str) -> None:
         if not self.geometry.within_stroke(r):
@@ -57,21 +62,34 @@ class KinematicPlant:
         if r.shape != (6,) or not np.all(np.isfinite(r)):
             raise ValueError(f"lengths: expected 6 finite values, got {r!r}")
         self._check_stroke(r, "lengths")
-        a, bp = self.geometry.base_points, self.geometry.platform_points
-        p, R, res, _, status = forward_kinematics_kernel(a, bp, r, self._p, self._R, _FK_TOL, 50)
-        if status != 0:
-            raise KinematicsError(f"the legs reached lengths with no pose (residual {res:.3g} m)")
-        self._r, self._p, self._R = r, p, R
-        return Pose(p, R)
+        moved = np.zeros(6)  # 0 + r·1 is r exactly
+        status = K.plant_step(self._a, self._bp, self._lo, self._hi, moved, r, 1.0, self._p,
+                              self._R, _FK_TOL, 50)
+        if status != K.RUN_OK:
+            raise KinematicsError("the legs reached lengths with no pose (forward kinematics "
+                                  f"failed from the last pose; lengths {r.tolist()} m)")
+        self._r = moved
+        return Pose._trusted(self._p, self._R)
 
     def apply(self, tau: np.ndarray, dt: float) -> Pose:
         """Hold leg rates ``tau`` (6,) for ``dt`` seconds; return the new pose.
 
-        A command that would take a leg outside the stroke is refused (``KinematicsError``).
+        A command that would take a leg outside the stroke is refused (``KinematicsError``),
+        and so are lengths that no pose has; the plant is then left as it was.
         """
         tau = np.asarray(tau, dtype=np.float64)
-        if tau.shape != (6,) or not np.all(np.isfinite(tau)):
-            raise ValueError(f"tau: expected 6 finite leg rates, got {tau!r}")
-        if not (np.isfinite(dt) and dt > 0):
+        if tau.shape != (6,):
+            raise ValueError(f"tau: expected 6 leg rates, got shape {tau.shape}")
+        if not (dt > 0 and dt < np.inf):
             raise ValueError(f"dt: expected a positive number, got {dt}")
-        return self.set_lengths(self._r + tau * dt)
+        status = K.plant_step(self._a, self._bp, self._lo, self._hi, self._r, tau, float(dt),
+                              self._p, self._R, _FK_TOL, 50)
+        if status == K.RUN_OK:
+            return Pose._trusted(self._p, self._R)
+        if not np.all(np.isfinite(tau)):
+            raise ValueError(f"tau: expected 6 finite leg rates, got {tau!r}")
+        if status == K.RUN_STROKE:
+            self._check_stroke(self._r + tau * dt, "lengths")
+        r = self._r + tau * dt
+        raise KinematicsError("the legs reached lengths with no pose (forward kinematics "
+                              f"failed from the last pose; lengths {np.round(r, 6).tolist()} m)")

@@ -19,15 +19,16 @@ combination for ``s ≤ 1``, so ``μ ≥ 0`` is kept exactly; and (ii) with ``f(
 same Lyapunov function as the continuous one (Theorem 2) for every ``s ≤ 2/λ_max``.
 ``iterations`` counts these steps; the network time they span is ``iterations · ε s``.
 
-The kernels below are plain functions of arrays for later compilation.
+The math lives once in :mod:`stewart_dnn._kernels` (compiled); the functions below wrap it
+for arrays, :class:`DualNeuralNetwork` for one :class:`RedundancyQP`.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve
 
-from ..qp import RedundancyQP, Solution, kkt_residuals_kernel
+from .. import _kernels as K
+from ..qp import RedundancyQP, Solution
 
 __all__ = [
     "DualNeuralNetwork",
@@ -35,34 +36,35 @@ __all__ = [
     "network_derivative_kernel",
     "network_euler_kernel",
     "network_output_kernel",
+    "polish_kernel",
+    "euler_step_size",
+    "cholesky_factor",
 ]
 
 
-# ---------------------------------------------------------------------- kernels
+# ------------------------------------------------- array wrappers of the compiled kernels
+def cholesky_factor(L: np.ndarray) -> np.ndarray:
+    """Lower Cholesky factor of a weight matrix (validated SPD by :class:`RedundancyQP`)."""
+    return np.linalg.cholesky(np.asarray(L, dtype=np.float64))
+
+
 def network_matrices(
     A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray, b: np.ndarray,
     L1: np.ndarray, L2: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(M, c, G)`` of eq (40)/(45); ``G = Λ1⁻¹ Uᵀ`` maps the state to ``π̇`` (eq 26).
 
-    Uses Cholesky solves, never an explicit inverse.
+    Uses Cholesky solves, never an explicit inverse
+    (:func:`~stewart_dnn._kernels.network_matrices_into`).
     """
-    m, k = A2.shape[0], B.shape[0]
-    n = 6 + m + k
-    U = np.zeros((n, 6))
-    U[:6] = A1
-    U[6:6 + m] = A2
-    V = np.zeros((n, 6))
-    V[:6] = np.eye(6)
-    V[6 + m:] = B
-    c1 = cho_factor(L1)
-    c2 = cho_factor(L2)
-    G = cho_solve(c1, U.T)  # Λ1⁻¹ Uᵀ, (6, n)
-    M = U @ G + V @ cho_solve(c2, V.T)
-    M = 0.5 * (M + M.T)  # exact symmetry (eq 45) despite round-off
-    c = np.zeros(n)
-    c[6:6 + m] = -alpha
-    c[6 + m:] = b
+    n = 6 + A2.shape[0] + B.shape[0]
+    M, c, G, H = np.empty((n, n)), np.empty(n), np.empty((6, n)), np.empty((6, n))
+    K.network_matrices_into(np.ascontiguousarray(A1, dtype=np.float64),
+                            np.ascontiguousarray(A2, dtype=np.float64),
+                            np.ascontiguousarray(alpha, dtype=np.float64),
+                            np.ascontiguousarray(B, dtype=np.float64).reshape(-1, 6),
+                            np.ascontiguousarray(b, dtype=np.float64),
+                            cholesky_factor(L1), cholesky_factor(L2), M, c, G, H)
     return M, c, G
 
 
@@ -70,20 +72,17 @@ def network_derivative_kernel(
     x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int, eps: float
 ) -> np.ndarray:
     """``ẋ`` of eq (33a-c) / (43): ``(−x + P_Ω(x − Mx − c)) / ε``; ``n_free = 6 + m``."""
-    y = x - (M @ x + c)
-    y[n_free:] = np.maximum(y[n_free:], 0.0)
-    return (y - x) / eps
+    out = np.empty_like(x)
+    K.network_derivative_into(x, M, c, n_free, eps, out)
+    return out
 
 
 def network_euler_kernel(
     x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int, s: float, n_steps: int
 ) -> np.ndarray:
     """``n_steps`` forward-Euler steps of eq (44) with step ``s`` in ``φ = t/ε``."""
-    x = x.copy()
-    for _ in range(n_steps):
-        y = x - (M @ x + c)
-        y[n_free:] = np.maximum(y[n_free:], 0.0)
-        x += s * (y - x)
+    x = np.array(x, dtype=np.float64)
+    K.euler_steps_into(x, M, c, n_free, s, n_steps, np.empty_like(x))
     return x
 
 
@@ -91,31 +90,22 @@ def network_output_kernel(
     x: np.ndarray, G: np.ndarray, A1: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(π̇, τ)``: eq (26) and eq (33d)."""
-    pose_rate = G @ x
-    return pose_rate, A1 @ pose_rate
+    pr, tau = np.empty(6), np.empty(6)
+    K.network_output_into(x, G, A1, pr, tau)
+    return pr, tau
 
 
 def polish_kernel(x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int) -> np.ndarray:
-    """The rest point of eq (43) that keeps the current clamping pattern of ``x``.
-
-    With ``S`` = the free block plus the ``μ`` entries the projection does not clamp
-    (``(x − F(x))_i > 0``), a rest point with that pattern has ``x_S`` solving
-    ``M_SS x_S = −c_S`` and ``x_i = 0`` elsewhere (eq 34-36). Least squares, because
-    redundant limits (e.g. ``μ⁺``, ``μ⁻`` of one leg) can make ``M_SS`` singular.
-    """
-    y = x - (M @ x + c)
-    S = np.concatenate((np.arange(n_free), n_free + np.flatnonzero(y[n_free:] > 0.0)))
-    out = np.zeros_like(x)
-    out[S] = np.linalg.lstsq(M[np.ix_(S, S)], -c[S], rcond=None)[0]
-    # Keep the state in Ω (eq 41); a μ that comes out negative fails the KKT check anyway.
-    out[n_free:] = np.maximum(out[n_free:], 0.0)
+    """The rest point of eq (43) that keeps the clamping pattern of ``x`` (note 7;
+    :func:`~stewart_dnn._kernels.polish_into`)."""
+    out = np.empty_like(x)
+    K.polish_into(np.asarray(x, dtype=np.float64), M, c, n_free, out)
     return out
 
 
 def euler_step_size(M: np.ndarray) -> float:
     """``s = min(1, 1/λ_max(M))`` (see the module docstring for why)."""
-    lmax = float(np.linalg.eigvalsh(M)[-1])
-    return min(1.0, 1.0 / lmax)
+    return min(1.0, 1.0 / K.max_eigenvalue(M, np.empty_like(M)))
 
 
 # ---------------------------------------------------------------------- object API
@@ -133,12 +123,14 @@ class DualNeuralNetwork:
             raise ValueError(f"eps: expected a positive number, got {eps}")
         self.qp = qp
         self.eps = float(eps)
-        self.M, self.c, self.G = network_matrices(
-            qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2
-        )
         self.n_free = 6 + qp.m
         self.size = self.n_free + qp.k
-        self.step = euler_step_size(self.M)
+        n = self.size
+        self.M, self.c, self.G = np.empty((n, n)), np.empty(n), np.empty((6, n))
+        self._L1c, self._L2c = cholesky_factor(qp.L1), cholesky_factor(qp.L2)
+        K.network_matrices_into(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, self._L1c, self._L2c,
+                                self.M, self.c, self.G, np.empty((6, n)))
+        self.step = K.euler_step_size(self.M, qp.A1, qp.A2, qp.B, self._L1c, self._L2c)
 
     # -- eq (40), (45)
     def F(self, state: np.ndarray) -> np.ndarray:
@@ -206,10 +198,11 @@ class DualNeuralNetwork:
     def kkt(self, state: np.ndarray) -> np.ndarray:
         """The seven KKT residuals (eq 24) of the state's outputs."""
         x = self._state(state)
-        pr, tau = network_output_kernel(x, self.G, self.qp.A1)
         q = self.qp
-        return kkt_residuals_kernel(q.A1, q.A2, q.alpha, q.B, q.b, q.L1, q.L2, pr, tau,
-                                    x[:6], x[6:self.n_free], x[self.n_free:])
+        out = np.empty(7)
+        K.state_kkt(x, self.M, self.c, self.G, q.A1, q.A2, q.alpha, q.B, q.b, q.L1, q.L2,
+                    self.n_free, np.empty(6), np.empty(6), out)
+        return out
 
     def equilibrium(
         self, state0: np.ndarray | None = None, tol: float = 1e-10, max_iter: int = 200_000,
@@ -232,35 +225,23 @@ class DualNeuralNetwork:
         if not (tol > 0):
             raise ValueError(f"tol: expected a positive number, got {tol}")
         x = self._state(state0)
-        it = 0
-        res = float(np.max(self.kkt(x)))
-        last_pattern = tried = None
-        while res > tol and it < max_iter:
-            if polish:
-                pattern = (x - self.F(x))[self.n_free:] > 0.0
-                key = pattern.tobytes()
-                if key == last_pattern and key != tried:
-                    tried = key
-                    xp = polish_kernel(x, self.M, self.c, self.n_free)
-                    rp = float(np.max(self.kkt(xp)))
-                    if rp <= tol:
-                        return xp, it, rp
-                last_pattern = key
-            n = min(check_every, max_iter - it)
-            x = network_euler_kernel(x, self.M, self.c, self.n_free, self.step, n)
-            it += n
-            res = float(np.max(self.kkt(x)))
-        return x, it, res
+        q = self.qp
+        pr, tau, kkt = np.empty(6), np.empty(6), np.empty(7)
+        it, res = K.equilibrium_into(x, self.M, self.c, self.G, q.A1, q.A2, q.alpha, q.B, q.b,
+                                     q.L1, q.L2, self.n_free, self.step, float(tol),
+                                     int(max_iter), int(check_every), bool(polish), pr, tau,
+                                     kkt)
+        return x, int(it), float(res)
 
     def solution(self, state: np.ndarray, iterations: int, tol: float) -> Solution:
+        """The :class:`Solution` of ``state``: ``"optimal"`` if its KKT residual is ``≤ tol``."""
         x = self._state(state)
         lam1, lam2, mu = self.split(x)
         pr, tau = network_output_kernel(x, self.G, self.qp.A1)
-        sol = Solution.make(self.qp, tau, pr, lam1, lam2, mu, "optimal", iterations, "dnn",
-                            state=x.copy())
-        if sol.kkt_residual > tol:
-            object.__setattr__(sol, "status", "max_iter")
-        return sol
+        kkt = self.kkt(x)
+        status = "optimal" if float(np.max(kkt)) <= tol else "max_iter"
+        return Solution.make(self.qp, tau, pr, lam1, lam2, mu, status, iterations, "dnn",
+                             state=x.copy())
 
 
 def solve_dnn(qp: RedundancyQP, eps: float = 0.01, state0: np.ndarray | None = None,

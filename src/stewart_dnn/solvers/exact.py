@@ -42,31 +42,69 @@ def minimum_speed_bound(qp: RedundancyQP) -> float:
     return float(res.fun)
 
 
-def solve_exact(qp: RedundancyQP, solver: str = "daqp", **options) -> Solution:
-    """Solve eq (23) over ``(π̇, τ)`` with the qpsolvers backend ``solver``."""
-    import qpsolvers
+def daqp_arrays(A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray,
+                b: np.ndarray, L1: np.ndarray, L2: np.ndarray) -> tuple[np.ndarray, ...]:
+    """eq (23) over ``z = (π̇, τ)`` in daqp's form ``(H, f, A, bupper, blower, sense)``.
 
-    if solver not in qpsolvers.available_solvers:
-        raise ValueError(
-            f"solver: {solver!r} is not an installed qpsolvers backend "
-            f"(available: {', '.join(qpsolvers.available_solvers)})"
-        )
-    if solver == "daqp":
-        options = {**_DAQP_OPTIONS, **options}
-    problem = qp.to_qpsolvers()
-    with warnings.catch_warnings():
-        # Sparse backends convert our 12×12 dense matrices; at this size that costs nothing.
-        warnings.filterwarnings("ignore", message="Converted matrix")
-        sol = qpsolvers.solve_problem(problem, solver=solver, **options)
+    ``H = diag(Λ1, Λ2)``; rows ``[0, B] z ≤ b`` first, then the equalities
+    ``[A1, −I] z = 0``, ``[A2, 0] z = α`` (sense 5), as qpsolvers lays them out.
+    """
+    m, k = A2.shape[0], B.shape[0]
+    H = np.zeros((12, 12))
+    H[:6, :6] = L1
+    H[6:, 6:] = L2
+    A = np.zeros((k + 6 + m, 12))
+    A[:k, 6:] = B
+    A[k:k + 6, :6] = A1
+    A[k:k + 6, 6:] = -np.eye(6)
+    A[k + 6:, :6] = A2
+    bupper = np.zeros(k + 6 + m)
+    bupper[:k] = b
+    bupper[k + 6:] = alpha
+    blower = np.full(k + 6 + m, -1e30)
+    sense = np.zeros(k + 6 + m, dtype=np.intc)
+    sense[k:] = 5
+    return H, np.zeros(12), A, bupper, blower, sense
+
+
+def _solve_daqp(qp: RedundancyQP, **options) -> tuple[np.ndarray | None, np.ndarray | None]:
+    import daqp
+
+    H, f, A, bu, bl, sense = daqp_arrays(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2)
+    x, _, exitflag, info = daqp.solve(H, f, A, bu, bl, sense, **{**_DAQP_OPTIONS, **options})
+    if exitflag <= 0:
+        return None, None
+    return np.asarray(x), np.asarray(info["lam"])
+
+
+def solve_exact(qp: RedundancyQP, solver: str = "daqp", **options) -> Solution:
+    """Solve eq (23) over ``(π̇, τ)``: daqp called directly (default), or any installed
+    qpsolvers backend ``solver``."""
     m, k = qp.m, qp.k
-    if not sol.found or sol.x is None:
+    if solver == "daqp":
+        x, lam = _solve_daqp(qp, **options)
+        z = lam[:k] if lam is not None else None
+        y = lam[k:] if lam is not None else None
+    else:
+        import qpsolvers
+
+        if solver not in qpsolvers.available_solvers:
+            raise ValueError(
+                f"solver: {solver!r} is not an installed qpsolvers backend "
+                f"(available: {', '.join(qpsolvers.available_solvers)})"
+            )
+        with warnings.catch_warnings():
+            # Sparse backends convert our 12×12 dense matrices; at this size that costs
+            # nothing.
+            warnings.filterwarnings("ignore", message="Converted matrix")
+            sol = qpsolvers.solve_problem(qp.to_qpsolvers(), solver=solver, **options)
+        x = np.asarray(sol.x) if (sol.found and sol.x is not None) else None
+        y = np.asarray(sol.y) if sol.y is not None else np.zeros(6 + m)
+        z = np.asarray(sol.z) if (k and sol.z is not None) else np.zeros(k)
+    if x is None:
         status = "infeasible" if not is_feasible(qp) else "failed"
-        z = np.zeros(6)
-        return Solution.make(qp, z, z, z, np.zeros(m), np.zeros(k), status, 0, f"exact:{solver}")
-    y = np.asarray(sol.y) if sol.y is not None else np.zeros(6 + m)
-    mu = np.asarray(sol.z) if (k and sol.z is not None) else np.zeros(k)
-    x = np.asarray(sol.x)
-    return Solution.make(
-        qp, x[6:], x[:6], -y[:6], -y[6:], mu, "optimal",
-        int(sol.extras.get("iter", 0)) if isinstance(sol.extras, dict) else 0, f"exact:{solver}",
-    )
+        zero = np.zeros(6)
+        return Solution.make(qp, zero, zero, zero, np.zeros(m), np.zeros(k), status, 0,
+                             f"exact:{solver}")
+    mu = z if k else np.zeros(k)
+    return Solution.make(qp, x[6:], x[:6], -y[:6], -y[6:], mu, "optimal", 0, f"exact:{solver}")

@@ -9,8 +9,9 @@ added to improve upon (Table I); it violates ``Bτ ≤ b`` whenever the bound wo
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve
 
+from .. import _kernels as K
+from ..errors import SolverError
 from ..qp import RedundancyQP, Solution
 
 __all__ = ["solve_pinv"]
@@ -18,15 +19,13 @@ __all__ = ["solve_pinv"]
 
 def pinv_kernel(A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, L1: np.ndarray,
                 L2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(π̇, τ, λ1, λ2)`` of the limit-free problem, by two Cholesky solves."""
-    W = L1 + A1.T @ L2 @ A1
-    cw = cho_factor(W)
-    WinvA2t = cho_solve(cw, A2.T)
-    lam2 = cho_solve(cho_factor(A2 @ WinvA2t), alpha)
-    pose_rate = WinvA2t @ lam2
-    tau = A1 @ pose_rate
-    lam1 = -L2 @ tau  # (24b) with μ = 0
-    return pose_rate, tau, lam1, lam2
+    """``(π̇, τ, λ1, λ2)`` of the limit-free problem, by two Cholesky solves
+    (:func:`~stewart_dnn._kernels.pinv_into`)."""
+    m = A2.shape[0]
+    pr, tau, lam1, lam2 = np.empty(6), np.empty(6), np.empty(6), np.empty(m)
+    if not K.pinv_into(A1, A2, alpha, L1, L2, pr, tau, lam1, lam2):
+        raise SolverError("pinv: the weighted task matrix A2 W⁻¹ A2ᵀ is not positive definite")
+    return pr, tau, lam1, lam2
 
 
 def solve_pinv(qp: RedundancyQP) -> Solution:

@@ -1,0 +1,1202 @@
+"""Every per-tick equation once, on plain arrays, compiled by numba (``cache=True``).
+
+Nothing here imports the rest of the package and nothing here validates: the public
+functions and classes check their inputs once and then call these kernels. Kernels whose
+name ends ``_into`` write into arrays the caller owns, so a control loop that holds its
+buffers allocates nothing per tick.
+
+Contents (equation numbers are the paper's):
+
+* kinematics: leg vectors and lengths (eq 10-11), the Jacobian ``A1`` read with ``ω``
+  (eq 19, errata 2), Rodrigues' exponential, forward kinematics (Newton on the twist with
+  backtracking, then Levenberg-Marquardt, sharing :func:`fk_residual_into`);
+* the QP of eq (23): the position task rows (eq 20), affine limits ``B τ ≤ b0 + S r``
+  (eq 22), the KKT residuals (eq 24);
+* the dual network (eq 33 / 43-45): ``M``, ``c``, ``G``, Euler steps in ``φ = t/ε``, the
+  polish of note 7, the warm-started equilibrium;
+* the weighted pseudo-inverse baseline;
+* whole sampled loops (controller + kinematic plant) for one platform and for a batch in
+  parallel (``prange``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+# error_model="numpy": a division by zero gives inf/nan (checked by the callers) instead of
+# raising inside a compiled loop, and it lets loops vectorise.
+_jit = njit(cache=True, error_model="numpy")
+_pjit = njit(cache=True, error_model="numpy", parallel=True)
+
+# Status codes shared with the Python side (simulate.py maps them to messages).
+RUN_OK = 0
+RUN_STROKE = 1  # a leg command would leave the stroke
+RUN_FK = 2  # forward kinematics found no pose for the legs' lengths
+RUN_SINGULAR = 3  # a leg reached zero length
+
+TICK_OPTIMAL = 0
+TICK_MAX_ITER = 1
+
+# Cholesky pivots below this fraction of the largest diagonal entry count as singular: a
+# principal block of the PSD network matrix is then rank deficient (redundant limits), and
+# the polish falls back to least squares.
+_CHOL_REL_PIVOT = 1e-13
+
+
+# ====================================================================== small linear algebra
+@_jit
+def cholesky_into(A, L):
+    """Lower-triangular ``L`` with ``L Lᵀ = A``; False when ``A`` is not positive definite."""
+    n = A.shape[0]
+    dmax = 0.0
+    for i in range(n):
+        dmax = max(dmax, abs(A[i, i]))
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not (s > _CHOL_REL_PIVOT * dmax):
+            return False
+        d = np.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+        for i in range(j):
+            L[i, j] = 0.0
+    return True
+
+
+@_jit
+def cho_solve_into(L, b, out):
+    """Solve ``L Lᵀ out = b`` by two triangular solves (``out`` may alias ``b``)."""
+    n = L.shape[0]
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * out[k]
+        out[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = out[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * out[k]
+        out[i] = s / L[i, i]
+
+
+@_jit
+def lu_solve_into(A, b, out, W, piv):
+    """Solve ``A out = b`` (square) by Gaussian elimination with partial pivoting.
+
+    ``W`` (n, n) and ``piv`` (n,) are scratch. Returns False for a singular ``A`` (a zero
+    pivot) or a non-finite answer, as ``np.linalg.solve`` would raise.
+    """
+    n = A.shape[0]
+    for i in range(n):
+        out[i] = b[i]
+        for j in range(n):
+            W[i, j] = A[i, j]
+    for k in range(n):
+        p = k
+        best = abs(W[k, k])
+        for i in range(k + 1, n):
+            if abs(W[i, k]) > best:
+                best = abs(W[i, k])
+                p = i
+        if best == 0.0 or not np.isfinite(best):
+            return False
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                tmp = W[k, j]
+                W[k, j] = W[p, j]
+                W[p, j] = tmp
+            tmp = out[k]
+            out[k] = out[p]
+            out[p] = tmp
+        for i in range(k + 1, n):
+            f = W[i, k] / W[k, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    W[i, j] -= f * W[k, j]
+                out[i] -= f * out[k]
+    for i in range(n - 1, -1, -1):
+        s = out[i]
+        for j in range(i + 1, n):
+            s -= W[i, j] * out[j]
+        out[i] = s / W[i, i]
+        if not np.isfinite(out[i]):
+            return False
+    return True
+
+
+# ====================================================================== kinematics (eq 10-19)
+@_jit
+def leg_vectors_into(a, bp, p, R, d):
+    """``d_i = p + R b'_i − a_i`` (eq 10), rows of ``d`` (6, 3)."""
+    for i in range(6):
+        for r in range(3):
+            d[i, r] = p[r] + R[r, 0] * bp[i, 0] + R[r, 1] * bp[i, 1] + R[r, 2] * bp[i, 2] \
+                - a[i, r]
+
+
+@_jit
+def leg_vectors(a, bp, p, R):
+    d = np.empty((6, 3))
+    leg_vectors_into(a, bp, p, R, d)
+    return d
+
+
+@_jit
+def leg_lengths_into(a, bp, p, R, r):
+    """``r_i = |d_i|`` (eq 11)."""
+    for i in range(6):
+        s = 0.0
+        for c in range(3):
+            v = p[c] + R[c, 0] * bp[i, 0] + R[c, 1] * bp[i, 1] + R[c, 2] * bp[i, 2] - a[i, c]
+            s += v * v
+        r[i] = np.sqrt(s)
+
+
+@_jit
+def jacobian_into(a, bp, p, R, J, r):
+    """``A1`` of eq (19) read with ``ω`` (errata 2) and the lengths ``r`` it divides by.
+
+    Row i is ``[d_iᵀ, ((R b'_i) × d_i)ᵀ] / r_i``. A zero-length leg gives non-finite rows;
+    the public :func:`~stewart_dnn.kinematics.jacobian` checks for it.
+    """
+    for i in range(6):
+        rb0 = R[0, 0] * bp[i, 0] + R[0, 1] * bp[i, 1] + R[0, 2] * bp[i, 2]
+        rb1 = R[1, 0] * bp[i, 0] + R[1, 1] * bp[i, 1] + R[1, 2] * bp[i, 2]
+        rb2 = R[2, 0] * bp[i, 0] + R[2, 1] * bp[i, 1] + R[2, 2] * bp[i, 2]
+        d0 = p[0] + rb0 - a[i, 0]
+        d1 = p[1] + rb1 - a[i, 1]
+        d2 = p[2] + rb2 - a[i, 2]
+        ri = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        r[i] = ri
+        J[i, 0] = d0 / ri
+        J[i, 1] = d1 / ri
+        J[i, 2] = d2 / ri
+        J[i, 3] = (rb1 * d2 - rb2 * d1) / ri
+        J[i, 4] = (rb2 * d0 - rb0 * d2) / ri
+        J[i, 5] = (rb0 * d1 - rb1 * d0) / ri
+
+
+@_jit
+def jacobian_lengths(a, bp, p, R):
+    """``(A1, r)`` of eq (19) and (11), freshly allocated."""
+    J = np.empty((6, 6))
+    r = np.empty(6)
+    jacobian_into(a, bp, p, R, J, r)
+    return J, r
+
+
+@_pjit
+def jacobian_batch(a, bp, P, Rs):
+    """``A1`` and ``r`` for N poses ``P`` (N, 3), ``Rs`` (N, 3, 3): ``(N, 6, 6)``, ``(N, 6)``."""
+    n = P.shape[0]
+    J = np.empty((n, 6, 6))
+    r = np.empty((n, 6))
+    for k in prange(n):
+        jacobian_into(a, bp, P[k], Rs[k], J[k], r[k])
+    return J, r
+
+
+@_jit
+def so3_exp_into(w, out):
+    """Rodrigues' formula ``exp([w]×)`` (second-order Taylor terms below 1e-8 rad)."""
+    th = np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    if th < 1e-8:
+        A = 1.0
+        Bc = 0.5
+    else:
+        A = np.sin(th) / th
+        Bc = (1.0 - np.cos(th)) / (th * th)
+    x, y, z = w[0], w[1], w[2]
+    # K = [w]×, K² = w wᵀ − |w|² I
+    out[0, 0] = 1.0 + Bc * (x * x - th * th)
+    out[0, 1] = -A * z + Bc * x * y
+    out[0, 2] = A * y + Bc * x * z
+    out[1, 0] = A * z + Bc * x * y
+    out[1, 1] = 1.0 + Bc * (y * y - th * th)
+    out[1, 2] = -A * x + Bc * y * z
+    out[2, 0] = -A * y + Bc * x * z
+    out[2, 1] = A * x + Bc * y * z
+    out[2, 2] = 1.0 + Bc * (z * z - th * th)
+
+
+@_jit
+def _matmul3_into(A, B, out):
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+
+
+@_jit
+def fk_residual_into(a, bp, lengths, p, R, f):
+    """``f = r − r(p, R)`` (the eq-11 residual FK drives to zero); returns ``|f|²``."""
+    leg_lengths_into(a, bp, p, R, f)
+    cost = 0.0
+    for i in range(6):
+        f[i] = lengths[i] - f[i]
+        cost += f[i] * f[i]
+    return cost
+
+
+@_jit
+def _fk_try(a, bp, lengths, p, R, step, delta, p_new, R_new, E, f_new):
+    for c in range(3):
+        p_new[c] = p[c] + step * delta[c]
+    w = np.empty(3)
+    for c in range(3):
+        w[c] = step * delta[3 + c]
+    so3_exp_into(w, E)
+    _matmul3_into(E, R, R_new)
+    return fk_residual_into(a, bp, lengths, p_new, R_new, f_new)
+
+
+@_jit
+def forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter):
+    """Newton's method on the twist, then Levenberg-Marquardt if Newton stalls.
+
+    Solves ``|p + R b'_i − a_i| = r_i`` (eq 11) for ``(p, R)``, starting from (and writing
+    into) ``p``, ``R``. Each step solves ``A1 δ = r − r(p, R)`` (eq 18 as a linearisation)
+    and updates ``p ← p + δv``, ``R ← exp([δω]×) R``, which keeps ``R`` in SO(3). A full
+    Newton step far from the solution can jump to another assembly mode, so it is halved
+    until ``|f|²`` drops; Levenberg-Marquardt (damping by the accept/reject rule) takes over
+    near singular poses or from a poor guess.
+
+    Returns ``(residual, iterations, status)``: ``max_i |r_i(p,R) − r_i|`` (m), status 0
+    converged, 1 not converged (``p``, ``R`` then hold the last iterate).
+    """
+    p0 = p.copy()
+    R0 = R.copy()
+    f = np.empty(6)
+    f_new = np.empty(6)
+    J = np.empty((6, 6))
+    rr = np.empty(6)
+    W = np.empty((6, 6))
+    piv = np.empty(6, dtype=np.int64)
+    delta = np.empty(6)
+    p_new = np.empty(3)
+    R_new = np.empty((3, 3))
+    E = np.empty((3, 3))
+    cost = fk_residual_into(a, bp, lengths, p, R, f)
+    it = 0
+    for it in range(1, max_iter + 1):
+        res = np.max(np.abs(f))
+        if res <= tol:
+            return res, it - 1, 0
+        jacobian_into(a, bp, p, R, J, rr)
+        if not lu_solve_into(J, f, delta, W, piv):
+            break
+        step = 1.0
+        ok = False
+        for _ in range(30):
+            cost_new = _fk_try(a, bp, lengths, p, R, step, delta, p_new, R_new, E, f_new)
+            if cost_new < cost or cost_new == 0.0:
+                ok = True
+                break
+            step *= 0.5
+        if not ok:
+            break
+        p[:] = p_new
+        R[:, :] = R_new
+        f[:] = f_new
+        cost = cost_new
+    cost = fk_residual_into(a, bp, lengths, p, R, f)
+    if not np.isfinite(cost):
+        p[:] = p0
+        R[:, :] = R0
+        cost = fk_residual_into(a, bp, lengths, p, R, f)
+    lam = 1e-3
+    JtJ = np.empty((6, 6))
+    g = np.empty(6)
+    k = 0
+    for k in range(1, 20 * max_iter + 1):
+        res = np.max(np.abs(f))
+        if res <= tol:
+            return res, it + k - 1, 0
+        jacobian_into(a, bp, p, R, J, rr)
+        for i in range(6):
+            s = 0.0
+            for q in range(6):
+                s += J[q, i] * f[q]
+            g[i] = s
+            for j in range(6):
+                s = 0.0
+                for q in range(6):
+                    s += J[q, i] * J[q, j]
+                JtJ[i, j] = s
+        A = JtJ.copy()
+        for i in range(6):
+            A[i, i] += lam * (JtJ[i, i] + 1e-12)
+        solved = lu_solve_into(A, g, delta, W, piv)
+        cost_new = np.inf
+        if solved:
+            cost_new = _fk_try(a, bp, lengths, p, R, 1.0, delta, p_new, R_new, E, f_new)
+        if solved and np.isfinite(cost_new) and cost_new < cost:
+            p[:] = p_new
+            R[:, :] = R_new
+            f[:] = f_new
+            cost = cost_new
+            lam = max(lam / 10.0, 1e-12)
+        else:
+            lam *= 10.0
+            if lam > 1e12:
+                break
+    return np.max(np.abs(f)), it + k, 1
+
+
+# ====================================================================== trajectories
+@_jit
+def planar_point_into(center, R, x, y, dx, dy, p, v):
+    """``p = c + R [x, y, 0]``, ``v = R [ẋ, ẏ, 0]``: a point of a tilted planar path."""
+    for i in range(3):
+        p[i] = center[i] + (R[i, 0] * x + R[i, 1] * y)
+        v[i] = R[i, 0] * dx + R[i, 1] * dy
+
+
+# ====================================================================== the QP (eq 20-24)
+@_jit
+def position_task_into(p, R, offset, pd, vd, gain, A2, alpha):
+    """The position task (eq 20) of the point ``e'`` = ``offset`` with feedback.
+
+    ``A2 = [I3, −[R e']×]`` (``v + ω × R e'``) and ``α = ṗ_d + K (p_d − (p + R e'))``.
+    """
+    for i in range(3):
+        for j in range(6):
+            A2[i, j] = 0.0
+        A2[i, i] = 1.0
+    e0 = R[0, 0] * offset[0] + R[0, 1] * offset[1] + R[0, 2] * offset[2]
+    e1 = R[1, 0] * offset[0] + R[1, 1] * offset[1] + R[1, 2] * offset[2]
+    e2 = R[2, 0] * offset[0] + R[2, 1] * offset[1] + R[2, 2] * offset[2]
+    if offset[0] != 0.0 or offset[1] != 0.0 or offset[2] != 0.0:
+        # −[e]× with e = R e'
+        A2[0, 4] = e2
+        A2[0, 5] = -e1
+        A2[1, 3] = -e2
+        A2[1, 5] = e0
+        A2[2, 3] = e1
+        A2[2, 4] = -e0
+    alpha[0] = vd[0] + gain * (pd[0] - (p[0] + e0))
+    alpha[1] = vd[1] + gain * (pd[1] - (p[1] + e1))
+    alpha[2] = vd[2] + gain * (pd[2] - (p[2] + e2))
+
+
+@_jit
+def affine_limits_into(b0, S, r, b):
+    """``b = b0 + S r``: every built-in limit of eq (22) is affine in the leg lengths."""
+    k = b0.shape[0]
+    for i in range(k):
+        s = b0[i]
+        for j in range(6):
+            s += S[i, j] * r[j]
+        b[i] = s
+
+
+@_jit
+def kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, lam1, lam2, mu, out):
+    """The seven KKT residuals of eq (24) (max-norms, order of ``qp.KKT_KEYS``); their max."""
+    m = A2.shape[0]
+    k = B.shape[0]
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    r3 = 0.0
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += L1[i, j] * pr[j] - A1[j, i] * lam1[j]
+        for j in range(m):
+            s -= A2[j, i] * lam2[j]
+        r0 = max(r0, abs(s))
+        s = lam1[i]
+        for j in range(6):
+            s += L2[i, j] * tau[j]
+        for j in range(k):
+            s += B[j, i] * mu[j]
+        r1 = max(r1, abs(s))
+        s = tau[i]
+        for j in range(6):
+            s -= A1[i, j] * pr[j]
+        r2 = max(r2, abs(s))
+    for i in range(m):
+        s = alpha[i]
+        for j in range(6):
+            s -= A2[i, j] * pr[j]
+        r3 = max(r3, abs(s))
+    r4 = 0.0
+    r5 = 0.0
+    r6 = 0.0
+    for i in range(k):
+        s = -b[i]
+        for j in range(6):
+            s += B[i, j] * tau[j]
+        r4 = max(r4, s)
+        r5 = max(r5, -mu[i])
+        r6 = max(r6, abs(mu[i] * s))
+    out[0] = r0
+    out[1] = r1
+    out[2] = r2
+    out[3] = r3
+    out[4] = r4
+    out[5] = r5
+    out[6] = r6
+    return max(r0, r1, r2, r3, r4, r5, r6)
+
+
+# ====================================================================== the network (eq 33)
+@_jit
+def network_matrices_into(A1, A2, alpha, B, b, L1c, L2c, M, c, G, H):
+    """``M``, ``c`` of eq (40)/(45) and ``G = Λ1⁻¹ Uᵀ`` (eq 26), from Cholesky factors.
+
+    ``U = [A1; A2; 0]``, ``V = [I; 0; B]`` (``n × 6``, ``n = 6 + m + k``),
+    ``M = U Λ1⁻¹ Uᵀ + V Λ2⁻¹ Vᵀ`` (symmetrised against round-off), ``c = [0, −α, b]``.
+    ``H`` (6, n) is scratch for ``Λ2⁻¹ Vᵀ``. Solves with the factors, never an inverse.
+    """
+    m = A2.shape[0]
+    k = B.shape[0]
+    n = 6 + m + k
+    col = np.empty(6)
+    for j in range(n):
+        for q in range(6):
+            if j < 6:
+                col[q] = A1[j, q]
+            elif j < 6 + m:
+                col[q] = A2[j - 6, q]
+            else:
+                col[q] = 0.0
+        cho_solve_into(L1c, col, col)
+        for q in range(6):
+            G[q, j] = col[q]
+        for q in range(6):
+            if j < 6:
+                col[q] = 1.0 if q == j else 0.0
+            elif j < 6 + m:
+                col[q] = 0.0
+            else:
+                col[q] = B[j - 6 - m, q]
+        cho_solve_into(L2c, col, col)
+        for q in range(6):
+            H[q, j] = col[q]
+    for i in range(n):
+        for j in range(n):
+            s = 0.0
+            if i < 6:
+                for q in range(6):
+                    s += A1[i, q] * G[q, j]
+                s += H[i, j]
+            elif i < 6 + m:
+                for q in range(6):
+                    s += A2[i - 6, q] * G[q, j]
+            else:
+                for q in range(6):
+                    s += B[i - 6 - m, q] * H[q, j]
+            M[i, j] = s
+    for i in range(n):
+        for j in range(i + 1, n):
+            v = 0.5 * (M[i, j] + M[j, i])
+            M[i, j] = v
+            M[j, i] = v
+    for i in range(6):
+        c[i] = 0.0
+    for i in range(m):
+        c[6 + i] = -alpha[i]
+    for i in range(k):
+        c[6 + m + i] = b[i]
+
+
+@_jit
+def _tridiagonalize(A, d, e):
+    """Householder reduction of the symmetric ``A`` (overwritten) to tridiagonal ``(d, e)``."""
+    n = A.shape[0]
+    v = np.empty(n)
+    w = np.empty(n)
+    for k in range(n - 2):
+        alpha = 0.0
+        for i in range(k + 1, n):
+            alpha += A[i, k] * A[i, k]
+        alpha = np.sqrt(alpha)
+        if alpha == 0.0:
+            continue
+        if A[k + 1, k] > 0.0:
+            alpha = -alpha
+        # v = x − α e1 over rows k+1..n−1, H = I − 2 v vᵀ / vᵀv
+        vv = 0.0
+        for i in range(k + 1, n):
+            v[i] = A[i, k]
+        v[k + 1] -= alpha
+        for i in range(k + 1, n):
+            vv += v[i] * v[i]
+        if vv == 0.0:
+            continue
+        # A ← H A H on the trailing block: w = A v · 2/vv, then A −= v zᵀ + z vᵀ
+        for i in range(k + 1, n):
+            s = 0.0
+            for j in range(k + 1, n):
+                s += A[i, j] * v[j]
+            w[i] = 2.0 * s / vv
+        vw = 0.0
+        for i in range(k + 1, n):
+            vw += v[i] * w[i]
+        for i in range(k + 1, n):
+            w[i] -= (vw / vv) * v[i]
+        for i in range(k + 1, n):
+            for j in range(k + 1, n):
+                A[i, j] -= v[i] * w[j] + w[i] * v[j]
+        A[k + 1, k] = alpha
+        A[k, k + 1] = alpha
+        for i in range(k + 2, n):
+            A[i, k] = 0.0
+            A[k, i] = 0.0
+    for i in range(n):
+        d[i] = A[i, i]
+    for i in range(n - 1):
+        e[i] = A[i + 1, i]
+
+
+@_jit
+def _count_below(d, e, x):
+    """How many eigenvalues of the tridiagonal ``(d, e)`` are below ``x`` (Sturm, LDLᵀ)."""
+    n = d.shape[0]
+    count = 0
+    q = d[0] - x
+    if q < 0.0:
+        count += 1
+    for i in range(1, n):
+        if q == 0.0:
+            q = 1e-300
+        q = d[i] - x - e[i - 1] * e[i - 1] / q
+        if q < 0.0:
+            count += 1
+    return count
+
+
+@_jit
+def max_eigenvalue(A, scratch):
+    """``λ_max`` of the small symmetric ``A``: Householder tridiagonalisation, then Sturm
+    bisection to round-off. ``scratch`` (n, n) is overwritten.
+
+    The same number as LAPACK's ``eigvalsh(A)[-1]`` to a few ulps, without its workspace
+    queries and allocations, which dominate at this size.
+    """
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(n):
+            scratch[i, j] = A[i, j]
+    d = np.empty(n)
+    e = np.zeros(max(n - 1, 1))
+    _tridiagonalize(scratch, d, e)
+    lo = d[0]
+    hi = d[0]
+    for i in range(n):
+        rad = 0.0
+        if i > 0:
+            rad += abs(e[i - 1])
+        if i < n - 1:
+            rad += abs(e[i])
+        lo = min(lo, d[i] - rad)
+        hi = max(hi, d[i] + rad)
+    span = hi - lo
+    lo -= 1e-12 * span + 1e-300
+    hi += 1e-12 * span + 1e-300
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        if _count_below(d, e, mid) == n:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+@_jit
+def _forward_solve(L, b, out):
+    n = L.shape[0]
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * out[k]
+        out[i] = s / L[i, i]
+
+
+@_jit
+def network_gram_into(A1, A2, B, L1c, L2c, Gm):
+    """``ZᵀZ`` (12, 12) with ``M = Z Zᵀ``, ``Z = [U C1⁻ᵀ, V C2⁻ᵀ]``, ``Λ = C Cᵀ``.
+
+    ``M`` (eq 45) and this Gram matrix have the same non-zero eigenvalues, and for
+    ``n = 6 + m + k > 12`` the Gram matrix is the smaller one.
+    """
+    m = A2.shape[0]
+    k = B.shape[0]
+    n = 6 + m + k
+    Z = np.zeros((n, 12))
+    row = np.empty(6)
+    out = np.empty(6)
+    for j in range(n):
+        if j < 6 + m:
+            for q in range(6):
+                row[q] = A1[j, q] if j < 6 else A2[j - 6, q]
+            _forward_solve(L1c, row, out)
+            for q in range(6):
+                Z[j, q] = out[q]
+        if j < 6 or j >= 6 + m:
+            for q in range(6):
+                if j < 6:
+                    row[q] = 1.0 if q == j else 0.0
+                else:
+                    row[q] = B[j - 6 - m, q]
+            _forward_solve(L2c, row, out)
+            for q in range(6):
+                Z[j, 6 + q] = out[q]
+    for u in range(12):
+        for v in range(u, 12):
+            s = 0.0
+            for j in range(n):
+                s += Z[j, u] * Z[j, v]
+            Gm[u, v] = s
+            Gm[v, u] = s
+
+
+@_jit
+def euler_step_size(M, A1, A2, B, L1c, L2c):
+    """``s = min(1, 1/λ_max(M))`` (why: the module docstring of ``solvers.dnn``)."""
+    n = M.shape[0]
+    if n <= 12:
+        lmax = max_eigenvalue(M, np.empty((n, n)))
+    else:
+        Gm = np.empty((12, 12))
+        network_gram_into(A1, A2, B, L1c, L2c, Gm)
+        lmax = max_eigenvalue(Gm, np.empty((12, 12)))
+    return min(1.0, 1.0 / lmax)
+
+
+@_jit
+def network_derivative_into(x, M, c, n_free, eps, out):
+    """``ẋ`` of eq (33a-c) / (43): ``(−x + P_Ω(x − Mx − c)) / ε``; ``n_free = 6 + m``."""
+    n = x.shape[0]
+    for i in range(n):
+        s = c[i]
+        for j in range(n):
+            s += M[i, j] * x[j]
+        y = x[i] - s
+        if i >= n_free and y < 0.0:
+            y = 0.0
+        out[i] = (y - x[i]) / eps
+
+
+@_jit
+def euler_steps_into(x, M, c, n_free, s, n_steps, y):
+    """``n_steps`` forward-Euler steps of eq (44) with step ``s`` in ``φ = t/ε``, in place.
+
+    ``x ← x + s (P_Ω(x − Mx − c) − x)``: a convex combination for ``s ≤ 1``, so ``μ ≥ 0``
+    is kept exactly. ``y`` is scratch of the state's size.
+    """
+    n = x.shape[0]
+    for _ in range(n_steps):
+        for i in range(n):
+            acc = c[i]
+            for j in range(n):
+                acc += M[i, j] * x[j]
+            v = x[i] - acc
+            if i >= n_free and v < 0.0:
+                v = 0.0
+            y[i] = v
+        for i in range(n):
+            x[i] += s * (y[i] - x[i])
+
+
+@_jit
+def network_output_into(x, G, A1, pr, tau):
+    """``π̇ = G x`` (eq 26) and ``τ = A1 π̇`` (eq 33d)."""
+    n = x.shape[0]
+    for q in range(6):
+        s = 0.0
+        for j in range(n):
+            s += G[q, j] * x[j]
+        pr[q] = s
+    for i in range(6):
+        s = 0.0
+        for q in range(6):
+            s += A1[i, q] * pr[q]
+        tau[i] = s
+
+
+@_jit
+def _pattern_into(x, M, c, n_free, pattern):
+    """Which ``μ`` the projection passes: ``(x − F(x))_i > 0`` for ``i ≥ n_free``."""
+    n = x.shape[0]
+    for i in range(n_free, n):
+        s = c[i]
+        for j in range(n):
+            s += M[i, j] * x[j]
+        pattern[i - n_free] = (x[i] - s) > 0.0
+
+
+@_jit
+def polish_into(x, M, c, n_free, out):
+    """The rest point of eq (43) that keeps the current clamping pattern of ``x`` (note 7).
+
+    With ``S`` = the free block plus the ``μ`` entries the projection does not clamp, a
+    rest point with that pattern has ``x_S`` solving ``M_SS x_S = −c_S`` and ``x_i = 0``
+    elsewhere (eq 34-36). Cholesky on ``M_SS``; least squares when redundant limits make
+    it singular. ``μ`` is kept in ``Ω`` (eq 41).
+    """
+    n = x.shape[0]
+    idx = np.empty(n, dtype=np.int64)
+    ns = 0
+    for i in range(n):
+        if i < n_free:
+            idx[ns] = i
+            ns += 1
+        else:
+            s = c[i]
+            for j in range(n):
+                s += M[i, j] * x[j]
+            if x[i] - s > 0.0:
+                idx[ns] = i
+                ns += 1
+    Mss = np.empty((ns, ns))
+    rhs = np.empty(ns)
+    for a in range(ns):
+        rhs[a] = -c[idx[a]]
+        for q in range(ns):
+            Mss[a, q] = M[idx[a], idx[q]]
+    L = np.empty((ns, ns))
+    sol = np.empty(ns)
+    if cholesky_into(Mss, L):
+        cho_solve_into(L, rhs, sol)
+    else:
+        sol = np.linalg.lstsq(Mss, rhs)[0]
+    for i in range(n):
+        out[i] = 0.0
+    for a in range(ns):
+        out[idx[a]] = sol[a]
+    for i in range(n_free, n):
+        if out[i] < 0.0:
+            out[i] = 0.0
+
+
+@_jit
+def state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, pr, tau, kkt):
+    """KKT residuals (eq 24) of the network's outputs at state ``x``; returns their max."""
+    network_output_into(x, G, A1, pr, tau)
+    m = A2.shape[0]
+    return kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, x[:6], x[6:6 + m],
+                              x[n_free:], kkt)
+
+
+@_jit
+def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, max_iter,
+                     check_every, polish, pr, tau, kkt):
+    """Run the network from ``x`` (in place) until its KKT residual is ``≤ tol``.
+
+    Every ``check_every`` Euler steps the residual is checked. With ``polish``, whenever
+    the clamping pattern has stayed the same across one such block, the rest point with
+    that pattern is solved for (:func:`polish_into`) and accepted only if it meets ``tol``:
+    an equilibrium of eq (33), found early (note 7). Returns ``(iterations, residual)``;
+    never more than ``max_iter`` steps.
+    """
+    n = x.shape[0]
+    k = n - n_free
+    y = np.empty(n)
+    xp = np.empty(n)
+    pat = np.empty(k, dtype=np.bool_)
+    last = np.empty(k, dtype=np.bool_)
+    tried = np.empty(k, dtype=np.bool_)
+    have_last = False
+    have_tried = False
+    it = 0
+    res = state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, pr, tau, kkt)
+    while res > tol and it < max_iter:
+        if polish:
+            _pattern_into(x, M, c, n_free, pat)
+            same_last = have_last
+            if have_last:
+                for i in range(k):
+                    if pat[i] != last[i]:
+                        same_last = False
+                        break
+            same_tried = have_tried
+            if have_tried:
+                for i in range(k):
+                    if pat[i] != tried[i]:
+                        same_tried = False
+                        break
+            if same_last and not same_tried:
+                tried[:] = pat
+                have_tried = True
+                polish_into(x, M, c, n_free, xp)
+                rp = state_kkt(xp, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, pr, tau, kkt)
+                if rp <= tol:
+                    x[:] = xp
+                    return it, rp
+            last[:] = pat
+            have_last = True
+        nst = min(check_every, max_iter - it)
+        euler_steps_into(x, M, c, n_free, s, nst, y)
+        it += nst
+        res = state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, pr, tau, kkt)
+    # pr, tau, kkt hold the outputs of the final x
+    return it, res
+
+
+# ====================================================================== pinv baseline
+@_jit
+def pinv_into(A1, A2, alpha, L1, L2, pr, tau, lam1, lam2):
+    """The limit-free weighted minimum-norm solution (Table I's baseline).
+
+    ``W = Λ1 + A1ᵀ Λ2 A1``, ``π̇ = W⁻¹A2ᵀ (A2 W⁻¹ A2ᵀ)⁻¹ α``, ``λ1 = −Λ2 τ`` (eq 24b, μ = 0).
+    Returns False when ``W`` or ``A2 W⁻¹ A2ᵀ`` is not positive definite.
+    """
+    m = A2.shape[0]
+    W = np.empty((6, 6))
+    for i in range(6):
+        for j in range(6):
+            s = L1[i, j]
+            for q in range(6):
+                for u in range(6):
+                    s += A1[q, i] * L2[q, u] * A1[u, j]
+            W[i, j] = s
+    Lw = np.empty((6, 6))
+    if not cholesky_into(W, Lw):
+        return False
+    WA = np.empty((6, m))
+    col = np.empty(6)
+    for j in range(m):
+        for q in range(6):
+            col[q] = A2[j, q]
+        cho_solve_into(Lw, col, col)
+        for q in range(6):
+            WA[q, j] = col[q]
+    S = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            s = 0.0
+            for q in range(6):
+                s += A2[i, q] * WA[q, j]
+            S[i, j] = s
+    Ls = np.empty((m, m))
+    if not cholesky_into(S, Ls):
+        return False
+    cho_solve_into(Ls, alpha, lam2)
+    for q in range(6):
+        s = 0.0
+        for j in range(m):
+            s += WA[q, j] * lam2[j]
+        pr[q] = s
+    for i in range(6):
+        s = 0.0
+        for q in range(6):
+            s += A1[i, q] * pr[q]
+        tau[i] = s
+    for i in range(6):
+        s = 0.0
+        for q in range(6):
+            s += L2[i, q] * tau[q]
+        lam1[i] = -s
+    return True
+
+
+# ====================================================================== one controller tick
+@_jit
+def controller_tick(a, bp, offset, L1, L2, L1c, L2c, B, b0, S, box, gain, tol, max_iter,
+                    check_every, polish, p, R, pd, vd, x, J, r, A2, alpha, b, M, c, G, H,
+                    pr, tau_solver, tau, kkt):
+    """One sampled tick of the network controller at the measured pose ``(p, R)``.
+
+    Builds the QP of eq (23) (``A1`` by eq 19, the position task, the affine limits), runs
+    the network of eq (33) from the warm state ``x`` (in place) to rest, and writes the
+    solver's ``τ`` and the command ``τ`` clipped to the per-leg box ``|τ| ≤ box``.
+    Returns ``(iterations, kkt_max, clip)``.
+    """
+    jacobian_into(a, bp, p, R, J, r)
+    position_task_into(p, R, offset, pd, vd, gain, A2, alpha)
+    affine_limits_into(b0, S, r, b)
+    network_matrices_into(J, A2, alpha, B, b, L1c, L2c, M, c, G, H)
+    s = euler_step_size(M, J, A2, B, L1c, L2c)
+    n_free = 6 + A2.shape[0]
+    it, res = equilibrium_into(x, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s, tol,
+                               max_iter, check_every, polish, pr, tau_solver, kkt)
+    clip = 0.0
+    for i in range(6):
+        v = tau_solver[i]
+        over = abs(v) - box[i]
+        if over > clip:
+            clip = over
+        if v > box[i]:
+            v = box[i]
+        elif v < -box[i]:
+            v = -box[i]
+        tau[i] = v
+    return it, res, clip
+
+
+@_jit
+def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, dt, p, R, fk_tol, fk_iter):
+    """The kinematic plant: legs move by ``τ dt`` exactly, the pose follows by FK.
+
+    Updates ``r``, ``p``, ``R`` in place. Returns a ``RUN_*`` status; on a failure nothing
+    is changed.
+    """
+    r_new = np.empty(6)
+    for i in range(6):
+        r_new[i] = r[i] + tau[i] * dt
+        if r_new[i] < stroke_lo or r_new[i] > stroke_hi:
+            return RUN_STROKE
+    p_new = p.copy()
+    R_new = R.copy()
+    res, _, status = forward_kinematics_into(a, bp, r_new, p_new, R_new, fk_tol, fk_iter)
+    if status != 0:
+        return RUN_FK
+    r[:] = r_new
+    p[:] = p_new
+    R[:, :] = R_new
+    return RUN_OK
+
+
+# ====================================================================== whole sampled loops
+@_jit
+def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, L1c, L2c, B, b0, S, box, gain,
+                 tol, max_iter, check_every, polish, dt, pd, vd, i0, n_total, p, R, r, x,
+                 rec_p, rec_R, rec_r, rec_tau, rec_tau_solver, rec_x, rec_obj, rec_kkt,
+                 rec_iter, rec_clip, acc, record_series):
+    """Run ticks ``i0 .. i0 + len(pd) − 1`` of a sampled run of one platform.
+
+    ``pd``, ``vd`` are the trajectory's samples for these ticks (computed beforehand, in
+    chunks), ``p``, ``R``, ``r``, ``x`` the plant's pose and lengths and the network state,
+    carried from chunk to chunk (in place). With ``record_series`` every tick is written to
+    the ``rec_*`` arrays (row = tick within the chunk); the running metrics are always
+    accumulated in ``acc`` (see :func:`metrics_from_acc` in simulate.py for the layout).
+    The plant moves after every tick but the run's last (``n_total`` ticks in all).
+
+    Returns ``(status, ticks_done)``: ``status`` a ``RUN_*`` code.
+    """
+    m = 3
+    k = B.shape[0]
+    n = 6 + m + k
+    J = np.empty((6, 6))
+    A2 = np.empty((m, 6))
+    alpha = np.empty(m)
+    b = np.empty(k)
+    M = np.empty((n, n))
+    c = np.empty(n)
+    G = np.empty((6, n))
+    H = np.empty((6, n))
+    pr = np.empty(6)
+    tau_solver = np.empty(6)
+    tau = np.empty(6)
+    kkt = np.empty(7)
+    rr = np.empty(6)
+    nt = pd.shape[0]
+    for j in range(nt):
+        i = i0 + j
+        it, res, clip = controller_tick(a, bp, offset, L1, L2, L1c, L2c, B, b0, S, box, gain,
+                                        tol, max_iter, check_every, polish, p, R, pd[j],
+                                        vd[j], x, J, rr, A2, alpha, b, M, c, G, H, pr,
+                                        tau_solver, tau, kkt)
+        obj = 0.0
+        for q in range(6):
+            for u in range(6):
+                obj += 0.5 * pr[q] * L1[q, u] * pr[u] + 0.5 * tau_solver[q] * L2[q, u] \
+                    * tau_solver[u]
+        if record_series:
+            rec_p[j] = p
+            rec_R[j] = R
+            rec_r[j] = r
+            rec_tau[j] = tau
+            rec_tau_solver[j] = tau_solver
+            rec_x[j] = x
+            rec_obj[j] = obj
+            rec_kkt[j] = res
+            rec_iter[j] = it
+            rec_clip[j] = clip
+        _accumulate(acc, i, dt, p, pd[j], tau, tau_solver, obj, res, it, clip, box)
+        if i < n_total - 1:
+            status = plant_step(a, bp, stroke_lo, stroke_hi, r, tau, dt, p, R, 1e-12, 50)
+            if status != RUN_OK:
+                return status, j + 1
+    return RUN_OK, nt
+
+
+# Layout of the running metrics ``acc`` (one row per platform).
+ACC_ERR_MAX = 0
+ACC_ERR_SQ = 1
+ACC_ERR_MAX_AFTER = 2
+ACC_ERR_FINAL = 3
+ACC_TAU_SOLVER_MAX = 4
+ACC_TAU_SENT_MAX = 5
+ACC_ENERGY = 6
+ACC_OBJ_PREV = 7
+ACC_CLIPPED = 8
+ACC_CLIP_MAX = 9
+ACC_KKT_MAX = 10
+ACC_ITER_SUM = 11
+ACC_ITER_MAX = 12
+ACC_TICKS = 13
+ACC_AFTER_ANY = 14
+ACC_SIZE = 16
+TRANSIENT_S = 0.1  # metrics.TRANSIENT_S (kept equal by a test)
+CLIP_ROUNDOFF = 1e-12  # metrics.CLIP_ROUNDOFF
+
+
+@_jit
+def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, res, it, clip, box):
+    e0 = pd[0] - p[0]
+    e1 = pd[1] - p[1]
+    e2 = pd[2] - p[2]
+    err = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    t = i * dt
+    acc[ACC_ERR_MAX] = max(acc[ACC_ERR_MAX], err)
+    acc[ACC_ERR_SQ] += err * err
+    if t > TRANSIENT_S:
+        acc[ACC_ERR_MAX_AFTER] = max(acc[ACC_ERR_MAX_AFTER], err)
+        acc[ACC_AFTER_ANY] = 1.0
+    acc[ACC_ERR_FINAL] = err
+    for q in range(6):
+        acc[ACC_TAU_SOLVER_MAX] = max(acc[ACC_TAU_SOLVER_MAX], abs(tau_solver[q]))
+        acc[ACC_TAU_SENT_MAX] = max(acc[ACC_TAU_SENT_MAX], abs(tau[q]))
+    if i > 0:
+        acc[ACC_ENERGY] += 0.5 * dt * (acc[ACC_OBJ_PREV] + obj)
+    acc[ACC_OBJ_PREV] = obj
+    if clip > CLIP_ROUNDOFF:
+        acc[ACC_CLIPPED] += 1.0
+    acc[ACC_CLIP_MAX] = max(acc[ACC_CLIP_MAX], max(clip, 0.0))
+    acc[ACC_KKT_MAX] = max(acc[ACC_KKT_MAX], res)
+    acc[ACC_ITER_SUM] += it
+    acc[ACC_ITER_MAX] = max(acc[ACC_ITER_MAX], it)
+    acc[ACC_TICKS] += 1.0
+
+
+@_pjit
+def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, L1c, L2c, B, b0, S, kk, box,
+               gain, tol, max_iter, check_every, polish, dt, pd, vd, i0, n_total, p, R, r, x,
+               alive, status, ticks_done, rec_p, rec_R, rec_r, rec_tau, rec_tau_solver, rec_x,
+               rec_obj, rec_kkt, rec_iter, rec_clip, acc, record_series):
+    """:func:`sampled_loop` for N platforms in lockstep, parallel over platforms.
+
+    Every per-platform array has a leading axis N; limits are padded to the largest ``k``
+    and ``kk[i]`` says how many rows platform ``i`` has (its state is ``6 + 3 + kk[i]``
+    long). A platform whose run fails stops (``alive[i] = False``, ``status[i]``) and the
+    others go on.
+    """
+    N = p.shape[0]
+    for i in prange(N):
+        if not alive[i]:
+            continue
+        k = kk[i]
+        n = 9 + k
+        st, done = sampled_loop(a[i], bp[i], stroke_lo[i], stroke_hi[i], offset[i], L1[i],
+                                L2[i], L1c[i], L2c[i], B[i, :k], b0[i, :k], S[i, :k], box[i],
+                                gain[i], tol[i], max_iter[i], check_every, polish[i], dt, pd[i],
+                                vd[i], i0, n_total, p[i], R[i], r[i], x[i, :n], rec_p[i],
+                                rec_R[i], rec_r[i], rec_tau[i], rec_tau_solver[i],
+                                rec_x[i, :, :n], rec_obj[i], rec_kkt[i], rec_iter[i],
+                                rec_clip[i], acc[i], record_series)
+        ticks_done[i] += done
+        if st != RUN_OK:
+            alive[i] = False
+            status[i] = st
+
+
+# ====================================================================== packed controller
+# The controller's constants, warm state and scratch live in one float64 buffer ``ws`` whose
+# layout is in the int64 array ``iw`` (built by ``controller.py``): one call per tick then
+# unboxes six arguments instead of thirty-odd, which is most of a tick's Python overhead.
+IW_K, IW_MAX_ITER, IW_CHECK, IW_POLISH = 0, 1, 2, 3
+_SEGMENTS = ("a", "bp", "offset", "L1", "L2", "L1c", "L2c", "box", "B", "b0", "S", "x", "J",
+             "r", "A2", "alpha", "b", "M", "c", "G", "H", "pr", "tau_solver", "tau", "kkt",
+             "scal")
+IW_SIZE = 4 + len(_SEGMENTS)
+
+
+def segment_sizes(k: int) -> dict[str, int]:
+    """Float count of each segment of the packed buffer for ``k`` limit rows (m = 3)."""
+    n = 9 + k
+    return {"a": 18, "bp": 18, "offset": 3, "L1": 36, "L2": 36, "L1c": 36, "L2c": 36,
+            "box": 6, "B": 6 * k, "b0": k, "S": 6 * k, "x": n, "J": 36, "r": 6, "A2": 18,
+            "alpha": 3, "b": k, "M": n * n, "c": n, "G": 6 * n, "H": 6 * n, "pr": 6,
+            "tau_solver": 6, "tau": 6, "kkt": 7, "scal": 2}
+
+
+def segment_shapes(k: int) -> dict[str, tuple[int, ...]]:
+    n = 9 + k
+    return {"a": (6, 3), "bp": (6, 3), "offset": (3,), "L1": (6, 6), "L2": (6, 6),
+            "L1c": (6, 6), "L2c": (6, 6), "box": (6,), "B": (k, 6), "b0": (k,), "S": (k, 6),
+            "x": (n,), "J": (6, 6), "r": (6,), "A2": (3, 6), "alpha": (3,), "b": (k,),
+            "M": (n, n), "c": (n,), "G": (6, n), "H": (6, n), "pr": (6,), "tau_solver": (6,),
+            "tau": (6,), "kkt": (7,), "scal": (2,)}
+
+
+@_jit
+def _seg(ws, iw, j, size):
+    o = iw[4 + j]
+    return ws[o:o + size]
+
+
+@_jit
+def controller_tick_packed(ws, iw, p, R, pd, vd):
+    """:func:`controller_tick` on the packed buffer; returns ``(iterations, kkt, clip)``,
+    or ``(-1, nan, nan)`` for a non-finite measured pose (nothing is changed then)."""
+    for i in range(3):
+        if not np.isfinite(p[i]):
+            return -1, np.nan, np.nan
+        for j in range(3):
+            if not np.isfinite(R[i, j]):
+                return -1, np.nan, np.nan
+    k = iw[IW_K]
+    n = 9 + k
+    a = _seg(ws, iw, 0, 18).reshape((6, 3))
+    bp = _seg(ws, iw, 1, 18).reshape((6, 3))
+    offset = _seg(ws, iw, 2, 3)
+    L1 = _seg(ws, iw, 3, 36).reshape((6, 6))
+    L2 = _seg(ws, iw, 4, 36).reshape((6, 6))
+    L1c = _seg(ws, iw, 5, 36).reshape((6, 6))
+    L2c = _seg(ws, iw, 6, 36).reshape((6, 6))
+    box = _seg(ws, iw, 7, 6)
+    B = _seg(ws, iw, 8, 6 * k).reshape((k, 6))
+    b0 = _seg(ws, iw, 9, k)
+    S = _seg(ws, iw, 10, 6 * k).reshape((k, 6))
+    x = _seg(ws, iw, 11, n)
+    J = _seg(ws, iw, 12, 36).reshape((6, 6))
+    r = _seg(ws, iw, 13, 6)
+    A2 = _seg(ws, iw, 14, 18).reshape((3, 6))
+    alpha = _seg(ws, iw, 15, 3)
+    b = _seg(ws, iw, 16, k)
+    M = _seg(ws, iw, 17, n * n).reshape((n, n))
+    c = _seg(ws, iw, 18, n)
+    G = _seg(ws, iw, 19, 6 * n).reshape((6, n))
+    H = _seg(ws, iw, 20, 6 * n).reshape((6, n))
+    pr = _seg(ws, iw, 21, 6)
+    tau_solver = _seg(ws, iw, 22, 6)
+    tau = _seg(ws, iw, 23, 6)
+    kkt = _seg(ws, iw, 24, 7)
+    scal = _seg(ws, iw, 25, 2)
+    return controller_tick(a, bp, offset, L1, L2, L1c, L2c, B, b0, S, box, scal[0], scal[1],
+                           iw[IW_MAX_ITER], iw[IW_CHECK], iw[IW_POLISH] != 0, p, R, pd, vd, x,
+                           J, r, A2, alpha, b, M, c, G, H, pr, tau_solver, tau, kkt)
+
+
+@_jit
+def assemble_packed(ws, iw, p, R, pd, vd):
+    """Fill ``J`` (``A1``, eq 19), ``r``, ``A2``, ``α`` (eq 20) and ``b`` (eq 22) of the
+    packed buffer at the measured pose, for the solvers that are not the network."""
+    k = iw[IW_K]
+    a = _seg(ws, iw, 0, 18).reshape((6, 3))
+    bp = _seg(ws, iw, 1, 18).reshape((6, 3))
+    offset = _seg(ws, iw, 2, 3)
+    b0 = _seg(ws, iw, 9, k)
+    S = _seg(ws, iw, 10, 6 * k).reshape((k, 6))
+    J = _seg(ws, iw, 12, 36).reshape((6, 6))
+    r = _seg(ws, iw, 13, 6)
+    A2 = _seg(ws, iw, 14, 18).reshape((3, 6))
+    alpha = _seg(ws, iw, 15, 3)
+    b = _seg(ws, iw, 16, k)
+    scal = _seg(ws, iw, 25, 2)
+    jacobian_into(a, bp, p, R, J, r)
+    position_task_into(p, R, offset, pd, vd, scal[0], A2, alpha)
+    affine_limits_into(b0, S, r, b)
