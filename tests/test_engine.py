@@ -1,0 +1,203 @@
+"""The compiled engine: loops and batches equal the step-by-step path; ticks allocate
+nothing; numba's cache serves a second process."""
+
+import subprocess
+import sys
+import textwrap
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from stewart_dnn import Controller, Geometry, KinematicPlant, Scenario, simulate
+from stewart_dnn import _kernels as K
+from stewart_dnn.metrics import CLIP_ROUNDOFF, TRANSIENT_S
+from stewart_dnn.simulate import simulate_batch
+from stewart_dnn.trajectories import Circle, Infinity, Square
+
+SERIES_KEYS = ("p", "tau", "tau_solver", "r", "lambda1", "lambda2", "mu", "objective",
+               "kkt_residual", "iterations", "clip")
+
+
+def test_kernel_constants_match_metrics():
+    assert K.TRANSIENT_S == TRANSIENT_S
+    assert K.CLIP_ROUNDOFF == CLIP_ROUNDOFF
+
+
+@pytest.mark.parametrize("name,eta", [("circle", 0.22), ("infinity", 0.25), ("square", 0.6)])
+def test_compiled_loop_equals_python_step_loop(name, eta):
+    sc = Scenario.load(name)
+    kw = dict(mode="sampled", solver="dnn", eta=eta, duration=0.4, compare_exact=True)
+    fast = simulate(sc, **kw)
+    slow = simulate(sc, loop="python", **kw)
+    for key in SERIES_KEYS + ("gap_to_exact",):
+        np.testing.assert_allclose(fast.series[key], slow.series[key], rtol=0, atol=1e-12,
+                                   err_msg=key)
+    for key, v in slow.metrics.items():
+        if key != "wall_s" and isinstance(v, float):
+            assert fast.metrics[key] == pytest.approx(v, rel=1e-9, abs=1e-12), key
+
+
+def _mixed_scenarios() -> list[Scenario]:
+    rng = np.random.default_rng(7)
+    base = {n: Scenario.load(n) for n in ("circle", "infinity", "square")}
+    out = []
+    for i in range(22):
+        sc = base[("circle", "infinity", "square")[i % 3]]
+        kw = dict(duration=0.3, rate=1000.0, eta=float(rng.uniform(0.2, 0.6)),
+                  sampled_gain=float(rng.uniform(0, 80)), eps=float(rng.uniform(1e-3, 1e-2)))
+        if i % 4 == 1:
+            g = Geometry.symmetric(float(rng.uniform(0.6, 0.9)), float(rng.uniform(0.3, 0.5)),
+                                   float(rng.uniform(10, 40)), float(rng.uniform(10, 40)),
+                                   home_height=1.0)
+            traj = Circle([0.0, 0.0, 1.0], 0.03, 30.0, 2.0)
+            sc = sc.with_overrides(geometry=g, trajectory=traj, initial_pose=None)
+            sc = Scenario(**{**{f: getattr(sc, f) for f in sc.__dataclass_fields__},
+                             "initial_pose": None})
+        if i % 5 == 2:
+            sc = sc.with_overrides(L1=np.diag(rng.uniform(0.5, 2, 6)),
+                                   L2=np.diag(rng.uniform(0.5, 2, 6)))
+        out.append(sc.with_overrides(**kw))
+    # one that fails: a stroke the run leaves within a few ticks
+    g = Geometry.paper()
+    r0 = 1.0
+    failing = Scenario.load("circle")
+    from stewart_dnn import leg_lengths
+    r = leg_lengths(g, failing.initial_pose)
+    g2 = Geometry(g.base_points, g.platform_points, stroke=(float(r.min()) - 1e-4,
+                                                         float(r.max()) + 1e-4),
+                  home_height=r0)
+    out.insert(5, failing.with_overrides(geometry=g2, duration=0.3, rate=1000.0))
+    return out
+
+
+@pytest.fixture(scope="module")
+def mixed():
+    return _mixed_scenarios()
+
+
+def test_batch_equals_singles(mixed):
+    batch = simulate_batch(mixed, record="series")
+    assert len(batch) == len(mixed) >= 20
+    failed = [r for r in batch if r.status != "ok"]
+    assert len(failed) == 1 and "stroke" in failed[0].message
+    for sc, res in zip(mixed, batch, strict=True):
+        if res.status != "ok":
+            assert 0 < len(res.series["t"]) < 301
+            continue
+        single = simulate(sc, mode="sampled", solver="dnn", compare_exact=False)
+        for key in ("p", "tau"):
+            np.testing.assert_allclose(res.series[key], single.series[key], rtol=0, atol=1e-9)
+        assert res.metrics["max_error_m"] == pytest.approx(single.metrics["max_error_m"],
+                                                           rel=1e-9)
+
+
+def test_batch_metrics_mode_equals_series_mode(mixed):
+    a = simulate_batch(mixed[:8], record="metrics")
+    b = simulate_batch(mixed[:8], record="series", threads=1)
+    for ra, rb in zip(a, b, strict=True):
+        assert ra.series == {}
+        assert ra.status == rb.status
+        for key, v in rb.metrics.items():
+            if key in ("wall_s", "max_gap_to_exact"):
+                continue
+            assert ra.metrics[key] == pytest.approx(v, rel=1e-9, abs=1e-15, nan_ok=True), key
+
+
+def test_batch_rejects_mismatched_rates():
+    from stewart_dnn import ScenarioError
+
+    a = Scenario.load("circle")
+    with pytest.raises(ScenarioError, match="rate and duration"):
+        simulate_batch([a, a.with_overrides(rate=500.0)])
+    with pytest.raises(ScenarioError, match="record"):
+        simulate_batch([a], record="all")
+
+
+def test_step_arrays_allocates_nothing_per_tick():
+    sc = Scenario.load("circle")
+    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, gain=50.0)
+    plant = KinematicPlant(sc.geometry, sc.initial_pose)
+    p, R = np.array(plant.pose.position), np.array(plant.pose.rotation)
+    for i in range(50):  # warm-up: compile, first buffers
+        ctrl.step_arrays(i * 1e-3, p, R)
+    tracemalloc.start()
+    snap0 = tracemalloc.take_snapshot()
+    for i in range(50, 1050):
+        ctrl.step_arrays(i * 1e-3, p, R)
+    snap1 = tracemalloc.take_snapshot()
+    tracemalloc.stop()
+    grown = sum(s.size_diff for s in snap1.compare_to(snap0, "filename") if s.size_diff > 0)
+    assert grown < 16_000, grown  # 1000 ticks: under 16 bytes a tick on average
+
+
+def test_step_and_step_arrays_agree_and_tick_is_frozen():
+    sc = Scenario.load("infinity")
+    c1 = Controller(sc.geometry, sc.trajectory, sc.limits, gain=50.0)
+    c2 = Controller(sc.geometry, sc.trajectory, sc.limits, gain=50.0)
+    plant = KinematicPlant(sc.geometry, sc.initial_pose)
+    pose = plant.pose
+    for i in range(20):
+        t1 = c1.step(i * 1e-3, pose)
+        t2 = c2.step_arrays(i * 1e-3, np.array(pose.position), np.array(pose.rotation))
+        np.testing.assert_array_equal(t1, t2)
+        pose = plant.apply(t1, 1e-3)
+    tick = c1.last
+    assert tick is c1.last  # built once
+    with pytest.raises(AttributeError):
+        tick.solution.status = "x"
+    assert tick.solution.ok and tick.solution.kkt_residual <= 1e-9
+
+
+def test_step_checks_its_arguments():
+    sc = Scenario.load("circle")
+    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits)
+    with pytest.raises(ValueError, match="pose"):
+        ctrl.step(0.0, None)
+    with pytest.raises(ValueError, match="position"):
+        ctrl.step_arrays(0.0, [0, 0], np.eye(3))
+    with pytest.raises(ValueError, match="NaN"):
+        ctrl.step_arrays(0.0, np.array([np.nan, 0, 1.0]), np.eye(3))
+    with pytest.raises(ValueError, match="t:"):
+        ctrl.step_arrays(float("nan"), np.zeros(3), np.eye(3))
+
+
+@pytest.mark.parametrize("traj", [Circle([0.1, 0, 1], 0.2, 30, 1.5),
+                                  Infinity([0, 0.1, 1], 0.1, 45, 3.0),
+                                  Square([0, 0, 1], 0.1, 60, 0.3)])
+def test_scalar_trajectory_path_matches_vectorised(traj):
+    ts = np.linspace(0, 3.1, 311)
+    P, V = traj(ts)
+    p, v = np.empty(3), np.empty(3)
+    for i, t in enumerate(ts):
+        traj.at_into(float(t), p, v)
+        np.testing.assert_allclose(p, P[i], atol=1e-15)
+        np.testing.assert_allclose(v, V[i], atol=1e-14)
+
+
+def test_max_eigenvalue_matches_lapack():
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 5, 12, 21, 33):
+        for _ in range(30):
+            Z = rng.normal(size=(n, min(n, 12))) * rng.uniform(0.1, 10)
+            M = Z @ Z.T
+            lm = K.max_eigenvalue(M, np.empty((n, n)))
+            assert lm == pytest.approx(np.linalg.eigvalsh(M)[-1], rel=1e-13)
+
+
+def test_second_process_uses_the_cache():
+    code = textwrap.dedent("""
+        import time
+        t0 = time.perf_counter()
+        import numpy as np
+        from stewart_dnn import Controller, Scenario
+        sc = Scenario.load("circle")
+        c = Controller(sc.geometry, sc.trajectory, sc.limits, gain=50.0)
+        c.step_arrays(0.0, np.array(sc.initial_pose.position),
+                      np.array(sc.initial_pose.rotation))
+        print(time.perf_counter() - t0)
+    """)
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # warm
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                         text=True).stdout
+    assert float(out) < 2.0
