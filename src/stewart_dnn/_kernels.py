@@ -576,12 +576,43 @@ def _count_below(d, e, x):
 
 
 @_jit
-def max_eigenvalue(A, scratch):
-    """``λ_max`` of the small symmetric ``A``: Householder tridiagonalisation, then Sturm
-    bisection to round-off. ``scratch`` (n, n) is overwritten.
+def _newton_top(d, e, lam):
+    """Newton on ``det(T − λI)`` from ``lam`` above the top eigenvalue of the tridiagonal
+    ``T = (d, e)``. For a polynomial with real roots, Newton from above the largest root
+    decreases monotonically to it, quadratically once close. Returns ``(λ, converged)``."""
+    n = d.shape[0]
+    for _ in range(60):
+        # f'/f = Σ q_i'/q_i over the Sturm pivots q_i = d_i − λ − e²/q_{i−1}
+        q = d[0] - lam
+        dq = -1.0
+        if q == 0.0:
+            return lam, True
+        ratio = dq / q
+        for i in range(1, n):
+            e2 = e[i - 1] * e[i - 1]
+            qn = d[i] - lam - e2 / q
+            dqn = -1.0 + e2 * dq / (q * q)
+            q, dq = qn, dqn
+            if q == 0.0:
+                return lam, True
+            ratio += dq / q
+        step = 1.0 / ratio
+        new = lam - step
+        if not (new < lam):  # converged to round-off (or no progress)
+            return lam, True
+        lam = new
+    return lam, False
 
-    The same number as LAPACK's ``eigvalsh(A)[-1]`` to a few ulps, without its workspace
-    queries and allocations, which dominate at this size.
+
+@_jit
+def max_eigenvalue(A, scratch, guess=0.0):
+    """``λ_max`` of the small symmetric ``A``: Householder tridiagonalisation, then Newton
+    from above the top eigenvalue (warm-started just above ``guess`` when that is above
+    it, else from the Gershgorin bound), Sturm bisection if Newton stalls. ``scratch``
+    (n, n) is overwritten.
+
+    The same number as LAPACK's ``eigvalsh(A)[-1]`` to a few ulps (a test checks 1e-13),
+    without its workspace queries and allocations, which dominate at this size.
     """
     n = A.shape[0]
     for i in range(n):
@@ -601,8 +632,16 @@ def max_eigenvalue(A, scratch):
         lo = min(lo, d[i] - rad)
         hi = max(hi, d[i] + rad)
     span = hi - lo
-    lo -= 1e-12 * span + 1e-300
     hi += 1e-12 * span + 1e-300
+    start = hi
+    if guess > 0.0:
+        g = guess * (1.0 + 1e-6)
+        if g < hi and _count_below(d, e, g) == n:
+            start = g
+    lam, ok = _newton_top(d, e, start)
+    if ok:
+        return lam
+    lo -= 1e-12 * span + 1e-300
     for _ in range(200):
         mid = 0.5 * (lo + hi)
         if mid <= lo or mid >= hi:
@@ -1090,13 +1129,23 @@ def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, L1c, L2c, B, b0, S, 
             continue
         k = kk[i]
         n = 9 + k
-        st, done = sampled_loop(a[i], bp[i], stroke_lo[i], stroke_hi[i], offset[i], L1[i],
-                                L2[i], L1c[i], L2c[i], B[i, :k], b0[i, :k], S[i, :k], box[i],
-                                gain[i], tol[i], max_iter[i], check_every, polish[i], dt, pd[i],
-                                vd[i], i0, n_total, p[i], R[i], r[i], x[i, :n], rec_p[i],
-                                rec_R[i], rec_r[i], rec_tau[i], rec_tau_solver[i],
-                                rec_x[i, :, :n], rec_obj[i], rec_kkt[i], rec_iter[i],
-                                rec_clip[i], acc[i], record_series)
+        # contiguous per-platform copies: one array type for the whole compiled chain
+        xi = np.ascontiguousarray(x[i, :n])
+        rec_xi = np.ascontiguousarray(rec_x[i, :, :n])
+        st, done = sampled_loop(
+            np.ascontiguousarray(a[i]), np.ascontiguousarray(bp[i]), stroke_lo[i],
+            stroke_hi[i], np.ascontiguousarray(offset[i]), np.ascontiguousarray(L1[i]),
+            np.ascontiguousarray(L2[i]), np.ascontiguousarray(L1c[i]),
+            np.ascontiguousarray(L2c[i]), np.ascontiguousarray(B[i, :k]),
+            np.ascontiguousarray(b0[i, :k]), np.ascontiguousarray(S[i, :k]),
+            np.ascontiguousarray(box[i]), gain[i], tol[i], max_iter[i], check_every,
+            polish[i], dt, np.ascontiguousarray(pd[i]), np.ascontiguousarray(vd[i]), i0,
+            n_total, p[i], R[i], r[i], xi, rec_p[i], rec_R[i], rec_r[i], rec_tau[i],
+            rec_tau_solver[i], rec_xi, rec_obj[i], rec_kkt[i], rec_iter[i], rec_clip[i], acc[i],
+            record_series)
+        x[i, :n] = xi
+        if record_series:
+            rec_x[i, :, :n] = rec_xi
         ticks_done[i] += done
         if st != RUN_OK:
             alive[i] = False
@@ -1142,12 +1191,23 @@ def _seg(ws, iw, j, size):
 def controller_tick_packed(ws, iw, p, R, pd, vd):
     """:func:`controller_tick` on the packed buffer; returns ``(iterations, kkt, clip)``,
     or ``(-1, nan, nan)`` for a non-finite measured pose (nothing is changed then)."""
+    # Local copies: the compiled chain below then sees one array type whatever the caller
+    # passes (read-only pose arrays, views), so it is compiled once.
+    pc = np.empty(3)
+    Rc = np.empty((3, 3))
+    pdc = np.empty(3)
+    vdc = np.empty(3)
     for i in range(3):
+        pc[i] = p[i]
+        pdc[i] = pd[i]
+        vdc[i] = vd[i]
         if not np.isfinite(p[i]):
             return -1, np.nan, np.nan
         for j in range(3):
+            Rc[i, j] = R[i, j]
             if not np.isfinite(R[i, j]):
                 return -1, np.nan, np.nan
+    p, R, pd, vd = pc, Rc, pdc, vdc
     k = iw[IW_K]
     n = 9 + k
     a = _seg(ws, iw, 0, 18).reshape((6, 3))

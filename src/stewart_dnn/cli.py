@@ -122,6 +122,29 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import format_bench, main_json, run_bench
+
+    r = run_bench(ticks=args.ticks, batch=tuple(args.batch), cold=not args.no_cold,
+                  log=(lambda msg: None) if args.json else
+                  (lambda msg: print(msg, file=sys.stderr, flush=True)))
+    print(main_json(r) if args.json else format_bench(r))
+    return 0
+
+
+def _count(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"expected {lo}..{hi}, got {v}")
+        return v
+
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="stewart-dnn",
@@ -165,6 +188,17 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--readme", help="also rewrite the table between the markers in this file")
     rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rep.set_defaults(func=_cmd_reproduce)
+
+    ben = sub.add_parser("bench", help="per-tick, whole-run and batch speed, as ratios to a "
+                         "plain numpy + daqp tick, measured in one process")
+    ben.add_argument("--ticks", type=_count(100, 1_000_000), default=2000,
+                     help="ticks per per-tick measurement (default 2000)")
+    ben.add_argument("--batch", type=_count(1, 65536), nargs="+", default=[1, 64, 1024, 8192],
+                     metavar="N", help="batch sizes for simulate_batch (default 1 64 1024 8192)")
+    ben.add_argument("--no-cold", action="store_true",
+                     help="skip the cold-start (empty numba cache) measurement")
+    ben.add_argument("--json", action="store_true", help="print one JSON object")
+    ben.set_defaults(func=_cmd_bench)
     return parser
 
 

@@ -363,6 +363,8 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
         "clip": np.zeros((N, L)),
     }
     chunk = max(16, min(T, _CHUNK_SAMPLES // N))
+    C = min(chunk, T) if series else 0
+    buf = {key: np.zeros((N, C) + arr.shape[2:], dtype=arr.dtype) for key, arr in rec.items()}
     wall0 = time.perf_counter()
     for i0 in range(0, T, chunk):
         i1 = min(T, i0 + chunk)
@@ -371,13 +373,13 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
         for i, sc in enumerate(scs):
             if alive[i]:
                 pd[i], vd[i] = sc.trajectory(ts[i0:i1])
-        sl = slice(i0, i1) if series else slice(0, 0)
         K.batch_loop(a, bp, lo, hi, offset, L1, L2, L1c, L2c, B, b0, S, kk, box, gain, tol,
                      max_iter, 10, polish, dt, pd, vd, i0, T, p, R, r, x, alive, status, done,
-                     rec["p"][:, sl], rec["R"][:, sl], rec["r"][:, sl], rec["tau"][:, sl],
-                     rec["tau_solver"][:, sl], rec["x"][:, sl], rec["objective"][:, sl],
-                     rec["kkt"][:, sl], rec["iterations"][:, sl], rec["clip"][:, sl], acc,
-                     series)
+                     buf["p"], buf["R"], buf["r"], buf["tau"], buf["tau_solver"], buf["x"],
+                     buf["objective"], buf["kkt"], buf["iterations"], buf["clip"], acc, series)
+        if series:
+            for key, arr in rec.items():
+                arr[:, i0:i1] = buf[key][:, :i1 - i0]
         if progress is not None:
             progress(i1 / T)
         if not alive.any():

@@ -36,7 +36,7 @@ class KinematicPlant:
         self._r = np.array(r0)
         self._p = np.array(pose0.position)
         self._R = np.array(pose0.rotation)
-        self._a, self._bp = geometry.base_points, geometry.platform_points
+        self._a, self._bp = np.array(geometry.base_points), np.array(geometry.platform_points)
         lo, hi = geometry.stroke if geometry.stroke is not None else (-np.inf, np.inf)
         self._lo, self._hi = float(lo), float(hi)
 

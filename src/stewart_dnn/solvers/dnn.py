@@ -128,9 +128,13 @@ class DualNeuralNetwork:
         n = self.size
         self.M, self.c, self.G = np.empty((n, n)), np.empty(n), np.empty((6, n))
         self._L1c, self._L2c = cholesky_factor(qp.L1), cholesky_factor(qp.L2)
-        K.network_matrices_into(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, self._L1c, self._L2c,
-                                self.M, self.c, self.G, np.empty((6, n)))
-        self.step = K.euler_step_size(self.M, qp.A1, qp.A2, qp.B, self._L1c, self._L2c)
+        # writable contiguous copies: the compiled kernels see one array type (compiled once)
+        self._q = tuple(np.array(v, dtype=np.float64) for v in
+                        (qp.A1, qp.A2, qp.alpha, qp.B.reshape(-1, 6), qp.b, qp.L1, qp.L2))
+        A1, A2, alpha, B, b, _, _ = self._q
+        K.network_matrices_into(A1, A2, alpha, B, b, self._L1c, self._L2c, self.M, self.c,
+                                self.G, np.empty((6, n)))
+        self.step = K.euler_step_size(self.M, A1, A2, B, self._L1c, self._L2c)
 
     # -- eq (40), (45)
     def F(self, state: np.ndarray) -> np.ndarray:
@@ -198,9 +202,9 @@ class DualNeuralNetwork:
     def kkt(self, state: np.ndarray) -> np.ndarray:
         """The seven KKT residuals (eq 24) of the state's outputs."""
         x = self._state(state)
-        q = self.qp
+        A1, A2, alpha, B, b, L1, L2 = self._q
         out = np.empty(7)
-        K.state_kkt(x, self.M, self.c, self.G, q.A1, q.A2, q.alpha, q.B, q.b, q.L1, q.L2,
+        K.state_kkt(x, self.M, self.c, self.G, A1, A2, alpha, B, b, L1, L2,
                     self.n_free, np.empty(6), np.empty(6), out)
         return out
 
@@ -225,10 +229,10 @@ class DualNeuralNetwork:
         if not (tol > 0):
             raise ValueError(f"tol: expected a positive number, got {tol}")
         x = self._state(state0)
-        q = self.qp
+        A1, A2, alpha, B, b, L1, L2 = self._q
         pr, tau, kkt = np.empty(6), np.empty(6), np.empty(7)
-        it, res = K.equilibrium_into(x, self.M, self.c, self.G, q.A1, q.A2, q.alpha, q.B, q.b,
-                                     q.L1, q.L2, self.n_free, self.step, float(tol),
+        it, res = K.equilibrium_into(x, self.M, self.c, self.G, A1, A2, alpha, B, b,
+                                     L1, L2, self.n_free, self.step, float(tol),
                                      int(max_iter), int(check_every), bool(polish), pr, tau,
                                      kkt)
         return x, int(it), float(res)

@@ -1,0 +1,239 @@
+"""``stewart-dnn bench``: the per-tick path, whole runs and batches, as ratios in one process.
+
+(a) the baseline: one closed-loop tick written the plain way a user would (numpy Jacobian,
+``qpsolvers.solve_qp(..., solver="daqp")``, numpy Newton forward kinematics);
+(b) :meth:`Controller.step_arrays` / :meth:`Controller.step` with each solver, plus
+:meth:`KinematicPlant.apply`;
+(c) the whole 2-s circle through :func:`simulate` (compiled loop);
+(d) :func:`simulate_batch` platform-ticks per second against a loop of single runs;
+and the compile time of a cold start (a fresh process with an empty numba cache).
+Every figure is printed with its ratio to (a) and its accuracy (max gap to the exact QP).
+Absolute times on a shared machine are noisy; ratios measured in one run are what to compare.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+
+import numpy as np
+
+from .controller import Controller
+from .plants import KinematicPlant
+from .scenario import Scenario
+from .simulate import simulate, simulate_batch
+
+__all__ = ["run_bench", "plain_tick_loop"]
+
+
+# ---------------------------------------------------------------------- (a) baseline
+def plain_tick_loop(sc: Scenario, ticks: int, dt: float = 1e-3) -> tuple[np.ndarray, list]:
+    """The closed loop as a user would write it with numpy and qpsolvers; per-tick seconds.
+
+    Returns the tick times and the commands (for the accuracy check).
+    """
+    from qpsolvers import solve_qp
+
+    a, bp = sc.geometry.base_points, sc.geometry.platform_points
+    eta, gain = sc.eta, sc.sampled_gain
+    p = np.array(sc.initial_pose.position)
+    R = np.array(sc.initial_pose.rotation)
+    r = np.linalg.norm(p + bp @ R.T - a, axis=1)
+    P = np.eye(12)
+    q = np.zeros(12)
+    G = np.hstack([np.zeros((12, 6)), np.vstack([np.eye(6), -np.eye(6)])])
+    h = np.full(12, eta)
+    A2 = np.hstack([np.eye(3), np.zeros((3, 3))])
+
+    def jac(p, R):
+        Rb = bp @ R.T
+        d = p + Rb - a
+        n = np.linalg.norm(d, axis=1)
+        return np.hstack([d, np.cross(Rb, d)]) / n[:, None]
+
+    def rodrigues(w):
+        th = np.linalg.norm(w)
+        Kx = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+        if th < 1e-12:
+            return np.eye(3) + Kx
+        return np.eye(3) + np.sin(th) / th * Kx + (1 - np.cos(th)) / th**2 * Kx @ Kx
+
+    times, taus = [], []
+    for i in range(ticks):
+        t0 = time.perf_counter()
+        pd, vd = sc.trajectory(i * dt)
+        J = jac(p, R)
+        alpha = vd + gain * (pd - p)
+        A = np.block([[J, -np.eye(6)], [A2, np.zeros((3, 6))]])
+        b = np.concatenate([np.zeros(6), alpha])
+        z = solve_qp(P, q, G, h, A, b, solver="daqp")
+        tau = np.clip(z[6:], -eta, eta)
+        r = r + tau * dt
+        for _ in range(20):  # Newton on the twist for the new pose
+            f = r - np.linalg.norm(p + bp @ R.T - a, axis=1)
+            if np.max(np.abs(f)) < 1e-12:
+                break
+            delta = np.linalg.solve(jac(p, R), f)
+            p = p + delta[:3]
+            R = rodrigues(delta[3:]) @ R
+        times.append(time.perf_counter() - t0)
+        taus.append(tau)
+    return np.array(times), taus
+
+
+# ---------------------------------------------------------------------- (b) our ticks
+def _our_ticks(sc: Scenario, solver: str, ticks: int, arrays: bool, dt: float = 1e-3
+               ) -> tuple[np.ndarray, float]:
+    """Per-tick seconds of our controller + plant, and the max gap to the exact QP of the
+    same ticks (measured on a separate pass, ``compare_exact``, so it is not timed)."""
+    plant = KinematicPlant(sc.geometry, sc.initial_pose)
+    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, solver=solver,
+                      gain=sc.sampled_gain, eps=sc.eps, tol=1e-9)
+    pose = plant.pose
+    times = []
+    for i in range(ticks):
+        t = i * dt
+        if arrays:
+            p, R = pose.position, pose.rotation
+            t0 = time.perf_counter()
+            pose = plant.apply(ctrl.step_arrays(t, p, R), dt)
+        else:
+            t0 = time.perf_counter()
+            pose = plant.apply(ctrl.step(t, pose), dt)
+        times.append(time.perf_counter() - t0)
+    gap = 0.0
+    if solver != "exact":
+        res = simulate(sc.with_overrides(duration=ticks * dt), mode="sampled", solver=solver,
+                       compare_exact=True, loop="python")
+        gap = float(res.metrics["max_gap_to_exact"])
+    return np.array(times), gap
+
+
+def _stats(times: np.ndarray) -> dict:
+    return {"median_us": float(np.median(times) * 1e6),
+            "p99_us": float(np.percentile(times, 99) * 1e6)}
+
+
+def _cold_start_s() -> float:
+    """Import + first tick in a fresh process whose numba cache is empty (compile time)."""
+    code = textwrap.dedent("""
+        import time
+        t0 = time.perf_counter()
+        import numpy as np
+        from stewart_dnn import Controller, KinematicPlant, Scenario
+        from stewart_dnn.simulate import simulate
+        sc = Scenario.load("circle")
+        c = Controller(sc.geometry, sc.trajectory, sc.limits, gain=50.0)
+        pl = KinematicPlant(sc.geometry, sc.initial_pose)
+        pl.apply(c.step_arrays(0.0, np.array(sc.initial_pose.position),
+                               np.array(sc.initial_pose.rotation)), 1e-3)
+        simulate(sc, mode="sampled", duration=0.01)
+        print(time.perf_counter() - t0)
+    """)
+    with tempfile.TemporaryDirectory() as d:
+        env = {**os.environ, "NUMBA_CACHE_DIR": d}
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             env=env, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
+              batch_duration: float = 0.2, cold: bool = True,
+              log=lambda msg: print(msg, file=sys.stderr, flush=True)) -> dict:
+    """Everything ``stewart-dnn bench`` prints, as a dict (the ``--json`` object)."""
+    sc = Scenario.load("circle").with_overrides(eta=0.22)  # bound active part of the time
+    out: dict = {"scenario": "circle, eta = 0.22 m/s (bound active), K = 50 1/s, 1 kHz",
+                 "ticks": ticks}
+    log("(a) plain numpy + qpsolvers/daqp tick ...")
+    plain_tick_loop(sc, 50)  # warm imports
+    ta, _ = plain_tick_loop(sc, ticks)
+    base = _stats(ta)
+    out["baseline"] = base
+    out["ticks_ours"] = {}
+    for label, solver, arrays in (("dnn step_arrays", "dnn", True), ("dnn step", "dnn", False),
+                                  ("exact step", "exact", False), ("pinv step", "pinv", False)):
+        log(f"(b) {label} + KinematicPlant.apply ...")
+        _our_ticks(sc, solver, 50, arrays)  # warm-up (compile)
+        tb, gap = _our_ticks(sc, solver, ticks, arrays)
+        st = _stats(tb)
+        st["ratio_median"] = st["median_us"] / base["median_us"]
+        st["ratio_p99"] = st["p99_us"] / base["median_us"]
+        st["max_gap_to_exact"] = gap
+        out["ticks_ours"][label] = st
+    log("(c) the 2-s circle through simulate ...")
+    full = Scenario.load("circle")
+    simulate(full, mode="sampled", duration=0.05, compare_exact=False)
+    t0 = time.perf_counter()
+    res = simulate(full, mode="sampled", compare_exact=False)
+    wall = time.perf_counter() - t0
+    n = len(res.series["t"])
+    out["simulate_circle_2s"] = {"wall_s": wall, "ticks_per_s": n / wall,
+                                 "times_real_time": full.duration / wall,
+                                 "ratio_per_tick_to_baseline": wall / n * 1e6 /
+                                 base["median_us"]}
+    log("(d) simulate_batch ...")
+    bsc = full.with_overrides(duration=batch_duration)
+    nt = int(round(batch_duration * bsc.rate)) + 1
+    singles = 8
+    simulate(bsc, mode="sampled", compare_exact=False)
+    t0 = time.perf_counter()
+    for _ in range(singles):
+        simulate(bsc, mode="sampled", compare_exact=False)
+    single_rate = singles * nt / (time.perf_counter() - t0)
+    rows = []
+    simulate_batch([bsc] * 2, record="metrics")
+    for N in batch:
+        rng = np.random.default_rng(N)
+        scs = [bsc.with_overrides(eta=float(e), sampled_gain=float(k))
+               for e, k in zip(rng.uniform(0.22, 0.3, N), rng.uniform(30, 70, N), strict=True)]
+        t0 = time.perf_counter()
+        rs = simulate_batch(scs, record="metrics")
+        w = time.perf_counter() - t0
+        rate = N * nt / w
+        rows.append({"N": N, "wall_s": w, "platform_ticks_per_s": rate,
+                     "x_loop_of_singles": rate / single_rate,
+                     "failed": sum(r.status != "ok" for r in rs)})
+        log(f"    N = {N}: {rate:.3g} platform-ticks/s")
+    out["batch"] = {"ticks_per_platform": nt, "loop_of_singles_ticks_per_s": single_rate,
+                    "rows": rows}
+    if cold:
+        log("cold start (empty numba cache) ...")
+        out["cold_start_s"] = _cold_start_s()
+    return out
+
+
+def format_bench(r: dict) -> str:
+    base = r["baseline"]
+    lines = [f"stewart-dnn bench: {r['scenario']}, {r['ticks']} ticks",
+             "", "per tick, controller + plant     median µs    p99 µs   ×(a) med   ×(a) p99"
+             "   max gap to exact",
+             f"  (a) plain numpy + daqp        {base['median_us']:9.1f} {base['p99_us']:9.1f}"
+             f" {1.0:10.3f} {base['p99_us'] / base['median_us']:10.3f}   (reference)"]
+    for label, st in r["ticks_ours"].items():
+        lines.append(f"  (b) {label:26s}{st['median_us']:9.1f} {st['p99_us']:9.1f} "
+                     f"{st['ratio_median']:10.3f} {st['ratio_p99']:10.3f}   "
+                     f"{st['max_gap_to_exact']:.2g}")
+    c = r["simulate_circle_2s"]
+    lines += ["", f"(c) 2-s circle through simulate: {c['wall_s']:.3f} s, "
+              f"{c['ticks_per_s']:.3g} ticks/s, {c['times_real_time']:.0f}× real time, "
+              f"{c['ratio_per_tick_to_baseline']:.3f}× (a) per tick"]
+    b = r["batch"]
+    lines += ["", f"(d) simulate_batch, {b['ticks_per_platform']} ticks per platform; loop of "
+              f"single simulate calls: {b['loop_of_singles_ticks_per_s']:.3g} ticks/s"]
+    for row in b["rows"]:
+        lines.append(f"  N = {row['N']:5d}: {row['platform_ticks_per_s']:10.3g} platform-ticks/s"
+                     f"  ({row['x_loop_of_singles']:.1f}× the loop, {row['wall_s']:.2f} s, "
+                     f"{row['failed']} failed)")
+    if "cold_start_s" in r:
+        lines += ["", f"cold start (empty numba cache, import + first tick + first run): "
+                  f"{r['cold_start_s']:.1f} s"]
+    return "\n".join(lines)
+
+
+def main_json(r: dict) -> str:
+    return json.dumps(r, allow_nan=False, default=float)
