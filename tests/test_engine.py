@@ -181,7 +181,7 @@ def test_max_eigenvalue_matches_lapack():
         for _ in range(30):
             Z = rng.normal(size=(n, min(n, 12))) * rng.uniform(0.1, 10)
             M = Z @ Z.T
-            lm = K.max_eigenvalue(M, np.empty((n, n)))
+            lm = K.max_eigenvalue(M, np.empty((n, n)), 0.0)
             assert lm == pytest.approx(np.linalg.eigvalsh(M)[-1], rel=1e-13)
 
 

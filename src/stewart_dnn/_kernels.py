@@ -450,63 +450,82 @@ def kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, lam1, lam2, mu, out
 
 # ====================================================================== the network (eq 33)
 @_jit
-def network_matrices_into(A1, A2, alpha, B, b, L1c, L2c, M, c, G, H):
-    """``M``, ``c`` of eq (40)/(45) and ``G = Λ1⁻¹ Uᵀ`` (eq 26), from Cholesky factors.
+def network_matrices_into(A1, A2, alpha, B, b, W1, W2, M, c, G, Gm):
+    """``M``, ``c`` of eq (40)/(45), ``G = Λ1⁻¹ Uᵀ`` (eq 26) and the Gram matrix ``Gm``.
 
-    ``U = [A1; A2; 0]``, ``V = [I; 0; B]`` (``n × 6``, ``n = 6 + m + k``),
-    ``M = U Λ1⁻¹ Uᵀ + V Λ2⁻¹ Vᵀ`` (symmetrised against round-off), ``c = [0, −α, b]``.
-    ``H`` (6, n) is scratch for ``Λ2⁻¹ Vᵀ``. Solves with the factors, never an inverse.
+    ``U = [A1; A2; 0]``, ``V = [I; 0; B]`` (``n × 6``, ``n = 6 + m + k``) and
+    ``M = U Λ1⁻¹ Uᵀ + V Λ2⁻¹ Vᵀ = Z Zᵀ`` with ``Z = [U W1ᵀ, V W2ᵀ]``, where ``W = C⁻¹`` is
+    the inverse of the Cholesky factor ``Λ = C Cᵀ`` (so ``Λ⁻¹ = Wᵀ W``), computed once per
+    controller: every per-tick product is then a multiplication, no division. ``M`` is
+    symmetric by construction. ``Gm = Zᵀ Z`` (12, 12) has the same non-zero eigenvalues as
+    ``M`` and is the smaller one when ``n > 12`` (:func:`euler_step_size`).
     """
     m = A2.shape[0]
     k = B.shape[0]
-    n = 6 + m + k
-    col = np.empty(6)
+    nf = 6 + m
+    n = nf + k
+    # Z1 = U W1ᵀ on the free rows (the μ rows of U are zero); Z2 = V W2ᵀ
+    Z1 = np.zeros((nf, 6))
+    for j in range(nf):
+        for q in range(6):
+            s = 0.0
+            for u in range(q + 1):  # W1 is lower triangular
+                s += W1[q, u] * (A1[j, u] if j < 6 else A2[j - 6, u])
+            Z1[j, q] = s
+    Z2 = np.zeros((n, 6))
     for j in range(n):
-        for q in range(6):
-            if j < 6:
-                col[q] = A1[j, q]
-            elif j < 6 + m:
-                col[q] = A2[j - 6, q]
-            else:
-                col[q] = 0.0
-        cho_solve_into(L1c, col, col)
-        for q in range(6):
-            G[q, j] = col[q]
-        for q in range(6):
-            if j < 6:
-                col[q] = 1.0 if q == j else 0.0
-            elif j < 6 + m:
-                col[q] = 0.0
-            else:
-                col[q] = B[j - 6 - m, q]
-        cho_solve_into(L2c, col, col)
-        for q in range(6):
-            H[q, j] = col[q]
+        if j < 6:
+            for q in range(6):
+                Z2[j, q] = W2[q, j]
+        elif j >= nf:
+            for q in range(6):
+                s = 0.0
+                for u in range(q + 1):
+                    s += W2[q, u] * B[j - nf, u]
+                Z2[j, q] = s
     for i in range(n):
+        for j in range(i, n):
+            s = 0.0
+            if i < nf and j < nf:
+                for q in range(6):
+                    s += Z1[i, q] * Z1[j, q]
+            if (i < 6 or i >= nf) and (j < 6 or j >= nf):
+                for q in range(6):
+                    s += Z2[i, q] * Z2[j, q]
+            M[i, j] = s
+            M[j, i] = s
+    # G = Λ1⁻¹ Uᵀ = W1ᵀ Z1ᵀ (zero on the μ columns)
+    for q in range(6):
         for j in range(n):
             s = 0.0
-            if i < 6:
-                for q in range(6):
-                    s += A1[i, q] * G[q, j]
-                s += H[i, j]
-            elif i < 6 + m:
-                for q in range(6):
-                    s += A2[i - 6, q] * G[q, j]
-            else:
-                for q in range(6):
-                    s += B[i - 6 - m, q] * H[q, j]
-            M[i, j] = s
-    for i in range(n):
-        for j in range(i + 1, n):
-            v = 0.5 * (M[i, j] + M[j, i])
-            M[i, j] = v
-            M[j, i] = v
+            if j < nf:
+                for u in range(q, 6):
+                    s += W1[u, q] * Z1[j, u]
+            G[q, j] = s
+    for u in range(6):
+        for v in range(u, 6):
+            s11 = 0.0
+            s22 = 0.0
+            for j in range(nf):
+                s11 += Z1[j, u] * Z1[j, v]
+            for j in range(n):
+                s22 += Z2[j, u] * Z2[j, v]
+            Gm[u, v] = s11
+            Gm[v, u] = s11
+            Gm[6 + u, 6 + v] = s22
+            Gm[6 + v, 6 + u] = s22
+        for v in range(6):
+            s12 = 0.0
+            for j in range(6):
+                s12 += Z1[j, u] * Z2[j, v]
+            Gm[u, 6 + v] = s12
+            Gm[6 + v, u] = s12
     for i in range(6):
         c[i] = 0.0
     for i in range(m):
         c[6 + i] = -alpha[i]
     for i in range(k):
-        c[6 + m + i] = b[i]
+        c[nf + i] = b[i]
 
 
 @_jit
@@ -654,64 +673,17 @@ def max_eigenvalue(A, scratch, guess=0.0):
 
 
 @_jit
-def _forward_solve(L, b, out):
-    n = L.shape[0]
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= L[i, k] * out[k]
-        out[i] = s / L[i, i]
-
-
-@_jit
-def network_gram_into(A1, A2, B, L1c, L2c, Gm):
-    """``ZᵀZ`` (12, 12) with ``M = Z Zᵀ``, ``Z = [U C1⁻ᵀ, V C2⁻ᵀ]``, ``Λ = C Cᵀ``.
-
-    ``M`` (eq 45) and this Gram matrix have the same non-zero eigenvalues, and for
-    ``n = 6 + m + k > 12`` the Gram matrix is the smaller one.
-    """
-    m = A2.shape[0]
-    k = B.shape[0]
-    n = 6 + m + k
-    Z = np.zeros((n, 12))
-    row = np.empty(6)
-    out = np.empty(6)
-    for j in range(n):
-        if j < 6 + m:
-            for q in range(6):
-                row[q] = A1[j, q] if j < 6 else A2[j - 6, q]
-            _forward_solve(L1c, row, out)
-            for q in range(6):
-                Z[j, q] = out[q]
-        if j < 6 or j >= 6 + m:
-            for q in range(6):
-                if j < 6:
-                    row[q] = 1.0 if q == j else 0.0
-                else:
-                    row[q] = B[j - 6 - m, q]
-            _forward_solve(L2c, row, out)
-            for q in range(6):
-                Z[j, 6 + q] = out[q]
-    for u in range(12):
-        for v in range(u, 12):
-            s = 0.0
-            for j in range(n):
-                s += Z[j, u] * Z[j, v]
-            Gm[u, v] = s
-            Gm[v, u] = s
-
-
-@_jit
-def euler_step_size(M, A1, A2, B, L1c, L2c):
-    """``s = min(1, 1/λ_max(M))`` (why: the module docstring of ``solvers.dnn``)."""
+def euler_step_size(M, Gm, guess):
+    """``s = min(1, 1/λ_max(M))`` (why: the module docstring of ``solvers.dnn``), with
+    ``λ_max`` from the smaller of ``M`` and its Gram matrix ``Gm``; ``guess`` (e.g. the
+    previous tick's ``λ_max``, or 0) warm-starts :func:`max_eigenvalue`. Returns
+    ``(s, λ_max)``."""
     n = M.shape[0]
     if n <= 12:
-        lmax = max_eigenvalue(M, np.empty((n, n)))
+        lmax = max_eigenvalue(M, np.empty((n, n)), guess)
     else:
-        Gm = np.empty((12, 12))
-        network_gram_into(A1, A2, B, L1c, L2c, Gm)
-        lmax = max_eigenvalue(Gm, np.empty((12, 12)))
-    return min(1.0, 1.0 / lmax)
+        lmax = max_eigenvalue(Gm, np.empty((12, 12)), guess)
+    return min(1.0, 1.0 / lmax), lmax
 
 
 @_jit
@@ -943,21 +915,22 @@ def pinv_into(A1, A2, alpha, L1, L2, pr, tau, lam1, lam2):
 
 # ====================================================================== one controller tick
 @_jit
-def controller_tick(a, bp, offset, L1, L2, L1c, L2c, B, b0, S, box, gain, tol, max_iter,
-                    check_every, polish, p, R, pd, vd, x, J, r, A2, alpha, b, M, c, G, H,
-                    pr, tau_solver, tau, kkt):
+def controller_tick(a, bp, offset, L1, L2, W1, W2, B, b0, S, box, gain, tol, max_iter,
+                    check_every, polish, p, R, pd, vd, x, J, r, A2, alpha, b, M, c, G, Gm,
+                    pr, tau_solver, tau, kkt, lmax):
     """One sampled tick of the network controller at the measured pose ``(p, R)``.
 
     Builds the QP of eq (23) (``A1`` by eq 19, the position task, the affine limits), runs
     the network of eq (33) from the warm state ``x`` (in place) to rest, and writes the
     solver's ``τ`` and the command ``τ`` clipped to the per-leg box ``|τ| ≤ box``.
+    ``lmax`` (1,) carries ``λ_max(M)`` from tick to tick (a warm start; 0 at first).
     Returns ``(iterations, kkt_max, clip)``.
     """
     jacobian_into(a, bp, p, R, J, r)
     position_task_into(p, R, offset, pd, vd, gain, A2, alpha)
     affine_limits_into(b0, S, r, b)
-    network_matrices_into(J, A2, alpha, B, b, L1c, L2c, M, c, G, H)
-    s = euler_step_size(M, J, A2, B, L1c, L2c)
+    network_matrices_into(J, A2, alpha, B, b, W1, W2, M, c, G, Gm)
+    s, lmax[0] = euler_step_size(M, Gm, lmax[0])
     n_free = 6 + A2.shape[0]
     it, res = equilibrium_into(x, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s, tol,
                                max_iter, check_every, polish, pr, tau_solver, kkt)
@@ -1000,7 +973,7 @@ def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, dt, p, R, fk_tol, fk_iter):
 
 # ====================================================================== whole sampled loops
 @_jit
-def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, L1c, L2c, B, b0, S, box, gain,
+def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, box, gain,
                  tol, max_iter, check_every, polish, dt, pd, vd, i0, n_total, p, R, r, x,
                  rec_p, rec_R, rec_r, rec_tau, rec_tau_solver, rec_x, rec_obj, rec_kkt,
                  rec_iter, rec_clip, acc, record_series):
@@ -1025,19 +998,20 @@ def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, L1c, L2c, B, b0, S
     M = np.empty((n, n))
     c = np.empty(n)
     G = np.empty((6, n))
-    H = np.empty((6, n))
+    Gm = np.empty((12, 12))
     pr = np.empty(6)
     tau_solver = np.empty(6)
     tau = np.empty(6)
     kkt = np.empty(7)
     rr = np.empty(6)
+    lmax = np.zeros(1)
     nt = pd.shape[0]
     for j in range(nt):
         i = i0 + j
-        it, res, clip = controller_tick(a, bp, offset, L1, L2, L1c, L2c, B, b0, S, box, gain,
+        it, res, clip = controller_tick(a, bp, offset, L1, L2, W1, W2, B, b0, S, box, gain,
                                         tol, max_iter, check_every, polish, p, R, pd[j],
-                                        vd[j], x, J, rr, A2, alpha, b, M, c, G, H, pr,
-                                        tau_solver, tau, kkt)
+                                        vd[j], x, J, rr, A2, alpha, b, M, c, G, Gm, pr,
+                                        tau_solver, tau, kkt, lmax)
         obj = 0.0
         for q in range(6):
             for u in range(6):
@@ -1112,7 +1086,7 @@ def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, res, it, clip, box):
 
 
 @_pjit
-def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, L1c, L2c, B, b0, S, kk, box,
+def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, kk, box,
                gain, tol, max_iter, check_every, polish, dt, pd, vd, i0, n_total, p, R, r, x,
                alive, status, ticks_done, rec_p, rec_R, rec_r, rec_tau, rec_tau_solver, rec_x,
                rec_obj, rec_kkt, rec_iter, rec_clip, acc, record_series):
@@ -1135,8 +1109,8 @@ def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, L1c, L2c, B, b0, S, 
         st, done = sampled_loop(
             np.ascontiguousarray(a[i]), np.ascontiguousarray(bp[i]), stroke_lo[i],
             stroke_hi[i], np.ascontiguousarray(offset[i]), np.ascontiguousarray(L1[i]),
-            np.ascontiguousarray(L2[i]), np.ascontiguousarray(L1c[i]),
-            np.ascontiguousarray(L2c[i]), np.ascontiguousarray(B[i, :k]),
+            np.ascontiguousarray(L2[i]), np.ascontiguousarray(W1[i]),
+            np.ascontiguousarray(W2[i]), np.ascontiguousarray(B[i, :k]),
             np.ascontiguousarray(b0[i, :k]), np.ascontiguousarray(S[i, :k]),
             np.ascontiguousarray(box[i]), gain[i], tol[i], max_iter[i], check_every,
             polish[i], dt, np.ascontiguousarray(pd[i]), np.ascontiguousarray(vd[i]), i0,
@@ -1157,8 +1131,8 @@ def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, L1c, L2c, B, b0, S, 
 # layout is in the int64 array ``iw`` (built by ``controller.py``): one call per tick then
 # unboxes six arguments instead of thirty-odd, which is most of a tick's Python overhead.
 IW_K, IW_MAX_ITER, IW_CHECK, IW_POLISH = 0, 1, 2, 3
-_SEGMENTS = ("a", "bp", "offset", "L1", "L2", "L1c", "L2c", "box", "B", "b0", "S", "x", "J",
-             "r", "A2", "alpha", "b", "M", "c", "G", "H", "pr", "tau_solver", "tau", "kkt",
+_SEGMENTS = ("a", "bp", "offset", "L1", "L2", "W1", "W2", "box", "B", "b0", "S", "x", "J",
+             "r", "A2", "alpha", "b", "M", "c", "G", "Gm", "pr", "tau_solver", "tau", "kkt",
              "scal")
 IW_SIZE = 4 + len(_SEGMENTS)
 
@@ -1166,19 +1140,19 @@ IW_SIZE = 4 + len(_SEGMENTS)
 def segment_sizes(k: int) -> dict[str, int]:
     """Float count of each segment of the packed buffer for ``k`` limit rows (m = 3)."""
     n = 9 + k
-    return {"a": 18, "bp": 18, "offset": 3, "L1": 36, "L2": 36, "L1c": 36, "L2c": 36,
+    return {"a": 18, "bp": 18, "offset": 3, "L1": 36, "L2": 36, "W1": 36, "W2": 36,
             "box": 6, "B": 6 * k, "b0": k, "S": 6 * k, "x": n, "J": 36, "r": 6, "A2": 18,
-            "alpha": 3, "b": k, "M": n * n, "c": n, "G": 6 * n, "H": 6 * n, "pr": 6,
-            "tau_solver": 6, "tau": 6, "kkt": 7, "scal": 2}
+            "alpha": 3, "b": k, "M": n * n, "c": n, "G": 6 * n, "Gm": 144, "pr": 6,
+            "tau_solver": 6, "tau": 6, "kkt": 7, "scal": 3}
 
 
 def segment_shapes(k: int) -> dict[str, tuple[int, ...]]:
     n = 9 + k
     return {"a": (6, 3), "bp": (6, 3), "offset": (3,), "L1": (6, 6), "L2": (6, 6),
-            "L1c": (6, 6), "L2c": (6, 6), "box": (6,), "B": (k, 6), "b0": (k,), "S": (k, 6),
+            "W1": (6, 6), "W2": (6, 6), "box": (6,), "B": (k, 6), "b0": (k,), "S": (k, 6),
             "x": (n,), "J": (6, 6), "r": (6,), "A2": (3, 6), "alpha": (3,), "b": (k,),
-            "M": (n, n), "c": (n,), "G": (6, n), "H": (6, n), "pr": (6,), "tau_solver": (6,),
-            "tau": (6,), "kkt": (7,), "scal": (2,)}
+            "M": (n, n), "c": (n,), "G": (6, n), "Gm": (12, 12), "pr": (6,),
+            "tau_solver": (6,), "tau": (6,), "kkt": (7,), "scal": (3,)}
 
 
 @_jit
@@ -1215,8 +1189,8 @@ def controller_tick_packed(ws, iw, p, R, pd, vd):
     offset = _seg(ws, iw, 2, 3)
     L1 = _seg(ws, iw, 3, 36).reshape((6, 6))
     L2 = _seg(ws, iw, 4, 36).reshape((6, 6))
-    L1c = _seg(ws, iw, 5, 36).reshape((6, 6))
-    L2c = _seg(ws, iw, 6, 36).reshape((6, 6))
+    W1 = _seg(ws, iw, 5, 36).reshape((6, 6))
+    W2 = _seg(ws, iw, 6, 36).reshape((6, 6))
     box = _seg(ws, iw, 7, 6)
     B = _seg(ws, iw, 8, 6 * k).reshape((k, 6))
     b0 = _seg(ws, iw, 9, k)
@@ -1230,15 +1204,16 @@ def controller_tick_packed(ws, iw, p, R, pd, vd):
     M = _seg(ws, iw, 17, n * n).reshape((n, n))
     c = _seg(ws, iw, 18, n)
     G = _seg(ws, iw, 19, 6 * n).reshape((6, n))
-    H = _seg(ws, iw, 20, 6 * n).reshape((6, n))
+    Gm = _seg(ws, iw, 20, 144).reshape((12, 12))
     pr = _seg(ws, iw, 21, 6)
     tau_solver = _seg(ws, iw, 22, 6)
     tau = _seg(ws, iw, 23, 6)
     kkt = _seg(ws, iw, 24, 7)
-    scal = _seg(ws, iw, 25, 2)
-    return controller_tick(a, bp, offset, L1, L2, L1c, L2c, B, b0, S, box, scal[0], scal[1],
+    scal = _seg(ws, iw, 25, 3)
+    return controller_tick(a, bp, offset, L1, L2, W1, W2, B, b0, S, box, scal[0], scal[1],
                            iw[IW_MAX_ITER], iw[IW_CHECK], iw[IW_POLISH] != 0, p, R, pd, vd, x,
-                           J, r, A2, alpha, b, M, c, G, H, pr, tau_solver, tau, kkt)
+                           J, r, A2, alpha, b, M, c, G, Gm, pr, tau_solver, tau, kkt,
+                           scal[2:3])
 
 
 @_jit
@@ -1256,7 +1231,7 @@ def assemble_packed(ws, iw, p, R, pd, vd):
     A2 = _seg(ws, iw, 14, 18).reshape((3, 6))
     alpha = _seg(ws, iw, 15, 3)
     b = _seg(ws, iw, 16, k)
-    scal = _seg(ws, iw, 25, 2)
+    scal = _seg(ws, iw, 25, 3)
     jacobian_into(a, bp, p, R, J, r)
     position_task_into(p, R, offset, pd, vd, scal[0], A2, alpha)
     affine_limits_into(b0, S, r, b)

@@ -22,7 +22,7 @@ from .limits import LegSpeedLimit, Limit, affine_rows
 from .pose import Pose
 from .qp import KKT_KEYS, RedundancyQP, Solution
 from .solvers import METHODS, solve
-from .solvers.dnn import DualNeuralNetwork, cholesky_factor
+from .solvers.dnn import DualNeuralNetwork, inverse_factor
 from .solvers.exact import solve_exact
 from .tasks import PositionTask, Task
 from .trajectories import Trajectory
@@ -148,13 +148,13 @@ class Controller:
         views["offset"][:] = self.offset
         views["L1"][:] = self._L1
         views["L2"][:] = self._L2
-        views["L1c"][:] = cholesky_factor(self._L1)
-        views["L2c"][:] = cholesky_factor(self._L2)
+        views["W1"][:] = inverse_factor(self._L1)
+        views["W2"][:] = inverse_factor(self._L2)
         views["box"][:] = self.box if self.box is not None else np.inf
         views["B"][:] = B
         views["b0"][:] = b0
         views["S"][:] = S
-        views["scal"][:] = (self.gain, self.tol)
+        views["scal"][:] = (self.gain, self.tol, 0.0)  # K, tol, λ_max of the last tick
         self._ws, self._iw, self._v = ws, iw, views
         self._k = k
         self._pd, self._vd = np.zeros(3), np.zeros(3)
@@ -165,6 +165,7 @@ class Controller:
     def reset(self) -> None:
         """Forget the network state (the next tick starts from zero, like the paper)."""
         self._v["x"][:] = 0.0
+        self._v["scal"][2] = 0.0
         self._started = False
         self._last = None
         self._tick = None

@@ -35,7 +35,7 @@ from .pose import paper_euler_angles
 from .result import Result
 from .scenario import MODES, Scenario
 from .solvers import METHODS
-from .solvers.dnn import cholesky_factor
+from .solvers.dnn import inverse_factor
 from .tasks import PositionTask, stack_tasks
 
 __all__ = ["simulate", "simulate_batch", "LOOPS"]
@@ -131,10 +131,10 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     gain, eps = sc.gain, sc.eps
     t_report = [0.0]
 
-    L1c, L2c = cholesky_factor(L1), cholesky_factor(L2)
+    W1, W2 = inverse_factor(L1), inverse_factor(L2)
     pd, vd = np.empty(3), np.empty(3)
     A1, rr, alpha = np.empty((6, 6)), np.empty(6), np.empty(3)
-    M, c, G, H = np.empty((n, n)), np.empty(n), np.empty((6, n)), np.empty((6, n))
+    M, c, G, Gm = np.empty((n, n)), np.empty(n), np.empty((6, n)), np.empty((12, 12))
     pr, tau = np.empty(6), np.empty(6)
 
     def network_at(t: float, r: np.ndarray, x: np.ndarray):
@@ -147,7 +147,7 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
         K.jacobian_into(a, bp, p, R, A1, rr)
         traj.at_into(t, pd, vd)
         K.position_task_into(p, R, offset, pd, vd, gain, A2, alpha)
-        K.network_matrices_into(A1, A2, alpha, B, b, L1c, L2c, M, c, G, H)
+        K.network_matrices_into(A1, A2, alpha, B, b, W1, W2, M, c, G, Gm)
         return p, R
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
@@ -327,8 +327,8 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
     offset = np.zeros((N, 3))
     L1 = np.array([np.eye(6) if sc.L1 is None else sc.L1 for sc in scs])
     L2 = np.array([np.eye(6) if sc.L2 is None else sc.L2 for sc in scs])
-    L1c = np.array([cholesky_factor(m) for m in L1])
-    L2c = np.array([cholesky_factor(m) for m in L2])
+    W1 = np.array([inverse_factor(m) for m in L1])
+    W2 = np.array([inverse_factor(m) for m in L2])
     B = np.zeros((N, kmax, 6))
     b0 = np.zeros((N, kmax))
     S = np.zeros((N, kmax, 6))
@@ -373,7 +373,7 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
         for i, sc in enumerate(scs):
             if alive[i]:
                 pd[i], vd[i] = sc.trajectory(ts[i0:i1])
-        K.batch_loop(a, bp, lo, hi, offset, L1, L2, L1c, L2c, B, b0, S, kk, box, gain, tol,
+        K.batch_loop(a, bp, lo, hi, offset, L1, L2, W1, W2, B, b0, S, kk, box, gain, tol,
                      max_iter, 10, polish, dt, pd, vd, i0, T, p, R, r, x, alive, status, done,
                      buf["p"], buf["R"], buf["r"], buf["tau"], buf["tau_solver"], buf["x"],
                      buf["objective"], buf["kkt"], buf["iterations"], buf["clip"], acc, series)

@@ -26,6 +26,7 @@ for arrays, :class:`DualNeuralNetwork` for one :class:`RedundancyQP`.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import solve_triangular
 
 from .. import _kernels as K
 from ..qp import RedundancyQP, Solution
@@ -38,14 +39,17 @@ __all__ = [
     "network_output_kernel",
     "polish_kernel",
     "euler_step_size",
-    "cholesky_factor",
+    "inverse_factor",
 ]
 
 
 # ------------------------------------------------- array wrappers of the compiled kernels
-def cholesky_factor(L: np.ndarray) -> np.ndarray:
-    """Lower Cholesky factor of a weight matrix (validated SPD by :class:`RedundancyQP`)."""
-    return np.linalg.cholesky(np.asarray(L, dtype=np.float64))
+def inverse_factor(L: np.ndarray) -> np.ndarray:
+    """``W = C⁻¹`` for the Cholesky factor ``Λ = C Cᵀ`` of a weight matrix (validated SPD by
+    :class:`RedundancyQP`), so that ``Λ⁻¹ = Wᵀ W``: one triangular solve, once per
+    controller, instead of two per product every tick."""
+    C = np.linalg.cholesky(np.asarray(L, dtype=np.float64))
+    return np.ascontiguousarray(solve_triangular(C, np.eye(C.shape[0]), lower=True))
 
 
 def network_matrices(
@@ -58,13 +62,13 @@ def network_matrices(
     (:func:`~stewart_dnn._kernels.network_matrices_into`).
     """
     n = 6 + A2.shape[0] + B.shape[0]
-    M, c, G, H = np.empty((n, n)), np.empty(n), np.empty((6, n)), np.empty((6, n))
+    M, c, G, H = np.empty((n, n)), np.empty(n), np.empty((6, n)), np.empty((12, 12))
     K.network_matrices_into(np.ascontiguousarray(A1, dtype=np.float64),
                             np.ascontiguousarray(A2, dtype=np.float64),
                             np.ascontiguousarray(alpha, dtype=np.float64),
                             np.ascontiguousarray(B, dtype=np.float64).reshape(-1, 6),
                             np.ascontiguousarray(b, dtype=np.float64),
-                            cholesky_factor(L1), cholesky_factor(L2), M, c, G, H)
+                            inverse_factor(L1), inverse_factor(L2), M, c, G, H)
     return M, c, G
 
 
@@ -105,7 +109,7 @@ def polish_kernel(x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int) -> n
 
 def euler_step_size(M: np.ndarray) -> float:
     """``s = min(1, 1/λ_max(M))`` (see the module docstring for why)."""
-    return min(1.0, 1.0 / K.max_eigenvalue(M, np.empty_like(M)))
+    return min(1.0, 1.0 / K.max_eigenvalue(M, np.empty_like(M), 0.0))
 
 
 # ---------------------------------------------------------------------- object API
@@ -127,14 +131,15 @@ class DualNeuralNetwork:
         self.size = self.n_free + qp.k
         n = self.size
         self.M, self.c, self.G = np.empty((n, n)), np.empty(n), np.empty((6, n))
-        self._L1c, self._L2c = cholesky_factor(qp.L1), cholesky_factor(qp.L2)
+        self._W1, self._W2 = inverse_factor(qp.L1), inverse_factor(qp.L2)
         # writable contiguous copies: the compiled kernels see one array type (compiled once)
         self._q = tuple(np.array(v, dtype=np.float64) for v in
                         (qp.A1, qp.A2, qp.alpha, qp.B.reshape(-1, 6), qp.b, qp.L1, qp.L2))
         A1, A2, alpha, B, b, _, _ = self._q
-        K.network_matrices_into(A1, A2, alpha, B, b, self._L1c, self._L2c, self.M, self.c,
-                                self.G, np.empty((6, n)))
-        self.step = K.euler_step_size(self.M, A1, A2, B, self._L1c, self._L2c)
+        Gm = np.empty((12, 12))
+        K.network_matrices_into(A1, A2, alpha, B, b, self._W1, self._W2, self.M, self.c,
+                                self.G, Gm)
+        self.step = K.euler_step_size(self.M, Gm, 0.0)[0]
 
     # -- eq (40), (45)
     def F(self, state: np.ndarray) -> np.ndarray:

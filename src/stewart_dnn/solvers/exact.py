@@ -5,7 +5,6 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-from scipy.optimize import linprog
 
 from ..qp import RedundancyQP, Solution
 
@@ -21,6 +20,8 @@ def is_feasible(qp: RedundancyQP) -> bool:
     """Whether some ``π̇`` meets ``A2 π̇ = α`` and ``B A1 π̇ ≤ b`` (an LP, HiGHS)."""
     if qp.k == 0:
         return True
+    from scipy.optimize import linprog  # imported here: it is slow to import and rarely used
+
     res = linprog(np.zeros(6), A_ub=qp.B @ qp.A1, b_ub=qp.b, A_eq=qp.A2, b_eq=qp.alpha,
                   bounds=[(None, None)] * 6, method="highs")
     return res.status != 2
@@ -32,6 +33,8 @@ def minimum_speed_bound(qp: RedundancyQP) -> float:
     ``min t`` over ``(π̇, t)`` s.t. ``−t ≤ A1 π̇ ≤ t``, ``A2 π̇ = α``; ``qp``'s own limits are
     ignored. A leg-speed bound below this makes the QP infeasible.
     """
+    from scipy.optimize import linprog
+
     ones = np.ones((6, 1))
     A_ub = np.block([[qp.A1, -ones], [-qp.A1, -ones]])
     A_eq = np.hstack([qp.A2, np.zeros((qp.m, 1))])
