@@ -90,8 +90,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     sc = Scenario.load(args.scenario)  # errors in the file stop here, before any computation
     show = not args.json and sys.stderr.isatty()
+    if args.animate:  # a bad file name fails here, before the run
+        from .animate import check_output
+
+        check_output(args.animate)
     res = simulate(sc, mode=args.mode, solver=args.solver, gain=args.gain, rate=args.rate,
-                   eps=args.eps, eta=args.eta, duration=args.duration,
+                   eps=args.eps, eta=args.eta, duration=args.duration, plant=args.plant,
                    progress=_progress_printer(sc.name, show))
     if show:
         print(file=sys.stderr)
@@ -100,6 +104,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
         d = res.save(args.out)
         save_figures(res, d)
+    if args.animate:
+        from .animate import animate
+
+        n = animate(res, args.animate)
+        print(f"wrote {args.animate} ({n} frames)", file=sys.stderr)
     if args.json:
         print(json.dumps(res.summary()))
     else:
@@ -108,6 +117,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             print(f"  {k:30s} {v:.6g}" if isinstance(v, float) else f"  {k:30s} {v}")
         if args.out:
             print(f"wrote {args.out}")
+    return 0
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from .animate import animate
+
+    n = animate(args.run_dir, args.output, renderer=args.renderer, fps=args.fps,
+                every=args.every)
+    print(f"wrote {args.output} ({n} frames)")
     return 0
 
 
@@ -155,10 +173,26 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--eps", type=_positive, help="network scaling factor ε, s")
     sim.add_argument("--eta", type=_positive, help="leg-speed bound η, m/s")
     sim.add_argument("--duration", type=_positive, help="run length, s")
+    sim.add_argument("--plant", choices=["kinematic", "mujoco"],
+                     help="what the commands drive: ideal legs, or the MuJoCo physics model "
+                     "(sampled only; default: the scenario's)")
     sim.add_argument("--out", help="directory for series, metrics and figures")
+    sim.add_argument("--animate", metavar="FILE", help="also write a 3-D animation (.gif, "
+                     "or .mp4 with ffmpeg)")
     sim.add_argument("--json", action="store_true",
                      help="print exactly one JSON object with the metrics")
     sim.set_defaults(func=_cmd_simulate)
+
+    ani = sub.add_parser("animate", help="3-D animation of a saved run (simulate --out DIR)")
+    ani.add_argument("run_dir", metavar="RUN_DIR", help="a directory written by --out")
+    ani.add_argument("-o", "--output", default="run.gif",
+                     help="output file, .gif or .mp4 (needs ffmpeg); default run.gif")
+    ani.add_argument("--renderer", choices=["matplotlib", "mujoco"], default="matplotlib",
+                     help="matplotlib (everywhere) or MuJoCo's offscreen renderer "
+                     "(EGL/OSMesa; MUJOCO_GL chooses)")
+    ani.add_argument("--fps", type=_positive, default=20.0, help="frames per second (20)")
+    ani.add_argument("--every", type=int, help="samples per frame (default: real time)")
+    ani.set_defaults(func=_cmd_animate)
 
     rep = sub.add_parser("reproduce", help="the paper's experiments, baselines and a table")
     rep.add_argument("--out", default="reproduce-out", help="output directory")

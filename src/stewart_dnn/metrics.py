@@ -1,7 +1,9 @@
 """Metrics of a run, computed from its recorded series (one place, for every mode and solver).
 
 * ``max_error_m``, ``rms_error_m``: ``|p_d − p|`` over the run; ``max_error_after_transient_m``
-  after the first ``TRANSIENT_S`` (0.1 s), when the network started from zero has caught up.
+  after the first ``TRANSIENT_S`` (0.1 s), when the network started from zero has caught up;
+  ``max_error_after_0.3s_m`` after ``SETTLE_S`` (0.3 s), when a physics plant released at
+  rest under gravity has settled onto its servos (the MuJoCo targets use it).
 * ``max_abs_tau``: the largest leg rate the solver asked for (before any clipping);
   ``max_abs_command``: the largest one sent to the legs; ``eta``: the bound.
 * ``max_bound_violation``: ``max(|τ_sent| − η, 0)``; ``clipped_ticks`` and ``max_clip``: how
@@ -9,6 +11,9 @@
 * ``energy``: ``∫ ½π̇ᵀΛ1π̇ + ½τᵀΛ2τ dt`` (eq 23a) of the solver's answers, trapezoidal.
 * sampled: ``max_kkt_residual``, ``mean_iterations``, ``max_iterations``, and, when each
   tick was also solved exactly, ``max_gap_to_exact`` = ``max_t |τ_dnn − τ_exact|``.
+* plants that report them (MuJoCo): ``max_constraint_error_m``, the largest distance between
+  a leg's tip and its platform point (the loop closures are soft), and ``max_leg_force_n``,
+  the largest servo force along a leg.
 """
 
 from __future__ import annotations
@@ -16,9 +21,11 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import trapezoid
 
-__all__ = ["compute_metrics", "TRANSIENT_S"]
+__all__ = ["compute_metrics", "TRANSIENT_S", "SETTLE_S", "AFTER_SETTLE"]
 
 TRANSIENT_S = 0.1
+SETTLE_S = 0.3
+AFTER_SETTLE = f"max_error_after_{SETTLE_S:g}s_m"
 # Clips smaller than this (m/s) are round-off of a solution that sits on the bound.
 CLIP_ROUNDOFF = 1e-12
 
@@ -35,6 +42,8 @@ def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,
         "max_error_m": float(np.max(err)),
         "rms_error_m": float(np.sqrt(np.mean(err**2))),
         "max_error_after_transient_m": float(np.max(err[after])) if after.any() else float("nan"),
+        AFTER_SETTLE: float(np.max(err[t > SETTLE_S])) if np.any(t > SETTLE_S)
+        else float("nan"),
         "final_error_m": float(err[-1]),
         "max_abs_tau": float(np.max(np.abs(tau_solver))),
         "max_abs_command": float(np.max(np.abs(tau_sent))),
@@ -60,5 +69,9 @@ def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,
             out["max_gap_to_exact"] = float("nan")
         else:
             out["max_gap_to_exact"] = float(np.nanmax(gap))
+    if "constraint_error" in series:
+        out["max_constraint_error_m"] = float(np.max(series["constraint_error"]))
+    if "leg_force" in series:
+        out["max_leg_force_n"] = float(np.max(np.abs(series["leg_force"])))
     out.update(extra)
     return out

@@ -3,8 +3,10 @@
 Runs (see :data:`RUNS`): the three scenarios paper-faithfully (continuous, K = 0); each as a
 1 kHz sampled controller with feedback using the network, the exact QP and the pinv
 baseline; and a "tight bound" circle (η = 0.22 m/s, where the bound is active), including
-one sampled run of the pure network dynamics (no polish) to show what the budget buys.
-Writes ``summary.json``, ``summary.md`` and every run's series, metrics and figures.
+one sampled run of the pure network dynamics (no polish) to show what the budget buys; and
+the sampled network on the MuJoCo plant (mass, gravity, servo lag) for the three scenarios.
+Writes ``summary.json``, ``summary.md``, every run's series, metrics and figures, and one
+animation per paper scenario (``animations/<scenario>.gif``, of its MuJoCo run).
 """
 
 from __future__ import annotations
@@ -17,8 +19,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .metrics import AFTER_SETTLE
 from .plots import save_figures
-from .scenario import Scenario
+from .scenario import PAPER_SCENARIOS, Scenario
 from .simulate import simulate
 
 __all__ = ["RUNS", "Run", "reproduce", "markdown_table", "README_BEGIN", "README_END",
@@ -27,6 +30,11 @@ __all__ = ["RUNS", "Run", "reproduce", "markdown_table", "README_BEGIN", "README
 TIGHT_ETA = 0.22  # m/s: below the circle's unconstrained peak leg speed (≈0.239 m/s)
 # Our targets for the sampled controller with feedback (the issue's, not the paper's).
 SAMPLED_TARGET_M = {"circle": 1e-4, "infinity": 1e-4, "square": 1e-3}
+# On the MuJoCo plant (issue 9): error after the plant has settled under gravity (0.3 s).
+MUJOCO_TARGET_M = {"circle": 2e-4, "infinity": 2e-4, "square": 1e-3}
+MUJOCO_CONSTRAINT_TARGET_M = 1e-4  # and the loop closures must hold to this (m)
+# Animations in reproduce: 10 frames per simulated second, played in real time.
+ANIMATION_FPS = 10.0
 
 
 @dataclass(frozen=True)
@@ -36,6 +44,7 @@ class Run:
     solver: str
     overrides: dict = field(default_factory=dict)
     note: str = ""
+    plant: str = "kinematic"
 
     @property
     def tight(self) -> bool:
@@ -56,6 +65,8 @@ def _runs() -> list[Run]:
         Run("circle", "sampled", "dnn", {**tight, "polish": False},
             "tight bound, pure dynamics"),
     ]
+    runs += [Run(s, "sampled", "dnn", note="MuJoCo plant", plant="mujoco")
+             for s in ("circle", "infinity", "square")]
     return runs
 
 
@@ -68,28 +79,39 @@ def _target(run: Run, scenario: Scenario) -> tuple[float | None, str, str]:
         return scenario.paper_max_error_m, "max_error_m", "paper"
     if run.solver == "pinv" or run.overrides.get("polish") is False:
         return None, "", ""
+    if run.plant == "mujoco":
+        return MUJOCO_TARGET_M[run.scenario], AFTER_SETTLE, "ours"
     return SAMPLED_TARGET_M[run.scenario], "max_error_after_transient_m", "ours"
 
 
 def reproduce(out: str | Path = "reproduce-out", runs: list[Run] | None = None,
-              figures: bool = True, log: Callable[[str], None] | None = None) -> list[dict]:
-    """Run ``runs`` (default :data:`RUNS`), write everything under ``out``; return the rows."""
+              figures: bool = True, log: Callable[[str], None] | None = None,
+              animations: bool = True) -> list[dict]:
+    """Run ``runs`` (default :data:`RUNS`), write everything under ``out``; return the rows.
+
+    With ``animations``, each paper scenario's run on the MuJoCo plant (or, without one, its
+    first sampled run) is animated to ``out/animations/<scenario>.gif``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     runs = RUNS if runs is None else runs
     rows = []
     t0 = time.perf_counter()
+    to_animate: dict[str, Path] = {}
     for i, run in enumerate(runs, 1):
         sc = Scenario.load(run.scenario)
         log(f"[{i}/{len(runs)}] {run.scenario} {run.mode} {run.solver} "
-            f"{' '.join(f'{k}={v}' for k, v in run.overrides.items())} ...")
-        res = simulate(sc, mode=run.mode, solver=run.solver, **run.overrides)
+            f"{' '.join(f'{k}={v}' for k, v in run.overrides.items())}"
+            f"{'' if run.plant == 'kinematic' else ' plant=' + run.plant} ...")
+        res = simulate(sc, mode=run.mode, solver=run.solver, plant=run.plant, **run.overrides)
         label = res.label + ("-pure" if run.overrides.get("polish") is False else "")
         run_dir = out / "runs" / label
         res.save(run_dir)
         if figures:
             save_figures(res, run_dir)
+        if run.scenario in PAPER_SCENARIOS and run.mode == "sampled" and (
+                run.plant == "mujoco" or run.scenario not in to_animate):
+            to_animate[run.scenario] = run_dir
         bound, metric, source = _target(run, res.scenario)
         row = res.summary()
         m = res.metrics
@@ -97,14 +119,27 @@ def reproduce(out: str | Path = "reproduce-out", runs: list[Run] | None = None,
             "label": label, "note": run.note, "target_m": bound, "target_metric": metric,
             "target_source": source, "paper_quote": res.scenario.paper_quote if source == "paper"
             else "",
-            "meets_target": None if bound is None else bool(m[metric] < bound),
+            "meets_target": None if bound is None else bool(
+                m[metric] < bound and m.get("max_constraint_error_m", 0.0)
+                < MUJOCO_CONSTRAINT_TARGET_M),
             "exceeds_eta": bool(m["max_abs_tau"] > m["eta"] * (1 + 1e-6)),
             "tau_over_eta": m["max_abs_tau"] / m["eta"],
             "dir": str(run_dir.relative_to(out)),
+            "plant": run.plant,
         })
         rows.append(row)
         log(f"      max error {m['max_error_m']:.3g} m, max|τ|/η {row['tau_over_eta']:.3f}, "
             f"{m['wall_s']:.1f} s")
+    if animations and to_animate:
+        from .animate import animate
+
+        for name, run_dir in to_animate.items():
+            gif = out / "animations" / f"{name}.gif"
+            n = animate(run_dir, gif, fps=ANIMATION_FPS)
+            log(f"      animation of {run_dir.name}: {gif} ({n} frames)")
+            for row in rows:
+                if row["dir"] == str(run_dir.relative_to(out)):
+                    row["animation"] = str(gif.relative_to(out))
     (out / "summary.json").write_text(json.dumps(rows, indent=2) + "\n")
     (out / "summary.md").write_text(markdown_table(rows) + "\n")
     log(f"done: {len(rows)} runs in {time.perf_counter() - t0:.0f} s; wrote {out}/summary.md")
@@ -119,23 +154,31 @@ def _fmt(v, spec: str = ".3g") -> str:
 
 def markdown_table(rows: list[dict]) -> str:
     """The summary table: ours vs the paper (and vs our targets for the sampled runs)."""
-    head = ("| scenario | mode | solver | K (1/s) | η (m/s) | max error (m) | after 0.1 s (m) "
-            "| target (m) | met | max\\|τ\\|/η | bound violation (m/s) | clipped ticks "
-            "| max gap to exact | mean iters | wall (s) |")
-    lines = [head, "|" + "---|" * 15]
+    head = ("| scenario | plant | mode | solver | K (1/s) | η (m/s) | max error (m) "
+            "| after 0.1 s (m) | after 0.3 s (m) | target (m) | met | max\\|τ\\|/η "
+            "| bound violation (m/s) | clipped ticks | max gap to exact | constraint error (m) "
+            "| mean iters | wall (s) |")
+    lines = [head, "|" + "---|" * 18]
     for r in rows:
         m = r["metrics"]
+        after = {"max_error_m": "", "max_error_after_transient_m": " after 0.1 s",
+                 AFTER_SETTLE: " after 0.3 s"}.get(r["target_metric"], "")
+        closure = (f", constraint < {MUJOCO_CONSTRAINT_TARGET_M:g}"
+                   if r.get("plant", "kinematic") == "mujoco" else "")
         target = ("–" if r["target_m"] is None
-                  else f"< {r['target_m']:g} ({r['target_source']})")
+                  else f"< {r['target_m']:g}{after}{closure} ({r['target_source']})")
         met = {None: "–", True: "yes", False: "**no**"}[r["meets_target"]]
         tau = _fmt(r["tau_over_eta"], ".3f") + (" (exceeds)" if r["exceeds_eta"] else "")
         solver = r["solver"] + (" (pure)" if "pure" in r["note"] else "")
         iters = _fmt(m.get("mean_iterations"), ".1f") if r["solver"] == "dnn" else "–"
         lines.append(
-            f"| {r['scenario']} | {r['mode']} | {solver} | {r['gain']:g} | {r['eta']:g} "
+            f"| {r['scenario']} | {r.get('plant', 'kinematic')} | {r['mode']} | {solver} "
+            f"| {r['gain']:g} | {r['eta']:g} "
             f"| {_fmt(m['max_error_m'])} | {_fmt(m['max_error_after_transient_m'])} "
+            f"| {_fmt(m.get(AFTER_SETTLE))} "
             f"| {target} | {met} | {tau} | {_fmt(m['max_bound_violation'])} "
             f"| {m['clipped_ticks']} | {_fmt(m.get('max_gap_to_exact'))} "
+            f"| {_fmt(m.get('max_constraint_error_m'))} "
             f"| {iters} | {_fmt(m['wall_s'], '.1f')} |"
         )
     return "\n".join(lines)

@@ -37,21 +37,29 @@ class Result:
     @property
     def label(self) -> str:
         sc = self.scenario
-        return f"{sc.name}-{sc.mode}-{sc.solver}-K{sc.gain:g}-eta{sc.eta:g}"
+        plant = getattr(sc, "plant", "kinematic")
+        return (f"{sc.name}-{sc.mode}-{sc.solver}-K{sc.gain:g}-eta{sc.eta:g}"
+                + ("" if plant == "kinematic" else f"-{plant}"))
 
     def summary(self) -> dict:
         sc = self.scenario
         return {
             "scenario": sc.name, "mode": sc.mode, "solver": sc.solver, "gain": sc.gain,
             "eta": sc.eta, "eps": sc.eps, "rate": sc.rate, "duration": sc.duration,
+            "plant": getattr(sc, "plant", "kinematic"),
+            "plant_options": dict(getattr(sc, "plant_options", {})),
             "metrics": {k: _jsonable(v) for k, v in self.metrics.items()},
             "paper_max_error_m": sc.paper_max_error_m,
         }
 
     def save(self, directory: str | Path) -> Path:
-        """Write ``series.npz``, ``series.csv`` (one row per sample) and ``metrics.json``."""
+        """Write ``series.npz``, ``series.csv`` (one row per sample), ``metrics.json`` and
+        ``geometry.json`` (the platform, so that a saved run can be animated)."""
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
+        geometry = getattr(self.scenario, "geometry", None)
+        if geometry is not None:
+            geometry.save(d / "geometry.json")
         np.savez_compressed(d / "series.npz", **self.series)
         cols, names = [], []
         for key, arr in self.series.items():

@@ -13,6 +13,8 @@ file. File layout (every key optional unless marked)::
     [run]         mode = "continuous" | "sampled", solver, duration, rate
     [sampled]     gain, tol, max_iter, polish  (used when the run is sampled)
     [initial]     position (default: p_d(0)), euler_deg (paper convention, default 0)
+    [plant]       kind = "kinematic" | "mujoco", and the MuJoCo plant's options (payload_mass,
+                  leg_mass, timestep, servo_gain, ...; used when kind = "mujoco")
     [paper]       max_error_m, quote            (the paper's reported result, for the report)
 """
 
@@ -31,6 +33,8 @@ from .errors import KinematicsError, ScenarioError
 from .geometry import Geometry
 from .kinematics import leg_lengths
 from .limits import LegSpeedLimit
+from .plants import PLANTS
+from .plants.mujoco import MUJOCO_DEFAULTS, mujoco_options
 from .pose import Pose
 from .solvers import METHODS
 from .trajectories import Circle, Infinity, Square, Trajectory
@@ -60,7 +64,11 @@ _SCHEMA: dict[str, dict[str, str]] = {
     "sampled": {"gain": "nonneg", "tol": "pos", "max_iter": "int", "polish": "bool"},
     "initial": {"position": "vec3", "euler_deg": "vec3"},
     "paper": {"max_error_m": "pos", "quote": "str"},
+    "plant": {"kind": "str", "payload_mass": "pos", "leg_mass": "pos", "timestep": "pos",
+              "servo_gain": "nonneg", "joint_damping": "nonneg", "constraint_timeconst": "pos",
+              "constraint_dampratio": "pos", "gravity": "nonneg", "integrator": "str"},
 }
+assert set(_SCHEMA["plant"]) == {"kind", *MUJOCO_DEFAULTS}
 
 
 def _check_value(value: Any, kind: str, key: str) -> Any:
@@ -160,6 +168,8 @@ class Scenario:
     paper_max_error_m: float | None = None
     paper_quote: str = ""
     source: str = ""
+    plant: str = "kinematic"
+    plant_options: dict = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -183,6 +193,18 @@ class Scenario:
             raise ScenarioError(
                 f"initial: the initial pose puts leg lengths {np.round(r0, 4).tolist()} "
                 f"outside the stroke {self.geometry.stroke}")
+        if self.plant not in PLANTS:
+            raise ScenarioError(
+                f"plant.kind: expected one of {', '.join(PLANTS)}, got {self.plant!r}")
+        if not isinstance(self.plant_options, dict):
+            raise ScenarioError("plant: the options must be a table of MuJoCo plant options")
+        try:
+            mujoco_options(self.plant_options)
+        except ValueError as exc:
+            raise ScenarioError(f"plant.{exc}") from None
+        if self.plant == "mujoco" and self.mode == "continuous":
+            raise ScenarioError("plant.kind: the MuJoCo plant runs only in sampled mode "
+                                "(run.mode = \"sampled\")")
         if self.rate * self.duration < 1:
             raise ScenarioError("run.rate: fewer than one tick in the run's duration")
 
@@ -251,8 +273,8 @@ class Scenario:
             raise ScenarioError("trajectory: missing table (with type = circle|infinity|square)")
         traj = _trajectory(data["trajectory"], "trajectory")
         geometry = _geometry(vals["geometry"], base)
-        ctrl, run, smp, init, paper = (vals[k] for k in
-                                       ("controller", "run", "sampled", "initial", "paper"))
+        ctrl, run, smp, init, paper, plant = (vals[k] for k in (
+            "controller", "run", "sampled", "initial", "paper", "plant"))
         if "eta" not in ctrl:
             raise ScenarioError("controller.eta: missing (the leg-speed bound, m/s)")
         initial = None
@@ -268,6 +290,8 @@ class Scenario:
             L2=_weight(ctrl.get("L2"), "controller.L2"),
             initial_pose=initial, source=source,
             paper_max_error_m=paper.get("max_error_m"), paper_quote=paper.get("quote", ""),
+            plant=plant.get("kind", "kinematic"),
+            plant_options={k: v for k, v in plant.items() if k != "kind"},
         )
         for src, dst in (("eps", "eps"), ("gain", "gain")):
             if src in ctrl:

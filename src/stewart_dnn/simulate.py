@@ -8,8 +8,9 @@ Two modes (design notes, "Two ways to run the network"):
   kinematics of the integrated legs; ``A1`` is recomputed from it (eq 19, "computed in real
   time"). Samples are recorded at ``rate`` Hz. Only ``solver="dnn"`` exists in this mode.
 * ``"sampled"`` (a real controller): a :class:`~stewart_dnn.controller.Controller` ticks at
-  ``rate`` Hz against a :class:`~stewart_dnn.plants.KinematicPlant`; each command is held for
-  one period. Any solver.
+  ``rate`` Hz against a plant (:func:`~stewart_dnn.plants.make_plant`: the ideal
+  ``"kinematic"`` one, or ``"mujoco"``, a physics model); each command is held for one
+  period. Any solver.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from .controller import Controller
 from .kinematics import KinematicsError, forward_kinematics_kernel, jacobian_kernel
 from .limits import stack_limits
 from .metrics import compute_metrics
-from .plants import KinematicPlant
+from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
 from .pose import paper_euler_angles
 from .result import Result
 from .scenario import MODES, Scenario, ScenarioError
@@ -44,6 +45,7 @@ def simulate(
     solver: str | None = None,
     progress: Progress | None = None,
     compare_exact: bool | None = None,
+    plant: str | None = None,
     **overrides: Any,
 ) -> Result:
     """Run ``scenario`` (a :class:`Scenario` or a name/path for :meth:`Scenario.load`).
@@ -53,11 +55,18 @@ def simulate(
     sampled mode the gain is ``overrides["gain"]`` if given, else the scenario's
     ``sampled_gain``. ``compare_exact`` (default: on for sampled ``dnn`` runs) solves every
     tick's QP exactly too and reports ``max_gap_to_exact``. ``progress(fraction)`` is called
-    now and then.
+    now and then. ``plant`` (``"kinematic"`` or ``"mujoco"``, default the scenario's) is
+    what the commands drive; the MuJoCo plant runs sampled only (the default mode with it).
     """
     if not isinstance(scenario, Scenario):
         scenario = Scenario.load(scenario)
-    mode = mode or scenario.mode
+    if plant is not None and plant not in PLANTS:
+        raise ScenarioError(f"plant: expected one of {', '.join(PLANTS)}, got {plant!r}")
+    plant = plant or scenario.plant
+    if plant == "mujoco" and mode == "continuous":
+        raise ScenarioError("plant: the MuJoCo plant runs only in sampled mode "
+                            "(the network ODE needs the plant inside the ODE; use --mode sampled)")
+    mode = mode or ("sampled" if plant == "mujoco" else scenario.mode)
     if mode not in MODES:
         raise ScenarioError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
     solver = solver or scenario.solver
@@ -65,7 +74,7 @@ def simulate(
         raise ScenarioError(f"solver: expected one of {', '.join(METHODS)}, got {solver!r}")
     if mode == "sampled" and overrides.get("gain") is None:
         overrides["gain"] = scenario.sampled_gain
-    sc = scenario.with_overrides(mode=mode, solver=solver, **overrides)
+    sc = scenario.with_overrides(mode=mode, solver=solver, plant=plant, **overrides)
     if mode == "continuous":
         if solver != "dnn":
             raise ScenarioError(
@@ -165,7 +174,9 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
 
 def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Result:
     g = sc.geometry
-    plant = KinematicPlant(g, sc.initial_pose)
+    plant = make_plant(sc.plant, g, sc.initial_pose,
+                       **(sc.plant_options if sc.plant == "mujoco" else {}))
+    probes = plant_probes(plant)
     ctrl = Controller(g, sc.trajectory, sc.limits, solver=sc.solver, gain=sc.gain,
                       L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol, max_iter=sc.max_iter,
                       compare_exact=compare_exact, polish=sc.polish)
@@ -174,7 +185,7 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
     ts = np.arange(n_ticks) * dt
     cols: dict[str, list] = {k: [] for k in (
         "p", "R", "r", "tau", "tau_solver", "x", "objective", "kkt", "iterations", "clip",
-        "gap")}
+        "gap", *probes)}
     L1 = np.eye(6) if sc.L1 is None else sc.L1
     L2 = np.eye(6) if sc.L2 is None else sc.L2
     wall0 = time.perf_counter()
@@ -195,6 +206,8 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
         cols["iterations"].append(s.iterations)
         cols["clip"].append(tick.clip)
         cols["gap"].append(tick.gap_to_exact)
+        for name, probe in probes.items():
+            cols[name].append(probe())
         if i < n_ticks - 1:
             pose = plant.apply(tau, dt)
         if progress is not None and i % max(1, n_ticks // 20) == 0:
@@ -210,5 +223,7 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
                          "iterations": np.array(cols["iterations"], dtype=float),
                          "clip": np.array(cols["clip"]),
                          "gap_to_exact": np.array(cols["gap"]),
+                         **{name: np.array(cols[name]) for name in probes},
                      })
-    return Result(sc, series, compute_metrics(sc, series, wall, {}))
+    extra = plant.metrics() if hasattr(plant, "metrics") else {}
+    return Result(sc, series, compute_metrics(sc, series, wall, extra))

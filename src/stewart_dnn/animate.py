@@ -1,0 +1,455 @@
+"""A 3-D animation of a run: base, legs coloured by speed, platform, desired path and trail.
+
+:func:`animate` takes a :class:`~stewart_dnn.result.Result` or a directory written by
+:meth:`Result.save` (``series.npz``, ``metrics.json``, ``geometry.json``) and writes a GIF
+(or an MP4 when ffmpeg is on the PATH). Each frame shows the platform at one sample, its legs
+coloured by ``|τ_i| / η`` (the commanded speed relative to the bound), the desired path
+dashed, the path actually followed so far, the time and the current error ``|p_d − p|``.
+
+Two renderers draw the same frames:
+
+* ``"matplotlib"`` (default, works everywhere): a ``Figure`` (no pyplot state), rasterised
+  by Agg;
+* ``"mujoco"``: the MuJoCo plant's scene (the MJCF of :mod:`stewart_dnn.plants.mujoco`)
+  posed at each sample and rendered offscreen with EGL or OSMesa (``MUJOCO_GL`` chooses;
+  default EGL). Where no offscreen OpenGL exists, it is an error that says so.
+
+Frames are samples ``0, every, 2·every, …`` and the last one; by default ``every`` makes
+playback real time at ``fps`` frames per second.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import shutil
+import subprocess
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import StewartDnnError
+from .geometry import Geometry
+from .pose import paper_euler_matrix
+
+__all__ = ["RunData", "load_run", "frame_indices", "animate", "check_output", "RENDERERS"]
+
+RENDERERS = ("matplotlib", "mujoco")
+_NEEDED = ("t", "p", "p_d", "theta", "r", "tau")
+
+
+@dataclass(frozen=True)
+class RunData:
+    """What an animation needs from a run."""
+
+    series: dict[str, np.ndarray]
+    geometry: Geometry
+    eta: float
+    title: str
+    plant: str = "kinematic"
+    plant_options: dict | None = None
+
+
+def _from_result(result) -> RunData:
+    sc = result.scenario
+    return RunData(dict(result.series), sc.geometry, float(sc.eta), result.label,
+                   getattr(sc, "plant", "kinematic"), dict(getattr(sc, "plant_options", {})))
+
+
+def load_run(run_dir: str | Path) -> RunData:
+    """Read a saved run; a missing or corrupt directory is a :class:`StewartDnnError`."""
+    d = Path(run_dir)
+    if not d.is_dir():
+        raise StewartDnnError(f"{d}: no such run directory (write one with "
+                              "`stewart-dnn simulate ... --out DIR`)")
+    npz, meta = d / "series.npz", d / "metrics.json"
+    for f in (npz, meta):
+        if not f.is_file():
+            raise StewartDnnError(f"{d}: not a saved run ({f.name} is missing)")
+    try:
+        summary = json.loads(meta.read_text())
+        eta = float(summary["eta"])
+        name = str(summary["scenario"])
+    except (ValueError, KeyError, TypeError) as exc:
+        raise StewartDnnError(f"{meta}: corrupt ({type(exc).__name__}: {exc})") from None
+    try:
+        with np.load(npz, allow_pickle=False) as z:
+            series = {k: np.asarray(z[k], dtype=np.float64) for k in z.files}
+    except Exception as exc:  # zipfile, pickle and value errors all mean "corrupt"
+        raise StewartDnnError(f"{npz}: corrupt ({type(exc).__name__}: {exc})") from None
+    missing = [k for k in _NEEDED if k not in series]
+    if missing:
+        raise StewartDnnError(f"{npz}: corrupt (no series {missing[0]!r})")
+    n = len(series["t"])
+    shapes = {"t": (n,), "p": (n, 3), "p_d": (n, 3), "theta": (n, 3), "r": (n, 6),
+              "tau": (n, 6)}
+    for k, shape in shapes.items():
+        if series[k].shape != shape or not np.all(np.isfinite(series[k])):
+            raise StewartDnnError(f"{npz}: corrupt (series {k!r} has shape "
+                                  f"{series[k].shape} or non-finite values; expected {shape})")
+    if n < 1:
+        raise StewartDnnError(f"{npz}: corrupt (no samples)")
+    geometry = _run_geometry(d, name)
+    plant = summary.get("plant", "kinematic")
+    title = (f"{name}-{summary.get('mode', '')}-{summary.get('solver', '')}"
+             + ("" if plant == "kinematic" else f"-{plant}"))
+    return RunData(series, geometry, eta, title, plant, summary.get("plant_options") or {})
+
+
+def _run_geometry(d: Path, name: str) -> Geometry:
+    g = d / "geometry.json"
+    if g.is_file():
+        try:
+            return Geometry.load(g)
+        except (ValueError, TypeError, KeyError) as exc:
+            raise StewartDnnError(f"{g}: corrupt ({exc})") from None
+    from .scenario import PAPER_SCENARIOS, Scenario
+
+    if name in PAPER_SCENARIOS:  # runs saved before geometry.json was written
+        return Scenario.load(name).geometry
+    raise StewartDnnError(f"{d}: not a saved run (geometry.json is missing)")
+
+
+def frame_indices(n_samples: int, every: int) -> np.ndarray:
+    """Samples shown: ``0, every, 2·every, …`` and always the last one."""
+    if every < 1:
+        raise ValueError(f"every: expected a positive integer, got {every}")
+    idx = np.arange(0, n_samples, every)
+    if idx[-1] != n_samples - 1:
+        idx = np.append(idx, n_samples - 1)
+    return idx
+
+
+def _default_every(t: np.ndarray, fps: float) -> int:
+    if len(t) < 2:
+        return 1
+    rate = 1.0 / float(np.median(np.diff(t)))
+    return max(1, int(round(rate / fps)))
+
+
+def _speed_colours(tau: np.ndarray, eta: float) -> np.ndarray:
+    """RGBA per leg: |τ|/η on a green (idle) → yellow → red (at the bound) scale."""
+    from matplotlib import colormaps
+
+    return colormaps["RdYlGn_r"](np.clip(np.abs(tau) / eta, 0.0, 1.0))
+
+
+def _poses(run: RunData) -> tuple[np.ndarray, np.ndarray]:
+    """Platform points b_i(t) (n, 6, 3) and rotations (n, 3, 3) of every sample."""
+    Rs = np.array([paper_euler_matrix(th) for th in run.series["theta"]])
+    bp = run.geometry.platform_points
+    b = run.series["p"][:, None, :] + np.einsum("nij,kj->nki", Rs, bp)
+    return b, Rs
+
+
+def _ring(points: np.ndarray) -> np.ndarray:
+    """The distinct points ordered by angle about their centroid, closed."""
+    uniq = [p for i, p in enumerate(points)
+            if all(np.linalg.norm(p - q) > 1e-9 for q in points[:i])]
+    pts = np.array(uniq)
+    c = pts.mean(axis=0)
+    order = np.argsort(np.arctan2(pts[:, 1] - c[1], pts[:, 0] - c[0]))
+    return pts[np.r_[order, order[0]]]
+
+
+def _errors(run: RunData) -> np.ndarray:
+    s = run.series
+    return np.linalg.norm(s["p_d"] - s["p"], axis=1)
+
+
+# ---------------------------------------------------------------------- matplotlib
+def _matplotlib_frames(run: RunData, idx: np.ndarray, dpi: float) -> Iterator[np.ndarray]:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator, NullFormatter
+
+    s, g = run.series, run.geometry
+    a = g.base_points
+    b, _ = _poses(run)
+    err = _errors(run)
+    t = s["t"]
+    fig = Figure(figsize=(7.2, 4.2), dpi=dpi)
+    canvas = FigureCanvasAgg(fig)
+    gs = fig.add_gridspec(2, 2, width_ratios=(1.6, 1.0), height_ratios=(1.0, 1.0))
+    ax = fig.add_subplot(gs[:, 0], projection="3d")
+    ax_e = fig.add_subplot(gs[0, 1])
+    ax_z = fig.add_subplot(gs[1, 1])
+    pts = np.concatenate([a, b.reshape(-1, 3)])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    mid, half = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_zlim(max(0.0, mid[2] - half), max(0.0, mid[2] - half) + 2 * half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=22, azim=-60)
+    ax.set_xlabel("x (m)", fontsize=7)
+    ax.set_ylabel("y (m)", fontsize=7)
+    ax.set_zlabel("z (m)", fontsize=7)
+    ax.tick_params(labelsize=6)
+    base = _ring(a)
+    ax.plot(*base.T, color="0.3", lw=2.0)
+    ax.plot(*s["p_d"].T, "r--", lw=0.8, label="desired")
+    (trail,) = ax.plot([], [], [], "b-", lw=1.2, label="followed")
+    (plat,) = ax.plot([], [], [], color="tab:blue", lw=2.0)
+    legs = [ax.plot([], [], [], lw=2.5)[0] for _ in range(6)]
+    ax.legend(fontsize=6, loc="upper left")
+    cbar = fig.colorbar(ScalarMappable(Normalize(0, 1), "RdYlGn_r"), ax=ax, shrink=0.4,
+                        pad=0.1, aspect=15)
+    cbar.set_label("leg speed |τ|/η", fontsize=7)
+    cbar.ax.tick_params(labelsize=6)
+    # Zoom: the path at the scale of the tracking error (the 3-D view cannot show 1e-4 m).
+    ax_z.plot(s["p_d"][:, 0], s["p_d"][:, 1], "r--", lw=0.8)
+    (ztrail,) = ax_z.plot([], [], "b-", lw=1.0)
+    (zdot,) = ax_z.plot([], [], "bo", ms=3)
+    ax_z.set_aspect("equal", adjustable="datalim")
+    ax_z.set_title("path seen from above (x, y; m)", fontsize=7)
+    ax_z.tick_params(labelsize=6)
+    for axis in (ax_z.xaxis, ax_z.yaxis):
+        axis.set_major_locator(MaxNLocator(4))
+    # Log scale down to the run's small errors, not to the exact zero at t = 0.
+    floor = float(np.percentile(err[err > 0], 5)) / 3 if np.any(err > 0) else 1e-9
+    pos = np.maximum(err, floor)
+    ax_e.semilogy(t, pos, color="0.75", lw=0.8)
+    ax_e.set_ylim(floor, 3 * float(np.max(pos)))
+    ax_e.yaxis.set_minor_formatter(NullFormatter())
+    (ecur,) = ax_e.semilogy([], [], "k-", lw=1.0)
+    ax_e.set_title("|p_d − p| (m)", fontsize=7)
+    ax_e.set_xlim(t[0], t[-1] if t[-1] > t[0] else t[0] + 1)
+    ax_e.tick_params(labelsize=6)
+    ax_e.grid(alpha=0.3)
+    stamp = fig.text(0.02, 0.97, "", fontsize=8, va="top", family="monospace")
+    fig.text(0.02, 0.02, run.title, fontsize=6, color="0.4")
+    fig.subplots_adjust(left=0.0, right=0.97, top=0.9, bottom=0.08, wspace=0.25, hspace=0.45)
+    for i in idx:
+        cols = _speed_colours(s["tau"][i], run.eta)
+        for k, line in enumerate(legs):
+            seg = np.stack([a[k], b[i, k]])
+            line.set_data_3d(seg[:, 0], seg[:, 1], seg[:, 2])
+            line.set_color(cols[k])
+        ring = _ring(b[i])
+        plat.set_data_3d(ring[:, 0], ring[:, 1], ring[:, 2])
+        p = s["p"][: i + 1]
+        trail.set_data_3d(p[:, 0], p[:, 1], p[:, 2])
+        ztrail.set_data(p[:, 0], p[:, 1])
+        zdot.set_data(p[-1:, 0], p[-1:, 1])
+        ecur.set_data(t[: i + 1], pos[: i + 1])
+        stamp.set_text(f"t = {t[i]:6.3f} s   |e| = {err[i]:.2e} m   "
+                       f"max|τ|/η = {np.max(np.abs(s['tau'][i])) / run.eta:.2f}")
+        canvas.draw()
+        yield np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
+
+
+# ---------------------------------------------------------------------- mujoco
+def _gl_context(mujoco, model, width: int, height: int):
+    """An offscreen OpenGL context and MuJoCo's render context on it: ``MUJOCO_GL`` (egl |
+    osmesa | glfw) chooses, default EGL. Any failure is a :class:`StewartDnnError` that
+    names the backend and the cause."""
+    backend = os.environ.get("MUJOCO_GL", "").strip().lower() or "egl"
+    ctx = None
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            if backend == "egl":
+                from mujoco.egl import GLContext
+            elif backend == "osmesa":
+                from mujoco.osmesa import GLContext
+            elif backend == "glfw":
+                from mujoco.glfw import GLContext
+            else:
+                raise ValueError(f"MUJOCO_GL={backend!r} is not egl, osmesa or glfw")
+            ctx = GLContext(width, height)
+            ctx.make_current()
+            con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, con)
+        return ctx, con
+    except Exception as exc:  # ImportError, OSError, GL and MuJoCo errors: all say "no GL"
+        why = "; ".join([f"{type(exc).__name__}: {exc}", *(str(w.message) for w in caught)])
+        if ctx is not None:
+            try:
+                ctx.free()
+            except Exception:  # the context never worked; nothing more to release
+                pass
+        raise StewartDnnError(
+            f"renderer mujoco: MuJoCo's offscreen renderer did not start with "
+            f"MUJOCO_GL={backend} ({why}); install EGL or OSMesa, set MUJOCO_GL=egl|osmesa, "
+            "or use the matplotlib renderer") from None
+
+
+def _mujoco_frames(run: RunData, idx: np.ndarray, width: int,
+                   height: int) -> Iterator[np.ndarray]:
+    from .plants.mujoco import _quat_z_to, import_mujoco, mjcf
+
+    try:
+        mujoco = import_mujoco()
+    except StewartDnnError as exc:
+        raise StewartDnnError(f"renderer mujoco: {exc}") from None
+    from .pose import Pose
+
+    s, g = run.series, run.geometry
+    b, Rs = _poses(run)
+    err = _errors(run)
+    opts = {k: v for k, v in (run.plant_options or {}).items() if v is not None}
+    pose0 = Pose(s["p"][0], Rs[0])
+    model = mujoco.MjModel.from_xml_string(mjcf(g, pose0, **opts))
+    model.vis.global_.offwidth = max(width, model.vis.global_.offwidth)
+    model.vis.global_.offheight = max(height, model.vis.global_.offheight)
+    data = mujoco.MjData(model)
+    ctx, con = _gl_context(mujoco, model, width, height)
+    try:
+        scene = mujoco.MjvScene(model, maxgeom=model.ngeom + 2 * len(s["t"]) + 100)
+        cam, vopt = mujoco.MjvCamera(), mujoco.MjvOption()
+        a = g.base_points
+        pts = np.concatenate([a, b.reshape(-1, 3)])
+        cam.lookat[:] = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        cam.distance = 2.2 * float(np.max(pts.max(axis=0) - pts.min(axis=0)))
+        cam.elevation, cam.azimuth = -22.0, 135.0
+        free = model.jnt_qposadr[model.joint("platform").id]
+        slides = [model.jnt_qposadr[model.joint(f"slide{k}").id] for k in range(6)]
+        balls = [model.jnt_qposadr[model.joint(f"ball{k}").id] for k in range(6)]
+        cyl_R = [model.body(f"cylinder{k}").quat.copy() for k in range(6)]
+        leg_geoms = [(model.geom(f"cylinder{k}").id, model.geom(f"piston{k}").id)
+                     for k in range(6)]
+        vp = mujoco.MjrRect(0, 0, width, height)
+        img = np.zeros((height, width, 3), dtype=np.uint8)
+        width_px = max(2.0, 0.004 * width)
+        for i in idx:
+            q = np.zeros(4)
+            mujoco.mju_mat2Quat(q, Rs[i].reshape(9))
+            data.qpos[free:free + 3] = s["p"][i]
+            data.qpos[free + 3:free + 7] = q
+            cols = _speed_colours(s["tau"][i], run.eta)
+            for k in range(6):
+                u = (b[i, k] - a[k]) / np.linalg.norm(b[i, k] - a[k])
+                Rc = np.zeros(9)
+                mujoco.mju_quat2Mat(Rc, cyl_R[k])
+                data.qpos[balls[k]:balls[k] + 4] = _quat_z_to(Rc.reshape(3, 3).T @ u)
+                data.qpos[slides[k]] = s["r"][i, k]
+                for gid in leg_geoms[k]:
+                    model.geom_rgba[gid] = cols[k]
+            mujoco.mj_kinematics(model, data)
+            mujoco.mjv_updateScene(model, data, vopt, None, cam, mujoco.mjtCatBit.mjCAT_ALL,
+                                   scene)
+            for path, rgba, stop in ((s["p_d"], (1, 0, 0, 1), len(s["t"]) - 1),
+                                     (s["p"], (0, 0.3, 1, 1), i)):
+                step = max(1, len(path) // 400)
+                for j in range(0, stop, step):
+                    if scene.ngeom >= scene.maxgeom:
+                        break
+                    geom = scene.geoms[scene.ngeom]
+                    mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3),
+                                        np.zeros(3), np.zeros(9), np.array(rgba, np.float32))
+                    mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_LINE, width_px, path[j],
+                                         path[min(j + step, stop)])
+                    scene.ngeom += 1
+            mujoco.mjr_render(vp, scene, con)
+            mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_TOPLEFT,
+                               vp, f"t = {s['t'][i]:.3f} s\n|e| = {err[i]:.2e} m",
+                               run.title, con)
+            mujoco.mjr_readPixels(img, None, vp, con)
+            yield np.flipud(img).copy()
+    finally:
+        con.free()
+        ctx.free()
+
+
+# ---------------------------------------------------------------------- writing
+def _ffmpeg() -> str | None:
+    exe = shutil.which("ffmpeg")
+    if exe is None:
+        try:
+            import imageio_ffmpeg
+
+            exe = imageio_ffmpeg.get_ffmpeg_exe()
+        except Exception:  # not installed, or no binary for this platform
+            exe = None
+    return exe
+
+
+def _write_gif(frames: Iterator[np.ndarray], path: Path, fps: float) -> int:
+    from PIL import Image
+
+    images = [Image.fromarray(f).quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+              for f in frames]
+    buf = io.BytesIO()
+    # disposal 1 and no optimiser merging of frames: one GIF frame per sample shown.
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
+                   duration=int(round(1000 / fps)), loop=0, optimize=False, disposal=1)
+    path.write_bytes(buf.getvalue())
+    return len(images)
+
+
+def _write_mp4(frames: Iterator[np.ndarray], path: Path, fps: float, exe: str) -> int:
+    n = 0
+    proc = None
+    try:
+        for f in frames:
+            if proc is None:
+                h, w = f.shape[0] // 2 * 2, f.shape[1] // 2 * 2  # yuv420p needs even sizes
+                proc = subprocess.Popen(
+                    [exe, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+                     "-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-", "-pix_fmt", "yuv420p",
+                     "-vcodec", "libx264", str(path)], stdin=subprocess.PIPE)
+            proc.stdin.write(np.ascontiguousarray(f[:h, :w]).tobytes())
+            n += 1
+    finally:
+        if proc is not None:
+            proc.stdin.close()
+            if proc.wait() != 0:
+                raise StewartDnnError(f"{path}: ffmpeg failed (exit {proc.returncode})")
+    return n
+
+
+def check_output(path: str | Path) -> str | None:
+    """Check that ``path`` can be written (.gif, or .mp4 with ffmpeg); return ffmpeg's path
+    for an .mp4 (None for a .gif)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"{path}: expected a .gif or .mp4 file name")
+    if suffix == ".gif":
+        return None
+    exe = _ffmpeg()
+    if exe is None:
+        raise StewartDnnError(f"{path}: writing .mp4 needs ffmpeg, which was not found on "
+                              "the PATH; write a .gif instead")
+    return exe
+
+
+def animate(run, path: str | Path, *, renderer: str = "matplotlib", fps: float = 20.0,
+            every: int | None = None, dpi: float = 72.0, size: tuple[int, int] = (640, 480)
+            ) -> int:
+    """Write an animation of ``run`` (a Result or a saved run directory) to ``path``.
+
+    ``.gif`` always; ``.mp4`` when ffmpeg is found. ``renderer``: ``"matplotlib"`` or
+    ``"mujoco"`` (offscreen EGL/OSMesa). ``every``: samples per frame (default: real time at
+    ``fps``). ``dpi`` sizes the matplotlib frames, ``size`` (width, height) the MuJoCo ones.
+    Returns the number of frames written.
+    """
+    if renderer not in RENDERERS:
+        raise ValueError(f"renderer: expected one of {', '.join(RENDERERS)}, got {renderer!r}")
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps: expected a positive number, got {fps!r}")
+    if every is not None and (isinstance(every, bool) or not isinstance(every, int)
+                              or every < 1):
+        raise ValueError(f"every: expected a positive integer, got {every!r}")
+    path = Path(path)
+    exe = check_output(path)
+    data = run if isinstance(run, RunData) else (
+        load_run(run) if isinstance(run, (str, Path)) else _from_result(run))
+    t = data.series["t"]
+    idx = frame_indices(len(t), every or _default_every(t, fps))
+    if renderer == "mujoco":
+        frames = _mujoco_frames(data, idx, int(size[0]), int(size[1]))
+    else:
+        frames = _matplotlib_frames(data, idx, dpi)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if exe is None:
+        return _write_gif(frames, path, fps)
+    return _write_mp4(frames, path, fps, exe)
