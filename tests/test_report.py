@@ -21,6 +21,9 @@ def test_run_list_covers_the_issue():
         for solver in ("dnn", "exact", "pinv"):
             assert (s, "sampled", solver, False) in kinds
     assert ("circle", "sampled", "pinv", True) in kinds
+    mujoco = {r.scenario for r in RUNS if r.plant == "mujoco" and r.mode == "sampled"
+              and r.solver == "dnn"}
+    assert mujoco == {"circle", "infinity", "square"}
 
 
 def test_reproduce_small(tmp_path):
@@ -35,6 +38,9 @@ def test_reproduce_small(tmp_path):
     md = (tmp_path / "summary.md").read_text()
     assert md.count("\n| circle |") == 2
     assert (tmp_path / summary[0]["dir"] / "tracking.png").exists()
+    # One animation per paper scenario, of its sampled run.
+    assert summary[1]["animation"] == "animations/circle.gif"
+    assert (tmp_path / "animations" / "circle.gif").exists()
 
 
 def test_update_readme(tmp_path):

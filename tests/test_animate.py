@@ -1,0 +1,130 @@
+"""Animations of saved runs: frame counts, renderers, and clear errors for bad input."""
+
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from stewart_dnn import StewartDnnError, cli
+from stewart_dnn.animate import animate, frame_indices, load_run
+from stewart_dnn.simulate import simulate
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("run")
+    simulate("circle", mode="sampled", solver="exact", duration=0.3).save(d)
+    return d
+
+
+def _frames(path) -> int:
+    with Image.open(path) as im:
+        return im.n_frames
+
+
+def run(*args, env=None):
+    return subprocess.run([sys.executable, "-m", "stewart_dnn", *args], capture_output=True,
+                          text=True, timeout=300, env=env)
+
+
+def test_frame_indices():
+    assert frame_indices(301, 100).tolist() == [0, 100, 200, 300]
+    assert frame_indices(305, 100).tolist() == [0, 100, 200, 300, 304]
+    assert frame_indices(1, 7).tolist() == [0]
+    with pytest.raises(ValueError, match="every"):
+        frame_indices(10, 0)
+
+
+def test_cli_animate_writes_the_expected_frames(run_dir, tmp_path, capsys):
+    out = tmp_path / "run.gif"
+    assert cli.main(["animate", str(run_dir), "-o", str(out), "--every", "40"]) == 0
+    # 301 samples, every 40th and the last: 0, 40, ..., 280, 300.
+    assert _frames(out) == math.ceil(300 / 40) + 1 == 9
+    assert "9 frames" in capsys.readouterr().out
+    # Default: real time at --fps (1 kHz samples, 10 fps: every 100th).
+    assert cli.main(["animate", str(run_dir), "-o", str(out), "--fps", "10"]) == 0
+    assert _frames(out) == 4
+    with Image.open(out) as im:
+        assert im.info["duration"] == 100
+
+
+def test_frames_change_and_show_the_run(run_dir, tmp_path):
+    out = tmp_path / "a.gif"
+    animate(run_dir, out, every=150)
+    with Image.open(out) as im:
+        first = np.asarray(im.convert("RGB")).copy()
+        im.seek(im.n_frames - 1)
+        last = np.asarray(im.convert("RGB"))
+    assert first.shape == last.shape and np.any(first != last)
+
+
+def test_simulate_animate_writes_a_gif(tmp_path):
+    out = tmp_path / "sim.gif"
+    assert cli.main(["simulate", "square", "--mode", "sampled", "--duration", "0.1",
+                     "--json", "--animate", str(out)]) == 0
+    assert _frames(out) == 3  # 101 samples at 20 fps real time: 0, 50, 100
+
+
+@pytest.mark.parametrize("damage, match", [
+    ("missing", "no such run directory"),
+    ("no-series", "series.npz is missing"),
+    ("garbage-series", "series.npz: corrupt"),
+    ("short-series", "series.npz: corrupt"),
+    ("garbage-metrics", "metrics.json: corrupt"),
+])
+def test_bad_run_directories_are_clear_errors(run_dir, tmp_path, damage, match):
+    d = tmp_path / "broken"
+    if damage != "missing":
+        d.mkdir()
+        for f in run_dir.iterdir():
+            (d / f.name).write_bytes(f.read_bytes())
+        if damage == "no-series":
+            (d / "series.npz").unlink()
+        elif damage == "garbage-series":
+            (d / "series.npz").write_bytes(b"not a zip file")
+        elif damage == "short-series":
+            with np.load(run_dir / "series.npz") as z:
+                series = {k: z[k] for k in z.files}
+            series["p"] = series["p"][:10]
+            np.savez(d / "series.npz", **series)
+        elif damage == "garbage-metrics":
+            (d / "metrics.json").write_text("{not json")
+    with pytest.raises(StewartDnnError, match=match):
+        load_run(d)
+    p = run("animate", str(d), "-o", str(tmp_path / "x.gif"))
+    assert p.returncode == 2 and match in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "x.gif").exists()
+
+
+def test_bad_output_names_and_missing_ffmpeg(run_dir, tmp_path, monkeypatch):
+    p = run("animate", str(run_dir), "-o", str(tmp_path / "x.png"))
+    assert p.returncode == 2 and ".gif or .mp4" in p.stderr
+    p = run("simulate", "circle", "--animate", str(tmp_path / "x.avi"))
+    assert p.returncode == 2 and ".gif or .mp4" in p.stderr
+    import stewart_dnn.animate as anim
+
+    monkeypatch.setattr(anim, "_ffmpeg", lambda: None)
+    with pytest.raises(StewartDnnError, match="needs ffmpeg"):
+        animate(run_dir, tmp_path / "x.mp4")
+
+
+def test_mujoco_renderer_renders_or_says_why(run_dir, tmp_path):
+    """Where EGL works (this project's machine) the physics scene is rendered; elsewhere the
+    error names the renderer and exits 2. A backend that cannot work is always an error."""
+    out = tmp_path / "m.gif"
+    p = run("animate", str(run_dir), "-o", str(out), "--renderer", "mujoco", "--every", "100")
+    if p.returncode == 0:
+        assert _frames(out) == 4
+        with Image.open(out) as im:
+            assert im.size == (640, 480)
+    else:
+        assert p.returncode == 2 and "renderer mujoco" in p.stderr, p.stderr
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    p = run("animate", str(run_dir), "-o", str(tmp_path / "g.gif"), "--renderer", "mujoco",
+            env={**env, "MUJOCO_GL": "glfw"})
+    assert p.returncode == 2 and "renderer mujoco" in p.stderr and "MUJOCO_GL=glfw" in p.stderr
+    assert "Traceback" not in p.stderr
