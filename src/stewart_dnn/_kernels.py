@@ -1039,8 +1039,10 @@ ACC_ITER_SUM = 11
 ACC_ITER_MAX = 12
 ACC_TICKS = 13
 ACC_AFTER_ANY = 14
+ACC_ERR_MAX_SETTLE = 15
 ACC_SIZE = 16
 TRANSIENT_S = 0.1  # metrics.TRANSIENT_S (kept equal by a test)
+SETTLE_S = 0.3  # metrics.SETTLE_S (kept equal by a test)
 CLIP_ROUNDOFF = 1e-12  # metrics.CLIP_ROUNDOFF
 
 
@@ -1056,6 +1058,8 @@ def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, res, it, clip, box):
     if t > TRANSIENT_S:
         acc[ACC_ERR_MAX_AFTER] = max(acc[ACC_ERR_MAX_AFTER], err)
         acc[ACC_AFTER_ANY] = 1.0
+    if t > SETTLE_S:
+        acc[ACC_ERR_MAX_SETTLE] = max(acc[ACC_ERR_MAX_SETTLE], err)
     acc[ACC_ERR_FINAL] = err
     for q in range(6):
         acc[ACC_TAU_SOLVER_MAX] = max(acc[ACC_TAU_SOLVER_MAX], abs(tau_solver[q]))

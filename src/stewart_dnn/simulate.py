@@ -32,7 +32,7 @@ from . import _kernels as K
 from .controller import Controller
 from .errors import KinematicsError, ScenarioError
 from .limits import affine_rows, stack_limits
-from .metrics import compute_metrics
+from .metrics import AFTER_SETTLE, SETTLE_S, compute_metrics
 from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
 from .pose import paper_euler_angles
 from .result import Result
@@ -443,6 +443,8 @@ def metrics_from_acc(sc: Scenario, acc: np.ndarray, wall_s: float) -> dict:
         "rms_error_m": float(np.sqrt(acc[K.ACC_ERR_SQ] / max(n, 1))),
         "max_error_after_transient_m": float(acc[K.ACC_ERR_MAX_AFTER])
         if acc[K.ACC_AFTER_ANY] else float("nan"),
+        AFTER_SETTLE: float(acc[K.ACC_ERR_MAX_SETTLE])
+        if np.any(np.arange(n) * (1.0 / sc.rate) > SETTLE_S) else float("nan"),
         "final_error_m": float(acc[K.ACC_ERR_FINAL]),
         "max_abs_tau": float(acc[K.ACC_TAU_SOLVER_MAX]),
         "max_abs_command": float(acc[K.ACC_TAU_SENT_MAX]),
