@@ -8,10 +8,13 @@ Two modes (design notes, "Two ways to run the network"):
   kinematics of the integrated legs; ``A1`` is recomputed from it (eq 19, "computed in real
   time"). Samples are recorded at ``rate`` Hz. Only ``solver="dnn"`` exists in this mode.
 * ``"sampled"`` (a real controller): a :class:`~stewart_dnn.controller.Controller` ticks at
-  ``rate`` Hz against a :class:`~stewart_dnn.plants.KinematicPlant`; each command is held for
-  one period. Any solver. With the network the whole loop (controller and plant) runs in
-  compiled code (:func:`stewart_dnn._kernels.batch_loop`), the trajectory sampled beforehand
-  in chunks; ``loop="python"`` runs the same ticks one :meth:`Controller.step` at a time.
+  ``rate`` Hz against a plant (:func:`~stewart_dnn.plants.make_plant`: the ideal
+  :class:`~stewart_dnn.plants.KinematicPlant`, or ``"mujoco"``, a physics model); each
+  command is held for one period. Any solver. With the network on the kinematic plant the
+  whole loop (controller and plant) runs in compiled code
+  (:func:`stewart_dnn._kernels.batch_loop`), the trajectory sampled beforehand in chunks;
+  ``loop="python"`` runs the same ticks one :meth:`Controller.step` at a time, and so does
+  every run on the MuJoCo plant (MuJoCo steps ``nstep`` physics steps per tick).
 
 :func:`simulate_batch` runs many sampled scenarios in lockstep, in parallel over platforms.
 """
@@ -29,8 +32,8 @@ from . import _kernels as K
 from .controller import Controller
 from .errors import KinematicsError, ScenarioError
 from .limits import affine_rows, stack_limits
-from .metrics import compute_metrics
-from .plants import KinematicPlant
+from .metrics import AFTER_SETTLE, SETTLE_S, compute_metrics
+from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
 from .pose import paper_euler_angles
 from .result import Result
 from .scenario import MODES, Scenario
@@ -52,6 +55,7 @@ def simulate(
     progress: Progress | None = None,
     compare_exact: bool | None = None,
     loop: str = "auto",
+    plant: str | None = None,
     **overrides: Any,
 ) -> Result:
     """Run ``scenario`` (a :class:`Scenario` or a name/path for :meth:`Scenario.load`).
@@ -63,13 +67,21 @@ def simulate(
     tick's QP exactly too and reports ``max_gap_to_exact``. ``progress(fraction)`` is called
     now and then. ``loop="auto"`` runs a sampled network run as one compiled loop;
     ``loop="python"`` ticks :class:`Controller` and :class:`KinematicPlant` from Python (the
-    two agree to round-off).
+    two agree to round-off). ``plant`` (``"kinematic"`` or ``"mujoco"``, default the
+    scenario's) is what the commands drive; the MuJoCo plant runs sampled only (the default
+    mode with it), ticked from Python.
     """
     if loop not in LOOPS:
         raise ScenarioError(f"loop: expected one of {', '.join(LOOPS)}, got {loop!r}")
     if not isinstance(scenario, Scenario):
         scenario = Scenario.load(scenario)
-    mode = mode or scenario.mode
+    if plant is not None and plant not in PLANTS:
+        raise ScenarioError(f"plant: expected one of {', '.join(PLANTS)}, got {plant!r}")
+    plant = plant or scenario.plant
+    if plant == "mujoco" and mode == "continuous":
+        raise ScenarioError("plant: the MuJoCo plant runs only in sampled mode "
+                            "(the network ODE needs the plant inside the ODE; use --mode sampled)")
+    mode = mode or ("sampled" if plant == "mujoco" else scenario.mode)
     if mode not in MODES:
         raise ScenarioError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
     solver = solver or scenario.solver
@@ -77,7 +89,7 @@ def simulate(
         raise ScenarioError(f"solver: expected one of {', '.join(METHODS)}, got {solver!r}")
     if mode == "sampled" and overrides.get("gain") is None:
         overrides["gain"] = scenario.sampled_gain
-    sc = scenario.with_overrides(mode=mode, solver=solver, **overrides)
+    sc = scenario.with_overrides(mode=mode, solver=solver, plant=plant, **overrides)
     if mode == "continuous":
         if solver != "dnn":
             raise ScenarioError(
@@ -195,7 +207,9 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
     """The sampled run ticked from Python: :meth:`Controller.step` then
     :meth:`KinematicPlant.apply`, one tick at a time (any solver)."""
     g = sc.geometry
-    plant = KinematicPlant(g, sc.initial_pose)
+    plant = make_plant(sc.plant, g, sc.initial_pose,
+                       **(sc.plant_options if sc.plant == "mujoco" else {}))
+    probes = plant_probes(plant)
     ctrl = Controller(g, sc.trajectory, sc.limits, solver=sc.solver, gain=sc.gain,
                       L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol, max_iter=sc.max_iter,
                       compare_exact=compare_exact, polish=sc.polish)
@@ -204,7 +218,7 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
     ts = np.arange(n_ticks) * dt
     cols: dict[str, list] = {k: [] for k in (
         "p", "R", "r", "tau", "tau_solver", "x", "objective", "kkt", "iterations", "clip",
-        "gap")}
+        "gap", *probes)}
     L1 = np.eye(6) if sc.L1 is None else sc.L1
     L2 = np.eye(6) if sc.L2 is None else sc.L2
     wall0 = time.perf_counter()
@@ -225,6 +239,8 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
         cols["iterations"].append(s.iterations)
         cols["clip"].append(tick.clip)
         cols["gap"].append(tick.gap_to_exact)
+        for name, probe in probes.items():
+            cols[name].append(probe())
         if i < n_ticks - 1:
             pose = plant.apply(tau, dt)
         if progress is not None and i % max(1, n_ticks // 20) == 0:
@@ -240,8 +256,10 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
                          "iterations": np.array(cols["iterations"], dtype=float),
                          "clip": np.array(cols["clip"]),
                          "gap_to_exact": np.array(cols["gap"]),
+                         **{name: np.array(cols[name]) for name in probes},
                      })
-    return Result(sc, series, compute_metrics(sc, series, wall, {}))
+    extra = plant.metrics() if hasattr(plant, "metrics") else {}
+    return Result(sc, series, compute_metrics(sc, series, wall, extra))
 
 
 # ---------------------------------------------------------------------- compiled loops
@@ -256,7 +274,7 @@ _CHUNK_SAMPLES = 1 << 21
 
 def _compilable(sc: Scenario) -> bool:
     """Whether the run fits the compiled loop: network, built-in (affine) limits."""
-    return sc.mode == "sampled" and sc.solver == "dnn" and \
+    return sc.mode == "sampled" and sc.solver == "dnn" and sc.plant == "kinematic" and \
         affine_rows(sc.limits, sc.geometry) is not None
 
 
@@ -287,6 +305,9 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
         if not isinstance(sc, Scenario):
             raise ScenarioError(f"scenarios[{i}]: expected a Scenario, got {type(sc).__name__}")
         sc = sc.with_overrides(mode="sampled", solver="dnn", gain=sc.sampled_gain)
+        if sc.plant != "kinematic":
+            raise ScenarioError(f"scenarios[{i}]: the {sc.plant} plant is not batched "
+                                "(run it with simulate)")
         if not _compilable(sc):
             raise ScenarioError(f"scenarios[{i}]: its limits have no compiled form")
         prepared.append(sc)
@@ -424,6 +445,8 @@ def metrics_from_acc(sc: Scenario, acc: np.ndarray, wall_s: float) -> dict:
         "rms_error_m": float(np.sqrt(acc[K.ACC_ERR_SQ] / max(n, 1))),
         "max_error_after_transient_m": float(acc[K.ACC_ERR_MAX_AFTER])
         if acc[K.ACC_AFTER_ANY] else float("nan"),
+        AFTER_SETTLE: float(acc[K.ACC_ERR_MAX_SETTLE])
+        if np.any(np.arange(n) * (1.0 / sc.rate) > SETTLE_S) else float("nan"),
         "final_error_m": float(acc[K.ACC_ERR_FINAL]),
         "max_abs_tau": float(acc[K.ACC_TAU_SOLVER_MAX]),
         "max_abs_command": float(acc[K.ACC_TAU_SENT_MAX]),
