@@ -127,13 +127,33 @@ def test_infeasible_never_nan_never_hangs():
     g = Geometry.paper()
     pose = Pose([-0.04, 0.14, 1.05], np.eye(3))
     qp = RedundancyQP.build(g, pose, [PositionTask([0.3, 0.2, 0.1])], [LegSpeedLimit(0.05)])
-    e = solve(qp, "exact")
+    e = solve(qp, "exact", rho=0)
     assert e.status == "infeasible"
-    d = solve(qp, "dnn", max_iter=2000)
+    d = solve(qp, "dnn", max_iter=2000, rho=0)
     assert d.status == "max_iter"
     assert d.iterations == 2000
     assert d.kkt_residual > 1e-3
     assert np.all(np.isfinite(d.tau)) and np.all(np.isfinite(e.tau))
+
+
+def test_infeasible_task_is_relaxed_by_both_solvers_alike():
+    g = Geometry.paper()
+    pose = Pose([-0.04, 0.14, 1.05], np.eye(3))
+    qp = RedundancyQP.build(g, pose, [PositionTask([0.3, 0.2, 0.1])], [LegSpeedLimit(0.05)])
+    e = solve(qp, "exact")
+    d = solve(qp, "dnn", max_iter=20_000)
+    assert e.status == d.status == "relaxed"
+    assert d.iterations <= 20_000
+    np.testing.assert_allclose(d.tau, e.tau, atol=1e-6)
+    assert np.max(np.abs(d.tau)) <= 0.05 + 1e-9  # every limit kept
+    assert d.task_residual == pytest.approx(e.task_residual, rel=1e-4)
+    assert d.task_residual > 0.1  # the task really is not met
+    # KKT of the relaxed problem, relative to its multipliers (ρ × residual ≈ 1e5 here)
+    scale = max(1.0, float(np.max(np.abs(d.state))))
+    assert d.kkt_residual / scale <= 1e-10 and e.kkt_residual / scale <= 1e-10
+    # a feasible QP is untouched by the relaxation machinery
+    ok = RedundancyQP.build(g, pose, [PositionTask([0.01, 0.0, 0.0])], [LegSpeedLimit(0.05)])
+    assert solve(ok, "dnn").status == solve(ok, "exact").status == "optimal"
 
 
 def test_other_backend_by_name_and_unknown_backend():

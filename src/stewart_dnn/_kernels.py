@@ -35,9 +35,6 @@ RUN_STROKE = 1  # a leg command would leave the stroke
 RUN_FK = 2  # forward kinematics found no pose for the legs' lengths
 RUN_SINGULAR = 3  # a leg reached zero length
 
-TICK_OPTIMAL = 0
-TICK_MAX_ITER = 1
-
 # Cholesky pivots below this fraction of the largest diagonal entry count as singular: a
 # principal block of the PSD network matrix is then rank deficient (redundant limits), and
 # the polish falls back to least squares.
@@ -398,8 +395,12 @@ def affine_limits_into(b0, S, r, b):
 
 
 @_jit
-def kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, lam1, lam2, mu, out):
-    """The seven KKT residuals of eq (24) (max-norms, order of ``qp.KKT_KEYS``); their max."""
+def kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, lam1, lam2, mu, inv_rho, out):
+    """The seven KKT residuals of eq (24) (max-norms, order of ``qp.KKT_KEYS``); their max.
+
+    ``inv_rho > 0`` checks the relaxed problem instead (``docs/paper-notes.md``, note 8):
+    its task condition is ``α − A2 π̇ = λ2 / ρ`` in place of (24d).
+    """
     m = A2.shape[0]
     k = B.shape[0]
     r0 = 0.0
@@ -424,7 +425,7 @@ def kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, lam1, lam2, mu, out
             s -= A1[i, j] * pr[j]
         r2 = max(r2, abs(s))
     for i in range(m):
-        s = alpha[i]
+        s = alpha[i] - inv_rho * lam2[i]
         for j in range(6):
             s -= A2[i, j] * pr[j]
         r3 = max(r3, abs(s))
@@ -793,17 +794,26 @@ def polish_into(x, M, c, n_free, out):
 
 
 @_jit
-def state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, pr, tau, kkt):
-    """KKT residuals (eq 24) of the network's outputs at state ``x``; returns their max."""
+def state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt):
+    """KKT residuals (eq 24) of the network's outputs at state ``x``; returns their max
+    (for the relaxed problem, ``inv_rho > 0``, relative to ``max(1, ‖x‖∞)``)."""
     network_output_into(x, G, A1, pr, tau)
     m = A2.shape[0]
-    return kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, x[:6], x[6:6 + m],
-                              x[n_free:], kkt)
+    res = kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, x[:6], x[6:6 + m],
+                             x[n_free:], inv_rho, kkt)
+    if inv_rho > 0.0:
+        # The relaxed problem's multipliers are ρ × the task residual (1e5 at ρ = 1e6 and a
+        # task 0.1 m/s out of reach), so its residuals are measured relative to them.
+        scale = 1.0
+        for i in range(x.shape[0]):
+            scale = max(scale, abs(x[i]))
+        res /= scale
+    return res
 
 
 @_jit
 def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, max_iter,
-                     check_every, polish, pr, tau, kkt):
+                     check_every, polish, pr, tau, kkt, inv_rho=0.0, newton=0):
     """Run the network from ``x`` (in place) until its KKT residual is ``≤ tol``.
 
     Every ``check_every`` Euler steps the residual is checked. With ``polish``, whenever
@@ -822,7 +832,7 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, ma
     have_last = False
     have_tried = False
     it = 0
-    res = state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, pr, tau, kkt)
+    res = state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt)
     while res > tol and it < max_iter:
         if polish:
             _pattern_into(x, M, c, n_free, pat)
@@ -842,16 +852,39 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, ma
                 tried[:] = pat
                 have_tried = True
                 polish_into(x, M, c, n_free, xp)
-                rp = state_kkt(xp, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, pr, tau, kkt)
+                rp = state_kkt(xp, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr,
+                               tau, kkt)
+                # ``newton`` > 0: repeat the polish from the polished point, the pattern
+                # re-read there each time (a primal-dual active-set, i.e. semismooth Newton,
+                # iteration on the projection equation x = P_Ω(x − F(x))), until it is met
+                # or the pattern repeats.
+                for _ in range(newton):
+                    if rp <= tol:
+                        break
+                    _pattern_into(xp, M, c, n_free, pat)
+                    polish_into(xp, M, c, n_free, y)
+                    xp[:] = y
+                    _pattern_into(xp, M, c, n_free, last)
+                    rp = state_kkt(xp, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho,
+                                   pr, tau, kkt)
+                    same = True
+                    for i in range(k):
+                        if pat[i] != last[i]:
+                            same = False
+                            break
+                    if same:
+                        break
                 if rp <= tol:
                     x[:] = xp
                     return it, rp
+                if newton > 0:
+                    _pattern_into(x, M, c, n_free, pat)
             last[:] = pat
             have_last = True
         nst = min(check_every, max_iter - it)
         euler_steps_into(x, M, c, n_free, s, nst, y)
         it += nst
-        res = state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, pr, tau, kkt)
+        res = state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt)
     # pr, tau, kkt hold the outputs of the final x
     return it, res
 
@@ -914,52 +947,244 @@ def pinv_into(A1, A2, alpha, L1, L2, pr, tau, lam1, lam2):
 
 
 # ====================================================================== one controller tick
-@_jit
-def controller_tick(a, bp, offset, L1, L2, W1, W2, B, b0, S, box, gain, tol, max_iter,
-                    check_every, polish, p, R, pd, vd, x, J, r, A2, alpha, b, M, c, G, Gm,
-                    pr, tau_solver, tau, kkt, lmax):
-    """One sampled tick of the network controller at the measured pose ``(p, R)``.
+TICK_OPTIMAL = 0
+TICK_RELAXED = 1
+TICK_MAX_ITER = 2
+# fopt, iopt, dyn, out: the small option and state vectors of a controller tick
+F_GAIN, F_TOL, F_RHO, F_COND = 0, 1, 2, 3
+F_SIZE = 4
+I_MAX_ITER, I_CHECK, I_POLISH, I_DETECT, I_PROBE = 0, 1, 2, 3, 4
+I_SIZE = 5
+D_LMAX, D_RELAXED = 0, 1
+D_SIZE = 2
+O_ITER, O_KKT, O_CLIP, O_STATUS, O_TASK, O_COND = 0, 1, 2, 3, 4, 5
+O_SIZE = 6
 
-    Builds the QP of eq (23) (``A1`` by eq 19, the position task, the affine limits), runs
-    the network of eq (33) from the warm state ``x`` (in place) to rest, and writes the
-    solver's ``τ`` and the command ``τ`` clipped to the per-leg box ``|τ| ≤ box``.
-    ``lmax`` (1,) carries ``λ_max(M)`` from tick to tick (a warm start; 0 at first).
-    Returns ``(iterations, kkt_max, clip)``.
+
+@_jit
+def jacobian_condition(J):
+    """``cond₂(J) = σ_max/σ_min`` from the extreme eigenvalues of ``JᵀJ``. Squaring costs
+    precision only near singularity (relative error ~1e-16·cond² in σ_min²), which is
+    enough to compare with thresholds of 1e6 or so; ``inf`` for a singular ``J``."""
+    A = np.empty((6, 6))
+    for i in range(6):
+        for j in range(6):
+            s = 0.0
+            for q in range(6):
+                s += J[q, i] * J[q, j]
+            A[i, j] = s
+    scratch = np.empty((6, 6))
+    lmax = max_eigenvalue(A, scratch, 0.0)
+    for i in range(6):
+        for j in range(6):
+            A[i, j] = -A[i, j]
+        A[i, i] += lmax
+    lmin = lmax - max_eigenvalue(A, scratch, 0.0)
+    if not (lmin > 0.0):
+        return np.inf
+    return np.sqrt(lmax / lmin)
+
+
+@_jit
+def _relax_diagonal(M, m, delta):
+    for i in range(6, 6 + m):
+        M[i, i] += delta
+
+
+@_jit
+def _task_residual(A2, alpha, pr):
+    s2 = 0.0
+    for i in range(A2.shape[0]):
+        s = alpha[i]
+        for j in range(6):
+            s -= A2[i, j] * pr[j]
+        s2 += s * s
+    return np.sqrt(s2)
+
+
+# A relaxed optimum whose task residual (m/s) is below this means the original QP was
+# feasible after all: its own task multipliers are O(1), so a feasible task leaves at most
+# |λ2|/ρ ≈ 1e-7 m/s at ρ = 1e6.
+TASK_FEASIBLE = 1e-6
+# With ρ large the relaxed dual is ill-conditioned (its slow mode has rate ~1/ρ): the pure
+# dynamics would need ~ρ steps, so the polish is iterated (active-set Newton) up to this
+# many times whenever it is tried.
+RELAXED_NEWTON = 20
+
+
+@_jit
+def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, lmax, rho, tol,
+                             max_iter, check, polish, pr, tau_solver, kkt):
+    """The relaxed QP (note 8) by the same network: ``M + ρ⁻¹ E_λ2`` (the task rows get a
+    ``1/ρ`` diagonal; ``M`` is restored on return), step ``1/(λ_max + ρ⁻¹)`` (an upper
+    bound of the relaxed ``λ_max``). Returns ``(iterations, residual)``."""
+    m = A2.shape[0]
+    inv_rho = 1.0 / rho
+    _relax_diagonal(M, m, inv_rho)
+    sr = min(1.0, 1.0 / (lmax + inv_rho))
+    it, res = equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, 6 + m, sr, tol,
+                               max_iter, check, polish, pr, tau_solver, kkt, inv_rho,
+                               RELAXED_NEWTON)
+    _relax_diagonal(M, m, -inv_rho)
+    return it, res
+
+
+@_jit
+def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, L1, L2, s, lmax, fopt, iopt,
+                  pr, tau_solver, kkt, out):
+    """Solve one instant's QP with the network, degrading gracefully when it is infeasible.
+
+    The network of eq (33) runs from the warm state ``x``. If it has not met the tolerance
+    within ``iopt[I_DETECT]`` Euler steps, the relaxed problem (note 8 of
+    ``docs/paper-notes.md``: eq 23 plus ``½ρ‖A2π̇ − α‖²``, the task as a soft constraint)
+    is solved by the same network, warm-started from its own state ``x_rel``. If its task
+    residual is above :data:`TASK_FEASIBLE` the task is infeasible and the tick is
+    ``"relaxed"``; otherwise the original network goes on with the steps left (a slow but
+    feasible tick). While relaxed (``dyn[D_RELAXED]``), each tick first probes the
+    original problem for ``iopt[I_PROBE]`` steps from the relaxed state and returns to it
+    once it is met. Writes ``out``: iterations, KKT residual, status (``TICK_*``), task
+    residual ``‖A2π̇ − α‖``. Never more than ``iopt[I_MAX_ITER]`` steps in all; the outputs
+    ``pr``, ``tau_solver`` are those of the answer reported.
     """
-    jacobian_into(a, bp, p, R, J, r)
-    position_task_into(p, R, offset, pd, vd, gain, A2, alpha)
-    affine_limits_into(b0, S, r, b)
-    network_matrices_into(J, A2, alpha, B, b, W1, W2, M, c, G, Gm)
-    s, lmax[0] = euler_step_size(M, Gm, lmax[0])
-    n_free = 6 + A2.shape[0]
-    it, res = equilibrium_into(x, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s, tol,
-                               max_iter, check_every, polish, pr, tau_solver, kkt)
+    m = A2.shape[0]
+    n_free = 6 + m
+    tol = fopt[F_TOL]
+    budget = iopt[I_MAX_ITER]
+    check = iopt[I_CHECK]
+    polish = iopt[I_POLISH] != 0
+    rho = fopt[F_RHO]
+    status = TICK_MAX_ITER
+    if rho <= 0.0:
+        it, res = equilibrium_into(x, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s, tol,
+                                   budget, check, polish, pr, tau_solver, kkt, 0.0)
+        if res <= tol:
+            status = TICK_OPTIMAL
+    else:
+        if dyn[D_RELAXED] == 0.0:
+            it, res = equilibrium_into(x, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s, tol,
+                                       min(iopt[I_DETECT], budget), check, polish, pr,
+                                       tau_solver, kkt, 0.0)
+        else:
+            xt = x_rel.copy()
+            it, res = equilibrium_into(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s,
+                                       tol, min(iopt[I_PROBE], budget), check, polish, pr,
+                                       tau_solver, kkt, 0.0)
+            if res <= tol:
+                x[:] = xt
+        if res <= tol:
+            status = TICK_OPTIMAL
+            dyn[D_RELAXED] = 0.0
+            x_rel[:] = x
+        elif it < budget:
+            it2, res = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2,
+                                                lmax, rho, tol, budget - it, check, polish,
+                                                pr, tau_solver, kkt)
+            it += it2
+            if res <= tol and _task_residual(A2, alpha, pr) > TASK_FEASIBLE:
+                status = TICK_RELAXED
+                dyn[D_RELAXED] = 1.0
+                x[:] = x_rel  # the original restarts from here once the task is met again
+            elif it < budget:
+                # feasible after all (or the relaxed network did not settle): go on
+                it3, res3 = equilibrium_into(x, M, c, G, J, A2, alpha, B, b, L1, L2, n_free,
+                                             s, tol, budget - it, check, polish, pr,
+                                             tau_solver, kkt, 0.0)
+                it += it3
+                res = res3
+                if res3 <= tol:
+                    status = TICK_OPTIMAL
+                    dyn[D_RELAXED] = 0.0
+                    x_rel[:] = x
+            if status == TICK_MAX_ITER:
+                # the safest answer at hand: the relaxed one keeps every limit
+                relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, lmax,
+                                         rho, tol, 0, check, False, pr, tau_solver, kkt)
+    out[O_ITER] = it
+    out[O_KKT] = res
+    out[O_STATUS] = status
+    out[O_TASK] = _task_residual(A2, alpha, pr)
+
+
+@_jit
+def clip_to_rows(tau_solver, B, b, rowleg, tau):
+    """The command: ``τ`` clipped into the per-leg box that the box rows of ``B τ ≤ b``
+    (rows ``±e_i``, marked by ``rowleg = ±(i + 1)``) give at this tick (speed, stroke,
+    locked leg). Returns how far the solver's ``τ`` was outside it (0 if inside)."""
+    lo = np.full(6, -np.inf)
+    hi = np.full(6, np.inf)
+    for q in range(B.shape[0]):
+        g = int(rowleg[q])
+        if g > 0:
+            hi[g - 1] = min(hi[g - 1], b[q])
+        elif g < 0:
+            lo[-g - 1] = max(lo[-g - 1], -b[q])
     clip = 0.0
     for i in range(6):
         v = tau_solver[i]
-        over = abs(v) - box[i]
-        if over > clip:
-            clip = over
-        if v > box[i]:
-            v = box[i]
-        elif v < -box[i]:
-            v = -box[i]
+        if not np.isfinite(v):
+            v = 0.0
+            clip = np.inf
+        clip = max(clip, v - hi[i], lo[i] - v)
+        if v > hi[i]:
+            v = hi[i]
+        if v < lo[i]:
+            v = lo[i]
+        if lo[i] > hi[i]:  # contradictory rows (e.g. a margin wider than the stroke): stop
+            v = 0.0
         tau[i] = v
-    return it, res, clip
+    return clip
 
 
 @_jit
-def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, dt, p, R, fk_tol, fk_iter):
+def controller_tick(a, bp, offset, L1, L2, W1, W2, B, b0, S, rowleg, fopt, iopt, p, R, pd,
+                    vd, x, x_rel, dyn, J, r, A2, alpha, b, M, c, G, Gm, pr, tau_solver, tau,
+                    kkt, out):
+    """One sampled tick of the network controller at the measured pose ``(p, R)``.
+
+    Builds the QP of eq (23) (``A1`` by eq 19, the position task, the affine limits
+    ``b = b0 + S r``), solves it with :func:`network_solve` from the warm states, records
+    ``cond(J)``, and writes the solver's ``τ`` and the command: ``τ`` clipped into every box
+    limit (:func:`clip_to_rows`). ``out`` receives iterations, KKT residual, clip, status,
+    task residual and condition number (``O_*``).
+    """
+    jacobian_into(a, bp, p, R, J, r)
+    position_task_into(p, R, offset, pd, vd, fopt[F_GAIN], A2, alpha)
+    affine_limits_into(b0, S, r, b)
+    network_matrices_into(J, A2, alpha, B, b, W1, W2, M, c, G, Gm)
+    s, lmax = euler_step_size(M, Gm, dyn[D_LMAX])
+    dyn[D_LMAX] = lmax
+    network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, L1, L2, s, lmax, fopt, iopt,
+                  pr, tau_solver, kkt, out)
+    out[O_CLIP] = clip_to_rows(tau_solver, B, b, rowleg, tau)
+    out[O_COND] = jacobian_condition(J) if fopt[F_COND] > 0.0 else 0.0
+
+
+@_jit
+def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, fk_tol, fk_iter):
     """The kinematic plant: legs move by ``τ dt`` exactly, the pose follows by FK.
 
-    Updates ``r``, ``p``, ``R`` in place. Returns a ``RUN_*`` status; on a failure nothing
-    is changed.
+    ``cap`` (6,) is what each leg can do whatever it is sent (``|τ_i| ≤ cap_i``: 0 for a
+    locked leg, a reduced speed for a slow one, ``inf`` when healthy). A length that
+    overshoots the stroke by round-off only (1e-12 m, a command computed to end exactly on
+    it) is put on it. Updates ``r``, ``p``, ``R`` in place. Returns a ``RUN_*`` status; on a
+    failure nothing is changed.
     """
     r_new = np.empty(6)
     for i in range(6):
-        r_new[i] = r[i] + tau[i] * dt
-        if r_new[i] < stroke_lo or r_new[i] > stroke_hi:
-            return RUN_STROKE
+        v = tau[i]
+        if v > cap[i]:
+            v = cap[i]
+        elif v < -cap[i]:
+            v = -cap[i]
+        r_new[i] = r[i] + v * dt
+        if r_new[i] < stroke_lo:
+            if r_new[i] < stroke_lo - 1e-12:
+                return RUN_STROKE
+            r_new[i] = stroke_lo
+        if r_new[i] > stroke_hi:
+            if r_new[i] > stroke_hi + 1e-12:
+                return RUN_STROKE
+            r_new[i] = stroke_hi
     p_new = p.copy()
     R_new = R.copy()
     res, _, status = forward_kinematics_into(a, bp, r_new, p_new, R_new, fk_tol, fk_iter)
@@ -973,18 +1198,35 @@ def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, dt, p, R, fk_tol, fk_iter):
 
 # ====================================================================== whole sampled loops
 @_jit
-def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, box, gain,
-                 tol, max_iter, check_every, polish, dt, pd, vd, i0, n_total, p, R, r, x,
-                 rec_p, rec_R, rec_r, rec_tau, rec_tau_solver, rec_x, rec_obj, rec_kkt,
-                 rec_iter, rec_clip, acc, record_series):
+def _apply_faults(i, fault_tick, fault_leg, fault_eta, speed_rows, b0, cap):
+    """Faults due at tick ``i``: the leg's speed rows of ``b0`` become its new bound (0 when
+    locked) for the controller, and the plant's ``cap`` likewise."""
+    for f in range(fault_tick.shape[0]):
+        if fault_tick[f] == i:
+            leg = fault_leg[f]
+            eta = fault_eta[f]
+            cap[leg] = eta
+            for q in range(2):
+                row = speed_rows[leg, q]
+                if row >= 0:
+                    b0[row] = eta
+
+
+@_jit
+def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, rowleg, fopt,
+                 iopt, fault_tick, fault_leg, fault_eta, speed_rows, cap, dt, pd, vd, i0,
+                 n_total, p, R, r, x, x_rel, dyn, rec_p, rec_R, rec_r, rec_tau,
+                 rec_tau_solver, rec_x, rec_obj, rec_out, acc, record_series):
     """Run ticks ``i0 .. i0 + len(pd) − 1`` of a sampled run of one platform.
 
     ``pd``, ``vd`` are the trajectory's samples for these ticks (computed beforehand, in
-    chunks), ``p``, ``R``, ``r``, ``x`` the plant's pose and lengths and the network state,
-    carried from chunk to chunk (in place). With ``record_series`` every tick is written to
-    the ``rec_*`` arrays (row = tick within the chunk); the running metrics are always
-    accumulated in ``acc`` (see :func:`metrics_from_acc` in simulate.py for the layout).
-    The plant moves after every tick but the run's last (``n_total`` ticks in all).
+    chunks); ``p``, ``R``, ``r``, ``x``, ``x_rel``, ``dyn``, ``b0``, ``cap`` (the plant's
+    pose and lengths, the network states, the limits and leg caps as faults change them)
+    are carried from chunk to chunk, in place. Faults (``fault_*``, one per entry) take
+    effect at their tick. With ``record_series`` every tick is written to the ``rec_*``
+    arrays (row = tick within the chunk; ``rec_out`` holds the ``O_*`` values); the running
+    metrics are always accumulated in ``acc`` (``ACC_*``). The plant moves after every
+    tick but the run's last (``n_total`` ticks in all).
 
     Returns ``(status, ticks_done)``: ``status`` a ``RUN_*`` code.
     """
@@ -1004,14 +1246,14 @@ def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, 
     tau = np.empty(6)
     kkt = np.empty(7)
     rr = np.empty(6)
-    lmax = np.zeros(1)
+    out = np.empty(O_SIZE)
     nt = pd.shape[0]
     for j in range(nt):
         i = i0 + j
-        it, res, clip = controller_tick(a, bp, offset, L1, L2, W1, W2, B, b0, S, box, gain,
-                                        tol, max_iter, check_every, polish, p, R, pd[j],
-                                        vd[j], x, J, rr, A2, alpha, b, M, c, G, Gm, pr,
-                                        tau_solver, tau, kkt, lmax)
+        _apply_faults(i, fault_tick, fault_leg, fault_eta, speed_rows, b0, cap)
+        controller_tick(a, bp, offset, L1, L2, W1, W2, B, b0, S, rowleg, fopt, iopt, p, R,
+                        pd[j], vd[j], x, x_rel, dyn, J, rr, A2, alpha, b, M, c, G, Gm, pr,
+                        tau_solver, tau, kkt, out)
         obj = 0.0
         for q in range(6):
             for u in range(6):
@@ -1023,14 +1265,12 @@ def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, 
             rec_r[j] = r
             rec_tau[j] = tau
             rec_tau_solver[j] = tau_solver
-            rec_x[j] = x
+            rec_x[j] = x_rel if out[O_STATUS] == TICK_RELAXED else x
             rec_obj[j] = obj
-            rec_kkt[j] = res
-            rec_iter[j] = it
-            rec_clip[j] = clip
-        _accumulate(acc, i, dt, p, pd[j], tau, tau_solver, obj, res, it, clip, box)
+            rec_out[j] = out
+        _accumulate(acc, i, dt, p, pd[j], tau, tau_solver, obj, out, fopt[F_COND])
         if i < n_total - 1:
-            status = plant_step(a, bp, stroke_lo, stroke_hi, r, tau, dt, p, R, 1e-12, 50)
+            status = plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, 1e-12, 50)
             if status != RUN_OK:
                 return status, j + 1
     return RUN_OK, nt
@@ -1053,14 +1293,21 @@ ACC_ITER_MAX = 12
 ACC_TICKS = 13
 ACC_AFTER_ANY = 14
 ACC_ERR_MAX_SETTLE = 15
-ACC_SIZE = 16
+ACC_RELAXED = 16
+ACC_MAX_ITER_TICKS = 17
+ACC_TASK_MAX = 18
+ACC_COND_MAX = 19
+ACC_SINGULAR = 20
+ACC_SIZE = 24
 TRANSIENT_S = 0.1  # metrics.TRANSIENT_S (kept equal by a test)
 SETTLE_S = 0.3  # metrics.SETTLE_S (kept equal by a test)
 CLIP_ROUNDOFF = 1e-12  # metrics.CLIP_ROUNDOFF
+# Task residuals (m/s) below this are round-off of a met task (metrics.TASK_ROUNDOFF).
+TASK_ROUNDOFF = 1e-9
 
 
 @_jit
-def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, res, it, clip, box):
+def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, out, cond_threshold):
     e0 = pd[0] - p[0]
     e1 = pd[1] - p[1]
     e2 = pd[2] - p[2]
@@ -1080,26 +1327,36 @@ def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, res, it, clip, box):
     if i > 0:
         acc[ACC_ENERGY] += 0.5 * dt * (acc[ACC_OBJ_PREV] + obj)
     acc[ACC_OBJ_PREV] = obj
+    clip = out[O_CLIP]
     if clip > CLIP_ROUNDOFF:
         acc[ACC_CLIPPED] += 1.0
     acc[ACC_CLIP_MAX] = max(acc[ACC_CLIP_MAX], max(clip, 0.0))
-    acc[ACC_KKT_MAX] = max(acc[ACC_KKT_MAX], res)
-    acc[ACC_ITER_SUM] += it
-    acc[ACC_ITER_MAX] = max(acc[ACC_ITER_MAX], it)
+    acc[ACC_KKT_MAX] = max(acc[ACC_KKT_MAX], out[O_KKT])
+    acc[ACC_ITER_SUM] += out[O_ITER]
+    acc[ACC_ITER_MAX] = max(acc[ACC_ITER_MAX], out[O_ITER])
     acc[ACC_TICKS] += 1.0
+    if out[O_STATUS] == TICK_RELAXED:
+        acc[ACC_RELAXED] += 1.0
+    elif out[O_STATUS] == TICK_MAX_ITER:
+        acc[ACC_MAX_ITER_TICKS] += 1.0
+    if out[O_STATUS] != TICK_OPTIMAL:
+        acc[ACC_TASK_MAX] = max(acc[ACC_TASK_MAX], out[O_TASK])
+    acc[ACC_COND_MAX] = max(acc[ACC_COND_MAX], out[O_COND])
+    if cond_threshold > 0.0 and out[O_COND] > cond_threshold:
+        acc[ACC_SINGULAR] += 1.0
 
 
 @_pjit
-def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, kk, box,
-               gain, tol, max_iter, check_every, polish, dt, pd, vd, i0, n_total, p, R, r, x,
-               alive, status, ticks_done, rec_p, rec_R, rec_r, rec_tau, rec_tau_solver, rec_x,
-               rec_obj, rec_kkt, rec_iter, rec_clip, acc, record_series):
+def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, rowleg, kk,
+               fopt, iopt, fault_tick, fault_leg, fault_eta, speed_rows, cap, dt, pd, vd, i0,
+               n_total, p, R, r, x, x_rel, dyn, alive, status, ticks_done, rec_p, rec_R,
+               rec_r, rec_tau, rec_tau_solver, rec_x, rec_obj, rec_out, acc, record_series):
     """:func:`sampled_loop` for N platforms in lockstep, parallel over platforms.
 
     Every per-platform array has a leading axis N; limits are padded to the largest ``k``
     and ``kk[i]`` says how many rows platform ``i`` has (its state is ``6 + 3 + kk[i]``
-    long). A platform whose run fails stops (``alive[i] = False``, ``status[i]``) and the
-    others go on.
+    long); faults are padded with ``fault_tick = -1``. A platform whose run fails stops
+    (``alive[i] = False``, ``status[i]``) and the others go on.
     """
     N = p.shape[0]
     for i in prange(N):
@@ -1109,19 +1366,24 @@ def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, kk
         n = 9 + k
         # contiguous per-platform copies: one array type for the whole compiled chain
         xi = np.ascontiguousarray(x[i, :n])
+        xri = np.ascontiguousarray(x_rel[i, :n])
+        b0i = np.ascontiguousarray(b0[i, :k])
         rec_xi = np.ascontiguousarray(rec_x[i, :, :n])
         st, done = sampled_loop(
             np.ascontiguousarray(a[i]), np.ascontiguousarray(bp[i]), stroke_lo[i],
             stroke_hi[i], np.ascontiguousarray(offset[i]), np.ascontiguousarray(L1[i]),
             np.ascontiguousarray(L2[i]), np.ascontiguousarray(W1[i]),
-            np.ascontiguousarray(W2[i]), np.ascontiguousarray(B[i, :k]),
-            np.ascontiguousarray(b0[i, :k]), np.ascontiguousarray(S[i, :k]),
-            np.ascontiguousarray(box[i]), gain[i], tol[i], max_iter[i], check_every,
-            polish[i], dt, np.ascontiguousarray(pd[i]), np.ascontiguousarray(vd[i]), i0,
-            n_total, p[i], R[i], r[i], xi, rec_p[i], rec_R[i], rec_r[i], rec_tau[i],
-            rec_tau_solver[i], rec_xi, rec_obj[i], rec_kkt[i], rec_iter[i], rec_clip[i], acc[i],
-            record_series)
+            np.ascontiguousarray(W2[i]), np.ascontiguousarray(B[i, :k]), b0i,
+            np.ascontiguousarray(S[i, :k]), np.ascontiguousarray(rowleg[i, :k]),
+            np.ascontiguousarray(fopt[i]), np.ascontiguousarray(iopt[i]),
+            np.ascontiguousarray(fault_tick[i]), np.ascontiguousarray(fault_leg[i]),
+            np.ascontiguousarray(fault_eta[i]), np.ascontiguousarray(speed_rows[i]),
+            cap[i], dt, np.ascontiguousarray(pd[i]), np.ascontiguousarray(vd[i]), i0, n_total,
+            p[i], R[i], r[i], xi, xri, dyn[i], rec_p[i], rec_R[i], rec_r[i], rec_tau[i],
+            rec_tau_solver[i], rec_xi, rec_obj[i], rec_out[i], acc[i], record_series)
         x[i, :n] = xi
+        x_rel[i, :n] = xri
+        b0[i, :k] = b0i
         if record_series:
             rec_x[i, :, :n] = rec_xi
         ticks_done[i] += done
@@ -1131,44 +1393,38 @@ def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, kk
 
 
 # ====================================================================== packed controller
-# The controller's constants, warm state and scratch live in one float64 buffer ``ws`` whose
+# The controller's constants, warm states and scratch live in one float64 buffer ``ws`` whose
 # layout is in the int64 array ``iw`` (built by ``controller.py``): one call per tick then
 # unboxes six arguments instead of thirty-odd, which is most of a tick's Python overhead.
-IW_K, IW_MAX_ITER, IW_CHECK, IW_POLISH = 0, 1, 2, 3
-_SEGMENTS = ("a", "bp", "offset", "L1", "L2", "W1", "W2", "box", "B", "b0", "S", "x", "J",
-             "r", "A2", "alpha", "b", "M", "c", "G", "Gm", "pr", "tau_solver", "tau", "kkt",
-             "scal")
-IW_SIZE = 4 + len(_SEGMENTS)
-
-
-def segment_sizes(k: int) -> dict[str, int]:
-    """Float count of each segment of the packed buffer for ``k`` limit rows (m = 3)."""
-    n = 9 + k
-    return {"a": 18, "bp": 18, "offset": 3, "L1": 36, "L2": 36, "W1": 36, "W2": 36,
-            "box": 6, "B": 6 * k, "b0": k, "S": 6 * k, "x": n, "J": 36, "r": 6, "A2": 18,
-            "alpha": 3, "b": k, "M": n * n, "c": n, "G": 6 * n, "Gm": 144, "pr": 6,
-            "tau_solver": 6, "tau": 6, "kkt": 7, "scal": 3}
+IW_K = 0
+_SEGMENTS = ("a", "bp", "offset", "L1", "L2", "W1", "W2", "B", "b0", "S", "rowleg", "fopt",
+             "x", "x_rel", "dyn", "J", "r", "A2", "alpha", "b", "M", "c", "G", "Gm", "pr",
+             "tau_solver", "tau", "kkt", "out")
+IW_IOPT = 1 + len(_SEGMENTS)
+IW_SIZE = IW_IOPT + I_SIZE
 
 
 def segment_shapes(k: int) -> dict[str, tuple[int, ...]]:
+    """Shape of each segment of the packed buffer for ``k`` limit rows (m = 3)."""
     n = 9 + k
     return {"a": (6, 3), "bp": (6, 3), "offset": (3,), "L1": (6, 6), "L2": (6, 6),
-            "W1": (6, 6), "W2": (6, 6), "box": (6,), "B": (k, 6), "b0": (k,), "S": (k, 6),
-            "x": (n,), "J": (6, 6), "r": (6,), "A2": (3, 6), "alpha": (3,), "b": (k,),
-            "M": (n, n), "c": (n,), "G": (6, n), "Gm": (12, 12), "pr": (6,),
-            "tau_solver": (6,), "tau": (6,), "kkt": (7,), "scal": (3,)}
+            "W1": (6, 6), "W2": (6, 6), "B": (k, 6), "b0": (k,), "S": (k, 6),
+            "rowleg": (k,), "fopt": (F_SIZE,), "x": (n,), "x_rel": (n,), "dyn": (D_SIZE,),
+            "J": (6, 6), "r": (6,), "A2": (3, 6), "alpha": (3,), "b": (k,), "M": (n, n),
+            "c": (n,), "G": (6, n), "Gm": (12, 12), "pr": (6,), "tau_solver": (6,),
+            "tau": (6,), "kkt": (7,), "out": (O_SIZE,)}
 
 
 @_jit
 def _seg(ws, iw, j, size):
-    o = iw[4 + j]
+    o = iw[1 + j]
     return ws[o:o + size]
 
 
 @_jit
 def controller_tick_packed(ws, iw, p, R, pd, vd):
-    """:func:`controller_tick` on the packed buffer; returns ``(iterations, kkt, clip)``,
-    or ``(-1, nan, nan)`` for a non-finite measured pose (nothing is changed then)."""
+    """:func:`controller_tick` on the packed buffer (results in its ``out`` segment).
+    Returns False for a non-finite measured pose (nothing is changed then)."""
     # Local copies: the compiled chain below then sees one array type whatever the caller
     # passes (read-only pose arrays, views), so it is compiled once.
     pc = np.empty(3)
@@ -1180,44 +1436,29 @@ def controller_tick_packed(ws, iw, p, R, pd, vd):
         pdc[i] = pd[i]
         vdc[i] = vd[i]
         if not np.isfinite(p[i]):
-            return -1, np.nan, np.nan
+            return False
         for j in range(3):
             Rc[i, j] = R[i, j]
             if not np.isfinite(R[i, j]):
-                return -1, np.nan, np.nan
-    p, R, pd, vd = pc, Rc, pdc, vdc
+                return False
     k = iw[IW_K]
     n = 9 + k
-    a = _seg(ws, iw, 0, 18).reshape((6, 3))
-    bp = _seg(ws, iw, 1, 18).reshape((6, 3))
-    offset = _seg(ws, iw, 2, 3)
-    L1 = _seg(ws, iw, 3, 36).reshape((6, 6))
-    L2 = _seg(ws, iw, 4, 36).reshape((6, 6))
-    W1 = _seg(ws, iw, 5, 36).reshape((6, 6))
-    W2 = _seg(ws, iw, 6, 36).reshape((6, 6))
-    box = _seg(ws, iw, 7, 6)
-    B = _seg(ws, iw, 8, 6 * k).reshape((k, 6))
-    b0 = _seg(ws, iw, 9, k)
-    S = _seg(ws, iw, 10, 6 * k).reshape((k, 6))
-    x = _seg(ws, iw, 11, n)
-    J = _seg(ws, iw, 12, 36).reshape((6, 6))
-    r = _seg(ws, iw, 13, 6)
-    A2 = _seg(ws, iw, 14, 18).reshape((3, 6))
-    alpha = _seg(ws, iw, 15, 3)
-    b = _seg(ws, iw, 16, k)
-    M = _seg(ws, iw, 17, n * n).reshape((n, n))
-    c = _seg(ws, iw, 18, n)
-    G = _seg(ws, iw, 19, 6 * n).reshape((6, n))
-    Gm = _seg(ws, iw, 20, 144).reshape((12, 12))
-    pr = _seg(ws, iw, 21, 6)
-    tau_solver = _seg(ws, iw, 22, 6)
-    tau = _seg(ws, iw, 23, 6)
-    kkt = _seg(ws, iw, 24, 7)
-    scal = _seg(ws, iw, 25, 3)
-    return controller_tick(a, bp, offset, L1, L2, W1, W2, B, b0, S, box, scal[0], scal[1],
-                           iw[IW_MAX_ITER], iw[IW_CHECK], iw[IW_POLISH] != 0, p, R, pd, vd, x,
-                           J, r, A2, alpha, b, M, c, G, Gm, pr, tau_solver, tau, kkt,
-                           scal[2:3])
+    iopt = iw[IW_IOPT:IW_IOPT + I_SIZE]
+    controller_tick(
+        _seg(ws, iw, 0, 18).reshape((6, 3)), _seg(ws, iw, 1, 18).reshape((6, 3)),
+        _seg(ws, iw, 2, 3), _seg(ws, iw, 3, 36).reshape((6, 6)),
+        _seg(ws, iw, 4, 36).reshape((6, 6)), _seg(ws, iw, 5, 36).reshape((6, 6)),
+        _seg(ws, iw, 6, 36).reshape((6, 6)), _seg(ws, iw, 7, 6 * k).reshape((k, 6)),
+        _seg(ws, iw, 8, k), _seg(ws, iw, 9, 6 * k).reshape((k, 6)), _seg(ws, iw, 10, k),
+        _seg(ws, iw, 11, F_SIZE), np.ascontiguousarray(iopt), pc, Rc, pdc, vdc,
+        _seg(ws, iw, 12, n), _seg(ws, iw, 13, n), _seg(ws, iw, 14, D_SIZE),
+        _seg(ws, iw, 15, 36).reshape((6, 6)), _seg(ws, iw, 16, 6),
+        _seg(ws, iw, 17, 18).reshape((3, 6)), _seg(ws, iw, 18, 3), _seg(ws, iw, 19, k),
+        _seg(ws, iw, 20, n * n).reshape((n, n)), _seg(ws, iw, 21, n),
+        _seg(ws, iw, 22, 6 * n).reshape((6, n)), _seg(ws, iw, 23, 144).reshape((12, 12)),
+        _seg(ws, iw, 24, 6), _seg(ws, iw, 25, 6), _seg(ws, iw, 26, 6), _seg(ws, iw, 27, 7),
+        _seg(ws, iw, 28, O_SIZE))
+    return True
 
 
 @_jit
@@ -1225,17 +1466,12 @@ def assemble_packed(ws, iw, p, R, pd, vd):
     """Fill ``J`` (``A1``, eq 19), ``r``, ``A2``, ``α`` (eq 20) and ``b`` (eq 22) of the
     packed buffer at the measured pose, for the solvers that are not the network."""
     k = iw[IW_K]
-    a = _seg(ws, iw, 0, 18).reshape((6, 3))
-    bp = _seg(ws, iw, 1, 18).reshape((6, 3))
-    offset = _seg(ws, iw, 2, 3)
-    b0 = _seg(ws, iw, 9, k)
-    S = _seg(ws, iw, 10, 6 * k).reshape((k, 6))
-    J = _seg(ws, iw, 12, 36).reshape((6, 6))
-    r = _seg(ws, iw, 13, 6)
-    A2 = _seg(ws, iw, 14, 18).reshape((3, 6))
-    alpha = _seg(ws, iw, 15, 3)
-    b = _seg(ws, iw, 16, k)
-    scal = _seg(ws, iw, 25, 3)
-    jacobian_into(a, bp, p, R, J, r)
-    position_task_into(p, R, offset, pd, vd, scal[0], A2, alpha)
-    affine_limits_into(b0, S, r, b)
+    fopt = _seg(ws, iw, 11, F_SIZE)
+    J = _seg(ws, iw, 15, 36).reshape((6, 6))
+    r = _seg(ws, iw, 16, 6)
+    jacobian_into(_seg(ws, iw, 0, 18).reshape((6, 3)), _seg(ws, iw, 1, 18).reshape((6, 3)),
+                  p, R, J, r)
+    position_task_into(p, R, _seg(ws, iw, 2, 3), pd, vd, fopt[F_GAIN],
+                       _seg(ws, iw, 17, 18).reshape((3, 6)), _seg(ws, iw, 18, 3))
+    affine_limits_into(_seg(ws, iw, 8, k), _seg(ws, iw, 9, 6 * k).reshape((k, 6)), r,
+                       _seg(ws, iw, 19, k))

@@ -18,16 +18,22 @@ import numpy as np
 
 from . import _kernels as K
 from .geometry import Geometry
-from .limits import LegSpeedLimit, Limit, affine_rows
+from .limits import LegSpeedLimit, Limit, affine_rows, box_rows
 from .pose import Pose
-from .qp import KKT_KEYS, RedundancyQP, Solution
+from .qp import KKT_KEYS, RHO, RedundancyQP, Solution
 from .solvers import METHODS, solve
-from .solvers.dnn import DualNeuralNetwork, inverse_factor
+from .solvers.dnn import DETECT_ITER, PROBE_ITER, DualNeuralNetwork, inverse_factor
 from .solvers.exact import solve_exact
 from .tasks import PositionTask, Task
 from .trajectories import Trajectory
 
-__all__ = ["Controller", "Tick"]
+__all__ = ["Controller", "Tick", "RHO", "DETECT_ITER", "PROBE_ITER", "COND_THRESHOLD",
+           "TICK_STATUS"]
+
+# Jacobian condition number above which a tick is marked near-singular: past it a leg-rate
+# error of 1e-9 m/s (the KKT tolerance) can mean a pose-rate error of 1e-3.
+COND_THRESHOLD = 1e6
+TICK_STATUS = ("optimal", "relaxed", "max_iter")
 
 
 @dataclass(frozen=True)
@@ -39,6 +45,9 @@ class Tick:
     solution: Solution  # the solver's answer (before clipping)
     clip: float  # max amount by which the solver's τ left the box (0 if inside)
     gap_to_exact: float  # max |τ − τ_exact| of this tick's QP (nan unless compare_exact)
+    status: str = "optimal"  # "optimal", "relaxed" (task not met: see task_residual), "max_iter"
+    task_residual: float = 0.0  # ‖A2 π̇ − α‖ (m/s) of the command's QP solution
+    cond: float = float("nan")  # condition number of the Jacobian at the measured pose
 
 
 class Controller:
@@ -66,6 +75,15 @@ class Controller:
         pattern settles (default); ``False`` runs the pure dynamics.
     compare_exact
         Also solve each tick's QP exactly and record the gap (for checking the network).
+    rho, detect_iter, probe_iter
+        Infeasible tasks (note 8 of ``docs/paper-notes.md``): a tick whose QP the network
+        has not solved within ``detect_iter`` Euler steps solves the relaxed QP (task
+        penalised by ``½ρ‖A2π̇ − α‖²``) instead and reports ``"relaxed"``; while relaxed,
+        each tick first tries the original QP for ``probe_iter`` steps. ``rho = 0`` turns
+        the relaxation off.
+    cond_threshold
+        Jacobian condition number above which a tick counts as near-singular (0: not
+        computed).
     """
 
     def __init__(
@@ -85,6 +103,10 @@ class Controller:
         exact_solver: str = "daqp",
         compare_exact: bool = False,
         polish: bool = True,
+        rho: float = RHO,
+        detect_iter: int = DETECT_ITER,
+        probe_iter: int = PROBE_ITER,
+        cond_threshold: float = COND_THRESHOLD,
     ) -> None:
         if solver not in METHODS:
             raise ValueError(f"solver: expected one of {', '.join(METHODS)}, got {solver!r}")
@@ -94,6 +116,14 @@ class Controller:
             raise ValueError(f"eps: expected a positive number, got {eps}")
         if not (tol > 0) or int(max_iter) < 1:
             raise ValueError(f"tol, max_iter: expected positive values, got {tol}, {max_iter}")
+        for key, val in (("rho", rho), ("cond_threshold", cond_threshold)):
+            if not (np.isfinite(val) and val >= 0):
+                raise ValueError(f"{key}: expected a non-negative number, got {val}")
+        for key, val in (("detect_iter", detect_iter), ("probe_iter", probe_iter)):
+            if int(val) < 1:
+                raise ValueError(f"{key}: expected a positive whole number, got {val}")
+        self.rho, self.cond_threshold = float(rho), float(cond_threshold)
+        self.detect_iter, self.probe_iter = int(detect_iter), int(probe_iter)
         if not isinstance(trajectory, Trajectory):
             raise ValueError(f"trajectory: expected a Trajectory, got {type(trajectory).__name__}")
         if not isinstance(geometry, Geometry):
@@ -120,7 +150,7 @@ class Controller:
 
     # ------------------------------------------------------------------ set-up
     def _pack(self) -> None:
-        """Lay out the constants, the warm state and the scratch in one buffer (see
+        """Lay out the constants, the warm states and the scratch in one buffer (see
         :mod:`stewart_dnn._kernels`, "packed controller")."""
         aff = affine_rows(self.limits, self.geometry)
         # The compiled tick handles the position task and limits of the form B τ ≤ b0 + S r;
@@ -128,20 +158,20 @@ class Controller:
         self._packed = aff is not None and not self.tasks
         B, b0, S = aff if aff is not None else (np.zeros((0, 6)), np.zeros(0), np.zeros((0, 6)))
         k = B.shape[0]
-        sizes = K.segment_sizes(k)
         shapes = K.segment_shapes(k)
         iw = np.zeros(K.IW_SIZE, dtype=np.int64)
-        iw[K.IW_K], iw[K.IW_MAX_ITER] = k, self.max_iter
-        iw[K.IW_CHECK], iw[K.IW_POLISH] = 10, int(bool(self.polish))
+        iw[K.IW_K] = k
+        iw[K.IW_IOPT:K.IW_IOPT + K.I_SIZE] = (self.max_iter, 10, int(bool(self.polish)),
+                                             self.detect_iter, self.probe_iter)
         off = 0
         for j, name in enumerate(K._SEGMENTS):
-            iw[4 + j] = off
-            off += sizes[name]
+            iw[1 + j] = off
+            off += int(np.prod(shapes[name]))
         ws = np.zeros(off)
         views = {}
         for j, name in enumerate(K._SEGMENTS):
-            o = int(iw[4 + j])
-            views[name] = ws[o:o + sizes[name]].reshape(shapes[name])
+            o = int(iw[1 + j])
+            views[name] = ws[o:o + int(np.prod(shapes[name]))].reshape(shapes[name])
         g = self.geometry
         views["a"][:] = g.base_points
         views["bp"][:] = g.platform_points
@@ -150,11 +180,21 @@ class Controller:
         views["L2"][:] = self._L2
         views["W1"][:] = inverse_factor(self._L1)
         views["W2"][:] = inverse_factor(self._L2)
-        views["box"][:] = self.box if self.box is not None else np.inf
         views["B"][:] = B
         views["b0"][:] = b0
         views["S"][:] = S
-        views["scal"][:] = (self.gain, self.tol, 0.0)  # K, tol, λ_max of the last tick
+        views["rowleg"][:] = box_rows(B)
+        views["fopt"][:] = (self.gain, self.tol, self.rho, self.cond_threshold)
+        # rows of the first LegSpeedLimit, for faults that change one leg's bound
+        self._speed_rows = np.full((6, 2), -1, dtype=np.int64)
+        row = 0
+        for lim in self.limits:
+            n_rows = lim.affine(g)[0].shape[0] if aff is not None else 0
+            if isinstance(lim, LegSpeedLimit):
+                self._speed_rows[:, 0] = row + np.arange(6)
+                self._speed_rows[:, 1] = row + 6 + np.arange(6)
+                break
+            row += n_rows
         self._ws, self._iw, self._v = ws, iw, views
         self._k = k
         self._pd, self._vd = np.zeros(3), np.zeros(3)
@@ -162,10 +202,27 @@ class Controller:
         self._last: Tick | None = None
         self._tick: tuple | None = None
 
+    def set_leg_speed(self, leg: int, eta: float) -> None:
+        """From now on, leg ``leg``'s speed bound is ``eta`` (m/s; 0 = the leg is locked):
+        what a drive reports for a failed or slowed leg. Needs a :class:`LegSpeedLimit`."""
+        if isinstance(leg, bool) or not isinstance(leg, (int, np.integer)) or not 0 <= leg <= 5:
+            raise ValueError(f"leg: expected a leg index 0..5, got {leg!r}")
+        if not (np.isfinite(eta) and eta >= 0):
+            raise ValueError(f"eta: expected a non-negative speed (m/s), got {eta!r}")
+        rows = self._speed_rows[leg]
+        if rows[0] < 0 or not self._packed:
+            raise ValueError("set_leg_speed: the controller has no LegSpeedLimit in its "
+                             "compiled limits")
+        self._v["b0"][rows] = eta
+        if self.box is not None:
+            self.box = self.box.copy()
+            self.box[leg] = min(self.box[leg], eta)
+
     def reset(self) -> None:
         """Forget the network state (the next tick starts from zero, like the paper)."""
         self._v["x"][:] = 0.0
-        self._v["scal"][2] = 0.0
+        self._v["x_rel"][:] = 0.0
+        self._v["dyn"][:] = 0.0
         self._started = False
         self._last = None
         self._tick = None
@@ -214,12 +271,11 @@ class Controller:
         self.trajectory.at_into(t, self._pd, self._vd)
         self._last = None
         if self._packed and self.solver == "dnn":
-            it, res, clip = K.controller_tick_packed(self._ws, self._iw, position, rotation,
-                                                     self._pd, self._vd)
-            if it < 0:
+            if not K.controller_tick_packed(self._ws, self._iw, position, rotation, self._pd,
+                                            self._vd):
                 raise ValueError("position, rotation: contain NaN or infinite entries")
             self._started = True
-            self._tick = (float(t), int(it), float(res), float(clip), None)
+            self._tick = (float(t), None)
             return self._v["tau"]
         return self._step_general(t, position, rotation)
 
@@ -241,7 +297,7 @@ class Controller:
             if x.size == self._v["x"].size:
                 self._v["x"][:] = x
         elif self.solver == "exact":
-            sol = solve_exact(qp, solver=self.exact_solver)
+            sol = solve_exact(qp, solver=self.exact_solver, rho=self.rho)
         else:
             sol = solve(qp, "pinv")
         self._started = True
@@ -249,10 +305,13 @@ class Controller:
         tau = self._v["tau"]
         tau[:] = tau_s
         clip = 0.0
-        if self.box is not None:
+        if self._packed:
+            clip = float(K.clip_to_rows(np.ascontiguousarray(tau_s), v["B"], v["b"],
+                                        v["rowleg"], tau))
+        elif self.box is not None:
             clip = float(max(0.0, np.max(np.abs(tau_s) - self.box)))
             np.clip(tau_s, -self.box, self.box, out=tau)
-        self._tick = (float(t), sol.iterations, sol.kkt_residual, clip, (sol, qp))
+        self._tick = (float(t), (sol, qp, clip))
         return tau
 
     @property
@@ -263,26 +322,33 @@ class Controller:
         return self._last
 
     def _build_tick(self) -> Tick:
-        t, it, res, clip, general = self._tick
+        t, general = self._tick
         v = self._v
+        cond = np.nan
         if general is not None:
-            sol, qp = general
+            sol, qp, clip = general
+            task = sol.task_residual
         else:
-            x = v["x"].copy()
+            out = v["out"]
+            status = TICK_STATUS[int(out[K.O_STATUS])]
+            x = (v["x_rel"] if status == "relaxed" else v["x"]).copy()
             kkt = dict(zip(KKT_KEYS, (float(q) for q in v["kkt"]), strict=True))
-            kkt["max"] = float(np.max(v["kkt"]))
-            status = "optimal" if kkt["max"] <= self.tol else "max_iter"
+            kkt["max"] = float(out[K.O_KKT])
+            task = float(out[K.O_TASK])
             sol = Solution(v["tau_solver"].copy(), v["pr"].copy(), x[:6].copy(), x[6:9].copy(),
-                           x[9:].copy(), status, it, kkt["max"], "dnn", kkt, x)
-            qp = None
+                           x[9:].copy(), status, int(out[K.O_ITER]), kkt["max"], "dnn", kkt, x,
+                           task)
+            qp, clip = None, float(out[K.O_CLIP])
+            cond = float(out[K.O_COND]) if self.cond_threshold > 0 else np.nan
         gap = np.nan
         if self.compare_exact:
             if qp is None:
                 qp = _UncheckedQP(v["J"].copy(), v["A2"].copy(), v["alpha"].copy(), v["B"],
                                   v["b"].copy(), self._L1, self._L2)
-            ex = solve_exact(qp, solver=self.exact_solver)
-            gap = float(np.max(np.abs(sol.tau - ex.tau))) if ex.ok else np.inf
-        return Tick(t, v["tau"].copy(), sol, clip, gap)
+            ex = solve_exact(qp, solver=self.exact_solver, rho=self.rho)
+            gap = float(np.max(np.abs(sol.tau - ex.tau))) if ex.status in (
+                "optimal", "relaxed") else np.inf
+        return Tick(t, v["tau"].copy(), sol, clip, gap, sol.status, task, cond)
 
 
 def _as_array(value: object, shape: tuple[int, ...], key: str) -> np.ndarray:

@@ -16,7 +16,8 @@ from ._validate import as_array, as_matrix, as_vector
 from .geometry import Geometry
 from .pose import Pose
 
-__all__ = ["Limit", "LegSpeedLimit", "LinearLimit", "stack_limits", "affine_rows"]
+__all__ = ["Limit", "LegSpeedLimit", "StrokeLimit", "LockedLeg", "LinearLimit", "stack_limits",
+           "affine_rows", "box_rows"]
 
 
 @runtime_checkable
@@ -49,6 +50,73 @@ class LegSpeedLimit:
 
 
 @dataclass(frozen=True)
+class StrokeLimit:
+    """Leg stroke at velocity level (eq 22 rows): ``(r_min + δ − r)/h ≤ τ ≤ (r_max − δ − r)/h``.
+
+    ``r`` are the current leg lengths, ``[r_min, r_max]`` the geometry's stroke, ``δ`` the
+    ``margin`` (m) and ``h`` the ``horizon`` (s): a command held for ``h`` cannot take a leg
+    past the stroke. With ``h`` one control period (what scenarios use) the legs can reach
+    the stroke within a tick but never cross it. Affine in ``r``: ``b = b0 + S r``.
+    """
+
+    horizon: float = 1e-3
+    margin: float = 0.0
+
+    def __post_init__(self) -> None:
+        h = float(as_array(self.horizon, "horizon"))
+        if not (np.isfinite(h) and h > 0):
+            raise ValueError(f"horizon: expected a positive time (s), got {self.horizon!r}")
+        d = float(as_array(self.margin, "margin"))
+        if not (np.isfinite(d) and d >= 0):
+            raise ValueError(f"margin: expected a non-negative length (m), got {self.margin!r}")
+        object.__setattr__(self, "horizon", h)
+        object.__setattr__(self, "margin", d)
+
+    def affine(self, geometry: Geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if geometry.stroke is None:
+            raise ValueError("StrokeLimit: the geometry has no stroke (r_min, r_max)")
+        lo, hi = geometry.stroke
+        if 2 * self.margin >= hi - lo:
+            raise ValueError(f"margin: {self.margin} m leaves no stroke of [{lo}, {hi}] m")
+        h = self.horizon
+        I6 = np.eye(6)
+        B = np.vstack([I6, -I6])
+        b0 = np.concatenate([np.full(6, (hi - self.margin) / h),
+                             np.full(6, -(lo + self.margin) / h)])
+        S = np.vstack([-I6 / h, I6 / h])
+        return B, b0, S
+
+    def matrices(self, geometry: Geometry, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+        from .kinematics import leg_lengths
+
+        B, b0, S = self.affine(geometry)
+        return B, b0 + S @ leg_lengths(geometry, pose)
+
+
+@dataclass(frozen=True)
+class LockedLeg:
+    """A leg that cannot move: ``τ_leg = 0`` (rows ``τ_leg ≤ 0``, ``−τ_leg ≤ 0``)."""
+
+    leg: int
+
+    def __post_init__(self) -> None:
+        if isinstance(self.leg, bool) or not isinstance(self.leg, (int, np.integer)) \
+                or not 0 <= int(self.leg) <= 5:
+            raise ValueError(f"leg: expected a leg index 0..5, got {self.leg!r}")
+        object.__setattr__(self, "leg", int(self.leg))
+
+    def affine(self, geometry: Geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        B = np.zeros((2, 6))
+        B[0, self.leg] = 1.0
+        B[1, self.leg] = -1.0
+        return B, np.zeros(2), np.zeros((2, 6))
+
+    def matrices(self, geometry: Geometry, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+        B, b0, _ = self.affine(geometry)
+        return B, b0
+
+
+@dataclass(frozen=True)
 class LinearLimit:
     """Any ``B τ ≤ b`` with ``B`` of shape (k, 6)."""
 
@@ -65,6 +133,17 @@ class LinearLimit:
 
     def matrices(self, geometry: Geometry, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         return np.array(self.B), np.array(self.b)
+
+
+def box_rows(B: np.ndarray) -> np.ndarray:
+    """``+(i+1)`` for a row ``e_iᵀ`` of ``B``, ``−(i+1)`` for ``−e_iᵀ``, 0 otherwise: the rows
+    that bound one leg's rate, from which the command's safety clip is built."""
+    out = np.zeros(B.shape[0])
+    for q, row in enumerate(B):
+        nz = np.flatnonzero(row)
+        if len(nz) == 1 and abs(row[nz[0]]) == 1.0:
+            out[q] = np.sign(row[nz[0]]) * (nz[0] + 1)
+    return out
 
 
 def affine_rows(limits: Sequence, geometry: Geometry

@@ -11,6 +11,11 @@
 * ``energy``: ``∫ ½π̇ᵀΛ1π̇ + ½τᵀΛ2τ dt`` (eq 23a) of the solver's answers, trapezoidal.
 * sampled: ``max_kkt_residual``, ``mean_iterations``, ``max_iterations``, and, when each
   tick was also solved exactly, ``max_gap_to_exact`` = ``max_t |τ_dnn − τ_exact|``.
+* the safety record (sampled): ``relaxed_ticks`` (ticks whose task could not be met within
+  the limits, so the relaxed QP was solved: note 8), ``max_iter_ticks`` (ticks that ran out
+  of steps), ``max_task_residual`` (the largest ``‖A2 π̇ − α‖`` of those, m/s),
+  ``max_cond`` and ``singular_ticks`` (the Jacobian's condition number, and the ticks above
+  the controller's ``cond_threshold``).
 * plants that report them (MuJoCo): ``max_constraint_error_m``, the largest distance between
   a leg's tip and its platform point (the loop closures are soft), and ``max_leg_force_n``,
   the largest servo force along a leg.
@@ -60,6 +65,17 @@ def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,
     else:
         out["clipped_ticks"] = 0
         out["max_clip"] = 0.0
+    if "status" in series:
+        st = series["status"]
+        out["relaxed_ticks"] = int(np.sum(st == 1))
+        out["max_iter_ticks"] = int(np.sum(st == 2))
+        bad = st != 0
+        out["max_task_residual"] = float(np.max(series["task_residual"][bad])) if bad.any() \
+            else 0.0
+        cond = series["cond"]
+        out["max_cond"] = float(np.nanmax(cond)) if np.any(np.isfinite(cond)) else float("nan")
+        thr = getattr(scenario, "cond_threshold", 1e6)
+        out["singular_ticks"] = int(np.sum(cond > thr)) if thr > 0 else 0
     if "kkt_residual" in series:
         out["max_kkt_residual"] = float(np.max(series["kkt_residual"]))
         out["mean_iterations"] = float(np.mean(series["iterations"]))

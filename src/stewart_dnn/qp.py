@@ -30,7 +30,12 @@ from .limits import Limit, stack_limits
 from .pose import Pose
 from .tasks import Task, stack_tasks
 
-__all__ = ["RedundancyQP", "Solution", "KKT_KEYS", "kkt_residuals_kernel"]
+__all__ = ["RedundancyQP", "Solution", "KKT_KEYS", "kkt_residuals_kernel", "RHO"]
+
+# ρ of the relaxed QP (note 8 of docs/paper-notes.md): eq (23a) + ½ρ‖A2π̇ − α‖² subject to
+# the limits only. With Λ ~ I a task residual of 1 mm/s costs as much as a leg rate of
+# 1 m/s, so the relaxed answer keeps every limit and meets the task as far as they allow.
+RHO = 1e6
 
 KKT_KEYS = (
     "stationarity_pose",  # (24a)
@@ -47,11 +52,14 @@ def kkt_residuals_kernel(
     A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray, b: np.ndarray,
     L1: np.ndarray, L2: np.ndarray,
     pose_rate: np.ndarray, tau: np.ndarray, lam1: np.ndarray, lam2: np.ndarray, mu: np.ndarray,
+    inv_rho: float = 0.0,
 ) -> np.ndarray:
     """The seven KKT residuals of eq (24) as max-norms, in the order of :data:`KKT_KEYS`
-    (the compiled :func:`~stewart_dnn._kernels.kkt_residuals_into`)."""
+    (the compiled :func:`~stewart_dnn._kernels.kkt_residuals_into`); ``inv_rho = 1/ρ``
+    checks the relaxed problem (task condition ``α − A2 π̇ = λ2/ρ``)."""
     out = np.zeros(7)
-    K.kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pose_rate, tau, lam1, lam2, mu, out)
+    K.kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pose_rate, tau, lam1, lam2, mu,
+                         float(inv_rho), out)
     return out
 
 
@@ -171,8 +179,10 @@ class RedundancyQP:
 class Solution:
     """What every solver returns for a :class:`RedundancyQP`.
 
-    ``status`` is ``"optimal"``, ``"max_iter"``, ``"infeasible"``, ``"failed"`` or, for the
-    baseline that ignores limits, ``"unconstrained"``. ``kkt_residual`` is the max of
+    ``status`` is ``"optimal"``, ``"relaxed"`` (the task could not be met within the limits:
+    this is the relaxed problem's optimum, ``task_residual = ‖A2 π̇ − α‖``), ``"max_iter"``,
+    ``"infeasible"``, ``"failed"`` or, for the baseline that ignores limits,
+    ``"unconstrained"``. ``kkt_residual`` is the max of
     :meth:`RedundancyQP.kkt_residual`; ``kkt`` holds its parts.
     """
 
@@ -187,20 +197,26 @@ class Solution:
     method: str = ""
     kkt: dict[str, float] = field(default_factory=dict)
     state: np.ndarray | None = None  # the network state [λ1, λ2, μ] where one exists
+    task_residual: float = 0.0  # ‖A2 π̇ − α‖ (m/s for a position task), computed against the QP
 
     @property
     def ok(self) -> bool:
         return self.status == "optimal"
 
+
     @classmethod
     def make(
         cls, qp: RedundancyQP, tau, pose_rate, lambda1, lambda2, mu, status: str,
-        iterations: int, method: str, state: np.ndarray | None = None,
+        iterations: int, method: str, state: np.ndarray | None = None, rho: float = 0.0,
     ) -> Solution:
-        """A solution whose residuals are computed against ``qp`` (so they are never claimed)."""
-        arrays = [np.asarray(v, dtype=np.float64) for v in (tau, pose_rate, lambda1, lambda2, mu)]
+        """A solution whose residuals are computed against ``qp`` (so they are never claimed);
+        for a ``"relaxed"`` one (``rho > 0``) against the relaxed problem."""
+        arrays = [np.ascontiguousarray(v, dtype=np.float64)
+                  for v in (tau, pose_rate, lambda1, lambda2, mu)]
         vals = kkt_residuals_kernel(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2,
-                                    arrays[1], arrays[0], arrays[2], arrays[3], arrays[4])
+                                    arrays[1], arrays[0], arrays[2], arrays[3], arrays[4],
+                                    1.0 / rho if rho > 0 else 0.0)
         kkt = dict(zip(KKT_KEYS, (float(v) for v in vals), strict=True))
         kkt["max"] = float(np.max(vals))
-        return cls(*arrays, status, int(iterations), kkt["max"], method, kkt, state)
+        task = float(np.linalg.norm(qp.A2 @ arrays[1] - qp.alpha))
+        return cls(*arrays, status, int(iterations), kkt["max"], method, kkt, state, task)

@@ -29,9 +29,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import _kernels as K
-from .controller import Controller
+from .controller import COND_THRESHOLD, TICK_STATUS, Controller
 from .errors import KinematicsError, ScenarioError
-from .limits import affine_rows, stack_limits
+from .limits import StrokeLimit, affine_rows, stack_limits
 from .metrics import AFTER_SETTLE, SETTLE_S, compute_metrics
 from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
 from .pose import paper_euler_angles
@@ -210,20 +210,25 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
     plant = make_plant(sc.plant, g, sc.initial_pose,
                        **(sc.plant_options if sc.plant == "mujoco" else {}))
     probes = plant_probes(plant)
-    ctrl = Controller(g, sc.trajectory, sc.limits, solver=sc.solver, gain=sc.gain,
-                      L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol, max_iter=sc.max_iter,
-                      compare_exact=compare_exact, polish=sc.polish)
+    ctrl = _controller(sc, compare_exact)
+    faults = _fault_schedule(sc)
+    if faults and not hasattr(plant, "set_leg_cap"):
+        raise ScenarioError(f"faults: the {sc.plant} plant does not model failed legs")
     dt = 1.0 / sc.rate
     n_ticks = int(round(sc.duration * sc.rate)) + 1
     ts = np.arange(n_ticks) * dt
     cols: dict[str, list] = {k: [] for k in (
         "p", "R", "r", "tau", "tau_solver", "x", "objective", "kkt", "iterations", "clip",
-        "gap", *probes)}
+        "gap", "status", "task", "cond", *probes)}
     L1 = np.eye(6) if sc.L1 is None else sc.L1
     L2 = np.eye(6) if sc.L2 is None else sc.L2
     wall0 = time.perf_counter()
     pose = plant.pose
     for i, t in enumerate(ts):
+        for tick_f, leg, eta in faults:
+            if tick_f == i:
+                ctrl.set_leg_speed(leg, eta)
+                plant.set_leg_cap(leg, eta)
         tau = ctrl.step(t, pose)
         tick = ctrl.last
         s = tick.solution
@@ -239,6 +244,9 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
         cols["iterations"].append(s.iterations)
         cols["clip"].append(tick.clip)
         cols["gap"].append(tick.gap_to_exact)
+        cols["status"].append(TICK_STATUS.index(s.status) if s.status in TICK_STATUS else 2)
+        cols["task"].append(tick.task_residual)
+        cols["cond"].append(tick.cond)
         for name, probe in probes.items():
             cols[name].append(probe())
         if i < n_ticks - 1:
@@ -256,6 +264,9 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
                          "iterations": np.array(cols["iterations"], dtype=float),
                          "clip": np.array(cols["clip"]),
                          "gap_to_exact": np.array(cols["gap"]),
+                         "status": np.array(cols["status"], dtype=float),
+                         "task_residual": np.array(cols["task"]),
+                         "cond": np.array(cols["cond"]),
                          **{name: np.array(cols[name]) for name in probes},
                      })
     extra = plant.metrics() if hasattr(plant, "metrics") else {}
@@ -275,7 +286,7 @@ _CHUNK_SAMPLES = 1 << 21
 def _compilable(sc: Scenario) -> bool:
     """Whether the run fits the compiled loop: network, built-in (affine) limits."""
     return sc.mode == "sampled" and sc.solver == "dnn" and sc.plant == "kinematic" and \
-        affine_rows(sc.limits, sc.geometry) is not None
+        affine_rows(scenario_limits(sc), sc.geometry) is not None
 
 
 def _n_ticks(sc: Scenario) -> int:
@@ -337,7 +348,8 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
     T = _n_ticks(scs[0])
     dt = 1.0 / scs[0].rate
     ts = np.arange(T) * dt
-    rows = [affine_rows(sc.limits, sc.geometry) for sc in scs]
+    ctrls = [_controller(sc) for sc in scs]  # validates and lays out each one's limits
+    rows = [(c._v["B"], c._v["b0"], c._v["S"]) for c in ctrls]
     kk = np.array([r[0].shape[0] for r in rows], dtype=np.int64)
     kmax = int(kk.max())
     nmax = 9 + kmax
@@ -346,23 +358,29 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
     lo = np.array([sc.geometry.stroke[0] if sc.geometry.stroke else -np.inf for sc in scs])
     hi = np.array([sc.geometry.stroke[1] if sc.geometry.stroke else np.inf for sc in scs])
     offset = np.zeros((N, 3))
-    L1 = np.array([np.eye(6) if sc.L1 is None else sc.L1 for sc in scs])
-    L2 = np.array([np.eye(6) if sc.L2 is None else sc.L2 for sc in scs])
-    W1 = np.array([inverse_factor(m) for m in L1])
-    W2 = np.array([inverse_factor(m) for m in L2])
+    L1 = np.array([c._v["L1"] for c in ctrls])
+    L2 = np.array([c._v["L2"] for c in ctrls])
+    W1 = np.array([c._v["W1"] for c in ctrls])
+    W2 = np.array([c._v["W2"] for c in ctrls])
     B = np.zeros((N, kmax, 6))
     b0 = np.zeros((N, kmax))
     S = np.zeros((N, kmax, 6))
-    box = np.full((N, 6), np.inf)
+    rowleg = np.zeros((N, kmax))
     for i, (Bi, b0i, Si) in enumerate(rows):
         B[i, :kk[i]], b0[i, :kk[i]], S[i, :kk[i]] = Bi, b0i, Si
-        etas = [lim.eta for lim in scs[i].limits if hasattr(lim, "eta")]
-        if etas:
-            box[i] = np.min(etas, axis=0)
-    gain = np.array([sc.gain for sc in scs], dtype=np.float64)
-    tol = np.array([sc.tol for sc in scs], dtype=np.float64)
-    max_iter = np.array([sc.max_iter for sc in scs], dtype=np.int64)
-    polish = np.array([sc.polish for sc in scs], dtype=np.bool_)
+        rowleg[i, :kk[i]] = ctrls[i]._v["rowleg"]
+    fopt = np.array([c._v["fopt"] for c in ctrls])
+    iopt = np.array([c._iw[K.IW_IOPT:K.IW_IOPT + K.I_SIZE] for c in ctrls])
+    speed_rows = np.array([c._speed_rows for c in ctrls])
+    faults = [_fault_schedule(sc) for sc in scs]
+    F = max(1, max(len(f) for f in faults))
+    fault_tick = np.full((N, F), -1, dtype=np.int64)
+    fault_leg = np.zeros((N, F), dtype=np.int64)
+    fault_eta = np.zeros((N, F))
+    for i, fs in enumerate(faults):
+        for j, (tick, leg, eta) in enumerate(fs):
+            fault_tick[i, j], fault_leg[i, j], fault_eta[i, j] = tick, leg, eta
+    cap = np.full((N, 6), np.inf)
     p = np.array([sc.initial_pose.position for sc in scs])
     R = np.array([sc.initial_pose.rotation for sc in scs])
     r = np.empty((N, 6))
@@ -370,6 +388,8 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
         plant = KinematicPlant(scs[i].geometry, scs[i].initial_pose)  # checks the stroke
         r[i] = plant.lengths
     x = np.zeros((N, nmax))
+    x_rel = np.zeros((N, nmax))
+    dyn = np.zeros((N, K.D_SIZE))
     alive = np.ones(N, dtype=np.bool_)
     status = np.zeros(N, dtype=np.int64)
     done = np.zeros(N, dtype=np.int64)
@@ -380,8 +400,7 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
         "p": np.zeros((N, L, 3)), "R": np.zeros((N, L, 3, 3)), "r": np.zeros((N, L, 6)),
         "tau": np.zeros((N, L, 6)), "tau_solver": np.zeros((N, L, 6)),
         "x": np.zeros((N, L, nmax)), "objective": np.zeros((N, L)),
-        "kkt": np.zeros((N, L)), "iterations": np.zeros((N, L), dtype=np.int64),
-        "clip": np.zeros((N, L)),
+        "out": np.zeros((N, L, K.O_SIZE)),
     }
     chunk = max(16, min(T, _CHUNK_SAMPLES // N))
     C = min(chunk, T) if series else 0
@@ -394,10 +413,11 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
         for i, sc in enumerate(scs):
             if alive[i]:
                 pd[i], vd[i] = sc.trajectory(ts[i0:i1])
-        K.batch_loop(a, bp, lo, hi, offset, L1, L2, W1, W2, B, b0, S, kk, box, gain, tol,
-                     max_iter, 10, polish, dt, pd, vd, i0, T, p, R, r, x, alive, status, done,
-                     buf["p"], buf["R"], buf["r"], buf["tau"], buf["tau_solver"], buf["x"],
-                     buf["objective"], buf["kkt"], buf["iterations"], buf["clip"], acc, series)
+        K.batch_loop(a, bp, lo, hi, offset, L1, L2, W1, W2, B, b0, S, rowleg, kk, fopt, iopt,
+                     fault_tick, fault_leg, fault_eta, speed_rows, cap, dt, pd, vd, i0, T, p, R,
+                     r, x, x_rel, dyn, alive, status, done, buf["p"], buf["R"], buf["r"],
+                     buf["tau"], buf["tau_solver"], buf["x"], buf["objective"], buf["out"], acc,
+                     series)
         if series:
             for key, arr in rec.items():
                 arr[:, i0:i1] = buf[key][:, :i1 - i0]
@@ -415,13 +435,17 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
             n_i = int(done[i])
             m_x = 9 + int(kk[i])
             xs = rec["x"][i, :n_i, :m_x]
+            o = rec["out"][i, :n_i]
             s = _record(sc, ts[:n_i], rec["p"][i, :n_i], rec["R"][i, :n_i],
                         rec["r"][i, :n_i], rec["tau"][i, :n_i], xs, 3, {
                             "tau_solver": rec["tau_solver"][i, :n_i],
                             "objective": rec["objective"][i, :n_i],
-                            "kkt_residual": rec["kkt"][i, :n_i],
-                            "iterations": rec["iterations"][i, :n_i].astype(float),
-                            "clip": rec["clip"][i, :n_i],
+                            "kkt_residual": o[:, K.O_KKT].copy(),
+                            "iterations": o[:, K.O_ITER].copy(),
+                            "clip": o[:, K.O_CLIP].copy(),
+                            "status": o[:, K.O_STATUS].copy(),
+                            "task_residual": o[:, K.O_TASK].copy(),
+                            "cond": o[:, K.O_COND].copy(),
                             "gap_to_exact": _gap_to_exact(sc, ts[:n_i], rec["p"][i, :n_i],
                                                           rec["R"][i, :n_i],
                                                           rec["tau_solver"][i, :n_i])
@@ -432,6 +456,33 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
             s = {}
             metrics = metrics_from_acc(sc, acc[i], wall)
         out.append(Result(sc, s, metrics, "ok" if ok else "failed", message))
+    return out
+
+
+def scenario_limits(sc: Scenario) -> list:
+    """The limits a sampled run of ``sc`` enforces: ``|τ| ≤ η`` (Sec. VII-B), and the leg
+    stroke at velocity level over one control period when ``[controller] stroke = true``."""
+    limits = list(sc.limits)
+    if getattr(sc, "stroke", False):
+        limits.append(StrokeLimit(1.0 / sc.rate, getattr(sc, "stroke_margin", 0.0)))
+    return limits
+
+
+def _controller(sc: Scenario, compare_exact: bool = False) -> Controller:
+    return Controller(sc.geometry, sc.trajectory, scenario_limits(sc), solver=sc.solver,
+                      gain=sc.gain, L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol,
+                      max_iter=sc.max_iter, compare_exact=compare_exact, polish=sc.polish,
+                      cond_threshold=getattr(sc, "cond_threshold", COND_THRESHOLD))
+
+
+def _fault_schedule(sc: Scenario) -> list[tuple[int, int, float]]:
+    """``(tick, leg, η)`` per fault: from its first tick at or after ``at``, the leg moves at
+    most ``η`` (0 when locked), for the plant whatever it is sent, and for the controller."""
+    out = []
+    for f in getattr(sc, "faults", ()):
+        tick = int(np.ceil(f.at * sc.rate - 1e-9))
+        eta = 0.0 if f.kind == "locked" else float(f.eta)
+        out.append((tick, int(f.leg), eta))
     return out
 
 
@@ -461,6 +512,11 @@ def metrics_from_acc(sc: Scenario, acc: np.ndarray, wall_s: float) -> dict:
         "mean_iterations": float(acc[K.ACC_ITER_SUM] / max(n, 1)),
         "max_iterations": int(acc[K.ACC_ITER_MAX]),
         "max_gap_to_exact": float("nan"),
+        "relaxed_ticks": int(acc[K.ACC_RELAXED]),
+        "max_iter_ticks": int(acc[K.ACC_MAX_ITER_TICKS]),
+        "max_task_residual": float(acc[K.ACC_TASK_MAX]),
+        "max_cond": float(acc[K.ACC_COND_MAX]),
+        "singular_ticks": int(acc[K.ACC_SINGULAR]),
     }
 
 
@@ -471,11 +527,16 @@ def _gap_to_exact(sc: Scenario, ts: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
     The QP of a tick is a function of its time and measured pose, so it is rebuilt after the
     compiled loop, exactly as a :class:`Controller` with ``compare_exact`` builds it.
     """
-    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, solver="exact", gain=sc.gain,
-                      L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol, max_iter=sc.max_iter)
+    ctrl = Controller(sc.geometry, sc.trajectory, scenario_limits(sc), solver="exact",
+                      gain=sc.gain, L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol,
+                      max_iter=sc.max_iter, cond_threshold=0.0)
     gap = np.empty(len(ts))
     for i, t in enumerate(ts):
+        for tick_f, leg, eta in _fault_schedule(sc):
+            if tick_f == i:
+                ctrl.set_leg_speed(leg, eta)
         ctrl.step_arrays(float(t), np.ascontiguousarray(ps[i]), np.ascontiguousarray(Rs[i]))
         sol = ctrl.last.solution
-        gap[i] = float(np.max(np.abs(tau_solver[i] - sol.tau))) if sol.ok else np.inf
+        gap[i] = float(np.max(np.abs(tau_solver[i] - sol.tau))) \
+            if sol.status in ("optimal", "relaxed") else np.inf
     return gap

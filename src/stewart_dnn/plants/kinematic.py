@@ -39,6 +39,16 @@ class KinematicPlant:
         self._a, self._bp = np.array(geometry.base_points), np.array(geometry.platform_points)
         lo, hi = geometry.stroke if geometry.stroke is not None else (-np.inf, np.inf)
         self._lo, self._hi = float(lo), float(hi)
+        self._cap = np.full(6, np.inf)
+
+    def set_leg_cap(self, leg: int, speed: float) -> None:
+        """From now on leg ``leg`` moves at most ``speed`` (m/s; 0: locked) whatever it is
+        sent: a failed or slowed leg, which the plant honours on its own."""
+        if isinstance(leg, bool) or not isinstance(leg, (int, np.integer)) or not 0 <= leg <= 5:
+            raise ValueError(f"leg: expected a leg index 0..5, got {leg!r}")
+        if not (speed >= 0):
+            raise ValueError(f"speed: expected a non-negative speed (m/s), got {speed!r}")
+        self._cap[leg] = float(speed)
 
     def _check_stroke(self, r: np.ndarray, what: str) -> None:
         if not self.geometry.within_stroke(r):
@@ -63,8 +73,8 @@ class KinematicPlant:
             raise ValueError(f"lengths: expected 6 finite values, got {r!r}")
         self._check_stroke(r, "lengths")
         moved = np.zeros(6)  # 0 + r·1 is r exactly
-        status = K.plant_step(self._a, self._bp, self._lo, self._hi, moved, r, 1.0, self._p,
-                              self._R, _FK_TOL, 50)
+        status = K.plant_step(self._a, self._bp, self._lo, self._hi, moved, r,
+                              np.full(6, np.inf), 1.0, self._p, self._R, _FK_TOL, 50)
         if status != K.RUN_OK:
             raise KinematicsError("the legs reached lengths with no pose (forward kinematics "
                                   f"failed from the last pose; lengths {r.tolist()} m)")
@@ -82,8 +92,8 @@ class KinematicPlant:
             raise ValueError(f"tau: expected 6 leg rates, got shape {tau.shape}")
         if not (dt > 0 and dt < np.inf):
             raise ValueError(f"dt: expected a positive number, got {dt}")
-        status = K.plant_step(self._a, self._bp, self._lo, self._hi, self._r, tau, float(dt),
-                              self._p, self._R, _FK_TOL, 50)
+        status = K.plant_step(self._a, self._bp, self._lo, self._hi, self._r, tau, self._cap,
+                              float(dt), self._p, self._R, _FK_TOL, 50)
         if status == K.RUN_OK:
             return Pose._trusted(self._p, self._R)
         if not np.all(np.isfinite(tau)):

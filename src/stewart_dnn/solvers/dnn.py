@@ -29,7 +29,7 @@ import numpy as np
 from scipy.linalg import solve_triangular
 
 from .. import _kernels as K
-from ..qp import RedundancyQP, Solution
+from ..qp import RHO, RedundancyQP, Solution
 
 __all__ = [
     "DualNeuralNetwork",
@@ -41,6 +41,14 @@ __all__ = [
     "euler_step_size",
     "inverse_factor",
 ]
+
+
+# Euler steps after which a QP counts as infeasible (then the relaxed QP is solved, note 8).
+# The paper runs' feasible ticks take at most 400 (the infinity sign and the tight circle,
+# when the active set changes).
+DETECT_ITER = 500
+# While relaxed, how many steps each tick tries the original QP before the relaxed one.
+PROBE_ITER = 20
 
 
 # ------------------------------------------------- array wrappers of the compiled kernels
@@ -210,7 +218,7 @@ class DualNeuralNetwork:
         A1, A2, alpha, B, b, L1, L2 = self._q
         out = np.empty(7)
         K.state_kkt(x, self.M, self.c, self.G, A1, A2, alpha, B, b, L1, L2,
-                    self.n_free, np.empty(6), np.empty(6), out)
+                    self.n_free, 0.0, np.empty(6), np.empty(6), out)
         return out
 
     def equilibrium(
@@ -254,8 +262,39 @@ class DualNeuralNetwork:
 
 
 def solve_dnn(qp: RedundancyQP, eps: float = 0.01, state0: np.ndarray | None = None,
-              tol: float = 1e-10, max_iter: int = 200_000, polish: bool = True) -> Solution:
-    """Run the network of eq (33) to its equilibrium (Theorem 1: the QP optimum)."""
+              tol: float = 1e-10, max_iter: int = 200_000, polish: bool = True,
+              rho: float = RHO, detect_iter: int = DETECT_ITER) -> Solution:
+    """Run the network of eq (33) to its equilibrium (Theorem 1: the QP optimum).
+
+    If it has not met ``tol`` within ``detect_iter`` Euler steps, an LP decides whether the
+    task is feasible at all: if so the network goes on (up to ``max_iter`` steps in all);
+    if not, the relaxed problem (note 8: the task penalised by ``½ρ‖A2π̇ − α‖²``, the limits
+    kept) is solved by the same network instead: status ``"relaxed"``, with its
+    ``task_residual``. ``rho = 0`` runs the original network alone for ``max_iter`` steps.
+    """
+    if not (np.isfinite(rho) and rho >= 0):
+        raise ValueError(f"rho: expected a non-negative number, got {rho!r}")
+    if int(max_iter) < 1 or int(detect_iter) < 1:
+        raise ValueError(f"max_iter, detect_iter: expected positive whole numbers, got "
+                         f"{max_iter!r}, {detect_iter!r}")
     net = DualNeuralNetwork(qp, eps)
-    x, it, _ = net.equilibrium(state0, tol=tol, max_iter=max_iter, polish=polish)
-    return net.solution(x, it, tol)
+    x, it, res = net.equilibrium(state0, tol=tol, max_iter=min(max_iter, detect_iter) if rho
+                                 else max_iter, polish=polish)
+    if res <= tol or rho == 0:
+        return net.solution(x, it, tol)
+    from .exact import is_feasible  # an LP: exact, and affordable off the per-tick path
+
+    if is_feasible(qp):
+        x, it2, _ = net.equilibrium(x, tol=tol, max_iter=max_iter - it, polish=polish)
+        return net.solution(x, it + it2, tol)
+    A1, A2, alpha, B, b, L1, L2 = net._q
+    lmax = K.max_eigenvalue(net.M, np.empty_like(net.M), 0.0)
+    x_rel = np.zeros(net.size)
+    pr, tau, kkt = np.empty(6), np.empty(6), np.empty(7)
+    it2, res = K.relaxed_equilibrium_into(x_rel, net.M.copy(), net.c, net.G, A1, A2, alpha, B,
+                                          b, L1, L2, lmax, float(rho), float(tol),
+                                          int(max_iter - it), 10, bool(polish), pr, tau, kkt)
+    status = "relaxed" if res <= tol else "max_iter"
+    lam1, lam2, mu = net.split(x_rel)
+    return Solution.make(qp, tau, pr, lam1, lam2, mu, status, it + it2, "dnn",
+                         state=x_rel, rho=rho)

@@ -6,7 +6,7 @@ import warnings
 
 import numpy as np
 
-from ..qp import RedundancyQP, Solution
+from ..qp import RHO, RedundancyQP, Solution
 
 __all__ = ["solve_exact", "is_feasible", "minimum_speed_bound"]
 
@@ -80,14 +80,49 @@ def _solve_daqp(qp: RedundancyQP, **options) -> tuple[np.ndarray | None, np.ndar
     return np.asarray(x), np.asarray(info["lam"])
 
 
-def solve_exact(qp: RedundancyQP, solver: str = "daqp", **options) -> Solution:
+def _solve_daqp_relaxed(qp: RedundancyQP, rho: float, **options
+                        ) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The relaxed QP (note 8) over ``z = (π̇, τ, s)``: eq (23a) + ``½ρ‖s‖²`` with the task
+    ``A2 π̇ + s = α`` and the limits; feasible whenever ``τ = 0`` meets the limits."""
+    import daqp
+
+    m, k = qp.m, qp.k
+    H0, _, A0, bu0, bl0, sense0 = daqp_arrays(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2)
+    H = np.zeros((12 + m, 12 + m))
+    H[:12, :12] = H0
+    H[12:, 12:] = rho * np.eye(m)
+    A = np.zeros((A0.shape[0], 12 + m))
+    A[:, :12] = A0
+    A[k + 6:, 12:] = np.eye(m)
+    x, _, exitflag, info = daqp.solve(H, np.zeros(12 + m), A, bu0, bl0, sense0,
+                                      **{**_DAQP_OPTIONS, **options})
+    if exitflag <= 0:
+        return None, None
+    return np.asarray(x), np.asarray(info["lam"])
+
+
+def solve_exact(qp: RedundancyQP, solver: str = "daqp", rho: float = RHO,
+                **options) -> Solution:
     """Solve eq (23) over ``(π̇, τ)``: daqp called directly (default), or any installed
-    qpsolvers backend ``solver``."""
+    qpsolvers backend ``solver``.
+
+    With daqp and ``rho > 0``, an infeasible task gives the relaxed problem's optimum (note
+    8: the task penalised by ``½ρ‖A2π̇ − α‖²``, the limits kept), status ``"relaxed"``;
+    ``rho = 0`` reports ``"infeasible"`` (with an LP certificate) and ``τ = 0``.
+    """
+    if not (np.isfinite(rho) and rho >= 0):
+        raise ValueError(f"rho: expected a non-negative number, got {rho!r}")
     m, k = qp.m, qp.k
     if solver == "daqp":
         x, lam = _solve_daqp(qp, **options)
         z = lam[:k] if lam is not None else None
         y = lam[k:] if lam is not None else None
+        if x is None and rho > 0 and not is_feasible(qp):
+            xr, lr = _solve_daqp_relaxed(qp, rho, **options)
+            if xr is not None:
+                y = lr[k:]
+                return Solution.make(qp, xr[6:12], xr[:6], -y[:6], -y[6:], lr[:k],
+                                     "relaxed", 0, f"exact:{solver}", rho=rho)
     else:
         import qpsolvers
 
