@@ -122,6 +122,105 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from .analysis import gravity_leg_forces, indices, leg_forces, speed_capability
+    from .geometry import Geometry
+    from .kinematics import leg_lengths
+    from .pose import Pose
+
+    g = Geometry.load(args.geometry) if args.geometry else Geometry.paper()
+    pose = Pose.from_euler(args.euler_deg, position=args.position, degrees=True)
+    P, R = pose.position[None], pose.rotation[None]
+    r = leg_lengths(g, pose)
+    idx = indices(g, P, R, length=args.length)
+    cap = speed_capability(g, P, R, eta=args.eta, offset=args.offset,
+                           direction=args.direction)
+    out: dict = {
+        "geometry": g.name,
+        "position_m": pose.position.tolist(),
+        "euler_paper_deg": list(args.euler_deg),
+        "leg_lengths_m": r.tolist(),
+        "within_stroke": g.within_stroke(r),
+        "indices": {k: float(v[0]) for k, v in idx.items() if k != "singular_values"},
+        "characteristic_length_m": args.length,
+        "singular_values": idx["singular_values"][0].tolist(),
+        "speed_capability": {"eta_m_s": args.eta, "offset_m": list(args.offset or [0, 0, 0]),
+                             **{f"{k}_m_s" if k != "gain" else k: float(v[0])
+                                for k, v in cap.items()}},
+    }
+    if args.direction is not None:
+        out["speed_capability"]["direction"] = list(args.direction)
+    if args.wrench is not None:
+        out["wrench"] = list(args.wrench)
+        out["leg_forces_N"] = leg_forces(g, pose, args.wrench).tolist()
+    if args.mass is not None:
+        out["payload"] = {"mass_kg": args.mass, "com_m": list(args.com or [0, 0, 0])}
+        out["gravity_leg_forces_N"] = gravity_leg_forces(g, pose, args.mass, args.com).tolist()
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"geometry {g.name or '(unnamed)'}, p = {pose.position.tolist()} m, "
+          f"θ = {list(args.euler_deg)}°")
+    print(f"  leg lengths (m)        {np.array2string(r, precision=4)}"
+          f"{'' if out['within_stroke'] else '  (outside the stroke)'}")
+    for k, v in out["indices"].items():
+        print(f"  {k:22s} {v:.6g}")
+    print(f"  speed capability at η = {args.eta:g} m/s:")
+    for k, v in out["speed_capability"].items():
+        if k not in ("eta_m_s", "offset_m", "direction"):
+            print(f"    {k:20s} {v:.6g}")
+    if "leg_forces_N" in out:
+        f = np.array(out["leg_forces_N"])
+        print(f"  leg forces (N)         {np.array2string(f, precision=4)}")
+    if "gravity_leg_forces_N" in out:
+        print(f"  gravity leg forces (N) "
+              f"{np.array2string(np.array(out['gravity_leg_forces_N']), precision=4)}")
+    return 0
+
+
+def _cmd_workspace(args: argparse.Namespace) -> int:
+    from .analysis import workspace_bench, workspace_figures, workspace_grid
+    from .geometry import Geometry
+    from .pose import Pose
+
+    g = Geometry.load(args.geometry) if args.geometry else None
+    if args.bench is not None:
+        out = workspace_bench(args.bench, geometry=g, box=args.box)
+        print(f"workspace map of {out['n_poses']} poses ({out['geometry']}, index "
+              f"{out['index']}, {out['threads']} threads): {out['vectorised_s']:.3f} s, "
+              f"{out['vectorised_us_per_pose']:.3f} µs/pose")
+        print(f"per-pose Python loop on {out['loop_poses']} of them: {out['loop_s']:.3f} s, "
+              f"{out['loop_us_per_pose']:.1f} µs/pose ({out['loop_s_for_all_poses']:.1f} s "
+              "for all)")
+        print(f"speedup {out['speedup']:.0f}x; agreement: {out['reachable_mismatches']} "
+              f"reachability mismatches, max relative difference of κ "
+              f"{out['max_rel_diff_condition']:.2g}")
+        return 0
+    if args.box is None:
+        raise ValueError("--box: required (XMIN XMAX YMIN YMAX ZMIN ZMAX, m) unless --bench")
+    g = g or Geometry.paper()
+    R = Pose.from_euler(args.euler_deg, degrees=True).rotation
+    wmap = workspace_grid(g, args.box, args.n, R, index=args.index, eta=args.eta,
+                          offset=args.offset, length=args.length)
+    vals = wmap.values[args.index][wmap.reachable]
+    vals = vals[np.isfinite(vals)]
+    print(f"{g.name or 'geometry'}: {wmap.reachable.size} points, "
+          f"{100 * wmap.fraction_reachable:.1f} % reachable")
+    if vals.size:
+        print(f"  {args.index} over the reachable points: min {vals.min():.6g}, "
+              f"median {np.median(vals):.6g}, max {vals.max():.6g}")
+    else:
+        print("  no reachable point in the box")
+    if args.out:
+        d = Path(args.out)
+        d.mkdir(parents=True, exist_ok=True)
+        wmap.save(d / "workspace.npz")
+        for name, fig in workspace_figures(wmap, args.index, g).items():
+            fig.savefig(d / f"{name}.png", dpi=110)
+        print(f"wrote {d}/workspace.npz, slices.png, reachable3d.png, speed_gain.png")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="stewart-dnn",
@@ -165,6 +264,55 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--readme", help="also rewrite the table between the markers in this file")
     rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rep.set_defaults(func=_cmd_reproduce)
+
+    from .analysis import INDEX_NAMES
+
+    an = sub.add_parser("analyze", help="indices, leg forces and speed capability at one pose")
+    an.add_argument("--geometry", help="geometry file (.toml/.json); default: the paper's")
+    an.add_argument("--position", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"),
+                    help="platform position, m")
+    an.add_argument("--euler-deg", "--euler", type=float, nargs=3, default=[0.0, 0.0, 0.0],
+                    metavar=("TX", "TY", "TZ"), help="paper Euler angles (eq 8), degrees")
+    an.add_argument("--wrench", type=float, nargs=6, metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
+                    help="wrench the legs must exert on the platform: N, then N m about the "
+                    "platform origin (base frame)")
+    an.add_argument("--mass", type=_positive, help="payload mass, kg (gravity leg forces)")
+    an.add_argument("--com", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                    help="payload centre of mass in the platform frame, m (default origin)")
+    an.add_argument("--eta", type=_positive, default=0.25,
+                    help="leg-speed bound η, m/s (default 0.25, the paper's)")
+    an.add_argument("--offset", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                    help="end-effector point e' in the platform frame, m (default origin)")
+    an.add_argument("--direction", type=float, nargs=3, metavar=("DX", "DY", "DZ"),
+                    help="also the reachable speed along this direction")
+    an.add_argument("--length", type=_positive, default=1.0,
+                    help="characteristic length L (m) scaling the rotational columns of the "
+                    "Jacobian for the indices (default 1)")
+    an.add_argument("--json", action="store_true", help="print one JSON object")
+    an.set_defaults(func=_cmd_analyze)
+
+    ws = sub.add_parser("workspace", help="reachable workspace and an index on a grid: NPZ "
+                        "and figures")
+    ws.add_argument("--geometry", help="geometry file (.toml/.json); default: the paper's")
+    ws.add_argument("--box", type=float, nargs=6,
+                    metavar=("XMIN", "XMAX", "YMIN", "YMAX", "ZMIN", "ZMAX"),
+                    help="the box of positions, m")
+    ws.add_argument("--n", type=int, default=41, help="grid points per axis (default 41)")
+    ws.add_argument("--euler-deg", "--euler", type=float, nargs=3, default=[0.0, 0.0, 0.0],
+                    metavar=("TX", "TY", "TZ"),
+                    help="platform orientation, paper Euler angles (eq 8), degrees")
+    ws.add_argument("--index", choices=INDEX_NAMES, default="condition",
+                    help="index per point (default condition)")
+    ws.add_argument("--eta", type=_positive, default=0.25,
+                    help="leg-speed bound η for the speed indices, m/s (default 0.25)")
+    ws.add_argument("--offset", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                    help="end-effector point e' in the platform frame, m (default origin)")
+    ws.add_argument("--length", type=_positive, default=1.0,
+                    help="characteristic length L (m) for the Jacobian indices (default 1)")
+    ws.add_argument("--out", help="directory for workspace.npz and the figures")
+    ws.add_argument("--bench", type=int, nargs="?", const=1_000_000, metavar="N",
+                    help="time a map of N poses (default 10⁶) against a per-pose Python loop")
+    ws.set_defaults(func=_cmd_workspace)
     return parser
 
 
