@@ -204,6 +204,13 @@ def test_workspace_agrees_point_by_point_with_brute_force_ik():
     np.testing.assert_allclose(wmap.values["condition"].reshape(-1)[:50], ref, rtol=1e-14)
     sc = A.speed_capability(g, flat, R)["radius_free"]
     np.testing.assert_allclose(wmap.values["speed"].reshape(-1)[:50], sc, rtol=1e-14)
+    scaled = A.workspace(g, flat, R, index=("lci", "manipulability"), length=0.4)
+    ref = A.indices(g, flat, R, length=0.4)
+    np.testing.assert_allclose(scaled["lci"], ref["lci"], rtol=1e-13)
+    np.testing.assert_allclose(scaled["manipulability"], ref["manipulability"], rtol=1e-13)
+    # without the stroke check every point with legs above the base is reachable
+    free = A.workspace(g, pts.reshape(-1, 3), R, stroke=False)
+    assert np.all(free["reachable"] == free["above_base"]) and np.all(free["in_stroke"])
 
 
 def test_orientation_workspace_agrees_with_brute_force():
@@ -402,6 +409,16 @@ def test_cli_bad_geometry_or_box_exit_2(args, match):
     assert p.returncode == 2, p.stdout
     assert match in p.stderr.strip().splitlines()[-1]
     assert "Traceback" not in p.stderr
+
+
+def test_cli_reads_the_geometry_of_a_scenario_file(capsys):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "my_hexapod.toml"
+    assert cli.main(["analyze", "--geometry", str(path), "--position", "0", "0", "0.5",
+                     "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["geometry"] == "lab hexapod" and out["within_stroke"] is True
 
 
 def test_cli_analyze_bad_geometry_file_exit_2(tmp_path):

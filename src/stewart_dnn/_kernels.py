@@ -1396,3 +1396,66 @@ def speed_capability_batch(J, Rs, offset, D):
             speed_capability_into(J[k], Rs[k], offset, D[k], out[k], z3, A2, alpha, JT, W,
                                   piv, C, row)
     return out
+
+
+# Bits of workspace_batch's status per pose.
+WS_LEGS = 1  # every leg longer than _WS_MIN_LENGTH (the Jacobian exists)
+WS_ABOVE = 2  # every leg points up, b_iz > a_iz: none passes through the base plane
+WS_STROKE = 4  # every length within [lo, hi]
+_WS_MIN_LENGTH = 1e-9  # kinematics._MIN_LENGTH
+
+
+@_pjit
+def workspace_batch(a, bp, P, Rs, lo, hi, inv_length):
+    """Reachability and the singular values of ``A1`` (eq 19) at N poses, fused per block.
+
+    ``P`` (N, 3); ``Rs`` (N, 3, 3), or (1, 3, 3) for one rotation at every position. For
+    each block of poses the Jacobians and lengths (:func:`jacobian_into`, eq 11 and 19) go
+    into a small buffer, the status bits (``WS_*``) are set from the lengths and the leg
+    vectors' z (``d_iz = (A1)_i2 r_i``), and :func:`_singular_values_block` takes the block:
+    no (N, 6, 6) array is ever held. Returns ``(sv, sv_scaled, status)``: singular values
+    (N, 6), descending, of ``A1`` and, unless ``inv_length == 1`` (then (0, 6)), of ``A1``
+    with its rotational columns times ``inv_length``; status (N,) uint8.
+    """
+    N = P.shape[0]
+    one = Rs.shape[0] == 1
+    scaled = inv_length != 1.0
+    sv = np.empty((N, 6))
+    sv_scaled = np.empty((N if scaled else 0, 6))
+    status = np.zeros(N, dtype=np.uint8)
+    nb = (N + _SV_BLOCK - 1) // _SV_BLOCK
+    for b in prange(nb):
+        Jb = np.empty((_SV_BLOCK, 6, 6))
+        r = np.empty(6)
+        W = np.empty((6, 6, _SV_BLOCK))
+        nrm = np.empty((6, _SV_BLOCK))
+        k0 = b * _SV_BLOCK
+        m = min(_SV_BLOCK, N - k0)
+        for k in range(m):
+            jacobian_into(a, bp, P[k0 + k], Rs[0] if one else Rs[k0 + k], Jb[k], r)
+            legs = True
+            above = True
+            within = True
+            for i in range(6):
+                if not (r[i] >= _WS_MIN_LENGTH):
+                    legs = False
+                if not (Jb[k, i, 2] * r[i] > 0.0):
+                    above = False
+                if not (r[i] >= lo and r[i] <= hi):
+                    within = False
+            st = 0
+            if legs:
+                st |= WS_LEGS
+                if above:
+                    st |= WS_ABOVE
+                if within:
+                    st |= WS_STROKE
+            status[k0 + k] = st
+        _singular_values_block(Jb, 0, m, W, nrm, sv[k0:k0 + m])
+        if scaled:
+            for k in range(m):
+                for i in range(6):
+                    for j in range(3, 6):
+                        Jb[k, i, j] *= inv_length
+            _singular_values_block(Jb, 0, m, W, nrm, sv_scaled[k0:k0 + m])
+    return sv, sv_scaled, status

@@ -50,6 +50,7 @@ __all__ = [
     "indices",
     "is_feasible",
     "leg_forces",
+    "load_geometry",
     "minimum_speed_bound",
     "orientation_workspace",
     "platform_wrench",
@@ -87,6 +88,25 @@ _MAX_GRID = 50_000_000
 
 
 # ====================================================================== validation
+def load_geometry(path: str | Path) -> Geometry:
+    """A geometry file (``.toml``/``.json``, :meth:`Geometry.load`), or the ``[geometry]``
+    table of a scenario file (``.toml`` with one), so a designer can analyse the platform a
+    scenario runs on."""
+    path = Path(path)
+    if path.suffix == ".toml":
+        import tomllib
+
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"{path}: not valid TOML ({exc})") from None
+        if isinstance(data.get("geometry"), dict):
+            from .scenario import Scenario
+
+            return Scenario.load(path).geometry
+    return Geometry.load(path)
+
+
 def _check_geometry(geometry: object) -> Geometry:
     if not isinstance(geometry, Geometry):
         raise ValueError(f"geometry: expected a Geometry, got {type(geometry).__name__}")
@@ -448,37 +468,35 @@ def workspace(geometry: Geometry, positions: object, rotation: object = None,
     L = as_positive(length, "length")
     mc = as_positive(max_condition, "max_condition")
     e = _offset(offset)
-    use_stroke = bool(stroke) and g.stroke is not None
-    lo, hi = g.stroke if g.stroke is not None else (0.0, np.inf)
-    out: dict[str, np.ndarray] = {
-        "reachable": np.empty(n, dtype=bool), "in_stroke": np.empty(n, dtype=bool),
-        "above_base": np.empty(n, dtype=bool), "near_singular": np.empty(n, dtype=bool)}
+    lo, hi = g.stroke if (stroke and g.stroke is not None) else (0.0, np.inf)
+    out: dict[str, np.ndarray] = {}
     for name in names:
-        out[name] = np.empty(n)
+        if name in SPEED_INDICES:
+            out[name] = np.empty(n)
     want_speed = any(name in SPEED_INDICES for name in names)
-    for k0 in range(0, n, _CHUNK):
-        sl = slice(k0, min(n, k0 + _CHUNK))
-        Rc = np.ascontiguousarray(Rs[sl])
-        J, r = _jacobians(g, P[sl], Rc)
-        legs_ok = np.min(r, axis=1) >= _MIN_LENGTH
-        dz = J[:, :, 2] * r  # d_iz = u_iz r_i
-        above = legs_ok & np.all(dz > 0.0, axis=1)
-        within = legs_ok & (np.all((r >= lo) & (r <= hi), axis=1) if use_stroke else True)
-        out["above_base"][sl] = above
-        out["in_stroke"][sl] = within
-        out["reachable"][sl] = above & within
-        sv = K.singular_values_batch(J)
-        near = ~(_condition(sv) <= mc)
-        out["near_singular"][sl] = near
-        if any(name in KINEMATIC_INDICES for name in names):
-            idx = _indices_from_sv(sv if L == 1.0 else K.singular_values_batch(_scaled(J, L)))
-            for name in names:
-                if name in idx:
-                    out[name][sl] = idx[name]
-        if want_speed:
+    one = Rs.strides[0] == 0  # one rotation for all: the kernel reads it once
+    R_arg = np.ascontiguousarray(Rs[:1]) if one else np.ascontiguousarray(Rs)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sv, sv_scaled, status = K.workspace_batch(g.base_points, g.platform_points, P, R_arg,
+                                                  lo, hi, 1.0 / L)
+    out["above_base"] = (status & K.WS_ABOVE) != 0
+    out["in_stroke"] = (status & K.WS_STROKE) != 0
+    out["reachable"] = out["above_base"] & out["in_stroke"]
+    near = ~(_condition(sv) <= mc)
+    out["near_singular"] = near
+    if any(name in KINEMATIC_INDICES for name in names):
+        idx = _indices_from_sv(sv if L == 1.0 else sv_scaled)
+        for name in names:
+            if name in idx:
+                out[name] = idx[name]
+    if want_speed:
+        for k0 in range(0, n, _CHUNK):  # chunks bound the (N, 6, 6) Jacobians held at once
+            sl = slice(k0, min(n, k0 + _CHUNK))
+            Rc = np.ascontiguousarray(Rs[sl])
+            J, _ = _jacobians(g, P[sl], Rc)
             with np.errstate(invalid="ignore", divide="ignore"):
                 raw = _speed_raw(J, Rc, e, None)
-            raw[near, 0] = np.nan
+            raw[near[sl], 0] = np.nan
             vals = {"speed": eta * raw[:, 0], "speed_held": eta * raw[:, 1],
                     "speed_gain": raw[:, 0] / raw[:, 1]}
             for name in names:
@@ -691,14 +709,17 @@ def _bench_geometry() -> Geometry:
 
 def workspace_bench(n_poses: int = 1_000_000, geometry: Geometry | None = None,
                     box: object = None, loop_poses: int = 20_000,
-                    index: str = "condition") -> dict[str, Any]:
+                    index: str = "condition", repeat: int = 3) -> dict[str, Any]:
     """Time :func:`workspace` on a grid of about ``n_poses`` (the cube of the nearest whole
     number) against a per-pose Python loop over the package's own per-pose API
     (``Pose``, ``jacobian``, ``leg_vectors``, ``within_stroke``, ``np.linalg.cond``) on
     ``loop_poses`` of the same points, in the same run; the two must agree point by point.
 
     ``geometry`` defaults to the paper's platform with a 0.8-1.3 m stroke, ``box`` to
-    ±0.25 m around its home pose. Returns the timings, per-pose costs and their ratio.
+    ±0.25 m around its home pose. The map is timed ``repeat`` times and the best kept (as
+    ``timeit`` does: on a shared machine the others measure other people's work); the
+    loop's 20 000 poses average its noise out. Returns the timings, per-pose costs and
+    their ratio.
     """
     from numba import get_num_threads
 
@@ -715,9 +736,11 @@ def workspace_bench(n_poses: int = 1_000_000, geometry: Geometry | None = None,
     x, y, z = _axes(box, m, 3)
     P = np.stack(np.meshgrid(x, y, z, indexing="ij"), axis=-1).reshape(-1, 3)
     workspace(g, P[:8], index=index)  # compile (numba's cache makes this fast after once)
-    t0 = time.perf_counter()
-    res = workspace(g, P, index=index)
-    t_vec = time.perf_counter() - t0
+    t_vec = np.inf
+    for _ in range(max(1, int(repeat))):
+        t0 = time.perf_counter()
+        res = workspace(g, P, index=index)
+        t_vec = min(t_vec, time.perf_counter() - t0)
 
     n_loop = min(int(loop_poses), len(P))
     pick = np.linspace(0, len(P) - 1, n_loop).astype(int)
@@ -740,6 +763,7 @@ def workspace_bench(n_poses: int = 1_000_000, geometry: Geometry | None = None,
         "n_poses": int(len(P)),
         "index": index,
         "threads": int(get_num_threads()),
+        "repeat": max(1, int(repeat)),
         "vectorised_s": t_vec,
         "vectorised_us_per_pose": 1e6 * vec_pp,
         "loop_poses": int(n_loop),
@@ -844,6 +868,8 @@ def workspace_figures(wmap: WorkspaceMap, index: str | None = None,
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
+    spans = [max(np.ptp(a), 1e-3) for a in (wmap.x, wmap.y, wmap.z)]
+    ax.set_box_aspect([s / max(spans) for s in spans])  # metres look like metres
     ax.set_title(f"{title}\ncoloured by {label}", fontsize=9)
     figs["reachable3d"] = fig
 

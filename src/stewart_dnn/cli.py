@@ -123,12 +123,18 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    from .analysis import gravity_leg_forces, indices, leg_forces, speed_capability
+    from .analysis import (
+        gravity_leg_forces,
+        indices,
+        leg_forces,
+        load_geometry,
+        speed_capability,
+    )
     from .geometry import Geometry
     from .kinematics import leg_lengths
     from .pose import Pose
 
-    g = Geometry.load(args.geometry) if args.geometry else Geometry.paper()
+    g = load_geometry(args.geometry) if args.geometry else Geometry.paper()
     pose = Pose.from_euler(args.euler_deg, position=args.position, degrees=True)
     P, R = pose.position[None], pose.rotation[None]
     r = leg_lengths(g, pose)
@@ -179,15 +185,16 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def _cmd_workspace(args: argparse.Namespace) -> int:
-    from .analysis import workspace_bench, workspace_figures, workspace_grid
+    from .analysis import load_geometry, workspace_bench, workspace_figures, workspace_grid
     from .geometry import Geometry
     from .pose import Pose
 
-    g = Geometry.load(args.geometry) if args.geometry else None
+    g = load_geometry(args.geometry) if args.geometry else None
     if args.bench is not None:
         out = workspace_bench(args.bench, geometry=g, box=args.box)
         print(f"workspace map of {out['n_poses']} poses ({out['geometry']}, index "
-              f"{out['index']}, {out['threads']} threads): {out['vectorised_s']:.3f} s, "
+              f"{out['index']}, {out['threads']} threads, best of {out['repeat']}): "
+              f"{out['vectorised_s']:.3f} s, "
               f"{out['vectorised_us_per_pose']:.3f} µs/pose")
         print(f"per-pose Python loop on {out['loop_poses']} of them: {out['loop_s']:.3f} s, "
               f"{out['loop_us_per_pose']:.1f} µs/pose ({out['loop_s_for_all_poses']:.1f} s "
@@ -268,7 +275,8 @@ def build_parser() -> argparse.ArgumentParser:
     from .analysis import INDEX_NAMES
 
     an = sub.add_parser("analyze", help="indices, leg forces and speed capability at one pose")
-    an.add_argument("--geometry", help="geometry file (.toml/.json); default: the paper's")
+    an.add_argument("--geometry", help="geometry or scenario file (.toml/.json); default: the "
+                    "paper's")
     an.add_argument("--position", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"),
                     help="platform position, m")
     an.add_argument("--euler-deg", "--euler", type=float, nargs=3, default=[0.0, 0.0, 0.0],
@@ -293,7 +301,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     ws = sub.add_parser("workspace", help="reachable workspace and an index on a grid: NPZ "
                         "and figures")
-    ws.add_argument("--geometry", help="geometry file (.toml/.json); default: the paper's")
+    ws.add_argument("--geometry", help="geometry or scenario file (.toml/.json); default: the "
+                    "paper's")
     ws.add_argument("--box", type=float, nargs=6,
                     metavar=("XMIN", "XMAX", "YMIN", "YMAX", "ZMIN", "ZMAX"),
                     help="the box of positions, m")
