@@ -395,6 +395,13 @@ def test_cli_workspace_bench_prints_the_ratio(capsys):
     assert "speedup" in out and "0 reachability mismatches" in out
 
 
+def main_rc(args):
+    try:
+        return cli.main(args)
+    except SystemExit as exc:  # argparse's own errors
+        return exc.code
+
+
 @pytest.mark.parametrize("args, match", [
     (["workspace", "--box", "0.1", "-0.1", "0", "0.1", "0.9", "1.1"], "axis 0 is empty"),
     (["workspace", "--box", "0", "0.1", "0", "0.1", "nan", "1.1"], "NaN"),
@@ -404,11 +411,16 @@ def test_cli_workspace_bench_prints_the_ratio(capsys):
      "nowhere.toml"),
     (["analyze", "--position", "0", "0", "1", "--eta", "-1"], "--eta"),
 ])
-def test_cli_bad_geometry_or_box_exit_2(args, match):
-    p = run(*args)
-    assert p.returncode == 2, p.stdout
-    assert match in p.stderr.strip().splitlines()[-1]
-    assert "Traceback" not in p.stderr
+def test_cli_bad_geometry_or_box_exit_2(args, match, capsys):
+    assert main_rc(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) >= 1 and match in err[-1]
+
+
+def test_cli_error_is_one_line_without_traceback():
+    p = run("workspace", "--box", "0", "0.1", "0", "0.1", "nan", "1.1")
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and "NaN" in p.stderr
 
 
 def test_cli_reads_the_geometry_of_a_scenario_file(capsys):
@@ -421,9 +433,9 @@ def test_cli_reads_the_geometry_of_a_scenario_file(capsys):
     assert out["geometry"] == "lab hexapod" and out["within_stroke"] is True
 
 
-def test_cli_analyze_bad_geometry_file_exit_2(tmp_path):
+def test_cli_analyze_bad_geometry_file_exit_2(tmp_path, capsys):
     bad = tmp_path / "g.toml"
     bad.write_text("name = 'x'\nbase_points = [[0, 0, 0]]\nplatform_points = [[0, 0, 0]]\n")
-    p = run("analyze", "--geometry", str(bad), "--position", "0", "0", "1")
-    assert p.returncode == 2 and "base_points" in p.stderr
+    assert main_rc(["analyze", "--geometry", str(bad), "--position", "0", "0", "1"]) == 2
+    assert "base_points" in capsys.readouterr().err
 

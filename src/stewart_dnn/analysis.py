@@ -523,8 +523,11 @@ def _axes(box: object, n: object, dims: int, key: str = "box") -> list[np.ndarra
         raise ValueError(f"{key}: expected {2 * dims} numbers (min max per axis), got {b.size}")
     if not np.all(np.isfinite(b)):
         raise ValueError(f"{key}: contains NaN or infinite entries ({b.tolist()})")
-    counts = np.broadcast_to(np.asarray(n), (dims,))
-    if counts.dtype.kind not in "iu" and not np.all(counts == np.round(counts)):
+    try:
+        counts = np.broadcast_to(np.asarray(n, dtype=np.float64), (dims,))
+    except (TypeError, ValueError):
+        raise ValueError(f"n: expected one whole number or {dims}, got {n!r}") from None
+    if not np.all(np.isfinite(counts) & (counts == np.round(counts))):
         raise ValueError(f"n: expected whole numbers of points, got {n!r}")
     counts = counts.astype(int)
     axes = []
