@@ -228,6 +228,29 @@ def _cmd_workspace(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import format_bench, main_json, run_bench
+
+    r = run_bench(ticks=args.ticks, batch=tuple(args.batch), cold=not args.no_cold,
+                  log=(lambda msg: None) if args.json else
+                  (lambda msg: print(msg, file=sys.stderr, flush=True)))
+    print(main_json(r) if args.json else format_bench(r))
+    return 0
+
+
+def _count(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"expected {lo}..{hi}, got {v}")
+        return v
+
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="stewart-dnn",
@@ -306,7 +329,8 @@ def build_parser() -> argparse.ArgumentParser:
     ws.add_argument("--box", type=float, nargs=6,
                     metavar=("XMIN", "XMAX", "YMIN", "YMAX", "ZMIN", "ZMAX"),
                     help="the box of positions, m")
-    ws.add_argument("--n", type=int, default=41, help="grid points per axis (default 41)")
+    ws.add_argument("--n", type=_count(1, 100_000), default=41,
+                    help="grid points per axis (default 41)")
     ws.add_argument("--euler-deg", "--euler", type=float, nargs=3, default=[0.0, 0.0, 0.0],
                     metavar=("TX", "TY", "TZ"),
                     help="platform orientation, paper Euler angles (eq 8), degrees")
@@ -319,9 +343,20 @@ def build_parser() -> argparse.ArgumentParser:
     ws.add_argument("--length", type=_positive, default=1.0,
                     help="characteristic length L (m) for the Jacobian indices (default 1)")
     ws.add_argument("--out", help="directory for workspace.npz and the figures")
-    ws.add_argument("--bench", type=int, nargs="?", const=1_000_000, metavar="N",
+    ws.add_argument("--bench", type=_count(1, 100_000_000), nargs="?", const=1_000_000,
+                    metavar="N",
                     help="time a map of N poses (default 10⁶) against a per-pose Python loop")
     ws.set_defaults(func=_cmd_workspace)
+    ben = sub.add_parser("bench", help="per-tick, whole-run and batch speed, as ratios to a "
+                         "plain numpy + daqp tick, measured in one process")
+    ben.add_argument("--ticks", type=_count(100, 1_000_000), default=2000,
+                     help="ticks per per-tick measurement (default 2000)")
+    ben.add_argument("--batch", type=_count(1, 65536), nargs="+", default=[1, 64, 1024, 8192],
+                     metavar="N", help="batch sizes for simulate_batch (default 1 64 1024 8192)")
+    ben.add_argument("--no-cold", action="store_true",
+                     help="skip the cold-start (empty numba cache) measurement")
+    ben.add_argument("--json", action="store_true", help="print one JSON object")
+    ben.set_defaults(func=_cmd_bench)
     return parser
 
 
