@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from . import __version__
+from ._validate import MAX_MAGNITUDE
 
 
 class _Parser(argparse.ArgumentParser):
@@ -17,21 +18,30 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+def _print_json(obj: object, **kwargs) -> None:
+    from .result import dumps
+
+    print(dumps(obj, **kwargs))  # strict JSON: NaN/Infinity become null, never printed
+
+
 def _cmd_ik(args: argparse.Namespace) -> int:
-    from .geometry import Geometry
+    from .geometry import _SINGULAR_COND, Geometry
     from .kinematics import jacobian, leg_lengths
     from .pose import Pose
 
     g = Geometry.load(args.geometry) if args.geometry else Geometry.paper()
     pose = Pose.from_euler(args.euler_deg, position=args.position, degrees=True)
+    cond = float(np.linalg.cond(jacobian(g, pose)))
     out = {
         "geometry": g.name,
         "position_m": pose.position.tolist(),
         "euler_paper_deg": list(args.euler_deg),
         "leg_lengths_m": leg_lengths(g, pose).tolist(),
-        "jacobian_condition": float(np.linalg.cond(jacobian(g, pose))),
+        # null when the Jacobian is exactly singular (an infinite condition number)
+        "jacobian_condition": cond,
+        "singular": not (np.isfinite(cond) and cond <= _SINGULAR_COND),
     }
-    print(json.dumps(out, indent=2))
+    _print_json(out, indent=2)
     return 0
 
 
@@ -50,28 +60,59 @@ def _cmd_fk(args: argparse.Namespace) -> int:
         "residual_m": res.residual,
         "iterations": res.iterations,
     }
-    print(json.dumps(out, indent=2))
+    _print_json(out, indent=2)
     return 0
 
 
-def _number(allow_zero: bool):
-    """An argparse type: a finite number > 0 (or ≥ 0 with ``allow_zero``)."""
-    what = "a non-negative" if allow_zero else "a positive"
+def _number(allow_zero: bool = False, signed: bool = False, maximum: float | None = None):
+    """An argparse type: a finite number > 0 (≥ 0 with ``allow_zero``, any sign with
+    ``signed``), and ``|v| ≤ maximum`` when given. Range limits of scenario settings are the
+    Scenario's (checked before any work, with the key named)."""
+    what = "a" if signed else ("a non-negative" if allow_zero else "a positive")
+    what += " finite number" + (f" of at most {maximum:g} in size" if maximum else "")
 
     def parse(text: str) -> float:
         try:
             v = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-        if not (np.isfinite(v) and (v >= 0 if allow_zero else v > 0)):
-            raise argparse.ArgumentTypeError(f"expected {what} number, got {text!r}")
+        ok = np.isfinite(v) and (signed or (v >= 0 if allow_zero else v > 0))
+        if not ok or (maximum is not None and abs(v) > maximum):
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
         return v
 
     return parse
 
 
-_positive = _number(allow_zero=False)
+_positive = _number()
 _nonneg = _number(allow_zero=True)
+# Coordinates and lengths of ik/fk: within the scenario's MAX_MAGNITUDE (SI units).
+_coordinate = _number(signed=True, maximum=MAX_MAGNITUDE)
+_length = _number(maximum=MAX_MAGNITUDE)
+
+
+def _output_dir(path: str, flag: str) -> tuple[Path, bool]:
+    """Make sure ``path`` is a directory we can write, before any run (so no run's results
+    are lost to a bad path): create it, write and delete a probe file. Returns the path and
+    whether it was created here."""
+    d = Path(path)
+    if d.exists() and not d.is_dir():
+        raise ValueError(f"{flag} {path}: exists and is not a directory")
+    created = not d.exists()
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=d):
+            pass
+    except OSError as exc:
+        raise ValueError(f"{flag} {path}: cannot write there ({exc.strerror or exc})") from None
+    return d, created
+
+
+def _remove_if_empty(d: Path) -> None:
+    try:
+        d.rmdir()  # only succeeds on an empty directory
+    except OSError:
+        pass
 
 
 def _progress_printer(label: str, enabled: bool):
@@ -89,19 +130,25 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .simulate import simulate
 
     sc = Scenario.load(args.scenario)  # errors in the file stop here, before any computation
+    out, created = _output_dir(args.out, "--out") if args.out else (None, False)
     show = not args.json and sys.stderr.isatty()
-    res = simulate(sc, mode=args.mode, solver=args.solver, gain=args.gain, rate=args.rate,
-                   eps=args.eps, eta=args.eta, duration=args.duration,
-                   progress=_progress_printer(sc.name, show))
+    try:
+        res = simulate(sc, mode=args.mode, solver=args.solver, gain=args.gain, rate=args.rate,
+                       eps=args.eps, eta=args.eta, duration=args.duration,
+                       progress=_progress_printer(sc.name, show))
+    except BaseException:
+        if created:
+            _remove_if_empty(out)
+        raise
     if show:
         print(file=sys.stderr)
-    if args.out:
+    if out is not None:
         from .plots import save_figures
 
-        d = res.save(args.out)
+        d = res.save(out)
         save_figures(res, d)
     if args.json:
-        print(json.dumps(res.summary()))
+        _print_json(res.summary())
     else:
         print(f"{res.label}")
         for k, v in res.metrics.items():
@@ -112,8 +159,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .report import reproduce, update_readme
+    from .report import check_readme, reproduce, update_readme
 
+    # Both paths are checked before the runs (minutes of work) so no result is lost.
+    if args.readme:
+        check_readme(args.readme)
+    _output_dir(args.out, "--out")
     rows = reproduce(args.out, figures=not args.no_figures)
     if args.readme:
         update_readme(args.readme, rows)
@@ -132,14 +183,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
     ik = sub.add_parser("ik", help="leg lengths and Jacobian condition at a pose")
     ik.add_argument("--geometry", help="geometry file (.toml/.json); default: the paper's")
-    ik.add_argument("--position", type=float, nargs=3, default=[0.0, 0.0, 1.0],
+    ik.add_argument("--position", type=_coordinate, nargs=3, default=[0.0, 0.0, 1.0],
                     metavar=("X", "Y", "Z"), help="platform position, m (default 0 0 1)")
-    ik.add_argument("--euler-deg", type=float, nargs=3, default=[0.0, 0.0, 0.0],
+    ik.add_argument("--euler-deg", type=_coordinate, nargs=3, default=[0.0, 0.0, 0.0],
                     metavar=("TX", "TY", "TZ"), help="paper Euler angles (eq 8), degrees")
     ik.set_defaults(func=_cmd_ik)
 
     fk = sub.add_parser("fk", help="the pose for six leg lengths (Newton from the home pose)")
-    fk.add_argument("lengths", type=_positive, nargs=6, metavar="R", help="leg lengths, m")
+    fk.add_argument("lengths", type=_length, nargs=6, metavar="R", help="leg lengths, m")
     fk.add_argument("--geometry", help="geometry file (.toml/.json); default: the paper's")
     fk.set_defaults(func=_cmd_fk)
 

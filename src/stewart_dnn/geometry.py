@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _kernels as K
-from ._validate import as_matrix
+from ._validate import as_matrix, read_text_file
 from .pose import Pose
 
 if sys.version_info >= (3, 11):
@@ -30,6 +30,10 @@ _KEYS = ("name", "base_points", "platform_points", "stroke", "home_height")
 _SAME_POINT = 1e-9
 # A home-pose Jacobian with a condition number above this is treated as singular.
 _SINGULAR_COND = 1e8
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def _collinear(points: np.ndarray) -> bool:
@@ -73,7 +77,7 @@ class Geometry:
         if self.stroke is not None:
             try:
                 lo, hi = (float(v) for v in self.stroke)
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):
                 raise ValueError(
                     f"stroke: expected (r_min, r_max), got {self.stroke!r}"
                 ) from None
@@ -92,7 +96,12 @@ class Geometry:
                 ):
                     raise ValueError(f"legs {i} and {j} are the same leg (same a_i and b'_i)")
         if self.home_height is not None:
-            h = float(self.home_height)
+            try:
+                h = float(self.home_height)
+            except (TypeError, ValueError, OverflowError):
+                raise ValueError(
+                    f"home_height: expected a positive number, got {self.home_height!r}"
+                ) from None
             if not np.isfinite(h) or h <= 0.0:
                 raise ValueError(f"home_height: expected a positive number, got {h}")
             object.__setattr__(self, "home_height", h)
@@ -242,25 +251,45 @@ class Geometry:
         for key in ("base_points", "platform_points"):
             if key not in data:
                 raise ValueError(f"{source}: missing key {key!r}")
-        return cls(
-            data["base_points"],
-            data["platform_points"],
-            stroke=data.get("stroke"),
-            name=data.get("name", ""),
-            home_height=data.get("home_height"),
-        )
+        name = data.get("name", "")
+        if not isinstance(name, str):
+            raise ValueError(f"{source}: name: expected a string, got {type(name).__name__}")
+        stroke = data.get("stroke")
+        if stroke is not None and not (isinstance(stroke, (list, tuple)) and len(stroke) == 2
+                                       and all(_is_number(v) for v in stroke)):
+            raise ValueError(f"{source}: stroke: expected [r_min, r_max] (two numbers, m), "
+                             f"got {stroke!r}")
+        home_height = data.get("home_height")
+        if home_height is not None and not _is_number(home_height):
+            raise ValueError(f"{source}: home_height: expected a number (m), got {home_height!r}")
+        try:
+            return cls(data["base_points"], data["platform_points"], stroke=stroke, name=name,
+                       home_height=home_height)
+        except ValueError as exc:
+            raise ValueError(f"{source}: {exc}") from None
 
     @classmethod
     def load(cls, path: str | Path) -> Geometry:
-        """Read a ``.toml`` or ``.json`` file written by :meth:`save` (or by hand)."""
+        """Read a ``.toml`` or ``.json`` file written by :meth:`save` (or by hand).
+
+        Anything wrong with the file (missing, not a regular file, larger than 1 MiB, not
+        UTF-8, not valid TOML/JSON, wrong keys, types or shapes, NaN) is a ``ValueError``
+        whose message names the path and the key.
+        """
         path = Path(path)
-        text = path.read_text()
-        if path.suffix == ".json":
-            data = json.loads(text)
-        elif path.suffix == ".toml":
-            data = tomllib.loads(text)
-        else:
+        if path.suffix not in (".toml", ".json"):
             raise ValueError(f"{path}: expected a .toml or .json file")
+        text = read_text_file(path, "geometry file")
+        try:
+            if path.suffix == ".json":
+                data = json.loads(text)
+            else:
+                data = tomllib.loads(text)
+        except RecursionError:
+            raise ValueError(f"{path}: nested too deeply to be a geometry file") from None
+        except ValueError as exc:  # JSONDecodeError, TOMLDecodeError, over-long integers
+            kind = "JSON" if path.suffix == ".json" else "TOML"
+            raise ValueError(f"{path}: not valid {kind} ({exc})") from None
         return cls.from_dict(data, source=str(path))
 
     def save(self, path: str | Path) -> None:

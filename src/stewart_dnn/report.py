@@ -9,7 +9,6 @@ Writes ``summary.json``, ``summary.md`` and every run's series, metrics and figu
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -18,11 +17,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .plots import save_figures
+from .result import dumps
 from .scenario import Scenario
 from .simulate import simulate
 
 __all__ = ["RUNS", "Run", "reproduce", "markdown_table", "README_BEGIN", "README_END",
-           "update_readme"]
+           "update_readme", "check_readme"]
 
 TIGHT_ETA = 0.22  # m/s: below the circle's unconstrained peak leg speed (≈0.239 m/s)
 # Our targets for the sampled controller with feedback (the issue's, not the paper's).
@@ -105,7 +105,7 @@ def reproduce(out: str | Path = "reproduce-out", runs: list[Run] | None = None,
         rows.append(row)
         log(f"      max error {m['max_error_m']:.3g} m, max|τ|/η {row['tau_over_eta']:.3f}, "
             f"{m['wall_s']:.1f} s")
-    (out / "summary.json").write_text(json.dumps(rows, indent=2) + "\n")
+    (out / "summary.json").write_text(dumps(rows, indent=2) + "\n")
     (out / "summary.md").write_text(markdown_table(rows) + "\n")
     log(f"done: {len(rows)} runs in {time.perf_counter() - t0:.0f} s; wrote {out}/summary.md")
     return rows
@@ -145,12 +145,32 @@ README_BEGIN = "<!-- reproduce:begin (written by `stewart-dnn reproduce --readme
 README_END = "<!-- reproduce:end -->"
 
 
+def check_readme(readme: str | Path) -> Path:
+    """Check, before any run, that :func:`update_readme` can rewrite ``readme``: an existing
+    UTF-8 file with both reproduce markers that can be opened for writing. A ``ValueError``
+    naming the path otherwise."""
+    path = Path(readme)
+    if not path.is_file():
+        raise ValueError(f"readme {path}: no such file" if not path.exists()
+                         else f"readme {path}: not a regular file")
+    try:
+        text = path.read_text(encoding="utf-8")
+        with path.open("a", encoding="utf-8"):  # appends nothing; fails where it cannot write
+            pass
+    except UnicodeDecodeError:
+        raise ValueError(f"readme {path}: not UTF-8 text") from None
+    except OSError as exc:
+        raise ValueError(f"readme {path}: cannot rewrite it ({exc.strerror or exc})") from None
+    if README_BEGIN not in text or README_END not in text:
+        raise ValueError(f"readme {path}: no reproduce markers ({README_BEGIN} ... {README_END})")
+    return path
+
+
 def update_readme(readme: str | Path, rows: list[dict]) -> None:
     """Replace the block between the reproduce markers in ``readme`` with the table."""
-    path = Path(readme)
-    text = path.read_text()
-    if README_BEGIN not in text or README_END not in text:
-        raise ValueError(f"{path}: no reproduce markers ({README_BEGIN} ... {README_END})")
+    path = check_readme(readme)
+    text = path.read_text(encoding="utf-8")
     head, rest = text.split(README_BEGIN, 1)
     _, tail = rest.split(README_END, 1)
-    path.write_text(f"{head}{README_BEGIN}\n{markdown_table(rows)}\n{README_END}{tail}")
+    path.write_text(f"{head}{README_BEGIN}\n{markdown_table(rows)}\n{README_END}{tail}",
+                    encoding="utf-8")

@@ -6,16 +6,37 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-__all__ = ["Result"]
+__all__ = ["Result", "json_safe", "dumps"]
 
 
-def _jsonable(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None  # JSON has no NaN; None reads as "not measured"
+def json_safe(value: Any) -> Any:
+    """``value`` made JSON-ready: NaN and ±Infinity become ``None`` (JSON has neither; ``null``
+    reads as "not measured"), numpy scalars and arrays become Python numbers and lists,
+    tuples become lists. Dicts and lists are walked recursively."""
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        return v if math.isfinite(v) else None
     return value
+
+
+def dumps(value: Any, **kwargs: Any) -> str:
+    """``json.dumps`` of :func:`json_safe` ``(value)`` with ``allow_nan=False``: the output is
+    strict JSON, and anything the sanitiser missed fails loudly instead of printing NaN."""
+    return json.dumps(json_safe(value), allow_nan=False, **kwargs)
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,7 +68,7 @@ class Result:
             "scenario": sc.name, "mode": sc.mode, "solver": sc.solver, "gain": sc.gain,
             "eta": sc.eta, "eps": sc.eps, "rate": sc.rate, "duration": sc.duration,
             "status": self.status, "message": self.message,
-            "metrics": {k: _jsonable(v) for k, v in self.metrics.items()},
+            "metrics": json_safe(self.metrics),
             "paper_max_error_m": sc.paper_max_error_m,
         }
 
@@ -64,5 +85,5 @@ class Result:
             names += [key] if a.shape[1] == 1 else [f"{key}_{j}" for j in range(a.shape[1])]
         np.savetxt(d / "series.csv", np.hstack(cols), delimiter=",", header=",".join(names),
                    comments="", fmt="%.10g")
-        (d / "metrics.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
+        (d / "metrics.json").write_text(dumps(self.summary(), indent=2) + "\n")
         return d

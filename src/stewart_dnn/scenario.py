@@ -9,16 +9,24 @@ file. File layout (every key optional unless marked)::
     description = "..."
     [geometry]    preset = "paper" | file = "g.toml" | base_points = [...], platform_points = [...]
     [trajectory]  type = "circle" | "infinity" | "square"  (required), and its parameters
-    [controller]  eta, eps, gain, L1, L2 (6 numbers: a diagonal, or 6×6)
+    [controller]  eta, eps, gain, L1, L2 (6 numbers: a diagonal, or 6×6),
+                  stroke, stroke_margin, cond_threshold
     [run]         mode = "continuous" | "sampled", solver, duration, rate
     [sampled]     gain, tol, max_iter, polish  (used when the run is sampled)
     [initial]     position (default: p_d(0)), euler_deg (paper convention, default 0)
     [paper]       max_error_m, quote            (the paper's reported result, for the report)
+    [[faults]]    leg, at, kind = "locked" | "slow", eta   (see :mod:`stewart_dnn.faults`)
+
+Bounds (checked in :meth:`Scenario.__post_init__`, so files, overrides and the command line
+all get them; each error is a :class:`ScenarioError` naming the key): see the ``MAX_*`` and
+``MIN_*`` constants below and ``docs/scenarios.md``.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import re
 import sys
 from dataclasses import dataclass
 from importlib import resources
@@ -27,9 +35,11 @@ from typing import Any
 
 import numpy as np
 
+from ._validate import MAX_MAGNITUDE, read_text_file
 from .errors import KinematicsError, ScenarioError
-from .geometry import Geometry
-from .kinematics import leg_lengths
+from .faults import Fault
+from .geometry import _SINGULAR_COND, Geometry
+from .kinematics import forward_kinematics, jacobian, leg_lengths
 from .limits import LegSpeedLimit
 from .pose import Pose
 from .solvers import METHODS
@@ -40,27 +50,74 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Scenario", "ScenarioError", "PAPER_SCENARIOS", "MODES"]
+__all__ = ["Scenario", "ScenarioError", "PAPER_SCENARIOS", "MODES", "MAX_TICKS", "MAX_RATE_HZ",
+           "MAX_DURATION_S", "MAX_ITER", "MAX_TIME_CONSTANTS", "MAX_MAGNITUDE", "MIN_TIME_S",
+           "DEFAULT_COND_THRESHOLD"]
 
 PAPER_SCENARIOS = ("circle", "infinity", "square")
 MODES = ("continuous", "sampled")
 
+#: Most ticks (sampled) or recorded samples (continuous) in one run: ``duration × rate``.
+#: Every tick's series stays in memory until the run ends; 10⁷ ticks is 2.8 hours of control
+#: at 1 kHz.
+MAX_TICKS = 10_000_000
+#: Highest control / sample rate (Hz). A 10 µs period is beyond any hexapod servo loop
+#: (1-10 kHz).
+MAX_RATE_HZ = 1e5
+#: Longest run (s), 2.8 hours; longer runs are a loop of shorter ones.
+MAX_DURATION_S = 1e4
+#: Largest network step budget per tick (``[sampled] max_iter``): it bounds a tick's time
+#: (each Euler step is a product with the (6+m+k)² matrix ``M``, i.e. under a microsecond).
+MAX_ITER = 1_000_000
+#: Continuous mode: most network time constants ``duration / ε`` in one run. The ODE solver
+#: steps at most ``ε`` (the network's time constant), so it takes at least this many steps.
+#: Sampled mode does not care: its Euler steps are counted in ``φ = t/ε`` and do not depend on
+#: ``ε`` (:mod:`stewart_dnn.solvers.dnn`).
+MAX_TIME_CONSTANTS = 1_000_000
+# MAX_MAGNITUDE (from _validate, shared with the command line): the largest absolute value
+# of any number in a scenario (SI units), 1e6.
+#: Shortest trajectory period / edge time (s): one microsecond, below the shortest control
+#: period (1 / MAX_RATE_HZ); it keeps the reference velocity finite.
+MIN_TIME_S = 1e-6
+#: Jacobian condition number above which a tick is marked near-singular (``cond_threshold``).
+DEFAULT_COND_THRESHOLD = 1e6
 
 _TRAJ_KEYS = {
-    "circle": {"center": "vec3", "radius": "pos", "tilt_deg": "num", "period": "pos"},
-    "infinity": {"center": "vec3", "a": "pos", "tilt_deg": "num", "period": "pos"},
-    "square": {"center": "vec3", "side": "pos", "tilt_deg": "num", "edge_time": "pos"},
+    "circle": {"center": "vec3", "radius": "pos", "tilt_deg": "num", "period": "time"},
+    "infinity": {"center": "vec3", "a": "pos", "tilt_deg": "num", "period": "time"},
+    "square": {"center": "vec3", "side": "pos", "tilt_deg": "num", "edge_time": "time"},
 }
 _SCHEMA: dict[str, dict[str, str]] = {
     "": {"name": "str", "description": "str"},
     "geometry": {"preset": "str", "file": "str", "name": "str", "base_points": "any",
                  "platform_points": "any", "stroke": "any", "home_height": "pos"},
-    "controller": {"eta": "pos", "eps": "pos", "gain": "nonneg", "L1": "any", "L2": "any"},
+    "controller": {"eta": "pos", "eps": "pos", "gain": "nonneg", "L1": "any", "L2": "any",
+                   "stroke": "bool", "stroke_margin": "nonneg", "cond_threshold": "pos"},
     "run": {"mode": "str", "solver": "str", "duration": "pos", "rate": "pos"},
     "sampled": {"gain": "nonneg", "tol": "pos", "max_iter": "int", "polish": "bool"},
     "initial": {"position": "vec3", "euler_deg": "vec3"},
     "paper": {"max_error_m": "pos", "quote": "str"},
 }
+# Scenario field -> the key a user writes (files and messages).
+_FIELD_KEYS = {
+    "eta": "controller.eta", "eps": "controller.eps", "gain": "gain",
+    "stroke_margin": "controller.stroke_margin", "cond_threshold": "controller.cond_threshold",
+    "duration": "run.duration", "rate": "run.rate", "sampled_gain": "sampled.gain",
+    "tol": "sampled.tol", "max_iter": "sampled.max_iter", "polish": "sampled.polish",
+    "stroke": "controller.stroke", "paper_max_error_m": "paper.max_error_m",
+}
+
+
+# Keys with a maximum of their own, checked before the general MAX_MAGNITUDE.
+_MAXIMA = {
+    "run.duration": (MAX_DURATION_S, "MAX_DURATION_S", "s"),
+    "run.rate": (MAX_RATE_HZ, "MAX_RATE_HZ", "Hz"),
+    "sampled.max_iter": (MAX_ITER, "MAX_ITER", "network steps per tick"),
+}
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def _check_value(value: Any, kind: str, key: str) -> Any:
@@ -71,29 +128,53 @@ def _check_value(value: Any, kind: str, key: str) -> Any:
             raise ScenarioError(f"{key}: expected a string, got {type(value).__name__}")
         return value
     if kind == "bool":
-        if not isinstance(value, bool):
+        if not isinstance(value, (bool, np.bool_)):
             raise ScenarioError(f"{key}: expected true or false, got {value!r}")
-        return value
+        return bool(value)
     if kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)) \
+                or value < 1:
             raise ScenarioError(f"{key}: expected a positive integer, got {value!r}")
-        return value
+        if key in _MAXIMA and value > _MAXIMA[key][0]:
+            top, name, unit = _MAXIMA[key]
+            raise ScenarioError(f"{key}: {value} {unit} is above the maximum {top} ({name})")
+        return int(value)
     if kind == "vec3":
-        if (not isinstance(value, list) or len(value) != 3
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                           for v in value)):
+        if (not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3
+                or not all(_is_number(v) or isinstance(v, np.floating) for v in value)):
             raise ScenarioError(f"{key}: expected a list of 3 numbers, got {value!r}")
-        arr = np.array(value, dtype=np.float64)
+        try:
+            arr = np.array([float(v) for v in value], dtype=np.float64)
+        except OverflowError:
+            raise ScenarioError(f"{key}: contains an integer too large for a number") from None
         if not np.all(np.isfinite(arr)):
             raise ScenarioError(f"{key}: contains a non-finite number")
+        if np.max(np.abs(arr)) > MAX_MAGNITUDE:
+            raise ScenarioError(f"{key}: {value!r} has an entry beyond ±{MAX_MAGNITUDE:g} "
+                                "(SI units; see MAX_MAGNITUDE)")
         return arr
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if not (_is_number(value) or isinstance(value, (np.floating, np.integer))) \
+            or isinstance(value, np.bool_):
         raise ScenarioError(f"{key}: expected a number, got {type(value).__name__} {value!r}")
-    v = float(value)
-    if not np.isfinite(v):
+    try:
+        v = float(value)
+    except OverflowError:
+        raise ScenarioError(f"{key}: expected a finite number, got an integer too large "
+                            "for a float") from None
+    if not math.isfinite(v):
         raise ScenarioError(f"{key}: expected a finite number, got {value!r}")
-    if kind == "pos" and v <= 0:
+    if key in _MAXIMA:
+        top, name, unit = _MAXIMA[key]
+        if v > top:
+            raise ScenarioError(f"{key}: {v:g} {unit} is above the maximum {top:g} {unit} "
+                                f"({name})")
+    if abs(v) > MAX_MAGNITUDE:
+        raise ScenarioError(f"{key}: {v:g} is beyond ±{MAX_MAGNITUDE:g} (SI units; see "
+                            "MAX_MAGNITUDE)")
+    if kind in ("pos", "time") and v <= 0:
         raise ScenarioError(f"{key}: expected a positive number, got {value!r}")
+    if kind == "time" and v < MIN_TIME_S:
+        raise ScenarioError(f"{key}: {v:g} s is shorter than {MIN_TIME_S:g} s (MIN_TIME_S)")
     if kind == "nonneg" and v < 0:
         raise ScenarioError(f"{key}: expected a non-negative number, got {value!r}")
     return v
@@ -104,20 +185,23 @@ def _weight(value: Any, key: str) -> np.ndarray | None:
         return None
     try:
         arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ScenarioError(f"{key}: expected 6 numbers or a 6×6 matrix") from None
     if arr.shape == (6,):
         arr = np.diag(arr)
     if arr.shape != (6, 6) or not np.all(np.isfinite(arr)):
         raise ScenarioError(f"{key}: expected 6 finite numbers or a 6×6 matrix")
+    if np.max(np.abs(arr)) > MAX_MAGNITUDE:
+        raise ScenarioError(f"{key}: an entry is beyond ±{MAX_MAGNITUDE:g} (MAX_MAGNITUDE)")
     if np.max(np.abs(arr - arr.T)) > 1e-12 or np.min(np.linalg.eigvalsh(arr)) <= 0:
         raise ScenarioError(f"{key}: weight matrix is not symmetric positive definite")
+    arr.setflags(write=False)
     return arr
 
 
 def _trajectory(spec: dict, key: str) -> Trajectory:
     kind = spec.get("type")
-    if kind not in _TRAJ_KEYS:
+    if not isinstance(kind, str) or kind not in _TRAJ_KEYS:
         raise ScenarioError(
             f"{key}.type: expected one of {', '.join(_TRAJ_KEYS)}, got {kind!r}")
     allowed = _TRAJ_KEYS[kind]
@@ -132,12 +216,44 @@ def _trajectory(spec: dict, key: str) -> Trajectory:
     missing = [k for k in allowed if k not in vals and k != "tilt_deg"]
     if missing:
         raise ScenarioError(f"{key}.{missing[0]}: missing (a {kind} needs it)")
-    return {"circle": Circle, "infinity": Infinity, "square": Square}[kind](**vals)
+    try:
+        return {"circle": Circle, "infinity": Infinity, "square": Square}[kind](**vals)
+    except ValueError as exc:
+        raise ScenarioError(f"{key}.{exc}") from None
+
+
+def _faults(value: Any, key: str = "faults") -> tuple[Fault, ...]:
+    if isinstance(value, Fault):
+        value = (value,)
+    if not isinstance(value, (list, tuple)):
+        raise ScenarioError(f"{key}: expected an array of tables ([[faults]]), "
+                            f"got {type(value).__name__}")
+    out = []
+    for i, item in enumerate(value):
+        try:
+            out.append(item if isinstance(item, Fault) else Fault.from_dict(item))
+        except ValueError as exc:
+            raise ScenarioError(f"{key}[{i}].{exc}" if not str(exc).startswith("expected")
+                                else f"{key}[{i}]: {exc}") from None
+    return tuple(out)
 
 
 @dataclass(frozen=True, eq=False)
 class Scenario:
-    """One run's full description. Build with :meth:`load` or directly; see the module doc."""
+    """One run's full description. Build with :meth:`load` or directly; see the module doc.
+
+    Every field is checked here, whatever built the scenario (a file, :meth:`with_overrides`,
+    the command line), before any computation; a wrong value is a :class:`ScenarioError`
+    naming its key. Fields beyond the paper's:
+
+    ``stroke``, ``stroke_margin``
+        Keep the legs inside the geometry's stroke at velocity level, ``stroke_margin`` (m)
+        from either end (``[controller] stroke = true``; needs a geometry with a stroke).
+    ``cond_threshold``
+        Jacobian condition number above which a tick is marked near-singular.
+    ``faults``
+        Scheduled leg faults (:class:`~stewart_dnn.faults.Fault`), ``[[faults]]`` in a file.
+    """
 
     name: str
     geometry: Geometry
@@ -160,31 +276,134 @@ class Scenario:
     paper_max_error_m: float | None = None
     paper_quote: str = ""
     source: str = ""
+    stroke: bool = False
+    stroke_margin: float = 0.0
+    cond_threshold: float = DEFAULT_COND_THRESHOLD
+    faults: tuple[Fault, ...] = ()
 
     def __post_init__(self) -> None:
-        if self.mode not in MODES:
+        self._check_types()
+        self._check_run_size()
+        self._check_stroke_settings()
+        self._check_initial_pose()
+
+    def _set(self, name: str, value: Any) -> None:
+        object.__setattr__(self, name, value)
+
+    def _check_types(self) -> None:
+        for name in ("name", "description", "paper_quote", "source"):
+            _check_value(getattr(self, name), "str", name)
+        if not isinstance(self.geometry, Geometry):
+            raise ScenarioError(
+                f"geometry: expected a Geometry, got {type(self.geometry).__name__}")
+        if not isinstance(self.trajectory, Trajectory):
+            raise ScenarioError(
+                f"trajectory: expected a Trajectory, got {type(self.trajectory).__name__}")
+        if not isinstance(self.mode, str) or self.mode not in MODES:
             raise ScenarioError(f"run.mode: expected one of {', '.join(MODES)}, got {self.mode!r}")
-        if self.solver not in METHODS:
+        if not isinstance(self.solver, str) or self.solver not in METHODS:
             raise ScenarioError(
                 f"run.solver: expected one of {', '.join(METHODS)}, got {self.solver!r}")
-        for key, kind in (("eta", "pos"), ("eps", "pos"), ("gain", "nonneg"),
-                          ("duration", "pos"), ("rate", "pos"), ("sampled_gain", "nonneg"),
-                          ("tol", "pos")):
-            object.__setattr__(self, key, _check_value(getattr(self, key), kind, key))
-        object.__setattr__(self, "max_iter", _check_value(self.max_iter, "int", "max_iter"))
+        for name, kind in (("eta", "pos"), ("eps", "pos"), ("gain", "nonneg"),
+                           ("duration", "pos"), ("rate", "pos"), ("sampled_gain", "nonneg"),
+                           ("tol", "pos"), ("max_iter", "int"), ("polish", "bool"),
+                           ("stroke", "bool"), ("stroke_margin", "nonneg"),
+                           ("cond_threshold", "pos")):
+            self._set(name, _check_value(getattr(self, name), kind, _FIELD_KEYS[name]))
+        if self.paper_max_error_m is not None:
+            self._set("paper_max_error_m", _check_value(self.paper_max_error_m, "pos",
+                                                        "paper.max_error_m"))
+        self._set("L1", _weight(self.L1, "controller.L1"))
+        self._set("L2", _weight(self.L2, "controller.L2"))
+        self._set("faults", _faults(self.faults))
+        if self.initial_pose is not None and not isinstance(self.initial_pose, Pose):
+            raise ScenarioError(
+                f"initial: expected a Pose, got {type(self.initial_pose).__name__}")
+
+    def _check_run_size(self) -> None:
+        ticks = self.duration * self.rate
+        if ticks < 1:
+            raise ScenarioError("run.duration × run.rate: fewer than one tick in the run")
+        if ticks > MAX_TICKS:
+            raise ScenarioError(
+                f"run.duration × run.rate: {self.duration:g} s × {self.rate:g} Hz = "
+                f"{ticks:.3g} ticks is above the maximum {MAX_TICKS:g} (MAX_TICKS)")
+        if self.mode == "continuous" and self.duration / self.eps > MAX_TIME_CONSTANTS:
+            raise ScenarioError(
+                f"controller.eps: ε = {self.eps:g} s is too small for a {self.duration:g} s "
+                f"continuous run: the ODE solver steps at most ε, so it would take "
+                f"{self.duration / self.eps:.3g} steps (at most {MAX_TIME_CONSTANTS:g}, "
+                f"MAX_TIME_CONSTANTS); use ε ≥ {self.duration / MAX_TIME_CONSTANTS:.3g} s, a "
+                "shorter run, or --mode sampled (where ε does not change the discrete network)")
+        if self.mode == "sampled" and self.gain >= 2 * self.rate:
+            raise ScenarioError(
+                f"gain: K = {self.gain:g} 1/s at {self.rate:g} Hz makes the sampled feedback "
+                f"e ← (1 − K/rate) e diverge; need K < 2·rate = {2 * self.rate:g} 1/s")
+        if self.mode == "sampled" and self.sampled_gain >= 2 * self.rate:
+            raise ScenarioError(
+                f"sampled.gain: K = {self.sampled_gain:g} 1/s at {self.rate:g} Hz makes the "
+                f"sampled feedback e ← (1 − K/rate) e diverge; need K < 2·rate = "
+                f"{2 * self.rate:g} 1/s")
+        if self.cond_threshold < 1:
+            raise ScenarioError(f"controller.cond_threshold: {self.cond_threshold:g} is below 1 "
+                                "(a condition number is at least 1)")
+
+    def _check_stroke_settings(self) -> None:
+        g = self.geometry
+        if self.stroke and g.stroke is None:
+            raise ScenarioError("controller.stroke: the geometry has no stroke (give "
+                                "[geometry] stroke = [r_min, r_max])")
+        if self.stroke_margin > 0 and not self.stroke:
+            raise ScenarioError("controller.stroke_margin: only used with stroke = true")
+        if self.stroke and 2 * self.stroke_margin >= g.stroke[1] - g.stroke[0]:
+            raise ScenarioError(
+                f"controller.stroke_margin: {self.stroke_margin:g} m from each end leaves no "
+                f"room in the stroke {list(g.stroke)} m")
+
+    def _check_initial_pose(self) -> None:
+        g = self.geometry
         if self.initial_pose is None:
             p0, _ = self.trajectory(0.0)
-            object.__setattr__(self, "initial_pose", Pose(p0, np.eye(3)))
+            self._set("initial_pose", Pose(p0, np.eye(3)))
+        pose = self.initial_pose
+        # The base plane: the highest base attachment point (z = 0 for the paper's).
+        z_base = float(np.max(g.base_points[:, 2]))
+        if not pose.position[2] > z_base:
+            raise ScenarioError(
+                f"initial.position: z = {pose.position[2]:.6g} m is at or below the base "
+                f"(z = {z_base:g} m); the platform must start above it (the default "
+                "initial position is the trajectory's first point)")
+        pts = pose.position + g.platform_points @ pose.rotation.T
+        i = int(np.argmin(pts[:, 2]))
+        if not pts[i, 2] > z_base:
+            raise ScenarioError(
+                f"initial: platform point {i} is at z = {pts[i, 2]:.6g} m, at or below the "
+                f"base (z = {z_base:g} m); the platform must start above it")
         try:
-            r0 = leg_lengths(self.geometry, self.initial_pose)
+            r0 = leg_lengths(g, pose)
+            J = jacobian(g, pose)
         except KinematicsError as exc:
             raise ScenarioError(f"initial: {exc}") from None
-        if not self.geometry.within_stroke(r0):
+        if not g.within_stroke(r0):
             raise ScenarioError(
                 f"initial: the initial pose puts leg lengths {np.round(r0, 4).tolist()} "
-                f"outside the stroke {self.geometry.stroke}")
-        if self.rate * self.duration < 1:
-            raise ScenarioError("run.rate: fewer than one tick in the run's duration")
+                f"outside the stroke {g.stroke}")
+        if self.stroke and not g.within_stroke(r0, tol=-self.stroke_margin):
+            raise ScenarioError(
+                f"initial: the initial pose puts leg lengths {np.round(r0, 4).tolist()} "
+                f"within stroke_margin = {self.stroke_margin:g} m of the stroke {g.stroke}")
+        cond = float(np.linalg.cond(J))
+        if not (math.isfinite(cond) and cond <= _SINGULAR_COND):
+            raise ScenarioError(f"initial: the pose is singular (Jacobian condition "
+                                f"{cond:.3g} > {_SINGULAR_COND:g})")
+        try:
+            back = forward_kinematics(g, r0, guess=pose)
+        except KinematicsError as exc:
+            raise ScenarioError(f"initial: the plant cannot resolve the initial pose ({exc})"
+                                ) from None
+        if np.max(np.abs(back.position - pose.position)) > 1e-6:
+            raise ScenarioError("initial: forward kinematics of the initial leg lengths does "
+                                "not return the initial pose")
 
     @property
     def limits(self) -> list[LegSpeedLimit]:
@@ -204,6 +423,9 @@ class Scenario:
     @classmethod
     def load(cls, name_or_path: str | Path) -> Scenario:
         """A shipped scenario by name (``"circle"``, ``"infinity"``, ``"square"``) or a file."""
+        if not isinstance(name_or_path, (str, Path)):
+            raise ScenarioError(f"scenario: expected a name or a path, got "
+                                f"{type(name_or_path).__name__}")
         s = str(name_or_path)
         if s in PAPER_SCENARIOS:
             text = resources.files("stewart_dnn.scenarios").joinpath(f"{s}.toml").read_text()
@@ -212,24 +434,37 @@ class Scenario:
         if not path.exists():
             raise ScenarioError(
                 f"{s}: no such scenario file (shipped: {', '.join(PAPER_SCENARIOS)})")
-        return cls.from_toml(path.read_text(), source=str(path), base=path.parent)
+        try:
+            text = read_text_file(path, "scenario file")
+        except OSError as exc:
+            raise ScenarioError(f"{s}: cannot read ({exc.strerror or exc})") from None
+        except ValueError as exc:
+            raise ScenarioError(str(exc)) from None
+        return cls.from_toml(text, source=str(path), base=path.parent)
 
     @classmethod
     def from_toml(cls, text: str, source: str = "<string>", base: Path | None = None) -> Scenario:
+        """Parse and check TOML ``text``; every error is a :class:`ScenarioError` that starts
+        with ``source`` and names the key."""
+        if not isinstance(text, str):
+            raise ScenarioError(f"{source}: expected TOML text, got {type(text).__name__}")
         try:
             data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
+        except RecursionError:
+            raise ScenarioError(f"{source}: not valid TOML (nested too deeply)") from None
+        except ValueError as exc:  # TOMLDecodeError, and integers of over 4300 digits
             raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
         try:
             return cls.from_dict(data, source=source, base=base)
-        except ScenarioError as exc:
-            raise ScenarioError(f"{source}: {exc}") from None
-        except ValueError as exc:  # from Geometry, Pose, trajectories: already name the key
+        except ValueError as exc:  # ScenarioError, and Geometry / Pose / trajectory errors
             raise ScenarioError(f"{source}: {exc}") from None
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "", base: Path | None = None) -> Scenario:
-        top = [*_SCHEMA[""], *[k for k in _SCHEMA if k], "trajectory"]
+        """A scenario from the parsed tables of a file (see the module doc)."""
+        if not isinstance(data, dict):
+            raise ScenarioError(f"expected a table of keys, got {type(data).__name__}")
+        top = [*_SCHEMA[""], *[k for k in _SCHEMA if k], "trajectory", "faults"]
         for key in data:
             if key not in top:
                 raise ScenarioError(f"{key}: unknown key (allowed: {', '.join(top)})")
@@ -241,7 +476,7 @@ class Scenario:
             out = {}
             for k, v in table.items():
                 full = k if section == "" else f"{section}.{k}"
-                if section == "" and (k in _SCHEMA or k == "trajectory"):
+                if section == "" and (k in _SCHEMA or k in ("trajectory", "faults")):
                     continue
                 if k not in keys:
                     raise ScenarioError(f"{full}: unknown key (allowed: {', '.join(keys)})")
@@ -250,6 +485,7 @@ class Scenario:
         if "trajectory" not in data or not isinstance(data["trajectory"], dict):
             raise ScenarioError("trajectory: missing table (with type = circle|infinity|square)")
         traj = _trajectory(data["trajectory"], "trajectory")
+        faults = _faults(data.get("faults", []))
         geometry = _geometry(vals["geometry"], base)
         ctrl, run, smp, init, paper = (vals[k] for k in
                                        ("controller", "run", "sampled", "initial", "paper"))
@@ -266,12 +502,12 @@ class Scenario:
             geometry=geometry, trajectory=traj, eta=ctrl["eta"],
             L1=_weight(ctrl.get("L1"), "controller.L1"),
             L2=_weight(ctrl.get("L2"), "controller.L2"),
-            initial_pose=initial, source=source,
+            initial_pose=initial, source=source, faults=faults,
             paper_max_error_m=paper.get("max_error_m"), paper_quote=paper.get("quote", ""),
         )
-        for src, dst in (("eps", "eps"), ("gain", "gain")):
-            if src in ctrl:
-                kw[dst] = ctrl[src]
+        for k in ("eps", "gain", "stroke", "stroke_margin", "cond_threshold"):
+            if k in ctrl:
+                kw[k] = ctrl[k]
         for k in ("mode", "solver", "duration", "rate"):
             if k in run:
                 kw[k] = run[k]
@@ -296,6 +532,9 @@ def _geometry(spec: dict, base: Path | None) -> Geometry:
     if "preset" in spec:
         raise ScenarioError(f"geometry.preset: expected 'paper', got {spec['preset']!r}")
     if "file" in spec:
+        extra = set(spec) - {"file"}
+        if extra:
+            raise ScenarioError(f"geometry.{sorted(extra)[0]}: not allowed with file")
         path = Path(spec["file"])
         if base is not None and not path.is_absolute():
             path = base / path
@@ -303,8 +542,13 @@ def _geometry(spec: dict, base: Path | None) -> Geometry:
             return Geometry.load(path)
         except OSError as exc:
             raise ScenarioError(f"geometry.file: cannot read {path} ({exc.strerror})") from None
+        except ValueError as exc:
+            raise ScenarioError(f"geometry.file: {exc}") from None
     try:
         return Geometry.from_dict(spec, source="geometry")
     except ValueError as exc:
         msg = str(exc)
-        raise ScenarioError(msg if msg.startswith("geometry") else f"geometry.{msg}") from None
+        rest = msg[len("geometry: "):] if msg.startswith("geometry: ") else msg
+        # "geometry: base_points: ..." -> "geometry.base_points: ..."
+        msg = f"geometry.{rest}" if re.match(r"^\w+: ", rest) else f"geometry: {rest}"
+        raise ScenarioError(msg) from None
