@@ -529,5 +529,5 @@ def test_every_scenario_key_is_documented():
     doc = (ROOT / "docs" / "scenarios.md").read_text()
     keys = [k for keys in scenario_mod._SCHEMA.values() for k in keys]
     keys += ["faults", *scenario_mod._TRAJ_KEYS["circle"], "leg", "at", "kind"]
-    missing = [k for k in keys if f"`{k}" not in doc]
+    missing = [k for k in keys if f"`{k}" not in doc and f"[[{k}]]" not in doc]
     assert not missing, missing
