@@ -488,6 +488,8 @@ def _cli_files(tmp: Path) -> dict[str, list[str]]:
         "out": [str(tmp / "out" / "a"), str(tmp / "out" / "b" / "c"), "/proc/x",
                 str(tmp / "a_file"), str(tmp / "a_file" / "sub")],
         "readme": [str(readme), str(tmp / "plain.md"), "/missing/README.md", str(tmp)],
+        "animate": [str(tmp / "a.gif"), str(tmp / "a.txt"), "/proc/x.gif", str(tmp),
+                    str(tmp / "missing" / "a.gif")],
     }
 
 
@@ -521,7 +523,7 @@ def argv(draw, files: dict[str, list[str]]):
         out.append(draw(st.sampled_from(files["scenario"])))
         for flag in draw(st.lists(st.sampled_from(
                 ["--mode", "--solver", "--gain", "--rate", "--eps", "--eta", "--duration",
-                 "--out", "--json"]), max_size=4, unique=True)):
+                 "--out", "--json", "--plant", "--animate"]), max_size=4, unique=True)):
             if flag == "--json":
                 out.append(flag)
             elif flag == "--mode":
@@ -530,6 +532,10 @@ def argv(draw, files: dict[str, list[str]]):
                 out += [flag, draw(st.sampled_from(["dnn", "exact", "pinv", "magic"]))]
             elif flag == "--out":
                 out += [flag, draw(st.sampled_from(files["out"]))]
+            elif flag == "--plant":
+                out += [flag, draw(st.sampled_from(["kinematic", "mujoco", "real"]))]
+            elif flag == "--animate":
+                out += [flag, draw(st.sampled_from(files["animate"]))]
             else:
                 out += [flag, draw(num_token)]
     elif cmd == "reproduce":

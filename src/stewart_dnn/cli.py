@@ -108,6 +108,22 @@ def _output_dir(path: str, flag: str) -> tuple[Path, bool]:
     return d, created
 
 
+def _output_file(path: str, flag: str) -> None:
+    """Make sure the file ``path`` can be written, before any work: its directory exists
+    and takes a probe file, and ``path`` itself is not a directory."""
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{flag} {path}: is a directory")
+    parent = p.parent
+    if not parent.is_dir():
+        raise ValueError(f"{flag} {path}: no such directory {str(parent)!r}")
+    try:
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as exc:
+        raise ValueError(f"{flag} {path}: cannot write there ({exc.strerror or exc})") from None
+
+
 def _remove_if_empty(d: Path) -> None:
     try:
         d.rmdir()  # only succeeds on an empty directory
@@ -132,9 +148,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     sc = Scenario.load(args.scenario)  # errors in the file stop here, before any computation
     out, created = _output_dir(args.out, "--out") if args.out else (None, False)
     show = not args.json and sys.stderr.isatty()
+    if args.animate:  # a bad file name fails here, before the run
+        from .animate import check_output
+
+        check_output(args.animate)
+        _output_file(args.animate, "--animate")
     try:
         res = simulate(sc, mode=args.mode, solver=args.solver, gain=args.gain, rate=args.rate,
-                       eps=args.eps, eta=args.eta, duration=args.duration,
+                       eps=args.eps, eta=args.eta, duration=args.duration, plant=args.plant,
                        progress=_progress_printer(sc.name, show))
     except BaseException:
         if created:
@@ -147,6 +168,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
         d = res.save(out)
         save_figures(res, d)
+    if args.animate:
+        from .animate import animate
+
+        n = animate(res, args.animate)
+        print(f"wrote {args.animate} ({n} frames)", file=sys.stderr)
     if args.json:
         _print_json(res.summary())
     else:
@@ -155,6 +181,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             print(f"  {k:30s} {v:.6g}" if isinstance(v, float) else f"  {k:30s} {v}")
         if args.out:
             print(f"wrote {args.out}")
+    return 0
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from .animate import animate, check_output
+
+    check_output(args.output)
+    _output_file(args.output, "--output")
+    n = animate(args.run_dir, args.output, renderer=args.renderer, fps=args.fps,
+                every=args.every)
+    print(f"wrote {args.output} ({n} frames)")
     return 0
 
 
@@ -229,10 +266,28 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--eps", type=_positive, help="network scaling factor ε, s")
     sim.add_argument("--eta", type=_positive, help="leg-speed bound η, m/s")
     sim.add_argument("--duration", type=_positive, help="run length, s")
+    sim.add_argument("--plant", choices=["kinematic", "mujoco"],
+                     help="what the commands drive: ideal legs, or the MuJoCo physics model "
+                     "(sampled only; default: the scenario's)")
     sim.add_argument("--out", help="directory for series, metrics and figures")
+    sim.add_argument("--animate", metavar="FILE", help="also write a 3-D animation (.gif, "
+                     "or .mp4 with ffmpeg)")
     sim.add_argument("--json", action="store_true",
                      help="print exactly one JSON object with the metrics")
     sim.set_defaults(func=_cmd_simulate)
+
+    ani = sub.add_parser("animate", help="3-D animation of a saved run (simulate --out DIR)")
+    ani.add_argument("run_dir", metavar="RUN_DIR", help="a directory written by --out")
+    ani.add_argument("-o", "--output", default="run.gif",
+                     help="output file, .gif or .mp4 (needs ffmpeg); default run.gif")
+    ani.add_argument("--renderer", choices=["matplotlib", "mujoco"], default="matplotlib",
+                     help="matplotlib (everywhere) or MuJoCo's offscreen renderer "
+                     "(EGL/OSMesa; MUJOCO_GL chooses)")
+    ani.add_argument("--fps", type=_number(maximum=1000.0), default=20.0,
+                     help="frames per second (20)")
+    ani.add_argument("--every", type=_count(1, 10**9),
+                     help="samples per frame (default: real time)")
+    ani.set_defaults(func=_cmd_animate)
 
     rep = sub.add_parser("reproduce", help="the paper's experiments, baselines and a table")
     rep.add_argument("--out", default="reproduce-out", help="output directory")

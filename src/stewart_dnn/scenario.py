@@ -14,6 +14,8 @@ file. File layout (every key optional unless marked)::
     [run]         mode = "continuous" | "sampled", solver, duration, rate
     [sampled]     gain, tol, max_iter, polish  (used when the run is sampled)
     [initial]     position (default: p_d(0)), euler_deg (paper convention, default 0)
+    [plant]       kind = "kinematic" | "mujoco", and the MuJoCo plant's options (payload_mass,
+                  leg_mass, timestep, servo_gain, ...; used when kind = "mujoco")
     [paper]       max_error_m, quote            (the paper's reported result, for the report)
     [[faults]]    leg, at, kind = "locked" | "slow", eta   (see :mod:`stewart_dnn.faults`)
 
@@ -41,6 +43,8 @@ from .faults import Fault
 from .geometry import _SINGULAR_COND, Geometry
 from .kinematics import forward_kinematics, jacobian, leg_lengths
 from .limits import LegSpeedLimit
+from .plants import PLANTS
+from .plants.mujoco import MUJOCO_DEFAULTS, mujoco_options
 from .pose import Pose
 from .solvers import METHODS
 from .trajectories import Circle, Infinity, Square, Trajectory
@@ -97,7 +101,11 @@ _SCHEMA: dict[str, dict[str, str]] = {
     "sampled": {"gain": "nonneg", "tol": "pos", "max_iter": "int", "polish": "bool"},
     "initial": {"position": "vec3", "euler_deg": "vec3"},
     "paper": {"max_error_m": "pos", "quote": "str"},
+    "plant": {"kind": "str", "payload_mass": "pos", "leg_mass": "pos", "timestep": "pos",
+              "servo_gain": "nonneg", "joint_damping": "nonneg", "constraint_timeconst": "pos",
+              "constraint_dampratio": "pos", "gravity": "nonneg", "integrator": "str"},
 }
+assert set(_SCHEMA["plant"]) == {"kind", *MUJOCO_DEFAULTS}
 # Scenario field -> the key a user writes (files and messages).
 _FIELD_KEYS = {
     "eta": "controller.eta", "eps": "controller.eps", "gain": "gain",
@@ -276,6 +284,8 @@ class Scenario:
     paper_max_error_m: float | None = None
     paper_quote: str = ""
     source: str = ""
+    plant: str = "kinematic"
+    plant_options: dict = dataclasses.field(default_factory=dict)
     stroke: bool = False
     stroke_margin: float = 0.0
     cond_threshold: float = DEFAULT_COND_THRESHOLD
@@ -286,6 +296,7 @@ class Scenario:
         self._check_run_size()
         self._check_stroke_settings()
         self._check_initial_pose()
+        self._check_plant()
 
     def _set(self, name: str, value: Any) -> None:
         object.__setattr__(self, name, value)
@@ -405,6 +416,20 @@ class Scenario:
             raise ScenarioError("initial: forward kinematics of the initial leg lengths does "
                                 "not return the initial pose")
 
+    def _check_plant(self) -> None:
+        if not isinstance(self.plant, str) or self.plant not in PLANTS:
+            raise ScenarioError(
+                f"plant.kind: expected one of {', '.join(PLANTS)}, got {self.plant!r}")
+        if not isinstance(self.plant_options, dict):
+            raise ScenarioError("plant: the options must be a table of MuJoCo plant options")
+        try:
+            mujoco_options(self.plant_options)
+        except ValueError as exc:
+            raise ScenarioError(f"plant.{exc}") from None
+        if self.plant == "mujoco" and self.mode == "continuous":
+            raise ScenarioError("plant.kind: the MuJoCo plant runs only in sampled mode "
+                                "(run.mode = \"sampled\")")
+
     @property
     def limits(self) -> list[LegSpeedLimit]:
         """``|τ| ≤ η``: ``B = [I6; −I6]``, ``b = η 1₁₂`` (Sec. VII-B)."""
@@ -487,8 +512,8 @@ class Scenario:
         traj = _trajectory(data["trajectory"], "trajectory")
         faults = _faults(data.get("faults", []))
         geometry = _geometry(vals["geometry"], base)
-        ctrl, run, smp, init, paper = (vals[k] for k in
-                                       ("controller", "run", "sampled", "initial", "paper"))
+        ctrl, run, smp, init, paper, plant = (vals[k] for k in (
+            "controller", "run", "sampled", "initial", "paper", "plant"))
         if "eta" not in ctrl:
             raise ScenarioError("controller.eta: missing (the leg-speed bound, m/s)")
         initial = None
@@ -504,6 +529,8 @@ class Scenario:
             L2=_weight(ctrl.get("L2"), "controller.L2"),
             initial_pose=initial, source=source, faults=faults,
             paper_max_error_m=paper.get("max_error_m"), paper_quote=paper.get("quote", ""),
+            plant=plant.get("kind", "kinematic"),
+            plant_options={k: v for k, v in plant.items() if k != "kind"},
         )
         for k in ("eps", "gain", "stroke", "stroke_margin", "cond_threshold"):
             if k in ctrl:
