@@ -597,6 +597,24 @@ def _warm() -> bool:
     return True
 
 
+def _warm_workers(cl) -> None:
+    """Warm every worker before any cell runs. One worker per host first, host after host,
+    so each host's numba cache is written once; then the rest at once, loading it (several
+    processes compiling into one cache at the same time is a known crash)."""
+    try:
+        workers = cl.scheduler_info(n_workers=-1)["workers"]  # all, not the first five
+    except TypeError:  # distributed before 2025 lists all and has no n_workers
+        workers = cl.scheduler_info()["workers"]
+    hosts: dict[str, list[str]] = {}
+    for addr, info in workers.items():
+        hosts.setdefault(info.get("host", addr), []).append(addr)
+    for addrs in hosts.values():
+        cl.run(_warm, workers=addrs[:1])
+    rest = [a for addrs in hosts.values() for a in addrs[1:]]
+    if rest:
+        cl.run(_warm, workers=rest)
+
+
 def _metric_names() -> set[str]:
     """Every metric key a run can report (one tiny run in each mode)."""
     from .simulate import simulate
@@ -876,7 +894,7 @@ def run_sweep(
         report["loop_cells_per_s"], report["loop_cells"] = _baseline(pending, baseline)
         with _client(client, scheduler, workers) as (cl, where):
             report["cluster"] = where
-            cl.run(_warm)  # every worker loads the compiled code before any cell runs
+            _warm_workers(cl)
             threads = max(1, sum(cl.nthreads().values()))
             size = chunk or max(1, min(64, math.ceil(len(pending) / (8 * threads))))
             report["chunk"] = size
