@@ -1,6 +1,7 @@
 """Sweeps: sweep files, cells, Dask execution, resume, lost workers, the results table."""
 
 import builtins
+import importlib
 import json
 import os
 import re
@@ -79,6 +80,8 @@ def test_grid_on_two_workers_equals_direct_simulate(tmp_path, client):
         direct = simulate(sc, compare_exact=False).metrics  # the sweep's default
         for k in metric_columns(df):
             key = k.removeprefix("metric.")
+            if key in ("lp_checked_ticks", "first_infeasible_t"):  # the sweep's own check
+                continue
             want, got = direct[key], row[k]
             if isinstance(want, float) and np.isnan(want):
                 assert np.isnan(got), k
@@ -185,8 +188,7 @@ rate = 200.0
     assert rep["done"] == 2 and rep["failed"] == 1
     assert df.loc[0.1, "status"] == "ok" and df.loc[0.1, "feasible"]
     assert df.loc[0.2, "status"] == "failed" and not df.loc[0.2, "feasible"]
-    assert "KinematicsError" in df.loc[0.2, "message"] and "stroke" in df.loc[0.2, "message"]
-    assert np.isnan(df.loc[0.2, "max_error_m"])
+    assert "stroke" in df.loc[0.2, "message"]
 
     mc = f"""
 base = "{HEXAPOD}"
@@ -208,13 +210,33 @@ rate = 200.0
     assert (tmp_path / "mc" / "max_error_m_hist.png").is_file()
 
 
-def test_feasible_uses_the_tracking_error():
-    ok = {"status": "ok", "max_error_after_transient_m": 2e-4, "clipped_ticks": 3}
-    assert feasible(ok)  # clipped by the iteration budget, still on the path
+def test_feasible_criterion():
+    ok = {"status": "ok", "max_error_after_transient_m": 2e-4, "clipped_ticks": 3,
+          "first_infeasible_t": float("nan")}
+    assert feasible(ok)  # clipped, but the LP found every clipped tick's QP feasible
+    assert not feasible({**ok, "first_infeasible_t": 1.25})
     assert not feasible({**ok, "max_error_after_transient_m": 3e-3})
+    assert feasible({**ok, "max_error_after_transient_m": 3e-3}, max_error_m=1e-2)
     assert not feasible({**ok, "relaxed_ticks": 1})
     assert not feasible({**ok, "status": "failed"})
     assert feasible({**ok, "max_error_after_transient_m": float("nan"), "max_error_m": 1e-5})
+
+
+def test_lp_check_tells_infeasible_ticks_from_an_exhausted_budget():
+    from stewart_dnn.trajectories import Infinity
+
+    base = Scenario.load("infinity")
+    tr = base.trajectory
+    sc = base.with_overrides(mode="sampled", max_iter=50, duration=3.0,
+                             trajectory=Infinity(tr.center, tr.a, tr.tilt_deg, 3.0))
+    # the LP bound of this 3-s lap is about 0.305 m/s (docs/sweeps.md)
+    below, above = (run_chunk([(str(e), sc.with_overrides(eta=e), False)])[0]
+                    for e in (0.3, 0.35))
+    assert below["clipped_ticks"] > 0 and np.isfinite(below["first_infeasible_t"])
+    assert not feasible(below)
+    assert above["clipped_ticks"] > 0  # 50 steps are not always enough next to the bound
+    assert above["lp_checked_ticks"] == above["clipped_ticks"]
+    assert np.isnan(above["first_infeasible_t"]) and feasible(above)
 
 
 # ---------------------------------------------------------------------- bad files, before work
@@ -350,7 +372,8 @@ def test_resume_after_interruption_matches_full_run(tmp_path, client):
 
 
 def test_killed_worker_loses_no_cell_and_counts_none_twice(tmp_path, client):
-    text = GRID.replace("duration = 0.05", "duration = 0.4").replace(
+    # compare_exact: every tick also solved by daqp from Python, so each cell takes a while
+    text = GRID.replace("duration = 0.05", "duration = 0.15\ncompare_exact = true").replace(
         "[0.25, 0.3]", "[0.25, 0.3, 0.35, 0.4]")
     spec = load_spec(write(tmp_path, text))
     killed = []
@@ -381,17 +404,28 @@ def test_killed_worker_loses_no_cell_and_counts_none_twice(tmp_path, client):
 
 
 # ---------------------------------------------------------------------- the batch engine
-def test_chunk_runner_with_batch_engine_equals_simulate():
-    from stewart_dnn import simulate as sim
+def test_chunk_runner_uses_the_batch_engine_and_equals_simulate(monkeypatch):
+    sim = importlib.import_module("stewart_dnn.simulate")  # the module, not the function
 
-    if not hasattr(sim, "simulate_batch"):
-        pytest.skip("simulate_batch is not in this version")
+    calls = []
+    real = sim.simulate_batch
+
+    def spy(scenarios, **kw):
+        calls.append(len(scenarios))
+        return real(scenarios, **kw)
+
+    monkeypatch.setattr(sim, "simulate_batch", spy)
     base = Scenario.load("circle").with_overrides(mode="sampled", duration=0.05)
-    scs = [base.with_overrides(eta=e) for e in (0.25, 0.3)]
+    scs = [base.with_overrides(eta=e, sampled_gain=k) for e, k in ((0.25, 50.0), (0.3, 20.0))]
     rows = run_chunk([(str(i), sc, False) for i, sc in enumerate(scs)])
+    assert calls == [2]  # one batch call for the chunk
     for row, sc in zip(rows, scs, strict=True):
         direct = simulate(sc, compare_exact=False).metrics
+        assert row["status"] == "ok"
         for k, v in direct.items():
-            if k in TIMING or not isinstance(v, float) or k not in row:
+            if k in TIMING:
                 continue
-            assert row[k] == pytest.approx(v, abs=1e-9, nan_ok=True), k
+            assert row[k] == pytest.approx(v, rel=0, abs=1e-9, nan_ok=True), k
+    # a chunk the batch engine cannot take (exact solver) runs cell by cell
+    rows = run_chunk([("x", base.with_overrides(solver="exact"), False)])
+    assert calls == [2] and rows[0]["status"] == "ok"

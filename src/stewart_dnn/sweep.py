@@ -64,6 +64,10 @@ _PSEUDO = {"laps": "pos", "compare_exact": "bool"}
 _TOP_KEYS = ("name", "description", "base", "combine", "metrics", "feasible_error_m", "set",
              "axes")
 _LAP_SAMPLES = 2001
+# Cell-ticks of a chunk up to which the batch engine keeps series (about 0.5 kB per
+# cell-tick), so clipped ticks can be checked without running the cell again.
+SERIES_BUDGET = 200_000
+LP_CHECKS = 200  # clipped ticks checked by an LP per cell at most (largest clips first)
 FEASIBLE_ERROR_M = 1e-3  # m: default tracking-error bound of a feasible run (see feasible())
 
 
@@ -538,9 +542,11 @@ def _build(base: Scenario, settings: dict) -> Scenario:
 
 # ====================================================================== running cells
 def _batch_engine() -> Callable | None:
-    from . import simulate as sim
-
-    return getattr(sim, "simulate_batch", None)
+    try:
+        from .simulate import simulate_batch
+    except ImportError:  # an engine without the batch runner: cells run one by one
+        return None
+    return simulate_batch
 
 
 def _batchable(sc: Scenario, compare_exact: bool) -> bool:
@@ -556,33 +562,84 @@ def _batch_key(cell: Cell) -> tuple:
 
 
 def _row(cell_id: str, metrics: dict | None, status: str = "ok", message: str = "") -> dict:
-    m = dict(metrics or {})
-    status = str(m.pop("status", status))
-    message = str(m.pop("message", message) or "")
-    return {"cell_id": cell_id, "status": status, "message": message, **m}
+    return {"cell_id": cell_id, "status": status, "message": message or "", **(metrics or {})}
+
+
+def _lp_check(res, limit: int = LP_CHECKS) -> dict:
+    """Check the QPs of a run's clipped ticks for feasibility with an LP (largest clip first).
+
+    Only a tick whose command was clipped can have had an infeasible QP (elsewhere the
+    network's answer met the bound). Each checked tick's QP is rebuilt from the recorded
+    time and measured pose exactly as the controller built it, and
+    :func:`~stewart_dnn.solvers.is_feasible` decides; the first infeasible one ends the
+    check. Adds ``lp_checked_ticks`` and ``first_infeasible_t`` (s; nan if none found).
+    """
+    from .controller import Controller
+    from .metrics import CLIP_ROUNDOFF
+    from .solvers import is_feasible
+
+    s, sc = res.series, res.scenario
+    clip = np.asarray(s["clip"])
+    idx = np.flatnonzero(clip > CLIP_ROUNDOFF)
+    order = idx[np.argsort(-clip[idx], kind="stable")][:limit]
+    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, solver="pinv", gain=sc.gain,
+                      L1=sc.L1, L2=sc.L2)
+    first, checked = float("nan"), 0
+    for i in order:
+        checked += 1
+        pose = Pose.from_euler(s["theta"][i], position=s["p"][i])
+        if not is_feasible(ctrl.build_qp(float(s["t"][i]), pose)):
+            first = float(s["t"][i])
+            break
+    return {"lp_checked_ticks": checked, "first_infeasible_t": first}
+
+
+def _no_lp_check() -> dict:
+    return {"lp_checked_ticks": 0, "first_infeasible_t": float("nan")}
 
 
 def run_chunk(items: Sequence[tuple[str, Scenario, bool]]) -> list[dict]:
     """Run a chunk of ``(cell_id, scenario, compare_exact)``: one row dict per cell.
 
     Pure and idempotent (Dask may run it twice when a worker is lost). A cell that fails
-    at run time is a row with ``status = "failed"`` and the error as ``message``.
+    at run time is a row with ``status = "failed"`` and the reason as ``message``. Sampled
+    runs with clipped ticks get their clipped ticks checked by :func:`_lp_check`; a chunk
+    of more than ``SERIES_BUDGET`` cell-ticks keeps no series in the batch engine, so its
+    clipped cells are run once more with one.
     """
     from .simulate import simulate
 
     batch = _batch_engine()
     if batch is not None and items and all(_batchable(sc, ce) for _, sc, ce in items):
-        results = batch([sc for _, sc, _ in items], threads=1, record="metrics")
-        return [_row(cid, r.metrics) for (cid, _, _), r in zip(items, results, strict=True)]
-    rows = []
-    for cid, sc, compare_exact in items:
+        ticks = sum(int(round(sc.duration * sc.rate)) + 1 for _, sc, _ in items)
+        record = "series" if ticks <= SERIES_BUDGET else "metrics"
         try:
-            res = simulate(sc, compare_exact=compare_exact)
-        except Exception as exc:  # noqa: BLE001 - any failure of one cell is that cell's row
-            rows.append(_row(cid, None, "failed", f"{type(exc).__name__}: {exc}"))
+            results = batch([sc for _, sc, _ in items], threads=1, record=record)
+        except Exception:  # noqa: BLE001 - the cells one by one say which one failed and why
+            pass
         else:
-            rows.append(_row(cid, res.metrics))
-    return rows
+            rows = []
+            for (cid, sc, ce), r in zip(items, results, strict=True):
+                extra = _no_lp_check()
+                if r.status == "ok" and r.metrics.get("clipped_ticks", 0) > 0:
+                    extra = _lp_check(r if r.series else simulate(sc, compare_exact=ce))
+                rows.append(_row(cid, {**r.metrics, **extra}, r.status, r.message))
+            return rows
+    return [_run_single(cid, sc, ce) for cid, sc, ce in items]
+
+
+def _run_single(cell_id: str, sc: Scenario, compare_exact: bool) -> dict:
+    """One cell with :func:`simulate` (and the LP check of its clipped ticks): its row."""
+    from .simulate import simulate
+
+    try:
+        res = simulate(sc, compare_exact=compare_exact)
+        extra = _no_lp_check()
+        if res.scenario.mode == "sampled" and res.metrics.get("clipped_ticks", 0) > 0:
+            extra = _lp_check(res)
+    except Exception as exc:  # noqa: BLE001 - any failure of one cell is that cell's row
+        return _row(cell_id, None, "failed", f"{type(exc).__name__}: {exc}")
+    return _row(cell_id, {**res.metrics, **extra})
 
 
 def _warm() -> bool:
@@ -658,20 +715,23 @@ def _read_parts(out: Path) -> list[dict]:
 
 
 def feasible(row: dict, max_error_m: float = FEASIBLE_ERROR_M) -> bool:
-    """Whether a cell's run tracked its path within its bounds.
+    """Whether a cell's run followed its path within its bounds.
 
-    Feasible: the run finished (``status == "ok"``), no tick had to be relaxed (where the
-    engine reports ``relaxed_ticks``), and the tracking error after the transient stayed
-    within ``max_error_m``. A tick whose QP is infeasible (the bound η is below the smallest
-    achievable max |τ|) leaves the platform behind, and the error grows by the shortfall
-    times the time spent there; a tick whose command was clipped only because the network's
-    iteration budget ran out next to an active bound costs micrometres. Clipped ticks alone
-    therefore do not decide feasibility.
+    Feasible: the run finished (``status == "ok"``); no tick was relaxed (where the engine
+    reports ``relaxed_ticks``); no clipped tick's QP was infeasible (``first_infeasible_t``
+    is nan: :func:`_lp_check` found none — when η is below the smallest achievable max
+    ``|τ|`` of a tick's QP, the network's answer leaves the box and is clipped, while a clip
+    can also come from a network that ran out of its iteration budget next to an active
+    bound, which the LP tells apart); and the tracking error after the transient stayed
+    within ``max_error_m``.
     """
     if row.get("status") != "ok":
         return False
     relaxed = row.get("relaxed_ticks")
     if _is_number(relaxed) and math.isfinite(relaxed) and relaxed > 0:
+        return False
+    first = row.get("first_infeasible_t")
+    if _is_number(first) and math.isfinite(first):
         return False
     err = row.get("max_error_after_transient_m")
     if not (_is_number(err) and math.isfinite(err)):
@@ -794,18 +854,16 @@ class ProgressBar:
 
 # ====================================================================== driving a sweep
 def _baseline(cells: Sequence[Cell], n: int) -> tuple[float | None, int]:
-    """Cells per second of a plain in-process loop over ``simulate`` on ``n`` of ``cells``
-    spread evenly across the sweep (so cheap and costly corners are both in the sample)."""
+    """Cells per second of a plain in-process loop over ``simulate`` (plus the same LP check
+    of clipped ticks that every cell gets) on ``n`` of ``cells``, spread evenly across the
+    sweep so that cheap and costly corners are both in the sample."""
     if n <= 0 or not cells:
         return None, 0
     idx = np.unique(np.linspace(0, len(cells) - 1, min(n, len(cells))).round().astype(int))
     sample = [cells[i] for i in idx]
-    from .simulate import simulate
-
     t0 = time.perf_counter()
     for c in sample:
-        with contextlib.suppress(Exception):
-            simulate(c.scenario, compare_exact=c.compare_exact)
+        _run_single(c.cell_id, c.scenario, c.compare_exact)
     return len(sample) / (time.perf_counter() - t0), len(sample)
 
 
@@ -1177,9 +1235,9 @@ def write_summary(spec: SweepSpec, df, report: dict, out: Path, figures: bool = 
           "- set: " + (", ".join(f"`{k}` = {_fmt(v)}" for k, v in spec.set.items()) or "–")]
     L += [f"- axis {_axis_text(ax)}" for ax in spec.axes]
     L += [f"- `feasible`: the run finished, no tick was relaxed (where `relaxed_ticks` is "
-          f"reported) and `max_error_after_transient_m` ≤ {spec.feasible_error_m:g} m "
-          "(`feasible_error_m`): an infeasible tick leaves the platform behind, a tick "
-          "clipped only because the network's iteration budget ran out does not.", ""]
+          "reported), an LP found none of its clipped ticks' QPs infeasible "
+          f"(`first_infeasible_t` empty), and `max_error_after_transient_m` ≤ "
+          f"{spec.feasible_error_m:g} m (`feasible_error_m`).", ""]
     L += ["## Run", ""]
     L += _md_table(
         ["cells", "done", "failed", "skipped (resume)", "lost", "wall (s)", "sweep cells/s",
