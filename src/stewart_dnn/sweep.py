@@ -598,6 +598,23 @@ def _no_lp_check() -> dict:
     return {"lp_checked_ticks": 0, "first_infeasible_t": float("nan")}
 
 
+@contextlib.contextmanager
+def _numba_threads(n: int):
+    """Numba's thread count for this thread, restored afterwards: one Dask worker thread
+    runs one cell at a time, so its compiled loops take one core, not all of them."""
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - an engine without numba
+        yield
+        return
+    before = numba.get_num_threads()
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
+
+
 def run_chunk(items: Sequence[tuple[str, Scenario, bool]]) -> list[dict]:
     """Run a chunk of ``(cell_id, scenario, compare_exact)``: one row dict per cell.
 
@@ -607,6 +624,11 @@ def run_chunk(items: Sequence[tuple[str, Scenario, bool]]) -> list[dict]:
     of more than ``SERIES_BUDGET`` cell-ticks keeps no series in the batch engine, so its
     clipped cells are run once more with one.
     """
+    with _numba_threads(1):
+        return _run_chunk(items)
+
+
+def _run_chunk(items: Sequence[tuple[str, Scenario, bool]]) -> list[dict]:
     from .simulate import simulate
 
     batch = _batch_engine()
