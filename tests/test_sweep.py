@@ -145,6 +145,25 @@ duration = 0.05
     assert all(c.status == "pending" for c in small + zero)
 
 
+def test_plant_axes_reach_the_scenario_and_its_runs(tmp_path):
+    text = """
+base = "circle"
+[set]
+mode = "sampled"
+duration = 0.02
+[axes]
+plant = ["kinematic", "mujoco"]
+"plant.payload_mass" = [2.0, 5.0]
+"""
+    cells = load_spec(write(tmp_path, text)).cells()
+    assert [(c.scenario.plant, c.scenario.plant_options["payload_mass"]) for c in cells] == [
+        ("kinematic", 2.0), ("kinematic", 5.0), ("mujoco", 2.0), ("mujoco", 5.0)]
+    rows = run_chunk([(c.cell_id, c.scenario, False) for c in cells])
+    assert all(r["status"] == "ok" for r in rows)
+    assert "max_constraint_error_m" in rows[2] and "max_constraint_error_m" not in rows[0]
+    assert rows[2]["max_leg_force_n"] != rows[3]["max_leg_force_n"]  # the payload mattered
+
+
 def test_zip_pairs_axes(tmp_path):
     cells = load_spec(write(tmp_path, GRID.replace('base = "circle"',
                                                    'base = "circle"\ncombine = "zip"')
@@ -270,6 +289,8 @@ BAD = [
     ("colour = 1\n[axes]\neta = [0.2]", "colour: unknown key"),
     (S + "[axes]\neta = [0.25, 0.25]", "two cells have the same parameters"),
     ("[axes\neta = [0.2]", "not valid TOML"),
+    (S + '[axes]\n"plant.mass" = [1.0]', "axes.plant.mass: not a plant option"),
+    (S + '[axes]\nplant = ["kinematic", "rigid"]', "plant = 'rigid': plant.kind: expected one"),
 ]
 
 

@@ -8,10 +8,13 @@ Two modes (design notes, "Two ways to run the network"):
   kinematics of the integrated legs; ``A1`` is recomputed from it (eq 19, "computed in real
   time"). Samples are recorded at ``rate`` Hz. Only ``solver="dnn"`` exists in this mode.
 * ``"sampled"`` (a real controller): a :class:`~stewart_dnn.controller.Controller` ticks at
-  ``rate`` Hz against a :class:`~stewart_dnn.plants.KinematicPlant`; each command is held for
-  one period. Any solver. With the network the whole loop (controller and plant) runs in
-  compiled code (:func:`stewart_dnn._kernels.batch_loop`), the trajectory sampled beforehand
-  in chunks; ``loop="python"`` runs the same ticks one :meth:`Controller.step` at a time.
+  ``rate`` Hz against a plant (:func:`~stewart_dnn.plants.make_plant`: the ideal
+  :class:`~stewart_dnn.plants.KinematicPlant`, or ``"mujoco"``, a physics model); each
+  command is held for one period. Any solver. With the network on the kinematic plant the
+  whole loop (controller and plant) runs in compiled code
+  (:func:`stewart_dnn._kernels.batch_loop`), the trajectory sampled beforehand in chunks;
+  ``loop="python"`` runs the same ticks one :meth:`Controller.step` at a time, and so does
+  every run on the MuJoCo plant (MuJoCo steps ``nstep`` physics steps per tick).
 
 :func:`simulate_batch` runs many sampled scenarios in lockstep, in parallel over platforms.
 """
@@ -29,13 +32,13 @@ from . import _kernels as K
 from .controller import Controller
 from .errors import KinematicsError, ScenarioError
 from .limits import affine_rows, stack_limits
-from .metrics import compute_metrics
-from .plants import KinematicPlant
+from .metrics import AFTER_SETTLE, SETTLE_S, compute_metrics
+from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
 from .pose import paper_euler_angles
 from .result import Result
 from .scenario import MODES, Scenario
 from .solvers import METHODS
-from .solvers.dnn import cholesky_factor
+from .solvers.dnn import inverse_factor
 from .tasks import PositionTask, stack_tasks
 
 __all__ = ["simulate", "simulate_batch", "LOOPS"]
@@ -52,6 +55,7 @@ def simulate(
     progress: Progress | None = None,
     compare_exact: bool | None = None,
     loop: str = "auto",
+    plant: str | None = None,
     **overrides: Any,
 ) -> Result:
     """Run ``scenario`` (a :class:`Scenario` or a name/path for :meth:`Scenario.load`).
@@ -63,13 +67,21 @@ def simulate(
     tick's QP exactly too and reports ``max_gap_to_exact``. ``progress(fraction)`` is called
     now and then. ``loop="auto"`` runs a sampled network run as one compiled loop;
     ``loop="python"`` ticks :class:`Controller` and :class:`KinematicPlant` from Python (the
-    two agree to round-off).
+    two agree to round-off). ``plant`` (``"kinematic"`` or ``"mujoco"``, default the
+    scenario's) is what the commands drive; the MuJoCo plant runs sampled only (the default
+    mode with it), ticked from Python.
     """
     if loop not in LOOPS:
         raise ScenarioError(f"loop: expected one of {', '.join(LOOPS)}, got {loop!r}")
     if not isinstance(scenario, Scenario):
         scenario = Scenario.load(scenario)
-    mode = mode or scenario.mode
+    if plant is not None and plant not in PLANTS:
+        raise ScenarioError(f"plant: expected one of {', '.join(PLANTS)}, got {plant!r}")
+    plant = plant or scenario.plant
+    if plant == "mujoco" and mode == "continuous":
+        raise ScenarioError("plant: the MuJoCo plant runs only in sampled mode "
+                            "(the network ODE needs the plant inside the ODE; use --mode sampled)")
+    mode = mode or ("sampled" if plant == "mujoco" else scenario.mode)
     if mode not in MODES:
         raise ScenarioError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
     solver = solver or scenario.solver
@@ -77,7 +89,7 @@ def simulate(
         raise ScenarioError(f"solver: expected one of {', '.join(METHODS)}, got {solver!r}")
     if mode == "sampled" and overrides.get("gain") is None:
         overrides["gain"] = scenario.sampled_gain
-    sc = scenario.with_overrides(mode=mode, solver=solver, **overrides)
+    sc = scenario.with_overrides(mode=mode, solver=solver, plant=plant, **overrides)
     if mode == "continuous":
         if solver != "dnn":
             raise ScenarioError(
@@ -131,10 +143,10 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     gain, eps = sc.gain, sc.eps
     t_report = [0.0]
 
-    L1c, L2c = cholesky_factor(L1), cholesky_factor(L2)
+    W1, W2 = inverse_factor(L1), inverse_factor(L2)
     pd, vd = np.empty(3), np.empty(3)
     A1, rr, alpha = np.empty((6, 6)), np.empty(6), np.empty(3)
-    M, c, G, H = np.empty((n, n)), np.empty(n), np.empty((6, n)), np.empty((6, n))
+    M, c, G, Gm = np.empty((n, n)), np.empty(n), np.empty((6, n)), np.empty((12, 12))
     pr, tau = np.empty(6), np.empty(6)
 
     def network_at(t: float, r: np.ndarray, x: np.ndarray):
@@ -147,7 +159,7 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
         K.jacobian_into(a, bp, p, R, A1, rr)
         traj.at_into(t, pd, vd)
         K.position_task_into(p, R, offset, pd, vd, gain, A2, alpha)
-        K.network_matrices_into(A1, A2, alpha, B, b, L1c, L2c, M, c, G, H)
+        K.network_matrices_into(A1, A2, alpha, B, b, W1, W2, M, c, G, Gm)
         return p, R
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
@@ -195,7 +207,9 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
     """The sampled run ticked from Python: :meth:`Controller.step` then
     :meth:`KinematicPlant.apply`, one tick at a time (any solver)."""
     g = sc.geometry
-    plant = KinematicPlant(g, sc.initial_pose)
+    plant = make_plant(sc.plant, g, sc.initial_pose,
+                       **(sc.plant_options if sc.plant == "mujoco" else {}))
+    probes = plant_probes(plant)
     ctrl = Controller(g, sc.trajectory, sc.limits, solver=sc.solver, gain=sc.gain,
                       L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol, max_iter=sc.max_iter,
                       compare_exact=compare_exact, polish=sc.polish)
@@ -204,7 +218,7 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
     ts = np.arange(n_ticks) * dt
     cols: dict[str, list] = {k: [] for k in (
         "p", "R", "r", "tau", "tau_solver", "x", "objective", "kkt", "iterations", "clip",
-        "gap")}
+        "gap", *probes)}
     L1 = np.eye(6) if sc.L1 is None else sc.L1
     L2 = np.eye(6) if sc.L2 is None else sc.L2
     wall0 = time.perf_counter()
@@ -225,6 +239,8 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
         cols["iterations"].append(s.iterations)
         cols["clip"].append(tick.clip)
         cols["gap"].append(tick.gap_to_exact)
+        for name, probe in probes.items():
+            cols[name].append(probe())
         if i < n_ticks - 1:
             pose = plant.apply(tau, dt)
         if progress is not None and i % max(1, n_ticks // 20) == 0:
@@ -240,8 +256,10 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
                          "iterations": np.array(cols["iterations"], dtype=float),
                          "clip": np.array(cols["clip"]),
                          "gap_to_exact": np.array(cols["gap"]),
+                         **{name: np.array(cols[name]) for name in probes},
                      })
-    return Result(sc, series, compute_metrics(sc, series, wall, {}))
+    extra = plant.metrics() if hasattr(plant, "metrics") else {}
+    return Result(sc, series, compute_metrics(sc, series, wall, extra))
 
 
 # ---------------------------------------------------------------------- compiled loops
@@ -256,7 +274,7 @@ _CHUNK_SAMPLES = 1 << 21
 
 def _compilable(sc: Scenario) -> bool:
     """Whether the run fits the compiled loop: network, built-in (affine) limits."""
-    return sc.mode == "sampled" and sc.solver == "dnn" and \
+    return sc.mode == "sampled" and sc.solver == "dnn" and sc.plant == "kinematic" and \
         affine_rows(sc.limits, sc.geometry) is not None
 
 
@@ -287,6 +305,9 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
         if not isinstance(sc, Scenario):
             raise ScenarioError(f"scenarios[{i}]: expected a Scenario, got {type(sc).__name__}")
         sc = sc.with_overrides(mode="sampled", solver="dnn", gain=sc.sampled_gain)
+        if sc.plant != "kinematic":
+            raise ScenarioError(f"scenarios[{i}]: the {sc.plant} plant is not batched "
+                                "(run it with simulate)")
         if not _compilable(sc):
             raise ScenarioError(f"scenarios[{i}]: its limits have no compiled form")
         prepared.append(sc)
@@ -327,8 +348,8 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
     offset = np.zeros((N, 3))
     L1 = np.array([np.eye(6) if sc.L1 is None else sc.L1 for sc in scs])
     L2 = np.array([np.eye(6) if sc.L2 is None else sc.L2 for sc in scs])
-    L1c = np.array([cholesky_factor(m) for m in L1])
-    L2c = np.array([cholesky_factor(m) for m in L2])
+    W1 = np.array([inverse_factor(m) for m in L1])
+    W2 = np.array([inverse_factor(m) for m in L2])
     B = np.zeros((N, kmax, 6))
     b0 = np.zeros((N, kmax))
     S = np.zeros((N, kmax, 6))
@@ -363,6 +384,8 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
         "clip": np.zeros((N, L)),
     }
     chunk = max(16, min(T, _CHUNK_SAMPLES // N))
+    C = min(chunk, T) if series else 0
+    buf = {key: np.zeros((N, C) + arr.shape[2:], dtype=arr.dtype) for key, arr in rec.items()}
     wall0 = time.perf_counter()
     for i0 in range(0, T, chunk):
         i1 = min(T, i0 + chunk)
@@ -371,13 +394,13 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
         for i, sc in enumerate(scs):
             if alive[i]:
                 pd[i], vd[i] = sc.trajectory(ts[i0:i1])
-        sl = slice(i0, i1) if series else slice(0, 0)
-        K.batch_loop(a, bp, lo, hi, offset, L1, L2, L1c, L2c, B, b0, S, kk, box, gain, tol,
+        K.batch_loop(a, bp, lo, hi, offset, L1, L2, W1, W2, B, b0, S, kk, box, gain, tol,
                      max_iter, 10, polish, dt, pd, vd, i0, T, p, R, r, x, alive, status, done,
-                     rec["p"][:, sl], rec["R"][:, sl], rec["r"][:, sl], rec["tau"][:, sl],
-                     rec["tau_solver"][:, sl], rec["x"][:, sl], rec["objective"][:, sl],
-                     rec["kkt"][:, sl], rec["iterations"][:, sl], rec["clip"][:, sl], acc,
-                     series)
+                     buf["p"], buf["R"], buf["r"], buf["tau"], buf["tau_solver"], buf["x"],
+                     buf["objective"], buf["kkt"], buf["iterations"], buf["clip"], acc, series)
+        if series:
+            for key, arr in rec.items():
+                arr[:, i0:i1] = buf[key][:, :i1 - i0]
         if progress is not None:
             progress(i1 / T)
         if not alive.any():
@@ -422,6 +445,8 @@ def metrics_from_acc(sc: Scenario, acc: np.ndarray, wall_s: float) -> dict:
         "rms_error_m": float(np.sqrt(acc[K.ACC_ERR_SQ] / max(n, 1))),
         "max_error_after_transient_m": float(acc[K.ACC_ERR_MAX_AFTER])
         if acc[K.ACC_AFTER_ANY] else float("nan"),
+        AFTER_SETTLE: float(acc[K.ACC_ERR_MAX_SETTLE])
+        if np.any(np.arange(n) * (1.0 / sc.rate) > SETTLE_S) else float("nan"),
         "final_error_m": float(acc[K.ACC_ERR_FINAL]),
         "max_abs_tau": float(acc[K.ACC_TAU_SOLVER_MAX]),
         "max_abs_command": float(acc[K.ACC_TAU_SENT_MAX]),

@@ -58,7 +58,7 @@ PERTURB = "geometry.perturb"
 SAMPLE_COLUMN = "geometry.perturb.sample"
 # Scenario fields that are not single values (or are labels); swept through dotted keys.
 _NOT_SWEEPABLE = {"name", "geometry", "trajectory", "initial_pose", "L1", "L2", "description",
-                  "paper_max_error_m", "paper_quote", "source"}
+                  "paper_max_error_m", "paper_quote", "source", "plant_options"}
 # Settings that are not Scenario fields.
 _PSEUDO = {"laps": "pos", "compare_exact": "bool"}
 _TOP_KEYS = ("name", "description", "base", "combine", "metrics", "feasible_error_m", "set",
@@ -100,6 +100,15 @@ def _field_kinds() -> dict[str, str]:
                          else "num" if isinstance(d, float) or f.name == "eta"
                          else "str" if isinstance(d, str) else "any")
     return kinds
+
+
+def _plant_option_kinds() -> dict[str, str]:
+    """The options of the MuJoCo plant (``plant.<option>`` settings) and their kinds."""
+    try:
+        from .plants.mujoco import MUJOCO_DEFAULTS
+    except ImportError:  # pragma: no cover - an install without the MuJoCo plant
+        return {}
+    return {k: "str" if isinstance(v, str) else "num" for k, v in MUJOCO_DEFAULTS.items()}
 
 
 def _traj_params(traj: Trajectory) -> dict[str, float]:
@@ -257,7 +266,7 @@ def _flatten(table: dict, where: str) -> dict:
     """``trajectory.period`` written unquoted in TOML is a nested table; flatten it."""
     out = {}
     for k, v in table.items():
-        if k in ("trajectory", "geometry") and isinstance(v, dict):
+        if k in ("trajectory", "geometry", "plant") and isinstance(v, dict):
             for k2, v2 in v.items():
                 out[f"{k}.{k2}"] = v2
         else:
@@ -388,7 +397,15 @@ def _setting_kind(key: str, base: Scenario, where: str) -> str:
         return "num"
     if key == PERTURB:
         return "perturb"
-    names = [*kinds, *_PSEUDO, "trajectory.<parameter>", PERTURB]
+    if key.startswith("plant.") and "plant_options" in {f.name for f in
+                                                        dataclasses.fields(Scenario)}:
+        opts = _plant_option_kinds()
+        opt = key.split(".", 1)[1]
+        if opt not in opts:
+            raise SweepError(f"{where}: not a plant option (sweepable: "
+                             f"{', '.join(f'plant.{o}' for o in opts)})")
+        return opts[opt]
+    names = [*kinds, *_PSEUDO, "trajectory.<parameter>", "plant.<option>", PERTURB]
     raise SweepError(f"{where}: unknown setting (sweepable: {', '.join(names)})")
 
 
@@ -501,9 +518,12 @@ def _build(base: Scenario, settings: dict) -> Scenario:
     """The scenario of one cell: ``base`` with ``settings`` applied (checked by Scenario)."""
     fields: dict[str, Any] = {}
     traj_changes = {}
+    plant_options = {}
     for key, value in settings.items():
         if key.startswith("trajectory."):
             traj_changes[key.split(".", 1)[1]] = value
+        elif key.startswith("plant."):
+            plant_options[key.split(".", 1)[1]] = value
         elif key == PERTURB:
             sigma, _, seed = value
             fields["geometry"] = _perturbed(base.geometry, sigma, seed)
@@ -519,6 +539,8 @@ def _build(base: Scenario, settings: dict) -> Scenario:
         if (np.array_equal(ip.position, default.position)
                 and np.array_equal(ip.rotation, default.rotation)):
             fields["initial_pose"] = None  # follow the new path's first point
+    if plant_options:
+        fields["plant_options"] = {**base.plant_options, **plant_options}
     if "laps" in settings:
         T = lap_time(traj)
         if T is None:
@@ -694,14 +716,17 @@ def _warm_workers(cl) -> None:
         cl.run(_warm, workers=rest)
 
 
-def _metric_names() -> set[str]:
-    """Every metric key a run can report (one tiny run in each mode)."""
+def _metric_names(plants: set[str] = frozenset()) -> set[str]:
+    """Every metric key a run can report (one tiny run in each mode and on each plant)."""
     from .simulate import simulate
 
     sc = Scenario.load("circle").with_overrides(duration=0.01)
     names = set(simulate(sc, mode="sampled", compare_exact=True).metrics)
     names |= set(simulate(sc, mode="continuous").metrics)
-    return names | {"path_speed_mps", "feasible"}
+    for plant in sorted(set(plants) - {"kinematic"}):
+        names |= set(simulate(sc.with_overrides(plant=plant), mode="sampled",
+                              compare_exact=False).metrics)
+    return names | {"path_speed_mps", "feasible", "lp_checked_ticks", "first_infeasible_t"}
 
 
 def _chunks(cells: Sequence[Cell], size: int) -> list[list[Cell]]:
@@ -945,7 +970,8 @@ def run_sweep(
     if not isinstance(spec, SweepSpec):
         spec = load_spec(spec)
     cells = spec.cells()
-    known = _metric_names()
+    known = _metric_names({getattr(c.scenario, "plant", "kinematic") for c in cells
+                           if c.scenario is not None})
     for m in spec.metrics:
         if m not in known:
             raise SweepError(f"{spec.source}: metrics: {m!r} is not a metric "
