@@ -34,7 +34,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -44,13 +44,17 @@ from .pose import Pose
 from .scenario import PAPER_SCENARIOS, Scenario
 from .trajectories import Circle, Infinity, Square, Trajectory
 
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["SweepError", "SweepSpec", "Cell", "SHIPPED", "load_spec", "run_sweep", "load",
-           "run_chunk", "require_extra", "ProgressBar", "feasible"]
+__all__ = ["SweepError", "SweepSpec", "Cell", "Axis", "SHIPPED", "load_spec", "parse_spec",
+           "run_sweep", "load", "run_chunk", "require_extra", "ProgressBar", "feasible",
+           "frontier", "path_bound", "path_speed", "lap_time", "write_summary"]
 
 SHIPPED = ("feasibility", "gains", "tolerance")
 EXTRA = "pip install 'stewart-dnn[sweep]'"
@@ -806,7 +810,7 @@ def path_bound(geometry: Geometry, traj: Trajectory, n: int = 101) -> float:
     return worst
 
 
-def _table(spec: SweepSpec, rows: list[dict]):
+def _table(spec: SweepSpec, rows: list[dict]) -> pd.DataFrame:
     """One row per cell of ``spec`` in cell order; rows de-duplicated by ``cell_id``."""
     import pandas as pd
 
@@ -855,7 +859,7 @@ def _same(a: Any, b: Any) -> bool:
         return False
 
 
-def load(directory: str | Path):
+def load(directory: str | Path) -> pd.DataFrame:
     """The results table of a sweep directory as a pandas DataFrame.
 
     ``results.parquet`` if the sweep finished; otherwise the rows saved so far in
@@ -878,7 +882,7 @@ class ProgressBar:
     """``done / total`` cells, rate and time left, redrawn in place on a terminal (else one
     line per tenth)."""
 
-    def __init__(self, label: str, stream=None, width: int = 28) -> None:
+    def __init__(self, label: str, stream: Any = None, width: int = 28) -> None:
         self.label, self.stream, self.width = label, stream or sys.stderr, width
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self._last_tenth = -1
@@ -1182,7 +1186,7 @@ def _plot_heat(spec, df, metric, x, y, out: Path) -> str:
     return _save(fig, out, f"{_slug(metric)}_heatmap.png")
 
 
-def frontier(spec: SweepSpec, df):
+def frontier(spec: SweepSpec, df: pd.DataFrame) -> pd.DataFrame | None:
     """Per group of the other axes: the smallest feasible η, the largest infeasible η below
     it, and :func:`path_bound` of the group's path, against the path's mean speed. ``None``
     unless the sweep varies ``eta`` and the path speed."""
@@ -1269,7 +1273,8 @@ def _axis_text(ax: Axis) -> str:
     return f"`{ax.key}`: {len(vals)} values ({shown})"
 
 
-def write_summary(spec: SweepSpec, df, report: dict, out: Path, figures: bool = True) -> Path:
+def write_summary(spec: SweepSpec, df: pd.DataFrame, report: dict, out: Path,
+                  figures: bool = True) -> Path:
     """``summary.md`` and figures chosen from the axes: a metric against one axis (lines per
     second axis), a heat map for two, the feasibility frontier when ``eta`` and the path
     speed vary, histograms for Monte Carlo axes."""
