@@ -13,7 +13,6 @@ Absolute times on a shared machine are noisy; ratios measured in one run are wha
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
@@ -236,4 +235,6 @@ def format_bench(r: dict) -> str:
 
 
 def main_json(r: dict) -> str:
-    return json.dumps(r, allow_nan=False, default=float)
+    from .result import dumps
+
+    return dumps(r)

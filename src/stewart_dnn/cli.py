@@ -251,7 +251,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         out["payload"] = {"mass_kg": args.mass, "com_m": list(args.com or [0, 0, 0])}
         out["gravity_leg_forces_N"] = gravity_leg_forces(g, pose, args.mass, args.com).tolist()
     if args.json:
-        print(json.dumps(out))
+        _print_json(out)
         return 0
     print(f"geometry {g.name or '(unnamed)'}, p = {pose.position.tolist()} m, "
           f"θ = {list(args.euler_deg)}°")
@@ -361,7 +361,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
               "--resume to continue", file=sys.stderr)
         return 130
     if args.json:
-        print(json.dumps(rep))
+        _print_json(rep)
     else:
         loop = rep["loop_cells_per_s"]
         print(f"{rep['done']}/{rep['cells']} cells ({rep['failed']} not ok, {rep['skipped']} "
