@@ -498,8 +498,10 @@ def test_initial_pose_at_a_singular_configuration():
 
 
 # ------------------------------------------------------------------ the doc's table
-TABLE = [line for line in (ROOT / "docs" / "robustness.md").read_text().splitlines()
-         if line.startswith("| ") and "`stewart-dnn" in line]
+# the first table: bad input, refused before any work (the runs are not run); the table
+# of hard tasks at run time is checked by tests/test_safety.py
+_DOC = (ROOT / "docs" / "robustness.md").read_text().split("## Hard tasks at run time")[0]
+TABLE = [line for line in _DOC.splitlines() if line.startswith("| ") and "`stewart-dnn" in line]
 CELL = re.compile(r"`([^`]*)`")
 
 

@@ -270,7 +270,7 @@ BAD = [
     (S + "[axes]\neta = {from = 0.1, to = 0.2, num = 3, step = 1}",
      "axes.eta.step: unknown key"),
     (S + "[axes]\neta = 0.2", "axes.eta: expected a list of values"),
-    (S + "[axes]\neta = [0.25, -1.0]", "eta = -1.0: eta: expected a positive number"),
+    (S + "[axes]\neta = [0.25, -1.0]", "eta = -1.0: controller.eta: expected a positive number"),
     (S + '[axes]\n"trajectory.a" = [0.1]', "a circle trajectory has no numeric parameter 'a'"),
     (S + '[axes]\n"trajectory.period" = [1.0, 0.0]', "period"),
     (S + "[axes]\ngain = [1.0]", "gain: a sampled run's feedback gain is sampled_gain"),

@@ -813,7 +813,7 @@ def state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau,
 
 @_jit
 def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, max_iter,
-                     check_every, polish, pr, tau, kkt, inv_rho=0.0, newton=0):
+                     check_every, polish, pr, tau, kkt, inv_rho=0.0):
     """Run the network from ``x`` (in place) until its KKT residual is ``≤ tol``.
 
     Every ``check_every`` Euler steps the residual is checked. With ``polish``, whenever
@@ -854,31 +854,9 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, ma
                 polish_into(x, M, c, n_free, xp)
                 rp = state_kkt(xp, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr,
                                tau, kkt)
-                # ``newton`` > 0: repeat the polish from the polished point, the pattern
-                # re-read there each time (a primal-dual active-set, i.e. semismooth Newton,
-                # iteration on the projection equation x = P_Ω(x − F(x))), until it is met
-                # or the pattern repeats.
-                for _ in range(newton):
-                    if rp <= tol:
-                        break
-                    _pattern_into(xp, M, c, n_free, pat)
-                    polish_into(xp, M, c, n_free, y)
-                    xp[:] = y
-                    _pattern_into(xp, M, c, n_free, last)
-                    rp = state_kkt(xp, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho,
-                                   pr, tau, kkt)
-                    same = True
-                    for i in range(k):
-                        if pat[i] != last[i]:
-                            same = False
-                            break
-                    if same:
-                        break
                 if rp <= tol:
                     x[:] = xp
                     return it, rp
-                if newton > 0:
-                    _pattern_into(x, M, c, n_free, pat)
             last[:] = pat
             have_last = True
         nst = min(check_every, max_iter - it)
@@ -1002,31 +980,144 @@ def _task_residual(A2, alpha, pr):
     return np.sqrt(s2)
 
 
-# A relaxed optimum whose task residual (m/s) is below this means the original QP was
-# feasible after all: its own task multipliers are O(1), so a feasible task leaves at most
-# |λ2|/ρ ≈ 1e-7 m/s at ρ = 1e6.
-TASK_FEASIBLE = 1e-6
+# Feasibility test: the relaxed optimum's task residual is |λ2|/ρ. If eq (23) is feasible it
+# shrinks like 1/ρ (its multipliers stay put); if not, it tends to the smallest residual the
+# limits allow. So the relaxed QP is solved at ρ and at ρ/10: the task is infeasible when the
+# residual at ρ/10 is less than RHO_RATIO times the one at ρ (it would be 10 if feasible).
+RHO_RATIO = 3.0
 # With ρ large the relaxed dual is ill-conditioned (its slow mode has rate ~1/ρ): the pure
-# dynamics would need ~ρ steps, so the polish is iterated (active-set Newton) up to this
-# many times whenever it is tried.
-RELAXED_NEWTON = 20
+# dynamics would need ~ρ steps. Its rest point is the minimiser of the network's Lyapunov
+# function f(x) = ½xᵀMx + cᵀx over Ω (Theorem 2), which a primal active-set method on the
+# bounds μ ≥ 0 finds in a few passes per change of the active set.
+ACTIVE_SET_PASSES = 60
+# The relaxed dual's condition number is ~ρ λ_max(M) ≥ 1e7 (more far from home, where J is
+# worse conditioned), so its KKT residuals relative to its multipliers (~ρ × task residual)
+# bottom out at 1e-10..3e-8 (measured on the infeasible and unreachable circles): it is
+# accepted at this relative tolerance when the tick's own is tighter.
+RELAXED_RTOL = 1e-7
+
+
+@_jit
+def _solve_free(M, c, n, inW, y):
+    """``y_F = −M_FF⁻¹ c_F`` on the indices not in the working set ``inW``, ``y_W = 0``."""
+    idx = np.empty(n, dtype=np.int64)
+    nf = 0
+    for i in range(n):
+        if not inW[i]:
+            idx[nf] = i
+            nf += 1
+    A = np.empty((nf, nf))
+    rhs = np.empty(nf)
+    for a in range(nf):
+        rhs[a] = -c[idx[a]]
+        for q in range(nf):
+            A[a, q] = M[idx[a], idx[q]]
+    L = np.empty((nf, nf))
+    sol = np.empty(nf)
+    if cholesky_into(A, L):
+        cho_solve_into(L, rhs, sol)
+        # two steps of iterative refinement: the relaxed system's condition number is
+        # ~ρ λ_max, and each step wins back about that factor of the round-off
+        res = np.empty(nf)
+        dx = np.empty(nf)
+        for _ in range(2):
+            for a in range(nf):
+                acc = rhs[a]
+                for q in range(nf):
+                    acc -= A[a, q] * sol[q]
+                res[a] = acc
+            cho_solve_into(L, res, dx)
+            for a in range(nf):
+                sol[a] += dx[a]
+    else:
+        sol = np.linalg.lstsq(A, rhs)[0]
+    for i in range(n):
+        y[i] = 0.0
+    for a in range(nf):
+        y[idx[a]] = sol[a]
+
+
+@_jit
+def active_set_into(x, M, c, n_free, passes):
+    """Minimise the Lyapunov function ``f(x) = ½xᵀMx + cᵀx`` of the network over
+    ``Ω = {μ ≥ 0}`` (eq 41-45) from ``x`` (in place) by a primal active-set method: the
+    free variables solve ``M_FF x_F = −c_F``; a ``μ`` that would turn negative stops the
+    step (ratio test) and joins the working set; at a face's minimum the ``μ`` of the
+    working set with the most negative ``F(x)_i`` leaves it. ``f`` never increases and ``x``
+    stays in ``Ω``, as along the network's own trajectory. Returns the passes used
+    (``passes`` at most)."""
+    n = x.shape[0]
+    inW = np.zeros(n, dtype=np.bool_)
+    for i in range(n_free, n):
+        if x[i] <= 0.0:
+            x[i] = 0.0
+            inW[i] = True
+    y = np.empty(n)
+    for it in range(passes):
+        _solve_free(M, c, n, inW, y)
+        step = 1.0
+        block = -1
+        for i in range(n_free, n):
+            if not inW[i] and y[i] < 0.0:
+                a = x[i] / (x[i] - y[i])
+                if a < step:
+                    step = a
+                    block = i
+        for i in range(n):
+            x[i] += step * (y[i] - x[i])
+        if block >= 0:
+            x[block] = 0.0
+            inW[block] = True
+            continue
+        worst = 0.0
+        leave = -1
+        for i in range(n_free, n):
+            if inW[i]:
+                g = c[i]
+                for j in range(n):
+                    g += M[i, j] * x[j]
+                if g < worst:
+                    worst = g
+                    leave = i
+        if leave < 0:
+            return it + 1
+        inW[leave] = False
+    return passes
 
 
 @_jit
 def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, lmax, rho, tol,
                              max_iter, check, polish, pr, tau_solver, kkt):
     """The relaxed QP (note 8) by the same network: ``M + ρ⁻¹ E_λ2`` (the task rows get a
-    ``1/ρ`` diagonal; ``M`` is restored on return), step ``1/(λ_max + ρ⁻¹)`` (an upper
-    bound of the relaxed ``λ_max``). Returns ``(iterations, residual)``."""
+    ``1/ρ`` diagonal; ``M`` is restored on return). Its rest point is found by
+    :func:`active_set_into` (each pass counted as a step) and accepted if it meets ``tol``;
+    else the dynamics go on with step ``1/(λ_max + ρ⁻¹)`` (an upper bound of the relaxed
+    ``λ_max``) and the polish. Returns ``(iterations, residual)``."""
     m = A2.shape[0]
+    n_free = 6 + m
     inv_rho = 1.0 / rho
+    tol = max(tol, RELAXED_RTOL)
     _relax_diagonal(M, m, inv_rho)
+    xt = x_rel.copy()
+    used = active_set_into(xt, M, c, n_free, min(ACTIVE_SET_PASSES, max_iter))
+    res = state_kkt(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau_solver,
+                    kkt)
+    if res > tol and used < max_iter:
+        # a warm start whose free set is degenerate (two rows bounding one leg the same way)
+        # can stall the active set: start it again from μ = 0, λ = 0
+        xt[:] = 0.0
+        used += active_set_into(xt, M, c, n_free, min(ACTIVE_SET_PASSES, max_iter - used))
+        res = state_kkt(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr,
+                        tau_solver, kkt)
+    if res <= tol or used >= max_iter:
+        x_rel[:] = xt
+        _relax_diagonal(M, m, -inv_rho)
+        return used, res
     sr = min(1.0, 1.0 / (lmax + inv_rho))
-    it, res = equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, 6 + m, sr, tol,
-                               max_iter, check, polish, pr, tau_solver, kkt, inv_rho,
-                               RELAXED_NEWTON)
+    it, res = equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, sr, tol,
+                               max_iter - used, check, polish, pr, tau_solver, kkt, inv_rho)
     _relax_diagonal(M, m, -inv_rho)
-    return it, res
+    return used + it, res
 
 
 @_jit
@@ -1034,17 +1125,17 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, L1, L2, s, lmax, f
                   pr, tau_solver, kkt, out):
     """Solve one instant's QP with the network, degrading gracefully when it is infeasible.
 
-    The network of eq (33) runs from the warm state ``x``. If it has not met the tolerance
-    within ``iopt[I_DETECT]`` Euler steps, the relaxed problem (note 8 of
-    ``docs/paper-notes.md``: eq 23 plus ``½ρ‖A2π̇ − α‖²``, the task as a soft constraint)
-    is solved by the same network, warm-started from its own state ``x_rel``. If its task
-    residual is above :data:`TASK_FEASIBLE` the task is infeasible and the tick is
-    ``"relaxed"``; otherwise the original network goes on with the steps left (a slow but
-    feasible tick). While relaxed (``dyn[D_RELAXED]``), each tick first probes the
-    original problem for ``iopt[I_PROBE]`` steps from the relaxed state and returns to it
-    once it is met. Writes ``out``: iterations, KKT residual, status (``TICK_*``), task
-    residual ``‖A2π̇ − α‖``. Never more than ``iopt[I_MAX_ITER]`` steps in all; the outputs
-    ``pr``, ``tau_solver`` are those of the answer reported.
+    The network of eq (33) runs from the warm state (``x``, or the relaxed state ``x_rel``
+    after a relaxed tick). If it has not met the tolerance within ``iopt[I_DETECT]`` Euler
+    steps (``iopt[I_PROBE]`` after a relaxed tick), the relaxed problem (note 8 of
+    ``docs/paper-notes.md``: eq 23 plus ``½ρ‖A2π̇ − α‖²``) is solved by the same network at
+    ``ρ/10`` and at ``ρ``: if its task residual does not shrink like ``1/ρ`` the task is
+    infeasible and the tick is ``"relaxed"`` (the ``ρ`` answer); otherwise eq (23) is feasible
+    and its network goes on with the steps left. Writes ``out``: iterations, KKT residual,
+    status (``TICK_*``), task residual ``‖A2π̇ − α‖``. Never more than
+    ``iopt[I_MAX_ITER]`` steps in all (relaxed passes counted as steps); ``pr``,
+    ``tau_solver`` are the outputs of the answer reported (the relaxed one when out of steps:
+    it keeps every limit).
     """
     m = A2.shape[0]
     n_free = 6 + m
@@ -1060,45 +1151,50 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, L1, L2, s, lmax, f
         if res <= tol:
             status = TICK_OPTIMAL
     else:
-        if dyn[D_RELAXED] == 0.0:
-            it, res = equilibrium_into(x, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s, tol,
-                                       min(iopt[I_DETECT], budget), check, polish, pr,
-                                       tau_solver, kkt, 0.0)
-        else:
-            xt = x_rel.copy()
-            it, res = equilibrium_into(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s,
-                                       tol, min(iopt[I_PROBE], budget), check, polish, pr,
-                                       tau_solver, kkt, 0.0)
-            if res <= tol:
-                x[:] = xt
+        relaxed_before = dyn[D_RELAXED] != 0.0
+        xt = x_rel.copy() if relaxed_before else x.copy()
+        first = iopt[I_PROBE] if relaxed_before else iopt[I_DETECT]
+        it, res = equilibrium_into(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s, tol,
+                                   min(first, budget), check, polish, pr, tau_solver, kkt,
+                                   0.0)
         if res <= tol:
             status = TICK_OPTIMAL
-            dyn[D_RELAXED] = 0.0
-            x_rel[:] = x
         elif it < budget:
-            it2, res = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2,
-                                                lmax, rho, tol, budget - it, check, polish,
-                                                pr, tau_solver, kkt)
-            it += it2
-            if res <= tol and _task_residual(A2, alpha, pr) > TASK_FEASIBLE:
+            xh = x_rel.copy()
+            it_h, res_h = relaxed_equilibrium_into(xh, M, c, G, J, A2, alpha, B, b, L1, L2,
+                                                   lmax, 0.1 * rho, tol, budget - it, check,
+                                                   polish, pr, tau_solver, kkt)
+            task_h = _task_residual(A2, alpha, pr)
+            it += it_h
+            it_r, res_r = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2,
+                                                   lmax, rho, tol, max(budget - it, 0), check,
+                                                   polish, pr, tau_solver, kkt)
+            task_r = _task_residual(A2, alpha, pr)
+            it += it_r
+            rtol = max(tol, RELAXED_RTOL)
+            if res_h <= rtol and res_r <= rtol and task_r > 0.0 and task_h < RHO_RATIO * task_r:
                 status = TICK_RELAXED
-                dyn[D_RELAXED] = 1.0
-                x[:] = x_rel  # the original restarts from here once the task is met again
+                res = res_r
             elif it < budget:
-                # feasible after all (or the relaxed network did not settle): go on
-                it3, res3 = equilibrium_into(x, M, c, G, J, A2, alpha, B, b, L1, L2, n_free,
-                                             s, tol, budget - it, check, polish, pr,
-                                             tau_solver, kkt, 0.0)
+                it3, res = equilibrium_into(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free,
+                                            s, tol, budget - it, check, polish, pr,
+                                            tau_solver, kkt, 0.0)
                 it += it3
-                res = res3
-                if res3 <= tol:
+                if res <= tol:
                     status = TICK_OPTIMAL
-                    dyn[D_RELAXED] = 0.0
-                    x_rel[:] = x
             if status == TICK_MAX_ITER:
+                res = res_r
                 # the safest answer at hand: the relaxed one keeps every limit
-                relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, lmax,
-                                         rho, tol, 0, check, False, pr, tau_solver, kkt)
+                relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, lmax, rho,
+                                         tol, 0, check, False, pr, tau_solver, kkt)
+        if status == TICK_OPTIMAL:
+            dyn[D_RELAXED] = 0.0
+            x[:] = xt
+            x_rel[:] = xt
+        elif status == TICK_RELAXED:
+            dyn[D_RELAXED] = 1.0
+        else:
+            x[:] = xt  # out of steps: the next tick goes on from where this one stopped
     out[O_ITER] = it
     out[O_KKT] = res
     out[O_STATUS] = status
@@ -1268,7 +1364,7 @@ def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, 
             rec_x[j] = x_rel if out[O_STATUS] == TICK_RELAXED else x
             rec_obj[j] = obj
             rec_out[j] = out
-        _accumulate(acc, i, dt, p, pd[j], tau, tau_solver, obj, out, fopt[F_COND])
+        _accumulate(acc, i, dt, p, pd[j], tau, tau_solver, obj, out, fopt[F_COND], fopt[F_TOL])
         if i < n_total - 1:
             status = plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, 1e-12, 50)
             if status != RUN_OK:
@@ -1307,7 +1403,7 @@ TASK_ROUNDOFF = 1e-9
 
 
 @_jit
-def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, out, cond_threshold):
+def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, out, cond_threshold, tol):
     e0 = pd[0] - p[0]
     e1 = pd[1] - p[1]
     e2 = pd[2] - p[2]
@@ -1328,7 +1424,7 @@ def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, out, cond_threshold):
         acc[ACC_ENERGY] += 0.5 * dt * (acc[ACC_OBJ_PREV] + obj)
     acc[ACC_OBJ_PREV] = obj
     clip = out[O_CLIP]
-    if clip > CLIP_ROUNDOFF:
+    if clip > max(CLIP_ROUNDOFF, tol):
         acc[ACC_CLIPPED] += 1.0
     acc[ACC_CLIP_MAX] = max(acc[ACC_CLIP_MAX], max(clip, 0.0))
     acc[ACC_KKT_MAX] = max(acc[ACC_KKT_MAX], out[O_KKT])

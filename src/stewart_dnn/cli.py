@@ -181,6 +181,29 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             print(f"  {k:30s} {v:.6g}" if isinstance(v, float) else f"  {k:30s} {v}")
         if args.out:
             print(f"wrote {args.out}")
+    return _run_verdict(res, args.strict)
+
+
+def _run_verdict(res, strict: bool) -> int:
+    """Exit code of a finished run, with one stderr line for what went wrong: 2 for a run
+    that stopped early, else 3 under ``--strict`` when any tick was relaxed, clipped or ran
+    out of steps, else 0 (with a warning line)."""
+    if res.status != "ok":
+        print(f"stewart-dnn: error: the run stopped at {res.message}", file=sys.stderr)
+        return 2
+    m = res.metrics
+    issues = [f"{m[k]} {label}" for k, label in (
+        ("relaxed_ticks", "ticks relaxed (task infeasible within the limits; max task "
+         f"residual {m.get('max_task_residual', 0.0):.3g} m/s)"),
+        ("clipped_ticks", "ticks clipped to the limits"),
+        ("max_iter_ticks", "ticks out of network steps"),
+        ("singular_ticks", "ticks near a singularity")) if m.get(k, 0)]
+    if m.get("max_bound_violation", 0.0) > 0:
+        issues.append(f"legs driven beyond η by up to {m['max_bound_violation']:.3g} m/s (the "
+                      "paper-faithful continuous network is not clipped)")
+    if issues:
+        print(f"stewart-dnn: warning: {'; '.join(issues)}", file=sys.stderr)
+        return 3 if strict else 0
     return 0
 
 
@@ -413,6 +436,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", help="directory for series, metrics and figures")
     sim.add_argument("--animate", metavar="FILE", help="also write a 3-D animation (.gif, "
                      "or .mp4 with ffmpeg)")
+    sim.add_argument("--strict", action="store_true",
+                     help="exit 3 when any tick was relaxed, clipped, out of steps or near a "
+                     "singularity (a warning line on stderr says which)")
     sim.add_argument("--json", action="store_true",
                      help="print exactly one JSON object with the metrics")
     sim.set_defaults(func=_cmd_simulate)
@@ -496,12 +522,12 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--scheduler", metavar="ADDRESS",
                      help="a running Dask scheduler, e.g. tcp://host:8786 (default: "
                      "$DASK_SCHEDULER_ADDRESS, else a local cluster)")
-    swp.add_argument("--workers", type=_count(1, 1024), metavar="N",
+    swp.add_argument("--workers", type=int, metavar="N",
                      help="worker processes of the local cluster (default: one per core)")
-    swp.add_argument("--chunk", type=_count(1, 100_000), metavar="N", help="cells per task")
+    swp.add_argument("--chunk", type=int, metavar="N", help="cells per task")
     swp.add_argument("--resume", action="store_true",
                      help="continue an interrupted sweep in --out, skipping finished cells")
-    swp.add_argument("--baseline", type=_count(0, 10_000), default=8, metavar="N",
+    swp.add_argument("--baseline", type=int, default=8, metavar="N",
                      help="cells also run in a plain loop over simulate, for the throughput "
                      "comparison (default 8; 0: none)")
     swp.add_argument("--json", action="store_true",

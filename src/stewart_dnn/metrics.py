@@ -7,7 +7,8 @@
 * ``max_abs_tau``: the largest leg rate the solver asked for (before any clipping);
   ``max_abs_command``: the largest one sent to the legs; ``eta``: the bound.
 * ``max_bound_violation``: ``max(|τ_sent| − η, 0)``; ``clipped_ticks`` and ``max_clip``: how
-  often and by how much the solver's ``τ`` had to be clipped to the box (sampled mode).
+  often (clips above the KKT tolerance ``tol``, which the solver may overshoot by) and by how
+  much the solver's ``τ`` had to be clipped into the limits (sampled mode).
 * ``energy``: ``∫ ½π̇ᵀΛ1π̇ + ½τᵀΛ2τ dt`` (eq 23a) of the solver's answers, trapezoidal.
 * sampled: ``max_kkt_residual``, ``mean_iterations``, ``max_iterations``, and, when each
   tick was also solved exactly, ``max_gap_to_exact`` = ``max_t |τ_dnn − τ_exact|``.
@@ -26,13 +27,19 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import trapezoid
 
-__all__ = ["compute_metrics", "TRANSIENT_S", "SETTLE_S", "AFTER_SETTLE"]
+__all__ = ["compute_metrics", "clip_floor", "TRANSIENT_S", "SETTLE_S", "AFTER_SETTLE"]
 
 TRANSIENT_S = 0.1
 SETTLE_S = 0.3
 AFTER_SETTLE = f"max_error_after_{SETTLE_S:g}s_m"
 # Clips smaller than this (m/s) are round-off of a solution that sits on the bound.
 CLIP_ROUNDOFF = 1e-12
+
+
+def clip_floor(scenario) -> float:
+    """Clips at or below this (m/s) are not counted: round-off, or a solver answer within its
+    own KKT tolerance ``tol`` of a bound (which it may overshoot by that much)."""
+    return max(CLIP_ROUNDOFF, float(getattr(scenario, "tol", 0.0) or 0.0))
 
 
 def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,
@@ -60,7 +67,7 @@ def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,
     }
     if "clip" in series:
         clip = series["clip"]
-        out["clipped_ticks"] = int(np.sum(clip > CLIP_ROUNDOFF))
+        out["clipped_ticks"] = int(np.sum(clip > clip_floor(scenario)))
         out["max_clip"] = float(np.max(clip))
     else:
         out["clipped_ticks"] = 0

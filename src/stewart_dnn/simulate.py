@@ -99,10 +99,7 @@ def simulate(
     if compare_exact is None:
         compare_exact = solver == "dnn"
     if loop == "auto" and _compilable(sc):
-        res = _run_compiled([sc], "series", progress, compare_exact)[0]
-        if res.status != "ok":
-            raise KinematicsError(res.message)
-        return res
+        return _run_compiled([sc], "series", progress, compare_exact)[0]
     return _sampled(sc, progress, compare_exact)
 
 
@@ -224,6 +221,7 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
     L2 = np.eye(6) if sc.L2 is None else sc.L2
     wall0 = time.perf_counter()
     pose = plant.pose
+    failure = ""
     for i, t in enumerate(ts):
         for tick_f, leg, eta in faults:
             if tick_f == i:
@@ -250,7 +248,12 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
         for name, probe in probes.items():
             cols[name].append(probe())
         if i < n_ticks - 1:
-            pose = plant.apply(tau, dt)
+            try:
+                pose = plant.apply(tau, dt)
+            except KinematicsError as exc:  # a clear stop: the ticks so far are the result
+                failure = f"t = {t:.4f} s: {exc}"
+                ts = ts[:i + 1]
+                break
         if progress is not None and i % max(1, n_ticks // 20) == 0:
             progress(i / n_ticks)
     wall = time.perf_counter() - wall0
@@ -270,7 +273,8 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
                          **{name: np.array(cols[name]) for name in probes},
                      })
     extra = plant.metrics() if hasattr(plant, "metrics") else {}
-    return Result(sc, series, compute_metrics(sc, series, wall, extra))
+    return Result(sc, series, compute_metrics(sc, series, wall, extra),
+                  "failed" if failure else "ok", failure)
 
 
 # ---------------------------------------------------------------------- compiled loops

@@ -601,12 +601,12 @@ def _lp_check(res, limit: int = LP_CHECKS) -> dict:
     check. Adds ``lp_checked_ticks`` and ``first_infeasible_t`` (s; nan if none found).
     """
     from .controller import Controller
-    from .metrics import CLIP_ROUNDOFF
+    from .metrics import clip_floor
     from .solvers import is_feasible
 
     s, sc = res.series, res.scenario
     clip = np.asarray(s["clip"])
-    idx = np.flatnonzero(clip > CLIP_ROUNDOFF)
+    idx = np.flatnonzero(clip > clip_floor(sc))
     order = idx[np.argsort(-clip[idx], kind="stable")][:limit]
     ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, solver="pinv", gain=sc.gain,
                       L1=sc.L1, L2=sc.L2)

@@ -294,7 +294,7 @@ def solve_dnn(qp: RedundancyQP, eps: float = 0.01, state0: np.ndarray | None = N
     it2, res = K.relaxed_equilibrium_into(x_rel, net.M.copy(), net.c, net.G, A1, A2, alpha, B,
                                           b, L1, L2, lmax, float(rho), float(tol),
                                           int(max_iter - it), 10, bool(polish), pr, tau, kkt)
-    status = "relaxed" if res <= tol else "max_iter"
+    status = "relaxed" if res <= max(tol, K.RELAXED_RTOL) else "max_iter"
     lam1, lam2, mu = net.split(x_rel)
     return Solution.make(qp, tau, pr, lam1, lam2, mu, status, it + it2, "dnn",
                          state=x_rel, rho=rho)

@@ -1,0 +1,194 @@
+"""The safety promise (issue 8): commands inside every limit, bounded ticks, infeasibility
+relaxed and reported, stroke and failed legs honoured."""
+
+import numpy as np
+import pytest
+
+from stewart_dnn import Geometry, Scenario, leg_lengths, simulate
+from stewart_dnn.faults import Fault
+from stewart_dnn.limits import LegSpeedLimit, LockedLeg, StrokeLimit, box_rows
+from stewart_dnn.simulate import simulate_batch
+from stewart_dnn.trajectories import FromFunction
+
+
+@pytest.fixture(scope="module")
+def infeasible():
+    return simulate("circle", mode="sampled", solver="dnn", eta=0.01, duration=0.3)
+
+
+def test_infeasible_circle_is_relaxed_bounded_and_reported(infeasible):
+    m, s = infeasible.metrics, infeasible.series
+    assert m["relaxed_ticks"] == len(s["t"]) and m["max_iter_ticks"] == 0
+    assert m["max_abs_command"] <= 0.01 + 1e-12 and m["max_bound_violation"] == 0.0
+    assert m["max_task_residual"] > 0.1  # the task really cannot be met
+    assert m["max_gap_to_exact"] <= 1e-6  # the network and daqp agree on the relaxed QP
+    # bounded work: only the first tick pays the detection budget
+    assert s["iterations"][0] <= 600 and np.max(s["iterations"][1:]) <= 100
+    exact = simulate("circle", mode="sampled", solver="exact", eta=0.01, duration=0.3)
+    assert exact.metrics["relaxed_ticks"] == len(s["t"])
+    np.testing.assert_allclose(exact.series["p"], s["p"], atol=1e-6)
+
+
+def test_tracking_recovers_once_the_task_is_feasible_again():
+    base = Scenario.load("circle")
+    p0 = base.initial_pose.position.copy()
+
+    def step(t):  # the reference jumps 5 cm at 0.1 s: α = K·0.05 = 2.5 m/s ≫ η for a while
+        return p0 + np.array([0.05, 0.0, 0.0]) * (t >= 0.1), np.zeros(3)
+
+    sc = base.with_overrides(trajectory=FromFunction(step), duration=0.8)
+    res = simulate(sc, mode="sampled", solver="dnn", compare_exact=False)
+    s = res.series
+    relaxed = s["status"] == 1
+    assert relaxed.any() and res.metrics["max_bound_violation"] == 0.0
+    t_back = s["t"][np.flatnonzero(relaxed)[-1]]  # last relaxed tick: feasible from here on
+    err = np.linalg.norm(s["error"], axis=1)
+    assert np.all(err[s["t"] > t_back + 0.2] < 1e-4)
+
+
+def _stroked(sc: Scenario, slack: float) -> Geometry:
+    r = leg_lengths(sc.geometry, sc.initial_pose)
+    g = sc.geometry
+    return Geometry(g.base_points, g.platform_points, stroke=(float(r.min()) - slack,
+                                                         float(r.max()) + slack),
+                    home_height=float(g.home_height))
+
+
+def test_stroke_limit_stops_legs_at_the_stroke():
+    sc = Scenario.load("circle")
+    g = _stroked(sc, 2e-3)
+    sc = sc.with_overrides(geometry=g, stroke=True, duration=1.0, mode="sampled")
+    res = simulate(sc, solver="dnn")
+    r = res.series["r"]
+    lo, hi = g.stroke
+    assert r.min() >= lo - 1e-12 and r.max() <= hi + 1e-12
+    assert np.isclose(r.max(), hi, atol=1e-9) or np.isclose(r.min(), lo, atol=1e-9)
+    assert res.metrics["relaxed_ticks"] > 0  # the path needed more stroke: reported
+    # without the stroke limit the same run leaves the stroke (the test can fail)
+    bad = simulate(sc.with_overrides(stroke=False), solver="dnn")
+    assert bad.status == "failed" and "stroke" in bad.message
+    assert 0 < len(bad.series["t"]) < len(res.series["t"])  # the ticks it ran are kept
+
+
+def test_stroke_and_locked_leg_rows_are_box_rows():
+    g = Geometry.symmetric(0.8, 0.5, 20, 20, stroke=(0.8, 1.4), home_height=1.0)
+    B, b0, S = StrokeLimit(1e-3, 0.01).affine(g)
+    rows = box_rows(B)
+    assert list(rows) == [1, 2, 3, 4, 5, 6, -1, -2, -3, -4, -5, -6]
+    np.testing.assert_allclose(b0[:6] + S[:6] @ np.full(6, 1.0), (1.39 - 1.0) / 1e-3)
+    B, b0, _ = LockedLeg(3).affine(g)
+    assert list(box_rows(B)) == [4, -4] and not b0.any()
+    with pytest.raises(ValueError, match="leg"):
+        LockedLeg(6)
+    with pytest.raises(ValueError, match="no stroke"):
+        StrokeLimit().affine(Geometry.paper())
+    assert LegSpeedLimit(0.1).affine(g)[0].shape == (12, 6)
+
+
+@pytest.mark.parametrize("leg", [0, 5])
+def test_locked_leg_keeps_tracking_where_the_geometry_allows(leg):
+    sc = Scenario.load("circle").with_overrides(
+        faults=(Fault(leg, 0.5, "locked"),), duration=1.0)
+    res = simulate(sc, mode="sampled", solver="dnn", compare_exact=False)
+    s = res.series
+    err = np.linalg.norm(s["error"], axis=1)
+    assert np.max(err[s["t"] >= 0.7]) < 1e-4
+    after = s["t"] >= 0.5
+    assert np.all(s["tau"][after, leg] == 0.0)  # the controller knows the leg is locked
+    assert np.ptp(s["r"][after, leg]) < 1e-12  # and the plant holds it
+
+
+def test_locked_leg_2_degrades_gracefully():
+    sc = Scenario.load("circle").with_overrides(
+        faults=(Fault(2, 0.5, "locked"),), duration=1.0)
+    res = simulate(sc, mode="sampled", solver="dnn", compare_exact=False)
+    m, s = res.metrics, res.series
+    assert m["relaxed_ticks"] > 0 and m["max_iter_ticks"] == 0
+    assert m["max_bound_violation"] == 0.0
+    assert np.all(np.isfinite(s["p"])) and m["max_error_m"] < 0.05  # no divergence
+    # bounded: a relaxed tick is a 20-step probe plus a few active-set passes; the ticks
+    # that re-decide feasibility cost at most the detection budget more
+    late = s["iterations"][s["t"] > 0.6]
+    assert np.max(late) <= 2 * 500 and np.mean(late) < 40
+
+
+def test_slow_leg_is_honoured_by_plant_and_controller():
+    sc = Scenario.load("circle").with_overrides(
+        faults=(Fault(1, 0.2, "slow", eta=0.05),), duration=0.6)
+    res = simulate(sc, mode="sampled", solver="dnn", compare_exact=False)
+    s = res.series
+    after = s["t"] >= 0.2
+    assert np.max(np.abs(s["tau"][after, 1])) <= 0.05 + 1e-12
+    dr = np.diff(s["r"][:, 1]) * sc.rate
+    assert np.max(np.abs(dr[after[:-1]])) <= 0.05 + 1e-9
+
+
+def test_faults_and_stroke_in_batch_equal_singles():
+    base = Scenario.load("circle").with_overrides(duration=0.8, mode="sampled")
+    scs = [base.with_overrides(faults=(Fault(2, 0.5, "locked"),)),
+           base.with_overrides(faults=(Fault(0, 0.3, "slow", eta=0.1),)),
+           base.with_overrides(geometry=_stroked(base, 2e-3), stroke=True),
+           base.with_overrides(eta=0.01)]
+    batch = simulate_batch(scs)
+    for sc, b in zip(scs, batch, strict=True):
+        single = simulate(sc, solver="dnn", compare_exact=False)
+        np.testing.assert_allclose(b.series["tau"], single.series["tau"], atol=1e-9)
+        assert b.metrics["relaxed_ticks"] == single.metrics["relaxed_ticks"]
+
+
+def test_condition_number_recorded_and_thresholded():
+    sc = Scenario.load("circle").with_overrides(duration=0.2, cond_threshold=1.0)
+    res = simulate(sc, mode="sampled", solver="dnn", compare_exact=False)
+    cond = res.series["cond"]
+    J = __import__("stewart_dnn").jacobian
+    from stewart_dnn import Pose
+    from stewart_dnn.pose import paper_euler_matrix
+
+    s = res.series
+    want = np.linalg.cond(J(sc.geometry, Pose(s["p"][50], paper_euler_matrix(s["theta"][50]))))
+    assert cond[50] == pytest.approx(want, rel=1e-8)
+    assert res.metrics["singular_ticks"] == len(cond)  # every tick is above 1.0
+    assert res.metrics["max_cond"] == pytest.approx(np.max(cond))
+
+
+def test_cli_warns_and_strict_exits_3(capsys):
+    from stewart_dnn import cli
+
+    argv = ["simulate", "circle", "--mode", "sampled", "--eta", "0.01", "--duration", "0.05"]
+    assert cli.main(argv) == 0
+    assert "warning" in capsys.readouterr().err
+    assert cli.main(argv + ["--strict"]) == 3
+    err = capsys.readouterr().err
+    assert "relaxed" in err and err.count("\n") == 1
+    assert cli.main(["simulate", "circle", "--mode", "sampled", "--duration", "0.05",
+                     "--strict"]) == 0
+
+
+def _runtime_rows():
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "robustness.md").read_text()
+    table = doc.split("## Hard tasks at run time")[1].split("\n- ")[0]
+    cell = re.compile(r"`([^`]*)`")
+    rows = []
+    for line in table.splitlines():
+        if line.startswith("| ") and "`stewart-dnn" in line:
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            rows.append((cells[0], cell.search(cells[1]).group(1), int(cells[2]),
+                         cell.search(cells[3]).group(1)))
+    return rows
+
+
+@pytest.mark.parametrize("row", _runtime_rows(), ids=lambda r: r[0])
+def test_runtime_table(row, capsys, monkeypatch):
+    import shlex
+    from pathlib import Path
+
+    from stewart_dnn import cli
+
+    name, command, code, err_start = row
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])
+    assert cli.main(shlex.split(command)[1:]) == code
+    err = capsys.readouterr().err
+    assert err.startswith(err_start) if err_start else err == ""
