@@ -1131,8 +1131,9 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, L1, L2, s, lmax, f
     ``docs/paper-notes.md``: eq 23 plus ``½ρ‖A2π̇ − α‖²``) is solved by the same network at
     ``ρ/10`` and at ``ρ``: if its task residual does not shrink like ``1/ρ`` the task is
     infeasible and the tick is ``"relaxed"`` (the ``ρ`` answer); otherwise eq (23) is feasible
-    and its network goes on with the steps left. Writes ``out``: iterations, KKT residual,
-    status (``TICK_*``), task residual ``‖A2π̇ − α‖``. Never more than
+    and its network goes on with the steps left. After a relaxed tick the verdict stands
+    (one relaxed solve at ``ρ``) until the probe meets eq (23) again. Writes ``out``:
+    iterations, KKT residual, status (``TICK_*``), task residual ``‖A2π̇ − α‖``. Never more than
     ``iopt[I_MAX_ITER]`` steps in all (relaxed passes counted as steps); ``pr``,
     ``tau_solver`` are the outputs of the answer reported (the relaxed one when out of steps:
     it keeps every limit).
@@ -1160,19 +1161,29 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, L1, L2, s, lmax, f
         if res <= tol:
             status = TICK_OPTIMAL
         elif it < budget:
-            xh = x_rel.copy()
-            it_h, res_h = relaxed_equilibrium_into(xh, M, c, G, J, A2, alpha, B, b, L1, L2,
-                                                   lmax, 0.1 * rho, tol, budget - it, check,
-                                                   polish, pr, tau_solver, kkt)
-            task_h = _task_residual(A2, alpha, pr)
-            it += it_h
+            rtol = max(tol, RELAXED_RTOL)
+            res_h = 0.0
+            task_h = 0.0
+            if not relaxed_before:
+                # the feasibility test, on the tick that meets the trouble; while relaxed the
+                # verdict stands until the probe above meets eq (23) again
+                xh = x_rel.copy()
+                it_h, res_h = relaxed_equilibrium_into(xh, M, c, G, J, A2, alpha, B, b, L1,
+                                                       L2, lmax, 0.1 * rho, tol, budget - it,
+                                                       check, polish, pr, tau_solver, kkt)
+                task_h = _task_residual(A2, alpha, pr)
+                it += it_h
             it_r, res_r = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2,
                                                    lmax, rho, tol, max(budget - it, 0), check,
                                                    polish, pr, tau_solver, kkt)
             task_r = _task_residual(A2, alpha, pr)
             it += it_r
-            rtol = max(tol, RELAXED_RTOL)
-            if res_h <= rtol and res_r <= rtol and task_r > 0.0 and task_h < RHO_RATIO * task_r:
+            if relaxed_before:
+                infeasible = res_r <= rtol and task_r > 0.0
+            else:
+                infeasible = res_h <= rtol and res_r <= rtol and task_r > 0.0 \
+                    and task_h < RHO_RATIO * task_r
+            if infeasible:
                 status = TICK_RELAXED
                 res = res_r
             elif it < budget:

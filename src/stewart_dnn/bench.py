@@ -86,8 +86,8 @@ def plain_tick_loop(sc: Scenario, ticks: int, dt: float = 1e-3) -> tuple[np.ndar
 
 
 # ---------------------------------------------------------------------- (b) our ticks
-def _our_ticks(sc: Scenario, solver: str, ticks: int, arrays: bool, dt: float = 1e-3
-               ) -> tuple[np.ndarray, float]:
+def _our_ticks(sc: Scenario, solver: str, ticks: int, arrays: bool, dt: float = 1e-3,
+               accuracy: bool = True) -> tuple[np.ndarray, float]:
     """Per-tick seconds of our controller + plant, and the max gap to the exact QP of the
     same ticks (measured on a separate pass, ``compare_exact``, so it is not timed)."""
     plant = KinematicPlant(sc.geometry, sc.initial_pose)
@@ -106,7 +106,7 @@ def _our_ticks(sc: Scenario, solver: str, ticks: int, arrays: bool, dt: float = 
             pose = plant.apply(ctrl.step(t, pose), dt)
         times.append(time.perf_counter() - t0)
     gap = 0.0
-    if solver != "exact":
+    if solver != "exact" and accuracy:
         res = simulate(sc.with_overrides(duration=ticks * dt), mode="sampled", solver=solver,
                        compare_exact=True, loop="python")
         gap = float(res.metrics["max_gap_to_exact"])
@@ -164,6 +164,20 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
         st["ratio_p99"] = st["p99_us"] / base["median_us"]
         st["max_gap_to_exact"] = gap
         out["ticks_ours"][label] = st
+    log("(e) infeasible ticks (circle at eta = 0.01: every tick relaxed) ...")
+    infeasible = Scenario.load("circle").with_overrides(eta=0.01)
+    feasible = Scenario.load("circle")
+    _our_ticks(infeasible, "dnn", 50, True, accuracy=False)
+    ti, _ = _our_ticks(infeasible, "dnn", 300, True, accuracy=False)
+    tf, _ = _our_ticks(feasible, "dnn", 300, True, accuracy=False)
+    out["relaxed_ticks"] = {
+        "feasible_median_us": float(np.median(tf) * 1e6),
+        "relaxed_median_us": float(np.median(ti[1:]) * 1e6),
+        "relaxed_p99_us": float(np.percentile(ti[1:], 99) * 1e6),
+        "first_relaxed_tick_us": float(ti[0] * 1e6),
+        "ratio_median": float(np.median(ti[1:]) / np.median(tf)),
+        "ratio_p99": float(np.percentile(ti[1:], 99) / np.median(tf)),
+    }
     log("(c) the 2-s circle through simulate ...")
     full = Scenario.load("circle")
     simulate(full, mode="sampled", duration=0.05, compare_exact=False)
@@ -228,6 +242,12 @@ def format_bench(r: dict) -> str:
         lines.append(f"  N = {row['N']:5d}: {row['platform_ticks_per_s']:10.3g} platform-ticks/s"
                      f"  ({row['x_loop_of_singles']:.1f}× the loop, {row['wall_s']:.2f} s, "
                      f"{row['failed']} failed)")
+    e = r["relaxed_ticks"]
+    lines += ["", f"(e) relaxed ticks (circle, eta = 0.01, step_arrays + apply): median "
+              f"{e['relaxed_median_us']:.1f} µs, p99 {e['relaxed_p99_us']:.1f} µs, "
+              f"{e['ratio_median']:.2f}× / {e['ratio_p99']:.2f}× the feasible median "
+              f"({e['feasible_median_us']:.1f} µs); the first (detecting) tick "
+              f"{e['first_relaxed_tick_us']:.0f} µs"]
     if "cold_start_s" in r:
         lines += ["", f"cold start (empty numba cache, import + first tick + first run): "
                   f"{r['cold_start_s']:.1f} s"]

@@ -219,4 +219,7 @@ class Solution:
         kkt = dict(zip(KKT_KEYS, (float(v) for v in vals), strict=True))
         kkt["max"] = float(np.max(vals))
         task = float(np.linalg.norm(qp.A2 @ arrays[1] - qp.alpha))
+        if not all(np.all(np.isfinite(a)) for a in arrays):
+            # an overflow somewhere (extreme data): never a NaN answer claimed as solved
+            status, kkt["max"], task = "failed", float("inf"), float("inf")
         return cls(*arrays, status, int(iterations), kkt["max"], method, kkt, state, task)

@@ -35,6 +35,7 @@ from .limits import StrokeLimit, affine_rows, stack_limits
 from .metrics import AFTER_SETTLE, SETTLE_S, compute_metrics
 from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
 from .pose import paper_euler_angles
+from .qp import RHO
 from .result import Result
 from .scenario import MODES, Scenario
 from .solvers import METHODS
@@ -476,7 +477,10 @@ def _controller(sc: Scenario, compare_exact: bool = False) -> Controller:
     return Controller(sc.geometry, sc.trajectory, scenario_limits(sc), solver=sc.solver,
                       gain=sc.gain, L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol,
                       max_iter=sc.max_iter, compare_exact=compare_exact, polish=sc.polish,
-                      cond_threshold=getattr(sc, "cond_threshold", COND_THRESHOLD))
+                      cond_threshold=getattr(sc, "cond_threshold", COND_THRESHOLD),
+                      # polish = false asks for the paper's network alone (note 7): no
+                      # polish, and no relaxation either (note 8)
+                      rho=RHO if sc.polish else 0.0)
 
 
 def _fault_schedule(sc: Scenario) -> list[tuple[int, int, float]]:
