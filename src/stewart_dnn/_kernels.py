@@ -750,44 +750,62 @@ def _pattern_into(x, M, c, n_free, pattern):
 
 
 @_jit
+def _solve_free(M, c, n, inW, y):
+    """``y_F = −M_FF⁻¹ c_F`` on the indices not in the working set ``inW``, ``y_W = 0``."""
+    idx = np.empty(n, dtype=np.int64)
+    nf = 0
+    for i in range(n):
+        if not inW[i]:
+            idx[nf] = i
+            nf += 1
+    A = np.empty((nf, nf))
+    rhs = np.empty(nf)
+    for a in range(nf):
+        rhs[a] = -c[idx[a]]
+        for q in range(nf):
+            A[a, q] = M[idx[a], idx[q]]
+    L = np.empty((nf, nf))
+    sol = np.empty(nf)
+    if cholesky_into(A, L):
+        cho_solve_into(L, rhs, sol)
+        # two steps of iterative refinement: the relaxed system's condition number is
+        # ~ρ λ_max (note 8), and each step wins back about that factor of the round-off
+        res = np.empty(nf)
+        dx = np.empty(nf)
+        for _ in range(2):
+            for a in range(nf):
+                acc = rhs[a]
+                for q in range(nf):
+                    acc -= A[a, q] * sol[q]
+                res[a] = acc
+            cho_solve_into(L, res, dx)
+            for a in range(nf):
+                sol[a] += dx[a]
+    else:
+        sol = np.linalg.lstsq(A, rhs)[0]
+    for i in range(n):
+        y[i] = 0.0
+    for a in range(nf):
+        y[idx[a]] = sol[a]
+
+
+@_jit
 def polish_into(x, M, c, n_free, out):
     """The rest point of eq (43) that keeps the current clamping pattern of ``x`` (note 7).
 
     With ``S`` = the free block plus the ``μ`` entries the projection does not clamp, a
     rest point with that pattern has ``x_S`` solving ``M_SS x_S = −c_S`` and ``x_i = 0``
-    elsewhere (eq 34-36). Cholesky on ``M_SS``; least squares when redundant limits make
-    it singular. ``μ`` is kept in ``Ω`` (eq 41).
+    elsewhere (eq 34-36), solved by :func:`_solve_free` (Cholesky; least squares when
+    redundant limits make it singular). ``μ`` is kept in ``Ω`` (eq 41).
     """
     n = x.shape[0]
-    idx = np.empty(n, dtype=np.int64)
-    ns = 0
-    for i in range(n):
-        if i < n_free:
-            idx[ns] = i
-            ns += 1
-        else:
-            s = c[i]
-            for j in range(n):
-                s += M[i, j] * x[j]
-            if x[i] - s > 0.0:
-                idx[ns] = i
-                ns += 1
-    Mss = np.empty((ns, ns))
-    rhs = np.empty(ns)
-    for a in range(ns):
-        rhs[a] = -c[idx[a]]
-        for q in range(ns):
-            Mss[a, q] = M[idx[a], idx[q]]
-    L = np.empty((ns, ns))
-    sol = np.empty(ns)
-    if cholesky_into(Mss, L):
-        cho_solve_into(L, rhs, sol)
-    else:
-        sol = np.linalg.lstsq(Mss, rhs)[0]
-    for i in range(n):
-        out[i] = 0.0
-    for a in range(ns):
-        out[idx[a]] = sol[a]
+    clamped = np.zeros(n, dtype=np.bool_)
+    for i in range(n_free, n):
+        s = c[i]
+        for j in range(n):
+            s += M[i, j] * x[j]
+        clamped[i] = not (x[i] - s > 0.0)
+    _solve_free(M, c, n, clamped, out)
     for i in range(n_free, n):
         if out[i] < 0.0:
             out[i] = 0.0
@@ -995,46 +1013,6 @@ ACTIVE_SET_PASSES = 60
 # bottom out at 1e-10..3e-8 (measured on the infeasible and unreachable circles): it is
 # accepted at this relative tolerance when the tick's own is tighter.
 RELAXED_RTOL = 1e-7
-
-
-@_jit
-def _solve_free(M, c, n, inW, y):
-    """``y_F = −M_FF⁻¹ c_F`` on the indices not in the working set ``inW``, ``y_W = 0``."""
-    idx = np.empty(n, dtype=np.int64)
-    nf = 0
-    for i in range(n):
-        if not inW[i]:
-            idx[nf] = i
-            nf += 1
-    A = np.empty((nf, nf))
-    rhs = np.empty(nf)
-    for a in range(nf):
-        rhs[a] = -c[idx[a]]
-        for q in range(nf):
-            A[a, q] = M[idx[a], idx[q]]
-    L = np.empty((nf, nf))
-    sol = np.empty(nf)
-    if cholesky_into(A, L):
-        cho_solve_into(L, rhs, sol)
-        # two steps of iterative refinement: the relaxed system's condition number is
-        # ~ρ λ_max, and each step wins back about that factor of the round-off
-        res = np.empty(nf)
-        dx = np.empty(nf)
-        for _ in range(2):
-            for a in range(nf):
-                acc = rhs[a]
-                for q in range(nf):
-                    acc -= A[a, q] * sol[q]
-                res[a] = acc
-            cho_solve_into(L, res, dx)
-            for a in range(nf):
-                sol[a] += dx[a]
-    else:
-        sol = np.linalg.lstsq(A, rhs)[0]
-    for i in range(n):
-        y[i] = 0.0
-    for a in range(nf):
-        y[idx[a]] = sol[a]
 
 
 @_jit
