@@ -15,6 +15,8 @@ qp = RedundancyQP.build(g, pose, [PositionTask([0.2, 0.1, 0.1])], [LegSpeedLimit
 print(f"{'method':8s} {'status':14s} {'max|tau|':>9s} {'objective':>10s} {'KKT':>9s}  tau (m/s)")
 for method in ("dnn", "exact", "pinv"):
     s = solve(qp, method)
+    # residuals below 1e-12 are round-off, whose digits differ from machine to machine
+    kkt = "<1e-12" if s.kkt_residual < 1e-12 else f"{s.kkt_residual:.1e}"
     print(f"{method:8s} {s.status:14s} {np.max(np.abs(s.tau)):9.4f} "
-          f"{qp.objective(s.pose_rate, s.tau):10.6f} {s.kkt_residual:9.1e}  "
+          f"{qp.objective(s.pose_rate, s.tau):10.6f} {kkt:>9s}  "
           f"{np.array2string(s.tau, precision=4, suppress_small=True)}")
