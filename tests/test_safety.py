@@ -192,3 +192,16 @@ def test_runtime_table(row, capsys, monkeypatch):
     assert cli.main(shlex.split(command)[1:]) == code
     err = capsys.readouterr().err
     assert err.startswith(err_start) if err_start else err == ""
+
+
+def test_soak_short():
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "soak", Path(__file__).resolve().parents[1] / "scripts" / "soak.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    r = mod.soak(20_000, blocks=4, log=lambda msg: None)
+    assert r["max_drift_m"] <= 1e-9 and r["max_command"] <= r["eta"] * (1 + 1e-12)
+    assert np.isfinite(r["max_state"]) and r["max_state"] < 1e6
