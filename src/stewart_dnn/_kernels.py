@@ -723,19 +723,20 @@ def euler_steps_into(x, M, c, n_free, s, n_steps, y):
 
 
 @_jit
+def _matvec_into(A, x, out, scale=1.0):
+    """``out = scale · A x`` for a small dense ``A``."""
+    for i in range(A.shape[0]):
+        s = 0.0
+        for j in range(A.shape[1]):
+            s += A[i, j] * x[j]
+        out[i] = scale * s
+
+
+@_jit
 def network_output_into(x, G, A1, pr, tau):
     """``π̇ = G x`` (eq 26) and ``τ = A1 π̇`` (eq 33d)."""
-    n = x.shape[0]
-    for q in range(6):
-        s = 0.0
-        for j in range(n):
-            s += G[q, j] * x[j]
-        pr[q] = s
-    for i in range(6):
-        s = 0.0
-        for q in range(6):
-            s += A1[i, q] * pr[q]
-        tau[i] = s
+    _matvec_into(G, x, pr)
+    _matvec_into(A1, pr, tau)
 
 
 @_jit
@@ -924,21 +925,9 @@ def pinv_into(A1, A2, alpha, L1, L2, pr, tau, lam1, lam2):
     if not cholesky_into(S, Ls):
         return False
     cho_solve_into(Ls, alpha, lam2)
-    for q in range(6):
-        s = 0.0
-        for j in range(m):
-            s += WA[q, j] * lam2[j]
-        pr[q] = s
-    for i in range(6):
-        s = 0.0
-        for q in range(6):
-            s += A1[i, q] * pr[q]
-        tau[i] = s
-    for i in range(6):
-        s = 0.0
-        for q in range(6):
-            s += L2[i, q] * tau[q]
-        lam1[i] = -s
+    _matvec_into(WA, lam2, pr)
+    _matvec_into(A1, pr, tau)
+    _matvec_into(L2, tau, lam1, -1.0)
     return True
 
 
