@@ -688,17 +688,26 @@ def euler_step_size(M, Gm, guess):
 
 
 @_jit
-def network_derivative_into(x, M, c, n_free, eps, out):
-    """``ẋ`` of eq (33a-c) / (43): ``(−x + P_Ω(x − Mx − c)) / ε``; ``n_free = 6 + m``."""
+def projected_point_into(x, M, c, n_free, y):
+    """``y = P_Ω(x − F(x))`` with ``F(x) = Mx + c`` (eq 40-41): the ``μ`` block clamped at
+    zero. The network's rest points are the fixed points ``y = x`` (eq 43)."""
     n = x.shape[0]
     for i in range(n):
-        s = c[i]
+        acc = c[i]
         for j in range(n):
-            s += M[i, j] * x[j]
-        y = x[i] - s
-        if i >= n_free and y < 0.0:
-            y = 0.0
-        out[i] = (y - x[i]) / eps
+            acc += M[i, j] * x[j]
+        v = x[i] - acc
+        if i >= n_free and v < 0.0:
+            v = 0.0
+        y[i] = v
+
+
+@_jit
+def network_derivative_into(x, M, c, n_free, eps, out):
+    """``ẋ`` of eq (33a-c) / (43): ``(−x + P_Ω(x − Mx − c)) / ε``; ``n_free = 6 + m``."""
+    projected_point_into(x, M, c, n_free, out)
+    for i in range(x.shape[0]):
+        out[i] = (out[i] - x[i]) / eps
 
 
 @_jit
@@ -710,14 +719,7 @@ def euler_steps_into(x, M, c, n_free, s, n_steps, y):
     """
     n = x.shape[0]
     for _ in range(n_steps):
-        for i in range(n):
-            acc = c[i]
-            for j in range(n):
-                acc += M[i, j] * x[j]
-            v = x[i] - acc
-            if i >= n_free and v < 0.0:
-                v = 0.0
-            y[i] = v
+        projected_point_into(x, M, c, n_free, y)
         for i in range(n):
             x[i] += s * (y[i] - x[i])
 
