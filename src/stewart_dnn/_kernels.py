@@ -451,50 +451,80 @@ def kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, lam1, lam2, mu, inv
 
 # ====================================================================== the network (eq 33)
 @_jit
-def network_matrices_into(A1, A2, alpha, B, b, W1, W2, M, c, G, Gm):
+def network_constants_into(B, W2, n_free, MV, Gm22):
+    """The parts of eq (40)'s ``M`` that do not change from tick to tick.
+
+    ``V = [I; 0; B]`` (``n × 6``, ``n = n_free + k``) and ``Λ2`` are constant for a
+    controller, so ``MV = V Λ2⁻¹ Vᵀ = Z2 Z2ᵀ`` (``Z2 = V W2ᵀ``, ``W2 = C2⁻¹`` the inverse of the
+    Cholesky factor of ``Λ2``) and the block ``Gm22 = Z2ᵀ Z2`` (6, 6) of the Gram matrix are
+    computed once (:func:`network_matrices_into` adds the per-tick ``U`` part).
+    """
+    k = B.shape[0]
+    n = n_free + k
+    Z2 = np.zeros((n, 6))
+    for j in range(n):
+        if j < 6:
+            for q in range(6):
+                Z2[j, q] = W2[q, j]
+        elif j >= n_free:
+            for q in range(6):
+                s = 0.0
+                for u in range(q + 1):  # W2 is lower triangular
+                    s += W2[q, u] * B[j - n_free, u]
+                Z2[j, q] = s
+    for i in range(n):
+        for j in range(i, n):
+            s = 0.0
+            if (i < 6 or i >= n_free) and (j < 6 or j >= n_free):
+                for q in range(6):
+                    s += Z2[i, q] * Z2[j, q]
+            MV[i, j] = s
+            MV[j, i] = s
+    for u in range(6):
+        for v in range(u, 6):
+            s = 0.0
+            for j in range(n):
+                s += Z2[j, u] * Z2[j, v]
+            Gm22[u, v] = s
+            Gm22[v, u] = s
+
+
+@_jit
+def network_matrices_into(A1, A2, alpha, b, W1, W2, MV, Gm22, M, c, G, Gm):
     """``M``, ``c`` of eq (40)/(45), ``G = Λ1⁻¹ Uᵀ`` (eq 26) and the Gram matrix ``Gm``.
 
     ``U = [A1; A2; 0]``, ``V = [I; 0; B]`` (``n × 6``, ``n = 6 + m + k``) and
     ``M = U Λ1⁻¹ Uᵀ + V Λ2⁻¹ Vᵀ = Z Zᵀ`` with ``Z = [U W1ᵀ, V W2ᵀ]``, where ``W = C⁻¹`` is
     the inverse of the Cholesky factor ``Λ = C Cᵀ`` (so ``Λ⁻¹ = Wᵀ W``), computed once per
-    controller: every per-tick product is then a multiplication, no division. ``M`` is
-    symmetric by construction. ``Gm = Zᵀ Z`` (12, 12) has the same non-zero eigenvalues as
-    ``M`` and is the smaller one when ``n > 12`` (:func:`euler_step_size`).
+    controller: every per-tick product is then a multiplication, no division. The constant
+    ``V`` part ``MV`` and ``Gm22`` come from :func:`network_constants_into`; only the
+    ``(6 + m)``-square block of ``U`` rows is formed here. ``M`` is symmetric by
+    construction. ``Gm = Zᵀ Z`` (12, 12) has the same non-zero eigenvalues as ``M`` and is
+    the smaller one when ``n > 12`` (:func:`euler_step_size`).
     """
     m = A2.shape[0]
-    k = B.shape[0]
+    k = b.shape[0]
     nf = 6 + m
     n = nf + k
-    # Z1 = U W1ᵀ on the free rows (the μ rows of U are zero); Z2 = V W2ᵀ
-    Z1 = np.zeros((nf, 6))
+    # Z1 = U W1ᵀ on the free rows (the μ rows of U are zero)
+    Z1 = np.empty((nf, 6))
     for j in range(nf):
         for q in range(6):
             s = 0.0
             for u in range(q + 1):  # W1 is lower triangular
                 s += W1[q, u] * (A1[j, u] if j < 6 else A2[j - 6, u])
             Z1[j, q] = s
-    Z2 = np.zeros((n, 6))
-    for j in range(n):
-        if j < 6:
-            for q in range(6):
-                Z2[j, q] = W2[q, j]
-        elif j >= nf:
-            for q in range(6):
-                s = 0.0
-                for u in range(q + 1):
-                    s += W2[q, u] * B[j - nf, u]
-                Z2[j, q] = s
     for i in range(n):
-        for j in range(i, n):
+        for j in range(n):
+            M[i, j] = MV[i, j]
+    for i in range(nf):
+        for j in range(i, nf):
             s = 0.0
-            if i < nf and j < nf:
-                for q in range(6):
-                    s += Z1[i, q] * Z1[j, q]
-            if (i < 6 or i >= nf) and (j < 6 or j >= nf):
-                for q in range(6):
-                    s += Z2[i, q] * Z2[j, q]
-            M[i, j] = s
-            M[j, i] = s
+            for q in range(6):
+                s += Z1[i, q] * Z1[j, q]
+            M[i, j] += s
+            if j != i:
+                M[j, i] = M[i, j]
     # G = Λ1⁻¹ Uᵀ = W1ᵀ Z1ᵀ (zero on the μ columns)
     for q in range(6):
         for j in range(n):
@@ -503,22 +533,21 @@ def network_matrices_into(A1, A2, alpha, B, b, W1, W2, M, c, G, Gm):
                 for u in range(q, 6):
                     s += W1[u, q] * Z1[j, u]
             G[q, j] = s
+    # Gm = [[Z1ᵀZ1, Z1ᵀZ2], [Z2ᵀZ1, Z2ᵀZ2]]; Z1 and Z2 = V W2ᵀ share only the λ1 rows,
+    # where Z2 = W2ᵀ
     for u in range(6):
         for v in range(u, 6):
             s11 = 0.0
-            s22 = 0.0
             for j in range(nf):
                 s11 += Z1[j, u] * Z1[j, v]
-            for j in range(n):
-                s22 += Z2[j, u] * Z2[j, v]
             Gm[u, v] = s11
             Gm[v, u] = s11
-            Gm[6 + u, 6 + v] = s22
-            Gm[6 + v, 6 + u] = s22
+            Gm[6 + u, 6 + v] = Gm22[u, v]
+            Gm[6 + v, 6 + u] = Gm22[u, v]
         for v in range(6):
             s12 = 0.0
             for j in range(6):
-                s12 += Z1[j, u] * Z2[j, v]
+                s12 += Z1[j, u] * W2[v, j]
             Gm[u, 6 + v] = s12
             Gm[6 + v, u] = s12
     for i in range(6):
@@ -625,22 +654,11 @@ def _newton_top(d, e, lam):
 
 
 @_jit
-def max_eigenvalue(A, scratch, guess=0.0):
-    """``λ_max`` of the small symmetric ``A``: Householder tridiagonalisation, then Newton
-    from above the top eigenvalue (warm-started just above ``guess`` when that is above
-    it, else from the Gershgorin bound), Sturm bisection if Newton stalls. ``scratch``
-    (n, n) is overwritten.
-
-    The same number as LAPACK's ``eigvalsh(A)[-1]`` to a few ulps (a test checks 1e-13),
-    without its workspace queries and allocations, which dominate at this size.
-    """
-    n = A.shape[0]
-    for i in range(n):
-        for j in range(n):
-            scratch[i, j] = A[i, j]
-    d = np.empty(n)
-    e = np.zeros(max(n - 1, 1))
-    _tridiagonalize(scratch, d, e)
+def _tridiagonal_top(d, e, guess, use_guess):
+    """The top eigenvalue of the tridiagonal ``(d, e)``: Newton from above it (from just
+    above ``guess`` when ``use_guess`` and that is above it, else from the Gershgorin
+    bound), Sturm bisection if Newton stalls."""
+    n = d.shape[0]
     lo = d[0]
     hi = d[0]
     for i in range(n):
@@ -654,8 +672,8 @@ def max_eigenvalue(A, scratch, guess=0.0):
     span = hi - lo
     hi += 1e-12 * span + 1e-300
     start = hi
-    if guess > 0.0:
-        g = guess * (1.0 + 1e-6)
+    if use_guess:
+        g = guess + 1e-6 * abs(guess)
         if g < hi and _count_below(d, e, g) == n:
             start = g
     lam, ok = _newton_top(d, e, start)
@@ -674,6 +692,26 @@ def max_eigenvalue(A, scratch, guess=0.0):
 
 
 @_jit
+def max_eigenvalue(A, scratch, guess=0.0):
+    """``λ_max`` of the small symmetric ``A``: Householder tridiagonalisation, then Newton
+    from above the top eigenvalue (warm-started just above ``guess`` when that is positive
+    and above it, else from the Gershgorin bound), Sturm bisection if Newton stalls.
+    ``scratch`` (n, n) is overwritten.
+
+    The same number as LAPACK's ``eigvalsh(A)[-1]`` to a few ulps (a test checks 1e-13),
+    without its workspace queries and allocations, which dominate at this size.
+    """
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(n):
+            scratch[i, j] = A[i, j]
+    d = np.empty(n)
+    e = np.zeros(max(n - 1, 1))
+    _tridiagonalize(scratch, d, e)
+    return _tridiagonal_top(d, e, guess, guess > 0.0)
+
+
+@_jit
 def euler_step_size(M, Gm, guess):
     """``s = min(1, 1/λ_max(M))`` (why: the module docstring of ``solvers.dnn``), with
     ``λ_max`` from the smaller of ``M`` and its Gram matrix ``Gm``; ``guess`` (e.g. the
@@ -685,6 +723,79 @@ def euler_step_size(M, Gm, guess):
     else:
         lmax = max_eigenvalue(Gm, np.empty((12, 12)), guess)
     return min(1.0, 1.0 / lmax), lmax
+
+
+# A controller's step bound: λ_max is bracketed in [θ, θ(1 + STEP_BRACKET)], θ the Rayleigh
+# quotient of a power iteration carried from tick to tick (a lower bound), the upper end
+# proven by a Cholesky factorisation of (θ(1 + STEP_BRACKET) I − A). The step is then at most
+# 1e-4 shorter than 1/λ_max, which changes no rest point and the step count by nothing
+# measurable, for a tenth of the cost of the eigenvalue itself.
+STEP_BRACKET = 1e-4
+POWER_STEPS = 2
+
+
+@_jit
+def _power_steps(A, v, n_steps):
+    """``n_steps`` power iterations on the symmetric PSD ``A`` from ``v`` (in place, kept at
+    unit length); returns the last Rayleigh quotient (``≤ λ_max``), 0 if ``Av = 0``."""
+    d = A.shape[0]
+    w = np.empty(d)
+    theta = 0.0
+    for _ in range(n_steps):
+        vv = 0.0
+        for i in range(d):
+            vv += v[i] * v[i]
+        if not (vv > 0.0):
+            for i in range(d):
+                v[i] = 1.0
+            vv = float(d)
+        _matvec_into(A, v, w)
+        vw = 0.0
+        ww = 0.0
+        for i in range(d):
+            vw += v[i] * w[i]
+            ww += w[i] * w[i]
+        theta = vw / vv
+        if not (ww > 0.0):
+            return 0.0
+        inv = 1.0 / np.sqrt(ww)
+        for i in range(d):
+            v[i] = w[i] * inv
+    return theta
+
+
+@_jit
+def _above_spectrum(A, ub):
+    """Whether ``ub I − A`` is positive definite, i.e. ``λ_max(A) < ub`` (Cholesky)."""
+    d = A.shape[0]
+    T = np.empty((d, d))
+    for i in range(d):
+        for j in range(d):
+            T[i, j] = -A[i, j]
+        T[i, i] += ub
+    return cholesky_into(T, np.empty((d, d)))
+
+
+@_jit
+def tick_step_size(M, Gm, dyn):
+    """The Euler step of a controller tick, ``s = min(1, 1/ub)`` with ``ub ≥ λ_max(M)``
+    within ``STEP_BRACKET`` (see there), warm from the power vector in ``dyn``; the exact
+    :func:`euler_step_size` when the bracket fails (first tick, a jump of the spectrum).
+    Stores ``ub`` in ``dyn[D_LMAX]``; returns ``(s, ub)``."""
+    n = M.shape[0]
+    A = M if n <= 12 else Gm
+    d = A.shape[0]
+    v = dyn[D_VEC:D_VEC + d]
+    if dyn[D_LMAX] > 0.0:
+        theta = _power_steps(A, v, POWER_STEPS)
+        ub = theta * (1.0 + STEP_BRACKET)
+        if theta > 0.0 and _above_spectrum(A, ub):
+            dyn[D_LMAX] = ub
+            return min(1.0, 1.0 / ub), ub
+    s, lmax = euler_step_size(M, Gm, dyn[D_LMAX])
+    _power_steps(A, v, 4)  # the vector for the next tick's bracket
+    dyn[D_LMAX] = lmax
+    return s, lmax
 
 
 @_jit
@@ -942,34 +1053,46 @@ F_GAIN, F_TOL, F_RHO, F_COND = 0, 1, 2, 3
 F_SIZE = 4
 I_MAX_ITER, I_CHECK, I_POLISH, I_DETECT, I_PROBE = 0, 1, 2, 3, 4
 I_SIZE = 5
-D_LMAX, D_RELAXED = 0, 1
-D_SIZE = 2
+# dyn: the step bound (an upper bound of λ_max of M), whether the last tick was relaxed,
+# the last extreme eigenvalues of JᵀJ (warm starts of cond(J)), the power vector for λ_max
+D_LMAX, D_RELAXED, D_CMAX, D_CMIN, D_VEC = 0, 1, 2, 3, 4
+D_SIZE = D_VEC + 12
 O_ITER, O_KKT, O_CLIP, O_STATUS, O_TASK, O_COND = 0, 1, 2, 3, 4, 5
 O_SIZE = 6
 
 
 @_jit
-def jacobian_condition(J):
-    """``cond₂(J) = σ_max/σ_min`` from the extreme eigenvalues of ``JᵀJ``. Squaring costs
-    precision only near singularity (relative error ~1e-16·cond² in σ_min²), which is
-    enough to compare with thresholds of 1e6 or so; ``inf`` for a singular ``J``."""
+def _condition_warm(J, guess_max, guess_min):
+    """``(cond₂(J), λ_max(JᵀJ), λ_min(JᵀJ))``: one tridiagonalisation of ``JᵀJ``, then the
+    top of ``T`` and of ``−T`` by :func:`_tridiagonal_top`, each warm from its guess when
+    ``> 0``. Squaring costs precision only near singularity (relative error ~1e-16·cond² in
+    σ_min²), which is enough to compare with thresholds of 1e6 or so; ``inf`` for a
+    singular ``J``."""
     A = np.empty((6, 6))
     for i in range(6):
-        for j in range(6):
+        for j in range(i, 6):
             s = 0.0
             for q in range(6):
                 s += J[q, i] * J[q, j]
             A[i, j] = s
-    scratch = np.empty((6, 6))
-    lmax = max_eigenvalue(A, scratch, 0.0)
+            A[j, i] = s
+    d = np.empty(6)
+    e = np.zeros(5)
+    _tridiagonalize(A, d, e)
+    lmax = _tridiagonal_top(d, e, guess_max, guess_max > 0.0)
     for i in range(6):
-        for j in range(6):
-            A[i, j] = -A[i, j]
-        A[i, i] += lmax
-    lmin = lmax - max_eigenvalue(A, scratch, 0.0)
+        d[i] = -d[i]
+    lmin = -_tridiagonal_top(d, e, -guess_min, guess_min > 0.0)
     if not (lmin > 0.0):
-        return np.inf
-    return np.sqrt(lmax / lmin)
+        return np.inf, lmax, lmin
+    return np.sqrt(lmax / lmin), lmax, lmin
+
+
+@_jit
+def jacobian_condition(J):
+    """``cond₂(J) = σ_max/σ_min`` from the extreme eigenvalues of ``JᵀJ``
+    (:func:`_condition_warm`)."""
+    return _condition_warm(J, 0.0, 0.0)[0]
 
 
 @_jit
@@ -1212,9 +1335,9 @@ def clip_to_rows(tau_solver, B, b, rowleg, tau):
 
 
 @_jit
-def controller_tick(a, bp, offset, L1, L2, W1, W2, B, b0, S, rowleg, fopt, iopt, p, R, pd,
-                    vd, x, x_rel, dyn, J, r, A2, alpha, b, M, c, G, Gm, pr, tau_solver, tau,
-                    kkt, out):
+def controller_tick(a, bp, offset, L1, L2, W1, W2, MV, Gm22, B, b0, S, rowleg, fopt, iopt, p,
+                    R, pd, vd, x, x_rel, dyn, J, r, A2, alpha, b, M, c, G, Gm, pr, tau_solver,
+                    tau, kkt, out):
     """One sampled tick of the network controller at the measured pose ``(p, R)``.
 
     Builds the QP of eq (23) (``A1`` by eq 19, the position task, the affine limits
@@ -1226,13 +1349,15 @@ def controller_tick(a, bp, offset, L1, L2, W1, W2, B, b0, S, rowleg, fopt, iopt,
     jacobian_into(a, bp, p, R, J, r)
     position_task_into(p, R, offset, pd, vd, fopt[F_GAIN], A2, alpha)
     affine_limits_into(b0, S, r, b)
-    network_matrices_into(J, A2, alpha, B, b, W1, W2, M, c, G, Gm)
-    s, lmax = euler_step_size(M, Gm, dyn[D_LMAX])
-    dyn[D_LMAX] = lmax
+    network_matrices_into(J, A2, alpha, b, W1, W2, MV, Gm22, M, c, G, Gm)
+    s, lmax = tick_step_size(M, Gm, dyn)
     network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, L1, L2, s, lmax, fopt, iopt,
                   pr, tau_solver, kkt, out)
     out[O_CLIP] = clip_to_rows(tau_solver, B, b, rowleg, tau)
-    out[O_COND] = jacobian_condition(J) if fopt[F_COND] > 0.0 else 0.0
+    cond = 0.0
+    if fopt[F_COND] > 0.0:
+        cond, dyn[D_CMAX], dyn[D_CMIN] = _condition_warm(J, dyn[D_CMAX], dyn[D_CMIN])
+    out[O_COND] = cond
 
 
 @_jit
@@ -1317,6 +1442,9 @@ def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, 
     c = np.empty(n)
     G = np.empty((6, n))
     Gm = np.empty((12, 12))
+    MV = np.empty((n, n))
+    Gm22 = np.empty((6, 6))
+    network_constants_into(B, W2, 6 + m, MV, Gm22)
     pr = np.empty(6)
     tau_solver = np.empty(6)
     tau = np.empty(6)
@@ -1327,9 +1455,9 @@ def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, 
     for j in range(nt):
         i = i0 + j
         _apply_faults(i, fault_tick, fault_leg, fault_eta, speed_rows, b0, cap)
-        controller_tick(a, bp, offset, L1, L2, W1, W2, B, b0, S, rowleg, fopt, iopt, p, R,
-                        pd[j], vd[j], x, x_rel, dyn, J, rr, A2, alpha, b, M, c, G, Gm, pr,
-                        tau_solver, tau, kkt, out)
+        controller_tick(a, bp, offset, L1, L2, W1, W2, MV, Gm22, B, b0, S, rowleg, fopt, iopt,
+                        p, R, pd[j], vd[j], x, x_rel, dyn, J, rr, A2, alpha, b, M, c, G, Gm,
+                        pr, tau_solver, tau, kkt, out)
         obj = 0.0
         for q in range(6):
             for u in range(6):
@@ -1475,7 +1603,7 @@ def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, ro
 IW_K = 0
 _SEGMENTS = ("a", "bp", "offset", "L1", "L2", "W1", "W2", "B", "b0", "S", "rowleg", "fopt",
              "x", "x_rel", "dyn", "J", "r", "A2", "alpha", "b", "M", "c", "G", "Gm", "pr",
-             "tau_solver", "tau", "kkt", "out")
+             "tau_solver", "tau", "kkt", "out", "MV", "Gm22")
 IW_IOPT = 1 + len(_SEGMENTS)
 IW_SIZE = IW_IOPT + I_SIZE
 
@@ -1488,7 +1616,7 @@ def segment_shapes(k: int) -> dict[str, tuple[int, ...]]:
             "rowleg": (k,), "fopt": (F_SIZE,), "x": (n,), "x_rel": (n,), "dyn": (D_SIZE,),
             "J": (6, 6), "r": (6,), "A2": (3, 6), "alpha": (3,), "b": (k,), "M": (n, n),
             "c": (n,), "G": (6, n), "Gm": (12, 12), "pr": (6,), "tau_solver": (6,),
-            "tau": (6,), "kkt": (7,), "out": (O_SIZE,)}
+            "tau": (6,), "kkt": (7,), "out": (O_SIZE,), "MV": (n, n), "Gm22": (6, 6)}
 
 
 @_jit
@@ -1524,7 +1652,8 @@ def controller_tick_packed(ws, iw, p, R, pd, vd):
         _seg(ws, iw, 0, 18).reshape((6, 3)), _seg(ws, iw, 1, 18).reshape((6, 3)),
         _seg(ws, iw, 2, 3), _seg(ws, iw, 3, 36).reshape((6, 6)),
         _seg(ws, iw, 4, 36).reshape((6, 6)), _seg(ws, iw, 5, 36).reshape((6, 6)),
-        _seg(ws, iw, 6, 36).reshape((6, 6)), _seg(ws, iw, 7, 6 * k).reshape((k, 6)),
+        _seg(ws, iw, 6, 36).reshape((6, 6)), _seg(ws, iw, 29, n * n).reshape((n, n)),
+        _seg(ws, iw, 30, 36).reshape((6, 6)), _seg(ws, iw, 7, 6 * k).reshape((k, 6)),
         _seg(ws, iw, 8, k), _seg(ws, iw, 9, 6 * k).reshape((k, 6)), _seg(ws, iw, 10, k),
         _seg(ws, iw, 11, F_SIZE), np.ascontiguousarray(iopt), pc, Rc, pdc, vdc,
         _seg(ws, iw, 12, n), _seg(ws, iw, 13, n), _seg(ws, iw, 14, D_SIZE),

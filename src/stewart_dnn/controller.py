@@ -184,6 +184,8 @@ class Controller:
         views["b0"][:] = b0
         views["S"][:] = S
         views["rowleg"][:] = box_rows(B)
+        K.network_constants_into(np.ascontiguousarray(B, dtype=np.float64), views["W2"], 9,
+                                 views["MV"], views["Gm22"])
         views["fopt"][:] = (self.gain, self.tol, self.rho, self.cond_threshold)
         # rows of the first LegSpeedLimit, for faults that change one leg's bound
         self._speed_rows = np.full((6, 2), -1, dtype=np.int64)

@@ -145,6 +145,8 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     pd, vd = np.empty(3), np.empty(3)
     A1, rr, alpha = np.empty((6, 6)), np.empty(6), np.empty(3)
     M, c, G, Gm = np.empty((n, n)), np.empty(n), np.empty((6, n)), np.empty((12, 12))
+    MV, Gm22 = np.empty((n, n)), np.empty((6, 6))
+    K.network_constants_into(np.ascontiguousarray(B, dtype=np.float64), W2, 6 + m, MV, Gm22)
     pr, tau = np.empty(6), np.empty(6)
 
     def network_at(t: float, r: np.ndarray, x: np.ndarray):
@@ -157,7 +159,7 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
         K.jacobian_into(a, bp, p, R, A1, rr)
         traj.at_into(t, pd, vd)
         K.position_task_into(p, R, offset, pd, vd, gain, A2, alpha)
-        K.network_matrices_into(A1, A2, alpha, B, b, W1, W2, M, c, G, Gm)
+        K.network_matrices_into(A1, A2, alpha, b, W1, W2, MV, Gm22, M, c, G, Gm)
         return p, R
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:

@@ -69,15 +69,22 @@ def network_matrices(
     Uses Cholesky solves, never an explicit inverse
     (:func:`~stewart_dnn._kernels.network_matrices_into`).
     """
-    n = 6 + A2.shape[0] + B.shape[0]
-    M, c, G, H = np.empty((n, n)), np.empty(n), np.empty((6, n)), np.empty((12, 12))
-    K.network_matrices_into(np.ascontiguousarray(A1, dtype=np.float64),
-                            np.ascontiguousarray(A2, dtype=np.float64),
-                            np.ascontiguousarray(alpha, dtype=np.float64),
-                            np.ascontiguousarray(B, dtype=np.float64).reshape(-1, 6),
-                            np.ascontiguousarray(b, dtype=np.float64),
-                            inverse_factor(L1), inverse_factor(L2), M, c, G, H)
+    arrays = [np.ascontiguousarray(v, dtype=np.float64) for v in (A1, A2, alpha, B, b)]
+    arrays[3] = arrays[3].reshape(-1, 6)
+    M, c, G, _ = _matrices(*arrays, inverse_factor(L1), inverse_factor(L2))
     return M, c, G
+
+
+def _matrices(A1, A2, alpha, B, b, W1, W2):
+    """``(M, c, G, Gm)`` of :func:`~stewart_dnn._kernels.network_matrices_into`, its
+    constant part included (contiguous float64 inputs)."""
+    nf = 6 + A2.shape[0]
+    n = nf + B.shape[0]
+    MV, Gm22 = np.empty((n, n)), np.empty((6, 6))
+    K.network_constants_into(B, W2, nf, MV, Gm22)
+    M, c, G, Gm = np.empty((n, n)), np.empty(n), np.empty((6, n)), np.empty((12, 12))
+    K.network_matrices_into(A1, A2, alpha, b, W1, W2, MV, Gm22, M, c, G, Gm)
+    return M, c, G, Gm
 
 
 def network_derivative_kernel(
@@ -137,16 +144,12 @@ class DualNeuralNetwork:
         self.eps = float(eps)
         self.n_free = 6 + qp.m
         self.size = self.n_free + qp.k
-        n = self.size
-        self.M, self.c, self.G = np.empty((n, n)), np.empty(n), np.empty((6, n))
         self._W1, self._W2 = inverse_factor(qp.L1), inverse_factor(qp.L2)
         # writable contiguous copies: the compiled kernels see one array type (compiled once)
         self._q = tuple(np.array(v, dtype=np.float64) for v in
                         (qp.A1, qp.A2, qp.alpha, qp.B.reshape(-1, 6), qp.b, qp.L1, qp.L2))
         A1, A2, alpha, B, b, _, _ = self._q
-        Gm = np.empty((12, 12))
-        K.network_matrices_into(A1, A2, alpha, B, b, self._W1, self._W2, self.M, self.c,
-                                self.G, Gm)
+        self.M, self.c, self.G, Gm = _matrices(A1, A2, alpha, B, b, self._W1, self._W2)
         self.step = K.euler_step_size(self.M, Gm, 0.0)[0]
 
     # -- eq (40), (45)
