@@ -243,10 +243,9 @@ def fk_residual_into(a, bp, lengths, p, R, f):
 
 
 @_jit
-def _fk_try(a, bp, lengths, p, R, step, delta, p_new, R_new, E, f_new):
+def _fk_try(a, bp, lengths, p, R, step, delta, p_new, R_new, E, f_new, w):
     for c in range(3):
         p_new[c] = p[c] + step * delta[c]
-    w = np.empty(3)
     for c in range(3):
         w[c] = step * delta[3 + c]
     so3_exp_into(w, E)
@@ -268,18 +267,23 @@ def forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter):
     Returns ``(residual, iterations, status)``: ``max_i |r_i(p,R) − r_i|`` (m), status 0
     converged, 1 not converged (``p``, ``R`` then hold the last iterate).
     """
-    p0 = p.copy()
-    R0 = R.copy()
-    f = np.empty(6)
-    f_new = np.empty(6)
-    J = np.empty((6, 6))
-    rr = np.empty(6)
-    W = np.empty((6, 6))
+    # one scratch buffer, carved: this runs every plant step
+    ws = np.empty(132)
     piv = np.empty(6, dtype=np.int64)
-    delta = np.empty(6)
-    p_new = np.empty(3)
-    R_new = np.empty((3, 3))
-    E = np.empty((3, 3))
+    p0 = ws[0:3]
+    R0 = ws[3:12].reshape((3, 3))
+    f = ws[12:18]
+    f_new = ws[18:24]
+    J = ws[24:60].reshape((6, 6))
+    rr = ws[60:66]
+    W = ws[66:102].reshape((6, 6))
+    delta = ws[102:108]
+    p_new = ws[108:111]
+    R_new = ws[111:120].reshape((3, 3))
+    E = ws[120:129].reshape((3, 3))
+    w = ws[129:132]
+    p0[:] = p
+    R0[:, :] = R
     cost = fk_residual_into(a, bp, lengths, p, R, f)
     it = 0
     for it in range(1, max_iter + 1):
@@ -292,7 +296,7 @@ def forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter):
         step = 1.0
         ok = False
         for _ in range(30):
-            cost_new = _fk_try(a, bp, lengths, p, R, step, delta, p_new, R_new, E, f_new)
+            cost_new = _fk_try(a, bp, lengths, p, R, step, delta, p_new, R_new, E, f_new, w)
             if cost_new < cost or cost_new == 0.0:
                 ok = True
                 break
@@ -333,7 +337,7 @@ def forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter):
         solved = lu_solve_into(A, g, delta, W, piv)
         cost_new = np.inf
         if solved:
-            cost_new = _fk_try(a, bp, lengths, p, R, 1.0, delta, p_new, R_new, E, f_new)
+            cost_new = _fk_try(a, bp, lengths, p, R, 1.0, delta, p_new, R_new, E, f_new, w)
         if solved and np.isfinite(cost_new) and cost_new < cost:
             p[:] = p_new
             R[:, :] = R_new
@@ -403,6 +407,20 @@ def kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, lam1, lam2, mu, inv
     """
     m = A2.shape[0]
     k = B.shape[0]
+    x = np.empty(6 + m + k)
+    x[:6] = lam1
+    x[6:6 + m] = lam2
+    x[6 + m:] = mu
+    return _kkt_state_into(A1, A2, alpha, B, b, L1, L2, pr, tau, x, inv_rho, out)
+
+
+@_jit
+def _kkt_state_into(A1, A2, alpha, B, b, L1, L2, pr, tau, x, inv_rho, out):
+    """:func:`kkt_residuals_into` with the multipliers as one state ``x = [λ1, λ2, μ]``
+    (indexed in place: slices of it would cost more than the arithmetic)."""
+    m = A2.shape[0]
+    k = B.shape[0]
+    nf = 6 + m
     r0 = 0.0
     r1 = 0.0
     r2 = 0.0
@@ -410,22 +428,22 @@ def kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, lam1, lam2, mu, inv
     for i in range(6):
         s = 0.0
         for j in range(6):
-            s += L1[i, j] * pr[j] - A1[j, i] * lam1[j]
+            s += L1[i, j] * pr[j] - A1[j, i] * x[j]
         for j in range(m):
-            s -= A2[j, i] * lam2[j]
+            s -= A2[j, i] * x[6 + j]
         r0 = max(r0, abs(s))
-        s = lam1[i]
+        s = x[i]
         for j in range(6):
             s += L2[i, j] * tau[j]
         for j in range(k):
-            s += B[j, i] * mu[j]
+            s += B[j, i] * x[nf + j]
         r1 = max(r1, abs(s))
         s = tau[i]
         for j in range(6):
             s -= A1[i, j] * pr[j]
         r2 = max(r2, abs(s))
     for i in range(m):
-        s = alpha[i] - inv_rho * lam2[i]
+        s = alpha[i] - inv_rho * x[6 + i]
         for j in range(6):
             s -= A2[i, j] * pr[j]
         r3 = max(r3, abs(s))
@@ -436,9 +454,10 @@ def kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, lam1, lam2, mu, inv
         s = -b[i]
         for j in range(6):
             s += B[i, j] * tau[j]
+        mu = x[nf + i]
         r4 = max(r4, s)
-        r5 = max(r5, -mu[i])
-        r6 = max(r6, abs(mu[i] * s))
+        r5 = max(r5, -mu)
+        r6 = max(r6, abs(mu * s))
     out[0] = r0
     out[1] = r1
     out[2] = r2
@@ -559,11 +578,10 @@ def network_matrices_into(A1, A2, alpha, b, W1, W2, MV, Gm22, M, c, G, Gm):
 
 
 @_jit
-def _tridiagonalize(A, d, e):
-    """Householder reduction of the symmetric ``A`` (overwritten) to tridiagonal ``(d, e)``."""
+def _tridiagonalize(A, d, e, v, w):
+    """Householder reduction of the symmetric ``A`` (overwritten) to tridiagonal ``(d, e)``;
+    ``v``, ``w`` (n,) are scratch."""
     n = A.shape[0]
-    v = np.empty(n)
-    w = np.empty(n)
     for k in range(n - 2):
         alpha = 0.0
         for i in range(k + 1, n):
@@ -707,7 +725,7 @@ def max_eigenvalue(A, scratch, guess=0.0):
             scratch[i, j] = A[i, j]
     d = np.empty(n)
     e = np.zeros(max(n - 1, 1))
-    _tridiagonalize(scratch, d, e)
+    _tridiagonalize(scratch, d, e, np.empty(n), np.empty(n))
     return _tridiagonal_top(d, e, guess, guess > 0.0)
 
 
@@ -735,11 +753,11 @@ POWER_STEPS = 2
 
 
 @_jit
-def _power_steps(A, v, n_steps):
+def _power_steps(A, v, n_steps, w):
     """``n_steps`` power iterations on the symmetric PSD ``A`` from ``v`` (in place, kept at
-    unit length); returns the last Rayleigh quotient (``≤ λ_max``), 0 if ``Av = 0``."""
+    unit length; ``w`` is scratch); returns the last Rayleigh quotient (``≤ λ_max``), 0 if
+    ``Av = 0``."""
     d = A.shape[0]
-    w = np.empty(d)
     theta = 0.0
     for _ in range(n_steps):
         vv = 0.0
@@ -765,15 +783,15 @@ def _power_steps(A, v, n_steps):
 
 
 @_jit
-def _above_spectrum(A, ub):
-    """Whether ``ub I − A`` is positive definite, i.e. ``λ_max(A) < ub`` (Cholesky)."""
+def _above_spectrum(A, ub, T, L):
+    """Whether ``ub I − A`` is positive definite, i.e. ``λ_max(A) < ub`` (Cholesky; ``T``,
+    ``L`` are scratch of ``A``'s shape)."""
     d = A.shape[0]
-    T = np.empty((d, d))
     for i in range(d):
         for j in range(d):
             T[i, j] = -A[i, j]
         T[i, i] += ub
-    return cholesky_into(T, np.empty((d, d)))
+    return cholesky_into(T, L)
 
 
 @_jit
@@ -786,14 +804,17 @@ def tick_step_size(M, Gm, dyn):
     A = M if n <= 12 else Gm
     d = A.shape[0]
     v = dyn[D_VEC:D_VEC + d]
+    ws = np.empty(d + 2 * d * d)
+    w = ws[:d]
     if dyn[D_LMAX] > 0.0:
-        theta = _power_steps(A, v, POWER_STEPS)
+        theta = _power_steps(A, v, POWER_STEPS, w)
         ub = theta * (1.0 + STEP_BRACKET)
-        if theta > 0.0 and _above_spectrum(A, ub):
+        if theta > 0.0 and _above_spectrum(A, ub, ws[d:d + d * d].reshape((d, d)),
+                                           ws[d + d * d:].reshape((d, d))):
             dyn[D_LMAX] = ub
             return min(1.0, 1.0 / ub), ub
     s, lmax = euler_step_size(M, Gm, dyn[D_LMAX])
-    _power_steps(A, v, 4)  # the vector for the next tick's bracket
+    _power_steps(A, v, 4, w)  # the vector for the next tick's bracket
     dyn[D_LMAX] = lmax
     return s, lmax
 
@@ -864,28 +885,41 @@ def _pattern_into(x, M, c, n_free, pattern):
 
 
 @_jit
-def _solve_free(M, c, n, inW, y):
-    """``y_F = −M_FF⁻¹ c_F`` on the indices not in the working set ``inW``, ``y_W = 0``."""
+def solve_free_work(n):
+    """Size of the float scratch :func:`_solve_free` needs for a state of size ``n``."""
+    return 2 * n * n + 5 * n
+
+
+@_jit
+def _solve_free(M, c, n, inW, y, work):
+    """``y_F = −M_FF⁻¹ c_F`` on the indices not in the working set ``inW``, ``y_W = 0``.
+    ``work`` is float scratch of :func:`solve_free_work` ``(n)`` (no allocation per call)."""
     idx = np.empty(n, dtype=np.int64)
     nf = 0
     for i in range(n):
         if not inW[i]:
             idx[nf] = i
             nf += 1
-    A = np.empty((nf, nf))
-    rhs = np.empty(nf)
+    o = 0
+    A = work[o:o + nf * nf].reshape((nf, nf))
+    o += nf * nf
+    L = work[o:o + nf * nf].reshape((nf, nf))
+    o += nf * nf
+    rhs = work[o:o + nf]
+    o += nf
+    sol = work[o:o + nf]
+    o += nf
+    res = work[o:o + nf]
+    o += nf
+    dx = work[o:o + nf]
     for a in range(nf):
         rhs[a] = -c[idx[a]]
         for q in range(nf):
             A[a, q] = M[idx[a], idx[q]]
-    L = np.empty((nf, nf))
-    sol = np.empty(nf)
     if cholesky_into(A, L):
         cho_solve_into(L, rhs, sol)
         # two steps of iterative refinement: the relaxed system's condition number is
         # ~ρ λ_max (note 8), and each step wins back about that factor of the round-off
-        res = np.empty(nf)
-        dx = np.empty(nf)
         for _ in range(2):
             for a in range(nf):
                 acc = rhs[a]
@@ -896,7 +930,7 @@ def _solve_free(M, c, n, inW, y):
             for a in range(nf):
                 sol[a] += dx[a]
     else:
-        sol = np.linalg.lstsq(A, rhs)[0]
+        sol[:] = np.linalg.lstsq(A, rhs)[0]
     for i in range(n):
         y[i] = 0.0
     for a in range(nf):
@@ -904,22 +938,24 @@ def _solve_free(M, c, n, inW, y):
 
 
 @_jit
-def polish_into(x, M, c, n_free, out):
+def polish_into(x, M, c, n_free, out, clamped, work):
     """The rest point of eq (43) that keeps the current clamping pattern of ``x`` (note 7).
 
     With ``S`` = the free block plus the ``μ`` entries the projection does not clamp, a
     rest point with that pattern has ``x_S`` solving ``M_SS x_S = −c_S`` and ``x_i = 0``
     elsewhere (eq 34-36), solved by :func:`_solve_free` (Cholesky; least squares when
-    redundant limits make it singular). ``μ`` is kept in ``Ω`` (eq 41).
+    redundant limits make it singular). ``μ`` is kept in ``Ω`` (eq 41). ``clamped`` (n,
+    bool) and ``work`` (:func:`solve_free_work`) are scratch.
     """
     n = x.shape[0]
-    clamped = np.zeros(n, dtype=np.bool_)
+    for i in range(n_free):
+        clamped[i] = False
     for i in range(n_free, n):
         s = c[i]
         for j in range(n):
             s += M[i, j] * x[j]
         clamped[i] = not (x[i] - s > 0.0)
-    _solve_free(M, c, n, clamped, out)
+    _solve_free(M, c, n, clamped, out, work)
     for i in range(n_free, n):
         if out[i] < 0.0:
             out[i] = 0.0
@@ -930,9 +966,7 @@ def state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau,
     """KKT residuals (eq 24) of the network's outputs at state ``x``; returns their max
     (for the relaxed problem, ``inv_rho > 0``, relative to ``max(1, ‖x‖∞)``)."""
     network_output_into(x, G, A1, pr, tau)
-    m = A2.shape[0]
-    res = kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, x[:6], x[6:6 + m],
-                             x[n_free:], inv_rho, kkt)
+    res = _kkt_state_into(A1, A2, alpha, B, b, L1, L2, pr, tau, x, inv_rho, kkt)
     if inv_rho > 0.0:
         # The relaxed problem's multipliers are ρ × the task residual (1e5 at ρ = 1e6 and a
         # task 0.1 m/s out of reach), so its residuals are measured relative to them.
@@ -956,11 +990,16 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, ma
     """
     n = x.shape[0]
     k = n - n_free
-    y = np.empty(n)
-    xp = np.empty(n)
-    pat = np.empty(k, dtype=np.bool_)
-    last = np.empty(k, dtype=np.bool_)
-    tried = np.empty(k, dtype=np.bool_)
+    # scratch, once per call: this runs every tick
+    work = np.empty(2 * n + solve_free_work(n))
+    y = work[:n]
+    xp = work[n:2 * n]
+    solve_work = work[2 * n:]
+    flags = np.empty(3 * k + n, dtype=np.bool_)
+    pat = flags[:k]
+    last = flags[k:2 * k]
+    tried = flags[2 * k:3 * k]
+    clamped = flags[3 * k:]
     have_last = False
     have_tried = False
     it = 0
@@ -983,7 +1022,7 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, ma
             if same_last and not same_tried:
                 tried[:] = pat
                 have_tried = True
-                polish_into(x, M, c, n_free, xp)
+                polish_into(x, M, c, n_free, xp, clamped, solve_work)
                 rp = state_kkt(xp, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr,
                                tau, kkt)
                 if rp <= tol:
@@ -1068,7 +1107,10 @@ def _condition_warm(J, guess_max, guess_min):
     ``> 0``. Squaring costs precision only near singularity (relative error ~1e-16·cond² in
     σ_min²), which is enough to compare with thresholds of 1e6 or so; ``inf`` for a
     singular ``J``."""
-    A = np.empty((6, 6))
+    ws = np.zeros(59)
+    A = ws[0:36].reshape((6, 6))
+    d = ws[36:42]
+    e = ws[42:47]
     for i in range(6):
         for j in range(i, 6):
             s = 0.0
@@ -1076,9 +1118,7 @@ def _condition_warm(J, guess_max, guess_min):
                 s += J[q, i] * J[q, j]
             A[i, j] = s
             A[j, i] = s
-    d = np.empty(6)
-    e = np.zeros(5)
-    _tridiagonalize(A, d, e)
+    _tridiagonalize(A, d, e, ws[47:53], ws[53:59])
     lmax = _tridiagonal_top(d, e, guess_max, guess_max > 0.0)
     for i in range(6):
         d[i] = -d[i]
@@ -1145,8 +1185,9 @@ def active_set_into(x, M, c, n_free, passes):
             x[i] = 0.0
             inW[i] = True
     y = np.empty(n)
+    work = np.empty(solve_free_work(n))
     for it in range(passes):
-        _solve_free(M, c, n, inW, y)
+        _solve_free(M, c, n, inW, y, work)
         step = 1.0
         block = -1
         for i in range(n_free, n):
@@ -1309,26 +1350,26 @@ def clip_to_rows(tau_solver, B, b, rowleg, tau):
     """The command: ``τ`` clipped into the per-leg box that the box rows of ``B τ ≤ b``
     (rows ``±e_i``, marked by ``rowleg = ±(i + 1)``) give at this tick (speed, stroke,
     locked leg). Returns how far the solver's ``τ`` was outside it (0 if inside)."""
-    lo = np.full(6, -np.inf)
-    hi = np.full(6, np.inf)
-    for q in range(B.shape[0]):
-        g = int(rowleg[q])
-        if g > 0:
-            hi[g - 1] = min(hi[g - 1], b[q])
-        elif g < 0:
-            lo[-g - 1] = max(lo[-g - 1], -b[q])
     clip = 0.0
     for i in range(6):
+        lo = -np.inf
+        hi = np.inf
+        for q in range(B.shape[0]):
+            g = int(rowleg[q])
+            if g == i + 1:
+                hi = min(hi, b[q])
+            elif g == -(i + 1):
+                lo = max(lo, -b[q])
         v = tau_solver[i]
         if not np.isfinite(v):
             v = 0.0
             clip = np.inf
-        clip = max(clip, v - hi[i], lo[i] - v)
-        if v > hi[i]:
-            v = hi[i]
-        if v < lo[i]:
-            v = lo[i]
-        if lo[i] > hi[i]:  # contradictory rows (e.g. a margin wider than the stroke): stop
+        clip = max(clip, v - hi, lo - v)
+        if v > hi:
+            v = hi
+        if v < lo:
+            v = lo
+        if lo > hi:  # contradictory rows (e.g. a margin wider than the stroke): stop
             v = 0.0
         tau[i] = v
     return clip
@@ -1370,7 +1411,8 @@ def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, fk_tol, fk_it
     it) is put on it. Updates ``r``, ``p``, ``R`` in place. Returns a ``RUN_*`` status; on a
     failure nothing is changed.
     """
-    r_new = np.empty(6)
+    ws = np.empty(18)
+    r_new = ws[0:6]
     for i in range(6):
         v = tau[i]
         if v > cap[i]:
@@ -1386,15 +1428,36 @@ def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, fk_tol, fk_it
             if r_new[i] > stroke_hi + 1e-12:
                 return RUN_STROKE
             r_new[i] = stroke_hi
-    p_new = p.copy()
-    R_new = R.copy()
-    res, _, status = forward_kinematics_into(a, bp, r_new, p_new, R_new, fk_tol, fk_iter)
+    p_old = ws[6:9]
+    R_old = ws[9:18].reshape((3, 3))
+    p_old[:] = p
+    R_old[:, :] = R
+    res, _, status = forward_kinematics_into(a, bp, r_new, p, R, fk_tol, fk_iter)
     if status != 0:
+        p[:] = p_old
+        R[:, :] = R_old
         return RUN_FK
     r[:] = r_new
-    p[:] = p_new
-    R[:, :] = R_new
     return RUN_OK
+
+
+# Layout of a kinematic plant's buffer (``plants.kinematic``): base and platform points, leg
+# lengths, leg caps, the pose (position, then the rotation row by row), stroke, FK tolerance.
+PLANT_A, PLANT_BP, PLANT_R, PLANT_CAP, PLANT_P = 0, 18, 36, 42, 48
+PLANT_LO, PLANT_HI, PLANT_TOL = 60, 61, 62
+PLANT_SIZE = 63
+PLANT_FK_ITER = 50
+
+
+@_jit
+def plant_step_packed(ws, tau, dt):
+    """:func:`plant_step` on a plant buffer (layout ``PLANT_*``), in place."""
+    return plant_step(ws[PLANT_A:PLANT_A + 18].reshape((6, 3)),
+                      ws[PLANT_BP:PLANT_BP + 18].reshape((6, 3)), ws[PLANT_LO], ws[PLANT_HI],
+                      ws[PLANT_R:PLANT_R + 6], np.ascontiguousarray(tau),
+                      ws[PLANT_CAP:PLANT_CAP + 6], dt, ws[PLANT_P:PLANT_P + 3],
+                      ws[PLANT_P + 3:PLANT_P + 12].reshape((3, 3)), ws[PLANT_TOL],
+                      PLANT_FK_ITER)
 
 
 # ====================================================================== whole sampled loops
@@ -1603,7 +1666,7 @@ def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, ro
 IW_K = 0
 _SEGMENTS = ("a", "bp", "offset", "L1", "L2", "W1", "W2", "B", "b0", "S", "rowleg", "fopt",
              "x", "x_rel", "dyn", "J", "r", "A2", "alpha", "b", "M", "c", "G", "Gm", "pr",
-             "tau_solver", "tau", "kkt", "out", "MV", "Gm22")
+             "tau_solver", "tau", "kkt", "out", "MV", "Gm22", "pin")
 IW_IOPT = 1 + len(_SEGMENTS)
 IW_SIZE = IW_IOPT + I_SIZE
 
@@ -1616,7 +1679,8 @@ def segment_shapes(k: int) -> dict[str, tuple[int, ...]]:
             "rowleg": (k,), "fopt": (F_SIZE,), "x": (n,), "x_rel": (n,), "dyn": (D_SIZE,),
             "J": (6, 6), "r": (6,), "A2": (3, 6), "alpha": (3,), "b": (k,), "M": (n, n),
             "c": (n,), "G": (6, n), "Gm": (12, 12), "pr": (6,), "tau_solver": (6,),
-            "tau": (6,), "kkt": (7,), "out": (O_SIZE,), "MV": (n, n), "Gm22": (6, 6)}
+            "tau": (6,), "kkt": (7,), "out": (O_SIZE,), "MV": (n, n), "Gm22": (6, 6),
+            "pin": (18,)}
 
 
 @_jit
@@ -1629,12 +1693,13 @@ def _seg(ws, iw, j, size):
 def controller_tick_packed(ws, iw, p, R, pd, vd):
     """:func:`controller_tick` on the packed buffer (results in its ``out`` segment).
     Returns False for a non-finite measured pose (nothing is changed then)."""
-    # Local copies: the compiled chain below then sees one array type whatever the caller
-    # passes (read-only pose arrays, views), so it is compiled once.
-    pc = np.empty(3)
-    Rc = np.empty((3, 3))
-    pdc = np.empty(3)
-    vdc = np.empty(3)
+    # Copies into the buffer: the compiled chain below then sees one array type whatever
+    # the caller passes (read-only pose arrays, views), so it is compiled once.
+    pin = _seg(ws, iw, 31, 18)
+    pc = pin[0:3]
+    Rc = pin[3:12].reshape((3, 3))
+    pdc = pin[12:15]
+    vdc = pin[15:18]
     for i in range(3):
         pc[i] = p[i]
         pdc[i] = pd[i]

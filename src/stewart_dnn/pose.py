@@ -135,6 +135,17 @@ class Pose:
         return pose
 
     @classmethod
+    def _trusted_packed(cls, packed: np.ndarray) -> Pose:
+        """:meth:`_trusted` from one float64 array of 12: the position, then the rotation
+        row by row (one copy, two read-only views of it)."""
+        buf = packed.copy()
+        buf.flags.writeable = False
+        pose = object.__new__(cls)
+        object.__setattr__(pose, "position", buf[:3])
+        object.__setattr__(pose, "rotation", buf[3:].reshape(3, 3))
+        return pose
+
+    @classmethod
     def identity(cls, position: np.ndarray | None = None) -> Pose:
         """``R = I`` at ``position`` (default the origin)."""
         return cls(np.zeros(3) if position is None else position, np.eye(3))

@@ -33,13 +33,27 @@ class KinematicPlant:
         self.geometry = geometry
         r0 = leg_lengths(geometry, pose0)
         self._check_stroke(r0, "pose0")
-        self._r = np.array(r0)
-        self._p = np.array(pose0.position)
-        self._R = np.array(pose0.rotation)
-        self._a, self._bp = np.array(geometry.base_points), np.array(geometry.platform_points)
         lo, hi = geometry.stroke if geometry.stroke is not None else (-np.inf, np.inf)
+        # One buffer (layout ``_kernels.PLANT_*``): one compiled call per step unboxes three
+        # arguments, and the pose is copied out of it in one piece.
+        ws = np.empty(K.PLANT_SIZE)
+        self._ws = ws
+        self._a = ws[K.PLANT_A:K.PLANT_A + 18].reshape(6, 3)
+        self._bp = ws[K.PLANT_BP:K.PLANT_BP + 18].reshape(6, 3)
+        self._r = ws[K.PLANT_R:K.PLANT_R + 6]
+        self._cap = ws[K.PLANT_CAP:K.PLANT_CAP + 6]
+        self._pose = ws[K.PLANT_P:K.PLANT_P + 12]
+        self._p = ws[K.PLANT_P:K.PLANT_P + 3]
+        self._R = ws[K.PLANT_P + 3:K.PLANT_P + 12].reshape(3, 3)
+        self._a[:] = geometry.base_points
+        self._bp[:] = geometry.platform_points
+        self._r[:] = r0
+        self._cap[:] = np.inf
+        self._p[:] = pose0.position
+        self._R[:] = pose0.rotation
+        ws[K.PLANT_LO], ws[K.PLANT_HI] = lo, hi
+        ws[K.PLANT_TOL] = _FK_TOL
         self._lo, self._hi = float(lo), float(hi)
-        self._cap = np.full(6, np.inf)
 
     def set_leg_cap(self, leg: int, speed: float) -> None:
         """From now on leg ``leg`` moves at most ``speed`` (m/s; 0: locked) whatever it is
@@ -78,8 +92,8 @@ class KinematicPlant:
         if status != K.RUN_OK:
             raise KinematicsError("the legs reached lengths with no pose (forward kinematics "
                                   f"failed from the last pose; lengths {r.tolist()} m)")
-        self._r = moved
-        return Pose._trusted(self._p, self._R)
+        self._r[:] = moved
+        return Pose._trusted_packed(self._pose)
 
     def apply(self, tau: np.ndarray, dt: float) -> Pose:
         """Hold leg rates ``tau`` (6,) for ``dt`` seconds; return the new pose.
@@ -87,15 +101,15 @@ class KinematicPlant:
         A command that would take a leg outside the stroke is refused (``KinematicsError``),
         and so are lengths that no pose has; the plant is then left as it was.
         """
-        tau = np.asarray(tau, dtype=np.float64)
-        if tau.shape != (6,):
-            raise ValueError(f"tau: expected 6 leg rates, got shape {tau.shape}")
+        if not (type(tau) is np.ndarray and tau.dtype == np.float64 and tau.shape == (6,)):
+            tau = np.asarray(tau, dtype=np.float64)
+            if tau.shape != (6,):
+                raise ValueError(f"tau: expected 6 leg rates, got shape {tau.shape}")
         if not (dt > 0 and dt < np.inf):
             raise ValueError(f"dt: expected a positive number, got {dt}")
-        status = K.plant_step(self._a, self._bp, self._lo, self._hi, self._r, tau, self._cap,
-                              float(dt), self._p, self._R, _FK_TOL, 50)
+        status = K.plant_step_packed(self._ws, tau, float(dt))
         if status == K.RUN_OK:
-            return Pose._trusted(self._p, self._R)
+            return Pose._trusted_packed(self._pose)
         if not np.all(np.isfinite(tau)):
             raise ValueError(f"tau: expected 6 finite leg rates, got {tau!r}")
         if status == K.RUN_STROKE:

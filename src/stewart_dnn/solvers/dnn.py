@@ -118,7 +118,9 @@ def polish_kernel(x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int) -> n
     """The rest point of eq (43) that keeps the clamping pattern of ``x`` (note 7;
     :func:`~stewart_dnn._kernels.polish_into`)."""
     out = np.empty_like(x)
-    K.polish_into(np.asarray(x, dtype=np.float64), M, c, n_free, out)
+    n = out.shape[0]
+    K.polish_into(np.asarray(x, dtype=np.float64), M, c, n_free, out, np.empty(n, dtype=bool),
+                  np.empty(K.solve_free_work(n)))
     return out
 
 
