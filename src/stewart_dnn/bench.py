@@ -13,12 +13,14 @@ Absolute times on a shared machine are noisy; ratios measured in one run are wha
 
 from __future__ import annotations
 
+import itertools
 import os
 import subprocess
 import sys
 import tempfile
 import textwrap
 import time
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -27,15 +29,13 @@ from .plants import KinematicPlant
 from .scenario import Scenario
 from .simulate import simulate, simulate_batch
 
-__all__ = ["run_bench", "plain_tick_loop"]
+__all__ = ["run_bench", "plain_tick_loop", "plain_ticks", "our_ticks"]
 
 
 # ---------------------------------------------------------------------- (a) baseline
-def plain_tick_loop(sc: Scenario, ticks: int, dt: float = 1e-3) -> tuple[np.ndarray, list]:
-    """The closed loop as a user would write it with numpy and qpsolvers; per-tick seconds.
-
-    Returns the tick times and the commands (for the accuracy check).
-    """
+def plain_ticks(sc: Scenario, dt: float = 1e-3) -> Iterator[tuple[float, np.ndarray]]:
+    """The closed loop as a user would write it with numpy and qpsolvers, one tick per
+    ``next``: yields the tick's seconds and its command (for the accuracy check)."""
     from qpsolvers import solve_qp
 
     a, bp = sc.geometry.base_points, sc.geometry.platform_points
@@ -62,8 +62,8 @@ def plain_tick_loop(sc: Scenario, ticks: int, dt: float = 1e-3) -> tuple[np.ndar
             return np.eye(3) + Kx
         return np.eye(3) + np.sin(th) / th * Kx + (1 - np.cos(th)) / th**2 * Kx @ Kx
 
-    times, taus = [], []
-    for i in range(ticks):
+    i = 0
+    while True:
         t0 = time.perf_counter()
         pd, vd = sc.trajectory(i * dt)
         J = jac(p, R)
@@ -80,22 +80,25 @@ def plain_tick_loop(sc: Scenario, ticks: int, dt: float = 1e-3) -> tuple[np.ndar
             delta = np.linalg.solve(jac(p, R), f)
             p = p + delta[:3]
             R = rodrigues(delta[3:]) @ R
-        times.append(time.perf_counter() - t0)
-        taus.append(tau)
-    return np.array(times), taus
+        yield time.perf_counter() - t0, tau
+        i += 1
+
+
+def plain_tick_loop(sc: Scenario, ticks: int, dt: float = 1e-3) -> tuple[np.ndarray, list]:
+    """:func:`plain_ticks` for ``ticks`` ticks: the per-tick seconds and the commands."""
+    out = list(itertools.islice(plain_ticks(sc, dt), ticks))
+    return np.array([o[0] for o in out]), [o[1] for o in out]
 
 
 # ---------------------------------------------------------------------- (b) our ticks
-def _our_ticks(sc: Scenario, solver: str, ticks: int, arrays: bool, dt: float = 1e-3,
-               accuracy: bool = True) -> tuple[np.ndarray, float]:
-    """Per-tick seconds of our controller + plant, and the max gap to the exact QP of the
-    same ticks (measured on a separate pass, ``compare_exact``, so it is not timed)."""
+def our_ticks(sc: Scenario, solver: str, arrays: bool, dt: float = 1e-3) -> Iterator[float]:
+    """Our controller + plant, one tick per ``next``: yields the tick's seconds."""
     plant = KinematicPlant(sc.geometry, sc.initial_pose)
     ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, solver=solver,
                       gain=sc.sampled_gain, eps=sc.eps, tol=1e-9)
     pose = plant.pose
-    times = []
-    for i in range(ticks):
+    i = 0
+    while True:
         t = i * dt
         if arrays:
             p, R = pose.position, pose.rotation
@@ -104,13 +107,32 @@ def _our_ticks(sc: Scenario, solver: str, ticks: int, arrays: bool, dt: float = 
         else:
             t0 = time.perf_counter()
             pose = plant.apply(ctrl.step(t, pose), dt)
-        times.append(time.perf_counter() - t0)
-    gap = 0.0
-    if solver != "exact" and accuracy:
-        res = simulate(sc.with_overrides(duration=ticks * dt), mode="sampled", solver=solver,
-                       compare_exact=True, loop="python")
-        gap = float(res.metrics["max_gap_to_exact"])
-    return np.array(times), gap
+        yield time.perf_counter() - t0
+        i += 1
+
+
+def _gap(sc: Scenario, solver: str, ticks: int, dt: float = 1e-3) -> float:
+    """Max gap to the exact QP over the same ticks (a separate, untimed pass)."""
+    if solver == "exact":
+        return 0.0
+    res = simulate(sc.with_overrides(duration=ticks * dt), mode="sampled", solver=solver,
+                   compare_exact=True, loop="python")
+    return float(res.metrics["max_gap_to_exact"])
+
+
+def _interleaved(loops: dict[str, Iterator], ticks: int, rounds: int = 10) -> dict:
+    """Run the loops by turns, ``ticks / rounds`` ticks each turn, so that a shared machine's
+    slow spells fall on all of them alike: their ratios then compare like with like.
+    Returns each loop's per-tick seconds."""
+    times: dict[str, list] = {name: [] for name in loops}
+    per = max(1, ticks // rounds)
+    while min(len(v) for v in times.values()) < ticks:
+        for name, loop in loops.items():
+            n = min(per, ticks - len(times[name]))
+            for _ in range(n):
+                step = next(loop)
+                times[name].append(step[0] if isinstance(step, tuple) else step)
+    return {name: np.array(v) for name, v in times.items()}
 
 
 def _stats(times: np.ndarray) -> dict:
@@ -148,35 +170,43 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
     sc = Scenario.load("circle").with_overrides(eta=0.22)  # bound active part of the time
     out: dict = {"scenario": "circle, eta = 0.22 m/s (bound active), K = 50 1/s, 1 kHz",
                  "ticks": ticks}
-    log("(a) plain numpy + qpsolvers/daqp tick ...")
-    plain_tick_loop(sc, 50)  # warm imports
-    ta, _ = plain_tick_loop(sc, ticks)
-    base = _stats(ta)
+    variants = (("dnn step_arrays", "dnn", True), ("dnn step", "dnn", False),
+                ("exact step", "exact", False), ("pinv step", "pinv", False))
+    log("(a), (b) the plain numpy + qpsolvers/daqp tick and ours, by turns ...")
+    loops: dict[str, Iterator] = {"(a)": plain_ticks(sc)}
+    for label, solver, arrays in variants:
+        loops[label] = our_ticks(sc, solver, arrays)
+    for loop in loops.values():  # warm-up: imports, compile, first-tick transients
+        for _ in range(50):
+            next(loop)
+    times = _interleaved(loops, ticks)
+    base = _stats(times["(a)"])
     out["baseline"] = base
     out["ticks_ours"] = {}
-    for label, solver, arrays in (("dnn step_arrays", "dnn", True), ("dnn step", "dnn", False),
-                                  ("exact step", "exact", False), ("pinv step", "pinv", False)):
-        log(f"(b) {label} + KinematicPlant.apply ...")
-        _our_ticks(sc, solver, 50, arrays)  # warm-up (compile)
-        tb, gap = _our_ticks(sc, solver, ticks, arrays)
-        st = _stats(tb)
+    for label, solver, _ in variants:
+        st = _stats(times[label])
         st["ratio_median"] = st["median_us"] / base["median_us"]
         st["ratio_p99"] = st["p99_us"] / base["median_us"]
-        st["max_gap_to_exact"] = gap
+        st["max_gap_to_exact"] = _gap(sc, solver, ticks)
         out["ticks_ours"][label] = st
     log("(e) infeasible ticks (circle at eta = 0.01: every tick relaxed) ...")
     infeasible = Scenario.load("circle").with_overrides(eta=0.01)
     feasible = Scenario.load("circle")
-    _our_ticks(infeasible, "dnn", 50, True, accuracy=False)
-    ti, _ = _our_ticks(infeasible, "dnn", 300, True, accuracy=False)
-    tf, _ = _our_ticks(feasible, "dnn", 300, True, accuracy=False)
+    first = next(our_ticks(infeasible, "dnn", True))
+    loops = {"relaxed": our_ticks(infeasible, "dnn", True),
+             "feasible": our_ticks(feasible, "dnn", True)}
+    for loop in loops.values():
+        next(loop)  # the first, detecting, tick is measured on its own above
+    te = _interleaved(loops, 300)
+    tf, tr = te["feasible"], te["relaxed"]
     out["relaxed_ticks"] = {
         "feasible_median_us": float(np.median(tf) * 1e6),
-        "relaxed_median_us": float(np.median(ti[1:]) * 1e6),
-        "relaxed_p99_us": float(np.percentile(ti[1:], 99) * 1e6),
-        "first_relaxed_tick_us": float(ti[0] * 1e6),
-        "ratio_median": float(np.median(ti[1:]) / np.median(tf)),
-        "ratio_p99": float(np.percentile(ti[1:], 99) / np.median(tf)),
+        "relaxed_median_us": float(np.median(tr) * 1e6),
+        "relaxed_p99_us": float(np.percentile(tr, 99) * 1e6),
+        "first_relaxed_tick_us": float(first * 1e6),
+        "ratio_median": float(np.median(tr) / np.median(tf)),
+        "ratio_p99": float(np.percentile(tr, 99) / np.median(tf)),
+        "ratio_first": float(first / np.median(tf)),
     }
     log("(c) the 2-s circle through simulate ...")
     full = Scenario.load("circle")

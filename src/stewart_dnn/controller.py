@@ -11,6 +11,9 @@ it; every clip is recorded.
 
 from __future__ import annotations
 
+import functools
+import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -48,6 +51,15 @@ class Tick:
     status: str = "optimal"  # "optimal", "relaxed" (task not met: see task_residual), "max_iter"
     task_residual: float = 0.0  # ‖A2 π̇ − α‖ (m/s) of the command's QP solution
     cond: float = float("nan")  # condition number of the Jacobian at the measured pose
+
+
+@functools.lru_cache(maxsize=64)
+def _inverse_factor(weight: bytes) -> np.ndarray:
+    """:func:`~stewart_dnn.solvers.dnn.inverse_factor` of a validated 6×6 weight, by its
+    bytes: controllers built by the thousand (batches, sweeps) mostly share their weights."""
+    W = inverse_factor(np.frombuffer(weight, dtype=np.float64).reshape(6, 6))
+    W.setflags(write=False)
+    return W
 
 
 class Controller:
@@ -163,23 +175,20 @@ class Controller:
         iw[K.IW_K] = k
         iw[K.IW_IOPT:K.IW_IOPT + K.I_SIZE] = (self.max_iter, 10, int(bool(self.polish)),
                                              self.detect_iter, self.probe_iter)
-        off = 0
-        for j, name in enumerate(K._SEGMENTS):
-            iw[1 + j] = off
-            off += int(np.prod(shapes[name]))
-        ws = np.zeros(off)
-        views = {}
-        for j, name in enumerate(K._SEGMENTS):
-            o = int(iw[1 + j])
-            views[name] = ws[o:o + int(np.prod(shapes[name]))].reshape(shapes[name])
+        sizes = [math.prod(shapes[name]) for name in K._SEGMENTS]
+        offsets = [0, *itertools.accumulate(sizes)]
+        iw[1:1 + len(sizes)] = offsets[:-1]
+        ws = np.zeros(offsets[-1])
+        views = {name: ws[o:o + size].reshape(shapes[name])
+                 for name, o, size in zip(K._SEGMENTS, offsets, sizes, strict=False)}
         g = self.geometry
         views["a"][:] = g.base_points
         views["bp"][:] = g.platform_points
         views["offset"][:] = self.offset
         views["L1"][:] = self._L1
         views["L2"][:] = self._L2
-        views["W1"][:] = inverse_factor(self._L1)
-        views["W2"][:] = inverse_factor(self._L2)
+        views["W1"][:] = _inverse_factor(np.asarray(self._L1, dtype=np.float64).tobytes())
+        views["W2"][:] = _inverse_factor(np.asarray(self._L2, dtype=np.float64).tobytes())
         views["B"][:] = B
         views["b0"][:] = b0
         views["S"][:] = S

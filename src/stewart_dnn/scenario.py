@@ -246,6 +246,53 @@ def _faults(value: Any, key: str = "faults") -> tuple[Fault, ...]:
     return tuple(out)
 
 
+# Geometry and pose pairs already checked (both are immutable, so a pair passes or fails
+# the same way every time): ``with_overrides`` on a batch of scenarios then pays the check
+# once. Entries hold the objects, so their ids stay theirs.
+_CHECKED_POSES: dict[tuple[int, int], tuple[Geometry, Pose, np.ndarray]] = {}
+_CHECKED_POSES_MAX = 4096
+
+
+def _check_pose(g: Geometry, pose: Pose) -> np.ndarray:
+    """The initial pose's checks that depend on the geometry and pose alone; its leg
+    lengths."""
+    # The base plane: the highest base attachment point (z = 0 for the paper's).
+    z_base = float(np.max(g.base_points[:, 2]))
+    if not pose.position[2] > z_base:
+        raise ScenarioError(
+            f"initial.position: z = {pose.position[2]:.6g} m is at or below the base "
+            f"(z = {z_base:g} m); the platform must start above it (the default "
+            "initial position is the trajectory's first point)")
+    pts = pose.position + g.platform_points @ pose.rotation.T
+    i = int(np.argmin(pts[:, 2]))
+    if not pts[i, 2] > z_base:
+        raise ScenarioError(
+            f"initial: platform point {i} is at z = {pts[i, 2]:.6g} m, at or below the "
+            f"base (z = {z_base:g} m); the platform must start above it")
+    try:
+        r0 = leg_lengths(g, pose)
+        J = jacobian(g, pose)
+    except KinematicsError as exc:
+        raise ScenarioError(f"initial: {exc}") from None
+    if not g.within_stroke(r0):
+        raise ScenarioError(
+            f"initial: the initial pose puts leg lengths {np.round(r0, 4).tolist()} "
+            f"outside the stroke {g.stroke}")
+    cond = float(np.linalg.cond(J))
+    if not (math.isfinite(cond) and cond <= _SINGULAR_COND):
+        raise ScenarioError(f"initial: the pose is singular (Jacobian condition "
+                            f"{cond:.3g} > {_SINGULAR_COND:g})")
+    try:
+        back = forward_kinematics(g, r0, guess=pose)
+    except KinematicsError as exc:
+        raise ScenarioError(f"initial: the plant cannot resolve the initial pose ({exc})"
+                            ) from None
+    if np.max(np.abs(back.position - pose.position)) > 1e-6:
+        raise ScenarioError("initial: forward kinematics of the initial leg lengths does "
+                            "not return the initial pose")
+    return r0
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     """One run's full description. Build with :meth:`load` or directly; see the module doc.
@@ -377,44 +424,19 @@ class Scenario:
             p0, _ = self.trajectory(0.0)
             self._set("initial_pose", Pose(p0, np.eye(3)))
         pose = self.initial_pose
-        # The base plane: the highest base attachment point (z = 0 for the paper's).
-        z_base = float(np.max(g.base_points[:, 2]))
-        if not pose.position[2] > z_base:
-            raise ScenarioError(
-                f"initial.position: z = {pose.position[2]:.6g} m is at or below the base "
-                f"(z = {z_base:g} m); the platform must start above it (the default "
-                "initial position is the trajectory's first point)")
-        pts = pose.position + g.platform_points @ pose.rotation.T
-        i = int(np.argmin(pts[:, 2]))
-        if not pts[i, 2] > z_base:
-            raise ScenarioError(
-                f"initial: platform point {i} is at z = {pts[i, 2]:.6g} m, at or below the "
-                f"base (z = {z_base:g} m); the platform must start above it")
-        try:
-            r0 = leg_lengths(g, pose)
-            J = jacobian(g, pose)
-        except KinematicsError as exc:
-            raise ScenarioError(f"initial: {exc}") from None
-        if not g.within_stroke(r0):
-            raise ScenarioError(
-                f"initial: the initial pose puts leg lengths {np.round(r0, 4).tolist()} "
-                f"outside the stroke {g.stroke}")
+        key = (id(g), id(pose))
+        hit = _CHECKED_POSES.get(key)
+        if hit is not None and hit[0] is g and hit[1] is pose:
+            r0 = hit[2]  # the same (immutable) geometry and pose passed before
+        else:
+            r0 = _check_pose(g, pose)
+            if len(_CHECKED_POSES) >= _CHECKED_POSES_MAX:
+                _CHECKED_POSES.clear()
+            _CHECKED_POSES[key] = (g, pose, r0)
         if self.stroke and not g.within_stroke(r0, tol=-self.stroke_margin):
             raise ScenarioError(
                 f"initial: the initial pose puts leg lengths {np.round(r0, 4).tolist()} "
                 f"within stroke_margin = {self.stroke_margin:g} m of the stroke {g.stroke}")
-        cond = float(np.linalg.cond(J))
-        if not (math.isfinite(cond) and cond <= _SINGULAR_COND):
-            raise ScenarioError(f"initial: the pose is singular (Jacobian condition "
-                                f"{cond:.3g} > {_SINGULAR_COND:g})")
-        try:
-            back = forward_kinematics(g, r0, guess=pose)
-        except KinematicsError as exc:
-            raise ScenarioError(f"initial: the plant cannot resolve the initial pose ({exc})"
-                                ) from None
-        if np.max(np.abs(back.position - pose.position)) > 1e-6:
-            raise ScenarioError("initial: forward kinematics of the initial leg lengths does "
-                                "not return the initial pose")
 
     def _check_plant(self) -> None:
         if not isinstance(self.plant, str) or self.plant not in PLANTS:
