@@ -13,6 +13,7 @@ Absolute times on a shared machine are noisy; ratios measured in one run are wha
 
 from __future__ import annotations
 
+import gc
 import itertools
 import os
 import subprocess
@@ -123,15 +124,22 @@ def _gap(sc: Scenario, solver: str, ticks: int, dt: float = 1e-3) -> float:
 def _interleaved(loops: dict[str, Iterator], ticks: int, rounds: int = 10) -> dict:
     """Run the loops by turns, ``ticks / rounds`` ticks each turn, so that a shared machine's
     slow spells fall on all of them alike: their ratios then compare like with like.
-    Returns each loop's per-tick seconds."""
+    The garbage collector is off meanwhile, as in :mod:`timeit`. Returns each loop's
+    per-tick seconds."""
     times: dict[str, list] = {name: [] for name in loops}
     per = max(1, ticks // rounds)
-    while min(len(v) for v in times.values()) < ticks:
-        for name, loop in loops.items():
-            n = min(per, ticks - len(times[name]))
-            for _ in range(n):
-                step = next(loop)
-                times[name].append(step[0] if isinstance(step, tuple) else step)
+    enabled = gc.isenabled()
+    gc.disable()  # as timeit does: a collection would land on whichever tick triggers it
+    try:
+        while min(len(v) for v in times.values()) < ticks:
+            for name, loop in loops.items():
+                n = min(per, ticks - len(times[name]))
+                for _ in range(n):
+                    step = next(loop)
+                    times[name].append(step[0] if isinstance(step, tuple) else step)
+    finally:
+        if enabled:
+            gc.enable()
     return {name: np.array(v) for name, v in times.items()}
 
 
