@@ -201,3 +201,73 @@ def test_second_process_uses_the_cache():
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
                          text=True).stdout
     assert float(out) < 2.0
+
+
+def _tick_matrices(name="circle", eta=0.22, ticks=300):
+    """(M, Gm) of each tick of a sampled run, rebuilt from its recorded poses."""
+    sc = Scenario.load(name).with_overrides(eta=eta, duration=ticks * 1e-3)
+    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, gain=sc.sampled_gain)
+    plant = KinematicPlant(sc.geometry, sc.initial_pose)
+    pose, out = plant.pose, []
+    for i in range(ticks):
+        pose = plant.apply(ctrl.step_arrays(i * 1e-3, pose.position, pose.rotation), 1e-3)
+        out.append((ctrl._v["M"].copy(), ctrl._v["Gm"].copy()))
+    return out
+
+
+def test_tick_step_bound_brackets_the_top_eigenvalue():
+    dyn = np.zeros(K.D_SIZE)
+    bracketed = 0
+    for M, Gm in _tick_matrices():
+        before = dyn[K.D_LMAX]
+        s, ub = K.tick_step_size(M, Gm, dyn)
+        lmax = np.linalg.eigvalsh(M)[-1]
+        assert lmax <= ub * (1 + 1e-13)  # an upper bound: the step is a safe one
+        assert ub <= lmax * (1 + K.STEP_BRACKET) * (1 + 1e-13)  # and a tight one
+        assert s == min(1.0, 1.0 / ub)
+        bracketed += before > 0 and ub != lmax
+    assert bracketed > 250  # the cheap bracket, not the eigenvalue, on nearly every tick
+
+
+def test_condition_number_warm_equals_cold():
+    sc = Scenario.load("infinity")
+    res = simulate(sc.with_overrides(duration=0.3), mode="sampled", compare_exact=False)
+    from stewart_dnn import Pose, jacobian
+    from stewart_dnn.pose import paper_euler_matrix
+
+    s = res.series
+    for i in (0, 1, 150, 299):
+        J = jacobian(sc.geometry, Pose(s["p"][i], paper_euler_matrix(s["theta"][i])))
+        assert s["cond"][i] == pytest.approx(np.linalg.cond(J), rel=1e-10)
+        assert K.jacobian_condition(J) == pytest.approx(np.linalg.cond(J), rel=1e-10)
+
+
+def test_equilibrium_resumed_equals_one_run():
+    sc = Scenario.load("circle").with_overrides(eta=0.22)
+    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, gain=sc.sampled_gain)
+    ctrl.step_arrays(0.0, sc.initial_pose.position, sc.initial_pose.rotation)
+    v = {key: val.copy() for key, val in ctrl._v.items()}  # one tick's QP
+    M = v["M"]
+    n = M.shape[0]
+    step = 1.0 / np.linalg.eigvalsh(M)[-1]
+
+    def run(pieces):
+        """From x = 0 (a cold start), in calls of ``pieces`` steps sharing one memo."""
+        x = np.zeros(n)
+        pr, tau, kkt = np.empty(6), np.empty(6), np.empty(7)
+        memo = np.zeros(K.memo_size(n, 9), dtype=bool)
+        it, res = 0, np.inf
+        while res > 1e-9 and it < 600:
+            di, res = K.equilibrium_into(x, M, v["c"], v["G"], v["J"], v["A2"], v["alpha"],
+                                         v["B"], v["b"], v["L1"], v["L2"], 9, step, 1e-9,
+                                         min(pieces, 600 - it), 10, True, pr, tau, kkt, 0.0,
+                                         memo)
+            it += di
+        return it, x
+
+    it0, x0 = run(600)
+    assert 40 < it0 < 600  # the polish meets the tolerance only after some blocks
+    for pieces in (10, 20, 30):  # one block per call: the polish relies on the memo alone
+        it, x = run(pieces)
+        assert it == it0
+        np.testing.assert_array_equal(x, x0)

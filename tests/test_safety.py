@@ -22,8 +22,9 @@ def test_infeasible_circle_is_relaxed_bounded_and_reported(infeasible):
     assert m["max_abs_command"] <= 0.01 + 1e-12 and m["max_bound_violation"] == 0.0
     assert m["max_task_residual"] > 0.1  # the task really cannot be met
     assert m["max_gap_to_exact"] <= 1e-6  # the network and daqp agree on the relaxed QP
-    # bounded work: only the first tick pays the detection budget
-    assert s["iterations"][0] <= 600 and np.max(s["iterations"][1:]) <= 100
+    # bounded work: the box certificate proves the task infeasible after the probe's 20
+    # steps, so even the first tick pays no detection budget (measured: 26 steps, then 1)
+    assert s["iterations"][0] <= 40 and np.max(s["iterations"][1:]) <= 10
     exact = simulate("circle", mode="sampled", solver="exact", eta=0.01, duration=0.3)
     assert exact.metrics["relaxed_ticks"] == len(s["t"])
     np.testing.assert_allclose(exact.series["p"], s["p"], atol=1e-6)
@@ -205,3 +206,66 @@ def test_soak_short():
     r = mod.soak(20_000, blocks=4, log=lambda msg: None)
     assert r["max_drift_m"] <= 1e-9 and r["max_command"] <= r["eta"] * (1 + 1e-12)
     assert np.isfinite(r["max_state"]) and r["max_state"] < 1e6
+
+
+def _lp_feasible(J, A2, alpha, lo, hi):
+    """Whether A2 J⁻¹ τ = α has a solution lo ≤ τ ≤ hi (scipy's LP, the reference)."""
+    from scipy.optimize import linprog
+
+    T = A2 @ np.linalg.inv(J)
+    res = linprog(np.zeros(6), A_eq=T, b_eq=alpha, bounds=list(zip(lo, hi, strict=True)),
+                  method="highs")
+    return res.status == 0
+
+
+def test_box_certificate_agrees_with_an_lp():
+    from stewart_dnn import _kernels as K
+
+    rng = np.random.default_rng(8)
+    B = np.vstack([np.eye(6), -np.eye(6)])
+    rowleg = box_rows(B).astype(float)
+    verdicts = {K.CERT_INFEASIBLE: 0, K.CERT_FEASIBLE: 0, K.CERT_UNKNOWN: 0}
+    for trial in range(400):
+        J = rng.normal(size=(6, 6)) + 3 * np.eye(6)
+        A2 = np.hstack([np.eye(3), rng.normal(size=(3, 3)) * (trial % 2)])
+        hi = rng.uniform(0.0, 0.3, 6)
+        lo = -rng.uniform(0.0, 0.3, 6)
+        if trial % 5 == 0:
+            hi[trial % 6] = lo[trial % 6] = 0.0  # a locked leg
+        # α near the zonotope's boundary: a feasible point scaled by 0.9..1.1
+        alpha = A2 @ np.linalg.solve(J, rng.uniform(lo, hi)) * rng.uniform(0.5, 3.0)
+        b = np.concatenate([hi, -lo])
+        v = K.box_task_certificate(J, np.ascontiguousarray(A2), alpha, B, b, rowleg)
+        verdicts[v] += 1
+        if v != K.CERT_UNKNOWN:
+            assert (v == K.CERT_FEASIBLE) == _lp_feasible(J, A2, alpha, lo, hi), trial
+    assert verdicts[K.CERT_INFEASIBLE] > 50 and verdicts[K.CERT_FEASIBLE] > 50
+    assert verdicts[K.CERT_UNKNOWN] == 0  # every zonotope here is three-dimensional
+
+
+def test_box_certificate_does_not_apply_to_other_rows():
+    from stewart_dnn import _kernels as K
+
+    J = np.eye(6)
+    A2 = np.ascontiguousarray(np.eye(3, 6))
+    B = np.vstack([np.eye(6), -np.eye(6), np.ones((1, 6))])  # one general row
+    b = np.full(13, 0.1)
+    assert K.box_task_certificate(J, A2, np.zeros(3), B, b, box_rows(B).astype(float)) \
+        == K.CERT_UNKNOWN
+    B = np.vstack([np.eye(6), -np.eye(6)])
+    unbounded = np.concatenate([np.full(6, np.inf), np.full(6, 0.1)])
+    assert K.box_task_certificate(J, A2, np.zeros(3), B, unbounded,
+                                  box_rows(B).astype(float)) == K.CERT_UNKNOWN
+
+
+def test_task_turning_infeasible_mid_run_costs_no_detection_budget():
+    # every leg slowed to 1 cm/s at 0.1 s: from then on the circle is out of reach
+    sc = Scenario.load("circle").with_overrides(
+        duration=0.2, faults=tuple(Fault(leg=i, at=0.1, kind="slow", eta=0.01)
+                                   for i in range(6)))
+    res = simulate(sc, mode="sampled", solver="dnn", compare_exact=False)
+    s = res.series
+    i = int(np.searchsorted(s["t"], 0.1 - 1e-9))
+    assert np.all(s["status"][:i] == 0) and np.all(s["status"][i:] == 1)
+    assert np.max(s["iterations"][i:]) <= 40
+    assert np.max(np.abs(s["tau"][i:])) <= 0.01 + 1e-12

@@ -978,8 +978,14 @@ def state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau,
 
 
 @_jit
+def memo_size(n, n_free):
+    """Size of the bool ``memo`` that makes :func:`equilibrium_into` resumable."""
+    return 2 + 3 * (n - n_free) + n
+
+
+@_jit
 def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, max_iter,
-                     check_every, polish, pr, tau, kkt, inv_rho=0.0):
+                     check_every, polish, pr, tau, kkt, inv_rho=0.0, memo=None):
     """Run the network from ``x`` (in place) until its KKT residual is ``≤ tol``.
 
     Every ``check_every`` Euler steps the residual is checked. With ``polish``, whenever
@@ -987,6 +993,10 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, ma
     that pattern is solved for (:func:`polish_into`) and accepted only if it meets ``tol``:
     an equilibrium of eq (33), found early (note 7). Returns ``(iterations, residual)``;
     never more than ``max_iter`` steps.
+
+    ``memo`` (bool, :func:`memo_size`; its first two entries False for a fresh start) keeps
+    what the polish remembers of the clamping patterns: a run stopped after ``max_iter``
+    steps and called again with the same ``memo`` goes on exactly as one uninterrupted run.
     """
     n = x.shape[0]
     k = n - n_free
@@ -995,13 +1005,16 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, ma
     y = work[:n]
     xp = work[n:2 * n]
     solve_work = work[2 * n:]
-    flags = np.empty(3 * k + n, dtype=np.bool_)
-    pat = flags[:k]
-    last = flags[k:2 * k]
-    tried = flags[2 * k:3 * k]
-    clamped = flags[3 * k:]
-    have_last = False
-    have_tried = False
+    if memo is None:
+        flags = np.zeros(memo_size(n, n_free), dtype=np.bool_)
+    else:
+        flags = memo
+    pat = flags[2:2 + k]
+    last = flags[2 + k:2 + 2 * k]
+    tried = flags[2 + 2 * k:2 + 3 * k]
+    clamped = flags[2 + 3 * k:]
+    have_last = flags[0]
+    have_tried = flags[1]
     it = 0
     res = state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt)
     while res > tol and it < max_iter:
@@ -1027,6 +1040,8 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, ma
                                tau, kkt)
                 if rp <= tol:
                     x[:] = xp
+                    flags[0] = have_last
+                    flags[1] = have_tried
                     return it, rp
             last[:] = pat
             have_last = True
@@ -1034,6 +1049,8 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, ma
         euler_steps_into(x, M, c, n_free, s, nst, y)
         it += nst
         res = state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt)
+    flags[0] = have_last
+    flags[1] = have_tried
     # pr, tau, kkt hold the outputs of the final x
     return it, res
 
@@ -1253,12 +1270,112 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, lmax, r
     return used + it, res
 
 
+# Verdicts of :func:`box_task_certificate`.
+CERT_INFEASIBLE, CERT_FEASIBLE, CERT_UNKNOWN = 0, 1, -1
+# A task point counts as outside the reachable zonotope only beyond this relative margin of
+# a facet's support: closer than that, round-off could put it either side, and the network
+# (whose relaxed answer would anyway equal the exact one there) decides.
+CERT_RTOL = 1e-9
+# Generators this close to parallel give no facet normal; triples this close to coplanar do
+# not prove the zonotope three-dimensional (relative to the product of their lengths).
+CERT_PARALLEL = 1e-12
+CERT_FLAT = 1e-9
+
+
 @_jit
-def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, L1, L2, s, lmax, fopt, iopt,
-                  pr, tau_solver, kkt, out):
+def box_task_certificate(J, A2, alpha, B, b, rowleg):
+    """Whether ``A2 π̇ = α`` (eq 23's task, three rows) can be met with every limit row a
+    per-leg box row (``lo ≤ τ ≤ hi``, ``rowleg ≠ 0``), decided exactly and in closed form.
+
+    With ``J`` invertible, ``π̇ = J⁻¹ τ``, so the reachable task velocities are the zonotope
+    ``Z = A2 J⁻¹ [lo, hi]`` = centre ``c = T (lo + hi)/2`` plus the sum of the segments
+    ``[−g_i, g_i]``, ``g_i = T e_i (hi_i − lo_i)/2``, ``T = A2 J⁻¹``. A three-dimensional
+    zonotope is the intersection of the slabs ``|n·(z − c)| ≤ Σ_l |n·g_l|`` over the facet
+    normals ``n = g_i × g_j`` (the test ``analysis.speed_capability`` is built on), so a
+    violated slab proves the task infeasible (a separating plane: ``CERT_INFEASIBLE``), and
+    none violated proves it feasible when ``Z`` is three-dimensional (``CERT_FEASIBLE``).
+    ``CERT_UNKNOWN`` when the test does not apply: other limit rows or tasks, an unbounded or
+    empty box, a singular ``J``, a flat ``Z`` that no slab excludes.
+    """
+    if A2.shape[0] != 3:
+        return CERT_UNKNOWN
+    ws = np.empty(150)
+    piv = np.empty(6, dtype=np.int64)
+    lo = ws[0:6]
+    hi = ws[6:12]
+    JT = ws[12:48].reshape((6, 6))
+    W = ws[48:84].reshape((6, 6))
+    T = ws[84:102].reshape((3, 6))
+    Gs = ws[102:120].reshape((6, 3))
+    rhs = ws[120:126]
+    col = ws[126:132]
+    q = ws[132:135]
+    for i in range(6):
+        lo[i] = -np.inf
+        hi[i] = np.inf
+    for r in range(B.shape[0]):
+        g = int(rowleg[r])
+        if g > 0:
+            hi[g - 1] = min(hi[g - 1], b[r])
+        elif g < 0:
+            lo[-g - 1] = max(lo[-g - 1], -b[r])
+        else:
+            return CERT_UNKNOWN
+    for i in range(6):
+        if not (np.isfinite(lo[i]) and np.isfinite(hi[i]) and lo[i] <= hi[i]):
+            return CERT_UNKNOWN
+        for j in range(6):
+            JT[i, j] = J[j, i]
+    # rows of T = A2 J⁻¹ solve Jᵀ t = A2ᵀ e_r
+    for r in range(3):
+        for j in range(6):
+            rhs[j] = A2[r, j]
+        if not lu_solve_into(JT, rhs, col, W, piv):
+            return CERT_UNKNOWN
+        for j in range(6):
+            T[r, j] = col[j]
+    for r in range(3):
+        cr = 0.0
+        for i in range(6):
+            cr += T[r, i] * 0.5 * (lo[i] + hi[i])
+        q[r] = alpha[r] - cr
+    for i in range(6):
+        h = 0.5 * (hi[i] - lo[i])
+        for r in range(3):
+            Gs[i, r] = T[r, i] * h
+    glen = np.empty(6)
+    for i in range(6):
+        glen[i] = np.sqrt(Gs[i, 0] ** 2 + Gs[i, 1] ** 2 + Gs[i, 2] ** 2)
+    solid = False
+    for i in range(6):
+        for j in range(i + 1, 6):
+            n0 = Gs[i, 1] * Gs[j, 2] - Gs[i, 2] * Gs[j, 1]
+            n1 = Gs[i, 2] * Gs[j, 0] - Gs[i, 0] * Gs[j, 2]
+            n2 = Gs[i, 0] * Gs[j, 1] - Gs[i, 1] * Gs[j, 0]
+            nn = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            if not (nn > CERT_PARALLEL * glen[i] * glen[j]):
+                continue
+            support = 0.0
+            for u in range(6):
+                dot = n0 * Gs[u, 0] + n1 * Gs[u, 1] + n2 * Gs[u, 2]
+                support += abs(dot)
+                if u > j and abs(dot) > CERT_FLAT * nn * glen[u]:
+                    solid = True
+            if abs(n0 * q[0] + n1 * q[1] + n2 * q[2]) > support * (1.0 + CERT_RTOL):
+                return CERT_INFEASIBLE
+    return CERT_FEASIBLE if solid else CERT_UNKNOWN
+
+
+@_jit
+def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, rowleg, L1, L2, s, lmax, fopt,
+                  iopt, pr, tau_solver, kkt, out):
     """Solve one instant's QP with the network, degrading gracefully when it is infeasible.
 
-    The network of eq (33) runs from the warm state (``x``, or the relaxed state ``x_rel``
+    When every limit is a per-leg box, :func:`box_task_certificate` decides feasibility
+    exactly: after a relaxed tick, at once; otherwise once the first ``iopt[I_PROBE]`` Euler
+    steps have not solved the tick. A task it proves infeasible is solved relaxed at once,
+    with no detection steps. Otherwise (and when it does not apply): the network of eq (33)
+    runs from the warm state (``x``, or the relaxed state ``x_rel``
     after a relaxed tick). If it has not met the tolerance within ``iopt[I_DETECT]`` Euler
     steps (``iopt[I_PROBE]`` after a relaxed tick), the relaxed problem (note 8 of
     ``docs/paper-notes.md``: eq 23 plus ``½ρ‖A2π̇ − α‖²``) is solved by the same network at
@@ -1287,12 +1404,40 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, L1, L2, s, lmax, f
     else:
         relaxed_before = dyn[D_RELAXED] != 0.0
         xt = x_rel.copy() if relaxed_before else x.copy()
-        first = iopt[I_PROBE] if relaxed_before else iopt[I_DETECT]
-        it, res = equilibrium_into(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s, tol,
-                                   min(first, budget), check, polish, pr, tau_solver, kkt,
-                                   0.0)
+        cert = CERT_UNKNOWN
+        if relaxed_before:
+            cert = box_task_certificate(J, A2, alpha, B, b, rowleg)
+            if cert == CERT_FEASIBLE:
+                relaxed_before = False  # back within reach: the full detection budget
+        it = 0
+        res = np.inf
+        if cert != CERT_INFEASIBLE:
+            first = min(iopt[I_PROBE] if relaxed_before else iopt[I_DETECT], budget)
+            memo = np.zeros(memo_size(xt.shape[0], n_free), dtype=np.bool_)
+            # On a tick not yet known to be infeasible the certificate is taken once the
+            # probe's steps have not sufficed: an infeasible task then costs the probe, not
+            # the detection budget. The run then resumes exactly where it stopped (memo).
+            split = max(check, (iopt[I_PROBE] // check) * check)
+            if not relaxed_before and cert == CERT_UNKNOWN and split < first:
+                it, res = equilibrium_into(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s,
+                                           tol, split, check, polish, pr, tau_solver, kkt,
+                                           0.0, memo)
+                if res > tol:
+                    cert = box_task_certificate(J, A2, alpha, B, b, rowleg)
+            if res > tol and cert != CERT_INFEASIBLE:
+                it2, res = equilibrium_into(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s,
+                                            tol, first - it, check, polish, pr, tau_solver,
+                                            kkt, 0.0, memo)
+                it += it2
         if res <= tol:
             status = TICK_OPTIMAL
+        elif cert == CERT_INFEASIBLE and it < budget:
+            # proven infeasible: the relaxed QP at ρ, warm from the last relaxed state
+            it_r, res = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2,
+                                                 lmax, rho, tol, budget - it, check, polish,
+                                                 pr, tau_solver, kkt)
+            it += it_r
+            status = TICK_RELAXED if res <= max(tol, RELAXED_RTOL) else TICK_MAX_ITER
         elif it < budget:
             rtol = max(tol, RELAXED_RTOL)
             res_h = 0.0
@@ -1392,8 +1537,8 @@ def controller_tick(a, bp, offset, L1, L2, W1, W2, MV, Gm22, B, b0, S, rowleg, f
     affine_limits_into(b0, S, r, b)
     network_matrices_into(J, A2, alpha, b, W1, W2, MV, Gm22, M, c, G, Gm)
     s, lmax = tick_step_size(M, Gm, dyn)
-    network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, L1, L2, s, lmax, fopt, iopt,
-                  pr, tau_solver, kkt, out)
+    network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, rowleg, L1, L2, s, lmax, fopt,
+                  iopt, pr, tau_solver, kkt, out)
     out[O_CLIP] = clip_to_rows(tau_solver, B, b, rowleg, tau)
     cond = 0.0
     if fopt[F_COND] > 0.0:

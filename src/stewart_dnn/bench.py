@@ -92,8 +92,10 @@ def plain_tick_loop(sc: Scenario, ticks: int, dt: float = 1e-3) -> tuple[np.ndar
 
 
 # ---------------------------------------------------------------------- (b) our ticks
-def our_ticks(sc: Scenario, solver: str, arrays: bool, dt: float = 1e-3) -> Iterator[float]:
-    """Our controller + plant, one tick per ``next``: yields the tick's seconds."""
+def our_ticks(sc: Scenario, solver: str, arrays: bool, dt: float = 1e-3,
+              slow_at: int | None = None, slow_eta: float = 0.01) -> Iterator[float]:
+    """Our controller + plant, one tick per ``next``: yields the tick's seconds. With
+    ``slow_at``, every leg's speed bound drops to ``slow_eta`` from that tick on."""
     plant = KinematicPlant(sc.geometry, sc.initial_pose)
     ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, solver=solver,
                       gain=sc.sampled_gain, eps=sc.eps, tol=1e-9)
@@ -101,6 +103,9 @@ def our_ticks(sc: Scenario, solver: str, arrays: bool, dt: float = 1e-3) -> Iter
     i = 0
     while True:
         t = i * dt
+        if i == slow_at:
+            for leg in range(6):
+                ctrl.set_leg_speed(leg, slow_eta)
         if arrays:
             p, R = pose.position, pose.rotation
             t0 = time.perf_counter()
@@ -200,7 +205,12 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
     log("(e) infeasible ticks (circle at eta = 0.01: every tick relaxed) ...")
     infeasible = Scenario.load("circle").with_overrides(eta=0.01)
     feasible = Scenario.load("circle")
-    first = next(our_ticks(infeasible, "dnn", True))
+    # single ticks, so the median of five runs: the first tick of an infeasible run, and the
+    # tick on which a warm run meets the trouble (every leg slowed to 1 cm/s at 0.1 s)
+    first = float(np.median([next(our_ticks(infeasible, "dnn", True)) for _ in range(5)]))
+    drop = float(np.median([
+        list(itertools.islice(our_ticks(feasible, "dnn", True, slow_at=100), 101))[-1]
+        for _ in range(5)]))
     loops = {"relaxed": our_ticks(infeasible, "dnn", True),
              "feasible": our_ticks(feasible, "dnn", True)}
     for loop in loops.values():
@@ -215,6 +225,8 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
         "ratio_median": float(np.median(tr) / np.median(tf)),
         "ratio_p99": float(np.percentile(tr, 99) / np.median(tf)),
         "ratio_first": float(first / np.median(tf)),
+        "turning_infeasible_tick_us": float(drop * 1e6),
+        "ratio_turning_infeasible": float(drop / np.median(tf)),
     }
     log("(c) the 2-s circle through simulate ...")
     full = Scenario.load("circle")
@@ -284,8 +296,11 @@ def format_bench(r: dict) -> str:
     lines += ["", f"(e) relaxed ticks (circle, eta = 0.01, step_arrays + apply): median "
               f"{e['relaxed_median_us']:.1f} µs, p99 {e['relaxed_p99_us']:.1f} µs, "
               f"{e['ratio_median']:.2f}× / {e['ratio_p99']:.2f}× the feasible median "
-              f"({e['feasible_median_us']:.1f} µs); the first (detecting) tick "
-              f"{e['first_relaxed_tick_us']:.0f} µs"]
+              f"({e['feasible_median_us']:.1f} µs); the first tick (cold start and "
+              f"detection) {e['first_relaxed_tick_us']:.0f} µs = {e['ratio_first']:.2f}×; "
+              f"the tick a warm run turns infeasible (every η to 0.01 at 0.1 s) "
+              f"{e['turning_infeasible_tick_us']:.0f} µs = "
+              f"{e['ratio_turning_infeasible']:.2f}×"]
     if "cold_start_s" in r:
         lines += ["", f"cold start (empty numba cache, import + first tick + first run): "
                   f"{r['cold_start_s']:.1f} s"]
