@@ -1184,6 +1184,30 @@ ACTIVE_SET_PASSES = 60
 # bottom out at 1e-10..3e-8 (measured on the infeasible and unreachable circles): it is
 # accepted at this relative tolerance when the tick's own is tighter.
 RELAXED_RTOL = 1e-7
+# Far out of reach the relaxed multipliers grow with the task residual (1.6e8 for a 5 m
+# circle), and the primal answer π̇ = G x recovered from them carries an absolute error of
+# about ‖x‖∞ ε ‖G‖∞ in τ: the complementarity residual relative to ‖x‖∞ cannot go below
+# that (measured 1.04e-7 where the bound is 1e-7 and daqp agrees). So a relaxed answer is
+# held to max(tol, RELAXED_RTOL, RELAXED_ROUNDOFF ‖x‖∞ ε ‖G‖∞) (:func:`relaxed_tolerance`):
+# on the paper's infeasible circle (‖x‖∞ ~ 1e5) that is RELAXED_RTOL still.
+RELAXED_ROUNDOFF = 64.0
+_EPS = 2.220446049250313e-16
+
+
+@_jit
+def relaxed_tolerance(x, G, tol):
+    """The relative KKT tolerance a relaxed answer with dual state ``x`` is held to (see
+    ``RELAXED_ROUNDOFF``)."""
+    xm = 0.0
+    for i in range(x.shape[0]):
+        xm = max(xm, abs(x[i]))
+    gm = 0.0
+    for q in range(G.shape[0]):
+        row = 0.0
+        for j in range(G.shape[1]):
+            row += abs(G[q, j])
+        gm = max(gm, row)
+    return max(tol, RELAXED_RTOL, RELAXED_ROUNDOFF * _EPS * xm * gm)
 
 
 @_jit
@@ -1242,16 +1266,18 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, lmax, r
     ``1/ρ`` diagonal; ``M`` is restored on return). Its rest point is found by
     :func:`active_set_into` (each pass counted as a step) and accepted if it meets ``tol``;
     else the dynamics go on with step ``1/(λ_max + ρ⁻¹)`` (an upper bound of the relaxed
-    ``λ_max``) and the polish. Returns ``(iterations, residual)``."""
+    ``λ_max``) and the polish. The tolerance is :func:`relaxed_tolerance` of the answer.
+    Returns ``(iterations, residual, tolerance)``."""
     m = A2.shape[0]
     n_free = 6 + m
     inv_rho = 1.0 / rho
-    tol = max(tol, RELAXED_RTOL)
     _relax_diagonal(M, m, inv_rho)
     xt = x_rel.copy()
     used = active_set_into(xt, M, c, n_free, min(ACTIVE_SET_PASSES, max_iter))
     res = state_kkt(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau_solver,
                     kkt)
+    tol0 = tol
+    tol = relaxed_tolerance(xt, G, tol0)
     if res > tol and used < max_iter:
         # a warm start whose free set is degenerate (two rows bounding one leg the same way)
         # can stall the active set: start it again from μ = 0, λ = 0
@@ -1259,15 +1285,16 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, lmax, r
         used += active_set_into(xt, M, c, n_free, min(ACTIVE_SET_PASSES, max_iter - used))
         res = state_kkt(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr,
                         tau_solver, kkt)
+        tol = relaxed_tolerance(xt, G, tol0)
     if res <= tol or used >= max_iter:
         x_rel[:] = xt
         _relax_diagonal(M, m, -inv_rho)
-        return used, res
+        return used, res, tol
     sr = min(1.0, 1.0 / (lmax + inv_rho))
     it, res = equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, sr, tol,
                                max_iter - used, check, polish, pr, tau_solver, kkt, inv_rho)
     _relax_diagonal(M, m, -inv_rho)
-    return used + it, res
+    return used + it, res, tol
 
 
 # Verdicts of :func:`box_task_certificate`.
@@ -1433,33 +1460,34 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, rowleg, L1, L2, s,
             status = TICK_OPTIMAL
         elif cert == CERT_INFEASIBLE and it < budget:
             # proven infeasible: the relaxed QP at ρ, warm from the last relaxed state
-            it_r, res = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2,
-                                                 lmax, rho, tol, budget - it, check, polish,
-                                                 pr, tau_solver, kkt)
+            it_r, res, rtol = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1,
+                                                       L2, lmax, rho, tol, budget - it, check,
+                                                       polish, pr, tau_solver, kkt)
             it += it_r
-            status = TICK_RELAXED if res <= max(tol, RELAXED_RTOL) else TICK_MAX_ITER
+            status = TICK_RELAXED if res <= rtol else TICK_MAX_ITER
         elif it < budget:
-            rtol = max(tol, RELAXED_RTOL)
+            rtol_h = rtol = max(tol, RELAXED_RTOL)
             res_h = 0.0
             task_h = 0.0
             if not relaxed_before:
                 # the feasibility test, on the tick that meets the trouble; while relaxed the
                 # verdict stands until the probe above meets eq (23) again
                 xh = x_rel.copy()
-                it_h, res_h = relaxed_equilibrium_into(xh, M, c, G, J, A2, alpha, B, b, L1,
-                                                       L2, lmax, 0.1 * rho, tol, budget - it,
-                                                       check, polish, pr, tau_solver, kkt)
+                it_h, res_h, rtol_h = relaxed_equilibrium_into(
+                    xh, M, c, G, J, A2, alpha, B, b, L1, L2, lmax, 0.1 * rho, tol, budget - it,
+                    check, polish, pr, tau_solver, kkt)
                 task_h = _task_residual(A2, alpha, pr)
                 it += it_h
-            it_r, res_r = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2,
-                                                   lmax, rho, tol, max(budget - it, 0), check,
-                                                   polish, pr, tau_solver, kkt)
+            it_r, res_r, rtol = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1,
+                                                         L2, lmax, rho, tol,
+                                                         max(budget - it, 0), check, polish,
+                                                         pr, tau_solver, kkt)
             task_r = _task_residual(A2, alpha, pr)
             it += it_r
             if relaxed_before:
                 infeasible = res_r <= rtol and task_r > 0.0
             else:
-                infeasible = res_h <= rtol and res_r <= rtol and task_r > 0.0 \
+                infeasible = res_h <= rtol_h and res_r <= rtol and task_r > 0.0 \
                     and task_h < RHO_RATIO * task_r
             if infeasible:
                 status = TICK_RELAXED

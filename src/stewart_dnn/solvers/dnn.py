@@ -296,10 +296,11 @@ def solve_dnn(qp: RedundancyQP, eps: float = 0.01, state0: np.ndarray | None = N
     lmax = K.max_eigenvalue(net.M, np.empty_like(net.M), 0.0)
     x_rel = np.zeros(net.size)
     pr, tau, kkt = np.empty(6), np.empty(6), np.empty(7)
-    it2, res = K.relaxed_equilibrium_into(x_rel, net.M.copy(), net.c, net.G, A1, A2, alpha, B,
-                                          b, L1, L2, lmax, float(rho), float(tol),
-                                          int(max_iter - it), 10, bool(polish), pr, tau, kkt)
-    status = "relaxed" if res <= max(tol, K.RELAXED_RTOL) else "max_iter"
+    it2, res, rtol = K.relaxed_equilibrium_into(x_rel, net.M.copy(), net.c, net.G, A1, A2,
+                                                alpha, B, b, L1, L2, lmax, float(rho),
+                                                float(tol), int(max_iter - it), 10,
+                                                bool(polish), pr, tau, kkt)
+    status = "relaxed" if res <= rtol else "max_iter"
     lam1, lam2, mu = net.split(x_rel)
     return Solution.make(qp, tau, pr, lam1, lam2, mu, status, it + it2, "dnn",
                          state=x_rel, rho=rho)
