@@ -259,7 +259,8 @@ def test_equilibrium_resumed_equals_one_run():
         it, res = 0, np.inf
         while res > 1e-9 and it < 600:
             di, res = K.equilibrium_into(x, M, v["c"], v["G"], v["J"], v["A2"], v["alpha"],
-                                         v["B"], v["b"], v["L1"], v["L2"], 9, step, 1e-9,
+                                         v["pref"], v["B"], v["b"], v["L1"], v["L2"], 9, step,
+                                         1e-9,
                                          min(pieces, 600 - it), 10, True, pr, tau, kkt, 0.0,
                                          memo)
             it += di

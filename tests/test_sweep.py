@@ -251,8 +251,10 @@ def test_lp_check_tells_infeasible_ticks_from_an_exhausted_budget():
     # the LP bound of this 3-s lap is about 0.305 m/s (docs/sweeps.md)
     below, above = (run_chunk([(str(e), sc.with_overrides(eta=e), False)])[0]
                     for e in (0.3, 0.35))
-    assert below["clipped_ticks"] > 0 and np.isfinite(below["first_infeasible_t"])
-    assert not feasible(below)
+    # below the bound the box certificate finds the infeasible ticks (they are relaxed, and
+    # their commands need no clip); the LP check then finds no infeasible clipped tick
+    assert below["relaxed_ticks"] > 0 and not feasible(below)
+    assert np.isnan(below["first_infeasible_t"])
     assert above["clipped_ticks"] > 0  # 50 steps are not always enough next to the bound
     assert above["lp_checked_ticks"] == above["clipped_ticks"]
     assert np.isnan(above["first_infeasible_t"]) and feasible(above)

@@ -232,6 +232,58 @@ def _matmul3_into(A, B, out):
 
 
 @_jit
+def so3_log_into(R, w):
+    """The rotation vector ``w`` with ``exp([w]×) = R`` (``|w| ≤ π``): the inverse of
+    :func:`so3_exp_into`, by ``atan2`` of the skew and symmetric parts (accurate at every
+    angle; near π the axis comes from ``(R + I)/2``)."""
+    sx = 0.5 * (R[2, 1] - R[1, 2])
+    sy = 0.5 * (R[0, 2] - R[2, 0])
+    sz = 0.5 * (R[1, 0] - R[0, 1])
+    sn = np.sqrt(sx * sx + sy * sy + sz * sz)  # sin θ
+    cs = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)  # cos θ
+    th = np.arctan2(sn, cs)
+    if th < 1e-6:
+        f = 1.0 + th * th / 6.0  # θ / sin θ
+        w[0], w[1], w[2] = f * sx, f * sy, f * sz
+        return
+    if th < np.pi - 1e-6:
+        f = th / sn
+        w[0], w[1], w[2] = f * sx, f * sy, f * sz
+        return
+    # θ ≈ π: (R + I)/2 ≈ u uᵀ; its largest diagonal entry gives a well-scaled column
+    i = 0
+    for q in range(1, 3):
+        if R[q, q] > R[i, i]:
+            i = q
+    u = np.empty(3)
+    for q in range(3):
+        u[q] = 0.5 * (R[q, i] + (1.0 if q == i else 0.0))
+    nu = np.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+    if u[0] * sx + u[1] * sy + u[2] * sz < 0.0:
+        nu = -nu
+    for q in range(3):
+        w[q] = th * u[q] / nu
+
+
+@_jit
+def preferred_rate_into(R, Rref, gain, pref):
+    """The preferred pose rate ``π̇_r`` of note 9: no translation, and the rotation
+    ``ω_r = −gain · log(R Rrefᵀ)`` that turns the platform back to ``Rref`` (zero when
+    ``gain`` is 0: the paper's eq 23a)."""
+    for i in range(6):
+        pref[i] = 0.0
+    if gain > 0.0:
+        E = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                E[i, j] = R[i, 0] * Rref[j, 0] + R[i, 1] * Rref[j, 1] + R[i, 2] * Rref[j, 2]
+        w = np.empty(3)
+        so3_log_into(E, w)
+        for i in range(3):
+            pref[3 + i] = -gain * w[i]
+
+
+@_jit
 def fk_residual_into(a, bp, lengths, p, R, f):
     """``f = r − r(p, R)`` (the eq-11 residual FK drives to zero); returns ``|f|²``."""
     leg_lengths_into(a, bp, p, R, f)
@@ -399,11 +451,14 @@ def affine_limits_into(b0, S, r, b):
 
 
 @_jit
-def kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, lam1, lam2, mu, inv_rho, out):
+def kkt_residuals_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, lam1, lam2, mu, inv_rho,
+                       out):
     """The seven KKT residuals of eq (24) (max-norms, order of ``qp.KKT_KEYS``); their max.
 
     ``inv_rho > 0`` checks the relaxed problem instead (``docs/paper-notes.md``, note 8):
-    its task condition is ``α − A2 π̇ = λ2 / ρ`` in place of (24d).
+    its task condition is ``α − A2 π̇ = λ2 / ρ`` in place of (24d). ``pref`` is the
+    preferred pose rate ``π̇_r`` (note 9; zero for the paper's eq 23a): (24a) reads
+    ``Λ1 (π̇ − π̇_r) − A1ᵀλ1 − A2ᵀλ2 = 0``.
     """
     m = A2.shape[0]
     k = B.shape[0]
@@ -411,11 +466,11 @@ def kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pr, tau, lam1, lam2, mu, inv
     x[:6] = lam1
     x[6:6 + m] = lam2
     x[6 + m:] = mu
-    return _kkt_state_into(A1, A2, alpha, B, b, L1, L2, pr, tau, x, inv_rho, out)
+    return _kkt_state_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, x, inv_rho, out)
 
 
 @_jit
-def _kkt_state_into(A1, A2, alpha, B, b, L1, L2, pr, tau, x, inv_rho, out):
+def _kkt_state_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, x, inv_rho, out):
     """:func:`kkt_residuals_into` with the multipliers as one state ``x = [λ1, λ2, μ]``
     (indexed in place: slices of it would cost more than the arithmetic)."""
     m = A2.shape[0]
@@ -428,7 +483,7 @@ def _kkt_state_into(A1, A2, alpha, B, b, L1, L2, pr, tau, x, inv_rho, out):
     for i in range(6):
         s = 0.0
         for j in range(6):
-            s += L1[i, j] * pr[j] - A1[j, i] * x[j]
+            s += L1[i, j] * (pr[j] - pref[j]) - A1[j, i] * x[j]
         for j in range(m):
             s -= A2[j, i] * x[6 + j]
         r0 = max(r0, abs(s))
@@ -509,7 +564,7 @@ def network_constants_into(B, W2, n_free, MV, Gm22):
 
 
 @_jit
-def network_matrices_into(A1, A2, alpha, b, W1, W2, MV, Gm22, M, c, G, Gm):
+def network_matrices_into(A1, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm):
     """``M``, ``c`` of eq (40)/(45), ``G = Λ1⁻¹ Uᵀ`` (eq 26) and the Gram matrix ``Gm``.
 
     ``U = [A1; A2; 0]``, ``V = [I; 0; B]`` (``n × 6``, ``n = 6 + m + k``) and
@@ -519,7 +574,8 @@ def network_matrices_into(A1, A2, alpha, b, W1, W2, MV, Gm22, M, c, G, Gm):
     ``V`` part ``MV`` and ``Gm22`` come from :func:`network_constants_into`; only the
     ``(6 + m)``-square block of ``U`` rows is formed here. ``M`` is symmetric by
     construction. ``Gm = Zᵀ Z`` (12, 12) has the same non-zero eigenvalues as ``M`` and is
-    the smaller one when ``n > 12`` (:func:`euler_step_size`).
+    the smaller one when ``n > 12`` (:func:`euler_step_size`). With a preferred pose rate
+    ``pref`` (note 9) the task rows of ``c`` gain ``U π̇_r``.
     """
     m = A2.shape[0]
     k = b.shape[0]
@@ -570,9 +626,15 @@ def network_matrices_into(A1, A2, alpha, b, W1, W2, MV, Gm22, M, c, G, Gm):
             Gm[u, 6 + v] = s12
             Gm[6 + v, u] = s12
     for i in range(6):
-        c[i] = 0.0
+        s = 0.0
+        for j in range(6):
+            s += A1[i, j] * pref[j]
+        c[i] = s
     for i in range(m):
-        c[6 + i] = -alpha[i]
+        s = -alpha[i]
+        for j in range(6):
+            s += A2[i, j] * pref[j]
+        c[6 + i] = s
     for i in range(k):
         c[nf + i] = b[i]
 
@@ -867,9 +929,12 @@ def _matvec_into(A, x, out, scale=1.0):
 
 
 @_jit
-def network_output_into(x, G, A1, pr, tau):
-    """``π̇ = G x`` (eq 26) and ``τ = A1 π̇`` (eq 33d)."""
+def network_output_into(x, G, A1, pref, pr, tau):
+    """``π̇ = G x + π̇_r`` (eq 26; ``π̇_r = pref`` of note 9, zero for eq 23a) and
+    ``τ = A1 π̇`` (eq 33d)."""
     _matvec_into(G, x, pr)
+    for i in range(6):
+        pr[i] += pref[i]
     _matvec_into(A1, pr, tau)
 
 
@@ -962,11 +1027,11 @@ def polish_into(x, M, c, n_free, out, clamped, work):
 
 
 @_jit
-def state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt):
+def state_kkt(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt):
     """KKT residuals (eq 24) of the network's outputs at state ``x``; returns their max
     (for the relaxed problem, ``inv_rho > 0``, relative to ``max(1, ‖x‖∞)``)."""
-    network_output_into(x, G, A1, pr, tau)
-    res = _kkt_state_into(A1, A2, alpha, B, b, L1, L2, pr, tau, x, inv_rho, kkt)
+    network_output_into(x, G, A1, pref, pr, tau)
+    res = _kkt_state_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, x, inv_rho, kkt)
     if inv_rho > 0.0:
         # The relaxed problem's multipliers are ρ × the task residual (1e5 at ρ = 1e6 and a
         # task 0.1 m/s out of reach), so its residuals are measured relative to them.
@@ -984,7 +1049,7 @@ def memo_size(n, n_free):
 
 
 @_jit
-def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, max_iter,
+def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, tol, max_iter,
                      check_every, polish, pr, tau, kkt, inv_rho=0.0, memo=None):
     """Run the network from ``x`` (in place) until its KKT residual is ``≤ tol``.
 
@@ -1016,7 +1081,7 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, ma
     have_last = flags[0]
     have_tried = flags[1]
     it = 0
-    res = state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt)
+    res = state_kkt(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt)
     while res > tol and it < max_iter:
         if polish:
             _pattern_into(x, M, c, n_free, pat)
@@ -1036,7 +1101,7 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, ma
                 tried[:] = pat
                 have_tried = True
                 polish_into(x, M, c, n_free, xp, clamped, solve_work)
-                rp = state_kkt(xp, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr,
+                rp = state_kkt(xp, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr,
                                tau, kkt)
                 if rp <= tol:
                     x[:] = xp
@@ -1048,7 +1113,8 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, ma
         nst = min(check_every, max_iter - it)
         euler_steps_into(x, M, c, n_free, s, nst, y)
         it += nst
-        res = state_kkt(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt)
+        res = state_kkt(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr,
+                        tau, kkt)
     flags[0] = have_last
     flags[1] = have_tried
     # pr, tau, kkt hold the outputs of the final x
@@ -1057,10 +1123,12 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, B, b, L1, L2, n_free, s, tol, ma
 
 # ====================================================================== pinv baseline
 @_jit
-def pinv_into(A1, A2, alpha, L1, L2, pr, tau, lam1, lam2):
+def pinv_into(A1, A2, alpha, pref, L1, L2, pr, tau, lam1, lam2):
     """The limit-free weighted minimum-norm solution (Table I's baseline).
 
-    ``W = Λ1 + A1ᵀ Λ2 A1``, ``π̇ = W⁻¹A2ᵀ (A2 W⁻¹ A2ᵀ)⁻¹ α``, ``λ1 = −Λ2 τ`` (eq 24b, μ = 0).
+    ``W = Λ1 + A1ᵀ Λ2 A1``, ``π̇ = W⁻¹A2ᵀ (A2 W⁻¹ A2ᵀ)⁻¹ α``, ``λ1 = −Λ2 τ`` (eq 24b, μ = 0);
+    with a preferred rate ``π̇_r`` (note 9), ``π̇ = u + W⁻¹A2ᵀλ2``, ``u = W⁻¹Λ1π̇_r``,
+    ``(A2 W⁻¹ A2ᵀ) λ2 = α − A2 u``.
     Returns False when ``W`` or ``A2 W⁻¹ A2ᵀ`` is not positive definite.
     """
     m = A2.shape[0]
@@ -1093,8 +1161,19 @@ def pinv_into(A1, A2, alpha, L1, L2, pr, tau, lam1, lam2):
     Ls = np.empty((m, m))
     if not cholesky_into(S, Ls):
         return False
-    cho_solve_into(Ls, alpha, lam2)
+    u = np.empty(6)
+    _matvec_into(L1, pref, u)
+    cho_solve_into(Lw, u, u)
+    rhs = np.empty(m)
+    for i in range(m):
+        acc = alpha[i]
+        for q in range(6):
+            acc -= A2[i, q] * u[q]
+        rhs[i] = acc
+    cho_solve_into(Ls, rhs, lam2)
     _matvec_into(WA, lam2, pr)
+    for i in range(6):
+        pr[i] += u[i]
     _matvec_into(A1, pr, tau)
     _matvec_into(L2, tau, lam1, -1.0)
     return True
@@ -1105,8 +1184,8 @@ TICK_OPTIMAL = 0
 TICK_RELAXED = 1
 TICK_MAX_ITER = 2
 # fopt, iopt, dyn, out: the small option and state vectors of a controller tick
-F_GAIN, F_TOL, F_RHO, F_COND = 0, 1, 2, 3
-F_SIZE = 4
+F_GAIN, F_TOL, F_RHO, F_COND, F_ORIENT = 0, 1, 2, 3, 4
+F_SIZE = 5
 I_MAX_ITER, I_CHECK, I_POLISH, I_DETECT, I_PROBE = 0, 1, 2, 3, 4
 I_SIZE = 5
 # dyn: the step bound (an upper bound of λ_max of M), whether the last tick was relaxed,
@@ -1260,7 +1339,7 @@ def active_set_into(x, M, c, n_free, passes):
 
 
 @_jit
-def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, lmax, rho, tol,
+def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, lmax, rho, tol,
                              max_iter, check, polish, pr, tau_solver, kkt):
     """The relaxed QP (note 8) by the same network: ``M + ρ⁻¹ E_λ2`` (the task rows get a
     ``1/ρ`` diagonal; ``M`` is restored on return). Its rest point is found by
@@ -1274,7 +1353,7 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, lmax, r
     _relax_diagonal(M, m, inv_rho)
     xt = x_rel.copy()
     used = active_set_into(xt, M, c, n_free, min(ACTIVE_SET_PASSES, max_iter))
-    res = state_kkt(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr, tau_solver,
+    res = state_kkt(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr, tau_solver,
                     kkt)
     tol0 = tol
     tol = relaxed_tolerance(xt, G, tol0)
@@ -1283,7 +1362,7 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, lmax, r
         # can stall the active set: start it again from μ = 0, λ = 0
         xt[:] = 0.0
         used += active_set_into(xt, M, c, n_free, min(ACTIVE_SET_PASSES, max_iter - used))
-        res = state_kkt(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, inv_rho, pr,
+        res = state_kkt(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr,
                         tau_solver, kkt)
         tol = relaxed_tolerance(xt, G, tol0)
     if res <= tol or used >= max_iter:
@@ -1291,7 +1370,7 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, lmax, r
         _relax_diagonal(M, m, -inv_rho)
         return used, res, tol
     sr = min(1.0, 1.0 / (lmax + inv_rho))
-    it, res = equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, sr, tol,
+    it, res = equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, sr, tol,
                                max_iter - used, check, polish, pr, tau_solver, kkt, inv_rho)
     _relax_diagonal(M, m, -inv_rho)
     return used + it, res, tol
@@ -1394,7 +1473,7 @@ def box_task_certificate(J, A2, alpha, B, b, rowleg):
 
 
 @_jit
-def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, rowleg, L1, L2, s, lmax, fopt,
+def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, L2, s, lmax, fopt,
                   iopt, pr, tau_solver, kkt, out):
     """Solve one instant's QP with the network, degrading gracefully when it is infeasible.
 
@@ -1424,7 +1503,7 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, rowleg, L1, L2, s,
     rho = fopt[F_RHO]
     status = TICK_MAX_ITER
     if rho <= 0.0:
-        it, res = equilibrium_into(x, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s, tol,
+        it, res = equilibrium_into(x, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, s, tol,
                                    budget, check, polish, pr, tau_solver, kkt, 0.0)
         if res <= tol:
             status = TICK_OPTIMAL
@@ -1435,7 +1514,10 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, rowleg, L1, L2, s,
         if relaxed_before:
             cert = box_task_certificate(J, A2, alpha, B, b, rowleg)
             if cert == CERT_FEASIBLE:
-                relaxed_before = False  # back within reach: the full detection budget
+                # back within reach: the full detection budget, from the last eq-(23) state
+                # (the relaxed one carries multipliers of ρ × the residual it had)
+                relaxed_before = False
+                xt[:] = x
         it = 0
         res = np.inf
         if cert != CERT_INFEASIBLE:
@@ -1446,21 +1528,21 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, rowleg, L1, L2, s,
             # the detection budget. The run then resumes exactly where it stopped (memo).
             split = max(check, (iopt[I_PROBE] // check) * check)
             if not relaxed_before and cert == CERT_UNKNOWN and split < first:
-                it, res = equilibrium_into(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s,
+                it, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, s,
                                            tol, split, check, polish, pr, tau_solver, kkt,
                                            0.0, memo)
                 if res > tol:
                     cert = box_task_certificate(J, A2, alpha, B, b, rowleg)
             if res > tol and cert != CERT_INFEASIBLE:
-                it2, res = equilibrium_into(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free, s,
-                                            tol, first - it, check, polish, pr, tau_solver,
-                                            kkt, 0.0, memo)
+                it2, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2,
+                                            n_free, s, tol, first - it, check, polish, pr,
+                                            tau_solver, kkt, 0.0, memo)
                 it += it2
         if res <= tol:
             status = TICK_OPTIMAL
         elif cert == CERT_INFEASIBLE and it < budget:
             # proven infeasible: the relaxed QP at ρ, warm from the last relaxed state
-            it_r, res, rtol = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1,
+            it_r, res, rtol = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1,
                                                        L2, lmax, rho, tol, budget - it, check,
                                                        polish, pr, tau_solver, kkt)
             it += it_r
@@ -1474,12 +1556,12 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, rowleg, L1, L2, s,
                 # verdict stands until the probe above meets eq (23) again
                 xh = x_rel.copy()
                 it_h, res_h, rtol_h = relaxed_equilibrium_into(
-                    xh, M, c, G, J, A2, alpha, B, b, L1, L2, lmax, 0.1 * rho, tol, budget - it,
-                    check, polish, pr, tau_solver, kkt)
+                    xh, M, c, G, J, A2, alpha, pref, B, b, L1, L2, lmax, 0.1 * rho, tol,
+                    budget - it, check, polish, pr, tau_solver, kkt)
                 task_h = _task_residual(A2, alpha, pr)
                 it += it_h
-            it_r, res_r, rtol = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1,
-                                                         L2, lmax, rho, tol,
+            it_r, res_r, rtol = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B,
+                                                         b, L1, L2, lmax, rho, tol,
                                                          max(budget - it, 0), check, polish,
                                                          pr, tau_solver, kkt)
             task_r = _task_residual(A2, alpha, pr)
@@ -1493,7 +1575,7 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, rowleg, L1, L2, s,
                 status = TICK_RELAXED
                 res = res_r
             elif it < budget:
-                it3, res = equilibrium_into(xt, M, c, G, J, A2, alpha, B, b, L1, L2, n_free,
+                it3, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free,
                                             s, tol, budget - it, check, polish, pr,
                                             tau_solver, kkt, 0.0)
                 it += it3
@@ -1502,8 +1584,8 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, rowleg, L1, L2, s,
             if status == TICK_MAX_ITER:
                 res = res_r
                 # the safest answer at hand: the relaxed one keeps every limit
-                relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, B, b, L1, L2, lmax, rho,
-                                         tol, 0, check, False, pr, tau_solver, kkt)
+                relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, lmax,
+                                         rho, tol, 0, check, False, pr, tau_solver, kkt)
         if status == TICK_OPTIMAL:
             dyn[D_RELAXED] = 0.0
             x[:] = xt
@@ -1549,23 +1631,25 @@ def clip_to_rows(tau_solver, B, b, rowleg, tau):
 
 
 @_jit
-def controller_tick(a, bp, offset, L1, L2, W1, W2, MV, Gm22, B, b0, S, rowleg, fopt, iopt, p,
-                    R, pd, vd, x, x_rel, dyn, J, r, A2, alpha, b, M, c, G, Gm, pr, tau_solver,
-                    tau, kkt, out):
+def controller_tick(a, bp, offset, Rref, L1, L2, W1, W2, MV, Gm22, B, b0, S, rowleg, fopt,
+                    iopt, p, R, pd, vd, x, x_rel, dyn, J, r, A2, alpha, pref, b, M, c, G, Gm,
+                    pr, tau_solver, tau, kkt, out):
     """One sampled tick of the network controller at the measured pose ``(p, R)``.
 
     Builds the QP of eq (23) (``A1`` by eq 19, the position task, the affine limits
     ``b = b0 + S r``), solves it with :func:`network_solve` from the warm states, records
     ``cond(J)``, and writes the solver's ``τ`` and the command: ``τ`` clipped into every box
     limit (:func:`clip_to_rows`). ``out`` receives iterations, KKT residual, clip, status,
-    task residual and condition number (``O_*``).
+    task residual and condition number (``O_*``). With ``fopt[F_ORIENT] > 0`` the
+    objective prefers turning back to ``Rref`` (note 9; ``pref`` is its scratch).
     """
     jacobian_into(a, bp, p, R, J, r)
     position_task_into(p, R, offset, pd, vd, fopt[F_GAIN], A2, alpha)
+    preferred_rate_into(R, Rref, fopt[F_ORIENT], pref)
     affine_limits_into(b0, S, r, b)
-    network_matrices_into(J, A2, alpha, b, W1, W2, MV, Gm22, M, c, G, Gm)
+    network_matrices_into(J, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm)
     s, lmax = tick_step_size(M, Gm, dyn)
-    network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, B, b, rowleg, L1, L2, s, lmax, fopt,
+    network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, L2, s, lmax, fopt,
                   iopt, pr, tau_solver, kkt, out)
     out[O_CLIP] = clip_to_rows(tau_solver, B, b, rowleg, tau)
     cond = 0.0
@@ -1650,8 +1734,8 @@ def _apply_faults(i, fault_tick, fault_leg, fault_eta, speed_rows, b0, cap):
 
 
 @_jit
-def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, rowleg, fopt,
-                 iopt, fault_tick, fault_leg, fault_eta, speed_rows, cap, dt, pd, vd, i0,
+def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, Rref, L1, L2, W1, W2, B, b0, S, rowleg,
+                 fopt, iopt, fault_tick, fault_leg, fault_eta, speed_rows, cap, dt, pd, vd, i0,
                  n_total, p, R, r, x, x_rel, dyn, rec_p, rec_R, rec_r, rec_tau,
                  rec_tau_solver, rec_x, rec_obj, rec_out, acc, record_series):
     """Run ticks ``i0 .. i0 + len(pd) − 1`` of a sampled run of one platform.
@@ -1673,6 +1757,7 @@ def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, 
     J = np.empty((6, 6))
     A2 = np.empty((m, 6))
     alpha = np.empty(m)
+    pref = np.empty(6)
     b = np.empty(k)
     M = np.empty((n, n))
     c = np.empty(n)
@@ -1691,14 +1776,14 @@ def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, 
     for j in range(nt):
         i = i0 + j
         _apply_faults(i, fault_tick, fault_leg, fault_eta, speed_rows, b0, cap)
-        controller_tick(a, bp, offset, L1, L2, W1, W2, MV, Gm22, B, b0, S, rowleg, fopt, iopt,
-                        p, R, pd[j], vd[j], x, x_rel, dyn, J, rr, A2, alpha, b, M, c, G, Gm,
-                        pr, tau_solver, tau, kkt, out)
-        obj = 0.0
+        controller_tick(a, bp, offset, Rref, L1, L2, W1, W2, MV, Gm22, B, b0, S, rowleg, fopt,
+                        iopt, p, R, pd[j], vd[j], x, x_rel, dyn, J, rr, A2, alpha, pref, b, M,
+                        c, G, Gm, pr, tau_solver, tau, kkt, out)
+        obj = 0.0  # eq (23a), with the preferred rate of note 9 where there is one
         for q in range(6):
             for u in range(6):
-                obj += 0.5 * pr[q] * L1[q, u] * pr[u] + 0.5 * tau_solver[q] * L2[q, u] \
-                    * tau_solver[u]
+                obj += 0.5 * (pr[q] - pref[q]) * L1[q, u] * (pr[u] - pref[u]) \
+                    + 0.5 * tau_solver[q] * L2[q, u] * tau_solver[u]
         if record_series:
             rec_p[j] = p
             rec_R[j] = R
@@ -1787,8 +1872,8 @@ def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, out, cond_threshold, to
 
 
 @_pjit
-def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, rowleg, kk,
-               fopt, iopt, fault_tick, fault_leg, fault_eta, speed_rows, cap, dt, pd, vd, i0,
+def batch_loop(a, bp, stroke_lo, stroke_hi, offset, Rref, L1, L2, W1, W2, B, b0, S, rowleg,
+               kk, fopt, iopt, fault_tick, fault_leg, fault_eta, speed_rows, cap, dt, pd, vd, i0,
                n_total, p, R, r, x, x_rel, dyn, alive, status, ticks_done, rec_p, rec_R,
                rec_r, rec_tau, rec_tau_solver, rec_x, rec_obj, rec_out, acc, record_series):
     """:func:`sampled_loop` for N platforms in lockstep, parallel over platforms.
@@ -1811,7 +1896,8 @@ def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, ro
         rec_xi = np.ascontiguousarray(rec_x[i, :, :n])
         st, done = sampled_loop(
             np.ascontiguousarray(a[i]), np.ascontiguousarray(bp[i]), stroke_lo[i],
-            stroke_hi[i], np.ascontiguousarray(offset[i]), np.ascontiguousarray(L1[i]),
+            stroke_hi[i], np.ascontiguousarray(offset[i]), np.ascontiguousarray(Rref[i]),
+            np.ascontiguousarray(L1[i]),
             np.ascontiguousarray(L2[i]), np.ascontiguousarray(W1[i]),
             np.ascontiguousarray(W2[i]), np.ascontiguousarray(B[i, :k]), b0i,
             np.ascontiguousarray(S[i, :k]), np.ascontiguousarray(rowleg[i, :k]),
@@ -1839,7 +1925,7 @@ def batch_loop(a, bp, stroke_lo, stroke_hi, offset, L1, L2, W1, W2, B, b0, S, ro
 IW_K = 0
 _SEGMENTS = ("a", "bp", "offset", "L1", "L2", "W1", "W2", "B", "b0", "S", "rowleg", "fopt",
              "x", "x_rel", "dyn", "J", "r", "A2", "alpha", "b", "M", "c", "G", "Gm", "pr",
-             "tau_solver", "tau", "kkt", "out", "MV", "Gm22", "pin")
+             "tau_solver", "tau", "kkt", "out", "MV", "Gm22", "pin", "Rref", "pref")
 IW_IOPT = 1 + len(_SEGMENTS)
 IW_SIZE = IW_IOPT + I_SIZE
 
@@ -1853,7 +1939,7 @@ def segment_shapes(k: int) -> dict[str, tuple[int, ...]]:
             "J": (6, 6), "r": (6,), "A2": (3, 6), "alpha": (3,), "b": (k,), "M": (n, n),
             "c": (n,), "G": (6, n), "Gm": (12, 12), "pr": (6,), "tau_solver": (6,),
             "tau": (6,), "kkt": (7,), "out": (O_SIZE,), "MV": (n, n), "Gm22": (6, 6),
-            "pin": (18,)}
+            "pin": (18,), "Rref": (3, 3), "pref": (6,)}
 
 
 @_jit
@@ -1888,7 +1974,8 @@ def controller_tick_packed(ws, iw, p, R, pd, vd):
     iopt = iw[IW_IOPT:IW_IOPT + I_SIZE]
     controller_tick(
         _seg(ws, iw, 0, 18).reshape((6, 3)), _seg(ws, iw, 1, 18).reshape((6, 3)),
-        _seg(ws, iw, 2, 3), _seg(ws, iw, 3, 36).reshape((6, 6)),
+        _seg(ws, iw, 2, 3), _seg(ws, iw, 32, 9).reshape((3, 3)),
+        _seg(ws, iw, 3, 36).reshape((6, 6)),
         _seg(ws, iw, 4, 36).reshape((6, 6)), _seg(ws, iw, 5, 36).reshape((6, 6)),
         _seg(ws, iw, 6, 36).reshape((6, 6)), _seg(ws, iw, 29, n * n).reshape((n, n)),
         _seg(ws, iw, 30, 36).reshape((6, 6)), _seg(ws, iw, 7, 6 * k).reshape((k, 6)),
@@ -1896,7 +1983,8 @@ def controller_tick_packed(ws, iw, p, R, pd, vd):
         _seg(ws, iw, 11, F_SIZE), np.ascontiguousarray(iopt), pc, Rc, pdc, vdc,
         _seg(ws, iw, 12, n), _seg(ws, iw, 13, n), _seg(ws, iw, 14, D_SIZE),
         _seg(ws, iw, 15, 36).reshape((6, 6)), _seg(ws, iw, 16, 6),
-        _seg(ws, iw, 17, 18).reshape((3, 6)), _seg(ws, iw, 18, 3), _seg(ws, iw, 19, k),
+        _seg(ws, iw, 17, 18).reshape((3, 6)), _seg(ws, iw, 18, 3), _seg(ws, iw, 33, 6),
+        _seg(ws, iw, 19, k),
         _seg(ws, iw, 20, n * n).reshape((n, n)), _seg(ws, iw, 21, n),
         _seg(ws, iw, 22, 6 * n).reshape((6, n)), _seg(ws, iw, 23, 144).reshape((12, 12)),
         _seg(ws, iw, 24, 6), _seg(ws, iw, 25, 6), _seg(ws, iw, 26, 6), _seg(ws, iw, 27, 7),
@@ -1906,8 +1994,9 @@ def controller_tick_packed(ws, iw, p, R, pd, vd):
 
 @_jit
 def assemble_packed(ws, iw, p, R, pd, vd):
-    """Fill ``J`` (``A1``, eq 19), ``r``, ``A2``, ``α`` (eq 20) and ``b`` (eq 22) of the
-    packed buffer at the measured pose, for the solvers that are not the network."""
+    """Fill ``J`` (``A1``, eq 19), ``r``, ``A2``, ``α`` (eq 20), ``b`` (eq 22) and the
+    preferred rate (note 9) of the packed buffer at the measured pose, for the solvers that
+    are not the network."""
     k = iw[IW_K]
     fopt = _seg(ws, iw, 11, F_SIZE)
     J = _seg(ws, iw, 15, 36).reshape((6, 6))
@@ -1918,6 +2007,8 @@ def assemble_packed(ws, iw, p, R, pd, vd):
                        _seg(ws, iw, 17, 18).reshape((3, 6)), _seg(ws, iw, 18, 3))
     affine_limits_into(_seg(ws, iw, 8, k), _seg(ws, iw, 9, 6 * k).reshape((k, 6)), r,
                        _seg(ws, iw, 19, k))
+    preferred_rate_into(R, _seg(ws, iw, 32, 9).reshape((3, 3)), fopt[F_ORIENT],
+                        _seg(ws, iw, 33, 6))
 
 
 # ====================================================================== analysis (issue 11)

@@ -96,6 +96,14 @@ class Controller:
     cond_threshold
         Jacobian condition number above which a tick counts as near-singular (0: not
         computed).
+    orientation_gain, orientation_ref
+        Spend the spare degrees of freedom on holding the rotation (note 9 of
+        ``docs/paper-notes.md``): the objective becomes ``½(π̇ − π̇_r)ᵀΛ1(π̇ − π̇_r) +
+        ½τᵀΛ2τ`` with the preferred rate ``π̇_r = [0, −k log(R R_refᵀ)]``, ``k`` =
+        ``orientation_gain`` (1/s; 0, the default, is the paper's eq 23a) and ``R_ref`` =
+        ``orientation_ref`` (default: the rotation measured at the first tick). Without
+        it the rotation, which the position task leaves free, wanders (velocity-level
+        resolution is not repeatable).
     """
 
     def __init__(
@@ -119,6 +127,8 @@ class Controller:
         detect_iter: int = DETECT_ITER,
         probe_iter: int = PROBE_ITER,
         cond_threshold: float = COND_THRESHOLD,
+        orientation_gain: float = 0.0,
+        orientation_ref: np.ndarray | None = None,
     ) -> None:
         if solver not in METHODS:
             raise ValueError(f"solver: expected one of {', '.join(METHODS)}, got {solver!r}")
@@ -128,13 +138,18 @@ class Controller:
             raise ValueError(f"eps: expected a positive number, got {eps}")
         if not (tol > 0) or int(max_iter) < 1:
             raise ValueError(f"tol, max_iter: expected positive values, got {tol}, {max_iter}")
-        for key, val in (("rho", rho), ("cond_threshold", cond_threshold)):
+        for key, val in (("rho", rho), ("cond_threshold", cond_threshold),
+                         ("orientation_gain", orientation_gain)):
             if not (np.isfinite(val) and val >= 0):
                 raise ValueError(f"{key}: expected a non-negative number, got {val}")
         for key, val in (("detect_iter", detect_iter), ("probe_iter", probe_iter)):
             if int(val) < 1:
                 raise ValueError(f"{key}: expected a positive whole number, got {val}")
         self.rho, self.cond_threshold = float(rho), float(cond_threshold)
+        self.orientation_gain = float(orientation_gain)
+        self._ref_pending = orientation_ref is None  # then: the first measured rotation
+        self._ref0 = np.eye(3) if orientation_ref is None else \
+            Pose(np.zeros(3), orientation_ref).rotation
         self.detect_iter, self.probe_iter = int(detect_iter), int(probe_iter)
         if not isinstance(trajectory, Trajectory):
             raise ValueError(f"trajectory: expected a Trajectory, got {type(trajectory).__name__}")
@@ -195,7 +210,9 @@ class Controller:
         views["rowleg"][:] = box_rows(B)
         K.network_constants_into(np.ascontiguousarray(B, dtype=np.float64), views["W2"], 9,
                                  views["MV"], views["Gm22"])
-        views["fopt"][:] = (self.gain, self.tol, self.rho, self.cond_threshold)
+        views["fopt"][:] = (self.gain, self.tol, self.rho, self.cond_threshold,
+                            self.orientation_gain)
+        views["Rref"][:] = self._ref0
         # rows of the first LegSpeedLimit, for faults that change one leg's bound
         self._speed_rows = np.full((6, 2), -1, dtype=np.int64)
         row = 0
@@ -252,7 +269,11 @@ class Controller:
     def build_qp(self, t: float, pose: Pose) -> RedundancyQP:
         """The (validated) QP of eq (23) this controller solves at ``t`` and ``pose``."""
         tasks = [PositionTask(self.task_velocity(t, pose), self.offset), *self.tasks]
-        return RedundancyQP.build(self.geometry, pose, tasks, self.limits, self.L1, self.L2)
+        pref = np.zeros(6)
+        K.preferred_rate_into(np.ascontiguousarray(pose.rotation), self._v["Rref"],
+                              self.orientation_gain, pref)
+        return RedundancyQP.build(self.geometry, pose, tasks, self.limits, self.L1, self.L2,
+                                  pose_rate_ref=pref)
 
     # ------------------------------------------------------------------ ticks
     def step(self, t: float, pose: Pose) -> np.ndarray:
@@ -281,6 +302,8 @@ class Controller:
             raise ValueError(f"t: expected a finite time, got {t!r}")
         self.trajectory.at_into(t, self._pd, self._vd)
         self._last = None
+        if not self._started and self._ref_pending and np.all(np.isfinite(rotation)):
+            self._v["Rref"][:] = rotation  # hold the rotation the controller starts from
         if self._packed and self.solver == "dnn":
             if not K.controller_tick_packed(self._ws, self._iw, position, rotation, self._pd,
                                             self._vd):
@@ -296,7 +319,8 @@ class Controller:
         v = self._v
         if self._packed:
             K.assemble_packed(self._ws, self._iw, position, rotation, self._pd, self._vd)
-            qp = _UncheckedQP(v["J"], v["A2"], v["alpha"], v["B"], v["b"], self._L1, self._L2)
+            qp = _UncheckedQP(v["J"], v["A2"], v["alpha"], v["B"], v["b"], self._L1, self._L2,
+                              v["pref"])
         else:
             qp = self.build_qp(t, Pose._trusted(position, rotation))
         if self.solver == "dnn":
@@ -355,7 +379,7 @@ class Controller:
         if self.compare_exact:
             if qp is None:
                 qp = _UncheckedQP(v["J"].copy(), v["A2"].copy(), v["alpha"].copy(), v["B"],
-                                  v["b"].copy(), self._L1, self._L2)
+                                  v["b"].copy(), self._L1, self._L2, v["pref"].copy())
             ex = solve_exact(qp, solver=self.exact_solver, rho=self.rho)
             gap = float(np.max(np.abs(sol.tau - ex.tau))) if ex.status in (
                 "optimal", "relaxed") else np.inf
@@ -376,7 +400,7 @@ class _UncheckedQP(RedundancyQP):
     """A :class:`RedundancyQP` from arrays the controller assembled itself at construction-
     validated sizes: the per-tick path skips the rank and SPD checks (done once)."""
 
-    def __init__(self, A1, A2, alpha, B, b, L1, L2) -> None:  # noqa: D107
+    def __init__(self, A1, A2, alpha, B, b, L1, L2, pose_rate_ref) -> None:  # noqa: D107
         for name, val in (("A1", A1), ("A2", A2), ("alpha", alpha), ("B", B), ("b", b),
-                          ("L1", L1), ("L2", L2)):
+                          ("L1", L1), ("L2", L2), ("pose_rate_ref", pose_rate_ref)):
             object.__setattr__(self, name, val)

@@ -3,13 +3,14 @@
 ::
 
     min_(π̇, τ)  ½ π̇ᵀ Λ1 π̇ + ½ τᵀ Λ2 τ          (23a)
+                 [½ (π̇ − π̇_r)ᵀ Λ1 (π̇ − π̇_r) + ½ τᵀ Λ2 τ with a preferred rate π̇_r: note 9]
     s.t.         τ = A1 π̇                        (23b)
                  α = A2 π̇                        (23c)
                  B τ ≤ b                          (23d)
 
 with the KKT conditions of eq (24)::
 
-    Λ1 π̇ − A1ᵀ λ1 − A2ᵀ λ2 = 0                  (24a)
+    Λ1 (π̇ − π̇_r) − A1ᵀ λ1 − A2ᵀ λ2 = 0         (24a; π̇_r = 0 in the paper)
     Λ2 τ + λ1 + Bᵀ μ = 0                         (24b)
     τ = A1 π̇,  α = A2 π̇                          (24c, 24d)
     μ ≥ 0,  B τ ≤ b,  μᵢ (B τ − b)ᵢ = 0          (24e)
@@ -52,13 +53,15 @@ def kkt_residuals_kernel(
     A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray, b: np.ndarray,
     L1: np.ndarray, L2: np.ndarray,
     pose_rate: np.ndarray, tau: np.ndarray, lam1: np.ndarray, lam2: np.ndarray, mu: np.ndarray,
-    inv_rho: float = 0.0,
+    inv_rho: float = 0.0, pose_rate_ref: np.ndarray | None = None,
 ) -> np.ndarray:
     """The seven KKT residuals of eq (24) as max-norms, in the order of :data:`KKT_KEYS`
     (the compiled :func:`~stewart_dnn._kernels.kkt_residuals_into`); ``inv_rho = 1/ρ``
-    checks the relaxed problem (task condition ``α − A2 π̇ = λ2/ρ``)."""
+    checks the relaxed problem (task condition ``α − A2 π̇ = λ2/ρ``); ``pose_rate_ref``
+    is the preferred rate ``π̇_r`` of note 9 (default zero)."""
     out = np.zeros(7)
-    K.kkt_residuals_into(A1, A2, alpha, B, b, L1, L2, pose_rate, tau, lam1, lam2, mu,
+    pref = np.zeros(6) if pose_rate_ref is None else pose_rate_ref
+    K.kkt_residuals_into(A1, A2, alpha, pref, B, b, L1, L2, pose_rate, tau, lam1, lam2, mu,
                          float(inv_rho), out)
     return out
 
@@ -83,7 +86,10 @@ class RedundancyQP:
     """One instant's QP (eq 23). ``L1``, ``L2`` are ``Λ1``, ``Λ2`` (default identity).
 
     Shapes: ``A1`` (6, 6), ``A2`` (m, 6) with 0 < m ≤ 6 and full row rank, ``alpha`` (m,),
-    ``B`` (k, 6), ``b`` (k,) with k ≥ 0. All arrays are copied read-only.
+    ``B`` (k, 6), ``b`` (k,) with k ≥ 0. ``pose_rate_ref`` (6,) is the preferred pose rate
+    ``π̇_r`` of note 9 (``docs/paper-notes.md``): the objective becomes
+    ``½ (π̇ − π̇_r)ᵀ Λ1 (π̇ − π̇_r) + ½ τᵀ Λ2 τ``; default zero, the paper's eq (23a).
+    All arrays are copied read-only.
     """
 
     A1: np.ndarray
@@ -93,6 +99,7 @@ class RedundancyQP:
     b: np.ndarray
     L1: np.ndarray | None = None
     L2: np.ndarray | None = None
+    pose_rate_ref: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         A1 = as_matrix(self.A1, 6, "A1", rows=6)
@@ -110,6 +117,10 @@ class RedundancyQP:
                            else np.zeros(0))
         object.__setattr__(self, "L1", _spd(self.L1, "L1"))
         object.__setattr__(self, "L2", _spd(self.L2, "L2"))
+        pref = np.zeros(6) if self.pose_rate_ref is None else \
+            as_vector(self.pose_rate_ref, 6, "pose_rate_ref")
+        pref.setflags(write=False)
+        object.__setattr__(self, "pose_rate_ref", pref)
 
     @property
     def m(self) -> int:
@@ -130,21 +141,24 @@ class RedundancyQP:
         limits: Limit | Sequence[Limit] = (),
         L1: np.ndarray | None = None,
         L2: np.ndarray | None = None,
+        pose_rate_ref: np.ndarray | None = None,
     ) -> RedundancyQP:
         """The QP at ``pose``: ``A1`` from eq (19), tasks and limits stacked."""
         A2, alpha = stack_tasks(tasks, pose)
         B, b = stack_limits(limits, geometry, pose)
-        return cls(jacobian(geometry, pose), A2, alpha, B, b, L1, L2)
+        return cls(jacobian(geometry, pose), A2, alpha, B, b, L1, L2, pose_rate_ref)
 
     def objective(self, pose_rate: np.ndarray, tau: np.ndarray) -> float:
-        """Eq (23a)."""
-        return float(0.5 * pose_rate @ self.L1 @ pose_rate + 0.5 * tau @ self.L2 @ tau)
+        """Eq (23a) (with the preferred rate of note 9, ``π̇ − π̇_r`` in place of ``π̇``)."""
+        d = np.asarray(pose_rate) - self.pose_rate_ref
+        return float(0.5 * d @ self.L1 @ d + 0.5 * tau @ self.L2 @ tau)
 
     def kkt_residual(self, solution: Solution) -> dict[str, float]:
         """The KKT residuals of eq (24) for ``solution`` (max-norms), plus ``"max"``."""
         vals = kkt_residuals_kernel(
             self.A1, self.A2, self.alpha, self.B, self.b, self.L1, self.L2,
             solution.pose_rate, solution.tau, solution.lambda1, solution.lambda2, solution.mu,
+            pose_rate_ref=self.pose_rate_ref,
         )
         out = dict(zip(KKT_KEYS, (float(v) for v in vals), strict=True))
         out["max"] = float(np.max(vals))
@@ -153,7 +167,8 @@ class RedundancyQP:
     def to_qpsolvers(self):
         """The QP over ``z = (π̇, τ)`` as a ``qpsolvers.Problem``.
 
-        ``P = diag(Λ1, Λ2)``, ``q = 0``, ``A z = [0; α]`` with ``A = [[A1, −I], [A2, 0]]``,
+        ``P = diag(Λ1, Λ2)``, ``q = [−Λ1 π̇_r; 0]`` (0 without a preferred rate),
+        ``A z = [0; α]`` with ``A = [[A1, −I], [A2, 0]]``,
         ``G z ≤ h`` with ``G = [0, B]``, ``h = b``. Dual map to the paper's multipliers:
         ``λ1 = −y[:6]``, ``λ2 = −y[6:]``, ``μ = z``.
         """
@@ -168,11 +183,12 @@ class RedundancyQP:
         A[:6, 6:] = -np.eye(6)
         A[6:, :6] = self.A2
         beq = np.concatenate([np.zeros(6), self.alpha])
+        q = np.concatenate([-self.L1 @ self.pose_rate_ref, np.zeros(6)])
         if k:
             G = np.zeros((k, 12))
             G[:, 6:] = self.B
-            return Problem(P, np.zeros(12), G, np.array(self.b), A, beq)
-        return Problem(P, np.zeros(12), None, None, A, beq)
+            return Problem(P, q, G, np.array(self.b), A, beq)
+        return Problem(P, q, None, None, A, beq)
 
 
 @dataclass(frozen=True, eq=False)
@@ -215,7 +231,7 @@ class Solution:
                   for v in (tau, pose_rate, lambda1, lambda2, mu)]
         vals = kkt_residuals_kernel(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2,
                                     arrays[1], arrays[0], arrays[2], arrays[3], arrays[4],
-                                    1.0 / rho if rho > 0 else 0.0)
+                                    1.0 / rho if rho > 0 else 0.0, qp.pose_rate_ref)
         kkt = dict(zip(KKT_KEYS, (float(v) for v in vals), strict=True))
         kkt["max"] = float(np.max(vals))
         task = float(np.linalg.norm(qp.A2 @ arrays[1] - qp.alpha))

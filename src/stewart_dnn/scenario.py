@@ -10,7 +10,7 @@ file. File layout (every key optional unless marked)::
     [geometry]    preset = "paper" | file = "g.toml" | base_points = [...], platform_points = [...]
     [trajectory]  type = "circle" | "infinity" | "square"  (required), and its parameters
     [controller]  eta, eps, gain, L1, L2 (6 numbers: a diagonal, or 6×6),
-                  stroke, stroke_margin, cond_threshold
+                  stroke, stroke_margin, cond_threshold, orientation_gain
     [run]         mode = "continuous" | "sampled", solver, duration, rate
     [sampled]     gain, tol, max_iter, polish  (used when the run is sampled)
     [initial]     position (default: p_d(0)), euler_deg (paper convention, default 0)
@@ -96,7 +96,8 @@ _SCHEMA: dict[str, dict[str, str]] = {
     "geometry": {"preset": "str", "file": "str", "name": "str", "base_points": "any",
                  "platform_points": "any", "stroke": "any", "home_height": "pos"},
     "controller": {"eta": "pos", "eps": "pos", "gain": "nonneg", "L1": "any", "L2": "any",
-                   "stroke": "bool", "stroke_margin": "nonneg", "cond_threshold": "pos"},
+                   "stroke": "bool", "stroke_margin": "nonneg", "cond_threshold": "pos",
+                   "orientation_gain": "nonneg"},
     "run": {"mode": "str", "solver": "str", "duration": "pos", "rate": "pos"},
     "sampled": {"gain": "nonneg", "tol": "pos", "max_iter": "int", "polish": "bool"},
     "initial": {"position": "vec3", "euler_deg": "vec3"},
@@ -110,6 +111,7 @@ assert set(_SCHEMA["plant"]) == {"kind", *MUJOCO_DEFAULTS}
 _FIELD_KEYS = {
     "eta": "controller.eta", "eps": "controller.eps", "gain": "gain",
     "stroke_margin": "controller.stroke_margin", "cond_threshold": "controller.cond_threshold",
+    "orientation_gain": "controller.orientation_gain",
     "duration": "run.duration", "rate": "run.rate", "sampled_gain": "sampled.gain",
     "tol": "sampled.tol", "max_iter": "sampled.max_iter", "polish": "sampled.polish",
     "stroke": "controller.stroke", "paper_max_error_m": "paper.max_error_m",
@@ -306,6 +308,10 @@ class Scenario:
         from either end (``[controller] stroke = true``; needs a geometry with a stroke).
     ``cond_threshold``
         Jacobian condition number above which a tick is marked near-singular.
+    ``orientation_gain``
+        ``k`` (1/s) of the preferred rotation rate ``ω_r = −k log(R R0ᵀ)`` back to the
+        initial rotation ``R0`` (note 9 of ``docs/paper-notes.md``): spends the spare degrees
+        of freedom on keeping the rotation from wandering; 0 (default) is the paper's eq (23a).
     ``faults``
         Scheduled leg faults (:class:`~stewart_dnn.faults.Fault`), ``[[faults]]`` in a file.
     """
@@ -336,6 +342,7 @@ class Scenario:
     stroke: bool = False
     stroke_margin: float = 0.0
     cond_threshold: float = DEFAULT_COND_THRESHOLD
+    orientation_gain: float = 0.0
     faults: tuple[Fault, ...] = ()
 
     def __post_init__(self) -> None:
@@ -366,7 +373,7 @@ class Scenario:
                            ("duration", "pos"), ("rate", "pos"), ("sampled_gain", "nonneg"),
                            ("tol", "pos"), ("max_iter", "int"), ("polish", "bool"),
                            ("stroke", "bool"), ("stroke_margin", "nonneg"),
-                           ("cond_threshold", "pos")):
+                           ("cond_threshold", "pos"), ("orientation_gain", "nonneg")):
             self._set(name, _check_value(getattr(self, name), kind, _FIELD_KEYS[name]))
         if self.paper_max_error_m is not None:
             self._set("paper_max_error_m", _check_value(self.paper_max_error_m, "pos",
@@ -402,6 +409,11 @@ class Scenario:
                 f"sampled.gain: K = {self.sampled_gain:g} 1/s at {self.rate:g} Hz makes the "
                 f"sampled feedback e ← (1 − K/rate) e diverge; need K < 2·rate = "
                 f"{2 * self.rate:g} 1/s")
+        if self.mode == "sampled" and self.orientation_gain >= 2 * self.rate:
+            raise ScenarioError(
+                f"controller.orientation_gain: k = {self.orientation_gain:g} 1/s at "
+                f"{self.rate:g} Hz would make the sampled rotation feedback diverge; need "
+                f"k < 2·rate = {2 * self.rate:g} 1/s")
         if self.cond_threshold < 1:
             raise ScenarioError(f"controller.cond_threshold: {self.cond_threshold:g} is below 1 "
                                 "(a condition number is at least 1)")
@@ -554,7 +566,8 @@ class Scenario:
             plant=plant.get("kind", "kinematic"),
             plant_options={k: v for k, v in plant.items() if k != "kind"},
         )
-        for k in ("eps", "gain", "stroke", "stroke_margin", "cond_threshold"):
+        for k in ("eps", "gain", "stroke", "stroke_margin", "cond_threshold",
+                  "orientation_gain"):
             if k in ctrl:
                 kw[k] = ctrl[k]
         for k in ("mode", "solver", "duration", "rate"):

@@ -148,6 +148,8 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     MV, Gm22 = np.empty((n, n)), np.empty((6, 6))
     K.network_constants_into(np.ascontiguousarray(B, dtype=np.float64), W2, 6 + m, MV, Gm22)
     pr, tau = np.empty(6), np.empty(6)
+    pref = np.zeros(6)  # the preferred rate of note 9 (zero unless orientation_gain > 0)
+    Rref = np.ascontiguousarray(pose0.rotation)
 
     def network_at(t: float, r: np.ndarray, x: np.ndarray):
         p, R = last[0].copy(), last[1].copy()
@@ -159,7 +161,8 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
         K.jacobian_into(a, bp, p, R, A1, rr)
         traj.at_into(t, pd, vd)
         K.position_task_into(p, R, offset, pd, vd, gain, A2, alpha)
-        K.network_matrices_into(A1, A2, alpha, b, W1, W2, MV, Gm22, M, c, G, Gm)
+        K.preferred_rate_into(R, Rref, sc.orientation_gain, pref)
+        K.network_matrices_into(A1, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm)
         return p, R
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
@@ -170,7 +173,7 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
             progress(t / sc.duration)
         out = np.empty(n + 6)
         K.network_derivative_into(x, M, c, 6 + m, eps, out[:n])
-        K.network_output_into(x, G, A1, pr, out[n:])
+        K.network_output_into(x, G, A1, pref, pr, out[n:])
         return out
 
     n_samples = int(round(sc.duration * sc.rate)) + 1
@@ -191,11 +194,11 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     for t, y in zip(sol.t, sol.y.T, strict=True):
         x, r = np.ascontiguousarray(y[:n]), y[n:]
         p, R = network_at(t, r, x)
-        K.network_output_into(x, G, A1, pr, tau)
+        K.network_output_into(x, G, A1, pref, pr, tau)
         ps.append(p)
         Rs.append(R)
         taus.append(tau.copy())
-        objs.append(0.5 * pr @ L1 @ pr + 0.5 * tau @ L2 @ tau)
+        objs.append(0.5 * (pr - pref) @ L1 @ (pr - pref) + 0.5 * tau @ L2 @ tau)
     xs = sol.y[:n].T
     series = _record(sc, sol.t, np.array(ps), Rs, sol.y[n:].T, np.array(taus), xs, m,
                      {"tau_solver": np.array(taus), "objective": np.array(objs)})
@@ -365,6 +368,7 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
     lo = np.array([sc.geometry.stroke[0] if sc.geometry.stroke else -np.inf for sc in scs])
     hi = np.array([sc.geometry.stroke[1] if sc.geometry.stroke else np.inf for sc in scs])
     offset = np.zeros((N, 3))
+    Rref = np.array([c._v["Rref"] for c in ctrls])
     L1 = np.array([c._v["L1"] for c in ctrls])
     L2 = np.array([c._v["L2"] for c in ctrls])
     W1 = np.array([c._v["W1"] for c in ctrls])
@@ -420,7 +424,8 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
         for i, sc in enumerate(scs):
             if alive[i]:
                 pd[i], vd[i] = sc.trajectory(ts[i0:i1])
-        K.batch_loop(a, bp, lo, hi, offset, L1, L2, W1, W2, B, b0, S, rowleg, kk, fopt, iopt,
+        K.batch_loop(a, bp, lo, hi, offset, Rref, L1, L2, W1, W2, B, b0, S, rowleg, kk, fopt,
+                     iopt,
                      fault_tick, fault_leg, fault_eta, speed_rows, cap, dt, pd, vd, i0, T, p, R,
                      r, x, x_rel, dyn, alive, status, done, buf["p"], buf["R"], buf["r"],
                      buf["tau"], buf["tau_solver"], buf["x"], buf["objective"], buf["out"], acc,
@@ -480,6 +485,8 @@ def _controller(sc: Scenario, compare_exact: bool = False) -> Controller:
                       gain=sc.gain, L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol,
                       max_iter=sc.max_iter, compare_exact=compare_exact, polish=sc.polish,
                       cond_threshold=getattr(sc, "cond_threshold", COND_THRESHOLD),
+                      orientation_gain=sc.orientation_gain,
+                      orientation_ref=sc.initial_pose.rotation,
                       # polish = false asks for the paper's network alone (note 7): no
                       # polish, and no relaxation either (note 8)
                       rho=RHO if sc.polish else 0.0)
@@ -539,7 +546,9 @@ def _gap_to_exact(sc: Scenario, ts: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
     """
     ctrl = Controller(sc.geometry, sc.trajectory, scenario_limits(sc), solver="exact",
                       gain=sc.gain, L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol,
-                      max_iter=sc.max_iter, cond_threshold=0.0)
+                      max_iter=sc.max_iter, cond_threshold=0.0,
+                      orientation_gain=sc.orientation_gain,
+                      orientation_ref=sc.initial_pose.rotation)
     gap = np.empty(len(ts))
     for i, t in enumerate(ts):
         for tick_f, leg, eta in _fault_schedule(sc):

@@ -62,20 +62,22 @@ def inverse_factor(L: np.ndarray) -> np.ndarray:
 
 def network_matrices(
     A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray, b: np.ndarray,
-    L1: np.ndarray, L2: np.ndarray,
+    L1: np.ndarray, L2: np.ndarray, pose_rate_ref: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(M, c, G)`` of eq (40)/(45); ``G = Λ1⁻¹ Uᵀ`` maps the state to ``π̇`` (eq 26).
+    """``(M, c, G)`` of eq (40)/(45); ``G = Λ1⁻¹ Uᵀ`` maps the state to ``π̇`` (eq 26;
+    plus ``π̇_r`` with the preferred rate of note 9).
 
     Uses Cholesky solves, never an explicit inverse
     (:func:`~stewart_dnn._kernels.network_matrices_into`).
     """
-    arrays = [np.ascontiguousarray(v, dtype=np.float64) for v in (A1, A2, alpha, B, b)]
-    arrays[3] = arrays[3].reshape(-1, 6)
+    pref = np.zeros(6) if pose_rate_ref is None else pose_rate_ref
+    arrays = [np.ascontiguousarray(v, dtype=np.float64) for v in (A1, A2, alpha, pref, B, b)]
+    arrays[4] = arrays[4].reshape(-1, 6)
     M, c, G, _ = _matrices(*arrays, inverse_factor(L1), inverse_factor(L2))
     return M, c, G
 
 
-def _matrices(A1, A2, alpha, B, b, W1, W2):
+def _matrices(A1, A2, alpha, pref, B, b, W1, W2):
     """``(M, c, G, Gm)`` of :func:`~stewart_dnn._kernels.network_matrices_into`, its
     constant part included (contiguous float64 inputs)."""
     nf = 6 + A2.shape[0]
@@ -83,7 +85,7 @@ def _matrices(A1, A2, alpha, B, b, W1, W2):
     MV, Gm22 = np.empty((n, n)), np.empty((6, 6))
     K.network_constants_into(B, W2, nf, MV, Gm22)
     M, c, G, Gm = np.empty((n, n)), np.empty(n), np.empty((6, n)), np.empty((12, 12))
-    K.network_matrices_into(A1, A2, alpha, b, W1, W2, MV, Gm22, M, c, G, Gm)
+    K.network_matrices_into(A1, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm)
     return M, c, G, Gm
 
 
@@ -106,11 +108,12 @@ def network_euler_kernel(
 
 
 def network_output_kernel(
-    x: np.ndarray, G: np.ndarray, A1: np.ndarray
+    x: np.ndarray, G: np.ndarray, A1: np.ndarray, pose_rate_ref: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(π̇, τ)``: eq (26) and eq (33d)."""
+    """``(π̇, τ)``: eq (26) (plus ``π̇_r``, note 9) and eq (33d)."""
     pr, tau = np.empty(6), np.empty(6)
-    K.network_output_into(x, G, A1, pr, tau)
+    pref = np.zeros(6) if pose_rate_ref is None else np.ascontiguousarray(pose_rate_ref)
+    K.network_output_into(x, G, A1, pref, pr, tau)
     return pr, tau
 
 
@@ -149,9 +152,10 @@ class DualNeuralNetwork:
         self._W1, self._W2 = inverse_factor(qp.L1), inverse_factor(qp.L2)
         # writable contiguous copies: the compiled kernels see one array type (compiled once)
         self._q = tuple(np.array(v, dtype=np.float64) for v in
-                        (qp.A1, qp.A2, qp.alpha, qp.B.reshape(-1, 6), qp.b, qp.L1, qp.L2))
-        A1, A2, alpha, B, b, _, _ = self._q
-        self.M, self.c, self.G, Gm = _matrices(A1, A2, alpha, B, b, self._W1, self._W2)
+                        (qp.A1, qp.A2, qp.alpha, qp.pose_rate_ref, qp.B.reshape(-1, 6), qp.b,
+                         qp.L1, qp.L2))
+        A1, A2, alpha, pref, B, b, _, _ = self._q
+        self.M, self.c, self.G, Gm = _matrices(A1, A2, alpha, pref, B, b, self._W1, self._W2)
         self.step = K.euler_step_size(self.M, Gm, 0.0)[0]
 
     # -- eq (40), (45)
@@ -185,11 +189,12 @@ class DualNeuralNetwork:
 
     def output(self, state: np.ndarray) -> np.ndarray:
         """``τ`` of eq (33d)."""
-        return network_output_kernel(self._state(state), self.G, self.qp.A1)[1]
+        return network_output_kernel(self._state(state), self.G, self.qp.A1,
+                                     self.qp.pose_rate_ref)[1]
 
     def pose_rate(self, state: np.ndarray) -> np.ndarray:
-        """``π̇`` of eq (26)."""
-        return self.G @ self._state(state)
+        """``π̇`` of eq (26) (plus ``π̇_r``, note 9)."""
+        return self.G @ self._state(state) + self.qp.pose_rate_ref
 
     def integrate(self, state: np.ndarray | None, duration: float,
                   return_path: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
@@ -220,9 +225,9 @@ class DualNeuralNetwork:
     def kkt(self, state: np.ndarray) -> np.ndarray:
         """The seven KKT residuals (eq 24) of the state's outputs."""
         x = self._state(state)
-        A1, A2, alpha, B, b, L1, L2 = self._q
+        A1, A2, alpha, pref, B, b, L1, L2 = self._q
         out = np.empty(7)
-        K.state_kkt(x, self.M, self.c, self.G, A1, A2, alpha, B, b, L1, L2,
+        K.state_kkt(x, self.M, self.c, self.G, A1, A2, alpha, pref, B, b, L1, L2,
                     self.n_free, 0.0, np.empty(6), np.empty(6), out)
         return out
 
@@ -247,9 +252,9 @@ class DualNeuralNetwork:
         if not (tol > 0):
             raise ValueError(f"tol: expected a positive number, got {tol}")
         x = self._state(state0)
-        A1, A2, alpha, B, b, L1, L2 = self._q
+        A1, A2, alpha, pref, B, b, L1, L2 = self._q
         pr, tau, kkt = np.empty(6), np.empty(6), np.empty(7)
-        it, res = K.equilibrium_into(x, self.M, self.c, self.G, A1, A2, alpha, B, b,
+        it, res = K.equilibrium_into(x, self.M, self.c, self.G, A1, A2, alpha, pref, B, b,
                                      L1, L2, self.n_free, self.step, float(tol),
                                      int(max_iter), int(check_every), bool(polish), pr, tau,
                                      kkt)
@@ -259,7 +264,7 @@ class DualNeuralNetwork:
         """The :class:`Solution` of ``state``: ``"optimal"`` if its KKT residual is ``≤ tol``."""
         x = self._state(state)
         lam1, lam2, mu = self.split(x)
-        pr, tau = network_output_kernel(x, self.G, self.qp.A1)
+        pr, tau = network_output_kernel(x, self.G, self.qp.A1, self.qp.pose_rate_ref)
         kkt = self.kkt(x)
         status = "optimal" if float(np.max(kkt)) <= tol else "max_iter"
         return Solution.make(self.qp, tau, pr, lam1, lam2, mu, status, iterations, "dnn",
@@ -292,12 +297,12 @@ def solve_dnn(qp: RedundancyQP, eps: float = 0.01, state0: np.ndarray | None = N
     if is_feasible(qp):
         x, it2, _ = net.equilibrium(x, tol=tol, max_iter=max_iter - it, polish=polish)
         return net.solution(x, it + it2, tol)
-    A1, A2, alpha, B, b, L1, L2 = net._q
+    A1, A2, alpha, pref, B, b, L1, L2 = net._q
     lmax = K.max_eigenvalue(net.M, np.empty_like(net.M), 0.0)
     x_rel = np.zeros(net.size)
     pr, tau, kkt = np.empty(6), np.empty(6), np.empty(7)
     it2, res, rtol = K.relaxed_equilibrium_into(x_rel, net.M.copy(), net.c, net.G, A1, A2,
-                                                alpha, B, b, L1, L2, lmax, float(rho),
+                                                alpha, pref, B, b, L1, L2, lmax, float(rho),
                                                 float(tol), int(max_iter - it), 10,
                                                 bool(polish), pr, tau, kkt)
     status = "relaxed" if res <= rtol else "max_iter"

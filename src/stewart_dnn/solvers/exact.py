@@ -46,10 +46,12 @@ def minimum_speed_bound(qp: RedundancyQP) -> float:
 
 
 def daqp_arrays(A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray,
-                b: np.ndarray, L1: np.ndarray, L2: np.ndarray) -> tuple[np.ndarray, ...]:
+                b: np.ndarray, L1: np.ndarray, L2: np.ndarray,
+                pose_rate_ref: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """eq (23) over ``z = (π̇, τ)`` in daqp's form ``(H, f, A, bupper, blower, sense)``.
 
-    ``H = diag(Λ1, Λ2)``; rows ``[0, B] z ≤ b`` first, then the equalities
+    ``H = diag(Λ1, Λ2)``, ``f = [−Λ1 π̇_r; 0]`` (zero without a preferred rate, note 9);
+    rows ``[0, B] z ≤ b`` first, then the equalities
     ``[A1, −I] z = 0``, ``[A2, 0] z = α`` (sense 5), as qpsolvers lays them out.
     """
     m, k = A2.shape[0], B.shape[0]
@@ -67,13 +69,17 @@ def daqp_arrays(A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray
     blower = np.full(k + 6 + m, -1e30)
     sense = np.zeros(k + 6 + m, dtype=np.intc)
     sense[k:] = 5
-    return H, np.zeros(12), A, bupper, blower, sense
+    f = np.zeros(12)
+    if pose_rate_ref is not None:
+        f[:6] = -np.asarray(L1) @ pose_rate_ref
+    return H, f, A, bupper, blower, sense
 
 
 def _solve_daqp(qp: RedundancyQP, **options) -> tuple[np.ndarray | None, np.ndarray | None]:
     import daqp
 
-    H, f, A, bu, bl, sense = daqp_arrays(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2)
+    H, f, A, bu, bl, sense = daqp_arrays(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2,
+                                         qp.pose_rate_ref)
     x, _, exitflag, info = daqp.solve(H, f, A, bu, bl, sense, **{**_DAQP_OPTIONS, **options})
     if exitflag <= 0:
         return None, None
@@ -87,14 +93,15 @@ def _solve_daqp_relaxed(qp: RedundancyQP, rho: float, **options
     import daqp
 
     m, k = qp.m, qp.k
-    H0, _, A0, bu0, bl0, sense0 = daqp_arrays(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2)
+    H0, f0, A0, bu0, bl0, sense0 = daqp_arrays(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1,
+                                               qp.L2, qp.pose_rate_ref)
     H = np.zeros((12 + m, 12 + m))
     H[:12, :12] = H0
     H[12:, 12:] = rho * np.eye(m)
     A = np.zeros((A0.shape[0], 12 + m))
     A[:, :12] = A0
     A[k + 6:, 12:] = np.eye(m)
-    x, _, exitflag, info = daqp.solve(H, np.zeros(12 + m), A, bu0, bl0, sense0,
+    x, _, exitflag, info = daqp.solve(H, np.r_[f0, np.zeros(m)], A, bu0, bl0, sense0,
                                       **{**_DAQP_OPTIONS, **options})
     if exitflag <= 0:
         return None, None
