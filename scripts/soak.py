@@ -9,7 +9,8 @@ pose (forward kinematics must not drift: ≤ 1e-9 m), the network state's size (
 commands (never beyond η), and the block's wall time (no slowdown: the last block within
 2× the first); it also prints how far the platform's rotation has wandered from where it
 started (the position task leaves it free: velocity-level redundancy resolution is not
-repeatable, so noise makes it a random walk). Prints one line per block and a verdict;
+repeatable, so noise makes it a random walk; ``--orientation-gain k`` holds it, note 9 of
+docs/paper-notes.md). Prints one line per block and a verdict;
 exits 1 if any check fails or the run stops (the plant refusing the legs' lengths).
 """
 
@@ -25,10 +26,10 @@ from stewart_dnn import Controller, KinematicPlant, KinematicsError, Scenario, l
 
 
 def soak(ticks: int, noise: float = 1e-6, blocks: int = 10, seed: int = 0,
-         log=print) -> dict:
+         orientation_gain: float = 0.0, log=print) -> dict:
     sc = Scenario.load("circle")
     ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, gain=sc.sampled_gain,
-                      tol=sc.tol, max_iter=sc.max_iter)
+                      tol=sc.tol, max_iter=sc.max_iter, orientation_gain=orientation_gain)
     plant = KinematicPlant(sc.geometry, sc.initial_pose)
     rng = np.random.default_rng(seed)
     dt = 1.0 / sc.rate
@@ -78,8 +79,11 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ticks", type=int, default=1_000_000)
     ap.add_argument("--noise", type=float, default=1e-6)
+    ap.add_argument("--orientation-gain", type=float, default=0.0,
+                    help="k (1/s) of the preferred rotation rate back to the start (note 9 "
+                    "of docs/paper-notes.md); 0: the paper's objective, the rotation is free")
     args = ap.parse_args()
-    r = soak(args.ticks, args.noise)
+    r = soak(args.ticks, args.noise, orientation_gain=args.orientation_gain)
     print(f"{r['ticks']} ticks: max drift {r['max_drift_m']:.2e} m (≤ 1e-9), max|τ| "
           f"{r['max_command']:.4f} m/s (η = {r['eta']}), max |state| {r['max_state']:.3g}, "
           f"last block {r['last_over_first_block']:.2f}× the first, rotation drift "

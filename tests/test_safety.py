@@ -206,6 +206,9 @@ def test_soak_short():
     r = mod.soak(20_000, blocks=4, log=lambda msg: None)
     assert r["max_drift_m"] <= 1e-9 and r["max_command"] <= r["eta"] * (1 + 1e-12)
     assert np.isfinite(r["max_state"]) and r["max_state"] < 1e6
+    assert r["rotation_drift_deg"] > 1.5  # the free rotation wanders (note 9) ...
+    held = mod.soak(20_000, blocks=4, orientation_gain=1.0, log=lambda msg: None)
+    assert held["ok"] and held["rotation_drift_deg"] < 1.0  # ... and is held with k = 1
 
 
 def _lp_feasible(J, A2, alpha, lo, hi):
