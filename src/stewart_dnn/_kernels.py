@@ -949,6 +949,12 @@ def _pattern_into(x, M, c, n_free, pattern):
         pattern[i - n_free] = (x[i] - s) > 0.0
 
 
+# The shift of the Tikhonov fallback of :func:`_solve_free` (relative to the largest
+# diagonal): far above the Cholesky pivot threshold (_CHOL_REL_PIVOT), far below any
+# eigenvalue that matters at the tolerances used (1e-9 relative).
+SINGULAR_SHIFT = 1e-11
+
+
 @_jit
 def solve_free_work(n):
     """Size of the float scratch :func:`_solve_free` needs for a state of size ``n``."""
@@ -995,7 +1001,32 @@ def _solve_free(M, c, n, inW, y, work):
             for a in range(nf):
                 sol[a] += dx[a]
     else:
-        sol[:] = np.linalg.lstsq(A, rhs)[0]
+        # Singular (dependent rows: a leg bounded the same way twice, a locked leg's ±e_i),
+        # or not positive definite (an inconsistent pattern, e.g. an infeasible task): the
+        # Tikhonov solution (A + δI) sol = rhs with δ = SINGULAR_SHIFT · max|A_ii|, refined
+        # against A itself, tends to the least-squares one (a solution when one exists) at
+        # the cost of one more Cholesky; LAPACK's lstsq did the same for 20-50 µs a call.
+        dmax = 0.0
+        for a in range(nf):
+            dmax = max(dmax, abs(A[a, a]))
+        for a in range(nf):
+            A[a, a] += SINGULAR_SHIFT * dmax + 1e-300
+        ok = cholesky_into(A, L)
+        for a in range(nf):
+            A[a, a] -= SINGULAR_SHIFT * dmax + 1e-300
+        if ok:
+            cho_solve_into(L, rhs, sol)
+            for _ in range(2):
+                for a in range(nf):
+                    acc = rhs[a]
+                    for q in range(nf):
+                        acc -= A[a, q] * sol[q]
+                    res[a] = acc
+                cho_solve_into(L, res, dx)
+                for a in range(nf):
+                    sol[a] += dx[a]
+        else:
+            sol[:] = np.linalg.lstsq(A, rhs)[0]
     for i in range(n):
         y[i] = 0.0
     for a in range(nf):
