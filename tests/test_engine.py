@@ -272,3 +272,20 @@ def test_equilibrium_resumed_equals_one_run():
         it, x = run(pieces)
         assert it == it0
         np.testing.assert_array_equal(x, x0)
+
+
+def test_solve_free_on_a_singular_pattern_matches_least_squares():
+    # a locked leg: rows +e_0 and −e_0 both active make the reduced system singular
+    rng = np.random.default_rng(4)
+    Z = rng.normal(size=(10, 6))
+    Z[5] = -Z[4]  # two dependent rows
+    M = Z @ Z.T
+    c = -M @ rng.normal(size=10)  # consistent: −c lies in the range of M
+    inW = np.zeros(10, dtype=bool)
+    y = np.empty(10)
+    K._solve_free(M, c, 10, inW, y, np.empty(K.solve_free_work(10)))
+    ref = np.linalg.lstsq(M, -c, rcond=None)[0]
+    np.testing.assert_allclose(M @ y, -c, atol=1e-9 * np.abs(c).max())  # a solution
+    # solutions differ by null vectors of M = Z Zᵀ, which Zᵀ (hence the outputs, eq 26)
+    # does not see: the same as least squares where it matters
+    np.testing.assert_allclose(Z.T @ y, Z.T @ ref, atol=1e-9 * np.abs(Z.T @ ref).max())

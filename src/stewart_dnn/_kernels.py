@@ -1004,8 +1004,9 @@ def _solve_free(M, c, n, inW, y, work):
         # Singular (dependent rows: a leg bounded the same way twice, a locked leg's ±e_i),
         # or not positive definite (an inconsistent pattern, e.g. an infeasible task): the
         # Tikhonov solution (A + δI) sol = rhs with δ = SINGULAR_SHIFT · max|A_ii|, refined
-        # against A itself, tends to the least-squares one (a solution when one exists) at
-        # the cost of one more Cholesky; LAPACK's lstsq did the same for 20-50 µs a call.
+        # against A itself, is a solution when one exists (solutions differ by null vectors
+        # of M = Z Zᵀ, which the outputs of eq 26 do not see), for one more Cholesky; LAPACK's
+        # lstsq took 20-50 µs a call. An inconsistent one fails the KKT check after.
         dmax = 0.0
         for a in range(nf):
             dmax = max(dmax, abs(A[a, a]))
