@@ -987,7 +987,24 @@ def _solve_free(M, c, n, inW, y, work):
         rhs[a] = -c[idx[a]]
         for q in range(nf):
             A[a, q] = M[idx[a], idx[q]]
-    if cholesky_into(A, L):
+    ok = cholesky_into(A, L)
+    if not ok:
+        # Singular (dependent rows: a leg bounded the same way twice, a locked leg's ±e_i),
+        # or not positive definite (an inconsistent pattern, e.g. an infeasible task): the
+        # Tikhonov solution (A + δI) sol = rhs with δ = SINGULAR_SHIFT · max|A_ii|, refined
+        # against A itself, is a solution when one exists (solutions differ by null vectors
+        # of M = Z Zᵀ, which the outputs of eq 26 do not see), for one more Cholesky; LAPACK's
+        # lstsq took 20-50 µs a call. An inconsistent one fails the KKT check after.
+        dmax = 0.0
+        for a in range(nf):
+            dmax = max(dmax, abs(A[a, a]))
+            res[a] = A[a, a]
+        for a in range(nf):
+            A[a, a] += SINGULAR_SHIFT * dmax + 1e-300
+        ok = cholesky_into(A, L)
+        for a in range(nf):
+            A[a, a] = res[a]
+    if ok:
         cho_solve_into(L, rhs, sol)
         # two steps of iterative refinement: the relaxed system's condition number is
         # ~ρ λ_max (note 8), and each step wins back about that factor of the round-off
@@ -1001,33 +1018,7 @@ def _solve_free(M, c, n, inW, y, work):
             for a in range(nf):
                 sol[a] += dx[a]
     else:
-        # Singular (dependent rows: a leg bounded the same way twice, a locked leg's ±e_i),
-        # or not positive definite (an inconsistent pattern, e.g. an infeasible task): the
-        # Tikhonov solution (A + δI) sol = rhs with δ = SINGULAR_SHIFT · max|A_ii|, refined
-        # against A itself, is a solution when one exists (solutions differ by null vectors
-        # of M = Z Zᵀ, which the outputs of eq 26 do not see), for one more Cholesky; LAPACK's
-        # lstsq took 20-50 µs a call. An inconsistent one fails the KKT check after.
-        dmax = 0.0
-        for a in range(nf):
-            dmax = max(dmax, abs(A[a, a]))
-        for a in range(nf):
-            A[a, a] += SINGULAR_SHIFT * dmax + 1e-300
-        ok = cholesky_into(A, L)
-        for a in range(nf):
-            A[a, a] -= SINGULAR_SHIFT * dmax + 1e-300
-        if ok:
-            cho_solve_into(L, rhs, sol)
-            for _ in range(2):
-                for a in range(nf):
-                    acc = rhs[a]
-                    for q in range(nf):
-                        acc -= A[a, q] * sol[q]
-                    res[a] = acc
-                cho_solve_into(L, res, dx)
-                for a in range(nf):
-                    sol[a] += dx[a]
-        else:
-            sol[:] = np.linalg.lstsq(A, rhs)[0]
+        sol[:] = np.linalg.lstsq(A, rhs)[0]
     for i in range(n):
         y[i] = 0.0
     for a in range(nf):
