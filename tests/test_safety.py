@@ -21,7 +21,10 @@ def test_infeasible_circle_is_relaxed_bounded_and_reported(infeasible):
     assert m["relaxed_ticks"] == len(s["t"]) and m["max_iter_ticks"] == 0
     assert m["max_abs_command"] <= 0.01 + 1e-12 and m["max_bound_violation"] == 0.0
     assert m["max_task_residual"] > 0.1  # the task really cannot be met
-    assert m["max_gap_to_exact"] <= 1e-6  # the network and daqp agree on the relaxed QP
+    # the network and daqp agree on the relaxed QP: the issue asks 1e-6; with the relaxed
+    # primal solved on its active set (note 8) it is round-off (measured 7e-15)
+    assert m["max_gap_to_exact"] <= 1e-12
+    assert m["clipped_ticks"] == 0  # the solver's τ itself keeps the bound
     # bounded work: the box certificate proves the task infeasible after the probe's 20
     # steps, so even the first tick pays no detection budget (measured: 26 steps, then 1)
     assert s["iterations"][0] <= 40 and np.max(s["iterations"][1:]) <= 10
@@ -272,3 +275,15 @@ def test_task_turning_infeasible_mid_run_costs_no_detection_budget():
     assert np.all(s["status"][:i] == 0) and np.all(s["status"][i:] == 1)
     assert np.max(s["iterations"][i:]) <= 40
     assert np.max(np.abs(s["tau"][i:])) <= 0.01 + 1e-12
+
+
+def test_unreachable_target_is_relaxed_bounded_and_agrees_with_daqp():
+    from pathlib import Path
+
+    sc = Scenario.load(Path(__file__).parent / "data" / "runtime" / "unreachable.toml")  # 5 m
+    res = simulate(sc, mode="sampled", duration=0.3, compare_exact=True)
+    m = res.metrics
+    assert m["relaxed_ticks"] == 301 and m["max_iter_ticks"] == 0
+    assert m["max_iterations"] <= 40  # no tick spends a budget (measured 28)
+    assert m["max_gap_to_exact"] <= 1e-6  # multipliers of 1.6e8 (note 8); measured 8.0e-7
+    assert m["max_abs_command"] <= sc.eta + 1e-12

@@ -1391,12 +1391,113 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, l
     if res <= tol or used >= max_iter:
         x_rel[:] = xt
         _relax_diagonal(M, m, -inv_rho)
+        if res <= tol:
+            relaxed_primal_into(xt, J, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr,
+                                tau_solver)
         return used, res, tol
     sr = min(1.0, 1.0 / (lmax + inv_rho))
     it, res = equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, sr, tol,
                                max_iter - used, check, polish, pr, tau_solver, kkt, inv_rho)
     _relax_diagonal(M, m, -inv_rho)
+    if res <= tol:
+        relaxed_primal_into(x_rel, J, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr,
+                            tau_solver)
     return used + it, res, tol
+
+
+# A relaxed answer's primal, recomputed on its active set, replaces the one recovered from
+# the multipliers when it keeps the limits to this (m/s; round-off of a 1 m/s rate) and
+# moves τ by at most RELAXED_PRIMAL_MOVE relative (a sanity bound: the active set is the
+# dual's, so the two agree but for the round-off being removed).
+RELAXED_PRIMAL_SLACK = 1e-12
+RELAXED_PRIMAL_MOVE = 1e-3
+
+
+@_jit
+def relaxed_primal_into(x, A1, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr, tau):
+    """The primal of a relaxed rest point (note 8), solved on its active set.
+
+    ``π̇ = G x`` recovered from multipliers of size ρ × the task residual carries an
+    absolute error of about ``‖x‖∞ ε ‖G‖∞`` (``relaxed_tolerance``): 1e-6 m/s on a target
+    metres out of reach. With the rows whose ``μ > 0`` held as equalities ``C π̇ = d``, the
+    relaxed primal is the KKT system ``[H, Cᵀ; C, 0] [π̇; ν] = [g; d]``, ``H = Λ1 + A1ᵀΛ2A1 +
+    ρA2ᵀA2``, ``g = Λ1π̇_r + ρA2ᵀα``, by LU with partial pivoting after scaling ``C`` and
+    ``d`` by ``√max H_ii`` (unscaled, ``H ~ ρ`` against ``C ~ 1`` gives a condition number of
+    3e14 on the 5 m circle; scaled, ≤ 4e7, and τ to 4e-13 m/s). ``pr``, ``tau`` are
+    replaced when the answer keeps every limit (``RELAXED_PRIMAL_SLACK``) and agrees with
+    them (``RELAXED_PRIMAL_MOVE``); a singular system (dependent active rows: a locked leg)
+    keeps them. Returns whether it replaced."""
+    k = B.shape[0]
+    na = 0
+    for i in range(k):
+        if x[n_free + i] > 0.0:
+            na += 1
+    if na > 6:
+        return False
+    d = 6 + na
+    ws = np.empty(d * d * 2 + 4 * d + 12)
+    Kk = ws[:d * d].reshape((d, d))
+    Wk = ws[d * d:2 * d * d].reshape((d, d))
+    rhs = ws[2 * d * d:2 * d * d + d]
+    sol = ws[2 * d * d + d:2 * d * d + 2 * d]
+    t_new = ws[2 * d * d + 2 * d:2 * d * d + 2 * d + 6]
+    piv = np.empty(d, dtype=np.int64)
+    m = A2.shape[0]
+    for i in range(6):
+        for j in range(6):
+            h = L1[i, j]
+            for q in range(6):
+                for u in range(6):
+                    h += A1[q, i] * L2[q, u] * A1[u, j]
+            for q in range(m):
+                h += rho * A2[q, i] * A2[q, j]
+            Kk[i, j] = h
+        g = 0.0
+        for j in range(6):
+            g += L1[i, j] * pref[j]
+        for q in range(m):
+            g += rho * A2[q, i] * alpha[q]
+        rhs[i] = g
+    hmax = 0.0
+    for i in range(6):
+        hmax = max(hmax, abs(Kk[i, i]))
+    sc = np.sqrt(hmax)
+    r = 6
+    for i in range(k):
+        if x[n_free + i] > 0.0:
+            for j in range(6):
+                cj = 0.0
+                for q in range(6):
+                    cj += B[i, q] * A1[q, j]
+                Kk[r, j] = sc * cj
+                Kk[j, r] = sc * cj
+            for j in range(6, d):
+                Kk[r, j] = 0.0
+            rhs[r] = sc * b[i]
+            r += 1
+    if not lu_solve_into(Kk, rhs, sol, Wk, piv):
+        return False
+    move = 0.0
+    scale = 1.0
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += A1[i, j] * sol[j]
+        t_new[i] = s
+        move = max(move, abs(s - tau[i]))
+        scale = max(scale, abs(tau[i]))
+    if not (move <= RELAXED_PRIMAL_MOVE * scale):
+        return False
+    for i in range(k):
+        s = -b[i]
+        for j in range(6):
+            s += B[i, j] * t_new[j]
+        if not (s <= RELAXED_PRIMAL_SLACK):
+            return False
+    for i in range(6):
+        pr[i] = sol[i]
+        tau[i] = t_new[i]
+    return True
 
 
 # Verdicts of :func:`box_task_certificate`.
