@@ -962,9 +962,10 @@ def solve_free_work(n):
 
 
 @_jit
-def _solve_free(M, c, n, inW, y, work):
+def _solve_free(M, c, n, inW, y, work, refine=True):
     """``y_F = −M_FF⁻¹ c_F`` on the indices not in the working set ``inW``, ``y_W = 0``.
-    ``work`` is float scratch of :func:`solve_free_work` ``(n)`` (no allocation per call)."""
+    ``work`` is float scratch of :func:`solve_free_work` ``(n)`` (no allocation per call);
+    ``refine=False`` skips the iterative refinement (an active set's inner passes)."""
     idx = np.empty(n, dtype=np.int64)
     nf = 0
     for i in range(n):
@@ -1008,7 +1009,7 @@ def _solve_free(M, c, n, inW, y, work):
         cho_solve_into(L, rhs, sol)
         # two steps of iterative refinement: the relaxed system's condition number is
         # ~ρ λ_max (note 8), and each step wins back about that factor of the round-off
-        for _ in range(2):
+        for _ in range(2 if refine else 0):
             for a in range(nf):
                 acc = rhs[a]
                 for q in range(nf):
@@ -1212,8 +1213,9 @@ F_SIZE = 5
 I_MAX_ITER, I_CHECK, I_POLISH, I_DETECT, I_PROBE = 0, 1, 2, 3, 4
 I_SIZE = 5
 # dyn: the step bound (an upper bound of λ_max of M), whether the last tick was relaxed,
-# the last extreme eigenvalues of JᵀJ (warm starts of cond(J)), the power vector for λ_max
-D_LMAX, D_RELAXED, D_CMAX, D_CMIN, D_VEC = 0, 1, 2, 3, 4
+# the last extreme eigenvalues of JᵀJ (warm starts of cond(J)), whether the limits changed
+# since the last tick (a fault: the next tick takes the certificate first), the power vector
+D_LMAX, D_RELAXED, D_CMAX, D_CMIN, D_LIMITS, D_VEC = 0, 1, 2, 3, 4, 5
 D_SIZE = D_VEC + 12
 O_ITER, O_KKT, O_CLIP, O_STATUS, O_TASK, O_COND = 0, 1, 2, 3, 4, 5
 O_SIZE = 6
@@ -1330,7 +1332,8 @@ def active_set_into(x, M, c, n_free, passes):
     y = np.empty(n)
     work = np.empty(solve_free_work(n))
     for it in range(passes):
-        _solve_free(M, c, n, inW, y, work)
+        # the inner passes only pick the working set; the last one is solved refined below
+        _solve_free(M, c, n, inW, y, work, False)
         step = 1.0
         block = -1
         for i in range(n_free, n):
@@ -1356,6 +1359,11 @@ def active_set_into(x, M, c, n_free, passes):
                     worst = g
                     leave = i
         if leave < 0:
+            # the optimal working set: its point once more, refined (note 8's conditioning)
+            _solve_free(M, c, n, inW, x, work)
+            for i in range(n_free, n):
+                if x[i] < 0.0:
+                    x[i] = 0.0
             return it + 1
         inW[leave] = False
     return passes
@@ -1602,8 +1610,9 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
     """Solve one instant's QP with the network, degrading gracefully when it is infeasible.
 
     When every limit is a per-leg box, :func:`box_task_certificate` decides feasibility
-    exactly: after a relaxed tick, at once; otherwise once the first ``iopt[I_PROBE]`` Euler
-    steps have not solved the tick. A task it proves infeasible is solved relaxed at once,
+    exactly: after a relaxed tick or a change of the limits (``dyn[D_LIMITS]``, set by a
+    fault), at once; otherwise once the first ``iopt[I_PROBE]`` Euler steps have not solved
+    the tick. A task it proves infeasible is solved relaxed at once,
     with no detection steps. Otherwise (and when it does not apply): the network of eq (33)
     runs from the warm state (``x``, or the relaxed state ``x_rel``
     after a relaxed tick). If it has not met the tolerance within ``iopt[I_DETECT]`` Euler
@@ -1635,13 +1644,15 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
         relaxed_before = dyn[D_RELAXED] != 0.0
         xt = x_rel.copy() if relaxed_before else x.copy()
         cert = CERT_UNKNOWN
-        if relaxed_before:
+        if relaxed_before or dyn[D_LIMITS] != 0.0:
+            # after a relaxed tick, or when a fault has just changed the limits
             cert = box_task_certificate(J, A2, alpha, B, b, rowleg)
-            if cert == CERT_FEASIBLE:
-                # back within reach: the full detection budget, from the last eq-(23) state
-                # (the relaxed one carries multipliers of ρ × the residual it had)
-                relaxed_before = False
-                xt[:] = x
+        dyn[D_LIMITS] = 0.0
+        if relaxed_before and cert == CERT_FEASIBLE:
+            # back within reach: the full detection budget, from the last eq-(23) state
+            # (the relaxed one carries multipliers of ρ × the residual it had)
+            relaxed_before = False
+            xt[:] = x
         it = 0
         res = np.inf
         if cert != CERT_INFEASIBLE:
@@ -1845,16 +1856,20 @@ def plant_step_packed(ws, tau, dt):
 @_jit
 def _apply_faults(i, fault_tick, fault_leg, fault_eta, speed_rows, b0, cap):
     """Faults due at tick ``i``: the leg's speed rows of ``b0`` become its new bound (0 when
-    locked) for the controller, and the plant's ``cap`` likewise."""
+    locked) for the controller, and the plant's ``cap`` likewise. Returns whether any was
+    due."""
+    due = False
     for f in range(fault_tick.shape[0]):
         if fault_tick[f] == i:
             leg = fault_leg[f]
             eta = fault_eta[f]
             cap[leg] = eta
+            due = True
             for q in range(2):
                 row = speed_rows[leg, q]
                 if row >= 0:
                     b0[row] = eta
+    return due
 
 
 @_jit
@@ -1899,7 +1914,8 @@ def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, Rref, L1, L2, W1, W2, B, b
     nt = pd.shape[0]
     for j in range(nt):
         i = i0 + j
-        _apply_faults(i, fault_tick, fault_leg, fault_eta, speed_rows, b0, cap)
+        if _apply_faults(i, fault_tick, fault_leg, fault_eta, speed_rows, b0, cap):
+            dyn[D_LIMITS] = 1.0
         controller_tick(a, bp, offset, Rref, L1, L2, W1, W2, MV, Gm22, B, b0, S, rowleg, fopt,
                         iopt, p, R, pd[j], vd[j], x, x_rel, dyn, J, rr, A2, alpha, pref, b, M,
                         c, G, Gm, pr, tau_solver, tau, kkt, out)

@@ -242,6 +242,7 @@ class Controller:
             raise ValueError("set_leg_speed: the controller has no LegSpeedLimit in its "
                              "compiled limits")
         self._v["b0"][rows] = eta
+        self._v["dyn"][K.D_LIMITS] = 1.0  # the next tick checks feasibility first
         if self.box is not None:
             self.box = self.box.copy()
             self.box[leg] = min(self.box[leg], eta)
