@@ -208,6 +208,7 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
     # single ticks, so the median of five runs: the first tick of an infeasible run, and the
     # tick on which a warm run meets the trouble (every leg slowed to 1 cm/s at 0.1 s)
     first = float(np.median([next(our_ticks(infeasible, "dnn", True)) for _ in range(5)]))
+    first_ok = float(np.median([next(our_ticks(feasible, "dnn", True)) for _ in range(5)]))
     drop = float(np.median([
         list(itertools.islice(our_ticks(feasible, "dnn", True, slow_at=100), 101))[-1]
         for _ in range(5)]))
@@ -225,6 +226,8 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
         "ratio_median": float(np.median(tr) / np.median(tf)),
         "ratio_p99": float(np.percentile(tr, 99) / np.median(tf)),
         "ratio_first": float(first / np.median(tf)),
+        "first_feasible_tick_us": float(first_ok * 1e6),
+        "ratio_first_to_first_feasible": float(first / first_ok),
         "turning_infeasible_tick_us": float(drop * 1e6),
         "ratio_turning_infeasible": float(drop / np.median(tf)),
     }
@@ -297,7 +300,9 @@ def format_bench(r: dict) -> str:
               f"{e['relaxed_median_us']:.1f} µs, p99 {e['relaxed_p99_us']:.1f} µs, "
               f"{e['ratio_median']:.2f}× / {e['ratio_p99']:.2f}× the feasible median "
               f"({e['feasible_median_us']:.1f} µs); the first tick (cold start and "
-              f"detection) {e['first_relaxed_tick_us']:.0f} µs = {e['ratio_first']:.2f}×; "
+              f"detection) {e['first_relaxed_tick_us']:.0f} µs = {e['ratio_first']:.2f}× "
+              f"({e['ratio_first_to_first_feasible']:.2f}× a feasible run's first tick, "
+              f"{e['first_feasible_tick_us']:.0f} µs); "
               f"the tick a warm run turns infeasible (every η to 0.01 at 0.1 s) "
               f"{e['turning_infeasible_tick_us']:.0f} µs = "
               f"{e['ratio_turning_infeasible']:.2f}×"]
