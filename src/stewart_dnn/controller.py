@@ -53,6 +53,10 @@ class Tick:
     cond: float = float("nan")  # condition number of the Jacobian at the measured pose
 
 
+# The default weights Λ1 = Λ2 = I, validated once for every controller that uses them.
+_IDENTITY = RedundancyQP(np.eye(6), np.eye(3, 6), np.zeros(3), np.zeros((0, 6)), np.zeros(0))
+
+
 @functools.lru_cache(maxsize=64)
 def _inverse_factor(weight: bytes) -> np.ndarray:
     """:func:`~stewart_dnn.solvers.dnn.inverse_factor` of a validated 6×6 weight, by its
@@ -148,8 +152,9 @@ class Controller:
         self.rho, self.cond_threshold = float(rho), float(cond_threshold)
         self.orientation_gain = float(orientation_gain)
         self._ref_pending = orientation_ref is None  # then: the first measured rotation
-        self._ref0 = np.eye(3) if orientation_ref is None else \
-            Pose(np.zeros(3), orientation_ref).rotation
+        self._ref0 = np.eye(3)
+        if orientation_ref is not None and self.orientation_gain > 0:
+            self._ref0 = Pose(np.zeros(3), orientation_ref).rotation  # validated once
         self.detect_iter, self.probe_iter = int(detect_iter), int(probe_iter)
         if not isinstance(trajectory, Trajectory):
             raise ValueError(f"trajectory: expected a Trajectory, got {type(trajectory).__name__}")
@@ -163,10 +168,13 @@ class Controller:
         self.tasks = list(tasks)
         self.offset = np.zeros(3) if offset is None else np.asarray(offset, dtype=np.float64)
         # Validated (symmetric positive definite) once, here, and factorised once.
-        ref = RedundancyQP(np.eye(6), np.eye(3, 6), np.zeros(3), np.zeros((0, 6)), np.zeros(0),
-                           L1, L2)
         self.L1, self.L2 = L1, L2
-        self._L1, self._L2 = ref.L1, ref.L2
+        if L1 is None and L2 is None:
+            self._L1, self._L2 = _IDENTITY.L1, _IDENTITY.L2
+        else:
+            ref = RedundancyQP(np.eye(6), np.eye(3, 6), np.zeros(3), np.zeros((0, 6)),
+                               np.zeros(0), L1, L2)
+            self._L1, self._L2 = ref.L1, ref.L2
         self.eps, self.tol, self.max_iter = float(eps), float(tol), int(max_iter)
         self.exact_solver = exact_solver
         self.compare_exact = compare_exact

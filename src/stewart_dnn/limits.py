@@ -138,12 +138,12 @@ class LinearLimit:
 def box_rows(B: np.ndarray) -> np.ndarray:
     """``+(i+1)`` for a row ``e_iᵀ`` of ``B``, ``−(i+1)`` for ``−e_iᵀ``, 0 otherwise: the rows
     that bound one leg's rate, from which the command's safety clip is built."""
-    out = np.zeros(B.shape[0])
-    for q, row in enumerate(B):
-        nz = np.flatnonzero(row)
-        if len(nz) == 1 and abs(row[nz[0]]) == 1.0:
-            out[q] = np.sign(row[nz[0]]) * (nz[0] + 1)
-    return out
+    B = np.asarray(B, dtype=np.float64).reshape(-1, 6)
+    nz = B != 0.0
+    leg = np.argmax(nz, axis=1)
+    val = B[np.arange(B.shape[0]), leg]
+    unit = (nz.sum(axis=1) == 1) & (np.abs(val) == 1.0)
+    return np.where(unit, np.sign(val) * (leg + 1), 0.0)
 
 
 def affine_rows(limits: Sequence, geometry: Geometry
