@@ -131,3 +131,16 @@ def test_orientation_gain_from_a_file(tmp_path):
     text = text.replace("[controller]\n", "[controller]\norientation_gain = 2.5\n")
     (tmp_path / "s.toml").write_text(text)
     assert Scenario.load(tmp_path / "s.toml").orientation_gain == 2.5
+
+
+def test_cli_orientation_gain(capsys):
+    import json
+
+    from stewart_dnn import cli
+
+    argv = ["simulate", "circle", "--mode", "sampled", "--duration", "0.05", "--json",
+            "--orientation-gain", "2"]
+    assert cli.main(argv) == 0
+    out = json.loads(capsys.readouterr().out.splitlines()[0])
+    assert out["orientation_gain"] == 2.0
+    assert cli.main(["simulate", "circle", "--orientation-gain", "-1"]) == 2

@@ -156,6 +156,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     try:
         res = simulate(sc, mode=args.mode, solver=args.solver, gain=args.gain, rate=args.rate,
                        eps=args.eps, eta=args.eta, duration=args.duration, plant=args.plant,
+                       orientation_gain=args.orientation_gain,
                        progress=_progress_printer(sc.name, show))
     except BaseException:
         if created:
@@ -430,6 +431,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--eps", type=_positive, help="network scaling factor ε, s")
     sim.add_argument("--eta", type=_positive, help="leg-speed bound η, m/s")
     sim.add_argument("--duration", type=_positive, help="run length, s")
+    sim.add_argument("--orientation-gain", type=_nonneg, metavar="K",
+                     help="k (1/s) of the preferred rotation rate back to the initial "
+                     "rotation (note 9 of docs/paper-notes.md; default: the scenario's, 0)")
     sim.add_argument("--plant", choices=["kinematic", "mujoco"],
                      help="what the commands drive: ideal legs, or the MuJoCo physics model "
                      "(sampled only; default: the scenario's)")

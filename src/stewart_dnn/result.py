@@ -69,6 +69,7 @@ class Result:
         return {
             "scenario": sc.name, "mode": sc.mode, "solver": sc.solver, "gain": sc.gain,
             "eta": sc.eta, "eps": sc.eps, "rate": sc.rate, "duration": sc.duration,
+            "orientation_gain": getattr(sc, "orientation_gain", 0.0),
             "plant": getattr(sc, "plant", "kinematic"),
             "plant_options": dict(getattr(sc, "plant_options", {})),
             "status": self.status, "message": self.message,
