@@ -143,4 +143,6 @@ def test_cli_orientation_gain(capsys):
     assert cli.main(argv) == 0
     out = json.loads(capsys.readouterr().out.splitlines()[0])
     assert out["orientation_gain"] == 2.0
-    assert cli.main(["simulate", "circle", "--orientation-gain", "-1"]) == 2
+    with pytest.raises(SystemExit) as exc:  # argparse's bad-value exit
+        cli.main(["simulate", "circle", "--orientation-gain", "-1"])
+    assert exc.value.code == 2
