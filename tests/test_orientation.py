@@ -73,14 +73,14 @@ def test_so3_log_inverts_exp():
     rng = np.random.default_rng(1)
     E, w = np.empty((3, 3)), np.empty(3)
     vectors = [rng.normal(size=3) * s for s in (1e-9, 1e-5, 0.1, 1.0, 2.5)]
+    axis = np.array([1.0, 2.0, 2.0]) / 3
     vectors += [np.array([np.pi - 1e-7, 0, 0]), np.array([0.0, 0.0, 0.0]),
-                np.array([1.0, 2.0, 2.0]) / 3 * (np.pi - 1e-3)]
+                axis * (np.pi - 1e-3), axis * (np.pi - 9e-7), axis * (np.pi - 1e-9)]
     for v in vectors:
         K.so3_exp_into(v, E)
         K.so3_log_into(E, w)
-        np.testing.assert_allclose(w, v, atol=1e-9 * max(1.0, 1 / max(np.pi - np.linalg.norm(v),
-                                                                       1e-9) * 1e-7))
-        np.testing.assert_allclose(w, Rotation.from_matrix(E).as_rotvec(), atol=1e-7)
+        np.testing.assert_allclose(w, v, atol=1e-9)
+        np.testing.assert_allclose(w, Rotation.from_matrix(E).as_rotvec(), atol=1e-9)
 
 
 def test_first_tick_sets_the_reference_by_default():

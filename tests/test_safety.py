@@ -249,6 +249,24 @@ def test_box_certificate_agrees_with_an_lp():
     assert verdicts[K.CERT_UNKNOWN] == 0  # every zonotope here is three-dimensional
 
 
+def test_box_certificate_on_a_flat_zonotope_proves_nothing_false():
+    from stewart_dnn import _kernels as K
+
+    # four locked legs: the reachable task velocities are a flat (2-D) zonotope, whose
+    # slabs have support 0; a reachable task must never be called infeasible
+    rng = np.random.default_rng(12)
+    B = np.vstack([np.eye(6), -np.eye(6)])
+    rowleg = box_rows(B).astype(float)
+    for _ in range(300):
+        J = rng.normal(size=(6, 6)) + 3 * np.eye(6)
+        A2 = np.ascontiguousarray(np.eye(3, 6))
+        hi = np.r_[0.0, 0.0, 0.0, 0.0, rng.uniform(0.05, 0.3, 2)]
+        lo = -hi
+        alpha = A2 @ np.linalg.solve(J, rng.uniform(lo, hi))
+        v = K.box_task_certificate(J, A2, alpha, B, np.concatenate([hi, -lo]), rowleg)
+        assert v != K.CERT_INFEASIBLE
+
+
 def test_box_certificate_does_not_apply_to_other_rows():
     from stewart_dnn import _kernels as K
 

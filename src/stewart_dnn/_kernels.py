@@ -250,14 +250,15 @@ def so3_log_into(R, w):
         f = th / sn
         w[0], w[1], w[2] = f * sx, f * sy, f * sz
         return
-    # θ ≈ π: (R + I)/2 ≈ u uᵀ; its largest diagonal entry gives a well-scaled column
+    # θ ≈ π: ((R + Rᵀ)/2 − cos θ I) / (1 − cos θ) = u uᵀ (the symmetric part alone: the
+    # skew part, ~sin θ, would tilt the axis); its largest diagonal gives a well-scaled column
     i = 0
     for q in range(1, 3):
         if R[q, q] > R[i, i]:
             i = q
     u = np.empty(3)
     for q in range(3):
-        u[q] = 0.5 * (R[q, i] + (1.0 if q == i else 0.0))
+        u[q] = 0.5 * (R[q, i] + R[i, q]) - (cs if q == i else 0.0)
     nu = np.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
     if u[0] * sx + u[1] * sy + u[2] * sz < 0.0:
         nu = -nu
@@ -1584,7 +1585,12 @@ def box_task_certificate(J, A2, alpha, B, b, rowleg):
     glen = np.empty(6)
     for i in range(6):
         glen[i] = np.sqrt(Gs[i, 0] ** 2 + Gs[i, 1] ** 2 + Gs[i, 2] ** 2)
+    qlen = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
+    gsum = 0.0
+    for i in range(6):
+        gsum += glen[i]
     solid = False
+    near = False
     for i in range(6):
         for j in range(i + 1, 6):
             n0 = Gs[i, 1] * Gs[j, 2] - Gs[i, 2] * Gs[j, 1]
@@ -1599,9 +1605,17 @@ def box_task_certificate(J, A2, alpha, B, b, rowleg):
                 support += abs(dot)
                 if u > j and abs(dot) > CERT_FLAT * nn * glen[u]:
                     solid = True
-            if abs(n0 * q[0] + n1 * q[1] + n2 * q[2]) > support * (1.0 + CERT_RTOL):
+            # the margin scales with the slab and with the data (a flat zonotope has
+            # support 0, where round-off of n·q alone must not prove anything)
+            margin = CERT_RTOL * (support + nn * (qlen + gsum))
+            dist = abs(n0 * q[0] + n1 * q[1] + n2 * q[2]) - support
+            if dist > margin:
                 return CERT_INFEASIBLE
-    return CERT_FEASIBLE if solid else CERT_UNKNOWN
+            if dist > -margin:
+                near = True  # on a facet to round-off: the network decides
+    if near or not solid:
+        return CERT_UNKNOWN
+    return CERT_FEASIBLE
 
 
 @_jit
@@ -1655,9 +1669,9 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
             xt[:] = x
         it = 0
         res = np.inf
+        memo = np.zeros(memo_size(xt.shape[0], n_free), dtype=np.bool_)
         if cert != CERT_INFEASIBLE:
             first = min(iopt[I_PROBE] if relaxed_before else iopt[I_DETECT], budget)
-            memo = np.zeros(memo_size(xt.shape[0], n_free), dtype=np.bool_)
             # On a tick not yet known to be infeasible the certificate is taken once the
             # probe's steps have not sufficed: an infeasible task then costs the probe, not
             # the detection budget. The run then resumes exactly where it stopped (memo).
@@ -1686,9 +1700,10 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
             rtol_h = rtol = max(tol, RELAXED_RTOL)
             res_h = 0.0
             task_h = 0.0
-            if not relaxed_before:
+            if not relaxed_before and cert != CERT_FEASIBLE:
                 # the feasibility test, on the tick that meets the trouble; while relaxed the
-                # verdict stands until the probe above meets eq (23) again
+                # verdict stands until the probe above meets eq (23) again. (A tick proven
+                # feasible needs no test: the relaxed answer below is its fallback only.)
                 xh = x_rel.copy()
                 it_h, res_h, rtol_h = relaxed_equilibrium_into(
                     xh, M, c, G, J, A2, alpha, pref, B, b, L1, L2, lmax, 0.1 * rho, tol,
@@ -1701,7 +1716,9 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
                                                          pr, tau_solver, kkt)
             task_r = _task_residual(A2, alpha, pr)
             it += it_r
-            if relaxed_before:
+            if cert == CERT_FEASIBLE:
+                infeasible = False
+            elif relaxed_before:
                 infeasible = res_r <= rtol and task_r > 0.0
             else:
                 infeasible = res_h <= rtol_h and res_r <= rtol and task_r > 0.0 \
@@ -1709,6 +1726,13 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
             if infeasible:
                 status = TICK_RELAXED
                 res = res_r
+            elif it < budget and cert == CERT_FEASIBLE:  # resumed where it stopped
+                it3, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free,
+                                            s, tol, budget - it, check, polish, pr,
+                                            tau_solver, kkt, 0.0, memo)
+                it += it3
+                if res <= tol:
+                    status = TICK_OPTIMAL
             elif it < budget:
                 it3, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free,
                                             s, tol, budget - it, check, polish, pr,
@@ -1727,7 +1751,7 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
             x_rel[:] = xt
         elif status == TICK_RELAXED:
             dyn[D_RELAXED] = 1.0
-        else:
+        elif cert != CERT_INFEASIBLE:
             x[:] = xt  # out of steps: the next tick goes on from where this one stopped
     out[O_ITER] = it
     out[O_KKT] = res

@@ -278,11 +278,11 @@ class Controller:
     def build_qp(self, t: float, pose: Pose) -> RedundancyQP:
         """The (validated) QP of eq (23) this controller solves at ``t`` and ``pose``."""
         tasks = [PositionTask(self.task_velocity(t, pose), self.offset), *self.tasks]
-        pref = np.zeros(6)
+        pref = self._v["pref"]  # this tick's, where every path leaves it
         K.preferred_rate_into(np.ascontiguousarray(pose.rotation), self._v["Rref"],
                               self.orientation_gain, pref)
         return RedundancyQP.build(self.geometry, pose, tasks, self.limits, self.L1, self.L2,
-                                  pose_rate_ref=pref)
+                                  pose_rate_ref=pref.copy())
 
     # ------------------------------------------------------------------ ticks
     def step(self, t: float, pose: Pose) -> np.ndarray:

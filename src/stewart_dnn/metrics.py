@@ -9,7 +9,8 @@
 * ``max_bound_violation``: ``max(|τ_sent| − η, 0)``; ``clipped_ticks`` and ``max_clip``: how
   often (clips above the KKT tolerance ``tol``, which the solver may overshoot by) and by how
   much the solver's ``τ`` had to be clipped into the limits (sampled mode).
-* ``energy``: ``∫ ½π̇ᵀΛ1π̇ + ½τᵀΛ2τ dt`` (eq 23a) of the solver's answers, trapezoidal.
+* ``energy``: ``∫ ½π̇ᵀΛ1π̇ + ½τᵀΛ2τ dt`` (eq 23a; ``π̇ − π̇_r`` in place of ``π̇`` with the
+  preferred rate of note 9) of the solver's answers, trapezoidal.
 * sampled: ``max_kkt_residual``, ``mean_iterations``, ``max_iterations``, and, when each
   tick was also solved exactly, ``max_gap_to_exact`` = ``max_t |τ_dnn − τ_exact|``.
 * the safety record (sampled): ``relaxed_ticks`` (ticks whose task could not be met within

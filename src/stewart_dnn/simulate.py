@@ -242,8 +242,8 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
         cols["tau"].append(tau)
         cols["tau_solver"].append(s.tau)
         cols["x"].append(np.concatenate([s.lambda1, s.lambda2, s.mu]))
-        pr = s.pose_rate
-        cols["objective"].append(0.5 * pr @ L1 @ pr + 0.5 * s.tau @ L2 @ s.tau)
+        d = s.pose_rate - ctrl._v["pref"]  # eq (23a), with note 9's preferred rate
+        cols["objective"].append(0.5 * d @ L1 @ d + 0.5 * s.tau @ L2 @ s.tau)
         cols["kkt"].append(s.kkt_residual)
         cols["iterations"].append(s.iterations)
         cols["clip"].append(tick.clip)
