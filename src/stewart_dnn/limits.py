@@ -146,6 +146,11 @@ def box_rows(B: np.ndarray) -> np.ndarray:
     return np.where(unit, np.sign(val) * (leg + 1), 0.0)
 
 
+def has_affine_form(limits: Sequence) -> bool:
+    """Whether every limit has the ``affine(geometry)`` form that the compiled tick uses."""
+    return all(hasattr(lim, "affine") for lim in limits)
+
+
 def affine_rows(limits: Sequence, geometry: Geometry
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The stacked limits as ``B τ ≤ b0 + S r`` (``r`` the current leg lengths), or ``None``
@@ -154,7 +159,7 @@ def affine_rows(limits: Sequence, geometry: Geometry
     Every built-in limit of eq (22) is of this form, with ``B`` and ``S`` constant, so the
     per-tick path needs only ``b = b0 + S r``.
     """
-    if not all(hasattr(lim, "affine") for lim in limits):
+    if not has_affine_form(limits):
         return None
     rows = [lim.affine(geometry) for lim in limits]
     if not rows:

@@ -31,7 +31,7 @@ from scipy.integrate import solve_ivp
 from . import _kernels as K
 from .controller import COND_THRESHOLD, TICK_STATUS, Controller
 from .errors import KinematicsError, ScenarioError
-from .limits import StrokeLimit, affine_rows, stack_limits
+from .limits import StrokeLimit, has_affine_form, stack_limits
 from .metrics import AFTER_SETTLE, SETTLE_S, compute_metrics
 from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
 from .pose import paper_euler_angles
@@ -295,8 +295,9 @@ _CHUNK_SAMPLES = 1 << 21
 
 def _compilable(sc: Scenario) -> bool:
     """Whether the run fits the compiled loop: network, built-in (affine) limits."""
+    # without building the rows: the controller does that, once
     return sc.mode == "sampled" and sc.solver == "dnn" and sc.plant == "kinematic" and \
-        affine_rows(scenario_limits(sc), sc.geometry) is not None
+        has_affine_form(scenario_limits(sc))
 
 
 def _n_ticks(sc: Scenario) -> int:
