@@ -16,7 +16,9 @@ def test_one_base_class_and_value_errors_stay_value_errors():
 def test_core_is_reexported_and_plots_are_not_imported():
     for name in ("RedundancyQP", "solve", "Solution", "DualNeuralNetwork", "PositionTask",
                  "LegSpeedLimit", "Circle", "Controller", "KinematicPlant", "Scenario",
-                 "simulate", "Result"):
+                 "simulate", "simulate_batch", "Result"):
+        assert hasattr(stewart_dnn, name), name
+    for name in stewart_dnn.__all__:
         assert hasattr(stewart_dnn, name), name
     assert "stewart_dnn.plots" not in sys.modules or "matplotlib.pyplot" not in sys.modules
 

@@ -20,7 +20,7 @@ from .pose import Pose
 from .qp import RedundancyQP, Solution
 from .result import Result
 from .scenario import Scenario
-from .simulate import simulate
+from .simulate import simulate, simulate_batch
 from .solvers import DualNeuralNetwork, minimum_speed_bound, solve
 from .tasks import (
     HeightTask,
@@ -41,6 +41,6 @@ __all__ = [
     "LinearLimit", "LinearTask", "OrientationTask", "Pose", "PoseTask", "PositionTask",
     "RedundancyQP", "Result", "Scenario", "ScenarioError", "Solution", "SolverError",
     "Square", "StewartDnnError", "Task", "Tick", "Trajectory", "forward_kinematics",
-    "jacobian", "leg_lengths", "leg_vectors", "minimum_speed_bound", "simulate", "solve",
-    "stack_limits", "stack_tasks", "__version__",
+    "jacobian", "leg_lengths", "leg_vectors", "minimum_speed_bound", "simulate",
+    "simulate_batch", "solve", "stack_limits", "stack_tasks", "__version__",
 ]
