@@ -13,7 +13,7 @@ from stewart_dnn import Controller, Geometry, KinematicPlant, Scenario, simulate
 from stewart_dnn import _kernels as K
 from stewart_dnn.metrics import CLIP_ROUNDOFF, TRANSIENT_S
 from stewart_dnn.simulate import simulate_batch
-from stewart_dnn.trajectories import Circle, Infinity, Square
+from stewart_dnn.trajectories import Circle, FromFunction, Infinity, Square
 
 SERIES_KEYS = ("p", "tau", "tau_solver", "r", "lambda1", "lambda2", "mu", "objective",
                "kkt_residual", "iterations", "clip")
@@ -289,3 +289,20 @@ def test_solve_free_on_a_singular_pattern_matches_least_squares():
     # solutions differ by null vectors of M = Z Zᵀ, which Zᵀ (hence the outputs, eq 26)
     # does not see: the same as least squares where it matters
     np.testing.assert_allclose(Z.T @ y, Z.T @ ref, atol=1e-9 * np.abs(Z.T @ ref).max())
+
+
+def test_compiled_trajectory_equals_the_python_one():
+    """A built-in path is evaluated inside the compiled tick; the same path given as a
+    Python function (evaluated per tick in Python) gives the same commands."""
+    sc = Scenario.load("square")
+    py = FromFunction(lambda t: sc.trajectory(t))
+    ticks = []
+    for traj in (sc.trajectory, py):
+        ctrl = Controller(sc.geometry, traj, sc.limits, gain=50.0)
+        plant = KinematicPlant(sc.geometry, sc.initial_pose)
+        pose, taus = plant.pose, []
+        for i in range(700):  # past two corners
+            taus.append(ctrl.step_arrays(i * 1e-3, pose.position, pose.rotation).copy())
+            pose = plant.apply(taus[-1], 1e-3)
+        ticks.append(np.array(taus))
+    np.testing.assert_array_equal(ticks[0], ticks[1])

@@ -35,3 +35,26 @@ def test_invalid_commands():
         plant.apply(np.zeros(5), 0.01)
     with pytest.raises(ValueError, match="dt"):
         plant.apply(np.zeros(6), 0.0)
+
+
+def test_returned_poses_are_read_only_and_never_change():
+    g = Geometry.paper()
+    plant = KinematicPlant(g, g.home())
+    tau = np.array([0.1, -0.05, 0.02, 0.0, 0.03, -0.01])
+    kept = []
+    for i in range(300):  # several of the plant's pose blocks
+        pose = plant.apply(tau * np.cos(0.01 * i), 1e-3)
+        kept.append((pose, pose.position.copy(), pose.rotation.copy(), plant.lengths))
+    for pose, p, R, r in kept:
+        np.testing.assert_array_equal(pose.position, p)
+        np.testing.assert_array_equal(pose.rotation, R)
+        np.testing.assert_allclose(leg_lengths(g, pose), r, atol=1e-12)
+        with pytest.raises(ValueError):
+            pose.position[0] = 0.0
+        with pytest.raises(ValueError):
+            pose.rotation[0, 0] = 0.0
+    # a refused command changes neither the plant nor the poses already returned
+    last = kept[-1][0]
+    with pytest.raises(ValueError, match="tau"):
+        plant.apply(np.full(6, np.nan), 1e-3)
+    np.testing.assert_array_equal(plant.pose.position, last.position)

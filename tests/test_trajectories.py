@@ -93,3 +93,50 @@ def test_invalid_trajectories(make, match):
 def test_invalid_time():
     with pytest.raises(ValueError, match="t: contains NaN"):
         Circle([0, 0, 1], 0.1)(np.nan)
+
+
+def _formula(kind, c, size, tilt, T, t):
+    """The paths of Sec. VII written out independently of the package."""
+    R = Rotation.from_euler("x", tilt, degrees=True).as_matrix()
+    t = np.maximum(t, 0.0)
+    if kind == "square":
+        h = size / 2
+        corners = np.array([[h, h], [-h, h], [-h, -h], [h, -h]])
+        k = np.floor(t / T)
+        i = k.astype(int) % 4
+        a, b = corners[i], corners[(i + 1) % 4]
+        xy = a + (t / T - k)[:, None] * (b - a)
+        dxy = (b - a) / T
+    else:
+        w = 2 * np.pi / T
+        s = w * t
+        if kind == "circle":
+            xy = size * np.column_stack([np.cos(s), np.sin(s)])
+            dxy = w * size * np.column_stack([-np.sin(s), np.cos(s)])
+        else:
+            xy = size * np.column_stack([np.sin(s), np.sin(s) * np.cos(s)])
+            dxy = w * size * np.column_stack([np.cos(s), np.cos(2 * s)])
+    z = np.zeros((len(t), 1))
+    return c + np.hstack([xy, z]) @ R.T, np.hstack([dxy, z]) @ R.T
+
+
+@pytest.mark.parametrize("kind, cls", [("circle", Circle), ("infinity", Infinity),
+                                       ("square", Square)])
+def test_builtin_paths_match_their_formulas(kind, cls):
+    rng = np.random.default_rng(3)
+    c, size, tilt, T = rng.normal(size=3), 0.13, 37.0, 0.7
+    traj = cls(c, size, tilt, T)
+    ts = np.concatenate([[-0.5, 0.0], rng.uniform(0, 9, 300)])
+    p, v = traj(ts)
+    p_ref, v_ref = _formula(kind, c, size, tilt, T, ts)
+    np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(v, v_ref, rtol=0, atol=1e-14)
+
+
+def test_builtin_trajectories_are_read_only():
+    circle = Circle([0, 0, 1], 0.1)
+    with pytest.raises(AttributeError, match="read-only"):
+        circle.radius = 0.2
+    with pytest.raises(ValueError):
+        circle.center[0] = 1.0
+    np.testing.assert_array_equal(circle.position(0.0), [0.1, 0, 1])

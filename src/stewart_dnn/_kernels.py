@@ -21,6 +21,8 @@ Contents (equation numbers are the paper's):
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange
 
@@ -411,6 +413,60 @@ def planar_point_into(center, R, x, y, dx, dy, p, v):
     for i in range(3):
         p[i] = center[i] + (R[i, 0] * x + R[i, 1] * y)
         v[i] = R[i, 0] * dx + R[i, 1] * dy
+
+
+# The built-in trajectories (``trajectories.py``) as plain numbers, so that a controller tick
+# can evaluate its own ``p_d(t)``, ``ṗ_d(t)``: kind, period (the square: its edge time),
+# size (radius, ``a`` or side), centre (3), tilt rotation (9, row by row).
+TRAJ_NONE, TRAJ_CIRCLE, TRAJ_INFINITY, TRAJ_SQUARE = 0, 1, 2, 3
+TRAJ_SIZE = 15
+
+
+@_jit
+def trajectory_at_into(code, t, p, v):
+    """``p_d(t)``, ``ṗ_d(t)`` (3,) of a built-in trajectory ``code`` (``TRAJ_*`` layout),
+    into ``p`` and ``v``. Times before 0 are held at 0; the paths repeat.
+
+    The circle ``ρ(cos s, sin s)`` (Sec. VII-B) and the lemniscate of Gerono
+    ``a(sin s, sin s cos s)`` (Sec. VII-C) with phase ``s = 2πt/period``; the square
+    (Sec. VII-D) through its corners ``(±L/2, ±L/2)`` counter-clockwise from ``(+, +)``, one
+    edge per edge time (at a corner, the velocity of the edge that starts there).
+    """
+    kind = code[0]
+    center = code[3:6]
+    R = code[6:15].reshape((3, 3))
+    t = max(t, 0.0)
+    if kind == TRAJ_SQUARE:
+        edge = code[1]
+        h = code[2] / 2
+        k = math.floor(t / edge)
+        u = t / edge - k
+        i = int(k) % 4
+        j = (i + 1) % 4
+        x0 = h if (i == 0 or i == 3) else -h
+        y0 = h if i <= 1 else -h
+        x1 = h if (j == 0 or j == 3) else -h
+        y1 = h if j <= 1 else -h
+        planar_point_into(center, R, x0 + u * (x1 - x0), y0 + u * (y1 - y0),
+                          (x1 - x0) / edge, (y1 - y0) / edge, p, v)
+        return
+    w = 2 * math.pi / code[1]
+    s = w * t
+    size = code[2]
+    c = math.cos(s)
+    sn = math.sin(s)
+    if kind == TRAJ_CIRCLE:
+        x, y, dx, dy = size * c, size * sn, -size * sn, size * c
+    else:
+        x, y, dx, dy = size * sn, size * sn * c, size * c, size * math.cos(2 * s)
+    planar_point_into(center, R, x, y, w * dx, w * dy, p, v)
+
+
+@_jit
+def trajectory_eval_into(code, ts, P, V):
+    """:func:`trajectory_at_into` at every time of ``ts`` (n,), into rows of ``P``, ``V``."""
+    for j in range(ts.shape[0]):
+        trajectory_at_into(code, ts[j], P[j], V[j])
 
 
 # ====================================================================== the QP (eq 20-24)
@@ -1866,14 +1922,19 @@ PLANT_FK_ITER = 50
 
 
 @_jit
-def plant_step_packed(ws, tau, dt):
-    """:func:`plant_step` on a plant buffer (layout ``PLANT_*``), in place."""
-    return plant_step(ws[PLANT_A:PLANT_A + 18].reshape((6, 3)),
+def plant_step_packed(ws, tau, dt, poses, j):
+    """:func:`plant_step` on a plant buffer (layout ``PLANT_*``), in place; on success the
+    new pose (position, then the rotation row by row) is also copied to ``poses[j]``."""
+    status = plant_step(ws[PLANT_A:PLANT_A + 18].reshape((6, 3)),
                       ws[PLANT_BP:PLANT_BP + 18].reshape((6, 3)), ws[PLANT_LO], ws[PLANT_HI],
                       ws[PLANT_R:PLANT_R + 6], np.ascontiguousarray(tau),
                       ws[PLANT_CAP:PLANT_CAP + 6], dt, ws[PLANT_P:PLANT_P + 3],
                       ws[PLANT_P + 3:PLANT_P + 12].reshape((3, 3)), ws[PLANT_TOL],
                       PLANT_FK_ITER)
+    if status == RUN_OK:
+        for i in range(12):
+            poses[j, i] = ws[PLANT_P + i]
+    return status
 
 
 # ====================================================================== whole sampled loops
@@ -2089,7 +2150,7 @@ def batch_loop(a, bp, stroke_lo, stroke_hi, offset, Rref, L1, L2, W1, W2, B, b0,
 IW_K = 0
 _SEGMENTS = ("a", "bp", "offset", "L1", "L2", "W1", "W2", "B", "b0", "S", "rowleg", "fopt",
              "x", "x_rel", "dyn", "J", "r", "A2", "alpha", "b", "M", "c", "G", "Gm", "pr",
-             "tau_solver", "tau", "kkt", "out", "MV", "Gm22", "pin", "Rref", "pref")
+             "tau_solver", "tau", "kkt", "out", "MV", "Gm22", "pin", "Rref", "pref", "traj")
 IW_IOPT = 1 + len(_SEGMENTS)
 IW_SIZE = IW_IOPT + I_SIZE
 
@@ -2103,7 +2164,7 @@ def segment_shapes(k: int) -> dict[str, tuple[int, ...]]:
             "J": (6, 6), "r": (6,), "A2": (3, 6), "alpha": (3,), "b": (k,), "M": (n, n),
             "c": (n,), "G": (6, n), "Gm": (12, 12), "pr": (6,), "tau_solver": (6,),
             "tau": (6,), "kkt": (7,), "out": (O_SIZE,), "MV": (n, n), "Gm22": (6, 6),
-            "pin": (18,), "Rref": (3, 3), "pref": (6,)}
+            "pin": (18,), "Rref": (3, 3), "pref": (6,), "traj": (TRAJ_SIZE,)}
 
 
 @_jit
@@ -2113,9 +2174,12 @@ def _seg(ws, iw, j, size):
 
 
 @_jit
-def controller_tick_packed(ws, iw, p, R, pd, vd):
-    """:func:`controller_tick` on the packed buffer (results in its ``out`` segment).
-    Returns False for a non-finite measured pose (nothing is changed then)."""
+def controller_tick_packed(ws, iw, t, p, R):
+    """:func:`controller_tick` at time ``t`` on the packed buffer (results in its ``out``
+    segment). The desired point ``p_d(t)``, ``ṗ_d(t)`` is the ``traj`` segment's
+    (:func:`trajectory_at_into`), or, when that is ``TRAJ_NONE``, what the caller wrote
+    into ``pin[12:18]``. Returns False for a non-finite measured pose (nothing is changed
+    then)."""
     # Copies into the buffer: the compiled chain below then sees one array type whatever
     # the caller passes (read-only pose arrays, views), so it is compiled once.
     pin = _seg(ws, iw, 31, 18)
@@ -2124,15 +2188,18 @@ def controller_tick_packed(ws, iw, p, R, pd, vd):
     pdc = pin[12:15]
     vdc = pin[15:18]
     for i in range(3):
-        pc[i] = p[i]
-        pdc[i] = pd[i]
-        vdc[i] = vd[i]
         if not np.isfinite(p[i]):
             return False
         for j in range(3):
-            Rc[i, j] = R[i, j]
             if not np.isfinite(R[i, j]):
                 return False
+    for i in range(3):
+        pc[i] = p[i]
+        for j in range(3):
+            Rc[i, j] = R[i, j]
+    traj = _seg(ws, iw, 34, TRAJ_SIZE)
+    if traj[0] != TRAJ_NONE:
+        trajectory_at_into(traj, t, pdc, vdc)
     k = iw[IW_K]
     n = 9 + k
     iopt = iw[IW_IOPT:IW_IOPT + I_SIZE]

@@ -13,6 +13,7 @@ Absolute times on a shared machine are noisy; ratios measured in one run are wha
 
 from __future__ import annotations
 
+import functools
 import gc
 import itertools
 import os
@@ -21,7 +22,7 @@ import sys
 import tempfile
 import textwrap
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -126,31 +127,46 @@ def _gap(sc: Scenario, solver: str, ticks: int, dt: float = 1e-3) -> float:
     return float(res.metrics["max_gap_to_exact"])
 
 
-def _interleaved(loops: dict[str, Iterator], ticks: int, rounds: int = 10) -> dict:
-    """Run the loops by turns, ``ticks / rounds`` ticks each turn, so that a shared machine's
-    slow spells fall on all of them alike: their ratios then compare like with like.
-    The garbage collector is off meanwhile, as in :mod:`timeit`. Returns each loop's
-    per-tick seconds."""
-    times: dict[str, list] = {name: [] for name in loops}
-    per = max(1, ticks // rounds)
+def _interleaved(factories: dict[str, Callable[[], Iterator]], ticks: int, runs: int = 5,
+                 turns: int = 4, skip: int = 50) -> dict[str, np.ndarray]:
+    """Time ``runs`` runs of ``ticks`` ticks of every loop; returns each loop's per-tick
+    seconds, shape ``(runs, ticks)``.
+
+    Each run starts each loop afresh (``factories``), so tick ``i`` does the same work in
+    every run; its first ``skip`` ticks (first-call transients) are not timed. The loops
+    go by turns, ``ticks / turns`` ticks each turn, so that a shared machine's slow spells
+    fall on all of them alike, and the garbage collector is off meanwhile, as in
+    :mod:`timeit`.
+    """
+    out = {name: np.empty((runs, ticks)) for name in factories}
+    per = -(-ticks // turns)
     enabled = gc.isenabled()
     gc.disable()  # as timeit does: a collection would land on whichever tick triggers it
     try:
-        while min(len(v) for v in times.values()) < ticks:
-            for name, loop in loops.items():
-                n = min(per, ticks - len(times[name]))
-                for _ in range(n):
-                    step = next(loop)
-                    times[name].append(step[0] if isinstance(step, tuple) else step)
+        for run in range(runs):
+            loops = {name: make() for name, make in factories.items()}
+            for loop in loops.values():
+                for _ in range(skip):
+                    next(loop)
+            for i0 in range(0, ticks, per):
+                for name, loop in loops.items():
+                    row = out[name][run]
+                    for i in range(i0, min(ticks, i0 + per)):
+                        step = next(loop)
+                        row[i] = step[0] if isinstance(step, tuple) else step
     finally:
         if enabled:
             gc.enable()
-    return {name: np.array(v) for name, v in times.items()}
+    return out
 
 
 def _stats(times: np.ndarray) -> dict:
+    """Median and 99th percentile over every timed tick of ``times`` (runs, ticks); and
+    ``p99_work_us``, the 99th percentile over ticks of each tick's fastest run: the tail of
+    the work itself, without the slow spells a shared machine adds to single runs."""
     return {"median_us": float(np.median(times) * 1e6),
-            "p99_us": float(np.percentile(times, 99) * 1e6)}
+            "p99_us": float(np.percentile(times, 99) * 1e6),
+            "p99_work_us": float(np.percentile(times.min(axis=0), 99) * 1e6)}
 
 
 def _cold_start_s() -> float:
@@ -177,22 +193,19 @@ def _cold_start_s() -> float:
 
 
 def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
-              batch_duration: float = 0.2, cold: bool = True,
+              batch_duration: float = 0.2, cold: bool = True, runs: int = 5,
               log=lambda msg: print(msg, file=sys.stderr, flush=True)) -> dict:
     """Everything ``stewart-dnn bench`` prints, as a dict (the ``--json`` object)."""
     sc = Scenario.load("circle").with_overrides(eta=0.22)  # bound active part of the time
     out: dict = {"scenario": "circle, eta = 0.22 m/s (bound active), K = 50 1/s, 1 kHz",
-                 "ticks": ticks}
+                 "ticks": ticks, "runs": runs}
     variants = (("dnn step_arrays", "dnn", True), ("dnn step", "dnn", False),
                 ("exact step", "exact", False), ("pinv step", "pinv", False))
     log("(a), (b) the plain numpy + qpsolvers/daqp tick and ours, by turns ...")
-    loops: dict[str, Iterator] = {"(a)": plain_ticks(sc)}
+    factories: dict[str, Callable[[], Iterator]] = {"(a)": lambda: plain_ticks(sc)}
     for label, solver, arrays in variants:
-        loops[label] = our_ticks(sc, solver, arrays)
-    for loop in loops.values():  # warm-up: imports, compile, first-tick transients
-        for _ in range(50):
-            next(loop)
-    times = _interleaved(loops, ticks)
+        factories[label] = functools.partial(our_ticks, sc, solver, arrays)
+    times = _interleaved(factories, ticks, runs=runs)
     base = _stats(times["(a)"])
     out["baseline"] = base
     out["ticks_ours"] = {}
@@ -200,6 +213,7 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
         st = _stats(times[label])
         st["ratio_median"] = st["median_us"] / base["median_us"]
         st["ratio_p99"] = st["p99_us"] / base["median_us"]
+        st["ratio_p99_work"] = st["p99_work_us"] / base["median_us"]
         st["max_gap_to_exact"] = _gap(sc, solver, ticks)
         out["ticks_ours"][label] = st
     log("(e) infeasible ticks (circle at eta = 0.01: every tick relaxed) ...")
@@ -212,11 +226,10 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
     drop = float(np.median([
         list(itertools.islice(our_ticks(feasible, "dnn", True, slow_at=100), 101))[-1]
         for _ in range(5)]))
-    loops = {"relaxed": our_ticks(infeasible, "dnn", True),
-             "feasible": our_ticks(feasible, "dnn", True)}
-    for loop in loops.values():
-        next(loop)  # the first, detecting, tick is measured on its own above
-    te = _interleaved(loops, 300)
+    # the first, detecting, tick is measured on its own above
+    te = _interleaved({"relaxed": functools.partial(our_ticks, infeasible, "dnn", True),
+                       "feasible": functools.partial(our_ticks, feasible, "dnn", True)},
+                      300, runs=runs, skip=1)
     tf, tr = te["feasible"], te["relaxed"]
     out["relaxed_ticks"] = {
         "feasible_median_us": float(np.median(tf) * 1e6),
@@ -276,13 +289,18 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
 def format_bench(r: dict) -> str:
     base = r["baseline"]
     lines = [f"stewart-dnn bench: {r['scenario']}, {r['ticks']} ticks",
+             f"  ({r['runs']} runs of each; 'work p99': the 99th percentile over ticks of "
+             "each tick's fastest run)",
              "", "per tick, controller + plant     median µs    p99 µs   ×(a) med   ×(a) p99"
-             "   max gap to exact",
+             "   work p99 µs   ×(a)   max gap to exact",
              f"  (a) plain numpy + daqp        {base['median_us']:9.1f} {base['p99_us']:9.1f}"
-             f" {1.0:10.3f} {base['p99_us'] / base['median_us']:10.3f}   (reference)"]
+             f" {1.0:10.3f} {base['p99_us'] / base['median_us']:10.3f}"
+             f" {base['p99_work_us']:13.1f} {base['p99_work_us'] / base['median_us']:6.3f}"
+             "   (reference)"]
     for label, st in r["ticks_ours"].items():
         lines.append(f"  (b) {label:26s}{st['median_us']:9.1f} {st['p99_us']:9.1f} "
-                     f"{st['ratio_median']:10.3f} {st['ratio_p99']:10.3f}   "
+                     f"{st['ratio_median']:10.3f} {st['ratio_p99']:10.3f} "
+                     f"{st['p99_work_us']:13.1f} {st['ratio_p99_work']:6.3f}   "
                      f"{st['max_gap_to_exact']:.2g}")
     c = r["simulate_circle_2s"]
     lines += ["", f"(c) 2-s circle through simulate: {c['wall_s']:.3f} s, "

@@ -221,6 +221,10 @@ class Controller:
         views["fopt"][:] = (self.gain, self.tol, self.rho, self.cond_threshold,
                             self.orientation_gain)
         views["Rref"][:] = self._ref0
+        code = getattr(self.trajectory, "_code", None)
+        if code is not None:  # a built-in path: the compiled tick evaluates it itself
+            views["traj"][:] = code
+        self._traj_compiled = code is not None
         # rows of the first LegSpeedLimit, for faults that change one leg's bound
         self._speed_rows = np.full((6, 2), -1, dtype=np.int64)
         row = 0
@@ -232,8 +236,10 @@ class Controller:
                 break
             row += n_rows
         self._ws, self._iw, self._v = ws, iw, views
+        self._fast = self._packed and self.solver == "dnn"  # the whole tick in one call
         self._k = k
-        self._pd, self._vd = np.zeros(3), np.zeros(3)
+        # p_d(t), ṗ_d(t) of the tick: where the compiled tick reads them
+        self._pd, self._vd = views["pin"][12:15], views["pin"][15:18]
         self._started = False
         self._last: Tick | None = None
         self._tick: tuple | None = None
@@ -309,17 +315,20 @@ class Controller:
             rotation = _as_array(rotation, (3, 3), "rotation")
         if not (t - t == 0.0):  # finite, and a number
             raise ValueError(f"t: expected a finite time, got {t!r}")
-        self.trajectory.at_into(t, self._pd, self._vd)
+        t = float(t)  # one compiled signature
+        if not self._traj_compiled:
+            self.trajectory.at_into(t, self._pd, self._vd)
         self._last = None
         if not self._started and self._ref_pending and np.all(np.isfinite(rotation)):
             self._v["Rref"][:] = rotation  # hold the rotation the controller starts from
-        if self._packed and self.solver == "dnn":
-            if not K.controller_tick_packed(self._ws, self._iw, position, rotation, self._pd,
-                                            self._vd):
+        if self._fast:
+            if not K.controller_tick_packed(self._ws, self._iw, t, position, rotation):
                 raise ValueError("position, rotation: contain NaN or infinite entries")
             self._started = True
-            self._tick = (float(t), None)
+            self._tick = (t, None)
             return self._v["tau"]
+        if self._traj_compiled:
+            self.trajectory.at_into(t, self._pd, self._vd)
         return self._step_general(t, position, rotation)
 
     def _step_general(self, t: float, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:

@@ -26,6 +26,7 @@ all get them; each error is a :class:`ScenarioError` naming the key): see the ``
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import re
@@ -477,6 +478,19 @@ class Scenario:
             if k not in fields:
                 raise ScenarioError(f"{k}: not a scenario setting")
         return dataclasses.replace(self, **clean) if clean else self
+
+    def _sampled_network(self) -> Scenario:
+        """``with_overrides(mode="sampled", solver="dnn", gain=sampled_gain)`` for a batch:
+        only the checks that depend on those three fields run again (the rest passed when
+        this scenario was built)."""
+        if self.mode == "sampled" and self.solver == "dnn" and self.gain == self.sampled_gain:
+            return self
+        sc = copy.copy(self)
+        sc._set("mode", "sampled")
+        sc._set("solver", "dnn")
+        sc._set("gain", self.sampled_gain)
+        sc._check_run_size()
+        return sc
 
     # ------------------------------------------------------------------ loading
     @classmethod

@@ -326,7 +326,7 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
     for i, sc in enumerate(scenarios):
         if not isinstance(sc, Scenario):
             raise ScenarioError(f"scenarios[{i}]: expected a Scenario, got {type(sc).__name__}")
-        sc = sc.with_overrides(mode="sampled", solver="dnn", gain=sc.sampled_gain)
+        sc = sc._sampled_network()
         if sc.plant != "kinematic":
             raise ScenarioError(f"scenarios[{i}]: the {sc.plant} plant is not batched "
                                 "(run it with simulate)")

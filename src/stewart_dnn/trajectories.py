@@ -7,7 +7,6 @@ the closed paths repeat.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -57,108 +56,73 @@ class Trajectory:
         return self(t)[1]
 
 
-class _PlanarCurve(Trajectory):
-    """``c + Rx(tilt) [x(s), y(s), 0]`` for a planar curve with phase ``s = 2π t / period``."""
+class _Builtin(Trajectory):
+    """A built-in path, held as the plain numbers of :func:`_kernels.trajectory_at_into`
+    (one formula for the scalar, the vector and the compiled controller tick). Built once:
+    its attributes are read-only."""
 
-    def __init__(self, center, tilt_deg: float, period: float) -> None:
-        self.center = as_vector(center, 3, "center")
-        self.tilt_deg = float(tilt_deg)
-        if not np.isfinite(self.tilt_deg):
+    _kind = K.TRAJ_NONE
+
+    def _set_code(self, center, tilt_deg: float, time: float, size: float) -> None:
+        center = as_vector(center, 3, "center")
+        tilt = float(tilt_deg)
+        if not np.isfinite(tilt):
             raise ValueError(f"tilt_deg: expected a finite number, got {tilt_deg}")
-        self.period = as_positive(period, "period")
-        self._R = Rotation.from_euler("x", self.tilt_deg, degrees=True).as_matrix()
+        R = Rotation.from_euler("x", tilt, degrees=True).as_matrix()
+        code = np.concatenate([[self._kind, time, size], center, R.ravel()])
+        code.setflags(write=False)
+        center = code[3:6]
+        object.__setattr__(self, "_code", code)
+        object.__setattr__(self, "center", center)
+        object.__setattr__(self, "tilt_deg", tilt)
 
-    def _planar(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
-        raise NotImplementedError
-
-    def _planar_at(self, s: float) -> tuple[float, float, float, float]:
-        """``x, y, dx/ds, dy/ds`` at one phase (the scalar form of :meth:`_planar`)."""
-        xy, dxy = self._planar(np.array([s]))
-        return xy[0, 0], xy[0, 1], dxy[0, 0], dxy[0, 1]
+    def __setattr__(self, name: str, value) -> None:
+        raise AttributeError(f"{type(self).__name__} is read-only (build a new one)")
 
     def at_into(self, t: float, p: np.ndarray, v: np.ndarray) -> None:
-        w = 2 * math.pi / self.period
-        x, y, dx, dy = self._planar_at(w * max(t, 0.0))
-        K.planar_point_into(self.center, self._R, x, y, w * dx, w * dy, p, v)
+        K.trajectory_at_into(self._code, float(t), p, v)
 
     def _eval(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        t = np.maximum(t, 0.0)
-        w = 2 * np.pi / self.period
-        xy, dxy = self._planar(w * t)
-        local = np.column_stack([xy, np.zeros(len(t))])
-        dlocal = np.column_stack([w * dxy, np.zeros(len(t))])
-        return self.center + local @ self._R.T, dlocal @ self._R.T
+        p = np.empty((len(t), 3))
+        v = np.empty((len(t), 3))
+        K.trajectory_eval_into(self._code, t, p, v)
+        return p, v
 
 
-class Circle(_PlanarCurve):
+class Circle(_Builtin):
     """``c + Rx(tilt)[ρ cos ωt, ρ sin ωt, 0]`` with ``ω = 2π/period`` (Sec. VII-B)."""
 
+    _kind = K.TRAJ_CIRCLE
+
     def __init__(self, center, radius: float, tilt_deg: float = 0.0, period: float = 1.0):
-        super().__init__(center, tilt_deg, period)
-        self.radius = as_positive(radius, "radius")
-
-    def _planar(self, s):
-        r = self.radius
-        return (np.column_stack([r * np.cos(s), r * np.sin(s)]),
-                np.column_stack([-r * np.sin(s), r * np.cos(s)]))
-
-    def _planar_at(self, s):
-        r, c, sn = self.radius, math.cos(s), math.sin(s)
-        return r * c, r * sn, -r * sn, r * c
+        object.__setattr__(self, "radius", as_positive(radius, "radius"))
+        object.__setattr__(self, "period", as_positive(period, "period"))
+        self._set_code(center, tilt_deg, self.period, self.radius)
 
 
-class Infinity(_PlanarCurve):
+class Infinity(_Builtin):
     """The lemniscate of Gerono ``x⁴ = a²(x² − y²)`` as ``(a sin s, a sin s cos s)``,
     ``s = 2πt/period``, tilted about x and centred at ``c`` (Sec. VII-C)."""
 
+    _kind = K.TRAJ_INFINITY
+
     def __init__(self, center, a: float, tilt_deg: float = 0.0, period: float = 1.0):
-        super().__init__(center, tilt_deg, period)
-        self.a = as_positive(a, "a")
-
-    def _planar(self, s):
-        a = self.a
-        return (np.column_stack([a * np.sin(s), a * np.sin(s) * np.cos(s)]),
-                np.column_stack([a * np.cos(s), a * np.cos(2 * s)]))
-
-    def _planar_at(self, s):
-        a, c, sn = self.a, math.cos(s), math.sin(s)
-        return a * sn, a * sn * c, a * c, a * math.cos(2 * s)
+        object.__setattr__(self, "a", as_positive(a, "a"))
+        object.__setattr__(self, "period", as_positive(period, "period"))
+        self._set_code(center, tilt_deg, self.period, self.a)
 
 
-class Square(Trajectory):
+class Square(_Builtin):
     """Corners ``c + Rx(tilt)[±L/2, ±L/2, 0]`` visited counter-clockwise from ``(+, +)`` at
     constant speed, ``edge_time`` per edge; the velocity switches at the corners (Sec. VII-D).
     At a corner time the velocity of the edge that starts there is returned."""
 
+    _kind = K.TRAJ_SQUARE
+
     def __init__(self, center, side: float, tilt_deg: float = 0.0, edge_time: float = 0.3):
-        self.center = as_vector(center, 3, "center")
-        self.side = as_positive(side, "side")
-        self.tilt_deg = float(tilt_deg)
-        self.edge_time = as_positive(edge_time, "edge_time")
-        self._R = Rotation.from_euler("x", self.tilt_deg, degrees=True).as_matrix()
-        h = self.side / 2
-        self._corners = np.array([[h, h], [-h, h], [-h, -h], [h, -h]])
-
-    def _eval(self, t):
-        t = np.maximum(t, 0.0)
-        k = np.floor(t / self.edge_time)
-        u = t / self.edge_time - k
-        i = k.astype(np.int64) % 4
-        start, end = self._corners[i], self._corners[(i + 1) % 4]
-        xy = start + u[:, None] * (end - start)
-        dxy = (end - start) / self.edge_time
-        local = np.column_stack([xy, np.zeros(len(t))])
-        dlocal = np.column_stack([dxy, np.zeros(len(t))])
-        return self.center + local @ self._R.T, dlocal @ self._R.T
-
-    def at_into(self, t: float, p: np.ndarray, v: np.ndarray) -> None:
-        t = max(t, 0.0)
-        k = math.floor(t / self.edge_time)
-        u = t / self.edge_time - k
-        i = int(k) % 4
-        (x0, y0), (x1, y1) = self._corners[i], self._corners[(i + 1) % 4]
-        K.planar_point_into(self.center, self._R, x0 + u * (x1 - x0), y0 + u * (y1 - y0),
-                            (x1 - x0) / self.edge_time, (y1 - y0) / self.edge_time, p, v)
+        object.__setattr__(self, "side", as_positive(side, "side"))
+        object.__setattr__(self, "edge_time", as_positive(edge_time, "edge_time"))
+        self._set_code(center, tilt_deg, self.edge_time, self.side)
 
 
 @dataclass

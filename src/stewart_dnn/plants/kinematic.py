@@ -18,8 +18,14 @@ from ..pose import Pose
 
 __all__ = ["KinematicPlant"]
 
+_RUN_OK = K.RUN_OK
+_new_pose = object.__new__
+
 # Forward-kinematics tolerance on leg lengths (m): round-off level for ~1 m legs.
 _FK_TOL = 1e-12
+# Poses returned by apply are rows of read-only blocks of this many, written once each: a
+# Pose then costs two views, not a copy and a flag change.
+_POSE_BLOCK = 64
 
 
 class KinematicPlant:
@@ -54,6 +60,15 @@ class KinematicPlant:
         ws[K.PLANT_LO], ws[K.PLANT_HI] = lo, hi
         ws[K.PLANT_TOL] = _FK_TOL
         self._lo, self._hi = float(lo), float(hi)
+        self._new_block()
+
+    def _new_block(self) -> None:
+        block = np.empty((_POSE_BLOCK, 12))
+        ro = block.view()
+        ro.flags.writeable = False
+        self._block, self._block_p = block, ro[:, :3]
+        self._block_R = ro[:, 3:].reshape(_POSE_BLOCK, 3, 3)
+        self._j = 0
 
     def set_leg_cap(self, leg: int, speed: float) -> None:
         """From now on leg ``leg`` moves at most ``speed`` (m/s; 0: locked) whatever it is
@@ -107,9 +122,18 @@ class KinematicPlant:
                 raise ValueError(f"tau: expected 6 leg rates, got shape {tau.shape}")
         if not (dt > 0 and dt < np.inf):
             raise ValueError(f"dt: expected a positive number, got {dt}")
-        status = K.plant_step_packed(self._ws, tau, float(dt))
-        if status == K.RUN_OK:
-            return Pose._trusted_packed(self._pose)
+        j = self._j
+        if j == _POSE_BLOCK:
+            self._new_block()
+            j = 0
+        status = K.plant_step_packed(self._ws, tau, float(dt), self._block, j)
+        if status == _RUN_OK:
+            self._j = j + 1
+            pose = _new_pose(Pose)  # a trusted pose on row j, never written again
+            d = pose.__dict__
+            d["position"] = self._block_p[j]
+            d["rotation"] = self._block_R[j]
+            return pose
         if not np.all(np.isfinite(tau)):
             raise ValueError(f"tau: expected 6 finite leg rates, got {tau!r}")
         if status == K.RUN_STROKE:
