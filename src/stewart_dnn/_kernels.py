@@ -30,6 +30,8 @@ from numba import njit, prange
 # raising inside a compiled loop, and it lets loops vectorise.
 _jit = njit(cache=True, error_model="numpy")
 _pjit = njit(cache=True, error_model="numpy", parallel=True)
+# inlined into its callers by numba itself, so that their loops are optimised together
+_jit_inline = njit(cache=True, error_model="numpy", inline="always")
 
 # Status codes shared with the Python side (simulate.py maps them to messages).
 RUN_OK = 0
@@ -938,16 +940,33 @@ def tick_step_size(M, Gm, dyn):
     return s, lmax
 
 
+@_jit_inline
+def _affine_into(M, x, c, i0, y):
+    """``y_i = F(x)_i = c_i + Σ_j M_ij x_j`` for ``i ≥ i0`` (eq 40), for a symmetric ``M``
+    (eq 40's ``M = Z Zᵀ`` is, by construction in :func:`network_matrices_into`).
+
+    Column ``j`` of ``M`` is read as row ``j``, so the inner loop runs over independent
+    sums and vectorises; each sum still adds the same terms in the same order (``j``
+    ascending) as the row-by-row dot product, so the result is the same to the bit.
+    """
+    n = x.shape[0]
+    for i in range(i0, n):
+        y[i] = c[i]
+    for j in range(n):
+        xj = x[j]
+        for i in range(i0, n):
+            y[i] += M[j, i] * xj
+
+
 @_jit
 def projected_point_into(x, M, c, n_free, y):
     """``y = P_Ω(x − F(x))`` with ``F(x) = Mx + c`` (eq 40-41): the ``μ`` block clamped at
-    zero. The network's rest points are the fixed points ``y = x`` (eq 43)."""
+    zero. The network's rest points are the fixed points ``y = x`` (eq 43). ``M`` is
+    symmetric (:func:`_affine_into`)."""
     n = x.shape[0]
+    _affine_into(M, x, c, 0, y)
     for i in range(n):
-        acc = c[i]
-        for j in range(n):
-            acc += M[i, j] * x[j]
-        v = x[i] - acc
+        v = x[i] - y[i]
         if i >= n_free and v < 0.0:
             v = 0.0
         y[i] = v
@@ -966,13 +985,17 @@ def euler_steps_into(x, M, c, n_free, s, n_steps, y):
     """``n_steps`` forward-Euler steps of eq (44) with step ``s`` in ``φ = t/ε``, in place.
 
     ``x ← x + s (P_Ω(x − Mx − c) − x)``: a convex combination for ``s ≤ 1``, so ``μ ≥ 0``
-    is kept exactly. ``y`` is scratch of the state's size.
+    is kept exactly. ``M`` is symmetric (:func:`_affine_into`); ``y`` is scratch of the
+    state's size.
     """
     n = x.shape[0]
     for _ in range(n_steps):
-        projected_point_into(x, M, c, n_free, y)
+        _affine_into(M, x, c, 0, y)
         for i in range(n):
-            x[i] += s * (y[i] - x[i])
+            v = x[i] - y[i]  # P_Ω(x − F(x)), fused with the step
+            if i >= n_free and v < 0.0:
+                v = 0.0
+            x[i] += s * (v - x[i])
 
 
 @_jit
@@ -996,14 +1019,13 @@ def network_output_into(x, G, A1, pref, pr, tau):
 
 
 @_jit
-def _pattern_into(x, M, c, n_free, pattern):
-    """Which ``μ`` the projection passes: ``(x − F(x))_i > 0`` for ``i ≥ n_free``."""
+def _pattern_into(x, M, c, n_free, pattern, y):
+    """Which ``μ`` the projection passes: ``(x − F(x))_i > 0`` for ``i ≥ n_free`` (``y``:
+    scratch of the state's size)."""
     n = x.shape[0]
+    _affine_into(M, x, c, n_free, y)
     for i in range(n_free, n):
-        s = c[i]
-        for j in range(n):
-            s += M[i, j] * x[j]
-        pattern[i - n_free] = (x[i] - s) > 0.0
+        pattern[i - n_free] = (x[i] - y[i]) > 0.0
 
 
 # The shift of the Tikhonov fallback of :func:`_solve_free` (relative to the largest
@@ -1090,17 +1112,16 @@ def polish_into(x, M, c, n_free, out, clamped, work):
     With ``S`` = the free block plus the ``μ`` entries the projection does not clamp, a
     rest point with that pattern has ``x_S`` solving ``M_SS x_S = −c_S`` and ``x_i = 0``
     elsewhere (eq 34-36), solved by :func:`_solve_free` (Cholesky; least squares when
-    redundant limits make it singular). ``μ`` is kept in ``Ω`` (eq 41). ``clamped`` (n,
-    bool) and ``work`` (:func:`solve_free_work`) are scratch.
+    redundant limits make it singular). ``μ`` is kept in ``Ω`` (eq 41). ``M`` is symmetric
+    (:func:`_affine_into`); ``clamped`` (n, bool) and ``work`` (:func:`solve_free_work`)
+    are scratch.
     """
     n = x.shape[0]
     for i in range(n_free):
         clamped[i] = False
+    _affine_into(M, x, c, n_free, out)  # out: scratch until the solve below
     for i in range(n_free, n):
-        s = c[i]
-        for j in range(n):
-            s += M[i, j] * x[j]
-        clamped[i] = not (x[i] - s > 0.0)
+        clamped[i] = not (x[i] - out[i] > 0.0)
     _solve_free(M, c, n, clamped, out, work)
     for i in range(n_free, n):
         if out[i] < 0.0:
@@ -1165,7 +1186,7 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, t
     res = state_kkt(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt)
     while res > tol and it < max_iter:
         if polish:
-            _pattern_into(x, M, c, n_free, pat)
+            _pattern_into(x, M, c, n_free, pat, y)
             same_last = have_last
             if have_last:
                 for i in range(k):

@@ -344,7 +344,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import format_bench, main_json, run_bench
 
     r = run_bench(ticks=args.ticks, batch=tuple(args.batch), cold=not args.no_cold,
-                  log=(lambda msg: None) if args.json else
+                  runs=args.runs, log=(lambda msg: None) if args.json else
                   (lambda msg: print(msg, file=sys.stderr, flush=True)))
     print(main_json(r) if args.json else format_bench(r))
     return 0
@@ -544,6 +544,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="ticks per per-tick measurement (default 2000)")
     ben.add_argument("--batch", type=_count(1, 65536), nargs="+", default=[1, 64, 1024, 8192],
                      metavar="N", help="batch sizes for simulate_batch (default 1 64 1024 8192)")
+    ben.add_argument("--runs", type=_count(1, 100), default=5,
+                     help="fresh runs of each per-tick loop (default 5; the 'work p99' is "
+                     "over each tick's fastest run)")
     ben.add_argument("--no-cold", action="store_true",
                      help="skip the cold-start (empty numba cache) measurement")
     ben.add_argument("--json", action="store_true", help="print one JSON object")

@@ -27,6 +27,11 @@ class Limit(Protocol):
         ...
 
 
+# [I6; −I6]: the rows of a per-leg box (copied out, never handed out itself)
+_BOX_B = np.vstack([np.eye(6), -np.eye(6)])
+_BOX_B.setflags(write=False)
+
+
 @dataclass(frozen=True)
 class LegSpeedLimit:
     """``|τ_i| ≤ η_i``: ``B = [I6; −I6]``, ``b = [η; η]`` (Sec. VII-B). ``eta`` scalar or (6,)."""
@@ -42,11 +47,10 @@ class LegSpeedLimit:
 
     def affine(self, geometry: Geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(B, b0, S)`` with ``b = b0 + S r`` (see :func:`affine_rows`)."""
-        return np.vstack([np.eye(6), -np.eye(6)]), np.concatenate([self.eta, self.eta]), \
-            np.zeros((12, 6))
+        return _BOX_B.copy(), np.concatenate([self.eta, self.eta]), np.zeros((12, 6))
 
     def matrices(self, geometry: Geometry, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
-        return np.vstack([np.eye(6), -np.eye(6)]), np.concatenate([self.eta, self.eta])
+        return _BOX_B.copy(), np.concatenate([self.eta, self.eta])
 
 
 @dataclass(frozen=True)

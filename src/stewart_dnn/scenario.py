@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import math
 import re
 import sys
@@ -468,7 +469,12 @@ class Scenario:
     @property
     def limits(self) -> list[LegSpeedLimit]:
         """``|τ| ≤ η``: ``B = [I6; −I6]``, ``b = η 1₁₂`` (Sec. VII-B)."""
-        return [LegSpeedLimit(self.eta)]
+        return [self._speed_limit]
+
+    @functools.cached_property
+    def _speed_limit(self) -> LegSpeedLimit:
+        # built (and validated) once per scenario: a batch asks for it per scenario
+        return LegSpeedLimit(self.eta)
 
     def with_overrides(self, **overrides: Any) -> Scenario:
         """A copy with some fields replaced; ``None`` values are ignored; unknown names fail."""

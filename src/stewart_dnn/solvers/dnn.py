@@ -101,7 +101,8 @@ def network_derivative_kernel(
 def network_euler_kernel(
     x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int, s: float, n_steps: int
 ) -> np.ndarray:
-    """``n_steps`` forward-Euler steps of eq (44) with step ``s`` in ``φ = t/ε``."""
+    """``n_steps`` forward-Euler steps of eq (44) with step ``s`` in ``φ = t/ε`` (``M``
+    symmetric, as eq 40 builds it)."""
     x = np.array(x, dtype=np.float64)
     K.euler_steps_into(x, M, c, n_free, s, n_steps, np.empty_like(x))
     return x

@@ -1,0 +1,42 @@
+"""`stewart-dnn bench` on a tiny workload: every key the README documents, sane values."""
+
+import json
+
+import numpy as np
+
+from stewart_dnn import cli
+from stewart_dnn.bench import format_bench, run_bench
+
+
+def test_bench_reports_its_keys_and_the_network_matches_exact():
+    r = run_bench(ticks=40, batch=(1, 3), batch_duration=0.02, cold=False, runs=2,
+                  log=lambda msg: None)
+    for key in ("median_us", "p99_us", "p99_work_us"):
+        assert r["baseline"][key] > 0
+    dnn = r["ticks_ours"]["dnn step_arrays"]
+    for key in ("median_us", "p99_us", "p99_work_us", "ratio_median", "ratio_p99",
+                "ratio_p99_work", "max_gap_to_exact"):
+        assert np.isfinite(dnn[key]), key
+    assert dnn["max_gap_to_exact"] <= 1e-8
+    assert dnn["median_us"] <= dnn["p99_us"]
+    assert r["ticks_ours"]["exact step"]["max_gap_to_exact"] == 0.0
+    e = r["relaxed_ticks"]
+    for key in ("feasible_median_us", "relaxed_median_us", "relaxed_p99_us",
+                "first_relaxed_tick_us", "first_feasible_tick_us",
+                "turning_infeasible_tick_us", "ratio_median", "ratio_first",
+                "ratio_turning_infeasible"):
+        assert e[key] > 0, key
+    c = r["simulate_circle_2s"]
+    assert c["times_real_time"] == 2.0 / c["wall_s"]
+    rows = r["batch"]["rows"]
+    assert [row["N"] for row in rows] == [1, 3]
+    assert all(row["failed"] == 0 and row["platform_ticks_per_s"] > 0 for row in rows)
+    text = format_bench(r)
+    assert "(a) plain numpy + daqp" in text and "work p99" in text
+
+
+def test_bench_cli_prints_one_json_object(capsys):
+    assert cli.main(["bench", "--ticks", "100", "--batch", "2", "--runs", "1", "--no-cold",
+                     "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["runs"] == 1 and out["ticks"] == 100
