@@ -1,6 +1,7 @@
 """`stewart-dnn bench` on a tiny workload: every key the README documents, sane values."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -33,6 +34,11 @@ def test_bench_reports_its_keys_and_the_network_matches_exact():
     assert all(row["failed"] == 0 and row["platform_ticks_per_s"] > 0 for row in rows)
     text = format_bench(r)
     assert "(a) plain numpy + daqp" in text and "work p99" in text
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    keys = {*r, *r["baseline"], *dnn, *e, *c, *r["batch"], *rows[0]}
+    keys -= {"scenario", "ticks", "wall_s", "failed"}
+    missing = sorted(k for k in keys if f"`{k}`" not in readme)
+    assert not missing, f"bench keys not documented in the README: {missing}"
 
 
 def test_bench_cli_prints_one_json_object(capsys):

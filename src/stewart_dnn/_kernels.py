@@ -24,7 +24,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.core.imputils import impl_ret_borrowed
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 
 # error_model="numpy": a division by zero gives inf/nan (checked by the callers) instead of
 # raising inside a compiled loop, and it lets loops vectorise.
@@ -32,6 +35,35 @@ _jit = njit(cache=True, error_model="numpy")
 _pjit = njit(cache=True, error_model="numpy", parallel=True)
 # inlined into its callers by numba itself, so that their loops are optimised together
 _jit_inline = njit(cache=True, error_model="numpy", inline="always")
+
+
+@intrinsic
+def _as_matrix(typingctx, a, rows, cols):
+    """A ``(rows, cols)`` C-contiguous view of the 1-D C-contiguous ``a``, built directly:
+    numba's general ``reshape`` costs ~40 ns a call, and a tick takes some thirty views of
+    its buffers. The caller guarantees ``a.size == rows · cols`` (:func:`_mat`)."""
+    if not (isinstance(a, types.Array) and a.ndim == 1 and a.layout == "C"
+            and isinstance(rows, types.Integer) and isinstance(cols, types.Integer)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        ary = make_array(sig.args[0])(context, builder, args[0])
+        n = context.cast(builder, args[1], sig.args[1], types.intp)
+        m = context.cast(builder, args[2], sig.args[2], types.intp)
+        out = make_array(sig.return_type)(context, builder)
+        populate_array(out, data=ary.data, shape=[n, m],
+                       strides=[builder.mul(m, ary.itemsize), ary.itemsize],
+                       itemsize=ary.itemsize, meminfo=ary.meminfo, parent=ary.parent)
+        return impl_ret_borrowed(context, builder, sig.return_type, out._getvalue())
+
+    return a.copy(ndim=2, layout="C")(a, rows, cols), codegen
+
+
+@_jit
+def _mat(a, rows, cols):
+    """``a.reshape((rows, cols))`` for a 1-D C-contiguous slice of exactly ``rows · cols``
+    entries (every buffer segment here is carved to its size), as a cheap view."""
+    return _as_matrix(a, rows, cols)
 
 # Status codes shared with the Python side (simulate.py maps them to messages).
 RUN_OK = 0
@@ -328,16 +360,16 @@ def forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter):
     ws = np.empty(132)
     piv = np.empty(6, dtype=np.int64)
     p0 = ws[0:3]
-    R0 = ws[3:12].reshape((3, 3))
+    R0 = _mat(ws[3:12], 3, 3)
     f = ws[12:18]
     f_new = ws[18:24]
-    J = ws[24:60].reshape((6, 6))
+    J = _mat(ws[24:60], 6, 6)
     rr = ws[60:66]
-    W = ws[66:102].reshape((6, 6))
+    W = _mat(ws[66:102], 6, 6)
     delta = ws[102:108]
     p_new = ws[108:111]
-    R_new = ws[111:120].reshape((3, 3))
-    E = ws[120:129].reshape((3, 3))
+    R_new = _mat(ws[111:120], 3, 3)
+    E = _mat(ws[120:129], 3, 3)
     w = ws[129:132]
     p0[:] = p
     R0[:, :] = R
@@ -436,7 +468,7 @@ def trajectory_at_into(code, t, p, v):
     """
     kind = code[0]
     center = code[3:6]
-    R = code[6:15].reshape((3, 3))
+    R = _mat(code[6:15], 3, 3)
     t = max(t, 0.0)
     if kind == TRAJ_SQUARE:
         edge = code[1]
@@ -930,8 +962,8 @@ def tick_step_size(M, Gm, dyn):
     if dyn[D_LMAX] > 0.0:
         theta = _power_steps(A, v, POWER_STEPS, w)
         ub = theta * (1.0 + STEP_BRACKET)
-        if theta > 0.0 and _above_spectrum(A, ub, ws[d:d + d * d].reshape((d, d)),
-                                           ws[d + d * d:].reshape((d, d))):
+        if theta > 0.0 and _above_spectrum(A, ub, _mat(ws[d:d + d * d], d, d),
+                                           _mat(ws[d + d * d:], d, d)):
             dyn[D_LMAX] = ub
             return min(1.0, 1.0 / ub), ub
     s, lmax = euler_step_size(M, Gm, dyn[D_LMAX])
@@ -1052,9 +1084,9 @@ def _solve_free(M, c, n, inW, y, work, refine=True):
             idx[nf] = i
             nf += 1
     o = 0
-    A = work[o:o + nf * nf].reshape((nf, nf))
+    A = _mat(work[o:o + nf * nf], nf, nf)
     o += nf * nf
-    L = work[o:o + nf * nf].reshape((nf, nf))
+    L = _mat(work[o:o + nf * nf], nf, nf)
     o += nf * nf
     rhs = work[o:o + nf]
     o += nf
@@ -1307,7 +1339,7 @@ def _condition_warm(J, guess_max, guess_min):
     σ_min²), which is enough to compare with thresholds of 1e6 or so; ``inf`` for a
     singular ``J``."""
     ws = np.zeros(59)
-    A = ws[0:36].reshape((6, 6))
+    A = _mat(ws[0:36], 6, 6)
     d = ws[36:42]
     e = ws[42:47]
     for i in range(6):
@@ -1522,8 +1554,8 @@ def relaxed_primal_into(x, A1, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr, t
         return False
     d = 6 + na
     ws = np.empty(d * d * 2 + 4 * d + 12)
-    Kk = ws[:d * d].reshape((d, d))
-    Wk = ws[d * d:2 * d * d].reshape((d, d))
+    Kk = _mat(ws[:d * d], d, d)
+    Wk = _mat(ws[d * d:2 * d * d], d, d)
     rhs = ws[2 * d * d:2 * d * d + d]
     sol = ws[2 * d * d + d:2 * d * d + 2 * d]
     t_new = ws[2 * d * d + 2 * d:2 * d * d + 2 * d + 6]
@@ -1619,10 +1651,10 @@ def box_task_certificate(J, A2, alpha, B, b, rowleg):
     piv = np.empty(6, dtype=np.int64)
     lo = ws[0:6]
     hi = ws[6:12]
-    JT = ws[12:48].reshape((6, 6))
-    W = ws[48:84].reshape((6, 6))
-    T = ws[84:102].reshape((3, 6))
-    Gs = ws[102:120].reshape((6, 3))
+    JT = _mat(ws[12:48], 6, 6)
+    W = _mat(ws[48:84], 6, 6)
+    T = _mat(ws[84:102], 3, 6)
+    Gs = _mat(ws[102:120], 6, 3)
     rhs = ws[120:126]
     col = ws[126:132]
     q = ws[132:135]
@@ -1922,7 +1954,7 @@ def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, fk_tol, fk_it
                 return RUN_STROKE
             r_new[i] = stroke_hi
     p_old = ws[6:9]
-    R_old = ws[9:18].reshape((3, 3))
+    R_old = _mat(ws[9:18], 3, 3)
     p_old[:] = p
     R_old[:, :] = R
     res, _, status = forward_kinematics_into(a, bp, r_new, p, R, fk_tol, fk_iter)
@@ -1946,11 +1978,11 @@ PLANT_FK_ITER = 50
 def plant_step_packed(ws, tau, dt, poses, j):
     """:func:`plant_step` on a plant buffer (layout ``PLANT_*``), in place; on success the
     new pose (position, then the rotation row by row) is also copied to ``poses[j]``."""
-    status = plant_step(ws[PLANT_A:PLANT_A + 18].reshape((6, 3)),
-                      ws[PLANT_BP:PLANT_BP + 18].reshape((6, 3)), ws[PLANT_LO], ws[PLANT_HI],
+    status = plant_step(_mat(ws[PLANT_A:PLANT_A + 18], 6, 3),
+                      _mat(ws[PLANT_BP:PLANT_BP + 18], 6, 3), ws[PLANT_LO], ws[PLANT_HI],
                       ws[PLANT_R:PLANT_R + 6], np.ascontiguousarray(tau),
                       ws[PLANT_CAP:PLANT_CAP + 6], dt, ws[PLANT_P:PLANT_P + 3],
-                      ws[PLANT_P + 3:PLANT_P + 12].reshape((3, 3)), ws[PLANT_TOL],
+                      _mat(ws[PLANT_P + 3:PLANT_P + 12], 3, 3), ws[PLANT_TOL],
                       PLANT_FK_ITER)
     if status == RUN_OK:
         for i in range(12):
@@ -2205,7 +2237,7 @@ def controller_tick_packed(ws, iw, t, p, R):
     # the caller passes (read-only pose arrays, views), so it is compiled once.
     pin = _seg(ws, iw, 31, 18)
     pc = pin[0:3]
-    Rc = pin[3:12].reshape((3, 3))
+    Rc = _mat(pin[3:12], 3, 3)
     pdc = pin[12:15]
     vdc = pin[15:18]
     for i in range(3):
@@ -2225,20 +2257,20 @@ def controller_tick_packed(ws, iw, t, p, R):
     n = 9 + k
     iopt = iw[IW_IOPT:IW_IOPT + I_SIZE]
     controller_tick(
-        _seg(ws, iw, 0, 18).reshape((6, 3)), _seg(ws, iw, 1, 18).reshape((6, 3)),
-        _seg(ws, iw, 2, 3), _seg(ws, iw, 32, 9).reshape((3, 3)),
-        _seg(ws, iw, 3, 36).reshape((6, 6)),
-        _seg(ws, iw, 4, 36).reshape((6, 6)), _seg(ws, iw, 5, 36).reshape((6, 6)),
-        _seg(ws, iw, 6, 36).reshape((6, 6)), _seg(ws, iw, 29, n * n).reshape((n, n)),
-        _seg(ws, iw, 30, 36).reshape((6, 6)), _seg(ws, iw, 7, 6 * k).reshape((k, 6)),
-        _seg(ws, iw, 8, k), _seg(ws, iw, 9, 6 * k).reshape((k, 6)), _seg(ws, iw, 10, k),
+        _mat(_seg(ws, iw, 0, 18), 6, 3), _mat(_seg(ws, iw, 1, 18), 6, 3),
+        _seg(ws, iw, 2, 3), _mat(_seg(ws, iw, 32, 9), 3, 3),
+        _mat(_seg(ws, iw, 3, 36), 6, 6),
+        _mat(_seg(ws, iw, 4, 36), 6, 6), _mat(_seg(ws, iw, 5, 36), 6, 6),
+        _mat(_seg(ws, iw, 6, 36), 6, 6), _mat(_seg(ws, iw, 29, n * n), n, n),
+        _mat(_seg(ws, iw, 30, 36), 6, 6), _mat(_seg(ws, iw, 7, 6 * k), k, 6),
+        _seg(ws, iw, 8, k), _mat(_seg(ws, iw, 9, 6 * k), k, 6), _seg(ws, iw, 10, k),
         _seg(ws, iw, 11, F_SIZE), np.ascontiguousarray(iopt), pc, Rc, pdc, vdc,
         _seg(ws, iw, 12, n), _seg(ws, iw, 13, n), _seg(ws, iw, 14, D_SIZE),
-        _seg(ws, iw, 15, 36).reshape((6, 6)), _seg(ws, iw, 16, 6),
-        _seg(ws, iw, 17, 18).reshape((3, 6)), _seg(ws, iw, 18, 3), _seg(ws, iw, 33, 6),
+        _mat(_seg(ws, iw, 15, 36), 6, 6), _seg(ws, iw, 16, 6),
+        _mat(_seg(ws, iw, 17, 18), 3, 6), _seg(ws, iw, 18, 3), _seg(ws, iw, 33, 6),
         _seg(ws, iw, 19, k),
-        _seg(ws, iw, 20, n * n).reshape((n, n)), _seg(ws, iw, 21, n),
-        _seg(ws, iw, 22, 6 * n).reshape((6, n)), _seg(ws, iw, 23, 144).reshape((12, 12)),
+        _mat(_seg(ws, iw, 20, n * n), n, n), _seg(ws, iw, 21, n),
+        _mat(_seg(ws, iw, 22, 6 * n), 6, n), _mat(_seg(ws, iw, 23, 144), 12, 12),
         _seg(ws, iw, 24, 6), _seg(ws, iw, 25, 6), _seg(ws, iw, 26, 6), _seg(ws, iw, 27, 7),
         _seg(ws, iw, 28, O_SIZE))
     return True
@@ -2251,15 +2283,15 @@ def assemble_packed(ws, iw, p, R, pd, vd):
     are not the network."""
     k = iw[IW_K]
     fopt = _seg(ws, iw, 11, F_SIZE)
-    J = _seg(ws, iw, 15, 36).reshape((6, 6))
+    J = _mat(_seg(ws, iw, 15, 36), 6, 6)
     r = _seg(ws, iw, 16, 6)
-    jacobian_into(_seg(ws, iw, 0, 18).reshape((6, 3)), _seg(ws, iw, 1, 18).reshape((6, 3)),
+    jacobian_into(_mat(_seg(ws, iw, 0, 18), 6, 3), _mat(_seg(ws, iw, 1, 18), 6, 3),
                   p, R, J, r)
     position_task_into(p, R, _seg(ws, iw, 2, 3), pd, vd, fopt[F_GAIN],
-                       _seg(ws, iw, 17, 18).reshape((3, 6)), _seg(ws, iw, 18, 3))
-    affine_limits_into(_seg(ws, iw, 8, k), _seg(ws, iw, 9, 6 * k).reshape((k, 6)), r,
+                       _mat(_seg(ws, iw, 17, 18), 3, 6), _seg(ws, iw, 18, 3))
+    affine_limits_into(_seg(ws, iw, 8, k), _mat(_seg(ws, iw, 9, 6 * k), k, 6), r,
                        _seg(ws, iw, 19, k))
-    preferred_rate_into(R, _seg(ws, iw, 32, 9).reshape((3, 3)), fopt[F_ORIENT],
+    preferred_rate_into(R, _mat(_seg(ws, iw, 32, 9), 3, 3), fopt[F_ORIENT],
                         _seg(ws, iw, 33, 6))
 
 
