@@ -306,3 +306,33 @@ def test_compiled_trajectory_equals_the_python_one():
             pose = plant.apply(taus[-1], 1e-3)
         ticks.append(np.array(taus))
     np.testing.assert_array_equal(ticks[0], ticks[1])
+
+
+def test_controller_path_and_geometry_are_fixed_at_construction():
+    sc = Scenario.load("circle")
+    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits)
+    with pytest.raises(AttributeError):
+        ctrl.trajectory = Circle([0, 0, 1], 0.1)
+    with pytest.raises(AttributeError):
+        ctrl.geometry = Geometry.paper()
+    with pytest.raises(ValueError):
+        sc.limits[0].eta[0] = 1.0  # a scenario's limit is shared, hence read-only
+
+
+def test_network_kernels_refuse_a_non_symmetric_matrix():
+    from stewart_dnn.solvers.dnn import (
+        network_derivative_kernel,
+        network_euler_kernel,
+        polish_kernel,
+    )
+
+    M = np.eye(4)
+    M[0, 1] = 0.5
+    x, c = np.zeros(4), np.ones(4)
+    for call in (lambda: network_derivative_kernel(x, M, c, 2, 0.01),
+                 lambda: network_euler_kernel(x, M, c, 2, 0.5, 3),
+                 lambda: polish_kernel(x, M, c, 2)):
+        with pytest.raises(ValueError, match="symmetric"):
+            call()
+    S = M + M.T
+    assert np.all(np.isfinite(network_euler_kernel(x, S, c, 2, 0.1, 3)))

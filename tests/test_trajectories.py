@@ -140,3 +140,21 @@ def test_builtin_trajectories_are_read_only():
     with pytest.raises(ValueError):
         circle.center[0] = 1.0
     np.testing.assert_array_equal(circle.position(0.0), [0.1, 0, 1])
+
+
+@pytest.mark.parametrize("traj", [Circle([0.1, 0, 1], 0.2, 30, 1.5),
+                                  Infinity([0, 0.1, 1], 0.1, 45, 3.0),
+                                  Square([0, 0, 1], 0.1, 60, 0.3)])
+def test_builtin_paths_survive_pickle_and_copies_read_only(traj):
+    import copy
+    import pickle
+
+    ts = np.linspace(0, 2, 51)
+    for other in (pickle.loads(pickle.dumps(traj)), copy.deepcopy(traj), copy.copy(traj)):
+        assert type(other) is type(traj)
+        np.testing.assert_array_equal(other(ts)[0], traj(ts)[0])
+        np.testing.assert_array_equal(other(ts)[1], traj(ts)[1])
+        with pytest.raises(ValueError):
+            other.center[0] = 5.0
+        with pytest.raises(AttributeError):
+            del other.center

@@ -160,8 +160,8 @@ class Controller:
             raise ValueError(f"trajectory: expected a Trajectory, got {type(trajectory).__name__}")
         if not isinstance(geometry, Geometry):
             raise ValueError(f"geometry: expected a Geometry, got {type(geometry).__name__}")
-        self.geometry = geometry
-        self.trajectory = trajectory
+        self._geometry = geometry
+        self._trajectory = trajectory
         self.limits = [limits] if hasattr(limits, "matrices") else list(limits)
         self.solver = solver
         self.gain = float(gain)
@@ -182,6 +182,16 @@ class Controller:
         etas = [lim.eta for lim in self.limits if isinstance(lim, LegSpeedLimit)]
         self.box = np.min(etas, axis=0) if etas else None
         self._pack()
+
+    # The geometry and the path are laid into the compiled buffer once, at construction:
+    # read-only, so that the buffer cannot silently disagree with them.
+    @property
+    def geometry(self) -> Geometry:
+        return self._geometry
+
+    @property
+    def trajectory(self) -> Trajectory:
+        return self._trajectory
 
     # ------------------------------------------------------------------ set-up
     def _pack(self) -> None:
@@ -221,10 +231,10 @@ class Controller:
         views["fopt"][:] = (self.gain, self.tol, self.rho, self.cond_threshold,
                             self.orientation_gain)
         views["Rref"][:] = self._ref0
-        code = getattr(self.trajectory, "_code", None)
-        if code is not None:  # a built-in path: the compiled tick evaluates it itself
-            views["traj"][:] = code
-        self._traj_compiled = code is not None
+        traj = self.trajectory
+        self._traj_compiled = hasattr(traj, "_compiled") and traj._compiled()
+        if self._traj_compiled:  # a built-in path: the compiled tick evaluates it itself
+            views["traj"][:] = traj._code
         # rows of the first LegSpeedLimit, for faults that change one leg's bound
         self._speed_rows = np.full((6, 2), -1, dtype=np.int64)
         row = 0

@@ -43,6 +43,8 @@ class LegSpeedLimit:
         eta = as_vector(np.full(6, eta) if eta.ndim == 0 else eta, 6, "eta")
         if np.any(eta <= 0):
             raise ValueError(f"eta: leg-speed bounds must be positive, got {eta}")
+        eta = eta.copy()
+        eta.setflags(write=False)  # frozen: a scenario hands out the same limit every time
         object.__setattr__(self, "eta", eta)
 
     def affine(self, geometry: Geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

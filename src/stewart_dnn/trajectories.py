@@ -79,6 +79,29 @@ class _Builtin(Trajectory):
     def __setattr__(self, name: str, value) -> None:
         raise AttributeError(f"{type(self).__name__} is read-only (build a new one)")
 
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"{type(self).__name__} is read-only (build a new one)")
+
+    def _args(self) -> tuple:  # pragma: no cover - each built-in path defines it
+        raise NotImplementedError
+
+    def __reduce__(self):
+        # rebuilt from its arguments (pickles for Dask workers, deepcopy): validated and
+        # read-only again, whatever the pickle held
+        return type(self), self._args()
+
+    def __copy__(self):
+        return self  # immutable
+
+    def __deepcopy__(self, memo):
+        return self
+
+    def _compiled(self) -> bool:
+        """Whether the compiled tick may evaluate this path from ``_code`` (a subclass that
+        evaluates itself differently is evaluated in Python)."""
+        cls = type(self)
+        return cls.at_into is _Builtin.at_into and cls._eval is _Builtin._eval
+
     def at_into(self, t: float, p: np.ndarray, v: np.ndarray) -> None:
         K.trajectory_at_into(self._code, float(t), p, v)
 
@@ -99,6 +122,9 @@ class Circle(_Builtin):
         object.__setattr__(self, "period", as_positive(period, "period"))
         self._set_code(center, tilt_deg, self.period, self.radius)
 
+    def _args(self) -> tuple:
+        return (self.center.copy(), self.radius, self.tilt_deg, self.period)
+
 
 class Infinity(_Builtin):
     """The lemniscate of Gerono ``x⁴ = a²(x² − y²)`` as ``(a sin s, a sin s cos s)``,
@@ -110,6 +136,9 @@ class Infinity(_Builtin):
         object.__setattr__(self, "a", as_positive(a, "a"))
         object.__setattr__(self, "period", as_positive(period, "period"))
         self._set_code(center, tilt_deg, self.period, self.a)
+
+    def _args(self) -> tuple:
+        return (self.center.copy(), self.a, self.tilt_deg, self.period)
 
 
 class Square(_Builtin):
@@ -123,6 +152,9 @@ class Square(_Builtin):
         object.__setattr__(self, "side", as_positive(side, "side"))
         object.__setattr__(self, "edge_time", as_positive(edge_time, "edge_time"))
         self._set_code(center, tilt_deg, self.edge_time, self.side)
+
+    def _args(self) -> tuple:
+        return (self.center.copy(), self.side, self.tilt_deg, self.edge_time)
 
 
 @dataclass

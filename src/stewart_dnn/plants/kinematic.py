@@ -24,8 +24,9 @@ _new_pose = object.__new__
 # Forward-kinematics tolerance on leg lengths (m): round-off level for ~1 m legs.
 _FK_TOL = 1e-12
 # Poses returned by apply are rows of read-only blocks of this many, written once each: a
-# Pose then costs two views, not a copy and a flag change.
-_POSE_BLOCK = 64
+# Pose then costs two views, not a copy and a flag change. Small, since a pose a caller
+# keeps keeps its block (16 × 96 bytes) alive.
+_POSE_BLOCK = 16
 
 
 class KinematicPlant:

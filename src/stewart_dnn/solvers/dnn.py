@@ -89,10 +89,23 @@ def _matrices(A1, A2, alpha, pref, B, b, W1, W2):
     return M, c, G, Gm
 
 
+def _check_symmetric(M: np.ndarray) -> None:
+    # the kernels read M by rows for its columns (eq 40's M = Z Zᵀ is symmetric)
+    if not np.array_equal(M, M.T):
+        raise ValueError("M: expected the symmetric matrix of eq (40)")
+
+
 def network_derivative_kernel(
     x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int, eps: float
 ) -> np.ndarray:
-    """``ẋ`` of eq (33a-c) / (43): ``(−x + P_Ω(x − Mx − c)) / ε``; ``n_free = 6 + m``."""
+    """``ẋ`` of eq (33a-c) / (43): ``(−x + P_Ω(x − Mx − c)) / ε``; ``n_free = 6 + m``;
+    ``M`` symmetric (eq 40)."""
+    _check_symmetric(M)
+    return _derivative(x, M, c, n_free, eps)
+
+
+def _derivative(x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int,
+                eps: float) -> np.ndarray:
     out = np.empty_like(x)
     K.network_derivative_into(x, M, c, n_free, eps, out)
     return out
@@ -103,6 +116,12 @@ def network_euler_kernel(
 ) -> np.ndarray:
     """``n_steps`` forward-Euler steps of eq (44) with step ``s`` in ``φ = t/ε`` (``M``
     symmetric, as eq 40 builds it)."""
+    _check_symmetric(M)
+    return _euler(x, M, c, n_free, s, n_steps)
+
+
+def _euler(x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int, s: float,
+           n_steps: int) -> np.ndarray:
     x = np.array(x, dtype=np.float64)
     K.euler_steps_into(x, M, c, n_free, s, n_steps, np.empty_like(x))
     return x
@@ -120,7 +139,8 @@ def network_output_kernel(
 
 def polish_kernel(x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int) -> np.ndarray:
     """The rest point of eq (43) that keeps the clamping pattern of ``x`` (note 7;
-    :func:`~stewart_dnn._kernels.polish_into`)."""
+    :func:`~stewart_dnn._kernels.polish_into`); ``M`` symmetric (eq 40)."""
+    _check_symmetric(M)
     out = np.empty_like(x)
     n = out.shape[0]
     K.polish_into(np.asarray(x, dtype=np.float64), M, c, n_free, out, np.empty(n, dtype=bool),
@@ -186,7 +206,7 @@ class DualNeuralNetwork:
 
     def derivative(self, state: np.ndarray) -> np.ndarray:
         """``ẋ`` of eq (33a-c) (units 1/s)."""
-        return network_derivative_kernel(self._state(state), self.M, self.c, self.n_free, self.eps)
+        return _derivative(self._state(state), self.M, self.c, self.n_free, self.eps)
 
     def output(self, state: np.ndarray) -> np.ndarray:
         """``τ`` of eq (33d)."""
@@ -211,16 +231,15 @@ class DualNeuralNetwork:
         n_full = int(np.floor(duration / h))
         rest = duration - n_full * h
         if not return_path:
-            x = network_euler_kernel(x, self.M, self.c, self.n_free, self.step, n_full)
+            x = _euler(x, self.M, self.c, self.n_free, self.step, n_full)
             if rest > 0:
-                x = network_euler_kernel(x, self.M, self.c, self.n_free, rest / self.eps, 1)
+                x = _euler(x, self.M, self.c, self.n_free, rest / self.eps, 1)
             return x
         path = [x]
         for _ in range(n_full):
-            path.append(network_euler_kernel(path[-1], self.M, self.c, self.n_free, self.step, 1))
+            path.append(_euler(path[-1], self.M, self.c, self.n_free, self.step, 1))
         if rest > 0:
-            path.append(network_euler_kernel(path[-1], self.M, self.c, self.n_free,
-                                             rest / self.eps, 1))
+            path.append(_euler(path[-1], self.M, self.c, self.n_free, rest / self.eps, 1))
         return path[-1], np.array(path)
 
     def kkt(self, state: np.ndarray) -> np.ndarray:
