@@ -54,6 +54,8 @@ class Tick:
 
 
 # The default weights Λ1 = Λ2 = I, validated once for every controller that uses them.
+_F64 = np.dtype(np.float64)  # the one native float64 dtype: `is` is the cheapest check
+_tick_packed = K.controller_tick_packed
 _IDENTITY = RedundancyQP(np.eye(6), np.eye(3, 6), np.zeros(3), np.zeros((0, 6)), np.zeros(0))
 
 
@@ -247,6 +249,7 @@ class Controller:
             row += n_rows
         self._ws, self._iw, self._v = ws, iw, views
         self._fast = self._packed and self.solver == "dnn"  # the whole tick in one call
+        self._tau = views["tau"]
         self._k = k
         # p_d(t), ṗ_d(t) of the tick: where the compiled tick reads them
         self._pd, self._vd = views["pin"][12:15], views["pin"][15:18]
@@ -317,28 +320,29 @@ class Controller:
         the affine form (every built-in one), the whole tick is one compiled call that
         allocates nothing.
         """
-        if not (type(position) is np.ndarray and position.shape == (3,)
-                and position.dtype == np.float64):
+        # (the checks are ordered cheapest first: this is the per-tick path)
+        if not (type(position) is np.ndarray and position.dtype is _F64
+                and position.shape == (3,)):
             position = _as_array(position, (3,), "position")
-        if not (type(rotation) is np.ndarray and rotation.shape == (3, 3)
-                and rotation.dtype == np.float64):
+        if not (type(rotation) is np.ndarray and rotation.dtype is _F64
+                and rotation.shape == (3, 3)):
             rotation = _as_array(rotation, (3, 3), "rotation")
         if not (t - t == 0.0):  # finite, and a number
             raise ValueError(f"t: expected a finite time, got {t!r}")
         t = float(t)  # one compiled signature
         if not self._traj_compiled:
-            self.trajectory.at_into(t, self._pd, self._vd)
+            self._trajectory.at_into(t, self._pd, self._vd)
         self._last = None
         if not self._started and self._ref_pending and np.all(np.isfinite(rotation)):
             self._v["Rref"][:] = rotation  # hold the rotation the controller starts from
         if self._fast:
-            if not K.controller_tick_packed(self._ws, self._iw, t, position, rotation):
+            if not _tick_packed(self._ws, self._iw, t, position, rotation):
                 raise ValueError("position, rotation: contain NaN or infinite entries")
             self._started = True
             self._tick = (t, None)
-            return self._v["tau"]
+            return self._tau
         if self._traj_compiled:
-            self.trajectory.at_into(t, self._pd, self._vd)
+            self._trajectory.at_into(t, self._pd, self._vd)
         return self._step_general(t, position, rotation)
 
     def _step_general(self, t: float, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:

@@ -19,7 +19,10 @@ from ..pose import Pose
 __all__ = ["KinematicPlant"]
 
 _RUN_OK = K.RUN_OK
+_F64 = np.dtype(np.float64)
+_INF = float("inf")
 _new_pose = object.__new__
+_plant_step = K.plant_step_packed
 
 # Forward-kinematics tolerance on leg lengths (m): round-off level for ~1 m legs.
 _FK_TOL = 1e-12
@@ -117,17 +120,17 @@ class KinematicPlant:
         A command that would take a leg outside the stroke is refused (``KinematicsError``),
         and so are lengths that no pose has; the plant is then left as it was.
         """
-        if not (type(tau) is np.ndarray and tau.dtype == np.float64 and tau.shape == (6,)):
+        if not (type(tau) is np.ndarray and tau.dtype is _F64 and tau.shape == (6,)):
             tau = np.asarray(tau, dtype=np.float64)
             if tau.shape != (6,):
                 raise ValueError(f"tau: expected 6 leg rates, got shape {tau.shape}")
-        if not (dt > 0 and dt < np.inf):
+        if not (0.0 < dt < _INF):
             raise ValueError(f"dt: expected a positive number, got {dt}")
         j = self._j
         if j == _POSE_BLOCK:
             self._new_block()
             j = 0
-        status = K.plant_step_packed(self._ws, tau, float(dt), self._block, j)
+        status = _plant_step(self._ws, tau, float(dt), self._block, j)
         if status == _RUN_OK:
             self._j = j + 1
             pose = _new_pose(Pose)  # a trusted pose on row j, never written again
