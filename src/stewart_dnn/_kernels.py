@@ -1032,12 +1032,21 @@ def euler_steps_into(x, M, c, n_free, s, n_steps, y):
 
 @_jit
 def _matvec_into(A, x, out, scale=1.0):
-    """``out = scale · A x`` for a small dense ``A``."""
-    for i in range(A.shape[0]):
-        s = 0.0
-        for j in range(A.shape[1]):
-            s += A[i, j] * x[j]
-        out[i] = scale * s
+    """``out = scale · A x`` for a small dense ``A`` (``out`` not ``x``).
+
+    Accumulated column by column: the inner loop runs over independent sums, each adding
+    the same terms in the same order as a row's dot product (so the same bits), and
+    vectorises."""
+    r = A.shape[0]
+    for i in range(r):
+        out[i] = 0.0
+    for j in range(A.shape[1]):
+        xj = x[j]
+        for i in range(r):
+            out[i] += A[i, j] * xj
+    if scale != 1.0:
+        for i in range(r):
+            out[i] *= scale
 
 
 @_jit
