@@ -62,8 +62,12 @@ class _Builtin(Trajectory):
     its attributes are read-only."""
 
     _kind = K.TRAJ_NONE
+    _names = ("size", "time")  # the names of its size and of its period (or edge time)
 
-    def _set_code(self, center, tilt_deg: float, time: float, size: float) -> None:
+    def _build(self, center, size: float, tilt_deg: float, time: float) -> None:
+        size_name, time_name = self._names
+        size = as_positive(size, size_name)
+        time = as_positive(time, time_name)
         center = as_vector(center, 3, "center")
         tilt = float(tilt_deg)
         if not np.isfinite(tilt):
@@ -71,19 +75,20 @@ class _Builtin(Trajectory):
         R = Rotation.from_euler("x", tilt, degrees=True).as_matrix()
         code = np.concatenate([[self._kind, time, size], center, R.ravel()])
         code.setflags(write=False)
-        center = code[3:6]
-        object.__setattr__(self, "_code", code)
-        object.__setattr__(self, "center", center)
-        object.__setattr__(self, "tilt_deg", tilt)
+        for name, value in (("_code", code), ("center", code[3:6]), ("tilt_deg", tilt),
+                            (size_name, size), (time_name, time)):
+            object.__setattr__(self, name, value)
+
+    def _args(self) -> tuple:
+        size_name, time_name = self._names
+        return (self.center.copy(), getattr(self, size_name), self.tilt_deg,
+                getattr(self, time_name))
 
     def __setattr__(self, name: str, value) -> None:
         raise AttributeError(f"{type(self).__name__} is read-only (build a new one)")
 
     def __delattr__(self, name: str) -> None:
         raise AttributeError(f"{type(self).__name__} is read-only (build a new one)")
-
-    def _args(self) -> tuple:  # pragma: no cover - each built-in path defines it
-        raise NotImplementedError
 
     def __reduce__(self):
         # rebuilt from its arguments (pickles for Dask workers, deepcopy): validated and
@@ -116,14 +121,10 @@ class Circle(_Builtin):
     """``c + Rx(tilt)[ρ cos ωt, ρ sin ωt, 0]`` with ``ω = 2π/period`` (Sec. VII-B)."""
 
     _kind = K.TRAJ_CIRCLE
+    _names = ("radius", "period")
 
     def __init__(self, center, radius: float, tilt_deg: float = 0.0, period: float = 1.0):
-        object.__setattr__(self, "radius", as_positive(radius, "radius"))
-        object.__setattr__(self, "period", as_positive(period, "period"))
-        self._set_code(center, tilt_deg, self.period, self.radius)
-
-    def _args(self) -> tuple:
-        return (self.center.copy(), self.radius, self.tilt_deg, self.period)
+        self._build(center, radius, tilt_deg, period)
 
 
 class Infinity(_Builtin):
@@ -131,14 +132,10 @@ class Infinity(_Builtin):
     ``s = 2πt/period``, tilted about x and centred at ``c`` (Sec. VII-C)."""
 
     _kind = K.TRAJ_INFINITY
+    _names = ("a", "period")
 
     def __init__(self, center, a: float, tilt_deg: float = 0.0, period: float = 1.0):
-        object.__setattr__(self, "a", as_positive(a, "a"))
-        object.__setattr__(self, "period", as_positive(period, "period"))
-        self._set_code(center, tilt_deg, self.period, self.a)
-
-    def _args(self) -> tuple:
-        return (self.center.copy(), self.a, self.tilt_deg, self.period)
+        self._build(center, a, tilt_deg, period)
 
 
 class Square(_Builtin):
@@ -147,14 +144,10 @@ class Square(_Builtin):
     At a corner time the velocity of the edge that starts there is returned."""
 
     _kind = K.TRAJ_SQUARE
+    _names = ("side", "edge_time")
 
     def __init__(self, center, side: float, tilt_deg: float = 0.0, edge_time: float = 0.3):
-        object.__setattr__(self, "side", as_positive(side, "side"))
-        object.__setattr__(self, "edge_time", as_positive(edge_time, "edge_time"))
-        self._set_code(center, tilt_deg, self.edge_time, self.side)
-
-    def _args(self) -> tuple:
-        return (self.center.copy(), self.side, self.tilt_deg, self.edge_time)
+        self._build(center, side, tilt_deg, edge_time)
 
 
 @dataclass
