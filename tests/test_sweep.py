@@ -426,6 +426,53 @@ def test_killed_worker_loses_no_cell_and_counts_none_twice(tmp_path, client):
         time.sleep(0.2)
 
 
+class _FakeFuture:
+    """A chunk's future as as_completed hands it over just after its worker died: Dask is
+    recomputing it (status back to pending), or gave up on it."""
+
+    def __init__(self, key, payload, gave_up):
+        self.key, self.payload, self.gave_up, self.status = key, payload, gave_up, "pending"
+
+    def result(self):
+        from types import SimpleNamespace
+
+        from distributed.scheduler import KilledWorker
+
+        if self.gave_up:
+            raise KilledWorker(self.key, SimpleNamespace(address="tcp://127.0.0.1:1"), 3)
+        return [{"cell_id": cid, "status": "ok"} for cid, _, _ in self.payload]
+
+
+def test_a_recomputed_chunk_is_read_and_a_given_up_one_is_lost_with_its_reason(
+        tmp_path, monkeypatch):
+    import distributed
+
+    from stewart_dnn import sweep
+
+    cells = [c for c in load_spec(write(tmp_path, GRID)).cells() if c.status == "pending"]
+    assert len(cells) >= 4
+
+    class Client:
+        def __init__(self):
+            self.futures, self.cancelled = [], []
+
+        def submit(self, fn, payload, key, pure):
+            self.futures.append(_FakeFuture(key, payload, gave_up=len(self.futures) == 2))
+            return self.futures[-1]
+
+        def cancel(self, futures):
+            self.cancelled += futures
+
+    monkeypatch.setattr(distributed, "as_completed", iter)
+    cl = Client()
+    rep = sweep._fan_out(cl, tmp_path / "out", cells, 1, None)
+    assert (rep["ran"], rep["lost"]) == (len(cells) - 1, 1) and not cl.cancelled
+    assert len(rep["lost_errors"]) == 1 and "KilledWorker" in rep["lost_errors"][0]
+    saved = {r["cell_id"] for r in sweep._read_parts(tmp_path / "out")}
+    lost = {cid for cid, _, _ in cl.futures[2].payload}
+    assert saved == {c.cell_id for c in cells} - lost
+
+
 # ---------------------------------------------------------------------- the batch engine
 def test_chunk_runner_uses_the_batch_engine_and_equals_simulate(monkeypatch):
     sim = importlib.import_module("stewart_dnn.simulate")  # the module, not the function

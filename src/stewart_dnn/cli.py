@@ -395,6 +395,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                   + (f"; plain loop over simulate: {loop:.3g} cells/s "
                      f"(ratio {rep['cells_per_s'] / loop:.2f})" if loop else ""))
         print(f"wrote {out}/results.parquet, results.csv, summary.md")
+    for e in rep["lost_errors"]:
+        print(f"lost: {e}", file=sys.stderr)
     return 1 if rep["lost"] else 0
 
 

@@ -967,7 +967,8 @@ def run_sweep(
     (cells with a row), ``failed`` (rows whose status is not ``ok``), ``skipped`` (found
     done on resume), ``ran`` (cells run by this call), ``wall_s``, ``cells_per_s`` (cells
     run / time from the first submission to the last result), ``loop_cells_per_s``,
-    ``lost`` (cells whose task failed; run again with resume), ``out``.
+    ``lost`` (cells whose task failed; run again with resume), ``lost_errors`` (why, one
+    line per failed task), ``out``.
     """
     require_extra()
     t_start = time.perf_counter()
@@ -997,7 +998,8 @@ def run_sweep(
     pending = [c for c in cells if c.status == "pending" and c.cell_id not in done_ids]
     report: dict[str, Any] = {"sweep": spec.name, "cells": len(cells), "skipped": skipped,
                               "cells_per_s": None, "loop_cells_per_s": None,
-                              "loop_cells": 0, "ran": 0, "lost": 0, "cluster": None,
+                              "loop_cells": 0, "ran": 0, "lost": 0, "lost_errors": [],
+                              "cluster": None,
                               "chunk": None}
     if pending:
         _warm()  # numba compiles (or loads its cache) here once, before workers do
@@ -1042,14 +1044,21 @@ def _fan_out(cl, out: Path, pending: list[Cell], size: int,
         fut = cl.submit(run_chunk, payload, key=f"stewart-dnn-{name}-{token}", pure=False)
         futures.append(fut)
         names[fut.key] = (name, ch)
-    total, done, lost, seen = len(pending), 0, 0, set()
+    total, done, lost, seen, errors = len(pending), 0, 0, set(), []
     try:
         for fut in as_completed(futures):
             name, ch = names[fut.key]
-            if fut.status != "finished":  # e.g. KilledWorker after repeated losses
+            # Not fut.status: a chunk can finish, be queued here, and then lose its worker;
+            # its status is back to pending while the scheduler recomputes it, and result()
+            # waits for that. Only a task that really failed (KilledWorker after repeated
+            # losses, cancelled) raises; run_chunk turns a cell's own failure into a row.
+            try:
+                result = fut.result()
+            except Exception as exc:
+                errors.append(f"{name} ({len(ch)} cells): {type(exc).__name__}: {exc}")
                 lost += len(ch)
                 continue
-            rows = [r for r in fut.result() if r["cell_id"] not in seen]
+            rows = [r for r in result if r["cell_id"] not in seen]
             seen.update(r["cell_id"] for r in rows)
             _write_part(out, name, rows)
             done += len(ch)
@@ -1060,7 +1069,7 @@ def _fan_out(cl, out: Path, pending: list[Cell], size: int,
             cl.cancel(futures)
     elapsed = time.perf_counter() - t0
     return {"cells_per_s": done / elapsed if elapsed > 0 else None, "ran": done, "lost": lost,
-            "run_s": elapsed}
+            "lost_errors": errors, "run_s": elapsed}
 
 
 # ====================================================================== summary and figures
@@ -1303,6 +1312,9 @@ def write_summary(spec: SweepSpec, df: pd.DataFrame, report: dict, out: Path,
               "cells/s: cells run / time from the first submission to the last result. The "
               f"loop ran {report['loop_cells']} cells of this sweep (spread across it) one "
               "after another with `simulate` in the client process."]
+    if report.get("lost_errors"):
+        L += ["", "Lost tasks (run again with `--resume` to fill their cells):", ""]
+        L += [f"- {e}" for e in report["lost_errors"]]
     L += [""]
     figs: list[str] = []
     status = df["status"].value_counts().to_dict()
