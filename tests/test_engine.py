@@ -1,6 +1,8 @@
 """The compiled engine: loops and batches equal the step-by-step path; ticks allocate
 nothing; numba's cache serves a second process."""
 
+import json
+import os
 import subprocess
 import sys
 import textwrap
@@ -131,6 +133,65 @@ def test_step_arrays_allocates_nothing_per_tick():
     assert grown < 16_000, grown  # 1000 ticks: under 16 bytes a tick on average
 
 
+_NRT_COUNT = textwrap.dedent("""
+    import json
+    import numba
+    import numpy as np
+    from numba.core.runtime import rtsys
+    from stewart_dnn import KinematicPlant, Scenario, simulate, simulate_batch
+    from stewart_dnn.faults import Fault
+    from stewart_dnn.simulate import _controller
+
+    def allocs(fn):
+        fn()  # compile, first buffers
+        a0 = rtsys.get_allocation_stats().alloc
+        fn()
+        return rtsys.get_allocation_stats().alloc - a0
+
+    base = Scenario.load("circle")
+    cases = {"feasible": base, "relaxed": base.with_overrides(eta=0.01),
+             "faults": base.with_overrides(faults=[Fault(2, 0.05, "locked"),
+                                                   Fault(4, 0.1, "slow", 0.05)])}
+    out = {}
+    for name, sc in cases.items():  # a run of 0.4 s against one of 0.2 s: the ticks' share
+        runs = [lambda d=d: simulate(sc.with_overrides(duration=d), mode="sampled",
+                                     compare_exact=False) for d in (0.2, 0.4)]
+        out[name] = allocs(runs[1]) - allocs(runs[0])
+        batch = [lambda d=d: simulate_batch([sc.with_overrides(duration=d)] * 2,
+                                            record="metrics") for d in (0.2, 0.4)]
+        out[name + "_batch"] = allocs(batch[1]) - allocs(batch[0])
+    # from Python: what a tick costs beyond boxing its arguments (a no-op call with the same)
+    ctrl = _controller(base)
+    plant = KinematicPlant(base.geometry, base.initial_pose)
+    noop = numba.njit(lambda *a: None)
+    p, R = np.array(base.initial_pose.position), np.array(base.initial_pose.rotation)
+
+    def ticks():
+        for i in range(100):
+            tau = ctrl.step_arrays(i * 1e-3, p, R)
+            plant.apply(tau, 1e-3)
+
+    def boxing():
+        for i in range(100):
+            noop(ctrl._ws, ctrl._iw, p, R)
+            noop(plant._ws, ctrl._tau, plant._block)
+
+    out["step_arrays_apply"] = allocs(ticks) - allocs(boxing)
+    print(json.dumps(out))
+""")
+
+
+def test_compiled_ticks_allocate_nothing():
+    # NRT's own counters (a real-time tick must not call malloc): the whole compiled loop,
+    # the batch, and step_arrays + apply beyond the boxing of their arguments, on feasible,
+    # relaxed (infeasible task) and failed-leg ticks
+    env = dict(os.environ, NUMBA_NRT_STATS="1")
+    out = subprocess.run([sys.executable, "-c", _NRT_COUNT], check=True, capture_output=True,
+                         text=True, env=env).stdout
+    counts = json.loads(out)
+    assert len(counts) == 7 and all(v == 0 for v in counts.values()), counts
+
+
 def test_step_and_step_arrays_agree_and_tick_is_frozen():
     sc = Scenario.load("infinity")
     c1 = Controller(sc.geometry, sc.trajectory, sc.limits, gain=50.0)
@@ -220,7 +281,7 @@ def test_tick_step_bound_brackets_the_top_eigenvalue():
     bracketed = 0
     for M, Gm in _tick_matrices():
         before = dyn[K.D_LMAX]
-        s, ub = K.tick_step_size(M, Gm, dyn)
+        s, ub = K.tick_step_size(M, Gm, dyn, np.empty(3 * 12 * 12 + 5 * 12))
         lmax = np.linalg.eigvalsh(M)[-1]
         assert lmax <= ub * (1 + 1e-13)  # an upper bound: the step is a safe one
         assert ub <= lmax * (1 + K.STEP_BRACKET) * (1 + 1e-13)  # and a tight one

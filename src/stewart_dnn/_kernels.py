@@ -3,7 +3,11 @@
 Nothing here imports the rest of the package and nothing here validates: the public
 functions and classes check their inputs once and then call these kernels. Kernels whose
 name ends ``_into`` write into arrays the caller owns, so a control loop that holds its
-buffers allocates nothing per tick.
+buffers allocates nothing per tick. Their scratch comes in one float ``work`` array sized
+by a ``*_work`` function or constant (integer pivots and boolean flags are views of it);
+where ``work`` may be ``None`` it is allocated, for callers outside the tick. The tick
+(:func:`controller_tick`, :func:`plant_step`) always passes it: no tick calls malloc,
+feasible, relaxed or faulted.
 
 Contents (equation numbers are the paper's):
 
@@ -303,18 +307,18 @@ def so3_log_into(R, w):
 
 
 @_jit
-def preferred_rate_into(R, Rref, gain, pref):
+def preferred_rate_into(R, Rref, gain, pref, work=None):
     """The preferred pose rate ``π̇_r`` of note 9: no translation, and the rotation
     ``ω_r = −gain · log(R Rrefᵀ)`` that turns the platform back to ``Rref`` (zero when
-    ``gain`` is 0: the paper's eq 23a)."""
+    ``gain`` is 0: the paper's eq 23a). ``work``: 9 floats of scratch (None: allocated)."""
     for i in range(6):
         pref[i] = 0.0
     if gain > 0.0:
-        E = np.empty((3, 3))
+        E = _mat(np.empty(9) if work is None else work[:9], 3, 3)
         for i in range(3):
             for j in range(3):
                 E[i, j] = R[i, 0] * Rref[j, 0] + R[i, 1] * Rref[j, 1] + R[i, 2] * Rref[j, 2]
-        w = np.empty(3)
+        w = pref[3:6]
         so3_log_into(E, w)
         for i in range(3):
             pref[3 + i] = -gain * w[i]
@@ -342,8 +346,32 @@ def _fk_try(a, bp, lengths, p, R, step, delta, p_new, R_new, E, f_new, w):
     return fk_residual_into(a, bp, lengths, p_new, R_new, f_new)
 
 
+# Float scratch of :func:`forward_kinematics_work` (its pivots are an int64 view of 6 of them).
+FK_WORK = 216
+
+
+@_jit
+def _absmax(f):
+    """``max |f_i|`` as ``np.max(np.abs(f))`` gives it (NaN if any is), without the
+    temporary array."""
+    m = 0.0
+    for i in range(f.shape[0]):
+        v = abs(f[i])
+        if not (v <= m):
+            if v != v:
+                return v
+            m = v
+    return m
+
+
 @_jit
 def forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter):
+    """:func:`forward_kinematics_work` with its scratch allocated."""
+    return forward_kinematics_work(a, bp, lengths, p, R, tol, max_iter, np.empty(FK_WORK))
+
+
+@_jit
+def forward_kinematics_work(a, bp, lengths, p, R, tol, max_iter, ws):
     """Newton's method on the twist, then Levenberg-Marquardt if Newton stalls.
 
     Solves ``|p + R b'_i − a_i| = r_i`` (eq 11) for ``(p, R)``, starting from (and writing
@@ -354,11 +382,13 @@ def forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter):
     near singular poses or from a poor guess.
 
     Returns ``(residual, iterations, status)``: ``max_i |r_i(p,R) − r_i|`` (m), status 0
-    converged, 1 not converged (``p``, ``R`` then hold the last iterate).
+    converged, 1 not converged (``p``, ``R`` then hold the last iterate). ``ws``: float
+    scratch of ``FK_WORK`` (this runs every plant step: no allocation in it).
     """
-    # one scratch buffer, carved: this runs every plant step
-    ws = np.empty(132)
-    piv = np.empty(6, dtype=np.int64)
+    piv = ws[132:138].view(np.int64)
+    JtJ = _mat(ws[138:174], 6, 6)
+    g = ws[174:180]
+    A = _mat(ws[180:216], 6, 6)
     p0 = ws[0:3]
     R0 = _mat(ws[3:12], 3, 3)
     f = ws[12:18]
@@ -376,7 +406,7 @@ def forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter):
     cost = fk_residual_into(a, bp, lengths, p, R, f)
     it = 0
     for it in range(1, max_iter + 1):
-        res = np.max(np.abs(f))
+        res = _absmax(f)
         if res <= tol:
             return res, it - 1, 0
         jacobian_into(a, bp, p, R, J, rr)
@@ -402,11 +432,9 @@ def forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter):
         R[:, :] = R0
         cost = fk_residual_into(a, bp, lengths, p, R, f)
     lam = 1e-3
-    JtJ = np.empty((6, 6))
-    g = np.empty(6)
     k = 0
     for k in range(1, 20 * max_iter + 1):
-        res = np.max(np.abs(f))
+        res = _absmax(f)
         if res <= tol:
             return res, it + k - 1, 0
         jacobian_into(a, bp, p, R, J, rr)
@@ -420,7 +448,7 @@ def forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter):
                 for q in range(6):
                     s += J[q, i] * J[q, j]
                 JtJ[i, j] = s
-        A = JtJ.copy()
+        A[:, :] = JtJ
         for i in range(6):
             A[i, i] += lam * (JtJ[i, i] + 1e-12)
         solved = lu_solve_into(A, g, delta, W, piv)
@@ -437,7 +465,7 @@ def forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter):
             lam *= 10.0
             if lam > 1e12:
                 break
-    return np.max(np.abs(f)), it + k, 1
+    return _absmax(f), it + k, 1
 
 
 # ====================================================================== trajectories
@@ -655,7 +683,7 @@ def network_constants_into(B, W2, n_free, MV, Gm22):
 
 
 @_jit
-def network_matrices_into(A1, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm):
+def network_matrices_into(A1, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm, work=None):
     """``M``, ``c`` of eq (40)/(45), ``G = Λ1⁻¹ Uᵀ`` (eq 26) and the Gram matrix ``Gm``.
 
     ``U = [A1; A2; 0]``, ``V = [I; 0; B]`` (``n × 6``, ``n = 6 + m + k``) and
@@ -666,14 +694,15 @@ def network_matrices_into(A1, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm)
     ``(6 + m)``-square block of ``U`` rows is formed here. ``M`` is symmetric by
     construction. ``Gm = Zᵀ Z`` (12, 12) has the same non-zero eigenvalues as ``M`` and is
     the smaller one when ``n > 12`` (:func:`euler_step_size`). With a preferred pose rate
-    ``pref`` (note 9) the task rows of ``c`` gain ``U π̇_r``.
+    ``pref`` (note 9) the task rows of ``c`` gain ``U π̇_r``. ``work``: ``6 (6 + m)``
+    floats of scratch (None: allocated).
     """
     m = A2.shape[0]
     k = b.shape[0]
     nf = 6 + m
     n = nf + k
     # Z1 = U W1ᵀ on the free rows (the μ rows of U are zero)
-    Z1 = np.empty((nf, 6))
+    Z1 = _mat(np.empty(nf * 6) if work is None else work[:nf * 6], nf, 6)
     for j in range(nf):
         for q in range(6):
             s = 0.0
@@ -863,11 +892,12 @@ def _tridiagonal_top(d, e, guess, use_guess):
 
 
 @_jit
-def max_eigenvalue(A, scratch, guess=0.0):
+def max_eigenvalue(A, scratch, guess=0.0, work=None):
     """``λ_max`` of the small symmetric ``A``: Householder tridiagonalisation, then Newton
     from above the top eigenvalue (warm-started just above ``guess`` when that is positive
     and above it, else from the Gershgorin bound), Sturm bisection if Newton stalls.
-    ``scratch`` (n, n) is overwritten.
+    ``scratch`` (n, n) is overwritten; ``work``: ``4n`` more floats of scratch (None:
+    allocated).
 
     The same number as LAPACK's ``eigvalsh(A)[-1]`` to a few ulps (a test checks 1e-13),
     without its workspace queries and allocations, which dominate at this size.
@@ -876,23 +906,26 @@ def max_eigenvalue(A, scratch, guess=0.0):
     for i in range(n):
         for j in range(n):
             scratch[i, j] = A[i, j]
-    d = np.empty(n)
-    e = np.zeros(max(n - 1, 1))
-    _tridiagonalize(scratch, d, e, np.empty(n), np.empty(n))
+    wk = np.empty(4 * n) if work is None else work[:4 * n]
+    d = wk[:n]
+    e = wk[n:n + max(n - 1, 1)]
+    e[:] = 0.0
+    _tridiagonalize(scratch, d, e, wk[2 * n:3 * n], wk[3 * n:4 * n])
     return _tridiagonal_top(d, e, guess, guess > 0.0)
 
 
 @_jit
-def euler_step_size(M, Gm, guess):
+def euler_step_size(M, Gm, guess, work=None):
     """``s = min(1, 1/λ_max(M))`` (why: the module docstring of ``solvers.dnn``), with
     ``λ_max`` from the smaller of ``M`` and its Gram matrix ``Gm``; ``guess`` (e.g. the
     previous tick's ``λ_max``, or 0) warm-starts :func:`max_eigenvalue`. Returns
-    ``(s, λ_max)``."""
+    ``(s, λ_max)``. ``work``: ``d² + 4d`` floats of scratch, ``d = min(n, 12)`` (None:
+    allocated)."""
     n = M.shape[0]
-    if n <= 12:
-        lmax = max_eigenvalue(M, np.empty((n, n)), guess)
-    else:
-        lmax = max_eigenvalue(Gm, np.empty((12, 12)), guess)
+    A = M if n <= 12 else Gm
+    d = A.shape[0]
+    wk = np.empty(d * d + 4 * d) if work is None else work[:d * d + 4 * d]
+    lmax = max_eigenvalue(A, _mat(wk[:d * d], d, d), guess, wk[d * d:])
     return min(1.0, 1.0 / lmax), lmax
 
 
@@ -948,16 +981,17 @@ def _above_spectrum(A, ub, T, L):
 
 
 @_jit
-def tick_step_size(M, Gm, dyn):
+def tick_step_size(M, Gm, dyn, work):
     """The Euler step of a controller tick, ``s = min(1, 1/ub)`` with ``ub ≥ λ_max(M)``
     within ``STEP_BRACKET`` (see there), warm from the power vector in ``dyn``; the exact
     :func:`euler_step_size` when the bracket fails (first tick, a jump of the spectrum).
-    Stores ``ub`` in ``dyn[D_LMAX]``; returns ``(s, ub)``."""
+    Stores ``ub`` in ``dyn[D_LMAX]``; returns ``(s, ub)``. ``work``: ``3d² + 5d`` floats
+    of scratch, ``d = min(n, 12)``."""
     n = M.shape[0]
     A = M if n <= 12 else Gm
     d = A.shape[0]
     v = dyn[D_VEC:D_VEC + d]
-    ws = np.empty(d + 2 * d * d)
+    ws = work[:d + 2 * d * d]
     w = ws[:d]
     if dyn[D_LMAX] > 0.0:
         theta = _power_steps(A, v, POWER_STEPS, w)
@@ -966,7 +1000,7 @@ def tick_step_size(M, Gm, dyn):
                                            _mat(ws[d + d * d:], d, d)):
             dyn[D_LMAX] = ub
             return min(1.0, 1.0 / ub), ub
-    s, lmax = euler_step_size(M, Gm, dyn[D_LMAX])
+    s, lmax = euler_step_size(M, Gm, dyn[D_LMAX], work[d + 2 * d * d:])
     _power_steps(A, v, 4, w)  # the vector for the next tick's bracket
     dyn[D_LMAX] = lmax
     return s, lmax
@@ -1078,7 +1112,7 @@ SINGULAR_SHIFT = 1e-11
 @_jit
 def solve_free_work(n):
     """Size of the float scratch :func:`_solve_free` needs for a state of size ``n``."""
-    return 2 * n * n + 5 * n
+    return 2 * n * n + 6 * n
 
 
 @_jit
@@ -1086,7 +1120,7 @@ def _solve_free(M, c, n, inW, y, work, refine=True):
     """``y_F = −M_FF⁻¹ c_F`` on the indices not in the working set ``inW``, ``y_W = 0``.
     ``work`` is float scratch of :func:`solve_free_work` ``(n)`` (no allocation per call);
     ``refine=False`` skips the iterative refinement (an active set's inner passes)."""
-    idx = np.empty(n, dtype=np.int64)
+    idx = work[2 * n * n + 5 * n:2 * n * n + 6 * n].view(np.int64)
     nf = 0
     for i in range(n):
         if not inW[i]:
@@ -1192,8 +1226,15 @@ def memo_size(n, n_free):
 
 
 @_jit
+def equilibrium_work(n, n_free):
+    """Size of the float scratch of :func:`equilibrium_into` (its flags, when it is given
+    no ``memo``, are a bool view of the last floats)."""
+    return 2 * n + solve_free_work(n) + (memo_size(n, n_free) + 7) // 8
+
+
+@_jit
 def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, tol, max_iter,
-                     check_every, polish, pr, tau, kkt, inv_rho=0.0, memo=None):
+                     check_every, polish, pr, tau, kkt, inv_rho=0.0, memo=None, work=None):
     """Run the network from ``x`` (in place) until its KKT residual is ``≤ tol``.
 
     Every ``check_every`` Euler steps the residual is checked. With ``polish``, whenever
@@ -1205,16 +1246,18 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, t
     ``memo`` (bool, :func:`memo_size`; its first two entries False for a fresh start) keeps
     what the polish remembers of the clamping patterns: a run stopped after ``max_iter``
     steps and called again with the same ``memo`` goes on exactly as one uninterrupted run.
+    ``work``: float scratch of :func:`equilibrium_work` (None: allocated).
     """
     n = x.shape[0]
     k = n - n_free
-    # scratch, once per call: this runs every tick
-    work = np.empty(2 * n + solve_free_work(n))
-    y = work[:n]
-    xp = work[n:2 * n]
-    solve_work = work[2 * n:]
+    nsw = solve_free_work(n)
+    wk = np.empty(equilibrium_work(n, n_free)) if work is None else work
+    y = wk[:n]
+    xp = wk[n:2 * n]
+    solve_work = wk[2 * n:2 * n + nsw]
     if memo is None:
-        flags = np.zeros(memo_size(n, n_free), dtype=np.bool_)
+        flags = wk[2 * n + nsw:equilibrium_work(n, n_free)].view(np.bool_)[:memo_size(n, n_free)]
+        flags[:] = False
     else:
         flags = memo
     pat = flags[2:2 + k]
@@ -1341,13 +1384,17 @@ O_SIZE = 6
 
 
 @_jit
-def _condition_warm(J, guess_max, guess_min):
+def _condition_warm(J, guess_max, guess_min, work=None):
     """``(cond₂(J), λ_max(JᵀJ), λ_min(JᵀJ))``: one tridiagonalisation of ``JᵀJ``, then the
     top of ``T`` and of ``−T`` by :func:`_tridiagonal_top`, each warm from its guess when
     ``> 0``. Squaring costs precision only near singularity (relative error ~1e-16·cond² in
     σ_min²), which is enough to compare with thresholds of 1e6 or so; ``inf`` for a
-    singular ``J``."""
-    ws = np.zeros(59)
+    singular ``J``. ``work``: 59 floats of scratch (None: allocated)."""
+    if work is None:
+        ws = np.zeros(59)
+    else:
+        ws = work[:59]
+        ws[:] = 0.0
     A = _mat(ws[0:36], 6, 6)
     d = ws[36:42]
     e = ws[42:47]
@@ -1434,22 +1481,33 @@ def relaxed_tolerance(x, G, tol):
 
 
 @_jit
-def active_set_into(x, M, c, n_free, passes):
+def active_set_work(n):
+    """Size of the float scratch of :func:`active_set_into` (its working set is a bool view
+    of the last floats)."""
+    return n + solve_free_work(n) + (n + 7) // 8
+
+
+@_jit
+def active_set_into(x, M, c, n_free, passes, work=None):
     """Minimise the Lyapunov function ``f(x) = ½xᵀMx + cᵀx`` of the network over
     ``Ω = {μ ≥ 0}`` (eq 41-45) from ``x`` (in place) by a primal active-set method: the
     free variables solve ``M_FF x_F = −c_F``; a ``μ`` that would turn negative stops the
     step (ratio test) and joins the working set; at a face's minimum the ``μ`` of the
     working set with the most negative ``F(x)_i`` leaves it. ``f`` never increases and ``x``
     stays in ``Ω``, as along the network's own trajectory. Returns the passes used
-    (``passes`` at most)."""
+    (``passes`` at most). ``work``: float scratch of :func:`active_set_work` (None:
+    allocated)."""
     n = x.shape[0]
-    inW = np.zeros(n, dtype=np.bool_)
+    nsw = solve_free_work(n)
+    wk = np.empty(active_set_work(n)) if work is None else work
+    inW = wk[n + nsw:active_set_work(n)].view(np.bool_)[:n]
+    inW[:] = False
     for i in range(n_free, n):
         if x[i] <= 0.0:
             x[i] = 0.0
             inW[i] = True
-    y = np.empty(n)
-    work = np.empty(solve_free_work(n))
+    y = wk[:n]
+    work = wk[n:n + nsw]
     for it in range(passes):
         # the inner passes only pick the working set; the last one is solved refined below
         _solve_free(M, c, n, inW, y, work, False)
@@ -1489,20 +1547,31 @@ def active_set_into(x, M, c, n_free, passes):
 
 
 @_jit
+def relaxed_equilibrium_work(n, n_free):
+    """Size of the float scratch of :func:`relaxed_equilibrium_into`."""
+    return n + max(active_set_work(n), RELAXED_PRIMAL_WORK, equilibrium_work(n, n_free))
+
+
+@_jit
 def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, lmax, rho, tol,
-                             max_iter, check, polish, pr, tau_solver, kkt):
+                             max_iter, check, polish, pr, tau_solver, kkt, work=None):
     """The relaxed QP (note 8) by the same network: ``M + ρ⁻¹ E_λ2`` (the task rows get a
     ``1/ρ`` diagonal; ``M`` is restored on return). Its rest point is found by
     :func:`active_set_into` (each pass counted as a step) and accepted if it meets ``tol``;
     else the dynamics go on with step ``1/(λ_max + ρ⁻¹)`` (an upper bound of the relaxed
     ``λ_max``) and the polish. The tolerance is :func:`relaxed_tolerance` of the answer.
-    Returns ``(iterations, residual, tolerance)``."""
+    Returns ``(iterations, residual, tolerance)``. ``work``: float scratch of
+    :func:`relaxed_equilibrium_work` (None: allocated)."""
     m = A2.shape[0]
     n_free = 6 + m
+    n = x_rel.shape[0]
     inv_rho = 1.0 / rho
+    wk = np.empty(relaxed_equilibrium_work(n, n_free)) if work is None else work
+    xt = wk[:n]
+    rest = wk[n:relaxed_equilibrium_work(n, n_free)]
     _relax_diagonal(M, m, inv_rho)
-    xt = x_rel.copy()
-    used = active_set_into(xt, M, c, n_free, min(ACTIVE_SET_PASSES, max_iter))
+    xt[:] = x_rel
+    used = active_set_into(xt, M, c, n_free, min(ACTIVE_SET_PASSES, max_iter), rest)
     res = state_kkt(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr, tau_solver,
                     kkt)
     tol0 = tol
@@ -1511,7 +1580,8 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, l
         # a warm start whose free set is degenerate (two rows bounding one leg the same way)
         # can stall the active set: start it again from μ = 0, λ = 0
         xt[:] = 0.0
-        used += active_set_into(xt, M, c, n_free, min(ACTIVE_SET_PASSES, max_iter - used))
+        used += active_set_into(xt, M, c, n_free, min(ACTIVE_SET_PASSES, max_iter - used),
+                                rest)
         res = state_kkt(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr,
                         tau_solver, kkt)
         tol = relaxed_tolerance(xt, G, tol0)
@@ -1520,15 +1590,16 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, l
         _relax_diagonal(M, m, -inv_rho)
         if res <= tol:
             relaxed_primal_into(xt, J, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr,
-                                tau_solver)
+                                tau_solver, rest)
         return used, res, tol
     sr = min(1.0, 1.0 / (lmax + inv_rho))
     it, res = equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, sr, tol,
-                               max_iter - used, check, polish, pr, tau_solver, kkt, inv_rho)
+                               max_iter - used, check, polish, pr, tau_solver, kkt, inv_rho,
+                               None, rest)
     _relax_diagonal(M, m, -inv_rho)
     if res <= tol:
         relaxed_primal_into(x_rel, J, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr,
-                            tau_solver)
+                            tau_solver, rest)
     return used + it, res, tol
 
 
@@ -1538,10 +1609,12 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, l
 # dual's, so the two agree but for the round-off being removed).
 RELAXED_PRIMAL_SLACK = 1e-12
 RELAXED_PRIMAL_MOVE = 1e-3
+# its scratch: the system and its vectors for d = 6 + 6 active rows at most, then 12 pivots
+RELAXED_PRIMAL_WORK = 2 * 12 * 12 + 4 * 12 + 12 + 12
 
 
 @_jit
-def relaxed_primal_into(x, A1, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr, tau):
+def relaxed_primal_into(x, A1, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr, tau, work=None):
     """The primal of a relaxed rest point (note 8), solved on its active set.
 
     ``π̇ = G x`` recovered from multipliers of size ρ × the task residual carries an
@@ -1553,7 +1626,8 @@ def relaxed_primal_into(x, A1, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr, t
     3e14 on the 5 m circle; scaled, ≤ 4e7, and τ to 4e-13 m/s). ``pr``, ``tau`` are
     replaced when the answer keeps every limit (``RELAXED_PRIMAL_SLACK``) and agrees with
     them (``RELAXED_PRIMAL_MOVE``); a singular system (dependent active rows: a locked leg)
-    keeps them. Returns whether it replaced."""
+    keeps them. Returns whether it replaced. ``work``: ``RELAXED_PRIMAL_WORK`` floats of
+    scratch (None: allocated)."""
     k = B.shape[0]
     na = 0
     for i in range(k):
@@ -1562,13 +1636,14 @@ def relaxed_primal_into(x, A1, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr, t
     if na > 6:
         return False
     d = 6 + na
-    ws = np.empty(d * d * 2 + 4 * d + 12)
+    wk = np.empty(RELAXED_PRIMAL_WORK) if work is None else work
+    ws = wk[:d * d * 2 + 4 * d + 12]
     Kk = _mat(ws[:d * d], d, d)
     Wk = _mat(ws[d * d:2 * d * d], d, d)
     rhs = ws[2 * d * d:2 * d * d + d]
     sol = ws[2 * d * d + d:2 * d * d + 2 * d]
     t_new = ws[2 * d * d + 2 * d:2 * d * d + 2 * d + 6]
-    piv = np.empty(d, dtype=np.int64)
+    piv = wk[RELAXED_PRIMAL_WORK - 12:RELAXED_PRIMAL_WORK - 12 + d].view(np.int64)
     m = A2.shape[0]
     for i in range(6):
         for j in range(6):
@@ -1637,10 +1712,11 @@ CERT_RTOL = 1e-9
 # not prove the zonotope three-dimensional (relative to the product of their lengths).
 CERT_PARALLEL = 1e-12
 CERT_FLAT = 1e-9
+CERT_WORK = 162  # its scratch: 150 floats, 6 pivots, 6 generator lengths
 
 
 @_jit
-def box_task_certificate(J, A2, alpha, B, b, rowleg):
+def box_task_certificate(J, A2, alpha, B, b, rowleg, work=None):
     """Whether ``A2 π̇ = α`` (eq 23's task, three rows) can be met with every limit row a
     per-leg box row (``lo ≤ τ ≤ hi``, ``rowleg ≠ 0``), decided exactly and in closed form.
 
@@ -1656,8 +1732,8 @@ def box_task_certificate(J, A2, alpha, B, b, rowleg):
     """
     if A2.shape[0] != 3:
         return CERT_UNKNOWN
-    ws = np.empty(150)
-    piv = np.empty(6, dtype=np.int64)
+    ws = np.empty(CERT_WORK) if work is None else work[:CERT_WORK]
+    piv = ws[150:156].view(np.int64)
     lo = ws[0:6]
     hi = ws[6:12]
     JT = _mat(ws[12:48], 6, 6)
@@ -1700,7 +1776,7 @@ def box_task_certificate(J, A2, alpha, B, b, rowleg):
         h = 0.5 * (hi[i] - lo[i])
         for r in range(3):
             Gs[i, r] = T[r, i] * h
-    glen = np.empty(6)
+    glen = ws[156:162]
     for i in range(6):
         glen[i] = np.sqrt(Gs[i, 0] ** 2 + Gs[i, 1] ** 2 + Gs[i, 2] ** 2)
     qlen = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
@@ -1737,8 +1813,15 @@ def box_task_certificate(J, A2, alpha, B, b, rowleg):
 
 
 @_jit
+def network_solve_work(n, n_free):
+    """Size of the float scratch of :func:`network_solve`."""
+    return 2 * n + (memo_size(n, n_free) + 7) // 8 + max(
+        equilibrium_work(n, n_free), relaxed_equilibrium_work(n, n_free), CERT_WORK)
+
+
+@_jit
 def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, L2, s, lmax, fopt,
-                  iopt, pr, tau_solver, kkt, out):
+                  iopt, pr, tau_solver, kkt, out, work):
     """Solve one instant's QP with the network, degrading gracefully when it is infeasible.
 
     When every limit is a per-leg box, :func:`box_task_certificate` decides feasibility
@@ -1757,10 +1840,14 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
     iterations, KKT residual, status (``TICK_*``), task residual ``‖A2π̇ − α‖``. Never more than
     ``iopt[I_MAX_ITER]`` steps in all (relaxed passes counted as steps); ``pr``,
     ``tau_solver`` are the outputs of the answer reported (the relaxed one when out of steps:
-    it keeps every limit).
+    it keeps every limit). ``work``: float scratch of :func:`network_solve_work` (no tick,
+    feasible or relaxed, allocates).
     """
     m = A2.shape[0]
     n_free = 6 + m
+    n = x.shape[0]
+    nb = (memo_size(n, n_free) + 7) // 8
+    ew = work[2 * n + nb:network_solve_work(n, n_free)]
     tol = fopt[F_TOL]
     budget = iopt[I_MAX_ITER]
     check = iopt[I_CHECK]
@@ -1769,16 +1856,17 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
     status = TICK_MAX_ITER
     if rho <= 0.0:
         it, res = equilibrium_into(x, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, s, tol,
-                                   budget, check, polish, pr, tau_solver, kkt, 0.0)
+                                   budget, check, polish, pr, tau_solver, kkt, 0.0, None, ew)
         if res <= tol:
             status = TICK_OPTIMAL
     else:
         relaxed_before = dyn[D_RELAXED] != 0.0
-        xt = x_rel.copy() if relaxed_before else x.copy()
+        xt = work[:n]
+        xt[:] = x_rel if relaxed_before else x
         cert = CERT_UNKNOWN
         if relaxed_before or dyn[D_LIMITS] != 0.0:
             # after a relaxed tick, or when a fault has just changed the limits
-            cert = box_task_certificate(J, A2, alpha, B, b, rowleg)
+            cert = box_task_certificate(J, A2, alpha, B, b, rowleg, ew)
         dyn[D_LIMITS] = 0.0
         if relaxed_before and cert == CERT_FEASIBLE:
             # back within reach: the full detection budget, from the last eq-(23) state
@@ -1787,7 +1875,8 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
             xt[:] = x
         it = 0
         res = np.inf
-        memo = np.zeros(memo_size(xt.shape[0], n_free), dtype=np.bool_)
+        memo = work[2 * n:2 * n + nb].view(np.bool_)[:memo_size(n, n_free)]
+        memo[:] = False
         if cert != CERT_INFEASIBLE:
             first = min(iopt[I_PROBE] if relaxed_before else iopt[I_DETECT], budget)
             # On a tick not yet known to be infeasible the certificate is taken once the
@@ -1797,13 +1886,13 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
             if not relaxed_before and cert == CERT_UNKNOWN and split < first:
                 it, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, s,
                                            tol, split, check, polish, pr, tau_solver, kkt,
-                                           0.0, memo)
+                                           0.0, memo, ew)
                 if res > tol:
-                    cert = box_task_certificate(J, A2, alpha, B, b, rowleg)
+                    cert = box_task_certificate(J, A2, alpha, B, b, rowleg, ew)
             if res > tol and cert != CERT_INFEASIBLE:
                 it2, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2,
                                             n_free, s, tol, first - it, check, polish, pr,
-                                            tau_solver, kkt, 0.0, memo)
+                                            tau_solver, kkt, 0.0, memo, ew)
                 it += it2
         if res <= tol:
             status = TICK_OPTIMAL
@@ -1811,7 +1900,7 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
             # proven infeasible: the relaxed QP at ρ, warm from the last relaxed state
             it_r, res, rtol = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1,
                                                        L2, lmax, rho, tol, budget - it, check,
-                                                       polish, pr, tau_solver, kkt)
+                                                       polish, pr, tau_solver, kkt, ew)
             it += it_r
             status = TICK_RELAXED if res <= rtol else TICK_MAX_ITER
         elif it < budget:
@@ -1822,16 +1911,17 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
                 # the feasibility test, on the tick that meets the trouble; while relaxed the
                 # verdict stands until the probe above meets eq (23) again. (A tick proven
                 # feasible needs no test: the relaxed answer below is its fallback only.)
-                xh = x_rel.copy()
+                xh = work[n:2 * n]
+                xh[:] = x_rel
                 it_h, res_h, rtol_h = relaxed_equilibrium_into(
                     xh, M, c, G, J, A2, alpha, pref, B, b, L1, L2, lmax, 0.1 * rho, tol,
-                    budget - it, check, polish, pr, tau_solver, kkt)
+                    budget - it, check, polish, pr, tau_solver, kkt, ew)
                 task_h = _task_residual(A2, alpha, pr)
                 it += it_h
             it_r, res_r, rtol = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B,
                                                          b, L1, L2, lmax, rho, tol,
                                                          max(budget - it, 0), check, polish,
-                                                         pr, tau_solver, kkt)
+                                                         pr, tau_solver, kkt, ew)
             task_r = _task_residual(A2, alpha, pr)
             it += it_r
             if cert == CERT_FEASIBLE:
@@ -1847,14 +1937,14 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
             elif it < budget and cert == CERT_FEASIBLE:  # resumed where it stopped
                 it3, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free,
                                             s, tol, budget - it, check, polish, pr,
-                                            tau_solver, kkt, 0.0, memo)
+                                            tau_solver, kkt, 0.0, memo, ew)
                 it += it3
                 if res <= tol:
                     status = TICK_OPTIMAL
             elif it < budget:
                 it3, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free,
                                             s, tol, budget - it, check, polish, pr,
-                                            tau_solver, kkt, 0.0)
+                                            tau_solver, kkt, 0.0, None, ew)
                 it += it3
                 if res <= tol:
                     status = TICK_OPTIMAL
@@ -1862,7 +1952,7 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
                 res = res_r
                 # the safest answer at hand: the relaxed one keeps every limit
                 relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, lmax,
-                                         rho, tol, 0, check, False, pr, tau_solver, kkt)
+                                         rho, tol, 0, check, False, pr, tau_solver, kkt, ew)
         if status == TICK_OPTIMAL:
             dyn[D_RELAXED] = 0.0
             x[:] = xt
@@ -1908,9 +1998,15 @@ def clip_to_rows(tau_solver, B, b, rowleg, tau):
 
 
 @_jit
+def tick_work(n, n_free):
+    """Size of the float scratch of :func:`controller_tick` (its steps use it in turn)."""
+    return max(network_solve_work(n, n_free), 6 * n_free, 3 * 12 * 12 + 5 * 12, 59)
+
+
+@_jit
 def controller_tick(a, bp, offset, Rref, L1, L2, W1, W2, MV, Gm22, B, b0, S, rowleg, fopt,
                     iopt, p, R, pd, vd, x, x_rel, dyn, J, r, A2, alpha, pref, b, M, c, G, Gm,
-                    pr, tau_solver, tau, kkt, out):
+                    pr, tau_solver, tau, kkt, out, work):
     """One sampled tick of the network controller at the measured pose ``(p, R)``.
 
     Builds the QP of eq (23) (``A1`` by eq 19, the position task, the affine limits
@@ -1919,33 +2015,33 @@ def controller_tick(a, bp, offset, Rref, L1, L2, W1, W2, MV, Gm22, B, b0, S, row
     limit (:func:`clip_to_rows`). ``out`` receives iterations, KKT residual, clip, status,
     task residual and condition number (``O_*``). With ``fopt[F_ORIENT] > 0`` the
     objective prefers turning back to ``Rref`` (note 9; ``pref`` is its scratch).
+    ``work``: float scratch of :func:`tick_work`; no tick allocates.
     """
     jacobian_into(a, bp, p, R, J, r)
     position_task_into(p, R, offset, pd, vd, fopt[F_GAIN], A2, alpha)
-    preferred_rate_into(R, Rref, fopt[F_ORIENT], pref)
+    preferred_rate_into(R, Rref, fopt[F_ORIENT], pref, work)
     affine_limits_into(b0, S, r, b)
-    network_matrices_into(J, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm)
-    s, lmax = tick_step_size(M, Gm, dyn)
+    network_matrices_into(J, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm, work)
+    s, lmax = tick_step_size(M, Gm, dyn, work)
     network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, L2, s, lmax, fopt,
-                  iopt, pr, tau_solver, kkt, out)
+                  iopt, pr, tau_solver, kkt, out, work)
     out[O_CLIP] = clip_to_rows(tau_solver, B, b, rowleg, tau)
     cond = 0.0
     if fopt[F_COND] > 0.0:
-        cond, dyn[D_CMAX], dyn[D_CMIN] = _condition_warm(J, dyn[D_CMAX], dyn[D_CMIN])
+        cond, dyn[D_CMAX], dyn[D_CMIN] = _condition_warm(J, dyn[D_CMAX], dyn[D_CMIN], work)
     out[O_COND] = cond
 
 
 @_jit
-def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, fk_tol, fk_iter):
+def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, fk_tol, fk_iter, ws):
     """The kinematic plant: legs move by ``τ dt`` exactly, the pose follows by FK.
 
     ``cap`` (6,) is what each leg can do whatever it is sent (``|τ_i| ≤ cap_i``: 0 for a
     locked leg, a reduced speed for a slow one, ``inf`` when healthy). A length that
     overshoots the stroke by round-off only (1e-12 m, a command computed to end exactly on
     it) is put on it. Updates ``r``, ``p``, ``R`` in place. Returns a ``RUN_*`` status; on a
-    failure nothing is changed.
+    failure nothing is changed. ``ws``: float scratch of ``PLANT_STEP_WORK``.
     """
-    ws = np.empty(18)
     r_new = ws[0:6]
     for i in range(6):
         v = tau[i]
@@ -1966,7 +2062,7 @@ def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, fk_tol, fk_it
     R_old = _mat(ws[9:18], 3, 3)
     p_old[:] = p
     R_old[:, :] = R
-    res, _, status = forward_kinematics_into(a, bp, r_new, p, R, fk_tol, fk_iter)
+    res, _, status = forward_kinematics_work(a, bp, r_new, p, R, fk_tol, fk_iter, ws[18:])
     if status != 0:
         p[:] = p_old
         R[:, :] = R_old
@@ -1975,11 +2071,14 @@ def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, fk_tol, fk_it
     return RUN_OK
 
 
+PLANT_STEP_WORK = 18 + FK_WORK
+
 # Layout of a kinematic plant's buffer (``plants.kinematic``): base and platform points, leg
-# lengths, leg caps, the pose (position, then the rotation row by row), stroke, FK tolerance.
+# lengths, leg caps, the pose (position, then the rotation row by row), stroke, FK tolerance,
+# the scratch of a step.
 PLANT_A, PLANT_BP, PLANT_R, PLANT_CAP, PLANT_P = 0, 18, 36, 42, 48
-PLANT_LO, PLANT_HI, PLANT_TOL = 60, 61, 62
-PLANT_SIZE = 63
+PLANT_LO, PLANT_HI, PLANT_TOL, PLANT_WORK = 60, 61, 62, 63
+PLANT_SIZE = PLANT_WORK + PLANT_STEP_WORK
 PLANT_FK_ITER = 50
 
 
@@ -1992,7 +2091,7 @@ def plant_step_packed(ws, tau, dt, poses, j):
                       ws[PLANT_R:PLANT_R + 6], np.ascontiguousarray(tau),
                       ws[PLANT_CAP:PLANT_CAP + 6], dt, ws[PLANT_P:PLANT_P + 3],
                       _mat(ws[PLANT_P + 3:PLANT_P + 12], 3, 3), ws[PLANT_TOL],
-                      PLANT_FK_ITER)
+                      PLANT_FK_ITER, ws[PLANT_WORK:])
     if status == RUN_OK:
         for i in range(12):
             poses[j, i] = ws[PLANT_P + i]
@@ -2058,6 +2157,8 @@ def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, Rref, L1, L2, W1, W2, B, b
     kkt = np.empty(7)
     rr = np.empty(6)
     out = np.empty(O_SIZE)
+    work = np.empty(tick_work(n, 6 + m))
+    plant_work = np.empty(PLANT_STEP_WORK)
     nt = pd.shape[0]
     for j in range(nt):
         i = i0 + j
@@ -2065,7 +2166,7 @@ def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, Rref, L1, L2, W1, W2, B, b
             dyn[D_LIMITS] = 1.0
         controller_tick(a, bp, offset, Rref, L1, L2, W1, W2, MV, Gm22, B, b0, S, rowleg, fopt,
                         iopt, p, R, pd[j], vd[j], x, x_rel, dyn, J, rr, A2, alpha, pref, b, M,
-                        c, G, Gm, pr, tau_solver, tau, kkt, out)
+                        c, G, Gm, pr, tau_solver, tau, kkt, out, work)
         obj = 0.0  # eq (23a), with the preferred rate of note 9 where there is one
         for q in range(6):
             for u in range(6):
@@ -2082,7 +2183,8 @@ def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, Rref, L1, L2, W1, W2, B, b
             rec_out[j] = out
         _accumulate(acc, i, dt, p, pd[j], tau, tau_solver, obj, out, fopt[F_COND], fopt[F_TOL])
         if i < n_total - 1:
-            status = plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, 1e-12, 50)
+            status = plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, 1e-12, 50,
+                                plant_work)
             if status != RUN_OK:
                 return status, j + 1
     return RUN_OK, nt
@@ -2212,7 +2314,8 @@ def batch_loop(a, bp, stroke_lo, stroke_hi, offset, Rref, L1, L2, W1, W2, B, b0,
 IW_K = 0
 _SEGMENTS = ("a", "bp", "offset", "L1", "L2", "W1", "W2", "B", "b0", "S", "rowleg", "fopt",
              "x", "x_rel", "dyn", "J", "r", "A2", "alpha", "b", "M", "c", "G", "Gm", "pr",
-             "tau_solver", "tau", "kkt", "out", "MV", "Gm22", "pin", "Rref", "pref", "traj")
+             "tau_solver", "tau", "kkt", "out", "MV", "Gm22", "pin", "Rref", "pref", "traj",
+             "work")
 IW_IOPT = 1 + len(_SEGMENTS)
 IW_SIZE = IW_IOPT + I_SIZE
 
@@ -2226,7 +2329,8 @@ def segment_shapes(k: int) -> dict[str, tuple[int, ...]]:
             "J": (6, 6), "r": (6,), "A2": (3, 6), "alpha": (3,), "b": (k,), "M": (n, n),
             "c": (n,), "G": (6, n), "Gm": (12, 12), "pr": (6,), "tau_solver": (6,),
             "tau": (6,), "kkt": (7,), "out": (O_SIZE,), "MV": (n, n), "Gm22": (6, 6),
-            "pin": (18,), "Rref": (3, 3), "pref": (6,), "traj": (TRAJ_SIZE,)}
+            "pin": (18,), "Rref": (3, 3), "pref": (6,), "traj": (TRAJ_SIZE,),
+            "work": (tick_work(n, 9),)}
 
 
 @_jit
@@ -2281,7 +2385,7 @@ def controller_tick_packed(ws, iw, t, p, R):
         _mat(_seg(ws, iw, 20, n * n), n, n), _seg(ws, iw, 21, n),
         _mat(_seg(ws, iw, 22, 6 * n), 6, n), _mat(_seg(ws, iw, 23, 144), 12, 12),
         _seg(ws, iw, 24, 6), _seg(ws, iw, 25, 6), _seg(ws, iw, 26, 6), _seg(ws, iw, 27, 7),
-        _seg(ws, iw, 28, O_SIZE))
+        _seg(ws, iw, 28, O_SIZE), _seg(ws, iw, 35, tick_work(n, 9)))
     return True
 
 

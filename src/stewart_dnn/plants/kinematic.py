@@ -107,7 +107,8 @@ class KinematicPlant:
         self._check_stroke(r, "lengths")
         moved = np.zeros(6)  # 0 + r·1 is r exactly
         status = K.plant_step(self._a, self._bp, self._lo, self._hi, moved, r,
-                              np.full(6, np.inf), 1.0, self._p, self._R, _FK_TOL, 50)
+                              np.full(6, np.inf), 1.0, self._p, self._R, _FK_TOL, 50,
+                              self._ws[K.PLANT_WORK:])
         if status != K.RUN_OK:
             raise KinematicsError("the legs reached lengths with no pose (forward kinematics "
                                   f"failed from the last pose; lengths {r.tolist()} m)")
