@@ -35,7 +35,8 @@ def test_bench_reports_its_keys_and_the_network_matches_exact():
     text = format_bench(r)
     assert "(a) plain numpy + daqp" in text and "work p99" in text
     readme = (Path(__file__).parents[1] / "README.md").read_text()
-    keys = {*r, *r["baseline"], *dnn, *e, *c, *r["batch"], *rows[0]}
+    a = r["allocations_per_tick"]  # its values: test_engine
+    keys = {*r, *r["baseline"], *dnn, *e, *c, *r["batch"], *rows[0], *a, *a["simulate"]}
     keys -= {"scenario", "ticks", "wall_s", "failed"}
     missing = sorted(k for k in keys if f"`{k}`" not in readme)
     assert not missing, f"bench keys not documented in the README: {missing}"

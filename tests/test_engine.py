@@ -1,8 +1,6 @@
 """The compiled engine: loops and batches equal the step-by-step path; ticks allocate
 nothing; numba's cache serves a second process."""
 
-import json
-import os
 import subprocess
 import sys
 import textwrap
@@ -13,6 +11,7 @@ import pytest
 
 from stewart_dnn import Controller, Geometry, KinematicPlant, Scenario, simulate
 from stewart_dnn import _kernels as K
+from stewart_dnn.bench import allocations_per_tick
 from stewart_dnn.metrics import CLIP_ROUNDOFF, TRANSIENT_S
 from stewart_dnn.simulate import simulate_batch
 from stewart_dnn.trajectories import Circle, FromFunction, Infinity, Square
@@ -133,63 +132,13 @@ def test_step_arrays_allocates_nothing_per_tick():
     assert grown < 16_000, grown  # 1000 ticks: under 16 bytes a tick on average
 
 
-_NRT_COUNT = textwrap.dedent("""
-    import json
-    import numba
-    import numpy as np
-    from numba.core.runtime import rtsys
-    from stewart_dnn import KinematicPlant, Scenario, simulate, simulate_batch
-    from stewart_dnn.faults import Fault
-    from stewart_dnn.simulate import _controller
-
-    def allocs(fn):
-        fn()  # compile, first buffers
-        a0 = rtsys.get_allocation_stats().alloc
-        fn()
-        return rtsys.get_allocation_stats().alloc - a0
-
-    base = Scenario.load("circle")
-    cases = {"feasible": base, "relaxed": base.with_overrides(eta=0.01),
-             "faults": base.with_overrides(faults=[Fault(2, 0.05, "locked"),
-                                                   Fault(4, 0.1, "slow", 0.05)])}
-    out = {}
-    for name, sc in cases.items():  # a run of 0.4 s against one of 0.2 s: the ticks' share
-        runs = [lambda d=d: simulate(sc.with_overrides(duration=d), mode="sampled",
-                                     compare_exact=False) for d in (0.2, 0.4)]
-        out[name] = allocs(runs[1]) - allocs(runs[0])
-        batch = [lambda d=d: simulate_batch([sc.with_overrides(duration=d)] * 2,
-                                            record="metrics") for d in (0.2, 0.4)]
-        out[name + "_batch"] = allocs(batch[1]) - allocs(batch[0])
-    # from Python: what a tick costs beyond boxing its arguments (a no-op call with the same)
-    ctrl = _controller(base)
-    plant = KinematicPlant(base.geometry, base.initial_pose)
-    noop = numba.njit(lambda *a: None)
-    p, R = np.array(base.initial_pose.position), np.array(base.initial_pose.rotation)
-
-    def ticks():
-        for i in range(100):
-            tau = ctrl.step_arrays(i * 1e-3, p, R)
-            plant.apply(tau, 1e-3)
-
-    def boxing():
-        for i in range(100):
-            noop(ctrl._ws, ctrl._iw, p, R)
-            noop(plant._ws, ctrl._tau, plant._block)
-
-    out["step_arrays_apply"] = allocs(ticks) - allocs(boxing)
-    print(json.dumps(out))
-""")
-
-
 def test_compiled_ticks_allocate_nothing():
-    # NRT's own counters (a real-time tick must not call malloc): the whole compiled loop,
-    # the batch, and step_arrays + apply beyond the boxing of their arguments, on feasible,
-    # relaxed (infeasible task) and failed-leg ticks
-    env = dict(os.environ, NUMBA_NRT_STATS="1")
-    out = subprocess.run([sys.executable, "-c", _NRT_COUNT], check=True, capture_output=True,
-                         text=True, env=env).stdout
-    counts = json.loads(out)
-    assert len(counts) == 7 and all(v == 0 for v in counts.values()), counts
+    # numba's own counter (a real-time tick must not call malloc): the compiled loop, the
+    # batch, and step_arrays + apply beyond boxing their arguments; feasible, relaxed
+    # (infeasible task) and failed-leg ticks
+    counts = allocations_per_tick(ticks=100)
+    flat = {(path, case): v for path, cases in counts.items() for case, v in cases.items()}
+    assert len(flat) == 9 and all(v == 0 for v in flat.values()), flat
 
 
 def test_step_and_step_arrays_agree_and_tick_is_frozen():

@@ -6,6 +6,7 @@
 :meth:`KinematicPlant.apply`;
 (c) the whole 2-s circle through :func:`simulate` (compiled loop);
 (d) :func:`simulate_batch` platform-ticks per second against a loop of single runs;
+(e) relaxed (infeasible) ticks against feasible ones; (f) numba's heap allocations a tick;
 and the compile time of a cold start (a fresh process with an empty numba cache).
 Every figure is printed with its ratio to (a) and its accuracy (max gap to the exact QP).
 Absolute times on a shared machine are noisy; ratios measured in one run are what to compare.
@@ -31,7 +32,8 @@ from .plants import KinematicPlant
 from .scenario import Scenario
 from .simulate import simulate, simulate_batch
 
-__all__ = ["run_bench", "plain_tick_loop", "plain_ticks", "our_ticks"]
+__all__ = ["run_bench", "plain_tick_loop", "plain_ticks", "our_ticks", "nrt_allocations",
+           "allocations_per_tick"]
 
 
 # ---------------------------------------------------------------------- (a) baseline
@@ -169,6 +171,80 @@ def _stats(times: np.ndarray) -> dict:
             "p99_work_us": float(np.percentile(times.min(axis=0), 99) * 1e6)}
 
 
+# ---------------------------------------------------------------------- (f) heap allocations
+def nrt_allocations(fn: Callable[[], object]) -> int | None:
+    """How many heap allocations numba's runtime makes while ``fn()`` runs (its own
+    counter, switched on for the call); None where this numba cannot count them."""
+    try:
+        from numba.core.runtime import _nrt_python as nrt
+        from numba.core.runtime import rtsys
+    except ImportError:  # pragma: no cover - the counter is numba's, not a public API
+        return None
+    was_on = nrt.memsys_stats_enabled()
+    nrt.memsys_enable_stats()
+    try:
+        a0 = rtsys.get_allocation_stats().alloc
+        fn()
+        return rtsys.get_allocation_stats().alloc - a0
+    finally:
+        if not was_on:
+            nrt.memsys_disable_stats()
+
+
+def allocations_per_tick(ticks: int = 200) -> dict:
+    """numba's heap allocations a tick, after warm-up, on the circle: feasible, relaxed
+    (η = 0.01, every tick infeasible) and with a failed leg (locked after 20 % of the run),
+    in the compiled loop of ``simulate``, in ``simulate_batch`` (2 platforms; each a run of
+    ``2·ticks`` against one of ``ticks``, so set-up cancels) and in ``step_arrays`` +
+    ``apply`` beyond the boxing of their arguments (a no-op compiled call with the same)."""
+    import numba
+
+    from .faults import Fault
+    from .simulate import _controller
+
+    def per_tick(make: Callable[[int], Callable[[], object]]) -> float | None:
+        counts = []
+        for n in (ticks, 2 * ticks):
+            fn = make(n)
+            fn()  # compile, first buffers
+            counts.append(nrt_allocations(fn))
+        return None if None in counts else (counts[1] - counts[0]) / ticks
+
+    base = Scenario.load("circle")
+    locked = Fault(2, 0.2 * ticks * 1e-3, "locked")
+    cases = {"feasible": base, "relaxed": base.with_overrides(eta=0.01),
+             "failed_leg": base.with_overrides(faults=[locked])}
+    noop = numba.njit(lambda *args: None)
+    out: dict = {"simulate": {}, "simulate_batch": {}, "step_arrays_apply": {}}
+    for name, sc in cases.items():
+        out["simulate"][name] = per_tick(lambda n, sc=sc: functools.partial(
+            simulate, sc.with_overrides(duration=n * 1e-3), mode="sampled",
+            compare_exact=False))
+        out["simulate_batch"][name] = per_tick(lambda n, sc=sc: functools.partial(
+            simulate_batch, [sc.with_overrides(duration=n * 1e-3)] * 2, record="metrics"))
+
+        def loop(n, sc=sc, boxing_only=False):
+            ctrl = _controller(sc)
+            plant = KinematicPlant(sc.geometry, sc.initial_pose)
+            p, R = np.array(sc.initial_pose.position), np.array(sc.initial_pose.rotation)
+
+            def run():
+                for i in range(n):
+                    if sc.faults and i == int(0.2 * n):
+                        ctrl.set_leg_speed(locked.leg, 0.0)
+                    if boxing_only:
+                        noop(ctrl._ws, ctrl._iw, p, R)
+                        noop(plant._ws, ctrl._tau, plant._block)
+                    else:
+                        plant.apply(ctrl.step_arrays(i * 1e-3, p, R), 1e-3)
+            return run
+
+        ticked = per_tick(loop)
+        boxed = per_tick(functools.partial(loop, boxing_only=True))
+        out["step_arrays_apply"][name] = None if None in (ticked, boxed) else ticked - boxed
+    return out
+
+
 def _cold_start_s() -> float:
     """Import + first tick in a fresh process whose numba cache is empty (compile time)."""
     code = textwrap.dedent("""
@@ -280,6 +356,8 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
         log(f"    N = {N}: {rate:.3g} platform-ticks/s")
     out["batch"] = {"ticks_per_platform": nt, "loop_of_singles_ticks_per_s": single_rate,
                     "rows": rows}
+    log("(f) heap allocations a tick ...")
+    out["allocations_per_tick"] = allocations_per_tick()
     if cold:
         log("cold start (empty numba cache) ...")
         out["cold_start_s"] = _cold_start_s()
@@ -324,6 +402,12 @@ def format_bench(r: dict) -> str:
               f"the tick a warm run turns infeasible (every η to 0.01 at 0.1 s) "
               f"{e['turning_infeasible_tick_us']:.0f} µs = "
               f"{e['ratio_turning_infeasible']:.2f}×"]
+    a = r["allocations_per_tick"]
+    lines += ["", "(f) heap allocations a tick (numba's count; step_arrays + apply beyond "
+              "boxing their arguments):"]
+    lines += [f"  {path:18s} " + ", ".join(f"{case} {v:g}" if v is not None else f"{case} n/a"
+                                          for case, v in cases.items())
+              for path, cases in a.items()]
     if "cold_start_s" in r:
         lines += ["", f"cold start (empty numba cache, import + first tick + first run): "
                   f"{r['cold_start_s']:.1f} s"]
