@@ -230,7 +230,7 @@ def test_tick_step_bound_brackets_the_top_eigenvalue():
     bracketed = 0
     for M, Gm in _tick_matrices():
         before = dyn[K.D_LMAX]
-        s, ub = K.tick_step_size(M, Gm, dyn, np.empty(3 * 12 * 12 + 5 * 12))
+        s, ub = K.tick_step_size(M, Gm, dyn, np.empty(K.step_size_work(M.shape[0])))
         lmax = np.linalg.eigvalsh(M)[-1]
         assert lmax <= ub * (1 + 1e-13)  # an upper bound: the step is a safe one
         assert ub <= lmax * (1 + K.STEP_BRACKET) * (1 + 1e-13)  # and a tight one

@@ -7,7 +7,8 @@ buffers allocates nothing per tick. Their scratch comes in one float ``work`` ar
 by a ``*_work`` function or constant (integer pivots and boolean flags are views of it);
 where ``work`` may be ``None`` it is allocated, for callers outside the tick. The tick
 (:func:`controller_tick`, :func:`plant_step`) always passes it: no tick calls malloc,
-feasible, relaxed or faulted.
+feasible, relaxed or faulted (the one exception: LAPACK's least squares in
+:func:`_solve_free`, when even the shifted Cholesky fails).
 
 Contents (equation numbers are the paper's):
 
@@ -296,7 +297,7 @@ def so3_log_into(R, w):
     for q in range(1, 3):
         if R[q, q] > R[i, i]:
             i = q
-    u = np.empty(3)
+    u = w  # the column first, then scaled in place (no allocation: this can run per tick)
     for q in range(3):
         u[q] = 0.5 * (R[q, i] + R[i, q]) - (cs if q == i else 0.0)
     nu = np.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
@@ -981,12 +982,19 @@ def _above_spectrum(A, ub, T, L):
 
 
 @_jit
+def step_size_work(n):
+    """Size of the float scratch of :func:`tick_step_size` for a state of size ``n``."""
+    d = min(n, 12)
+    return 3 * d * d + 5 * d
+
+
+@_jit
 def tick_step_size(M, Gm, dyn, work):
     """The Euler step of a controller tick, ``s = min(1, 1/ub)`` with ``ub ≥ λ_max(M)``
     within ``STEP_BRACKET`` (see there), warm from the power vector in ``dyn``; the exact
     :func:`euler_step_size` when the bracket fails (first tick, a jump of the spectrum).
-    Stores ``ub`` in ``dyn[D_LMAX]``; returns ``(s, ub)``. ``work``: ``3d² + 5d`` floats
-    of scratch, ``d = min(n, 12)``."""
+    Stores ``ub`` in ``dyn[D_LMAX]``; returns ``(s, ub)``. ``work``: float scratch of
+    :func:`step_size_work`."""
     n = M.shape[0]
     A = M if n <= 12 else Gm
     d = A.shape[0]
@@ -2000,7 +2008,7 @@ def clip_to_rows(tau_solver, B, b, rowleg, tau):
 @_jit
 def tick_work(n, n_free):
     """Size of the float scratch of :func:`controller_tick` (its steps use it in turn)."""
-    return max(network_solve_work(n, n_free), 6 * n_free, 3 * 12 * 12 + 5 * 12, 59)
+    return max(network_solve_work(n, n_free), 6 * n_free, step_size_work(n), 59)
 
 
 @_jit

@@ -193,7 +193,7 @@ def nrt_allocations(fn: Callable[[], object]) -> int | None:
 
 def allocations_per_tick(ticks: int = 200) -> dict:
     """numba's heap allocations a tick, after warm-up, on the circle: feasible, relaxed
-    (η = 0.01, every tick infeasible) and with a failed leg (locked after 20 % of the run),
+    (η = 0.01, every tick infeasible) and with a failed leg (locked at tick ``ticks / 5``),
     in the compiled loop of ``simulate``, in ``simulate_batch`` (2 platforms; each a run of
     ``2·ticks`` against one of ``ticks``, so set-up cancels) and in ``step_arrays`` +
     ``apply`` beyond the boxing of their arguments (a no-op compiled call with the same)."""
@@ -211,7 +211,7 @@ def allocations_per_tick(ticks: int = 200) -> dict:
         return None if None in counts else (counts[1] - counts[0]) / ticks
 
     base = Scenario.load("circle")
-    locked = Fault(2, 0.2 * ticks * 1e-3, "locked")
+    locked = Fault(2, ticks // 5 * 1e-3, "locked")
     cases = {"feasible": base, "relaxed": base.with_overrides(eta=0.01),
              "failed_leg": base.with_overrides(faults=[locked])}
     noop = numba.njit(lambda *args: None)
@@ -230,7 +230,7 @@ def allocations_per_tick(ticks: int = 200) -> dict:
 
             def run():
                 for i in range(n):
-                    if sc.faults and i == int(0.2 * n):
+                    if sc.faults and i == ticks // 5:
                         ctrl.set_leg_speed(locked.leg, 0.0)
                     if boxing_only:
                         noop(ctrl._ws, ctrl._iw, p, R)
