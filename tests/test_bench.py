@@ -36,7 +36,11 @@ def test_bench_reports_its_keys_and_the_network_matches_exact():
     assert "(a) plain numpy + daqp" in text and "work p99" in text
     readme = (Path(__file__).parents[1] / "README.md").read_text()
     a = r["allocations_per_tick"]  # its values: test_engine
-    keys = {*r, *r["baseline"], *dnn, *e, *c, *r["batch"], *rows[0], *a, *a["simulate"]}
+    g = r["slow_ticks"]
+    assert g["budget_tick"]["max_iter"] == 5000 and g["budget_tick"]["us_per_step"] > 0
+    assert g["locked_leg"]["leg0"]["ticks_at_budget"] == 0  # feasible: never out of steps
+    keys = {*r, *r["baseline"], *dnn, *e, *c, *r["batch"], *rows[0], *a, *a["simulate"], *g,
+            *g["budget_tick"], *g["locked_leg"], *g["locked_leg"]["leg0"]}
     keys -= {"scenario", "ticks", "wall_s", "failed"}
     missing = sorted(k for k in keys if f"`{k}`" not in readme)
     assert not missing, f"bench keys not documented in the README: {missing}"

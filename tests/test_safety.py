@@ -102,6 +102,21 @@ def test_locked_leg_keeps_tracking_where_the_geometry_allows(leg):
     assert np.ptp(s["r"][after, leg]) < 1e-12  # and the plant holds it
 
 
+@pytest.mark.parametrize("leg", [0, 5])
+def test_locked_leg_ticks_are_polished_exact_and_cheap(leg):
+    # A locked leg's two rows (τ_i ≤ 0, −τ_i ≤ 0) are both active: the rest points of that
+    # pattern form a line, and the polish picks the one inside Ω (μ ≥ 0). Before, it
+    # clamped a least-squares split of the pair, failed, and the network crept to the
+    # tolerance: 524 steps a tick (mean, locked at 0.5 s) for leg 0, gap to daqp 2.6e-9.
+    sc = Scenario.load("circle").with_overrides(
+        faults=(Fault(leg, 0.3, "locked"),), duration=0.6)
+    res = simulate(sc, mode="sampled", solver="dnn", compare_exact=True)
+    s, after = res.series, res.series["t"] >= 0.3
+    assert np.all(s["status"][after] == 0)  # "optimal"
+    assert np.max(s["iterations"][after]) <= 60
+    assert np.max(s["gap_to_exact"][after]) <= 1e-12
+
+
 def test_locked_leg_2_degrades_gracefully():
     sc = Scenario.load("circle").with_overrides(
         faults=(Fault(2, 0.5, "locked"),), duration=1.0)

@@ -1189,6 +1189,15 @@ def _solve_free(M, c, n, inW, y, work, refine=True):
 
 
 @_jit
+def _opposite_columns(M, i, j):
+    """Whether columns ``i`` and ``j`` of ``M`` are exact opposites (``M (e_i + e_j) = 0``)."""
+    for q in range(M.shape[0]):
+        if M[q, i] != -M[q, j]:
+            return False
+    return True
+
+
+@_jit
 def polish_into(x, M, c, n_free, out, clamped, work):
     """The rest point of eq (43) that keeps the current clamping pattern of ``x`` (note 7).
 
@@ -1206,6 +1215,18 @@ def polish_into(x, M, c, n_free, out, clamped, work):
     for i in range(n_free, n):
         clamped[i] = not (x[i] - out[i] > 0.0)
     _solve_free(M, c, n, clamped, out, work)
+    for i in range(n_free, n):
+        if out[i] < 0.0 and not clamped[i]:
+            # A locked leg's two rows (B_j = −B_i, both passed): M e_i = −M e_j, so the rest
+            # points of this pattern differ by t (e_i + e_j), which the outputs of eq (26)
+            # do not see. The least-squares one may split the pair across 0; the one with
+            # both ≥ 0 keeps the pattern, where clamping one of them alone would not.
+            for j in range(n_free, n):
+                if j != i and not clamped[j] and _opposite_columns(M, i, j):
+                    t = -min(out[i], out[j])
+                    out[i] += t
+                    out[j] += t
+                    break
     for i in range(n_free, n):
         if out[i] < 0.0:
             out[i] = 0.0

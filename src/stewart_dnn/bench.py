@@ -7,7 +7,8 @@
 (c) the whole 2-s circle through :func:`simulate` (compiled loop);
 (d) :func:`simulate_batch` platform-ticks per second against a loop of single runs;
 (e) relaxed (infeasible) ticks against feasible ones; (f) numba's heap allocations a tick;
-and the compile time of a cold start (a fresh process with an empty numba cache).
+(g) the slowest ticks (the whole step budget, a locked leg); and the compile time of a
+cold start (a fresh process with an empty numba cache).
 Every figure is printed with its ratio to (a) and its accuracy (max gap to the exact QP).
 Absolute times on a shared machine are noisy; ratios measured in one run are what to compare.
 """
@@ -33,7 +34,7 @@ from .scenario import Scenario
 from .simulate import simulate, simulate_batch
 
 __all__ = ["run_bench", "plain_tick_loop", "plain_ticks", "our_ticks", "nrt_allocations",
-           "allocations_per_tick"]
+           "allocations_per_tick", "slow_ticks"]
 
 
 # ---------------------------------------------------------------------- (a) baseline
@@ -96,19 +97,22 @@ def plain_tick_loop(sc: Scenario, ticks: int, dt: float = 1e-3) -> tuple[np.ndar
 
 # ---------------------------------------------------------------------- (b) our ticks
 def our_ticks(sc: Scenario, solver: str, arrays: bool, dt: float = 1e-3,
-              slow_at: int | None = None, slow_eta: float = 0.01) -> Iterator[float]:
+              slow_at: int | None = None, slow_eta: float = 0.01, legs: tuple = tuple(range(6)),
+              tol: float = 1e-9) -> Iterator[float]:
     """Our controller + plant, one tick per ``next``: yields the tick's seconds. With
-    ``slow_at``, every leg's speed bound drops to ``slow_eta`` from that tick on."""
+    ``slow_at``, the speed bound of each leg in ``legs`` (all by default) drops to
+    ``slow_eta`` from that tick on, in the controller and in the plant (0: locked)."""
     plant = KinematicPlant(sc.geometry, sc.initial_pose)
     ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, solver=solver,
-                      gain=sc.sampled_gain, eps=sc.eps, tol=1e-9)
+                      gain=sc.sampled_gain, eps=sc.eps, tol=tol)
     pose = plant.pose
     i = 0
     while True:
         t = i * dt
         if i == slow_at:
-            for leg in range(6):
+            for leg in legs:
                 ctrl.set_leg_speed(leg, slow_eta)
+                plant.set_leg_cap(leg, slow_eta)
         if arrays:
             p, R = pose.position, pose.rotation
             t0 = time.perf_counter()
@@ -169,6 +173,50 @@ def _stats(times: np.ndarray) -> dict:
     return {"median_us": float(np.median(times) * 1e6),
             "p99_us": float(np.percentile(times, 99) * 1e6),
             "p99_work_us": float(np.percentile(times.min(axis=0), 99) * 1e6)}
+
+
+# ---------------------------------------------------------------------- (g) the slowest ticks
+def slow_ticks(runs: int = 3, lock_at: int = 500, ticks: int = 2001) -> dict:
+    """The ticks that cost most, by ``step_arrays`` + ``apply`` (``runs`` runs by turns):
+
+    * ``budget_tick``: a tick that never meets its tolerance (1e-300) and so spends the
+      whole default step budget (``max_iter``), as a tick does when the network neither
+      converges nor proves the task infeasible: its time, the time a step, and the steps
+      that fit in 1 ms;
+    * ``locked_leg``: the circle with leg 0 (``leg0``, the task stays feasible) or leg 2
+      (``leg2``, infeasible) locked at tick ``lock_at``: the tick times, the network steps a
+      tick (from the same run through :func:`simulate`), the ticks that spent the budget and
+      the ticks over 1 ms.
+    """
+    from .faults import Fault
+
+    base = Scenario.load("circle")
+    max_iter = base.max_iter
+    budget = _interleaved({"budget": functools.partial(our_ticks, base, "dnn", True,
+                                                       tol=1e-300)},
+                          20, runs=runs, skip=2)["budget"]
+    med = float(np.median(budget) * 1e6)
+    out: dict = {"budget_tick": {"max_iter": max_iter, "median_us": med,
+                                 "us_per_step": med / max_iter,
+                                 "steps_per_ms": int(1000.0 / (med / max_iter))},
+                 "locked_leg": {}}
+    factories = {f"leg{leg}": functools.partial(our_ticks, base, "dnn", True, slow_at=lock_at,
+                                                slow_eta=0.0, legs=(leg,))
+                 for leg in (0, 2)}
+    times = _interleaved(factories, ticks, runs=runs, skip=0)
+    for leg in (0, 2):
+        t = times[f"leg{leg}"] * 1e6
+        fault = Fault(leg, lock_at * 1e-3, "locked")
+        res = simulate(base.with_overrides(duration=(ticks - 1) * 1e-3, faults=[fault]),
+                       mode="sampled", compare_exact=False)
+        steps = np.asarray(res.series["iterations"])
+        out["locked_leg"][f"leg{leg}"] = {
+            "median_us": float(np.median(t)), "p99_us": float(np.percentile(t, 99)),
+            "max_us": float(t.max()), "steps_median": float(np.median(steps)),
+            "steps_p99": float(np.percentile(steps, 99)), "steps_max": int(steps.max()),
+            "ticks_at_budget": int((steps >= max_iter).sum()),
+            "ticks_over_1ms": int((np.median(t, axis=0) > 1000.0).sum()), "ticks": ticks}
+    return out
 
 
 # ---------------------------------------------------------------------- (f) heap allocations
@@ -358,6 +406,8 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
                     "rows": rows}
     log("(f) heap allocations a tick ...")
     out["allocations_per_tick"] = allocations_per_tick()
+    log("(g) the slowest ticks: the whole step budget, a locked leg ...")
+    out["slow_ticks"] = slow_ticks(runs=min(runs, 3))
     if cold:
         log("cold start (empty numba cache) ...")
         out["cold_start_s"] = _cold_start_s()
@@ -408,6 +458,17 @@ def format_bench(r: dict) -> str:
     lines += [f"  {path:18s} " + ", ".join(f"{case} {v:g}" if v is not None else f"{case} n/a"
                                           for case, v in cases.items())
               for path, cases in a.items()]
+    g = r["slow_ticks"]
+    b = g["budget_tick"]
+    lines += ["", f"(g) the slowest ticks (step_arrays + apply): one that spends the whole "
+              f"budget of {b['max_iter']} network steps {b['median_us']:.0f} µs "
+              f"({b['us_per_step']:.3f} µs a step: {b['steps_per_ms']} steps fit in 1 ms)"]
+    for name, v in g["locked_leg"].items():
+        lines.append(f"  circle, {name} locked at 0.5 s: median {v['median_us']:.1f} µs, p99 "
+                     f"{v['p99_us']:.0f} µs, max {v['max_us']:.0f} µs; steps a tick median "
+                     f"{v['steps_median']:.0f}, p99 {v['steps_p99']:.0f}, max "
+                     f"{v['steps_max']}; {v['ticks_at_budget']} of {v['ticks']} ticks at the "
+                     f"budget, {v['ticks_over_1ms']} over 1 ms")
     if "cold_start_s" in r:
         lines += ["", f"cold start (empty numba cache, import + first tick + first run): "
                   f"{r['cold_start_s']:.1f} s"]
