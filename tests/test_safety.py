@@ -117,6 +117,17 @@ def test_locked_leg_ticks_are_polished_exact_and_cheap(leg):
     assert np.max(s["gap_to_exact"][after]) <= 1e-12
 
 
+def test_a_polish_with_negative_multipliers_tries_them_clamped():
+    # infinity at η = 0.22: two ticks used to run out of the 5000 steps (gap to daqp
+    # 7.3e-6 m/s) with a pattern one μ too large, which the network took thousands of
+    # steps to leave; the polish now clamps the μ that come out negative and solves again
+    sc = Scenario.load("infinity").with_overrides(eta=0.22)
+    res = simulate(sc, mode="sampled", solver="dnn", compare_exact=True)
+    m = res.metrics
+    assert m["max_iter_ticks"] == 0 and m["max_iterations"] <= 1100
+    assert m["max_gap_to_exact"] <= 1e-12
+
+
 def test_locked_leg_2_degrades_gracefully():
     sc = Scenario.load("circle").with_overrides(
         faults=(Fault(2, 0.5, "locked"),), duration=1.0)

@@ -1188,6 +1188,11 @@ def _solve_free(M, c, n, inW, y, work, refine=True):
         y[idx[a]] = sol[a]
 
 
+# After a polish fails with some μ negative, at most this many more polishes, each with
+# those μ clamped too (active-set steps), before the dynamics go on.
+POLISH_DROPS = 3
+
+
 @_jit
 def _opposite_columns(M, i, j):
     """Whether columns ``i`` and ``j`` of ``M`` are exact opposites (``M (e_i + e_j) = 0``)."""
@@ -1214,6 +1219,15 @@ def polish_into(x, M, c, n_free, out, clamped, work):
     _affine_into(M, x, c, n_free, out)  # out: scratch until the solve below
     for i in range(n_free, n):
         clamped[i] = not (x[i] - out[i] > 0.0)
+    return polish_pattern_into(M, c, n_free, out, clamped, work)
+
+
+@_jit
+def polish_pattern_into(M, c, n_free, out, clamped, work):
+    """:func:`polish_into` for a given pattern (``clamped``). The ``μ`` that come out
+    negative are clamped to 0 and marked in ``clamped`` (the pattern of the answer); returns
+    how many."""
+    n = out.shape[0]
     _solve_free(M, c, n, clamped, out, work)
     for i in range(n_free, n):
         if out[i] < 0.0 and not clamped[i]:
@@ -1227,9 +1241,13 @@ def polish_into(x, M, c, n_free, out, clamped, work):
                     out[i] += t
                     out[j] += t
                     break
+    dropped = 0
     for i in range(n_free, n):
         if out[i] < 0.0:
             out[i] = 0.0
+            clamped[i] = True
+            dropped += 1
+    return dropped
 
 
 @_jit
@@ -1315,9 +1333,17 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, t
             if same_last and not same_tried:
                 tried[:] = pat
                 have_tried = True
-                polish_into(x, M, c, n_free, xp, clamped, solve_work)
+                dropped = polish_into(x, M, c, n_free, xp, clamped, solve_work)
                 rp = state_kkt(xp, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr,
                                tau, kkt)
+                for _ in range(POLISH_DROPS):
+                    if rp <= tol or dropped == 0:
+                        break
+                    # μ that came out negative: not the final pattern yet; the rest point
+                    # with them clamped too (one active-set step), before more dynamics
+                    dropped = polish_pattern_into(M, c, n_free, xp, clamped, solve_work)
+                    rp = state_kkt(xp, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free,
+                                   inv_rho, pr, tau, kkt)
                 if rp <= tol:
                     x[:] = xp
                     flags[0] = have_last
