@@ -1989,17 +1989,13 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
             if infeasible:
                 status = TICK_RELAXED
                 res = res_r
-            elif it < budget and cert == CERT_FEASIBLE:  # resumed where it stopped
+            elif it < budget:
+                # proven feasible: resumed where it stopped; else its polish memory afresh
+                if cert != CERT_FEASIBLE:
+                    memo[:] = False
                 it3, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free,
                                             s, tol, budget - it, check, polish, pr,
                                             tau_solver, kkt, 0.0, memo, ew)
-                it += it3
-                if res <= tol:
-                    status = TICK_OPTIMAL
-            elif it < budget:
-                it3, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free,
-                                            s, tol, budget - it, check, polish, pr,
-                                            tau_solver, kkt, 0.0, None, ew)
                 it += it3
                 if res <= tol:
                     status = TICK_OPTIMAL
