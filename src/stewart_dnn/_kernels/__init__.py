@@ -1,0 +1,170 @@
+"""Every per-tick equation once, on plain arrays, compiled by numba (``cache=True``).
+
+Nothing here imports the rest of the package and nothing here validates: the public
+functions and classes check their inputs once and then call these kernels. Kernels whose
+name ends ``_into`` write into arrays the caller owns, so a control loop that holds its
+buffers allocates nothing per tick. Their scratch comes in one float ``work`` array sized
+by a ``*_work`` function or constant (integer pivots and boolean flags are views of it);
+where ``work`` may be ``None`` it is allocated, for callers outside the tick. The tick
+(:func:`controller_tick`, :func:`plant_step`) always passes it: no tick calls malloc,
+feasible, relaxed or faulted (the one exception: LAPACK's least squares in
+:func:`_solve_free`, when even the shifted Cholesky fails).
+
+The package re-exports, by name, what the rest of the package uses. Modules, by concern
+(equation numbers are the paper's; each imports only numpy, numba and its siblings):
+
+* ``jit``: the numba decorators every kernel uses; the cheap matrix view of a segment.
+* ``layout``: every buffer segment, option slot, status code and scratch size, declared once.
+* ``linalg``: Cholesky, LU, the symmetric eigenvalue and condition code.
+* ``kinematics``: leg vectors and lengths (eq 10-11), the Jacobian ``A1`` read with ``ω``
+  (eq 19, errata 2), so(3), forward kinematics (Newton on the twist with backtracking, then
+  Levenberg-Marquardt, sharing :func:`fk_residual_into`).
+* ``trajectories``: the built-in position paths, evaluated in compiled code.
+* ``tasks``: the position task's rows and feedback (eq 20); the preferred rate of note 9.
+* ``qp``: eq (23): affine limits ``B τ ≤ b0 + S r`` (eq 22), KKT residuals (eq 24), the
+  weighted pseudo-inverse baseline.
+* ``network``: the dual network (eq 33 / 43-45): ``M``, ``c``, ``G``, Euler steps in
+  ``φ = t/ε``, the step size, the polish of note 7, the warm-started equilibrium.
+* ``relaxed``: infeasible tasks (note 8): the relaxed QP, its active set, its primal.
+* ``certificate``: the zonotope certificate of a per-leg box against the task.
+* ``tick``: one sampled controller tick (build, solve degrading gracefully, clip), packed.
+* ``plant``: the kinematic plant's step (legs move by ``τ dt``, the pose by FK).
+* ``loops``: whole sampled loops (controller + kinematic plant), one platform or a batch in
+  parallel (``prange``).
+* ``analysis``: batched design analysis: singular values, speed capability, workspace.
+"""
+
+from __future__ import annotations
+
+from .analysis import (  # noqa: F401
+    WS_ABOVE,
+    WS_STROKE,
+    singular_values_batch,
+    speed_capability_batch,
+    workspace_batch,
+)
+from .certificate import (  # noqa: F401
+    CERT_FEASIBLE,
+    CERT_INFEASIBLE,
+    CERT_UNKNOWN,
+    box_task_certificate,
+)
+from .kinematics import (  # noqa: F401
+    forward_kinematics_into,
+    jacobian_batch,
+    jacobian_into,
+    jacobian_lengths,
+    leg_vectors,
+    so3_exp_into,
+    so3_log_into,
+)
+from .layout import (  # noqa: F401
+    _SEGMENTS,
+    ACC_AFTER_ANY,
+    ACC_CLIP_MAX,
+    ACC_CLIPPED,
+    ACC_COND_MAX,
+    ACC_ENERGY,
+    ACC_ERR_FINAL,
+    ACC_ERR_MAX,
+    ACC_ERR_MAX_AFTER,
+    ACC_ERR_MAX_SETTLE,
+    ACC_ERR_SQ,
+    ACC_ITER_MAX,
+    ACC_ITER_SUM,
+    ACC_KKT_MAX,
+    ACC_MAX_ITER_TICKS,
+    ACC_RELAXED,
+    ACC_SINGULAR,
+    ACC_SIZE,
+    ACC_TASK_MAX,
+    ACC_TAU_SENT_MAX,
+    ACC_TAU_SOLVER_MAX,
+    ACC_TICKS,
+    CLIP_ROUNDOFF,
+    D_LIMITS,
+    D_LMAX,
+    D_SIZE,
+    I_SIZE,
+    IW_IOPT,
+    IW_K,
+    IW_SIZE,
+    O_CLIP,
+    O_COND,
+    O_ITER,
+    O_KKT,
+    O_SIZE,
+    O_STATUS,
+    O_TASK,
+    PLANT_A,
+    PLANT_BP,
+    PLANT_CAP,
+    PLANT_HI,
+    PLANT_LO,
+    PLANT_P,
+    PLANT_R,
+    PLANT_SIZE,
+    PLANT_TOL,
+    PLANT_WORK,
+    RUN_FK,
+    RUN_OK,
+    RUN_STROKE,
+    SETTLE_S,
+    TRANSIENT_S,
+    memo_size,
+    segment_shapes,
+    solve_free_work,
+    step_size_work,
+)
+from .linalg import (  # noqa: F401
+    jacobian_condition,
+    max_eigenvalue,
+)
+from .loops import (  # noqa: F401
+    batch_loop,
+)
+from .network import (  # noqa: F401
+    STEP_BRACKET,
+    _solve_free,
+    equilibrium_into,
+    euler_step_size,
+    euler_steps_into,
+    network_constants_into,
+    network_derivative_into,
+    network_matrices_into,
+    network_output_into,
+    polish_into,
+    state_kkt,
+    tick_step_size,
+)
+from .plant import (  # noqa: F401
+    plant_step,
+    plant_step_packed,
+)
+from .qp import (  # noqa: F401
+    kkt_residuals_into,
+    pinv_into,
+)
+from .relaxed import (  # noqa: F401
+    active_set_into,
+    relaxed_equilibrium_into,
+    relaxed_primal_into,
+    relaxed_tolerance,
+)
+from .tasks import (  # noqa: F401
+    position_task_into,
+    preferred_rate_into,
+)
+from .tick import (  # noqa: F401
+    assemble_packed,
+    clip_to_rows,
+    controller_tick_packed,
+)
+from .trajectories import (  # noqa: F401
+    TRAJ_CIRCLE,
+    TRAJ_INFINITY,
+    TRAJ_NONE,
+    TRAJ_SQUARE,
+    trajectory_at_into,
+    trajectory_eval_into,
+)

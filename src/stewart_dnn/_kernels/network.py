@@ -1,0 +1,498 @@
+"""The dual network of eq (33) / (43-45): M, c, G, Euler steps, step size, polish, equilibrium."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .jit import _jit, _jit_inline, _mat
+from .layout import D_LMAX, D_VEC, equilibrium_work, memo_size, solve_free_work
+from .linalg import _matvec_into, _power_steps, cho_solve_into, cholesky_into, max_eigenvalue
+from .qp import _kkt_state_into
+
+
+@_jit
+def network_constants_into(B, W2, n_free, MV, Gm22):
+    """The parts of eq (40)'s ``M`` that do not change from tick to tick.
+
+    ``V = [I; 0; B]`` (``n × 6``, ``n = n_free + k``) and ``Λ2`` are constant for a
+    controller, so ``MV = V Λ2⁻¹ Vᵀ = Z2 Z2ᵀ`` (``Z2 = V W2ᵀ``, ``W2 = C2⁻¹`` the inverse of the
+    Cholesky factor of ``Λ2``) and the block ``Gm22 = Z2ᵀ Z2`` (6, 6) of the Gram matrix are
+    computed once (:func:`network_matrices_into` adds the per-tick ``U`` part).
+    """
+    k = B.shape[0]
+    n = n_free + k
+    Z2 = np.zeros((n, 6))
+    for j in range(n):
+        if j < 6:
+            for q in range(6):
+                Z2[j, q] = W2[q, j]
+        elif j >= n_free:
+            for q in range(6):
+                s = 0.0
+                for u in range(q + 1):  # W2 is lower triangular
+                    s += W2[q, u] * B[j - n_free, u]
+                Z2[j, q] = s
+    for i in range(n):
+        for j in range(i, n):
+            s = 0.0
+            if (i < 6 or i >= n_free) and (j < 6 or j >= n_free):
+                for q in range(6):
+                    s += Z2[i, q] * Z2[j, q]
+            MV[i, j] = s
+            MV[j, i] = s
+    for u in range(6):
+        for v in range(u, 6):
+            s = 0.0
+            for j in range(n):
+                s += Z2[j, u] * Z2[j, v]
+            Gm22[u, v] = s
+            Gm22[v, u] = s
+
+
+@_jit
+def network_matrices_into(A1, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm, work=None):
+    """``M``, ``c`` of eq (40)/(45), ``G = Λ1⁻¹ Uᵀ`` (eq 26) and the Gram matrix ``Gm``.
+
+    ``U = [A1; A2; 0]``, ``V = [I; 0; B]`` (``n × 6``, ``n = 6 + m + k``) and
+    ``M = U Λ1⁻¹ Uᵀ + V Λ2⁻¹ Vᵀ = Z Zᵀ`` with ``Z = [U W1ᵀ, V W2ᵀ]``, where ``W = C⁻¹`` is
+    the inverse of the Cholesky factor ``Λ = C Cᵀ`` (so ``Λ⁻¹ = Wᵀ W``), computed once per
+    controller: every per-tick product is then a multiplication, no division. The constant
+    ``V`` part ``MV`` and ``Gm22`` come from :func:`network_constants_into`; only the
+    ``(6 + m)``-square block of ``U`` rows is formed here. ``M`` is symmetric by
+    construction. ``Gm = Zᵀ Z`` (12, 12) has the same non-zero eigenvalues as ``M`` and is
+    the smaller one when ``n > 12`` (:func:`euler_step_size`). With a preferred pose rate
+    ``pref`` (note 9) the task rows of ``c`` gain ``U π̇_r``. ``work``: ``6 (6 + m)``
+    floats of scratch (None: allocated).
+    """
+    m = A2.shape[0]
+    k = b.shape[0]
+    nf = 6 + m
+    n = nf + k
+    # Z1 = U W1ᵀ on the free rows (the μ rows of U are zero)
+    Z1 = _mat(np.empty(nf * 6) if work is None else work[:nf * 6], nf, 6)
+    for j in range(nf):
+        for q in range(6):
+            s = 0.0
+            for u in range(q + 1):  # W1 is lower triangular
+                s += W1[q, u] * (A1[j, u] if j < 6 else A2[j - 6, u])
+            Z1[j, q] = s
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = MV[i, j]
+    for i in range(nf):
+        for j in range(i, nf):
+            s = 0.0
+            for q in range(6):
+                s += Z1[i, q] * Z1[j, q]
+            M[i, j] += s
+            if j != i:
+                M[j, i] = M[i, j]
+    # G = Λ1⁻¹ Uᵀ = W1ᵀ Z1ᵀ (zero on the μ columns)
+    for q in range(6):
+        for j in range(n):
+            s = 0.0
+            if j < nf:
+                for u in range(q, 6):
+                    s += W1[u, q] * Z1[j, u]
+            G[q, j] = s
+    # Gm = [[Z1ᵀZ1, Z1ᵀZ2], [Z2ᵀZ1, Z2ᵀZ2]]; Z1 and Z2 = V W2ᵀ share only the λ1 rows,
+    # where Z2 = W2ᵀ
+    for u in range(6):
+        for v in range(u, 6):
+            s11 = 0.0
+            for j in range(nf):
+                s11 += Z1[j, u] * Z1[j, v]
+            Gm[u, v] = s11
+            Gm[v, u] = s11
+            Gm[6 + u, 6 + v] = Gm22[u, v]
+            Gm[6 + v, 6 + u] = Gm22[u, v]
+        for v in range(6):
+            s12 = 0.0
+            for j in range(6):
+                s12 += Z1[j, u] * W2[v, j]
+            Gm[u, 6 + v] = s12
+            Gm[6 + v, u] = s12
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += A1[i, j] * pref[j]
+        c[i] = s
+    for i in range(m):
+        s = -alpha[i]
+        for j in range(6):
+            s += A2[i, j] * pref[j]
+        c[6 + i] = s
+    for i in range(k):
+        c[nf + i] = b[i]
+
+
+@_jit
+def euler_step_size(M, Gm, guess, work=None):
+    """``s = min(1, 1/λ_max(M))`` (why: the module docstring of ``solvers.dnn``), with
+    ``λ_max`` from the smaller of ``M`` and its Gram matrix ``Gm``; ``guess`` (e.g. the
+    previous tick's ``λ_max``, or 0) warm-starts :func:`max_eigenvalue`. Returns
+    ``(s, λ_max)``. ``work``: ``d² + 4d`` floats of scratch, ``d = min(n, 12)`` (None:
+    allocated)."""
+    n = M.shape[0]
+    A = M if n <= 12 else Gm
+    d = A.shape[0]
+    wk = np.empty(d * d + 4 * d) if work is None else work[:d * d + 4 * d]
+    lmax = max_eigenvalue(A, _mat(wk[:d * d], d, d), guess, wk[d * d:])
+    return min(1.0, 1.0 / lmax), lmax
+
+
+# A controller's step bound: λ_max is bracketed in [θ, θ(1 + STEP_BRACKET)], θ the Rayleigh
+# quotient of a power iteration carried from tick to tick (a lower bound), the upper end
+# proven by a Cholesky factorisation of (θ(1 + STEP_BRACKET) I − A). The step is then at most
+# 1e-4 shorter than 1/λ_max, which changes no rest point and the step count by nothing
+# measurable, for a tenth of the cost of the eigenvalue itself.
+STEP_BRACKET = 1e-4
+POWER_STEPS = 2
+
+
+@_jit
+def _above_spectrum(A, ub, T, L):
+    """Whether ``ub I − A`` is positive definite, i.e. ``λ_max(A) < ub`` (Cholesky; ``T``,
+    ``L`` are scratch of ``A``'s shape)."""
+    d = A.shape[0]
+    for i in range(d):
+        for j in range(d):
+            T[i, j] = -A[i, j]
+        T[i, i] += ub
+    return cholesky_into(T, L)
+
+
+@_jit
+def tick_step_size(M, Gm, dyn, work):
+    """The Euler step of a controller tick, ``s = min(1, 1/ub)`` with ``ub ≥ λ_max(M)``
+    within ``STEP_BRACKET`` (see there), warm from the power vector in ``dyn``; the exact
+    :func:`euler_step_size` when the bracket fails (first tick, a jump of the spectrum).
+    Stores ``ub`` in ``dyn[D_LMAX]``; returns ``(s, ub)``. ``work``: float scratch of
+    :func:`step_size_work`."""
+    n = M.shape[0]
+    A = M if n <= 12 else Gm
+    d = A.shape[0]
+    v = dyn[D_VEC:D_VEC + d]
+    ws = work[:d + 2 * d * d]
+    w = ws[:d]
+    if dyn[D_LMAX] > 0.0:
+        theta = _power_steps(A, v, POWER_STEPS, w)
+        ub = theta * (1.0 + STEP_BRACKET)
+        if theta > 0.0 and _above_spectrum(A, ub, _mat(ws[d:d + d * d], d, d),
+                                           _mat(ws[d + d * d:], d, d)):
+            dyn[D_LMAX] = ub
+            return min(1.0, 1.0 / ub), ub
+    s, lmax = euler_step_size(M, Gm, dyn[D_LMAX], work[d + 2 * d * d:])
+    _power_steps(A, v, 4, w)  # the vector for the next tick's bracket
+    dyn[D_LMAX] = lmax
+    return s, lmax
+
+
+@_jit_inline
+def _affine_into(M, x, c, i0, y):
+    """``y_i = F(x)_i = c_i + Σ_j M_ij x_j`` for ``i ≥ i0`` (eq 40), for a symmetric ``M``
+    (eq 40's ``M = Z Zᵀ`` is, by construction in :func:`network_matrices_into`).
+
+    Column ``j`` of ``M`` is read as row ``j``, so the inner loop runs over independent
+    sums and vectorises; each sum still adds the same terms in the same order (``j``
+    ascending) as the row-by-row dot product, so the result is the same to the bit.
+    """
+    n = x.shape[0]
+    for i in range(i0, n):
+        y[i] = c[i]
+    for j in range(n):
+        xj = x[j]
+        for i in range(i0, n):
+            y[i] += M[j, i] * xj
+
+
+@_jit
+def projected_point_into(x, M, c, n_free, y):
+    """``y = P_Ω(x − F(x))`` with ``F(x) = Mx + c`` (eq 40-41): the ``μ`` block clamped at
+    zero. The network's rest points are the fixed points ``y = x`` (eq 43). ``M`` is
+    symmetric (:func:`_affine_into`)."""
+    n = x.shape[0]
+    _affine_into(M, x, c, 0, y)
+    for i in range(n):
+        v = x[i] - y[i]
+        if i >= n_free and v < 0.0:
+            v = 0.0
+        y[i] = v
+
+
+@_jit
+def network_derivative_into(x, M, c, n_free, eps, out):
+    """``ẋ`` of eq (33a-c) / (43): ``(−x + P_Ω(x − Mx − c)) / ε``; ``n_free = 6 + m``."""
+    projected_point_into(x, M, c, n_free, out)
+    for i in range(x.shape[0]):
+        out[i] = (out[i] - x[i]) / eps
+
+
+@_jit
+def euler_steps_into(x, M, c, n_free, s, n_steps, y):
+    """``n_steps`` forward-Euler steps of eq (44) with step ``s`` in ``φ = t/ε``, in place.
+
+    ``x ← x + s (P_Ω(x − Mx − c) − x)``: a convex combination for ``s ≤ 1``, so ``μ ≥ 0``
+    is kept exactly. ``M`` is symmetric (:func:`_affine_into`); ``y`` is scratch of the
+    state's size.
+    """
+    n = x.shape[0]
+    for _ in range(n_steps):
+        _affine_into(M, x, c, 0, y)
+        for i in range(n):
+            v = x[i] - y[i]  # P_Ω(x − F(x)), fused with the step
+            if i >= n_free and v < 0.0:
+                v = 0.0
+            x[i] += s * (v - x[i])
+
+
+@_jit
+def network_output_into(x, G, A1, pref, pr, tau):
+    """``π̇ = G x + π̇_r`` (eq 26; ``π̇_r = pref`` of note 9, zero for eq 23a) and
+    ``τ = A1 π̇`` (eq 33d)."""
+    _matvec_into(G, x, pr)
+    for i in range(6):
+        pr[i] += pref[i]
+    _matvec_into(A1, pr, tau)
+
+
+@_jit
+def _pattern_into(x, M, c, n_free, pattern, y):
+    """Which ``μ`` the projection passes: ``(x − F(x))_i > 0`` for ``i ≥ n_free`` (``y``:
+    scratch of the state's size)."""
+    n = x.shape[0]
+    _affine_into(M, x, c, n_free, y)
+    for i in range(n_free, n):
+        pattern[i - n_free] = (x[i] - y[i]) > 0.0
+
+
+# The shift of the Tikhonov fallback of :func:`_solve_free` (relative to the largest
+# diagonal): far above the Cholesky pivot threshold (_CHOL_REL_PIVOT), far below any
+# eigenvalue that matters at the tolerances used (1e-9 relative).
+SINGULAR_SHIFT = 1e-11
+
+
+@_jit
+def _solve_free(M, c, n, inW, y, work, refine=True):
+    """``y_F = −M_FF⁻¹ c_F`` on the indices not in the working set ``inW``, ``y_W = 0``.
+    ``work`` is float scratch of :func:`solve_free_work` ``(n)`` (no allocation per call);
+    ``refine=False`` skips the iterative refinement (an active set's inner passes)."""
+    idx = work[2 * n * n + 5 * n:2 * n * n + 6 * n].view(np.int64)
+    nf = 0
+    for i in range(n):
+        if not inW[i]:
+            idx[nf] = i
+            nf += 1
+    o = 0
+    A = _mat(work[o:o + nf * nf], nf, nf)
+    o += nf * nf
+    L = _mat(work[o:o + nf * nf], nf, nf)
+    o += nf * nf
+    rhs = work[o:o + nf]
+    o += nf
+    sol = work[o:o + nf]
+    o += nf
+    res = work[o:o + nf]
+    o += nf
+    dx = work[o:o + nf]
+    for a in range(nf):
+        rhs[a] = -c[idx[a]]
+        for q in range(nf):
+            A[a, q] = M[idx[a], idx[q]]
+    ok = cholesky_into(A, L)
+    if not ok:
+        # Singular (dependent rows: a leg bounded the same way twice, a locked leg's ±e_i),
+        # or not positive definite (an inconsistent pattern, e.g. an infeasible task): the
+        # Tikhonov solution (A + δI) sol = rhs with δ = SINGULAR_SHIFT · max|A_ii|, refined
+        # against A itself, is a solution when one exists (solutions differ by null vectors
+        # of M = Z Zᵀ, which the outputs of eq 26 do not see), for one more Cholesky; LAPACK's
+        # lstsq took 20-50 µs a call. An inconsistent one fails the KKT check after.
+        dmax = 0.0
+        for a in range(nf):
+            dmax = max(dmax, abs(A[a, a]))
+            res[a] = A[a, a]
+        for a in range(nf):
+            A[a, a] += SINGULAR_SHIFT * dmax + 1e-300
+        ok = cholesky_into(A, L)
+        for a in range(nf):
+            A[a, a] = res[a]
+    if ok:
+        cho_solve_into(L, rhs, sol)
+        # two steps of iterative refinement: the relaxed system's condition number is
+        # ~ρ λ_max (note 8), and each step wins back about that factor of the round-off
+        for _ in range(2 if refine else 0):
+            for a in range(nf):
+                acc = rhs[a]
+                for q in range(nf):
+                    acc -= A[a, q] * sol[q]
+                res[a] = acc
+            cho_solve_into(L, res, dx)
+            for a in range(nf):
+                sol[a] += dx[a]
+    else:
+        sol[:] = np.linalg.lstsq(A, rhs)[0]
+    for i in range(n):
+        y[i] = 0.0
+    for a in range(nf):
+        y[idx[a]] = sol[a]
+
+
+# After a polish fails with some μ negative, at most this many more polishes, each with
+# those μ clamped too (active-set steps), before the dynamics go on.
+POLISH_DROPS = 3
+
+
+@_jit
+def _opposite_columns(M, i, j):
+    """Whether columns ``i`` and ``j`` of ``M`` are exact opposites (``M (e_i + e_j) = 0``)."""
+    for q in range(M.shape[0]):
+        if M[q, i] != -M[q, j]:
+            return False
+    return True
+
+
+@_jit
+def polish_into(x, M, c, n_free, out, clamped, work):
+    """The rest point of eq (43) that keeps the current clamping pattern of ``x`` (note 7).
+
+    With ``S`` = the free block plus the ``μ`` entries the projection does not clamp, a
+    rest point with that pattern has ``x_S`` solving ``M_SS x_S = −c_S`` and ``x_i = 0``
+    elsewhere (eq 34-36), solved by :func:`_solve_free` (Cholesky; least squares when
+    redundant limits make it singular). ``μ`` is kept in ``Ω`` (eq 41). ``M`` is symmetric
+    (:func:`_affine_into`); ``clamped`` (n, bool) and ``work`` (:func:`solve_free_work`)
+    are scratch.
+    """
+    n = x.shape[0]
+    for i in range(n_free):
+        clamped[i] = False
+    _affine_into(M, x, c, n_free, out)  # out: scratch until the solve below
+    for i in range(n_free, n):
+        clamped[i] = not (x[i] - out[i] > 0.0)
+    return polish_pattern_into(M, c, n_free, out, clamped, work)
+
+
+@_jit
+def polish_pattern_into(M, c, n_free, out, clamped, work):
+    """:func:`polish_into` for a given pattern (``clamped``). The ``μ`` that come out
+    negative are clamped to 0 and marked in ``clamped`` (the pattern of the answer); returns
+    how many."""
+    n = out.shape[0]
+    _solve_free(M, c, n, clamped, out, work)
+    for i in range(n_free, n):
+        if out[i] < 0.0 and not clamped[i]:
+            # A locked leg's two rows (B_j = −B_i, both passed): M e_i = −M e_j, so the rest
+            # points of this pattern differ by t (e_i + e_j), which the outputs of eq (26)
+            # do not see. The least-squares one may split the pair across 0; the one with
+            # both ≥ 0 keeps the pattern, where clamping one of them alone would not.
+            for j in range(n_free, n):
+                if j != i and not clamped[j] and _opposite_columns(M, i, j):
+                    t = -min(out[i], out[j])
+                    out[i] += t
+                    out[j] += t
+                    break
+    dropped = 0
+    for i in range(n_free, n):
+        if out[i] < 0.0:
+            out[i] = 0.0
+            clamped[i] = True
+            dropped += 1
+    return dropped
+
+
+@_jit
+def state_kkt(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt):
+    """KKT residuals (eq 24) of the network's outputs at state ``x``; returns their max
+    (for the relaxed problem, ``inv_rho > 0``, relative to ``max(1, ‖x‖∞)``)."""
+    network_output_into(x, G, A1, pref, pr, tau)
+    res = _kkt_state_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, x, inv_rho, kkt)
+    if inv_rho > 0.0:
+        # The relaxed problem's multipliers are ρ × the task residual (1e5 at ρ = 1e6 and a
+        # task 0.1 m/s out of reach), so its residuals are measured relative to them.
+        scale = 1.0
+        for i in range(x.shape[0]):
+            scale = max(scale, abs(x[i]))
+        res /= scale
+    return res
+
+
+@_jit
+def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, tol, max_iter,
+                     check_every, polish, pr, tau, kkt, inv_rho=0.0, memo=None, work=None):
+    """Run the network from ``x`` (in place) until its KKT residual is ``≤ tol``.
+
+    Every ``check_every`` Euler steps the residual is checked. With ``polish``, whenever
+    the clamping pattern has stayed the same across one such block, the rest point with
+    that pattern is solved for (:func:`polish_into`) and accepted only if it meets ``tol``:
+    an equilibrium of eq (33), found early (note 7). Returns ``(iterations, residual)``;
+    never more than ``max_iter`` steps.
+
+    ``memo`` (bool, :func:`memo_size`; its first two entries False for a fresh start) keeps
+    what the polish remembers of the clamping patterns: a run stopped after ``max_iter``
+    steps and called again with the same ``memo`` goes on exactly as one uninterrupted run.
+    ``work``: float scratch of :func:`equilibrium_work` (None: allocated).
+    """
+    n = x.shape[0]
+    k = n - n_free
+    nsw = solve_free_work(n)
+    wk = np.empty(equilibrium_work(n, n_free)) if work is None else work
+    y = wk[:n]
+    xp = wk[n:2 * n]
+    solve_work = wk[2 * n:2 * n + nsw]
+    if memo is None:
+        flags = wk[2 * n + nsw:equilibrium_work(n, n_free)].view(np.bool_)[:memo_size(n, n_free)]
+        flags[:] = False
+    else:
+        flags = memo
+    pat = flags[2:2 + k]
+    last = flags[2 + k:2 + 2 * k]
+    tried = flags[2 + 2 * k:2 + 3 * k]
+    clamped = flags[2 + 3 * k:]
+    have_last = flags[0]
+    have_tried = flags[1]
+    it = 0
+    res = state_kkt(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt)
+    while res > tol and it < max_iter:
+        if polish:
+            _pattern_into(x, M, c, n_free, pat, y)
+            same_last = have_last
+            if have_last:
+                for i in range(k):
+                    if pat[i] != last[i]:
+                        same_last = False
+                        break
+            same_tried = have_tried
+            if have_tried:
+                for i in range(k):
+                    if pat[i] != tried[i]:
+                        same_tried = False
+                        break
+            if same_last and not same_tried:
+                tried[:] = pat
+                have_tried = True
+                dropped = polish_into(x, M, c, n_free, xp, clamped, solve_work)
+                rp = state_kkt(xp, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr,
+                               tau, kkt)
+                for _ in range(POLISH_DROPS):
+                    if rp <= tol or dropped == 0:
+                        break
+                    # μ that came out negative: not the final pattern yet; the rest point
+                    # with them clamped too (one active-set step), before more dynamics
+                    dropped = polish_pattern_into(M, c, n_free, xp, clamped, solve_work)
+                    rp = state_kkt(xp, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free,
+                                   inv_rho, pr, tau, kkt)
+                if rp <= tol:
+                    x[:] = xp
+                    flags[0] = have_last
+                    flags[1] = have_tried
+                    return it, rp
+            last[:] = pat
+            have_last = True
+        nst = min(check_every, max_iter - it)
+        euler_steps_into(x, M, c, n_free, s, nst, y)
+        it += nst
+        res = state_kkt(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr,
+                        tau, kkt)
+    flags[0] = have_last
+    flags[1] = have_tried
+    # pr, tau, kkt hold the outputs of the final x
+    return it, res

@@ -1,0 +1,160 @@
+"""The QP of eq (23): affine limits (eq 22), KKT residuals (eq 24), the pinv baseline."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .jit import _jit
+from .linalg import _matvec_into, cho_solve_into, cholesky_into
+
+
+@_jit
+def affine_limits_into(b0, S, r, b):
+    """``b = b0 + S r``: every built-in limit of eq (22) is affine in the leg lengths."""
+    k = b0.shape[0]
+    for i in range(k):
+        s = b0[i]
+        for j in range(6):
+            s += S[i, j] * r[j]
+        b[i] = s
+
+
+@_jit
+def kkt_residuals_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, lam1, lam2, mu, inv_rho,
+                       out):
+    """The seven KKT residuals of eq (24) (max-norms, order of ``qp.KKT_KEYS``); their max.
+
+    ``inv_rho > 0`` checks the relaxed problem instead (``docs/paper-notes.md``, note 8):
+    its task condition is ``α − A2 π̇ = λ2 / ρ`` in place of (24d). ``pref`` is the
+    preferred pose rate ``π̇_r`` (note 9; zero for the paper's eq 23a): (24a) reads
+    ``Λ1 (π̇ − π̇_r) − A1ᵀλ1 − A2ᵀλ2 = 0``.
+    """
+    m = A2.shape[0]
+    k = B.shape[0]
+    x = np.empty(6 + m + k)
+    x[:6] = lam1
+    x[6:6 + m] = lam2
+    x[6 + m:] = mu
+    return _kkt_state_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, x, inv_rho, out)
+
+
+@_jit
+def _kkt_state_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, x, inv_rho, out):
+    """:func:`kkt_residuals_into` with the multipliers as one state ``x = [λ1, λ2, μ]``
+    (indexed in place: slices of it would cost more than the arithmetic)."""
+    m = A2.shape[0]
+    k = B.shape[0]
+    nf = 6 + m
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    r3 = 0.0
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += L1[i, j] * (pr[j] - pref[j]) - A1[j, i] * x[j]
+        for j in range(m):
+            s -= A2[j, i] * x[6 + j]
+        r0 = max(r0, abs(s))
+        s = x[i]
+        for j in range(6):
+            s += L2[i, j] * tau[j]
+        for j in range(k):
+            s += B[j, i] * x[nf + j]
+        r1 = max(r1, abs(s))
+        s = tau[i]
+        for j in range(6):
+            s -= A1[i, j] * pr[j]
+        r2 = max(r2, abs(s))
+    for i in range(m):
+        s = alpha[i] - inv_rho * x[6 + i]
+        for j in range(6):
+            s -= A2[i, j] * pr[j]
+        r3 = max(r3, abs(s))
+    r4 = 0.0
+    r5 = 0.0
+    r6 = 0.0
+    for i in range(k):
+        s = -b[i]
+        for j in range(6):
+            s += B[i, j] * tau[j]
+        mu = x[nf + i]
+        r4 = max(r4, s)
+        r5 = max(r5, -mu)
+        r6 = max(r6, abs(mu * s))
+    out[0] = r0
+    out[1] = r1
+    out[2] = r2
+    out[3] = r3
+    out[4] = r4
+    out[5] = r5
+    out[6] = r6
+    return max(r0, r1, r2, r3, r4, r5, r6)
+
+
+@_jit
+def pinv_into(A1, A2, alpha, pref, L1, L2, pr, tau, lam1, lam2):
+    """The limit-free weighted minimum-norm solution (Table I's baseline).
+
+    ``W = Λ1 + A1ᵀ Λ2 A1``, ``π̇ = W⁻¹A2ᵀ (A2 W⁻¹ A2ᵀ)⁻¹ α``, ``λ1 = −Λ2 τ`` (eq 24b, μ = 0);
+    with a preferred rate ``π̇_r`` (note 9), ``π̇ = u + W⁻¹A2ᵀλ2``, ``u = W⁻¹Λ1π̇_r``,
+    ``(A2 W⁻¹ A2ᵀ) λ2 = α − A2 u``.
+    Returns False when ``W`` or ``A2 W⁻¹ A2ᵀ`` is not positive definite.
+    """
+    m = A2.shape[0]
+    W = np.empty((6, 6))
+    for i in range(6):
+        for j in range(6):
+            s = L1[i, j]
+            for q in range(6):
+                for u in range(6):
+                    s += A1[q, i] * L2[q, u] * A1[u, j]
+            W[i, j] = s
+    Lw = np.empty((6, 6))
+    if not cholesky_into(W, Lw):
+        return False
+    WA = np.empty((6, m))
+    col = np.empty(6)
+    for j in range(m):
+        for q in range(6):
+            col[q] = A2[j, q]
+        cho_solve_into(Lw, col, col)
+        for q in range(6):
+            WA[q, j] = col[q]
+    S = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            s = 0.0
+            for q in range(6):
+                s += A2[i, q] * WA[q, j]
+            S[i, j] = s
+    Ls = np.empty((m, m))
+    if not cholesky_into(S, Ls):
+        return False
+    u = np.empty(6)
+    _matvec_into(L1, pref, u)
+    cho_solve_into(Lw, u, u)
+    rhs = np.empty(m)
+    for i in range(m):
+        acc = alpha[i]
+        for q in range(6):
+            acc -= A2[i, q] * u[q]
+        rhs[i] = acc
+    cho_solve_into(Ls, rhs, lam2)
+    _matvec_into(WA, lam2, pr)
+    for i in range(6):
+        pr[i] += u[i]
+    _matvec_into(A1, pr, tau)
+    _matvec_into(L2, tau, lam1, -1.0)
+    return True
+
+
+@_jit
+def _task_residual(A2, alpha, pr):
+    s2 = 0.0
+    for i in range(A2.shape[0]):
+        s = alpha[i]
+        for j in range(6):
+            s -= A2[i, j] * pr[j]
+        s2 += s * s
+    return np.sqrt(s2)
