@@ -400,6 +400,61 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 1 if rep["lost"] else 0
 
 
+def _cmd_compile(args: argparse.Namespace) -> int:
+    from .warmup import STAGES, warm
+
+    names = None if args.stage is None else args.stage
+    print(f"compiling kernels for this machine into numba's cache ({len(names or STAGES)} "
+          "stages; each is compiled once per machine and loaded afterwards)", file=sys.stderr)
+
+    def report(i: int, n: int, name: str, seconds: float, cold: bool) -> None:
+        what = "compiled" if cold else "cached"
+        print(f"[{i}/{n}] {name}: {what} in {seconds:.1f} s", file=sys.stderr, flush=True)
+
+    if args.profile:
+        from .warmup import CompileProfile
+
+        with CompileProfile() as prof:
+            done = warm(names, report)
+        print(f"{'exclusive s':>11} {'inclusive s':>11} {'count':>5}  kernel "
+              "(process CPU time; exclusive includes re-optimising linked callees)")
+        for name, excl, incl, n in prof.rows()[:args.profile]:
+            print(f"{excl:11.2f} {incl:11.2f} {n:5d}  {name}")
+    else:
+        done = warm(names, report)
+    total = sum(s for _, s, _ in done)
+    print(f"done: {sum(c for *_, c in done)} of {len(done)} stages compiled, {total:.1f} s",
+          file=sys.stderr)
+    return 0
+
+
+# The stages of stewart_dnn.warmup that each command compiles on first use, for the notice.
+_STAGES_OF = {
+    "ik": ("kinematics",), "fk": ("kinematics",), "analyze": ("kinematics",),
+    "workspace": ("kinematics",),
+    "simulate": ("controller tick (network)", "kinematic plant", "sampled run"),
+    "reproduce": ("controller tick (network)", "controller tick (exact, pinv)",
+                  "kinematic plant", "sampled run", "continuous run"),
+    "sweep": ("batch of runs",), "bench": ("controller tick (network)", "kinematic plant",
+                                           "sampled run", "batch of runs"),
+}
+
+
+def _notice_if_cold(command: str) -> None:
+    """One stderr line when the command is about to compile kernels (an empty numba cache:
+    a new machine or a new version), so that a first run never sits silent."""
+    stages = _STAGES_OF.get(command)
+    if not stages:
+        return
+    from .warmup import cold_stages
+
+    cold = cold_stages(stages)
+    if cold:
+        print("stewart-dnn: compiling kernels for this machine, once: "
+              f"{', '.join(s.name for s in cold)} (later runs load them from numba's cache; "
+              "`stewart-dnn compile` does this ahead)", file=sys.stderr, flush=True)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="stewart-dnn",
@@ -553,6 +608,18 @@ def build_parser() -> argparse.ArgumentParser:
                      help="skip the cold-start (empty numba cache) measurement")
     ben.add_argument("--json", action="store_true", help="print one JSON object")
     ben.set_defaults(func=_cmd_bench)
+
+    from .warmup import STAGES
+
+    com = sub.add_parser("compile", help="compile the kernels into numba's cache now, with "
+                         "progress (a fresh machine's first run does it otherwise)")
+    com.add_argument("--stage", choices=[s.name for s in STAGES], action="append",
+                     help="only this stage (repeatable; default: all)")
+    com.add_argument("--profile", type=_count(1, 1000), nargs="?", const=25, default=0,
+                     metavar="N", help="print the N kernels that took longest to compile "
+                     "(default 25; meaningful with an empty cache, e.g. a fresh "
+                     "NUMBA_CACHE_DIR)")
+    com.set_defaults(func=_cmd_compile)
     return parser
 
 
@@ -565,6 +632,7 @@ def main(argv: list[str] | None = None) -> int:
     from .errors import StewartDnnError
 
     try:
+        _notice_if_cold(args.command)
         return int(args.func(args))
     except (StewartDnnError, ValueError, OSError) as exc:
         print(f"stewart-dnn: error: {exc}".splitlines()[0], file=sys.stderr)

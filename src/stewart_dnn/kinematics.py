@@ -36,7 +36,11 @@ def fk_kernel(a: np.ndarray, bp: np.ndarray, lengths: np.ndarray, p0: np.ndarray
     ``(p, R, residual, iterations, status)`` (status 0 converged)."""
     p = np.array(p0, dtype=np.float64)
     R = np.array(R0, dtype=np.float64)
-    res, it, status = K.forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter)
+    # writable copies (a geometry's arrays are read-only): the kernels then run the very
+    # specialisation the plant's step compiles, not a second one for read-only arrays
+    res, it, status = K.forward_kinematics_into(
+        np.array(a, dtype=np.float64), np.array(bp, dtype=np.float64),
+        np.array(lengths, dtype=np.float64), p, R, float(tol), int(max_iter))
     return p, R, float(res), int(it), int(status)
 
 

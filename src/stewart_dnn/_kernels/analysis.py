@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from .jit import _jit, _pjit
+from .jit import _jit, _pjit, runtime
 from .kinematics import jacobian_into
 from .linalg import lu_solve_into
 from .tasks import position_task_into
@@ -264,11 +264,11 @@ def workspace_batch(a, bp, P, Rs, lo, hi, inv_length):
                 if within:
                     st |= WS_STROKE
             status[k0 + k] = st
-        _singular_values_block(Jb, 0, m, W, nrm, sv[k0:k0 + m])
+        _singular_values_block(Jb, runtime(0), m, W, nrm, sv[k0:k0 + m])
         if scaled:
             for k in range(m):
                 for i in range(6):
                     for j in range(3, 6):
                         Jb[k, i, j] *= inv_length
-            _singular_values_block(Jb, 0, m, W, nrm, sv_scaled[k0:k0 + m])
+            _singular_values_block(Jb, runtime(0), m, W, nrm, sv_scaled[k0:k0 + m])
     return sv, sv_scaled, status

@@ -1,4 +1,13 @@
-"""The numba decorators every kernel uses, and the cheap matrix view of a buffer segment."""
+"""The numba decorators every kernel uses, the cheap matrix view of a buffer segment, and
+:func:`runtime`, which keeps a constant argument from multiplying a kernel's compiles.
+
+Numba compiles a kernel once per distinct argument *type*, and a constant integer or bool
+passed from one kernel to another has its own type (``Literal[int](50)``), as has an
+omitted default argument: each distinct constant at a call site compiles the callee (and
+everything it calls) once more. Calls between kernels therefore pass every argument
+explicitly and wrap constants in :func:`runtime`; tiny helpers are inlined by numba
+(``inline="always"``) before typing, so they are never compiled per call site.
+"""
 
 from __future__ import annotations
 
@@ -39,8 +48,38 @@ def _as_matrix(typingctx, a, rows, cols):
     return a.copy(ndim=2, layout="C")(a, rows, cols), codegen
 
 
-@_jit
+@intrinsic
+def runtime(typingctx, x):
+    """``x`` as an ordinary (non-literal) value of its type: ``f(a, runtime(50))`` compiles
+    ``f`` for ``int64``, the one specialisation every call shares, where ``f(a, 50)`` would
+    compile it for the literal 50. Free at run time (LLVM folds the constant back in)."""
+    ty = types.unliteral(x)
+
+    def codegen(context, builder, sig, args):
+        return context.cast(builder, args[0], sig.args[0], sig.return_type)
+
+    return ty(x), codegen
+
+
+@_jit_inline
 def _mat(a, rows, cols):
     """``a.reshape((rows, cols))`` for a 1-D C-contiguous slice of exactly ``rows · cols``
     entries (every buffer segment here is carved to its size), as a cheap view."""
     return _as_matrix(a, rows, cols)
+
+
+@_jit_inline
+def _copy1(dst, src):
+    """``dst[:] = src`` for 1-D arrays of one length, as a plain loop: numba's slice
+    assignment checks broadcasting and compiles the formatting of its error message into
+    every caller (seconds of compile per signature)."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
+@_jit_inline
+def _copy2(dst, src):
+    """``dst[:, :] = src`` for 2-D arrays of one shape (see :func:`_copy1`)."""
+    for i in range(dst.shape[0]):
+        for j in range(dst.shape[1]):
+            dst[i, j] = src[i, j]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from .jit import _jit, _mat, _pjit
+from .jit import _copy1, _copy2, _jit, _mat, _pjit
 from .layout import FK_WORK
 from .linalg import _matmul3_into, lu_solve_into
 
@@ -212,8 +212,8 @@ def forward_kinematics_work(a, bp, lengths, p, R, tol, max_iter, ws):
     R_new = _mat(ws[111:120], 3, 3)
     E = _mat(ws[120:129], 3, 3)
     w = ws[129:132]
-    p0[:] = p
-    R0[:, :] = R
+    _copy1(p0, p)
+    _copy2(R0, R)
     cost = fk_residual_into(a, bp, lengths, p, R, f)
     it = 0
     for it in range(1, max_iter + 1):
@@ -233,14 +233,14 @@ def forward_kinematics_work(a, bp, lengths, p, R, tol, max_iter, ws):
             step *= 0.5
         if not ok:
             break
-        p[:] = p_new
-        R[:, :] = R_new
-        f[:] = f_new
+        _copy1(p, p_new)
+        _copy2(R, R_new)
+        _copy1(f, f_new)
         cost = cost_new
     cost = fk_residual_into(a, bp, lengths, p, R, f)
     if not np.isfinite(cost):
-        p[:] = p0
-        R[:, :] = R0
+        _copy1(p, p0)
+        _copy2(R, R0)
         cost = fk_residual_into(a, bp, lengths, p, R, f)
     lam = 1e-3
     k = 0
@@ -259,7 +259,7 @@ def forward_kinematics_work(a, bp, lengths, p, R, tol, max_iter, ws):
                 for q in range(6):
                     s += J[q, i] * J[q, j]
                 JtJ[i, j] = s
-        A[:, :] = JtJ
+        _copy2(A, JtJ)
         for i in range(6):
             A[i, i] += lam * (JtJ[i, i] + 1e-12)
         solved = lu_solve_into(A, g, delta, W, piv)
@@ -267,9 +267,9 @@ def forward_kinematics_work(a, bp, lengths, p, R, tol, max_iter, ws):
         if solved:
             cost_new = _fk_try(a, bp, lengths, p, R, 1.0, delta, p_new, R_new, E, f_new, w)
         if solved and np.isfinite(cost_new) and cost_new < cost:
-            p[:] = p_new
-            R[:, :] = R_new
-            f[:] = f_new
+            _copy1(p, p_new)
+            _copy2(R, R_new)
+            _copy1(f, f_new)
             cost = cost_new
             lam = max(lam / 10.0, 1e-12)
         else:

@@ -276,7 +276,7 @@ def _power_steps(A, v, n_steps, w):
             for i in range(d):
                 v[i] = 1.0
             vv = float(d)
-        _matvec_into(A, v, w)
+        _matvec_into(A, v, w, 1.0)
         vw = 0.0
         ww = 0.0
         for i in range(d):
@@ -310,18 +310,19 @@ def _matvec_into(A, x, out, scale=1.0):
             out[i] *= scale
 
 
+# Float scratch of :func:`_condition_warm`: JᵀJ, its tridiagonal form (d, e) and two vectors.
+CONDITION_WORK = 6 * 6 + 6 + 5 + 6 + 6
+
+
 @_jit
-def _condition_warm(J, guess_max, guess_min, work=None):
+def _condition_warm(J, guess_max, guess_min, work):
     """``(cond₂(J), λ_max(JᵀJ), λ_min(JᵀJ))``: one tridiagonalisation of ``JᵀJ``, then the
     top of ``T`` and of ``−T`` by :func:`_tridiagonal_top`, each warm from its guess when
     ``> 0``. Squaring costs precision only near singularity (relative error ~1e-16·cond² in
     σ_min²), which is enough to compare with thresholds of 1e6 or so; ``inf`` for a
-    singular ``J``. ``work``: 59 floats of scratch (None: allocated)."""
-    if work is None:
-        ws = np.zeros(59)
-    else:
-        ws = work[:59]
-        ws[:] = 0.0
+    singular ``J``. ``work``: ``CONDITION_WORK`` floats of scratch."""
+    ws = work[:CONDITION_WORK]
+    ws[:] = 0.0
     A = _mat(ws[0:36], 6, 6)
     d = ws[36:42]
     e = ws[42:47]
@@ -346,4 +347,4 @@ def _condition_warm(J, guess_max, guess_min, work=None):
 def jacobian_condition(J):
     """``cond₂(J) = σ_max/σ_min`` from the extreme eigenvalues of ``JᵀJ``
     (:func:`_condition_warm`)."""
-    return _condition_warm(J, 0.0, 0.0)[0]
+    return _condition_warm(J, 0.0, 0.0, np.empty(CONDITION_WORK))[0]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .jit import _jit, _jit_inline, _mat
+from .jit import _copy1, _jit, _jit_inline, _mat, runtime
 from .layout import D_LMAX, D_VEC, equilibrium_work, memo_size, solve_free_work
 from .linalg import _matvec_into, _power_steps, cho_solve_into, cholesky_into, max_eigenvalue
 from .qp import _kkt_state_into
@@ -176,14 +176,14 @@ def tick_step_size(M, Gm, dyn, work):
     ws = work[:d + 2 * d * d]
     w = ws[:d]
     if dyn[D_LMAX] > 0.0:
-        theta = _power_steps(A, v, POWER_STEPS, w)
+        theta = _power_steps(A, v, runtime(POWER_STEPS), w)
         ub = theta * (1.0 + STEP_BRACKET)
         if theta > 0.0 and _above_spectrum(A, ub, _mat(ws[d:d + d * d], d, d),
                                            _mat(ws[d + d * d:], d, d)):
             dyn[D_LMAX] = ub
             return min(1.0, 1.0 / ub), ub
     s, lmax = euler_step_size(M, Gm, dyn[D_LMAX], work[d + 2 * d * d:])
-    _power_steps(A, v, 4, w)  # the vector for the next tick's bracket
+    _power_steps(A, v, runtime(4), w)  # the vector for the next tick's bracket
     dyn[D_LMAX] = lmax
     return s, lmax
 
@@ -250,10 +250,10 @@ def euler_steps_into(x, M, c, n_free, s, n_steps, y):
 def network_output_into(x, G, A1, pref, pr, tau):
     """``π̇ = G x + π̇_r`` (eq 26; ``π̇_r = pref`` of note 9, zero for eq 23a) and
     ``τ = A1 π̇`` (eq 33d)."""
-    _matvec_into(G, x, pr)
+    _matvec_into(G, x, pr, 1.0)
     for i in range(6):
         pr[i] += pref[i]
-    _matvec_into(A1, pr, tau)
+    _matvec_into(A1, pr, tau, 1.0)
 
 
 @_jit
@@ -330,7 +330,7 @@ def _solve_free(M, c, n, inW, y, work, refine=True):
             for a in range(nf):
                 sol[a] += dx[a]
     else:
-        sol[:] = np.linalg.lstsq(A, rhs)[0]
+        _copy1(sol, np.linalg.lstsq(A, rhs)[0])
     for i in range(n):
         y[i] = 0.0
     for a in range(nf):
@@ -377,7 +377,7 @@ def polish_pattern_into(M, c, n_free, out, clamped, work):
     negative are clamped to 0 and marked in ``clamped`` (the pattern of the answer); returns
     how many."""
     n = out.shape[0]
-    _solve_free(M, c, n, clamped, out, work)
+    _solve_free(M, c, n, clamped, out, work, runtime(True))
     for i in range(n_free, n):
         if out[i] < 0.0 and not clamped[i]:
             # A locked leg's two rows (B_j = −B_i, both passed): M e_i = −M e_j, so the rest
@@ -416,6 +416,17 @@ def state_kkt(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr
 
 
 @_jit
+def fresh_memo(work, n, n_free):
+    """The zeroed ``memo`` of a fresh :func:`equilibrium_into` run, carved from ``work``
+    (:func:`equilibrium_work`) where that run would carve its own: callers pass it instead
+    of ``None``, so that the kernel is compiled once, for a bool array."""
+    nsw = solve_free_work(n)
+    flags = work[2 * n + nsw:equilibrium_work(n, n_free)].view(np.bool_)[:memo_size(n, n_free)]
+    flags[:] = False
+    return flags
+
+
+@_jit
 def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, tol, max_iter,
                      check_every, polish, pr, tau, kkt, inv_rho=0.0, memo=None, work=None):
     """Run the network from ``x`` (in place) until its KKT residual is ``≤ tol``.
@@ -438,11 +449,7 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, t
     y = wk[:n]
     xp = wk[n:2 * n]
     solve_work = wk[2 * n:2 * n + nsw]
-    if memo is None:
-        flags = wk[2 * n + nsw:equilibrium_work(n, n_free)].view(np.bool_)[:memo_size(n, n_free)]
-        flags[:] = False
-    else:
-        flags = memo
+    flags = fresh_memo(wk, n, n_free) if memo is None else memo
     pat = flags[2:2 + k]
     last = flags[2 + k:2 + 2 * k]
     tried = flags[2 + 2 * k:2 + 3 * k]
@@ -467,7 +474,7 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, t
                         same_tried = False
                         break
             if same_last and not same_tried:
-                tried[:] = pat
+                _copy1(tried, pat)
                 have_tried = True
                 dropped = polish_into(x, M, c, n_free, xp, clamped, solve_work)
                 rp = state_kkt(xp, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr,
@@ -481,11 +488,11 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, t
                     rp = state_kkt(xp, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free,
                                    inv_rho, pr, tau, kkt)
                 if rp <= tol:
-                    x[:] = xp
+                    _copy1(x, xp)
                     flags[0] = have_last
                     flags[1] = have_tried
                     return it, rp
-            last[:] = pat
+            _copy1(last, pat)
             have_last = True
         nst = min(check_every, max_iter - it)
         euler_steps_into(x, M, c, n_free, s, nst, y)

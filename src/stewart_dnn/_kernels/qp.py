@@ -132,7 +132,7 @@ def pinv_into(A1, A2, alpha, pref, L1, L2, pr, tau, lam1, lam2):
     if not cholesky_into(S, Ls):
         return False
     u = np.empty(6)
-    _matvec_into(L1, pref, u)
+    _matvec_into(L1, pref, u, 1.0)
     cho_solve_into(Lw, u, u)
     rhs = np.empty(m)
     for i in range(m):
@@ -141,10 +141,10 @@ def pinv_into(A1, A2, alpha, pref, L1, L2, pr, tau, lam1, lam2):
             acc -= A2[i, q] * u[q]
         rhs[i] = acc
     cho_solve_into(Ls, rhs, lam2)
-    _matvec_into(WA, lam2, pr)
+    _matvec_into(WA, lam2, pr, 1.0)
     for i in range(6):
         pr[i] += u[i]
-    _matvec_into(A1, pr, tau)
+    _matvec_into(A1, pr, tau, 1.0)
     _matvec_into(L2, tau, lam1, -1.0)
     return True
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .jit import _jit, _mat
+from .jit import _copy1, _jit, _mat, runtime
 from .layout import RELAXED_PRIMAL_WORK, active_set_work, relaxed_equilibrium_work, solve_free_work
 from .linalg import lu_solve_into
-from .network import _solve_free, equilibrium_into, state_kkt
+from .network import _solve_free, equilibrium_into, fresh_memo, state_kkt
 
 
 @_jit
@@ -86,7 +86,7 @@ def active_set_into(x, M, c, n_free, passes, work=None):
     work = wk[n:n + nsw]
     for it in range(passes):
         # the inner passes only pick the working set; the last one is solved refined below
-        _solve_free(M, c, n, inW, y, work, False)
+        _solve_free(M, c, n, inW, y, work, runtime(False))
         step = 1.0
         block = -1
         for i in range(n_free, n):
@@ -113,7 +113,7 @@ def active_set_into(x, M, c, n_free, passes, work=None):
                     leave = i
         if leave < 0:
             # the optimal working set: its point once more, refined (note 8's conditioning)
-            _solve_free(M, c, n, inW, x, work)
+            _solve_free(M, c, n, inW, x, work, runtime(True))
             for i in range(n_free, n):
                 if x[i] < 0.0:
                     x[i] = 0.0
@@ -140,7 +140,7 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, l
     xt = wk[:n]
     rest = wk[n:relaxed_equilibrium_work(n, n_free)]
     _relax_diagonal(M, m, inv_rho)
-    xt[:] = x_rel
+    _copy1(xt, x_rel)
     used = active_set_into(xt, M, c, n_free, min(ACTIVE_SET_PASSES, max_iter), rest)
     res = state_kkt(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr, tau_solver,
                     kkt)
@@ -156,7 +156,7 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, l
                         tau_solver, kkt)
         tol = relaxed_tolerance(xt, G, tol0)
     if res <= tol or used >= max_iter:
-        x_rel[:] = xt
+        _copy1(x_rel, xt)
         _relax_diagonal(M, m, -inv_rho)
         if res <= tol:
             relaxed_primal_into(xt, J, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr,
@@ -165,7 +165,7 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, l
     sr = min(1.0, 1.0 / (lmax + inv_rho))
     it, res = equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, sr, tol,
                                max_iter - used, check, polish, pr, tau_solver, kkt, inv_rho,
-                               None, rest)
+                               fresh_memo(rest, n, n_free), rest)
     _relax_diagonal(M, m, -inv_rho)
     if res <= tol:
         relaxed_primal_into(x_rel, J, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr,

@@ -1,0 +1,200 @@
+"""Compile the numba kernels into numba's on-disk cache once per machine, and tell when it is cold.
+
+Every kernel is compiled with ``cache=True``: the first process on a machine compiles it
+(tens of seconds for the controller tick and the loops), every later one loads it
+(milliseconds). :func:`warm` compiles the kernels each command takes by running each entry
+point once on a tiny problem through the public API, so what it caches is exactly what a
+real run needs (numba compiles per argument type, not per size). :func:`cold_stages` says,
+without compiling anything, which stages would compile now: the CLI uses it to say so on
+stderr instead of going silent. ``stewart-dnn compile`` is :func:`warm` with progress.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Stage", "STAGES", "cold_stages", "warm", "CompileProfile"]
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One group of kernels: a name, the kernel names (``stewart_dnn._kernels``) whose cache
+    entries tell whether it is warm, and a tiny run through the public API that compiles
+    them."""
+
+    name: str
+    kernels: tuple[str, ...]
+    run: Callable[[], object]
+
+
+def _kinematics() -> None:
+    from .geometry import Geometry
+    from .kinematics import forward_kinematics, jacobian, leg_lengths
+    from .pose import Pose
+
+    g = Geometry.paper()
+    pose = Pose.from_euler([1.0, -1.0, 2.0], position=[0.01, 0.0, 1.05], degrees=True)
+    jacobian(g, pose)
+    forward_kinematics(g, leg_lengths(g, pose))
+
+
+def _controller(solver: str) -> Callable[[], None]:
+    def run() -> None:
+        from .controller import Controller
+        from .geometry import Geometry
+        from .limits import LegSpeedLimit
+        from .trajectories import Circle
+
+        c = Controller(Geometry.paper(), Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0),
+                       [LegSpeedLimit(0.25)], solver=solver, gain=50.0)
+        for t in (0.0, 0.001):
+            c.step_arrays(t, np.array([0.04, 0.06, 1.05]), np.eye(3))
+    return run
+
+
+def _plant() -> None:
+    from .geometry import Geometry
+    from .plants import KinematicPlant
+    from .pose import Pose
+
+    plant = KinematicPlant(Geometry.paper(), Pose(np.array([0.0, 0.0, 1.05]), np.eye(3)))
+    plant.apply(np.full(6, 0.01), 0.001)
+
+
+def _simulate(mode: str) -> Callable[[], None]:
+    def run() -> None:
+        from .simulate import simulate
+
+        simulate("circle", mode, duration=0.004, rate=1000.0)
+    return run
+
+
+def _batch() -> None:
+    from .scenario import Scenario
+    from .simulate import simulate_batch
+
+    sc = Scenario.load("circle").with_overrides(duration=0.004, rate=1000.0)
+    simulate_batch([sc, sc.with_overrides(eta=0.2)], record="metrics")
+
+
+STAGES: tuple[Stage, ...] = (
+    Stage("kinematics", ("jacobian_lengths", "forward_kinematics_into"), _kinematics),
+    Stage("controller tick (network)", ("controller_tick_packed",), _controller("dnn")),
+    Stage("controller tick (exact, pinv)", ("assemble_packed", "pinv_into"), _controller("pinv")),
+    Stage("kinematic plant", ("plant_step_packed",), _plant),
+    Stage("sampled run", ("sampled_loop",), _simulate("sampled")),
+    Stage("continuous run", ("network_derivative_into",), _simulate("continuous")),
+    Stage("batch of runs", ("batch_loop",), _batch),
+)
+
+
+def _is_cached(name: str) -> bool:
+    """Whether kernel ``name`` has a fresh cache entry compiled for this machine's CPU.
+
+    Reads numba's cache index (an internal of numba's): on any surprise it answers True,
+    so that the worst case is a missing notice, never a wrong one."""
+    import importlib
+    import pkgutil
+
+    from . import _kernels as K
+
+    disp = getattr(K, name, None)
+    for mod in pkgutil.iter_modules(K.__path__):
+        if disp is None:
+            disp = getattr(importlib.import_module(f"{K.__name__}.{mod.name}"), name, None)
+    if disp is None:
+        return True
+    try:
+        index = disp._cache._cache_file._load_index()
+        magic = disp.targetctx.codegen().magic_tuple()
+        return any(key[1] == magic for key in index)
+    except Exception:  # noqa: BLE001 - numba internals changed: say nothing rather than wrong
+        return True
+
+
+def cold_stages(names: Iterable[str] | None = None) -> list[Stage]:
+    """The stages (all, or those named) whose kernels are not in the cache for this machine."""
+    wanted = None if names is None else set(names)
+    return [s for s in STAGES if (wanted is None or s.name in wanted)
+            and not all(_is_cached(k) for k in s.kernels)]
+
+
+def warm(names: Iterable[str] | None = None,
+         report: Callable[[int, int, str, float, bool], None] | None = None
+         ) -> list[tuple[str, float, bool]]:
+    """Compile (or load) the kernels of every stage (or of those named), in order.
+
+    ``report(i, n, name, seconds, was_cold)`` is called after each stage. Returns
+    ``[(name, seconds, was_cold), ...]``."""
+    stages = STAGES if names is None else [s for s in STAGES if s.name in set(names)]
+    done = []
+    for i, stage in enumerate(stages):
+        cold = not all(_is_cached(k) for k in stage.kernels)
+        t0 = time.perf_counter()
+        stage.run()
+        dt = time.perf_counter() - t0
+        done.append((stage.name, dt, cold))
+        if report is not None:
+            report(i + 1, len(stages), stage.name, dt, cold)
+    return done
+
+
+class CompileProfile:
+    """Per-kernel compile time while active (``with CompileProfile() as prof: ...``), from
+    numba's ``numba:compile`` events: ``prof.rows()`` gives ``(name, exclusive_s, inclusive_s,
+    count)``, slowest first. Exclusive time is a kernel's own compile, which includes
+    re-optimising the callees numba links into it; inclusive adds its callees' compiles.
+    Process CPU time, so a busy machine inflates it less than wall time."""
+
+    def __init__(self) -> None:
+        self._stack: list[list[float]] = []
+        self.exclusive: dict[str, float] = {}
+        self.inclusive: dict[str, float] = {}
+        self.count: dict[str, int] = {}
+
+    def on_start(self, ev) -> None:
+        self._stack.append([time.process_time(), 0.0])
+
+    def on_end(self, ev) -> None:
+        t0, children = self._stack.pop()
+        dt = time.process_time() - t0
+        fn = ev.data["dispatcher"].py_func
+        name = f"{fn.__module__.replace('stewart_dnn.', '')}.{fn.__qualname__}"
+        self.exclusive[name] = self.exclusive.get(name, 0.0) + dt - children
+        self.inclusive[name] = self.inclusive.get(name, 0.0) + dt
+        self.count[name] = self.count.get(name, 0) + 1
+        if self._stack:
+            self._stack[-1][1] += dt
+
+    def __enter__(self) -> CompileProfile:
+        from numba.core import event
+
+        self._listener = _listener_for(self)
+        event.register("numba:compile", self._listener)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        from numba.core import event
+
+        event.unregister("numba:compile", self._listener)
+
+    def rows(self) -> list[tuple[str, float, float, int]]:
+        return sorted(((k, self.exclusive[k], self.inclusive[k], self.count[k])
+                       for k in self.exclusive), key=lambda r: -r[1])
+
+
+def _listener_for(profile: CompileProfile):
+    from numba.core import event
+
+    class Listener(event.Listener):
+        def on_start(self, ev) -> None:
+            profile.on_start(ev)
+
+        def on_end(self, ev) -> None:
+            profile.on_end(ev)
+
+    return Listener()

@@ -1,0 +1,86 @@
+"""Calls between kernels compile each callee once: no constant int/bool arguments, no
+omitted defaults, no ``None`` (see ``stewart_dnn._kernels.jit``).
+
+Numba compiles a kernel once per distinct argument type, and ``f(x, 50)`` types its 50 as
+``Literal[int](50)``: every distinct constant (and every omitted default) at a call site
+compiled the callee, and all it calls, once more — a large part of the first run's compile.
+This test reads the kernels' source and fails on any such call, naming it.
+"""
+
+from __future__ import annotations
+
+import ast
+import sys
+from pathlib import Path
+
+import stewart_dnn._kernels as K
+
+_DIR = Path(K.__file__).parent
+
+
+def _kernels() -> tuple[dict[str, ast.FunctionDef], set[str], set[str]]:
+    """Compiled kernels by name, the inlined ones (numba inlines them before typing), and
+    the module-level int/bool constants (numba freezes a global as a literal)."""
+    defs: dict[str, ast.FunctionDef] = {}
+    inlined: set[str] = set()
+    consts: set[str] = set()
+    for path in _DIR.glob("*.py"):
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.FunctionDef):
+                decos = {d.id for d in node.decorator_list if isinstance(d, ast.Name)}
+                if decos & {"_jit", "_pjit"}:
+                    defs[node.name] = node
+                elif "_jit_inline" in decos:
+                    inlined.add(node.name)
+            elif isinstance(node, ast.Assign):
+                values = node.value.elts if isinstance(node.value, ast.Tuple) else [node.value]
+                for target in node.targets:
+                    names = target.elts if isinstance(target, ast.Tuple) else [target]
+                    for name, value in zip(names, values * len(names), strict=False):
+                        if (isinstance(name, ast.Name) and isinstance(value, ast.Constant)
+                                and isinstance(value.value, (bool, int))):
+                            consts.add(name.id)
+    return defs, inlined, consts
+
+
+def _specialising_calls() -> list[str]:
+    defs, inlined, consts = _kernels()
+    found = []
+    for path in sorted(_DIR.glob("*.py")):
+        # calls inside compiled or inlined kernels (a call from Python types 50 as int64)
+        bodies = [n for n in ast.parse(path.read_text()).body if isinstance(n, ast.FunctionDef)
+                  and (n.name in defs or n.name in inlined)]
+        for node in (sub for body in bodies for sub in ast.walk(body)):
+            if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                    and node.func.id in defs and node.func.id not in inlined):
+                continue
+            what = []
+            for i, arg in enumerate(node.args):
+                if isinstance(arg, ast.UnaryOp):
+                    arg = arg.operand
+                if isinstance(arg, ast.Constant) and (arg.value is None
+                                                      or isinstance(arg.value, (bool, int))):
+                    what.append(f"argument {i} is the constant {arg.value!r}")
+                elif isinstance(arg, ast.Name) and arg.id in consts:
+                    what.append(f"argument {i} is the constant {arg.id}")
+            given = len(node.args) + len(node.keywords)
+            if given < len(defs[node.func.id].args.args):
+                what.append("a default is omitted")
+            if what:
+                found.append(f"{path.name}:{node.lineno} {node.func.id}: {'; '.join(what)}")
+    return found
+
+
+def test_no_call_between_kernels_specialises_its_callee():
+    assert _specialising_calls() == []
+
+
+def test_the_check_sees_a_specialising_call(tmp_path, monkeypatch):
+    # the test above can fail: a module with a literal argument and an omitted default
+    (tmp_path / "m.py").write_text(
+        "N = 50\n\n@_jit\ndef f(a, n, flag=True):\n    return a\n\n"
+        "@_jit\ndef g(a):\n    return f(a, N) + f(a, 3, False)\n")
+    monkeypatch.setattr(sys.modules[__name__], "_DIR", tmp_path)
+    found = _specialising_calls()
+    assert any("constant N" in f and "omitted" in f for f in found)
+    assert any("constant 3" in f and "constant False" in f for f in found)
