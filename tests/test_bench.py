@@ -1,4 +1,5 @@
-"""`stewart-dnn bench` on a tiny workload: every key the README documents, sane values."""
+"""`stewart-dnn bench` on a tiny workload: every key docs/performance.md documents, sane
+values."""
 
 import json
 from pathlib import Path
@@ -34,7 +35,7 @@ def test_bench_reports_its_keys_and_the_network_matches_exact():
     assert all(row["failed"] == 0 and row["platform_ticks_per_s"] > 0 for row in rows)
     text = format_bench(r)
     assert "(a) plain numpy + daqp" in text and "work p99" in text
-    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    doc = (Path(__file__).parents[1] / "docs" / "performance.md").read_text()
     a = r["allocations_per_tick"]  # its values: test_engine
     g = r["slow_ticks"]
     assert g["budget_tick"]["max_iter"] == 5000 and g["budget_tick"]["us_per_step"] > 0
@@ -42,8 +43,8 @@ def test_bench_reports_its_keys_and_the_network_matches_exact():
     keys = {*r, *r["baseline"], *dnn, *e, *c, *r["batch"], *rows[0], *a, *a["simulate"], *g,
             *g["budget_tick"], *g["locked_leg"], *g["locked_leg"]["leg0"]}
     keys -= {"scenario", "ticks", "wall_s", "failed"}
-    missing = sorted(k for k in keys if f"`{k}`" not in readme)
-    assert not missing, f"bench keys not documented in the README: {missing}"
+    missing = sorted(k for k in keys if f"`{k}`" not in doc)
+    assert not missing, f"bench keys not documented in docs/performance.md: {missing}"
 
 
 def test_bench_cli_prints_one_json_object(capsys):

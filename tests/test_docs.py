@@ -1,4 +1,5 @@
-"""The README's Python examples run, and the example script prints what the README shows."""
+"""The Python examples of the README and of the docs run, and the example script prints what
+docs/library.md shows."""
 
 import re
 import subprocess
@@ -8,20 +9,50 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-BLOCKS = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+# the pages whose Python blocks are whole programs (the others hold fragments or long runs)
+PAGES = ["README.md", "docs/library.md", "docs/mujoco.md", "docs/analysis.md"]
+BLOCKS = [(page, i, block) for page in PAGES for i, block in enumerate(
+    re.findall(r"```python\n(.*?)```", (ROOT / page).read_text(), re.S))]
 
 
-@pytest.mark.parametrize("i", range(len(BLOCKS)))
-def test_readme_python_blocks_run(i):
-    exec(compile(BLOCKS[i], f"README.md block {i}", "exec"), {})
+def test_every_page_has_its_blocks():
+    counts = {page: sum(p == page for p, _, _ in BLOCKS) for page in PAGES}
+    assert counts["README.md"] == 3, counts  # kinematics, your own loop, MuJoCo
+    assert all(counts.values()), counts
 
 
-def test_three_solvers_example_output_is_in_readme():
+@pytest.mark.parametrize("page, i, block", BLOCKS, ids=[f"{p}-{i}" for p, i, _ in BLOCKS])
+def test_python_blocks_run(page, i, block, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a block may write a file (docs/mujoco.md's plant.xml)
+    exec(compile(block, f"{page} block {i}", "exec"), {})
+
+
+def test_three_solvers_example_output_is_in_the_docs():
     out = subprocess.run([sys.executable, str(ROOT / "examples" / "three_solvers.py")],
                          capture_output=True, text=True, check=True).stdout
-    readme = (ROOT / "README.md").read_text()
+    page = (ROOT / "docs" / "library.md").read_text()
     for line in out.strip().splitlines():
-        assert line in readme, line
+        assert line in page, line
+
+
+def test_readme_is_a_front_door():
+    readme = (ROOT / "README.md").read_text()
+    assert len(readme.encode()) <= 10_000
+    for command in ('python -m pip install -e . && stewart-dnn reproduce',
+                    'python -m pip install -e ".[test]" && python -m pytest'):
+        assert command in readme
+    # every page of docs/ is on the map, and every link of the map leads to a file
+    for page in (ROOT / "docs").glob("*.md"):
+        assert f"(docs/{page.name})" in readme, page.name
+    for link in re.findall(r"\]\(((?:docs/)?[\w./-]+\.md)\)", readme):
+        assert (ROOT / link).exists() or link == "docs/extending.md", link
+
+
+def test_doc_links_lead_somewhere():
+    for page in (ROOT / "docs").glob("*.md"):
+        for link in re.findall(r"\]\(([\w./-]+\.md)(?:#[\w-]+)?\)", page.read_text()):
+            target = (page.parent / link).resolve()
+            assert target.exists() or target.name == "extending.md", (page.name, link)
 
 
 def test_example_scenario_runs():
