@@ -26,10 +26,13 @@ Targets (hypothesis generates the inputs; ``--n`` is split across them):
 An input passes when it returns normally (and its result holds no NaN/inf: scenario fields,
 geometry, solution arrays, CLI JSON) or raises ``StewartDnnError`` / ``ValueError`` with a
 non-empty message (the CLI: exit 2 with a message on stderr). Any other exception, an empty
-message, a NaN, or more than 5 s is a failure; each is printed with its input. The last
-line is::
+message, a NaN, or an input over its budget is a failure; each is printed with its input.
+The budget is work, and (by default) time: a network solve may take at most the ``max_iter``
+Euler steps it was given, and any input at most ``--time-limit`` seconds (default 5;
+``--time-limit 0`` checks work only, which is what the test suite runs, since a busy machine
+stretches the wall time of correct code). The last line is::
 
-    N inputs: X ok, Y rejected with a message, 0 tracebacks, 0 NaN, 0 over 5 s
+    N inputs: X ok, Y rejected with a message, 0 tracebacks, 0 NaN, 0 over budget
 
 and the exit status is 1 if any input failed.
 """
@@ -70,11 +73,15 @@ ROOT = Path(__file__).resolve().parents[1]
 # the module, not the function of the same name that the package re-exports
 sim_mod = importlib.import_module("stewart_dnn.simulate")
 
-LIMIT_S = 5.0
+LIMIT_S = 5.0  # the default --time-limit, seconds an input
 
 
 class Reached(Exception):
     """Raised where a simulate/reproduce run would start its work."""
+
+
+class OverBudget(Exception):
+    """Raised by a target whose input did more work than it was allowed."""
 
 
 # --------------------------------------------------------------------------- bookkeeping
@@ -84,18 +91,18 @@ class Tally:
     rejected: int = 0
     tracebacks: int = 0
     nan: int = 0
-    slow: int = 0
+    over_budget: int = 0
     failures: list = field(default_factory=list)
     per_target: dict = field(default_factory=dict)
 
     @property
     def n(self) -> int:
-        return self.ok + self.rejected + self.tracebacks + self.nan + self.slow
+        return self.ok + self.rejected + self.tracebacks + self.nan + self.over_budget
 
     def add(self, target: str, outcome: str, detail: str = "", given=None) -> None:
         setattr(self, outcome, getattr(self, outcome) + 1)
         row = self.per_target.setdefault(target, dict.fromkeys(
-            ("ok", "rejected", "tracebacks", "nan", "slow"), 0))
+            ("ok", "rejected", "tracebacks", "nan", "over_budget"), 0))
         row[outcome] += 1
         if outcome not in ("ok", "rejected") and len(self.failures) < 50:
             self.failures.append((target, outcome, detail, given))
@@ -112,8 +119,9 @@ def _finite(x) -> bool:
     return bool(np.all(np.isfinite(arr)))
 
 
-def run_one(target: str, fn, given) -> None:
-    """Call ``fn()``; classify the outcome. ``fn`` returns True when its result is finite."""
+def run_one(target: str, fn, given, time_limit: float = LIMIT_S) -> None:
+    """Call ``fn()``; classify the outcome. ``fn`` returns True when its result is finite.
+    ``time_limit`` seconds (0: none) is the most an input may take."""
     t0 = time.perf_counter()
     outcome, detail = "ok", ""
     try:
@@ -124,6 +132,8 @@ def run_one(target: str, fn, given) -> None:
             outcome, detail = "nan", "a NaN or infinity in the result"
     except Reached:
         outcome = "ok"
+    except OverBudget as exc:
+        outcome, detail = "over_budget", str(exc)
     except (StewartDnnError, ValueError) as exc:
         if str(exc).strip():
             outcome = "rejected"
@@ -131,9 +141,12 @@ def run_one(target: str, fn, given) -> None:
             outcome, detail = "tracebacks", f"{type(exc).__name__} with an empty message"
     except Exception:  # noqa: BLE001 - the point is to catch everything else
         outcome, detail = "tracebacks", traceback.format_exc()[-1500:]
-    if time.perf_counter() - t0 > LIMIT_S and outcome in ("ok", "rejected"):
-        outcome, detail = "slow", f"{time.perf_counter() - t0:.1f} s"
+    if 0 < time_limit < time.perf_counter() - t0 and outcome in ("ok", "rejected"):
+        outcome, detail = "over_budget", f"{time.perf_counter() - t0:.1f} s"
     TALLY.add(target, outcome, detail, given)
+
+
+TIME_LIMIT = [LIMIT_S]  # set by main(): --time-limit
 
 
 def drive(target: str, strategy, fn, n: int, base_seed: int) -> None:
@@ -150,7 +163,7 @@ def drive(target: str, strategy, fn, n: int, base_seed: int) -> None:
                   phases=[Phase.generate], suppress_health_check=list(HealthCheck))
         @given(strategy)
         def test(x):
-            run_one(target, lambda: fn(x), x)
+            run_one(target, lambda: fn(x), x, TIME_LIMIT[0])
 
         seed(base_seed + 1000 * k)(test)()
         k += 1
@@ -695,6 +708,9 @@ def run_solve(spec: dict) -> bool:
     qp = RedundancyQP(spec["A1"], spec["A2"], spec["alpha"], spec["B"], spec["b"], spec["L1"],
                       spec["L2"])
     sol = solve(qp, spec["method"], **spec["options"])
+    budget = spec["options"].get("max_iter")  # every dnn input is given one
+    if spec["method"] == "dnn" and isinstance(budget, int) and sol.iterations > budget:
+        raise OverBudget(f"{sol.iterations} network steps, max_iter = {budget}")
     return isinstance(sol, Solution) and _solution_finite(sol)
 
 
@@ -724,6 +740,9 @@ def main(argv_: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="hypothesis seed (default 0)")
     ap.add_argument("--targets", default="scenario,geometry,cli,solve",
                     help="comma-separated subset of scenario, geometry, cli, solve (default all)")
+    ap.add_argument("--time-limit", type=float, default=LIMIT_S,
+                    help=f"seconds an input may take, 0 for no limit (default {LIMIT_S:g}); "
+                         "the work budget (network steps) is always checked")
     args = ap.parse_args(argv_)
     groups = {"scenario": ("scenario-toml", "scenario-dict"), "geometry": ("geometry-load",),
               "cli": ("cli-parse", "cli-main"), "solve": ("solve",)}
@@ -733,6 +752,9 @@ def main(argv_: list[str] | None = None) -> int:
             ap.error(f"--targets: unknown target {g!r} (choose from {', '.join(groups)})")
     if args.n < 12:
         ap.error("--n: at least 12 (two inputs per target)")
+    if not (args.time_limit >= 0 and math.isfinite(args.time_limit)):
+        ap.error(f"--time-limit: expected a finite number >= 0, got {args.time_limit}")
+    TIME_LIMIT[0] = args.time_limit
     warm_up()
     t0 = time.perf_counter()
     n = args.n
@@ -760,9 +782,11 @@ def main(argv_: list[str] | None = None) -> int:
     for target, outcome, detail, inp in t.failures:
         print(f"--- {target}: {outcome}: {detail}\n    input: {inp!r}"[:4000])
     print(f"wall time {wall:.1f} s")
+    limit = f"{args.time_limit:g} s an input" if args.time_limit else "no time limit"
+    print(f"budget: a network solve's max_iter steps; {limit}")
     print(f"{t.n} inputs: {t.ok} ok, {t.rejected} rejected with a message, "
-          f"{t.tracebacks} tracebacks, {t.nan} NaN, {t.slow} over 5 s")
-    return 0 if (t.tracebacks + t.nan + t.slow) == 0 else 1
+          f"{t.tracebacks} tracebacks, {t.nan} NaN, {t.over_budget} over budget")
+    return 0 if (t.tracebacks + t.nan + t.over_budget) == 0 else 1
 
 
 if __name__ == "__main__":

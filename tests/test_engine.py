@@ -1,6 +1,7 @@
 """The compiled engine: loops and batches equal the step-by-step path; ticks allocate
 nothing; numba's cache serves a second process."""
 
+import json
 import subprocess
 import sys
 import textwrap
@@ -196,21 +197,38 @@ def test_max_eigenvalue_matches_lapack():
 
 
 def test_second_process_uses_the_cache():
+    """A second process loads every kernel it runs from numba's cache: each dispatcher that
+    got a signature there got it as a cache hit, none was compiled (numba's own counters,
+    not the wall time, which a busy machine stretches)."""
     code = textwrap.dedent("""
-        import time
-        t0 = time.perf_counter()
+        import json, sys
         import numpy as np
+        from numba.core.dispatcher import Dispatcher
         from stewart_dnn import Controller, Scenario
         sc = Scenario.load("circle")
         c = Controller(sc.geometry, sc.trajectory, sc.limits, gain=50.0)
         c.step_arrays(0.0, np.array(sc.initial_pose.position),
                       np.array(sc.initial_pose.rotation))
-        print(time.perf_counter() - t0)
+        seen, stats = set(), {}
+        for name, mod in list(sys.modules.items()):
+            if not name.startswith("stewart_dnn"):
+                continue
+            for obj in vars(mod).values():
+                if isinstance(obj, Dispatcher) and id(obj) not in seen and obj.signatures:
+                    seen.add(id(obj))
+                    s = obj.stats
+                    stats[obj.py_func.__qualname__] = (sum(s.cache_hits.values()),
+                                                       sum(s.cache_misses.values()))
+        print(json.dumps(stats))
     """)
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # warm
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
                          text=True).stdout
-    assert float(out) < 2.0
+    stats = json.loads(out)
+    assert stats, "the tick ran no compiled kernel"
+    compiled = {name: misses for name, (_, misses) in stats.items() if misses}
+    assert not compiled, f"compiled again in a second process: {compiled}"
+    assert all(hits > 0 for hits, _ in stats.values()), stats
 
 
 def _tick_matrices(name="circle", eta=0.22, ticks=300):
