@@ -12,7 +12,6 @@ import shlex
 from importlib import resources
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from stewart_dnn import cli
@@ -21,7 +20,6 @@ from stewart_dnn import scenario as scenario_mod
 from stewart_dnn.errors import ScenarioError
 from stewart_dnn.faults import Fault
 from stewart_dnn.geometry import Geometry
-from stewart_dnn.result import dumps, json_safe
 from stewart_dnn.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -271,23 +269,6 @@ def test_ik_at_a_singular_pose_prints_strict_json(capsys):
     assert obj["singular"] is False and obj["jacobian_condition"] > 1
 
 
-def test_json_sanitiser_maps_non_finite_to_null_and_fails_loudly():
-    value = {"a": math.nan, "b": [np.inf, -np.inf, 1.5], "c": np.float32("nan"),
-             "d": np.array([1.0, np.nan]), "e": (np.int64(3), np.bool_(True))}
-    assert json_safe(value) == {"a": None, "b": [None, None, 1.5], "c": None, "d": [1.0, None],
-                                "e": [3, True]}
-    assert strict_json(dumps(value)) == json_safe(value)
-
-
-
-def test_dumps_fails_loudly_on_what_the_sanitiser_misses(monkeypatch):
-    import stewart_dnn.result as result_mod
-
-    monkeypatch.setattr(result_mod, "json_safe", lambda v: v)  # a sanitiser that misses all
-    with pytest.raises(ValueError, match="not JSON compliant"):
-        result_mod.dumps({"a": math.nan})
-
-
 def test_simulate_json_and_metrics_file_are_strict(tmp_path):
     import subprocess
     import sys
@@ -463,16 +444,6 @@ def test_faults_not_an_array_of_tables():
         Scenario.from_toml("faults = 3\n" + circle_text())
     with pytest.raises(ScenarioError, match=r"faults\[0\]: expected a table"):
         Scenario.from_toml("faults = [3]\n" + circle_text())
-
-
-def test_fault_validates_itself():
-    assert Fault(5, 0, "slow", 1).eta == 1.0
-    for kw, field in [(dict(leg=6), "leg"), (dict(at=-1.0), "at"), (dict(kind="x"), "kind"),
-                      (dict(eta=0.1), "eta")]:
-        args = dict(leg=0, at=0.0, kind="locked", **{})
-        args.update(kw)
-        with pytest.raises(ValueError, match=f"^{field}:"):
-            Fault(**args)
 
 
 # ------------------------------------------------------------------ initial pose

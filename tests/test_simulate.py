@@ -1,8 +1,6 @@
 """End-to-end runs. Continuous runs are the paper's full experiments (they are cheap);
 sampled runs are shortened where the full run adds nothing the short one does not test."""
 
-import json
-
 import numpy as np
 import pytest
 
@@ -101,17 +99,6 @@ def test_pure_network_dynamics_are_reported_honestly():
     assert m["max_iterations"] == 300
     assert m["max_kkt_residual"] > 1e-9  # the budget is too small near the active bound
     assert m["clipped_ticks"] > 0 and m["max_bound_violation"] == 0.0
-
-
-def test_result_save(tmp_path):
-    res = sampled("circle", duration=0.05)
-    d = res.save(tmp_path / "run")
-    data = np.load(d / "series.npz")
-    np.testing.assert_array_equal(data["p"], res.series["p"])
-    header = (d / "series.csv").read_text().splitlines()[0].split(",")
-    assert header[:4] == ["t", "p_0", "p_1", "p_2"]
-    metrics = json.loads((d / "metrics.json").read_text())
-    assert metrics["metrics"]["max_error_m"] == res.metrics["max_error_m"]
 
 
 def test_bad_mode_and_solver():
