@@ -1,10 +1,16 @@
 import numpy as np
 import pytest
-from hypothesis import assume
+from hypothesis import HealthCheck, assume, settings
 from hypothesis import strategies as st
 
 from stewart_dnn import Geometry, Pose
 from stewart_dnn.pose import so3_exp
+
+# A test fails for a reason, never for the wall time: hypothesis' per-example deadline and
+# its "too slow" health check are timings, which a busy machine stretches.
+settings.register_profile("stewart-dnn", deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("stewart-dnn")
 
 
 @pytest.fixture

@@ -293,6 +293,7 @@ def lp_radius(J, A2, eta):
     return res.x[6::7].min()
 
 
+@pytest.mark.slow
 def test_speed_capability_matches_linear_programs_on_500_random_poses():
     rng = np.random.default_rng(5)
     eta = 0.3
@@ -380,6 +381,7 @@ def test_cli_analyze_json(capsys):
     assert "reach_free_m_s" in sc and len(out["gravity_leg_forces_N"]) == 6
 
 
+@pytest.mark.slow
 def test_cli_workspace_writes_npz_and_figures(tmp_path, capsys):
     assert cli.main(["workspace", "--box", "-0.1", "0.1", "-0.1", "0.1", "0.9", "1.1",
                      "--n", "5", "--index", "speed_gain", "--out", str(tmp_path)]) == 0
@@ -417,6 +419,7 @@ def test_cli_bad_geometry_or_box_exit_2(args, match, capsys):
     assert len(err) >= 1 and match in err[-1]
 
 
+@pytest.mark.slow
 def test_cli_error_is_one_line_without_traceback():
     p = run("workspace", "--box", "0", "0.1", "0", "0.1", "nan", "1.1")
     assert p.returncode == 2 and "Traceback" not in p.stderr

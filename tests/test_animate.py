@@ -39,6 +39,7 @@ def test_frame_indices():
         frame_indices(10, 0)
 
 
+@pytest.mark.slow
 def test_cli_animate_writes_the_expected_frames(run_dir, tmp_path, capsys):
     out = tmp_path / "run.gif"
     assert cli.main(["animate", str(run_dir), "-o", str(out), "--every", "40"]) == 0
@@ -62,6 +63,7 @@ def test_frames_change_and_show_the_run(run_dir, tmp_path):
     assert first.shape == last.shape and np.any(first != last)
 
 
+@pytest.mark.slow
 def test_simulate_animate_writes_a_gif(tmp_path):
     out = tmp_path / "sim.gif"
     assert cli.main(["simulate", "square", "--mode", "sampled", "--duration", "0.1",
@@ -69,6 +71,7 @@ def test_simulate_animate_writes_a_gif(tmp_path):
     assert _frames(out) == 3  # 101 samples at 20 fps real time: 0, 50, 100
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage, match", [
     ("missing", "no such run directory"),
     ("no-series", "series.npz is missing"),
@@ -100,6 +103,7 @@ def test_bad_run_directories_are_clear_errors(run_dir, tmp_path, damage, match):
     assert not (tmp_path / "x.gif").exists()
 
 
+@pytest.mark.slow
 def test_bad_output_names_and_missing_ffmpeg(run_dir, tmp_path, monkeypatch):
     p = run("animate", str(run_dir), "-o", str(tmp_path / "x.png"))
     assert p.returncode == 2 and ".gif or .mp4" in p.stderr
@@ -112,6 +116,7 @@ def test_bad_output_names_and_missing_ffmpeg(run_dir, tmp_path, monkeypatch):
         animate(run_dir, tmp_path / "x.mp4")
 
 
+@pytest.mark.slow
 def test_mujoco_renderer_renders_or_says_why(run_dir, tmp_path):
     """Where EGL works (this project's machine) the physics scene is rendered; elsewhere the
     error names the renderer and exits 2. A backend that cannot work is always an error."""

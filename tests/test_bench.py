@@ -5,11 +5,13 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from stewart_dnn import cli
 from stewart_dnn.bench import format_bench, run_bench
 
 
+@pytest.mark.slow
 def test_bench_reports_its_keys_and_the_network_matches_exact():
     r = run_bench(ticks=40, batch=(1, 3), batch_duration=0.02, cold=False, runs=2,
                   log=lambda msg: None)
@@ -47,6 +49,7 @@ def test_bench_reports_its_keys_and_the_network_matches_exact():
     assert not missing, f"bench keys not documented in docs/performance.md: {missing}"
 
 
+@pytest.mark.slow
 def test_bench_cli_prints_one_json_object(capsys):
     assert cli.main(["bench", "--ticks", "100", "--batch", "2", "--runs", "1", "--no-cold",
                      "--json"]) == 0

@@ -12,6 +12,7 @@ def run(*args):
                           text=True, timeout=300)
 
 
+@pytest.mark.slow
 def test_help_and_version():
     p = run("--help")
     assert p.returncode == 0 and "simulate" in p.stdout and "reproduce" in p.stdout
@@ -19,6 +20,7 @@ def test_help_and_version():
     assert p.returncode == 0 and p.stdout.startswith("stewart-dnn ")
 
 
+@pytest.mark.slow
 def test_simulate_json_prints_one_object():
     p = run("simulate", "circle", "--mode", "sampled", "--duration", "0.05", "--json")
     assert p.returncode == 0, p.stderr
@@ -27,6 +29,7 @@ def test_simulate_json_prints_one_object():
     assert obj["metrics"]["max_bound_violation"] == 0.0
 
 
+@pytest.mark.slow
 def test_simulate_out_writes_series_metrics_figures(tmp_path, capsys):
     assert cli.main(["simulate", "square", "--mode", "sampled", "--duration", "0.05",
                      "--out", str(tmp_path / "o")]) == 0
@@ -35,6 +38,7 @@ def test_simulate_out_writes_series_metrics_figures(tmp_path, capsys):
             "network.png"} <= names
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, match", [
     (["simulate", "circle", "--gain", "-1"], "--gain"),
     (["simulate", "circle", "--mode", "fast"], "--mode"),

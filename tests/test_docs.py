@@ -27,6 +27,7 @@ def test_python_blocks_run(page, i, block, tmp_path, monkeypatch):
     exec(compile(block, f"{page} block {i}", "exec"), {})
 
 
+@pytest.mark.slow
 def test_three_solvers_example_output_is_in_the_docs():
     out = subprocess.run([sys.executable, str(ROOT / "examples" / "three_solvers.py")],
                          capture_output=True, text=True, check=True).stdout

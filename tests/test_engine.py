@@ -196,6 +196,7 @@ def test_max_eigenvalue_matches_lapack():
             assert lm == pytest.approx(np.linalg.eigvalsh(M)[-1], rel=1e-13)
 
 
+@pytest.mark.slow
 def test_second_process_uses_the_cache():
     """A second process loads every kernel it runs from numba's cache: each dispatcher that
     got a signature there got it as a cache hit, none was compiled (numba's own counters,

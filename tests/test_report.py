@@ -1,6 +1,8 @@
 import json
 from pathlib import Path
 
+import pytest
+
 from stewart_dnn.report import (
     README_BEGIN,
     README_END,
@@ -26,6 +28,7 @@ def test_run_list_covers_the_issue():
     assert mujoco == {"circle", "infinity", "square"}
 
 
+@pytest.mark.slow
 def test_reproduce_small(tmp_path):
     runs = [Run("circle", "continuous", "dnn", {"duration": 0.2}),
             Run("circle", "sampled", "pinv", {"duration": 0.05, "eta": 0.22})]

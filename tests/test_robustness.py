@@ -269,6 +269,7 @@ def test_ik_at_a_singular_pose_prints_strict_json(capsys):
     assert obj["singular"] is False and obj["jacobian_condition"] > 1
 
 
+@pytest.mark.slow
 def test_simulate_json_and_metrics_file_are_strict(tmp_path):
     import subprocess
     import sys

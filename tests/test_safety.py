@@ -58,6 +58,7 @@ def _stroked(sc: Scenario, slack: float) -> Geometry:
                     home_height=float(g.home_height))
 
 
+@pytest.mark.slow
 def test_stroke_limit_stops_legs_at_the_stroke():
     sc = Scenario.load("circle")
     g = _stroked(sc, 2e-3)
@@ -117,6 +118,7 @@ def test_locked_leg_ticks_are_polished_exact_and_cheap(leg):
     assert np.max(s["gap_to_exact"][after]) <= 1e-12
 
 
+@pytest.mark.slow
 def test_a_polish_with_negative_multipliers_tries_them_clamped():
     # infinity at η = 0.22: two ticks used to run out of the 5000 steps (gap to daqp
     # 7.3e-6 m/s) with a pattern one μ too large, which the network took thousands of
@@ -210,6 +212,7 @@ def _runtime_rows():
     return rows
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("row", _runtime_rows(), ids=lambda r: r[0])
 def test_runtime_table(row, capsys, monkeypatch):
     import shlex

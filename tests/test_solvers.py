@@ -28,6 +28,7 @@ def test_instances_have_active_bounds(instances):
     assert active == len(instances)
 
 
+@pytest.mark.slow
 def test_theorem1_equilibrium_is_qp_optimum(instances):
     worst_tau, worst_kkt = 0.0, 0.0
     for qp in instances:
@@ -76,6 +77,7 @@ def _check_lyapunov(qp, rng):
     assert net.lyapunov(x_eq) <= f[-1] + 1e-12 * max(abs(f[-1]), 1.0)
 
 
+@pytest.mark.slow
 def test_theorem2_lyapunov_decreases(instances):
     rng = np.random.default_rng(7)
     for qp in instances:
