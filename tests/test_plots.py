@@ -70,6 +70,7 @@ def test_network_duals(result):
     assert [ax.get_title()[:3] for ax in fig.axes] == ["(a)", "(b)", "(c)"]
 
 
+@pytest.mark.slow
 def test_save_figures(result, tmp_path):
     paths = save_figures(result, tmp_path / "figs", prefix="run-")
     assert [p.name for p in paths] == ["run-tracking.png", "run-states.png", "run-network.png"]
@@ -77,6 +78,7 @@ def test_save_figures(result, tmp_path):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_importing_leaves_pyplot_alone():
     code = "import sys, stewart_dnn.plots; print('matplotlib.pyplot' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
