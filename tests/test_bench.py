@@ -1,14 +1,17 @@
-"""`stewart-dnn bench` on a tiny workload: every key the README documents, sane values."""
+"""`stewart-dnn bench` on a tiny workload: every key docs/performance.md documents, sane
+values."""
 
 import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from stewart_dnn import cli
 from stewart_dnn.bench import format_bench, run_bench
 
 
+@pytest.mark.slow
 def test_bench_reports_its_keys_and_the_network_matches_exact():
     r = run_bench(ticks=40, batch=(1, 3), batch_duration=0.02, cold=False, runs=2,
                   log=lambda msg: None)
@@ -34,7 +37,7 @@ def test_bench_reports_its_keys_and_the_network_matches_exact():
     assert all(row["failed"] == 0 and row["platform_ticks_per_s"] > 0 for row in rows)
     text = format_bench(r)
     assert "(a) plain numpy + daqp" in text and "work p99" in text
-    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    doc = (Path(__file__).parents[1] / "docs" / "performance.md").read_text()
     a = r["allocations_per_tick"]  # its values: test_engine
     g = r["slow_ticks"]
     assert g["budget_tick"]["max_iter"] == 5000 and g["budget_tick"]["us_per_step"] > 0
@@ -42,10 +45,11 @@ def test_bench_reports_its_keys_and_the_network_matches_exact():
     keys = {*r, *r["baseline"], *dnn, *e, *c, *r["batch"], *rows[0], *a, *a["simulate"], *g,
             *g["budget_tick"], *g["locked_leg"], *g["locked_leg"]["leg0"]}
     keys -= {"scenario", "ticks", "wall_s", "failed"}
-    missing = sorted(k for k in keys if f"`{k}`" not in readme)
-    assert not missing, f"bench keys not documented in the README: {missing}"
+    missing = sorted(k for k in keys if f"`{k}`" not in doc)
+    assert not missing, f"bench keys not documented in docs/performance.md: {missing}"
 
 
+@pytest.mark.slow
 def test_bench_cli_prints_one_json_object(capsys):
     assert cli.main(["bench", "--ticks", "100", "--batch", "2", "--runs", "1", "--no-cold",
                      "--json"]) == 0
