@@ -21,13 +21,13 @@ import numpy as np
 
 from . import _kernels as K
 from .geometry import Geometry
-from .limits import LegSpeedLimit, Limit, affine_rows, box_rows
+from .limits import LegSpeedLimit, Limit, LinearLimit, affine_rows, box_rows, check_limits
 from .pose import Pose
 from .qp import KKT_KEYS, RHO, RedundancyQP, Solution
 from .solvers import METHODS, solve
 from .solvers.dnn import DETECT_ITER, PROBE_ITER, DualNeuralNetwork, inverse_factor
 from .solvers.exact import solve_exact
-from .tasks import PositionTask, Task
+from .tasks import PositionTask, Task, check_tasks, compiled_stack
 from .trajectories import Trajectory
 
 __all__ = ["Controller", "Tick", "RHO", "DETECT_ITER", "PROBE_ITER", "COND_THRESHOLD",
@@ -84,6 +84,9 @@ class Controller:
         ``K`` (1/s) of ``α = ṗ_d + K (p_d − p)``; 0 is the paper's open loop.
     tasks
         Extra tasks stacked below the position task (the total must stay ≤ 6 rows).
+        Tasks and limits are :class:`~stewart_dnn.tasks.Task` and
+        :class:`~stewart_dnn.limits.Limit` objects; whether the tick runs compiled follows
+        from their declared compiled forms (see :attr:`compiled`).
     offset
         End-effector point in the platform frame (default the origin, as in Sec. VII-A).
     eps, tol, max_iter
@@ -164,10 +167,10 @@ class Controller:
             raise ValueError(f"geometry: expected a Geometry, got {type(geometry).__name__}")
         self._geometry = geometry
         self._trajectory = trajectory
-        self.limits = [limits] if hasattr(limits, "matrices") else list(limits)
+        self.limits = check_limits(limits)
         self.solver = solver
         self.gain = float(gain)
-        self.tasks = list(tasks)
+        self.tasks = check_tasks(tasks)
         self.offset = np.zeros(3) if offset is None else np.asarray(offset, dtype=np.float64)
         # Validated (symmetric positive definite) once, here, and factorised once.
         self.L1, self.L2 = L1, L2
@@ -200,9 +203,11 @@ class Controller:
         """Lay out the constants, the warm states and the scratch in one buffer (see
         :mod:`stewart_dnn._kernels`, "packed controller")."""
         aff = affine_rows(self.limits, self.geometry)
-        # The compiled tick handles the position task and limits of the form B τ ≤ b0 + S r;
+        # The compiled tick handles the task stacks of tasks.compiled_stack (today the
+        # position task alone) and limits of the form B τ ≤ b0 + S r, as each declares;
         # anything else is stacked in Python per tick.
-        self._packed = aff is not None and not self.tasks
+        stack = [PositionTask(np.zeros(3), self.offset), *self.tasks]
+        self._packed = aff is not None and compiled_stack(stack) is not None
         B, b0, S = aff if aff is not None else (np.zeros((0, 6)), np.zeros(0), np.zeros((0, 6)))
         k = B.shape[0]
         shapes = K.segment_shapes(k)
@@ -237,7 +242,13 @@ class Controller:
         self._traj_compiled = hasattr(traj, "_compiled") and traj._compiled()
         if self._traj_compiled:  # a built-in path: the compiled tick evaluates it itself
             views["traj"][:] = traj._code
-        # rows of the first LegSpeedLimit, for faults that change one leg's bound
+        # the first LegSpeedLimit, for faults that change one leg's bound: its index, its
+        # bounds in force, and its rows in the compiled limits
+        self._speed_index = next((i for i, lim in enumerate(self.limits)
+                                  if isinstance(lim, LegSpeedLimit)), None)
+        self._speed_eta = None if self._speed_index is None else \
+            np.array(self.limits[self._speed_index].eta)
+        self._qp_limits = list(self.limits)  # what the per-tick Python path stacks
         self._speed_rows = np.full((6, 2), -1, dtype=np.int64)
         row = 0
         for lim in self.limits:
@@ -259,20 +270,35 @@ class Controller:
 
     def set_leg_speed(self, leg: int, eta: float) -> None:
         """From now on, leg ``leg``'s speed bound is ``eta`` (m/s; 0 = the leg is locked):
-        what a drive reports for a failed or slowed leg. Needs a :class:`LegSpeedLimit`."""
+        what a drive reports for a failed or slowed leg. Changes the first
+        :class:`LegSpeedLimit` among the limits (whatever the others are)."""
         if isinstance(leg, bool) or not isinstance(leg, (int, np.integer)) or not 0 <= leg <= 5:
             raise ValueError(f"leg: expected a leg index 0..5, got {leg!r}")
         if not (np.isfinite(eta) and eta >= 0):
             raise ValueError(f"eta: expected a non-negative speed (m/s), got {eta!r}")
-        rows = self._speed_rows[leg]
-        if rows[0] < 0 or not self._packed:
-            raise ValueError("set_leg_speed: the controller has no LegSpeedLimit in its "
-                             "compiled limits")
-        self._v["b0"][rows] = eta
-        self._v["dyn"][K.D_LIMITS] = 1.0  # the next tick checks feasibility first
+        if self._speed_index is None:
+            raise ValueError("set_leg_speed: the controller has no LegSpeedLimit among its "
+                             "limits")
+        self._speed_eta[leg] = eta
+        if self._packed:
+            self._v["b0"][self._speed_rows[leg]] = eta
+            self._v["dyn"][K.D_LIMITS] = 1.0  # the next tick checks feasibility first
+        # The Python path (and build_qp) stacks the limits every tick: there, the same box
+        # rows with the bounds in force (a LegSpeedLimit's are positive; a locked leg's is 0).
+        B = self.limits[self._speed_index].affine(self.geometry)[0]
+        self._qp_limits[self._speed_index] = LinearLimit(
+            B, np.concatenate([self._speed_eta, self._speed_eta]))
         if self.box is not None:
             self.box = self.box.copy()
             self.box[leg] = min(self.box[leg], eta)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether each tick's QP is assembled by the compiled tick: every task and limit has
+        its compiled form (:meth:`Task.compiled_form`, :meth:`Limit.affine`). With
+        ``solver="dnn"`` the whole tick is then one compiled call; otherwise the tasks and
+        limits are stacked in Python every tick (see ``docs/extending.md`` for the cost)."""
+        return self._packed
 
     def reset(self) -> None:
         """Forget the network state (the next tick starts from zero, like the paper)."""
@@ -300,7 +326,7 @@ class Controller:
         pref = self._v["pref"]  # this tick's, where every path leaves it
         K.preferred_rate_into(np.ascontiguousarray(pose.rotation), self._v["Rref"],
                               self.orientation_gain, pref)
-        return RedundancyQP.build(self.geometry, pose, tasks, self.limits, self.L1, self.L2,
+        return RedundancyQP.build(self.geometry, pose, tasks, self._qp_limits, self.L1, self.L2,
                                   pose_rate_ref=pref.copy())
 
     # ------------------------------------------------------------------ ticks
@@ -366,7 +392,7 @@ class Controller:
         elif self.solver == "exact":
             sol = solve_exact(qp, solver=self.exact_solver, rho=self.rho)
         else:
-            sol = solve(qp, "pinv")
+            sol = solve(qp, self.solver)  # "pinv" or a registered solver
         self._started = True
         tau_s = sol.tau
         tau = self._v["tau"]

@@ -1,14 +1,16 @@
 """Limits: bounds on the leg speeds, as ``B τ ≤ b`` (eq 22).
 
-Each limit is a frozen dataclass whose :meth:`matrices` gives its rows ``(B, b)``;
-:func:`stack_limits` composes several by stacking rows.
+Every limit is a :class:`Limit`: its :meth:`~Limit.matrices` give its rows ``(B, b)`` at a
+pose, and :meth:`~Limit.affine` its compiled form ``B τ ≤ b0 + S r`` (``r`` the leg lengths)
+when it has one; :func:`stack_limits` composes several by stacking rows. ``docs/extending.md``
+shows how to write one.
 """
 
 from __future__ import annotations
 
+from abc import ABC
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -17,14 +19,54 @@ from .geometry import Geometry
 from .pose import Pose
 
 __all__ = ["Limit", "LegSpeedLimit", "StrokeLimit", "LockedLeg", "LinearLimit", "stack_limits",
-           "affine_rows", "box_rows"]
+           "affine_rows", "box_rows", "has_affine_form", "check_limits"]
+
+Rows = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
-@runtime_checkable
-class Limit(Protocol):
+# B024: which of the two methods a limit defines is its choice (checked when it is defined),
+# so neither is abstract
+class Limit(ABC):  # noqa: B024
+    """A limit of eq (22): rows ``B τ ≤ b`` on the leg rates.
+
+    Subclass it and define :meth:`matrices` (any rows, stacked in Python every tick), or
+    :meth:`affine` (rows ``B τ ≤ b0 + S r`` with constant ``B``, ``b0``, ``S``: the compiled
+    tick evaluates them; :meth:`matrices` then follows from them), or both. Whether a limit
+    has the affine form is declared by defining :meth:`affine` (:attr:`has_affine_form`),
+    never guessed. An ABC, not a ``typing.Protocol``: see :class:`~stewart_dnn.tasks.Task`.
+    """
+
+    __slots__ = ()
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.matrices is Limit.matrices and cls.affine is Limit.affine:
+            raise TypeError(f"{cls.__name__}: a Limit defines matrices(geometry, pose) or "
+                            "affine(geometry) (or both)")
+
+    def affine(self, geometry: Geometry) -> Rows | None:
+        """``(B, b0, S)``: the rows as ``B τ ≤ b0 + S r`` for ``geometry`` (``B``, ``S`` of
+        shape (k, 6), ``b0`` (k,)), or ``None`` (the default): no affine form, the rows are
+        :meth:`matrices` at each tick's pose."""
+        return None
+
+    @property
+    def has_affine_form(self) -> bool:
+        """Whether this limit declares the affine form (its class defines :meth:`affine`):
+        then the compiled tick evaluates it."""
+        return type(self).affine is not Limit.affine
+
     def matrices(self, geometry: Geometry, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
-        """``(B, b)`` rows of eq (22) at ``pose``."""
-        ...
+        """``(B, b)`` rows of eq (22) at ``pose``: ``B`` (k, 6), ``b`` (k,). The default
+        evaluates :meth:`affine` at the pose's leg lengths."""
+        from .kinematics import leg_lengths
+
+        rows = self.affine(geometry)
+        if rows is None:
+            raise ValueError(f"{type(self).__name__}: affine(geometry) gave no rows "
+                             "and matrices(geometry, pose) is not defined")
+        B, b0, S = rows
+        return B, b0 + S @ leg_lengths(geometry, pose)
 
 
 # [I6; −I6]: the rows of a per-leg box (copied out, never handed out itself)
@@ -33,7 +75,7 @@ _BOX_B.setflags(write=False)
 
 
 @dataclass(frozen=True)
-class LegSpeedLimit:
+class LegSpeedLimit(Limit):
     """``|τ_i| ≤ η_i``: ``B = [I6; −I6]``, ``b = [η; η]`` (Sec. VII-B). ``eta`` scalar or (6,)."""
 
     eta: float | np.ndarray
@@ -56,7 +98,7 @@ class LegSpeedLimit:
 
 
 @dataclass(frozen=True)
-class StrokeLimit:
+class StrokeLimit(Limit):
     """Leg stroke at velocity level (eq 22 rows): ``(r_min + δ − r)/h ≤ τ ≤ (r_max − δ − r)/h``.
 
     ``r`` are the current leg lengths, ``[r_min, r_max]`` the geometry's stroke, ``δ`` the
@@ -100,7 +142,7 @@ class StrokeLimit:
 
 
 @dataclass(frozen=True)
-class LockedLeg:
+class LockedLeg(Limit):
     """A leg that cannot move: ``τ_leg = 0`` (rows ``τ_leg ≤ 0``, ``−τ_leg ≤ 0``)."""
 
     leg: int
@@ -123,7 +165,7 @@ class LockedLeg:
 
 
 @dataclass(frozen=True)
-class LinearLimit:
+class LinearLimit(Limit):
     """Any ``B τ ≤ b`` with ``B`` of shape (k, 6)."""
 
     B: np.ndarray
@@ -152,15 +194,26 @@ def box_rows(B: np.ndarray) -> np.ndarray:
     return np.where(unit, np.sign(val) * (leg + 1), 0.0)
 
 
-def has_affine_form(limits: Sequence) -> bool:
-    """Whether every limit has the ``affine(geometry)`` form that the compiled tick uses."""
-    return all(hasattr(lim, "affine") for lim in limits)
+def check_limits(limits: Limit | Sequence[Limit], key: str = "limits") -> list[Limit]:
+    """``limits`` as a list, every entry a :class:`Limit` (a ``ValueError`` naming the first
+    that is not)."""
+    limits = [limits] if isinstance(limits, Limit) else list(limits)
+    for i, lim in enumerate(limits):
+        if not isinstance(lim, Limit):
+            raise ValueError(f"{key}[{i}]: expected a Limit (a subclass of "
+                             f"stewart_dnn.limits.Limit), got {type(lim).__name__}")
+    return limits
 
 
-def affine_rows(limits: Sequence, geometry: Geometry
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+def has_affine_form(limits: Sequence[Limit]) -> bool:
+    """Whether every limit declares the affine form (:attr:`Limit.has_affine_form`) that the
+    compiled tick uses."""
+    return all(lim.has_affine_form for lim in limits)
+
+
+def affine_rows(limits: Sequence[Limit], geometry: Geometry) -> Rows | None:
     """The stacked limits as ``B τ ≤ b0 + S r`` (``r`` the current leg lengths), or ``None``
-    when some limit has no ``affine(geometry)`` form (then it is stacked per tick).
+    when some limit has no affine form (then they are stacked per tick).
 
     Every built-in limit of eq (22) is of this form, with ``B`` and ``S`` constant, so the
     per-tick path needs only ``b = b0 + S r``.
@@ -168,22 +221,26 @@ def affine_rows(limits: Sequence, geometry: Geometry
     if not has_affine_form(limits):
         return None
     rows = [lim.affine(geometry) for lim in limits]
+    if any(r is None for r in rows):  # declared, but not for this geometry
+        return None
     if not rows:
         return np.zeros((0, 6)), np.zeros(0), np.zeros((0, 6))
+    for lim, (B, b0, S) in zip(limits, rows, strict=True):
+        k = np.shape(B)[0] if np.ndim(B) == 2 else -1
+        if np.shape(B) != (k, 6) or np.shape(b0) != (k,) or np.shape(S) != (k, 6):
+            raise ValueError(f"{type(lim).__name__}.affine: expected B, S of shape (k, 6) "
+                             f"and b0 of shape (k,), got {np.shape(B)}, {np.shape(b0)}, "
+                             f"{np.shape(S)}")
     return (np.vstack([r[0] for r in rows]), np.concatenate([r[1] for r in rows]),
             np.vstack([r[2] for r in rows]))
 
 
 def stack_limits(
-    limits: Limit | list[Limit] | tuple[Limit, ...], geometry: Geometry, pose: Pose
+    limits: Limit | Sequence[Limit], geometry: Geometry, pose: Pose
 ) -> tuple[np.ndarray, np.ndarray]:
     """Stack the rows of several limits into one ``(B, b)``; no limits gives ``k = 0``."""
-    if hasattr(limits, "matrices"):  # see stack_tasks on why not isinstance
-        limits = [limits]
     rows, rhs = [np.zeros((0, 6))], [np.zeros(0)]
-    for i, lim in enumerate(limits):
-        if not hasattr(lim, "matrices"):
-            raise ValueError(f"limits[{i}]: {type(lim).__name__} has no matrices() method")
+    for lim in check_limits(limits):
         B, b = lim.matrices(geometry, pose)
         rows.append(B)
         rhs.append(b)

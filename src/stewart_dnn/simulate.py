@@ -22,7 +22,7 @@ Two modes (design notes, "Two ways to run the network"):
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -31,7 +31,7 @@ from scipy.integrate import solve_ivp
 from . import _kernels as K
 from .controller import COND_THRESHOLD, TICK_STATUS, Controller
 from .errors import KinematicsError, ScenarioError
-from .limits import StrokeLimit, has_affine_form, stack_limits
+from .limits import Limit, StrokeLimit, check_limits, has_affine_form, stack_limits
 from .metrics import AFTER_SETTLE, SETTLE_S, compute_metrics
 from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
 from .pose import paper_euler_angles
@@ -40,7 +40,7 @@ from .result import Result
 from .scenario import MODES, Scenario
 from .solvers import METHODS
 from .solvers.dnn import inverse_factor
-from .tasks import PositionTask, stack_tasks
+from .tasks import PositionTask, Task, check_tasks, compiled_stack, stack_tasks
 
 __all__ = ["simulate", "simulate_batch", "LOOPS"]
 
@@ -57,6 +57,8 @@ def simulate(
     compare_exact: bool | None = None,
     loop: str = "auto",
     plant: str | None = None,
+    tasks: Sequence[Task] = (),
+    limits: Sequence[Limit] = (),
     **overrides: Any,
 ) -> Result:
     """Run ``scenario`` (a :class:`Scenario` or a name/path for :meth:`Scenario.load`).
@@ -70,8 +72,13 @@ def simulate(
     ``loop="python"`` ticks :class:`Controller` and :class:`KinematicPlant` from Python (the
     two agree to round-off). ``plant`` (``"kinematic"`` or ``"mujoco"``, default the
     scenario's) is what the commands drive; the MuJoCo plant runs sampled only (the default
-    mode with it), ticked from Python.
+    mode with it), ticked from Python. ``tasks`` (stacked below the position task) and
+    ``limits`` (enforced with the scenario's own) are :class:`~stewart_dnn.tasks.Task` and
+    :class:`~stewart_dnn.limits.Limit` objects, your own included (sampled mode): the run is
+    compiled when they all have compiled forms (:attr:`Controller.compiled`), else ticked
+    from Python.
     """
+    tasks, limits = _extensions(tasks, limits)
     if loop not in LOOPS:
         raise ScenarioError(f"loop: expected one of {', '.join(LOOPS)}, got {loop!r}")
     if not isinstance(scenario, Scenario):
@@ -96,12 +103,24 @@ def simulate(
             raise ScenarioError(
                 f"solver: continuous mode integrates the network ODE; {solver!r} has no "
                 "dynamics (use --mode sampled)")
+        if tasks or limits:
+            raise ScenarioError("tasks, limits: extra tasks and limits run in sampled mode "
+                                "only (use --mode sampled)")
         return _continuous(sc, progress)
     if compare_exact is None:
         compare_exact = solver == "dnn"
-    if loop == "auto" and _compilable(sc):
-        return _run_compiled([sc], "series", progress, compare_exact)[0]
-    return _sampled(sc, progress, compare_exact)
+    if loop == "auto" and _compilable(sc, tasks, limits):
+        return _run_compiled([sc], "series", progress, compare_exact, limits)[0]
+    return _sampled(sc, progress, compare_exact, tasks, limits)
+
+
+def _extensions(tasks: Sequence[Task], limits: Sequence[Limit]) -> tuple[list, list]:
+    """The extra tasks and limits of a run, checked once (a ``ScenarioError`` naming the
+    first that is not a Task / Limit)."""
+    try:
+        return check_tasks(tasks), check_limits(limits)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def _record(sc: Scenario, ts, ps, Rs, rs, taus, xs, m: int, extra: dict) -> dict[str, np.ndarray]:
@@ -206,14 +225,15 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     return Result(sc, series, compute_metrics(sc, series, wall, extra))
 
 
-def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Result:
+def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool,
+             tasks: Sequence[Task] = (), limits: Sequence[Limit] = ()) -> Result:
     """The sampled run ticked from Python: :meth:`Controller.step` then
-    :meth:`KinematicPlant.apply`, one tick at a time (any solver)."""
+    :meth:`KinematicPlant.apply`, one tick at a time (any solver, any tasks and limits)."""
     g = sc.geometry
     plant = make_plant(sc.plant, g, sc.initial_pose,
                        **(sc.plant_options if sc.plant == "mujoco" else {}))
     probes = plant_probes(plant)
-    ctrl = _controller(sc, compare_exact)
+    ctrl = _controller(sc, compare_exact, tasks, limits)
     faults = _fault_schedule(sc)
     if faults and not hasattr(plant, "set_leg_cap"):
         raise ScenarioError(f"faults: the {sc.plant} plant does not model failed legs")
@@ -293,11 +313,14 @@ _RUN_MESSAGES = {
 _CHUNK_SAMPLES = 1 << 21
 
 
-def _compilable(sc: Scenario) -> bool:
-    """Whether the run fits the compiled loop: network, built-in (affine) limits."""
+def _compilable(sc: Scenario, tasks: Sequence[Task] = (),
+                limits: Sequence[Limit] = ()) -> bool:
+    """Whether the run fits the compiled loop: network, kinematic plant, and tasks and limits
+    that declare their compiled forms (as :attr:`Controller.compiled` decides)."""
     # without building the rows: the controller does that, once
     return sc.mode == "sampled" and sc.solver == "dnn" and sc.plant == "kinematic" and \
-        has_affine_form(scenario_limits(sc))
+        has_affine_form([*scenario_limits(sc), *limits]) and \
+        compiled_stack([PositionTask(np.zeros(3)), *tasks]) is not None
 
 
 def _n_ticks(sc: Scenario) -> int:
@@ -305,7 +328,8 @@ def _n_ticks(sc: Scenario) -> int:
 
 
 def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
-                   record: str = "series") -> list[Result]:
+                   record: str = "series", tasks: Sequence[Task] = (),
+                   limits: Sequence[Limit] = ()) -> list[Result]:
     """Run N sampled network scenarios in lockstep in compiled code, parallel over platforms.
 
     The scenarios must share ``rate`` and ``duration``; geometry, trajectory, ``η``, ``ε``,
@@ -315,8 +339,11 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
     metrics (memory O(N)). ``threads`` caps numba's threads (default: all cores). A scenario
     whose run fails (a leg would leave its stroke, no pose for the legs) stops alone:
     its result has ``status = "failed"``, the reason in ``message`` and the metrics of the
-    ticks it ran.
+    ticks it ran. ``tasks`` and ``limits`` are added to every scenario's, as in
+    :func:`simulate`; when some have no compiled form the scenarios run one after another
+    through the Python tick (same results, far slower; see ``docs/extending.md``).
     """
+    tasks, limits = _extensions(tasks, limits)
     if record not in ("series", "metrics"):
         raise ScenarioError(f"record: expected 'series' or 'metrics', got {record!r}")
     scenarios = list(scenarios)
@@ -330,14 +357,19 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
         if sc.plant != "kinematic":
             raise ScenarioError(f"scenarios[{i}]: the {sc.plant} plant is not batched "
                                 "(run it with simulate)")
-        if not _compilable(sc):
-            raise ScenarioError(f"scenarios[{i}]: its limits have no compiled form")
         prepared.append(sc)
     rate, duration = prepared[0].rate, prepared[0].duration
     for i, sc in enumerate(prepared):
         if sc.rate != rate or sc.duration != duration:
             raise ScenarioError(f"scenarios[{i}]: rate and duration must be those of "
                                 f"scenarios[0] ({rate:g} Hz, {duration:g} s)")
+    if not _compilable(prepared[0], tasks, limits):  # the same for all: the same extras
+        out = []
+        for sc in prepared:
+            res = _sampled(sc, None, False, tasks, limits)
+            out.append(res if record == "series" else
+                       Result(sc, {}, res.metrics, res.status, res.message))
+        return out
     if threads is not None:
         import numba
 
@@ -347,19 +379,20 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
         before = numba.get_num_threads()
         numba.set_num_threads(threads)
         try:
-            return _run_compiled(prepared, record, None)
+            return _run_compiled(prepared, record, None, limits=limits)
         finally:
             numba.set_num_threads(before)
-    return _run_compiled(prepared, record, None)
+    return _run_compiled(prepared, record, None, limits=limits)
 
 
 def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
-                  compare_exact: bool = False) -> list[Result]:
+                  compare_exact: bool = False, limits: Sequence[Limit] = ()) -> list[Result]:
     N = len(scs)
     T = _n_ticks(scs[0])
     dt = 1.0 / scs[0].rate
     ts = np.arange(T) * dt
-    ctrls = [_controller(sc) for sc in scs]  # validates and lays out each one's limits
+    # validates and lays out each one's limits
+    ctrls = [_controller(sc, limits=limits) for sc in scs]
     rows = [(c._v["B"], c._v["b0"], c._v["S"]) for c in ctrls]
     kk = np.array([r[0].shape[0] for r in rows], dtype=np.int64)
     kmax = int(kk.max())
@@ -461,7 +494,7 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
                             "cond": o[:, K.O_COND].copy(),
                             "gap_to_exact": _gap_to_exact(sc, ts[:n_i], rec["p"][i, :n_i],
                                                           rec["R"][i, :n_i],
-                                                          rec["tau_solver"][i, :n_i])
+                                                          rec["tau_solver"][i, :n_i], limits)
                             if compare_exact else np.full(n_i, np.nan),
                         })
             metrics = compute_metrics(sc, s, wall, {})
@@ -481,8 +514,10 @@ def scenario_limits(sc: Scenario) -> list:
     return limits
 
 
-def _controller(sc: Scenario, compare_exact: bool = False) -> Controller:
-    return Controller(sc.geometry, sc.trajectory, scenario_limits(sc), solver=sc.solver,
+def _controller(sc: Scenario, compare_exact: bool = False, tasks: Sequence[Task] = (),
+                limits: Sequence[Limit] = ()) -> Controller:
+    return Controller(sc.geometry, sc.trajectory, [*scenario_limits(sc), *limits],
+                      solver=sc.solver, tasks=tasks,
                       gain=sc.gain, L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol,
                       max_iter=sc.max_iter, compare_exact=compare_exact, polish=sc.polish,
                       cond_threshold=getattr(sc, "cond_threshold", COND_THRESHOLD),
@@ -539,13 +574,14 @@ def metrics_from_acc(sc: Scenario, acc: np.ndarray, wall_s: float) -> dict:
 
 
 def _gap_to_exact(sc: Scenario, ts: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
-                  tau_solver: np.ndarray) -> np.ndarray:
+                  tau_solver: np.ndarray, limits: Sequence[Limit] = ()) -> np.ndarray:
     """``max |τ − τ_exact|`` per tick, each tick's QP solved exactly (daqp).
 
     The QP of a tick is a function of its time and measured pose, so it is rebuilt after the
     compiled loop, exactly as a :class:`Controller` with ``compare_exact`` builds it.
     """
-    ctrl = Controller(sc.geometry, sc.trajectory, scenario_limits(sc), solver="exact",
+    ctrl = Controller(sc.geometry, sc.trajectory, [*scenario_limits(sc), *limits],
+                      solver="exact",
                       gain=sc.gain, L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol,
                       max_iter=sc.max_iter, cond_threshold=0.0,
                       orientation_gain=sc.orientation_gain,
