@@ -41,9 +41,28 @@ def test_bench_reports_its_keys_and_the_network_matches_exact():
     assert g["locked_leg"]["leg0"]["ticks_at_budget"] == 0  # feasible: never out of steps
     keys = {*r, *r["baseline"], *dnn, *e, *c, *r["batch"], *rows[0], *a, *a["simulate"], *g,
             *g["budget_tick"], *g["locked_leg"], *g["locked_leg"]["leg0"]}
-    keys -= {"scenario", "ticks", "wall_s", "failed"}
+    keys -= {"scenario", "ticks", "wall_s", "failed", "extensions"}
     missing = sorted(k for k in keys if f"`{k}`" not in readme)
     assert not missing, f"bench keys not documented in the README: {missing}"
+
+
+def test_bench_extensions_part_reports_each_path():
+    from stewart_dnn.bench import extension_ticks
+    from stewart_dnn.scenario import Scenario
+
+    x = extension_ticks(Scenario.load("circle").with_overrides(eta=0.22), ticks=30, runs=1)
+    compiled = {name: v["compiled"] for name, v in x.items() if isinstance(v, dict)}
+    assert compiled == {"compiled_position": True, "user_task_python": False,
+                        "user_limit_python": False, "user_limit_affine": True}
+    for name, v in x.items():
+        if isinstance(v, dict):
+            assert v["max_gap_to_exact"] <= 1e-8, name
+            assert v["median_us"] > 0 and v["ratio_median"] > 0, name
+    assert x["compiled_position"]["ratio_median"] == 1.0
+    doc = (Path(__file__).parents[1] / "docs" / "extending.md").read_text()
+    keys = {*x, *x["user_task_python"]}
+    missing = sorted(k for k in keys if f"`{k}`" not in doc)
+    assert not missing, f"bench keys not documented in docs/extending.md: {missing}"
 
 
 def test_bench_cli_prints_one_json_object(capsys):

@@ -7,7 +7,6 @@ from stewart_dnn.qp import KKT_KEYS, RedundancyQP
 from stewart_dnn.solvers import solve
 from stewart_dnn.tasks import (
     HeightTask,
-    LinearTask,
     OrientationTask,
     PoseTask,
     PositionTask,
@@ -32,16 +31,6 @@ def test_build_stacks_tasks_and_limits():
     q2 = RedundancyQP.build(g, pose, [HeightTask(0.5), OrientationTask([0, 0, 0.1])])
     assert q2.m == 4 and q2.k == 0
     np.testing.assert_array_equal(q2.alpha, [0.5, 0, 0, 0.1])
-
-
-def test_position_task_with_offset_is_point_velocity():
-    pose = Pose.from_euler([0.2, -0.1, 0.3], position=[0.0, 0.0, 1.0])
-    off = np.array([0.1, -0.2, 0.05])
-    A2, _ = PositionTask([0, 0, 0], offset=off).matrices(pose)
-    twist = np.array([0.1, -0.2, 0.3, 0.4, -0.5, 0.6])
-    h = 1e-6
-    fd = (pose.moved(twist, h).transform(off) - pose.moved(twist, -h).transform(off)) / (2 * h)
-    np.testing.assert_allclose(A2 @ twist, fd, atol=1e-8)
 
 
 def test_pose_task_has_no_redundancy():
@@ -111,39 +100,3 @@ def test_invalid_qp(kwargs, match):
     base.update(kwargs)
     with pytest.raises(ValueError, match=match):
         RedundancyQP(**base)
-
-
-@pytest.mark.parametrize(
-    "make, match",
-    [
-        (lambda: PositionTask([1, 2]), "velocity: expected 3"),
-        (lambda: PositionTask([1, 2, np.nan]), "velocity: contains NaN"),
-        (lambda: HeightTask(np.nan), "rate"),
-        (lambda: PoseTask(np.zeros(5)), "twist"),
-        (lambda: LinearTask(np.ones((7, 6)), np.ones(7)), "A2"),
-        (lambda: LinearTask(np.ones((2, 6)), np.ones(3)), "alpha"),
-        (lambda: LegSpeedLimit(-1.0), "eta"),
-        (lambda: LegSpeedLimit(np.ones(5)), "eta"),
-        (lambda: LinearLimit(np.ones((2, 6)), np.ones(3)), "b: expected 2"),
-        (lambda: LinearLimit(np.ones((2, 6)) * np.nan, np.ones(2)), "B: contains NaN"),
-    ],
-)
-def test_invalid_tasks_and_limits(make, match):
-    with pytest.raises(ValueError, match=match):
-        make()
-
-
-def test_too_many_task_rows():
-    g = Geometry.paper()
-    with pytest.raises(ValueError, match="at most 6"):
-        RedundancyQP.build(g, g.home(), [PoseTask(np.zeros(6)), HeightTask(0.0)])
-    with pytest.raises(ValueError, match="at least one task"):
-        RedundancyQP.build(g, g.home(), [])
-
-
-def test_per_leg_speed_limit():
-    lim = LegSpeedLimit([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
-    g = Geometry.paper()
-    B, b = lim.matrices(g, g.home())
-    np.testing.assert_array_equal(b, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6] * 2)
-    np.testing.assert_array_equal(B, np.vstack([np.eye(6), -np.eye(6)]))

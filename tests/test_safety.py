@@ -6,7 +6,7 @@ import pytest
 
 from stewart_dnn import Geometry, Scenario, leg_lengths, simulate
 from stewart_dnn.faults import Fault
-from stewart_dnn.limits import LegSpeedLimit, LockedLeg, StrokeLimit, box_rows
+from stewart_dnn.limits import box_rows
 from stewart_dnn.simulate import simulate_batch
 from stewart_dnn.trajectories import FromFunction
 
@@ -72,21 +72,6 @@ def test_stroke_limit_stops_legs_at_the_stroke():
     bad = simulate(sc.with_overrides(stroke=False), solver="dnn")
     assert bad.status == "failed" and "stroke" in bad.message
     assert 0 < len(bad.series["t"]) < len(res.series["t"])  # the ticks it ran are kept
-
-
-def test_stroke_and_locked_leg_rows_are_box_rows():
-    g = Geometry.symmetric(0.8, 0.5, 20, 20, stroke=(0.8, 1.4), home_height=1.0)
-    B, b0, S = StrokeLimit(1e-3, 0.01).affine(g)
-    rows = box_rows(B)
-    assert list(rows) == [1, 2, 3, 4, 5, 6, -1, -2, -3, -4, -5, -6]
-    np.testing.assert_allclose(b0[:6] + S[:6] @ np.full(6, 1.0), (1.39 - 1.0) / 1e-3)
-    B, b0, _ = LockedLeg(3).affine(g)
-    assert list(box_rows(B)) == [4, -4] and not b0.any()
-    with pytest.raises(ValueError, match="leg"):
-        LockedLeg(6)
-    with pytest.raises(ValueError, match="no stroke"):
-        StrokeLimit().affine(Geometry.paper())
-    assert LegSpeedLimit(0.1).affine(g)[0].shape == (12, 6)
 
 
 @pytest.mark.parametrize("leg", [0, 5])

@@ -7,8 +7,9 @@
 (c) the whole 2-s circle through :func:`simulate` (compiled loop);
 (d) :func:`simulate_batch` platform-ticks per second against a loop of single runs;
 (e) relaxed (infeasible) ticks against feasible ones; (f) numba's heap allocations a tick;
-(g) the slowest ticks (the whole step budget, a locked leg); and the compile time of a
-cold start (a fresh process with an empty numba cache).
+(g) the slowest ticks (the whole step budget, a locked leg); (h) what a task or limit of
+your own costs a tick: a Python one against the compiled position tick, an affine limit
+(compiled); and the compile time of a cold start (a fresh process with an empty numba cache).
 Every figure is printed with its ratio to (a) and its accuracy (max gap to the exact QP).
 Absolute times on a shared machine are noisy; ratios measured in one run are what to compare.
 """
@@ -29,12 +30,15 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from .controller import Controller
+from .kinematics import jacobian
+from .limits import Limit
 from .plants import KinematicPlant
 from .scenario import Scenario
 from .simulate import simulate, simulate_batch
+from .tasks import Task
 
 __all__ = ["run_bench", "plain_tick_loop", "plain_ticks", "our_ticks", "nrt_allocations",
-           "allocations_per_tick", "slow_ticks"]
+           "allocations_per_tick", "slow_ticks", "extension_ticks"]
 
 
 # ---------------------------------------------------------------------- (a) baseline
@@ -98,13 +102,14 @@ def plain_tick_loop(sc: Scenario, ticks: int, dt: float = 1e-3) -> tuple[np.ndar
 # ---------------------------------------------------------------------- (b) our ticks
 def our_ticks(sc: Scenario, solver: str, arrays: bool, dt: float = 1e-3,
               slow_at: int | None = None, slow_eta: float = 0.01, legs: tuple = tuple(range(6)),
-              tol: float = 1e-9) -> Iterator[float]:
+              tol: float = 1e-9, tasks: tuple = (), limits: tuple = ()) -> Iterator[float]:
     """Our controller + plant, one tick per ``next``: yields the tick's seconds. With
     ``slow_at``, the speed bound of each leg in ``legs`` (all by default) drops to
-    ``slow_eta`` from that tick on, in the controller and in the plant (0: locked)."""
+    ``slow_eta`` from that tick on, in the controller and in the plant (0: locked).
+    ``tasks``, ``limits``: extra ones, as :func:`simulate` takes them."""
     plant = KinematicPlant(sc.geometry, sc.initial_pose)
-    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, solver=solver,
-                      gain=sc.sampled_gain, eps=sc.eps, tol=tol)
+    ctrl = Controller(sc.geometry, sc.trajectory, [*sc.limits, *limits], solver=solver,
+                      gain=sc.sampled_gain, eps=sc.eps, tol=tol, tasks=tasks)
     pose = plant.pose
     i = 0
     while True:
@@ -216,6 +221,72 @@ def slow_ticks(runs: int = 3, lock_at: int = 500, ticks: int = 2001) -> dict:
             "steps_p99": float(np.percentile(steps, 99)), "steps_max": int(steps.max()),
             "ticks_at_budget": int((steps >= max_iter).sum()),
             "ticks_over_1ms": int((np.median(t, axis=0) > 1000.0).sum()), "ticks": ticks}
+    return out
+
+
+# ---------------------------------------------------------------------- (h) your own tasks
+class HoldYawTask(Task):
+    """A task as a user writes one (``docs/extending.md``): ``ω_z = −k ψ``, the yaw ``ψ``
+    turned back to zero with one of the spare degrees of freedom. A Python task."""
+
+    def __init__(self, gain: float = 10.0) -> None:
+        self.gain = gain
+
+    def matrices(self, pose):
+        R = pose.rotation
+        return (np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]]),
+                np.array([-self.gain * np.arctan2(R[1, 0], R[0, 0])]))
+
+
+class YawRateLimit(Limit):
+    """A limit as a user writes one: ``|ω_z| ≤ w``, rows ``±e6ᵀ A1⁻¹`` (eq 19) that change
+    with the pose. A Python limit."""
+
+    def __init__(self, w: float = 5e-4) -> None:
+        self.w = w
+
+    def matrices(self, geometry, pose):
+        row = np.linalg.solve(jacobian(geometry, pose).T, np.eye(6)[5])
+        return np.vstack([row, -row]), np.array([self.w, self.w])
+
+
+class PairSpeedLimit(Limit):
+    """A limit as a user writes one, in the affine form: ``|τ0 + τ1| ≤ c`` (compiled)."""
+
+    def __init__(self, c: float = 0.3) -> None:
+        self.c = c
+
+    def affine(self, geometry):
+        B = np.zeros((2, 6))
+        B[0, :2], B[1, :2] = 1.0, -1.0
+        return B, np.full(2, self.c), np.zeros((2, 6))
+
+
+def extension_ticks(sc: Scenario, ticks: int = 200, runs: int = 3) -> dict:
+    """``step_arrays`` + ``apply`` with the network (``runs`` runs by turns): the compiled
+    position tick, and the same with a task or limit of your own added: a Python task
+    (:class:`HoldYawTask`), a Python limit (:class:`YawRateLimit`), an affine limit
+    (:class:`PairSpeedLimit`, compiled). Each row: its median and p99, their ratios to the
+    compiled position tick's median, whether it ran compiled, and its max gap to daqp over
+    the same ticks (a separate pass through :func:`simulate`)."""
+    cases = {"compiled_position": ((), ()), "user_task_python": ((HoldYawTask(),), ()),
+             "user_limit_python": ((), (YawRateLimit(),)),
+             "user_limit_affine": ((), (PairSpeedLimit(),))}
+    times = _interleaved({name: functools.partial(our_ticks, sc, "dnn", True, tasks=t,
+                                                  limits=lim)
+                          for name, (t, lim) in cases.items()}, ticks, runs=runs, skip=20)
+    ref = float(np.median(times["compiled_position"]))
+    out: dict = {"ticks": ticks, "runs": runs}
+    for name, (t, lim) in cases.items():
+        ctrl = Controller(sc.geometry, sc.trajectory, [*sc.limits, *lim], tasks=t)
+        res = simulate(sc.with_overrides(duration=ticks * 1e-3), mode="sampled", solver="dnn",
+                       compare_exact=True, loop="python", tasks=t, limits=lim)
+        st = _stats(times[name])
+        out[name] = {"median_us": st["median_us"], "p99_us": st["p99_us"],
+                     "ratio_median": float(np.median(times[name]) / ref),
+                     "ratio_p99": float(np.percentile(times[name], 99) / ref),
+                     "compiled": ctrl.compiled,
+                     "max_gap_to_exact": float(res.metrics["max_gap_to_exact"])}
     return out
 
 
@@ -408,6 +479,9 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
     out["allocations_per_tick"] = allocations_per_tick()
     log("(g) the slowest ticks: the whole step budget, a locked leg ...")
     out["slow_ticks"] = slow_ticks(runs=min(runs, 3))
+    log("(h) your own task or limit: the Python tick against the compiled one ...")
+    # a Python tick costs ~40× a compiled one: fewer ticks, the same on every row
+    out["extensions"] = extension_ticks(sc, ticks=min(ticks, 200), runs=min(runs, 3))
     if cold:
         log("cold start (empty numba cache) ...")
         out["cold_start_s"] = _cold_start_s()
@@ -469,6 +543,16 @@ def format_bench(r: dict) -> str:
                      f"{v['steps_median']:.0f}, p99 {v['steps_p99']:.0f}, max "
                      f"{v['steps_max']}; {v['ticks_at_budget']} of {v['ticks']} ticks at the "
                      f"budget, {v['ticks_over_1ms']} over 1 ms")
+    x = r["extensions"]
+    lines += ["", f"(h) your own task or limit (step_arrays + apply, network, {x['ticks']} "
+              f"ticks × {x['runs']} runs)     median µs    p99 µs   × compiled med   × p99"
+              "   max gap to exact"]
+    for name, v in x.items():
+        if isinstance(v, dict):
+            path = "compiled" if v["compiled"] else "Python"
+            lines.append(f"  {name:20s} ({path:8s}) {v['median_us']:12.1f} {v['p99_us']:9.1f} "
+                         f"{v['ratio_median']:14.2f} {v['ratio_p99']:7.2f}   "
+                         f"{v['max_gap_to_exact']:.2g}")
     if "cold_start_s" in r:
         lines += ["", f"cold start (empty numba cache, import + first tick + first run): "
                   f"{r['cold_start_s']:.1f} s"]
