@@ -30,9 +30,11 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from .controller import Controller
+from .geometry import Geometry
 from .kinematics import jacobian
 from .limits import Limit
 from .plants import KinematicPlant
+from .pose import Pose
 from .scenario import Scenario
 from .simulate import simulate, simulate_batch
 from .tasks import Task
@@ -232,7 +234,7 @@ class HoldYawTask(Task):
     def __init__(self, gain: float = 10.0) -> None:
         self.gain = gain
 
-    def matrices(self, pose):
+    def matrices(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         R = pose.rotation
         return (np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]]),
                 np.array([-self.gain * np.arctan2(R[1, 0], R[0, 0])]))
@@ -245,7 +247,7 @@ class YawRateLimit(Limit):
     def __init__(self, w: float = 5e-4) -> None:
         self.w = w
 
-    def matrices(self, geometry, pose):
+    def matrices(self, geometry: Geometry, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         row = np.linalg.solve(jacobian(geometry, pose).T, np.eye(6)[5])
         return np.vstack([row, -row]), np.array([self.w, self.w])
 
@@ -256,7 +258,7 @@ class PairSpeedLimit(Limit):
     def __init__(self, c: float = 0.3) -> None:
         self.c = c
 
-    def affine(self, geometry):
+    def affine(self, geometry: Geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         B = np.zeros((2, 6))
         B[0, :2], B[1, :2] = 1.0, -1.0
         return B, np.full(2, self.c), np.zeros((2, 6))
