@@ -46,14 +46,14 @@ def test_readme_is_a_front_door():
     for page in (ROOT / "docs").glob("*.md"):
         assert f"(docs/{page.name})" in readme, page.name
     for link in re.findall(r"\]\(((?:docs/)?[\w./-]+\.md)\)", readme):
-        assert (ROOT / link).exists() or link == "docs/extending.md", link
+        assert (ROOT / link).exists(), link
 
 
 def test_doc_links_lead_somewhere():
     for page in (ROOT / "docs").glob("*.md"):
         for link in re.findall(r"\]\(([\w./-]+\.md)(?:#[\w-]+)?\)", page.read_text()):
             target = (page.parent / link).resolve()
-            assert target.exists() or target.name == "extending.md", (page.name, link)
+            assert target.exists(), (page.name, link)
 
 
 def test_example_scenario_runs():
