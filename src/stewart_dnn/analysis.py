@@ -34,10 +34,11 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from . import _kernels as K
+from ._kernels import _WS_MIN_LENGTH as _MIN_LENGTH
 from ._validate import as_array, as_positive, as_vector
 from .errors import KinematicsError
-from .geometry import Geometry
-from .pose import Pose
+from .geometry import _SINGULAR_COND, Geometry
+from .pose import _ORTHO_TOL, Pose
 from .solvers.exact import is_feasible, minimum_speed_bound
 
 __all__ = [
@@ -74,12 +75,11 @@ INDEX_NAMES = KINEMATIC_INDICES + SPEED_INDICES
 # A Jacobian whose condition number exceeds this counts as singular for statics and speed
 # capability: solving with it loses log10(cond) of the 16 digits, so beyond 1e8 fewer than
 # 8 remain, and the leg forces (∝ 1/σ_min) are 1e8 times the wrench scale — no design point.
-# The same bound as Geometry's home-pose check.
-MAX_CONDITION = 1e8
-# Orthonormality tolerance for rotations passed in (as for Pose).
-_ORTHO_TOL = 1e-6
-# Legs shorter than this (m) have no direction (kinematics._MIN_LENGTH).
-_MIN_LENGTH = 1e-9
+# The same bound as Geometry's home-pose check (1e8), defined there.
+MAX_CONDITION = _SINGULAR_COND
+# Imported, each defined once: the orthonormality tolerance for rotations passed in
+# (``pose._ORTHO_TOL``), and the length (m) below which a leg has no direction
+# (``_kernels._WS_MIN_LENGTH``).
 # Poses per call of the compiled kernels inside workspace(): 65536 poses hold 19 MB of
 # Jacobians, so a 10⁶-point map never holds more than a few tens of MB at once.
 _CHUNK = 1 << 16

@@ -18,26 +18,15 @@ This module only describes and checks a fault; the controller and the plants app
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
+
+from ._validate import as_int, as_number
 
 __all__ = ["Fault", "FAULT_KINDS", "FAULT_KEYS"]
 
 FAULT_KINDS = ("locked", "slow")
 FAULT_KEYS = ("leg", "at", "kind", "eta")
-
-
-def _number(value: Any, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{key}: expected a number, got {type(value).__name__} {value!r}")
-    try:
-        v = float(value)
-    except OverflowError:
-        raise ValueError(f"{key}: expected a finite number, got an integer too large") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{key}: expected a finite number, got {value!r}")
-    return v
 
 
 @dataclass(frozen=True)
@@ -55,9 +44,8 @@ class Fault:
     eta: float | None = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.leg, bool) or not isinstance(self.leg, int) or not 0 <= self.leg <= 5:
-            raise ValueError(f"leg: expected an integer 0..5, got {self.leg!r}")
-        at = _number(self.at, "at")
+        object.__setattr__(self, "leg", as_int(self.leg, "leg", lo=0, hi=5))
+        at = as_number(self.at, "at")
         if at < 0:
             raise ValueError(f"at: expected a time ≥ 0 s, got {self.at!r}")
         object.__setattr__(self, "at", at)
@@ -69,7 +57,7 @@ class Fault:
         else:
             if self.eta is None:
                 raise ValueError("eta: required for a slow leg (its reduced speed bound, m/s)")
-            eta = _number(self.eta, "eta")
+            eta = as_number(self.eta, "eta")
             if eta <= 0:
                 raise ValueError(f"eta: expected a positive speed bound (m/s), got {self.eta!r}")
             object.__setattr__(self, "eta", eta)

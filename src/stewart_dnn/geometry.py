@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _kernels as K
-from ._validate import as_matrix, read_text_file
+from ._validate import as_matrix, is_number, read_text_file
 from .pose import Pose
 
 if sys.version_info >= (3, 11):
@@ -30,10 +30,6 @@ _KEYS = ("name", "base_points", "platform_points", "stroke", "home_height")
 _SAME_POINT = 1e-9
 # A home-pose Jacobian with a condition number above this is treated as singular.
 _SINGULAR_COND = 1e8
-
-
-def _is_number(value: object) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def _collinear(points: np.ndarray) -> bool:
@@ -256,11 +252,11 @@ class Geometry:
             raise ValueError(f"{source}: name: expected a string, got {type(name).__name__}")
         stroke = data.get("stroke")
         if stroke is not None and not (isinstance(stroke, (list, tuple)) and len(stroke) == 2
-                                       and all(_is_number(v) for v in stroke)):
+                                       and all(is_number(v) for v in stroke)):
             raise ValueError(f"{source}: stroke: expected [r_min, r_max] (two numbers, m), "
                              f"got {stroke!r}")
         home_height = data.get("home_height")
-        if home_height is not None and not _is_number(home_height):
+        if home_height is not None and not is_number(home_height):
             raise ValueError(f"{source}: home_height: expected a number (m), got {home_height!r}")
         try:
             return cls(data["base_points"], data["platform_points"], stroke=stroke, name=name,

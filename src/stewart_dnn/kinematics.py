@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _kernels as K
+from ._kernels import _WS_MIN_LENGTH as _MIN_LENGTH
 from .errors import KinematicsError
 from .geometry import Geometry
 from .pose import Pose
@@ -25,8 +26,8 @@ __all__ = [
     "fk_kernel",
 ]
 
-# A leg shorter than this (m) has no direction: the Jacobian row (eq 17) divides by r_i.
-_MIN_LENGTH = 1e-9
+# _MIN_LENGTH: a leg shorter than this (m) has no direction: the Jacobian row (eq 17)
+# divides by r_i. Defined once, in the kernels (their workspace test uses it too).
 
 
 def fk_kernel(a: np.ndarray, bp: np.ndarray, lengths: np.ndarray, p0: np.ndarray,

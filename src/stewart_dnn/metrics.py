@@ -28,13 +28,22 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import trapezoid
 
+from ._kernels import (
+    CLIP_ROUNDOFF,
+    SETTLE_S,
+    TICK_MAX_ITER,
+    TICK_OPTIMAL,
+    TICK_RELAXED,
+    TRANSIENT_S,
+)
+from .controller import COND_THRESHOLD
+
 __all__ = ["compute_metrics", "clip_floor", "TRANSIENT_S", "SETTLE_S", "AFTER_SETTLE"]
 
-TRANSIENT_S = 0.1
-SETTLE_S = 0.3
+# TRANSIENT_S (0.1 s), SETTLE_S (0.3 s) and CLIP_ROUNDOFF (1e-12 m/s: clips smaller than
+# this are round-off of a solution that sits on the bound) are defined once, in the kernels,
+# whose running metrics of a compiled run (``_accumulate``) use them too.
 AFTER_SETTLE = f"max_error_after_{SETTLE_S:g}s_m"
-# Clips smaller than this (m/s) are round-off of a solution that sits on the bound.
-CLIP_ROUNDOFF = 1e-12
 
 
 def clip_floor(scenario) -> float:
@@ -75,14 +84,14 @@ def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,
         out["max_clip"] = 0.0
     if "status" in series:
         st = series["status"]
-        out["relaxed_ticks"] = int(np.sum(st == 1))
-        out["max_iter_ticks"] = int(np.sum(st == 2))
-        bad = st != 0
+        out["relaxed_ticks"] = int(np.sum(st == TICK_RELAXED))
+        out["max_iter_ticks"] = int(np.sum(st == TICK_MAX_ITER))
+        bad = st != TICK_OPTIMAL
         out["max_task_residual"] = float(np.max(series["task_residual"][bad])) if bad.any() \
             else 0.0
         cond = series["cond"]
         out["max_cond"] = float(np.nanmax(cond)) if np.any(np.isfinite(cond)) else float("nan")
-        thr = getattr(scenario, "cond_threshold", 1e6)
+        thr = getattr(scenario, "cond_threshold", COND_THRESHOLD)
         out["singular_ticks"] = int(np.sum(cond > thr)) if thr > 0 else 0
     if "kkt_residual" in series:
         out["max_kkt_residual"] = float(np.max(series["kkt_residual"]))

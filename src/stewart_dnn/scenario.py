@@ -39,7 +39,8 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import MAX_MAGNITUDE, read_text_file
+from ._validate import MAX_MAGNITUDE, Maximum, check_value, read_text_file
+from .controller import COND_THRESHOLD as DEFAULT_COND_THRESHOLD
 from .errors import KinematicsError, ScenarioError
 from .faults import Fault
 from .geometry import _SINGULAR_COND, Geometry
@@ -85,8 +86,8 @@ MAX_TIME_CONSTANTS = 1_000_000
 #: Shortest trajectory period / edge time (s): one microsecond, below the shortest control
 #: period (1 / MAX_RATE_HZ); it keeps the reference velocity finite.
 MIN_TIME_S = 1e-6
-#: Jacobian condition number above which a tick is marked near-singular (``cond_threshold``).
-DEFAULT_COND_THRESHOLD = 1e6
+# DEFAULT_COND_THRESHOLD (the controller's COND_THRESHOLD): the Jacobian condition number
+# above which a tick is marked near-singular (``cond_threshold``), 1e6.
 
 _TRAJ_KEYS = {
     "circle": {"center": "vec3", "radius": "pos", "tilt_deg": "num", "period": "time"},
@@ -101,7 +102,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
                    "stroke": "bool", "stroke_margin": "nonneg", "cond_threshold": "pos",
                    "orientation_gain": "nonneg"},
     "run": {"mode": "str", "solver": "str", "duration": "pos", "rate": "pos"},
-    "sampled": {"gain": "nonneg", "tol": "pos", "max_iter": "int", "polish": "bool"},
+    "sampled": {"gain": "nonneg", "tol": "pos", "max_iter": "count", "polish": "bool"},
     "initial": {"position": "vec3", "euler_deg": "vec3"},
     "paper": {"max_error_m": "pos", "quote": "str"},
     "plant": {"kind": "str", "payload_mass": "pos", "leg_mass": "pos", "timestep": "pos",
@@ -122,73 +123,19 @@ _FIELD_KEYS = {
 
 # Keys with a maximum of their own, checked before the general MAX_MAGNITUDE.
 _MAXIMA = {
-    "run.duration": (MAX_DURATION_S, "MAX_DURATION_S", "s"),
-    "run.rate": (MAX_RATE_HZ, "MAX_RATE_HZ", "Hz"),
-    "sampled.max_iter": (MAX_ITER, "MAX_ITER", "network steps per tick"),
+    "run.duration": Maximum(MAX_DURATION_S, "MAX_DURATION_S", "s"),
+    "run.rate": Maximum(MAX_RATE_HZ, "MAX_RATE_HZ", "Hz"),
+    "sampled.max_iter": Maximum(MAX_ITER, "MAX_ITER", "network steps per tick"),
 }
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
 def _check_value(value: Any, kind: str, key: str) -> Any:
-    if kind == "any":
-        return value
-    if kind == "str":
-        if not isinstance(value, str):
-            raise ScenarioError(f"{key}: expected a string, got {type(value).__name__}")
-        return value
-    if kind == "bool":
-        if not isinstance(value, (bool, np.bool_)):
-            raise ScenarioError(f"{key}: expected true or false, got {value!r}")
-        return bool(value)
-    if kind == "int":
-        if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)) \
-                or value < 1:
-            raise ScenarioError(f"{key}: expected a positive integer, got {value!r}")
-        if key in _MAXIMA and value > _MAXIMA[key][0]:
-            top, name, unit = _MAXIMA[key]
-            raise ScenarioError(f"{key}: {value} {unit} is above the maximum {top} ({name})")
-        return int(value)
-    if kind == "vec3":
-        if (not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3
-                or not all(_is_number(v) or isinstance(v, np.floating) for v in value)):
-            raise ScenarioError(f"{key}: expected a list of 3 numbers, got {value!r}")
-        try:
-            arr = np.array([float(v) for v in value], dtype=np.float64)
-        except OverflowError:
-            raise ScenarioError(f"{key}: contains an integer too large for a number") from None
-        if not np.all(np.isfinite(arr)):
-            raise ScenarioError(f"{key}: contains a non-finite number")
-        if np.max(np.abs(arr)) > MAX_MAGNITUDE:
-            raise ScenarioError(f"{key}: {value!r} has an entry beyond ±{MAX_MAGNITUDE:g} "
-                                "(SI units; see MAX_MAGNITUDE)")
-        return arr
-    if not (_is_number(value) or isinstance(value, (np.floating, np.integer))) \
-            or isinstance(value, np.bool_):
-        raise ScenarioError(f"{key}: expected a number, got {type(value).__name__} {value!r}")
-    try:
-        v = float(value)
-    except OverflowError:
-        raise ScenarioError(f"{key}: expected a finite number, got an integer too large "
-                            "for a float") from None
-    if not math.isfinite(v):
-        raise ScenarioError(f"{key}: expected a finite number, got {value!r}")
-    if key in _MAXIMA:
-        top, name, unit = _MAXIMA[key]
-        if v > top:
-            raise ScenarioError(f"{key}: {v:g} {unit} is above the maximum {top:g} {unit} "
-                                f"({name})")
-    if abs(v) > MAX_MAGNITUDE:
-        raise ScenarioError(f"{key}: {v:g} is beyond ±{MAX_MAGNITUDE:g} (SI units; see "
-                            "MAX_MAGNITUDE)")
-    if kind in ("pos", "time") and v <= 0:
-        raise ScenarioError(f"{key}: expected a positive number, got {value!r}")
+    """One value of a scenario checked as its kind (:func:`~stewart_dnn._validate.check_value`
+    with the scenario's bounds; ``time``: a period or edge time, at least ``MIN_TIME_S``)."""
+    v = check_value(value, "pos" if kind == "time" else kind, key, maximum=_MAXIMA.get(key),
+                    max_abs=MAX_MAGNITUDE, error=ScenarioError)
     if kind == "time" and v < MIN_TIME_S:
         raise ScenarioError(f"{key}: {v:g} s is shorter than {MIN_TIME_S:g} s (MIN_TIME_S)")
-    if kind == "nonneg" and v < 0:
-        raise ScenarioError(f"{key}: expected a non-negative number, got {value!r}")
     return v
 
 
@@ -373,7 +320,7 @@ class Scenario:
                 f"run.solver: expected one of {', '.join(METHODS)}, got {self.solver!r}")
         for name, kind in (("eta", "pos"), ("eps", "pos"), ("gain", "nonneg"),
                            ("duration", "pos"), ("rate", "pos"), ("sampled_gain", "nonneg"),
-                           ("tol", "pos"), ("max_iter", "int"), ("polish", "bool"),
+                           ("tol", "pos"), ("max_iter", "count"), ("polish", "bool"),
                            ("stroke", "bool"), ("stroke_margin", "nonneg"),
                            ("cond_threshold", "pos"), ("orientation_gain", "nonneg")):
             self._set(name, _check_value(getattr(self, name), kind, _FIELD_KEYS[name]))

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import as_number
 from ..errors import KinematicsError, StewartDnnError
 from ..geometry import Geometry
 from ..kinematics import leg_lengths
@@ -104,22 +105,15 @@ def mujoco_options(options: dict[str, Any]) -> dict[str, Any]:
                          f"(allowed: {', '.join(MUJOCO_DEFAULTS)})")
     opts = {**MUJOCO_DEFAULTS, **{k: v for k, v in options.items() if v is not None}}
     for key in ("payload_mass", "leg_mass", "timestep", "constraint_dampratio"):
-        v = opts[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v)
-                                                                        and v > 0):
-            raise ValueError(f"{key}: expected a positive number, got {v!r}")
+        as_number(opts[key], key, "pos")
     for key in ("servo_gain", "joint_damping", "gravity"):
-        v = opts[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v)
-                                                                        and v >= 0):
-            raise ValueError(f"{key}: expected a non-negative number, got {v!r}")
+        as_number(opts[key], key, "nonneg")
     tc = opts["constraint_timeconst"]
     if tc is None:
         # The stiffest loop closure the integrator can resolve: MuJoCo's refsafe clamp.
         opts["constraint_timeconst"] = 2.0 * opts["timestep"]
     else:
-        if isinstance(tc, bool) or not isinstance(tc, (int, float)) or not np.isfinite(tc):
-            raise ValueError(f"constraint_timeconst: expected a positive number, got {tc!r}")
+        as_number(tc, "constraint_timeconst", "pos")
         if tc < 2.0 * opts["timestep"] * (1 - 1e-12):
             # MuJoCo would silently use 2 timesteps instead; refuse rather than misreport.
             raise ValueError(

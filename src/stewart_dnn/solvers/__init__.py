@@ -12,8 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
+from .._validate import as_int, check_value
 from ..qp import RedundancyQP, Solution
 from .dnn import DualNeuralNetwork, solve_dnn
 from .exact import is_feasible, minimum_speed_bound, solve_exact
@@ -27,6 +26,7 @@ __all__ = ["solve", "METHODS", "OPTION_KINDS", "SolverEntry", "register_solver",
 # Options of each method and what each must be: checked before any work, so a wrong one is
 # a ValueError naming it, never a TypeError from deep inside.
 _MAX_STEPS = 10_000_000
+_MAX_OPTION = 1e15  # larger tolerances or ρ are typos, and overflow products
 _DNN = {"eps": "pos", "state0": "state", "tol": "pos", "max_iter": "steps", "polish": "bool",
         "rho": "nonneg", "detect_iter": "steps"}
 _EXACT = {"solver": "str", "rho": "nonneg", "primal_tol": "pos", "dual_tol": "pos",
@@ -39,24 +39,10 @@ def _check_options(method: str, options: dict, allowed: dict) -> None:
         if kind is None:
             raise ValueError(f"{key}: not an option of {method!r} "
                              f"(allowed: {', '.join(sorted(allowed))})")
-        if kind == "state" or (kind == "str" and isinstance(value, str)):
-            continue
-        if kind == "str":
-            raise ValueError(f"{key}: expected a string, got {type(value).__name__}")
-        if kind == "bool":
-            if not isinstance(value, (bool, np.bool_)):
-                raise ValueError(f"{key}: expected True or False, got {value!r}")
-            continue
-        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
-            raise ValueError(f"{key}: expected a number, got {type(value).__name__} {value!r}")
         if kind == "steps":
-            if not (isinstance(value, (int, np.integer)) and 1 <= value <= _MAX_STEPS):
-                raise ValueError(f"{key}: expected a whole number 1..{_MAX_STEPS}, got {value!r}")
-            continue
-        v = float(value)
-        if not np.isfinite(v) or v < 0 or (kind == "pos" and v == 0) or abs(v) > 1e15:
-            what = "positive" if kind == "pos" else "non-negative"
-            raise ValueError(f"{key}: expected a finite {what} number, got {value!r}")
+            as_int(value, key, lo=1, hi=_MAX_STEPS)
+        elif kind != "state":  # state0 is checked by the network, with its shape
+            check_value(value, kind, key, max_abs=_MAX_OPTION)
 
 
 #: What an option of a solver's schema may be: ``"pos"`` (a finite number > 0), ``"nonneg"``
