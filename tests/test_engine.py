@@ -13,7 +13,6 @@ import pytest
 from stewart_dnn import Controller, Geometry, KinematicPlant, Scenario, simulate
 from stewart_dnn import _kernels as K
 from stewart_dnn.bench import allocations_per_tick
-from stewart_dnn.metrics import CLIP_ROUNDOFF, TRANSIENT_S
 from stewart_dnn.simulate import simulate_batch
 from stewart_dnn.trajectories import Circle, FromFunction, Infinity, Square
 
@@ -21,9 +20,16 @@ SERIES_KEYS = ("p", "tau", "tau_solver", "r", "lambda1", "lambda2", "mu", "objec
                "kkt_residual", "iterations", "clip")
 
 
-def test_kernel_constants_match_metrics():
-    assert K.TRANSIENT_S == TRANSIENT_S
-    assert K.CLIP_ROUNDOFF == CLIP_ROUNDOFF
+def test_each_constant_is_defined_once():
+    # the Python side imports the kernels' values (their running metrics use them too)
+    from stewart_dnn import analysis, controller, geometry, kinematics, metrics, pose, scenario
+
+    assert metrics.TRANSIENT_S is K.TRANSIENT_S and metrics.SETTLE_S is K.SETTLE_S
+    assert metrics.CLIP_ROUNDOFF is K.CLIP_ROUNDOFF
+    assert kinematics._MIN_LENGTH is analysis._MIN_LENGTH is K._WS_MIN_LENGTH
+    assert scenario.DEFAULT_COND_THRESHOLD is controller.COND_THRESHOLD
+    assert analysis.MAX_CONDITION is geometry._SINGULAR_COND
+    assert analysis._ORTHO_TOL is pose._ORTHO_TOL
 
 
 @pytest.mark.parametrize("name,eta", [("circle", 0.22), ("infinity", 0.25), ("square", 0.6)])

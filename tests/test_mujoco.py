@@ -163,14 +163,10 @@ def test_closed_loop_circle_meets_the_bound_and_fails_without_servos():
 
 
 def test_kinematic_runs_have_no_plant_metrics():
-    from stewart_dnn import _kernels
-    from stewart_dnn.metrics import SETTLE_S
-
     res = simulate("circle", mode="sampled", solver="exact", duration=0.02)
     assert "max_constraint_error_m" not in res.metrics
     assert "constraint_error" not in res.series
     assert np.isnan(res.metrics["max_error_after_0.3s_m"])  # no sample after 0.3 s
-    assert _kernels.SETTLE_S == SETTLE_S  # the compiled loop's running metrics use it too
 
 
 def test_factory_and_probes():
