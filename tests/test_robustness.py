@@ -144,7 +144,7 @@ def test_trajectory_type_list_is_a_scenario_error():
         Scenario.from_toml(mutate('type = "circle"', "type = [1]"))
 
 
-WRONG = {"str": "[1]", "bool": '"yes"', "int": "2.5", "pos": '"fast"', "nonneg": "[0]",
+WRONG = {"str": "[1]", "bool": '"yes"', "count": "2.5", "pos": '"fast"', "nonneg": "[0]",
          "vec3": "[1, 2]", "num": '"north"', "time": "{a = 1}", "any": "{a = 1}"}
 SECTION_OF = {"": None}
 KEYS = [(section, key, kind) for section, keys in scenario_mod._SCHEMA.items()

@@ -47,7 +47,7 @@ from .geometry import _SINGULAR_COND, Geometry
 from .kinematics import forward_kinematics, jacobian, leg_lengths
 from .limits import LegSpeedLimit
 from .plants import PLANTS
-from .plants.mujoco import MUJOCO_DEFAULTS, mujoco_options
+from .plants.mujoco import MUJOCO_OPTION_KINDS, mujoco_options
 from .pose import Pose
 from .solvers import METHODS
 from .trajectories import Circle, Infinity, Square, Trajectory
@@ -105,11 +105,8 @@ _SCHEMA: dict[str, dict[str, str]] = {
     "sampled": {"gain": "nonneg", "tol": "pos", "max_iter": "count", "polish": "bool"},
     "initial": {"position": "vec3", "euler_deg": "vec3"},
     "paper": {"max_error_m": "pos", "quote": "str"},
-    "plant": {"kind": "str", "payload_mass": "pos", "leg_mass": "pos", "timestep": "pos",
-              "servo_gain": "nonneg", "joint_damping": "nonneg", "constraint_timeconst": "pos",
-              "constraint_dampratio": "pos", "gravity": "nonneg", "integrator": "str"},
+    "plant": {"kind": "str", **MUJOCO_OPTION_KINDS},
 }
-assert set(_SCHEMA["plant"]) == {"kind", *MUJOCO_DEFAULTS}
 # Scenario field -> the key a user writes (files and messages).
 _FIELD_KEYS = {
     "eta": "controller.eta", "eps": "controller.eps", "gain": "gain",

@@ -29,13 +29,14 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_number
+from .._validate import check_value
 from ..errors import KinematicsError, StewartDnnError
 from ..geometry import Geometry
 from ..kinematics import leg_lengths
 from ..pose import Pose
 
-__all__ = ["MujocoPlant", "MUJOCO_DEFAULTS", "mjcf", "mujoco_options", "import_mujoco"]
+__all__ = ["MujocoPlant", "MUJOCO_DEFAULTS", "MUJOCO_OPTION_KINDS", "mjcf", "mujoco_options",
+           "import_mujoco"]
 
 # Defaults: measured on the paper geometry with a 5 kg payload (docs/mujoco.md).
 MUJOCO_DEFAULTS: dict[str, Any] = {
@@ -49,6 +50,14 @@ MUJOCO_DEFAULTS: dict[str, Any] = {
     "gravity": 9.81,  # m/s^2, along -z of the base frame
     "integrator": "implicitfast",
 }
+#: What each option must be (kinds of :func:`~stewart_dnn._validate.check_value`); a
+#: scenario's ``[plant]`` table is checked against the same kinds.
+MUJOCO_OPTION_KINDS = {
+    "payload_mass": "pos", "leg_mass": "pos", "timestep": "pos", "servo_gain": "nonneg",
+    "joint_damping": "nonneg", "constraint_timeconst": "pos", "constraint_dampratio": "pos",
+    "gravity": "nonneg", "integrator": "str",
+}
+assert set(MUJOCO_OPTION_KINDS) == set(MUJOCO_DEFAULTS)
 _INTEGRATORS = ("implicitfast", "implicit", "RK4", "Euler")
 # dt must be this close (relative) to a whole number of physics steps.
 _DT_REL_TOL = 1e-9
@@ -104,21 +113,18 @@ def mujoco_options(options: dict[str, Any]) -> dict[str, Any]:
         raise ValueError(f"{unknown[0]}: not a MuJoCo plant option "
                          f"(allowed: {', '.join(MUJOCO_DEFAULTS)})")
     opts = {**MUJOCO_DEFAULTS, **{k: v for k, v in options.items() if v is not None}}
-    for key in ("payload_mass", "leg_mass", "timestep", "constraint_dampratio"):
-        as_number(opts[key], key, "pos")
-    for key in ("servo_gain", "joint_damping", "gravity"):
-        as_number(opts[key], key, "nonneg")
+    for key, kind in MUJOCO_OPTION_KINDS.items():
+        if opts[key] is not None:  # constraint_timeconst: None is its default
+            check_value(opts[key], kind, key)
     tc = opts["constraint_timeconst"]
     if tc is None:
         # The stiffest loop closure the integrator can resolve: MuJoCo's refsafe clamp.
         opts["constraint_timeconst"] = 2.0 * opts["timestep"]
-    else:
-        as_number(tc, "constraint_timeconst", "pos")
-        if tc < 2.0 * opts["timestep"] * (1 - 1e-12):
-            # MuJoCo would silently use 2 timesteps instead; refuse rather than misreport.
-            raise ValueError(
-                f"constraint_timeconst: {tc:g} s is below two timesteps "
-                f"({2 * opts['timestep']:g} s), which MuJoCo clamps to; use at least that")
+    elif tc < 2.0 * opts["timestep"] * (1 - 1e-12):
+        # MuJoCo would silently use 2 timesteps instead; refuse rather than misreport.
+        raise ValueError(
+            f"constraint_timeconst: {tc:g} s is below two timesteps "
+            f"({2 * opts['timestep']:g} s), which MuJoCo clamps to; use at least that")
     if opts["integrator"] not in _INTEGRATORS:
         raise ValueError(f"integrator: expected one of {', '.join(_INTEGRATORS)}, "
                          f"got {opts['integrator']!r}")
