@@ -28,14 +28,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import trapezoid
 
-from ._kernels import (
-    CLIP_ROUNDOFF,
-    SETTLE_S,
-    TICK_MAX_ITER,
-    TICK_OPTIMAL,
-    TICK_RELAXED,
-    TRANSIENT_S,
-)
+from ._kernels import CLIP_ROUNDOFF, SETTLE_S, TRANSIENT_S
+from ._kernels.layout import TICK_MAX_ITER, TICK_OPTIMAL, TICK_RELAXED
 from .controller import COND_THRESHOLD
 
 __all__ = ["compute_metrics", "clip_floor", "TRANSIENT_S", "SETTLE_S", "AFTER_SETTLE"]
