@@ -19,6 +19,7 @@ from stewart_dnn._validate import (
     as_str,
     as_vec3,
     as_vector,
+    check_option,
     check_value,
     describe,
     is_integer,
@@ -191,6 +192,23 @@ def test_check_value_dispatches_every_kind(kind, good, want, bad):
     if kind != "any":
         with pytest.raises(ScenarioError, match=r"^key: "):
             check_value(bad, kind, "key", error=ScenarioError)
+
+
+@pytest.mark.parametrize("kind, value", [("pos", 0.0), ("pos", math.nan), ("pos", 2e15),
+                                         ("nonneg", -1.0), ("nonneg", -math.inf)])
+def test_check_option_names_the_whole_range_of_a_number(kind, value):
+    what = "positive" if kind == "pos" else "non-negative"
+    with pytest.raises(ValueError, match=rf"^tol: expected a finite {what} number, got "):
+        check_option(value, kind, "tol", max_abs=1e15)
+
+
+def test_check_option_passes_good_values_and_other_errors():
+    assert check_option(1e-9, "pos", "tol", max_abs=1e15) == 1e-9
+    assert check_option(True, "bool", "polish", max_abs=1e15) is True
+    with pytest.raises(ValueError, match=r"^tol: expected a number, got bool True$"):
+        check_option(True, "pos", "tol", max_abs=1e15)
+    with pytest.raises(ValueError, match=r"^polish: expected true or false"):
+        check_option(1, "bool", "polish", max_abs=1e15)
 
 
 def test_check_value_knows_its_kinds():

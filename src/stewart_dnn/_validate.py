@@ -4,7 +4,8 @@ Numbers (:func:`is_number`, :func:`as_number`, :func:`as_int`), flags and string
 (:func:`as_bool`, :func:`as_str`), arrays of the right shape, finite, read-only copies
 (:func:`as_vector`, :func:`as_matrix`, :func:`as_vec3`), files (:func:`read_text_file`), and
 :func:`check_value`, which applies one of these by a kind's name (the schema tables of
-scenario files, sweep files and solver options name kinds).
+scenario files, sweep files and solver options name kinds; :func:`check_option` words a
+solver option's range in one message).
 
 Every message starts with the name of the offending input, so a user can find it. Each checker
 raises ``error`` (default ``ValueError``; callers pass their own subclass of it, e.g.
@@ -21,7 +22,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 __all__ = ["is_number", "is_integer", "describe", "as_str", "as_bool", "as_int", "as_number",
-           "as_positive", "as_vec3", "check_value", "Maximum", "KINDS", "as_array",
+           "as_positive", "as_vec3", "check_value", "check_option", "Maximum", "KINDS", "as_array",
            "as_vector", "as_matrix", "read_text_file", "MAX_FILE_BYTES", "MAX_MAGNITUDE"]
 
 #: Largest absolute value of any number a user gives (SI units: m, s, m/s, 1/s). Products
@@ -89,12 +90,10 @@ def as_int(value: object, key: str, *, lo: int | None = None, hi: int | None = N
            maximum: Maximum | None = None, error: ErrorType = ValueError) -> int:
     """``value`` as an ``int``: an integer (not a bool, not a float) in ``lo..hi`` (either
     bound may be omitted); ``maximum``: a named bound checked after those."""
-    what = _integer_range(lo, hi)
-    if not is_integer(value):
-        raise error(f"{key}: expected {what}, got {describe(value)}")
+    if not is_integer(value) or (lo is not None and value < lo) or (  # type: ignore[operator]
+            hi is not None and value > hi):  # type: ignore[operator]
+        raise error(f"{key}: expected {_integer_range(lo, hi)}, got {value!r}")
     v = int(value)  # type: ignore[call-overload]
-    if (lo is not None and v < lo) or (hi is not None and v > hi):
-        raise error(f"{key}: expected {what}, got {value!r}")
     if maximum is not None and v > maximum.value:
         raise error(f"{key}: {v} {maximum.unit} is above the maximum {maximum.value} "
                     f"({maximum.name})")
@@ -142,6 +141,19 @@ def as_number(value: object, key: str, kind: str = "num", *, maximum: Maximum | 
 def as_positive(value: object, key: str) -> float:
     """A finite ``float > 0`` (:func:`as_number` with ``kind="pos"``)."""
     return as_number(value, key, "pos")
+
+
+def check_option(value: object, kind: str, key: str, *, max_abs: float) -> Any:
+    """A solver's option (:func:`check_value`); a number outside its range, for whatever
+    reason (NaN, ±inf, its sign, beyond ``max_abs``), gets one message naming the range:
+    ``expected a finite positive number`` (or ``non-negative``)."""
+    try:
+        return check_value(value, kind, key, max_abs=max_abs)
+    except ValueError:
+        if kind in ("pos", "nonneg") and is_number(value):
+            what = "positive" if kind == "pos" else "non-negative"
+            raise ValueError(f"{key}: expected a finite {what} number, got {value!r}") from None
+        raise
 
 
 def as_vec3(value: object, key: str, *, max_abs: float | None = None,

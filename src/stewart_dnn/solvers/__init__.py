@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
-from .._validate import as_int, check_value
+from .._validate import as_int, check_option
 from ..qp import RedundancyQP, Solution
 from .dnn import DualNeuralNetwork, solve_dnn
 from .exact import is_feasible, minimum_speed_bound, solve_exact
@@ -42,7 +42,7 @@ def _check_options(method: str, options: dict, allowed: dict) -> None:
         if kind == "steps":
             as_int(value, key, lo=1, hi=_MAX_STEPS)
         elif kind != "state":  # state0 is checked by the network, with its shape
-            check_value(value, kind, key, max_abs=_MAX_OPTION)
+            check_option(value, kind, key, max_abs=_MAX_OPTION)
 
 
 #: What an option of a solver's schema may be: ``"pos"`` (a finite number > 0), ``"nonneg"``

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import check_value, describe
+from .._validate import check_value, describe, is_number
 from ..errors import StewartDnnError
 from ..geometry import Geometry
 from ..pose import Pose
@@ -85,7 +85,7 @@ def _traj_params(traj: Trajectory) -> dict[str, float]:
     out = {}
     for name in list(inspect.signature(type(traj).__init__).parameters)[1:]:
         v = getattr(traj, name, None)
-        if isinstance(v, (int, float)) and not isinstance(v, bool):
+        if is_number(v):
             out[name] = float(v)
     return out
 
