@@ -12,8 +12,6 @@ it; every clip is recorded.
 from __future__ import annotations
 
 import functools
-import itertools
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -30,8 +28,8 @@ from .solvers.exact import solve_exact
 from .tasks import PositionTask, Task
 from .trajectories import Trajectory
 
-__all__ = ["Controller", "Tick", "RHO", "DETECT_ITER", "PROBE_ITER", "COND_THRESHOLD",
-           "TICK_STATUS"]
+__all__ = ["Controller", "Tick", "PackedController", "RHO", "DETECT_ITER", "PROBE_ITER",
+           "COND_THRESHOLD", "TICK_STATUS"]
 
 # Jacobian condition number above which a tick is marked near-singular: past it a leg-rate
 # error of 1e-9 m/s (the KKT tolerance) can mean a pose-rate error of 1e-3.
@@ -51,6 +49,31 @@ class Tick:
     status: str = "optimal"  # "optimal", "relaxed" (task not met: see task_residual), "max_iter"
     task_residual: float = 0.0  # ‖A2 π̇ − α‖ (m/s) of the command's QP solution
     cond: float = float("nan")  # condition number of the Jacobian at the measured pose
+
+
+@dataclass(frozen=True)
+class PackedController:
+    """A controller's packed buffers, read-only views of the live ones: what a compiled loop
+    copies to run the controller's ticks itself (``simulate``, ``simulate_batch``).
+
+    ``ws`` is the float buffer (segments ``_kernels.SEGMENTS``), ``iw`` its layout, integer
+    options and fault rows (``_kernels.IW_*``); ``compiled`` says whether
+    :func:`~stewart_dnn._kernels.controller_tick` runs this controller's ticks (the network,
+    the position task, affine limits), i.e. whether a compiled loop may run it.
+    """
+
+    ws: np.ndarray
+    iw: np.ndarray
+    compiled: bool
+
+    @property
+    def k(self) -> int:
+        """The number of limit rows (the network state has ``6 + 3 + k`` entries)."""
+        return int(self.iw[K.IW_K])
+
+    def segment(self, name: str) -> np.ndarray:
+        """The segment ``name`` (one of ``_kernels.SEGMENTS``), shaped, read-only."""
+        return K.segment_views(self.ws, self.iw)[name]
 
 
 # The default weights Λ1 = Λ2 = I, validated once for every controller that uses them.
@@ -205,17 +228,9 @@ class Controller:
         self._packed = aff is not None and not self.tasks
         B, b0, S = aff if aff is not None else (np.zeros((0, 6)), np.zeros(0), np.zeros((0, 6)))
         k = B.shape[0]
-        shapes = K.segment_shapes(k)
-        iw = np.zeros(K.IW_SIZE, dtype=np.int64)
-        iw[K.IW_K] = k
-        iw[K.IW_IOPT:K.IW_IOPT + K.I_SIZE] = (self.max_iter, 10, int(bool(self.polish)),
-                                             self.detect_iter, self.probe_iter)
-        sizes = [math.prod(shapes[name]) for name in K._SEGMENTS]
-        offsets = [0, *itertools.accumulate(sizes)]
-        iw[1:1 + len(sizes)] = offsets[:-1]
-        ws = np.zeros(offsets[-1])
-        views = {name: ws[o:o + size].reshape(shapes[name])
-                 for name, o, size in zip(K._SEGMENTS, offsets, sizes, strict=False)}
+        ws, iw, views = K.controller_layout(k)
+        views["iopt"][:] = (self.max_iter, 10, int(bool(self.polish)), self.detect_iter,
+                            self.probe_iter)
         g = self.geometry
         views["a"][:] = g.base_points
         views["bp"][:] = g.platform_points
@@ -238,7 +253,7 @@ class Controller:
         if self._traj_compiled:  # a built-in path: the compiled tick evaluates it itself
             views["traj"][:] = traj._code
         # rows of the first LegSpeedLimit, for faults that change one leg's bound
-        self._speed_rows = np.full((6, 2), -1, dtype=np.int64)
+        self._speed_rows = views["speed_rows"]
         row = 0
         for lim in self.limits:
             n_rows = lim.affine(g)[0].shape[0] if aff is not None else 0
@@ -252,10 +267,18 @@ class Controller:
         self._tau = views["tau"]
         self._k = k
         # p_d(t), ṗ_d(t) of the tick: where the compiled tick reads them
-        self._pd, self._vd = views["pin"][12:15], views["pin"][15:18]
+        self._pd, self._vd = views["pin"][K.PIN_PD:K.PIN_VD], views["pin"][K.PIN_VD:K.PIN_SIZE]
         self._started = False
         self._last: Tick | None = None
         self._tick: tuple | None = None
+
+    @property
+    def packed(self) -> PackedController:
+        """The packed buffers (read-only views; see :class:`PackedController`)."""
+        ws, iw = self._ws.view(), self._iw.view()
+        ws.flags.writeable = False
+        iw.flags.writeable = False
+        return PackedController(ws, iw, self._fast)
 
     def set_leg_speed(self, leg: int, eta: float) -> None:
         """From now on, leg ``leg``'s speed bound is ``eta`` (m/s; 0 = the leg is locked):

@@ -11,8 +11,8 @@ Two modes (design notes, "Two ways to run the network"):
   ``rate`` Hz against a plant (:func:`~stewart_dnn.plants.make_plant`: the ideal
   :class:`~stewart_dnn.plants.KinematicPlant`, or ``"mujoco"``, a physics model); each
   command is held for one period. Any solver. With the network on the kinematic plant the
-  whole loop (controller and plant) runs in compiled code
-  (:func:`stewart_dnn._kernels.batch_loop`), the trajectory sampled beforehand in chunks;
+  whole loop (controller and plant) runs in compiled code on their packed buffers
+  (:func:`stewart_dnn._kernels.sampled_loop`), the trajectory sampled beforehand in chunks;
   ``loop="python"`` runs the same ticks one :meth:`Controller.step` at a time, and so does
   every run on the MuJoCo plant (MuJoCo steps ``nstep`` physics steps per tick).
 
@@ -214,6 +214,7 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
                        **(sc.plant_options if sc.plant == "mujoco" else {}))
     probes = plant_probes(plant)
     ctrl = _controller(sc, compare_exact)
+    pref = ctrl.packed.segment("pref")  # this tick's preferred rate (note 9), read-only
     faults = _fault_schedule(sc)
     if faults and not hasattr(plant, "set_leg_cap"):
         raise ScenarioError(f"faults: the {sc.plant} plant does not model failed legs")
@@ -242,7 +243,7 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool) -> Re
         cols["tau"].append(tau)
         cols["tau_solver"].append(s.tau)
         cols["x"].append(np.concatenate([s.lambda1, s.lambda2, s.mu]))
-        d = s.pose_rate - ctrl._v["pref"]  # eq (23a), with note 9's preferred rate
+        d = s.pose_rate - pref  # eq (23a), with note 9's preferred rate
         cols["objective"].append(0.5 * d @ L1 @ d + 0.5 * s.tau @ L2 @ s.tau)
         cols["kkt"].append(s.kkt_residual)
         cols["iterations"].append(s.iterations)
@@ -355,99 +356,71 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
 
 def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
                   compare_exact: bool = False) -> list[Result]:
+    """The compiled loop on each scenario's controller and kinematic plant (their packed
+    buffers, copied): :func:`~stewart_dnn._kernels.sampled_loop` for one scenario,
+    :func:`~stewart_dnn._kernels.batch_loop` (parallel over platforms) for more."""
     N = len(scs)
     T = _n_ticks(scs[0])
     dt = 1.0 / scs[0].rate
     ts = np.arange(T) * dt
-    ctrls = [_controller(sc) for sc in scs]  # validates and lays out each one's limits
-    rows = [(c._v["B"], c._v["b0"], c._v["S"]) for c in ctrls]
-    kk = np.array([r[0].shape[0] for r in rows], dtype=np.int64)
-    kmax = int(kk.max())
-    nmax = 9 + kmax
-    a = np.array([sc.geometry.base_points for sc in scs])
-    bp = np.array([sc.geometry.platform_points for sc in scs])
-    lo = np.array([sc.geometry.stroke[0] if sc.geometry.stroke else -np.inf for sc in scs])
-    hi = np.array([sc.geometry.stroke[1] if sc.geometry.stroke else np.inf for sc in scs])
-    offset = np.zeros((N, 3))
-    Rref = np.array([c._v["Rref"] for c in ctrls])
-    L1 = np.array([c._v["L1"] for c in ctrls])
-    L2 = np.array([c._v["L2"] for c in ctrls])
-    W1 = np.array([c._v["W1"] for c in ctrls])
-    W2 = np.array([c._v["W2"] for c in ctrls])
-    B = np.zeros((N, kmax, 6))
-    b0 = np.zeros((N, kmax))
-    S = np.zeros((N, kmax, 6))
-    rowleg = np.zeros((N, kmax))
-    for i, (Bi, b0i, Si) in enumerate(rows):
-        B[i, :kk[i]], b0[i, :kk[i]], S[i, :kk[i]] = Bi, b0i, Si
-        rowleg[i, :kk[i]] = ctrls[i]._v["rowleg"]
-    fopt = np.array([c._v["fopt"] for c in ctrls])
-    iopt = np.array([c._iw[K.IW_IOPT:K.IW_IOPT + K.I_SIZE] for c in ctrls])
-    speed_rows = np.array([c._speed_rows for c in ctrls])
-    faults = [_fault_schedule(sc) for sc in scs]
-    F = max(1, max(len(f) for f in faults))
-    fault_tick = np.full((N, F), -1, dtype=np.int64)
-    fault_leg = np.zeros((N, F), dtype=np.int64)
-    fault_eta = np.zeros((N, F))
-    for i, fs in enumerate(faults):
+    ctrls = [_controller(sc).packed for sc in scs]  # validates and lays out each one's limits
+    if not all(c.compiled for c in ctrls):
+        raise ScenarioError("the compiled loop runs the network with built-in limits only")
+    kk = [c.k for c in ctrls]
+    nmax = 9 + max(kk)
+    ws = np.zeros((N, max(c.ws.size for c in ctrls)))
+    for i, c in enumerate(ctrls):
+        ws[i, :c.ws.size] = c.ws
+    iw = np.array([c.iw for c in ctrls])
+    # the plant checks the stroke at the start
+    plant = np.array([KinematicPlant(sc.geometry, sc.initial_pose).packed for sc in scs])
+    schedules = [_fault_schedule(sc) for sc in scs]
+    faults = np.zeros((N, max(1, max(len(f) for f in schedules)), K.FAULT_SIZE))
+    faults[:, :, K.FAULT_TICK] = -1
+    for i, fs in enumerate(schedules):
         for j, (tick, leg, eta) in enumerate(fs):
-            fault_tick[i, j], fault_leg[i, j], fault_eta[i, j] = tick, leg, eta
-    cap = np.full((N, 6), np.inf)
-    p = np.array([sc.initial_pose.position for sc in scs])
-    R = np.array([sc.initial_pose.rotation for sc in scs])
-    r = np.empty((N, 6))
-    for i in range(N):
-        plant = KinematicPlant(scs[i].geometry, scs[i].initial_pose)  # checks the stroke
-        r[i] = plant.lengths
-    x = np.zeros((N, nmax))
-    x_rel = np.zeros((N, nmax))
-    dyn = np.zeros((N, K.D_SIZE))
-    alive = np.ones(N, dtype=np.bool_)
-    status = np.zeros(N, dtype=np.int64)
-    done = np.zeros(N, dtype=np.int64)
+            faults[i, j, [K.FAULT_TICK, K.FAULT_LEG, K.FAULT_ETA]] = tick, leg, eta
+    runs = np.zeros((N, K.BATCH_SIZE), dtype=np.int64)  # every status RUN_OK
     acc = np.zeros((N, K.ACC_SIZE))
     series = record == "series"
     L = T if series else 0
-    rec = {
-        "p": np.zeros((N, L, 3)), "R": np.zeros((N, L, 3, 3)), "r": np.zeros((N, L, 6)),
-        "tau": np.zeros((N, L, 6)), "tau_solver": np.zeros((N, L, 6)),
-        "x": np.zeros((N, L, nmax)), "objective": np.zeros((N, L)),
-        "out": np.zeros((N, L, K.O_SIZE)),
-    }
+    rec = {key: np.zeros((N, L, *shape)) for key, (_, shape) in K.REC_FIELDS.items()}
+    rec["x"] = np.zeros((N, L, nmax))
     chunk = max(16, min(T, _CHUNK_SAMPLES // N))
-    C = min(chunk, T) if series else 0
-    buf = {key: np.zeros((N, C) + arr.shape[2:], dtype=arr.dtype) for key, arr in rec.items()}
+    buf = np.zeros((N, min(chunk, T) if series else 0, K.REC_X + nmax))
     wall0 = time.perf_counter()
     for i0 in range(0, T, chunk):
         i1 = min(T, i0 + chunk)
-        pd = np.empty((N, i1 - i0, 3))
-        vd = np.empty((N, i1 - i0, 3))
+        traj = np.empty((N, i1 - i0, 6))  # p_d, ṗ_d
         for i, sc in enumerate(scs):
-            if alive[i]:
-                pd[i], vd[i] = sc.trajectory(ts[i0:i1])
-        K.batch_loop(a, bp, lo, hi, offset, Rref, L1, L2, W1, W2, B, b0, S, rowleg, kk, fopt,
-                     iopt,
-                     fault_tick, fault_leg, fault_eta, speed_rows, cap, dt, pd, vd, i0, T, p, R,
-                     r, x, x_rel, dyn, alive, status, done, buf["p"], buf["R"], buf["r"],
-                     buf["tau"], buf["tau_solver"], buf["x"], buf["objective"], buf["out"], acc,
-                     series)
+            if runs[i, K.BATCH_STATUS] == K.RUN_OK:
+                traj[i, :, :3], traj[i, :, 3:] = sc.trajectory(ts[i0:i1])
+        if N == 1:  # no parallel loop to compile or start
+            status, done = K.sampled_loop(ws[0], iw[0], plant[0], faults[0], dt, traj[0], i0,
+                                          T, buf[0], acc[0], series)
+            runs[0] = status, runs[0, K.BATCH_TICKS] + done
+        else:
+            K.batch_loop(ws, iw, plant, faults, dt, traj, i0, T, buf, acc, runs, series)
         if series:
-            for key, arr in rec.items():
-                arr[:, i0:i1] = buf[key][:, :i1 - i0]
+            rows = buf[:, :i1 - i0]
+            for key, (col, shape) in K.REC_FIELDS.items():
+                size = int(np.prod(shape))
+                rec[key][:, i0:i1] = rows[..., col:col + size].reshape(rows.shape[:2] + shape)
+            rec["x"][:, i0:i1] = rows[..., K.REC_X:]
         if progress is not None:
             progress(i1 / T)
-        if not alive.any():
+        if not (runs[:, K.BATCH_STATUS] == K.RUN_OK).any():
             break
     wall = (time.perf_counter() - wall0) / N
     out = []
     for i, sc in enumerate(scs):
-        ok = status[i] == K.RUN_OK
-        message = "" if ok else (f"t = {(done[i] - 1) * dt:.4f} s: "
-                                 f"{_RUN_MESSAGES.get(int(status[i]), 'the run failed')}")
+        status, done = int(runs[i, K.BATCH_STATUS]), int(runs[i, K.BATCH_TICKS])
+        ok = status == K.RUN_OK
+        message = "" if ok else (f"t = {(done - 1) * dt:.4f} s: "
+                                 f"{_RUN_MESSAGES.get(status, 'the run failed')}")
         if series:
-            n_i = int(done[i])
-            m_x = 9 + int(kk[i])
-            xs = rec["x"][i, :n_i, :m_x]
+            n_i = done
+            xs = rec["x"][i, :n_i, :9 + kk[i]]
             o = rec["out"][i, :n_i]
             s = _record(sc, ts[:n_i], rec["p"][i, :n_i], rec["R"][i, :n_i],
                         rec["r"][i, :n_i], rec["tau"][i, :n_i], xs, 3, {

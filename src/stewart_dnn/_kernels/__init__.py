@@ -59,7 +59,6 @@ from .kinematics import (  # noqa: F401
     so3_log_into,
 )
 from .layout import (  # noqa: F401
-    _SEGMENTS,
     ACC_AFTER_ANY,
     ACC_CLIP_MAX,
     ACC_CLIPPED,
@@ -81,12 +80,18 @@ from .layout import (  # noqa: F401
     ACC_TAU_SENT_MAX,
     ACC_TAU_SOLVER_MAX,
     ACC_TICKS,
+    BATCH_SIZE,
+    BATCH_STATUS,
+    BATCH_TICKS,
     CLIP_ROUNDOFF,
     D_LIMITS,
     D_LMAX,
     D_SIZE,
+    FAULT_ETA,
+    FAULT_LEG,
+    FAULT_SIZE,
+    FAULT_TICK,
     I_SIZE,
-    IW_IOPT,
     IW_K,
     IW_SIZE,
     O_CLIP,
@@ -96,6 +101,9 @@ from .layout import (  # noqa: F401
     O_SIZE,
     O_STATUS,
     O_TASK,
+    PIN_PD,
+    PIN_SIZE,
+    PIN_VD,
     PLANT_A,
     PLANT_BP,
     PLANT_CAP,
@@ -106,13 +114,19 @@ from .layout import (  # noqa: F401
     PLANT_SIZE,
     PLANT_TOL,
     PLANT_WORK,
+    REC_FIELDS,
+    REC_X,
     RUN_FK,
     RUN_OK,
     RUN_STROKE,
+    SEG_PREF,
+    SEGMENTS,
     SETTLE_S,
     TRANSIENT_S,
+    controller_layout,
     memo_size,
     segment_shapes,
+    segment_views,
     solve_free_work,
     step_size_work,
 )
@@ -122,6 +136,7 @@ from .linalg import (  # noqa: F401
 )
 from .loops import (  # noqa: F401
     batch_loop,
+    sampled_loop,
 )
 from .network import (  # noqa: F401
     STEP_BRACKET,
@@ -138,6 +153,7 @@ from .network import (  # noqa: F401
     tick_step_size,
 )
 from .plant import (  # noqa: F401
+    plant_apply_packed,
     plant_step,
     plant_step_packed,
 )

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
 from .jit import _jit
 from .trajectories import TRAJ_SIZE
 
@@ -100,8 +104,15 @@ PLANT_STEP_WORK = 18 + FK_WORK
 # Layout of a kinematic plant's buffer (``plants.kinematic``): base and platform points, leg
 # lengths, leg caps, the pose (position, then the rotation row by row), stroke, FK tolerance,
 # the scratch of a step.
-PLANT_A, PLANT_BP, PLANT_R, PLANT_CAP, PLANT_P = 0, 18, 36, 42, 48
-PLANT_LO, PLANT_HI, PLANT_TOL, PLANT_WORK = 60, 61, 62, 63
+PLANT_A = 0
+PLANT_BP = PLANT_A + 18
+PLANT_R = PLANT_BP + 18
+PLANT_CAP = PLANT_R + 6
+PLANT_P = PLANT_CAP + 6  # a pose (POSE_*)
+PLANT_LO = PLANT_P + 12
+PLANT_HI = PLANT_LO + 1
+PLANT_TOL = PLANT_HI + 1
+PLANT_WORK = PLANT_TOL + 1
 PLANT_SIZE = PLANT_WORK + PLANT_STEP_WORK
 PLANT_FK_ITER = 50
 
@@ -138,16 +149,82 @@ CLIP_ROUNDOFF = 1e-12  # metrics.CLIP_ROUNDOFF
 TASK_ROUNDOFF = 1e-9
 
 
+# A pose in a buffer: the position (3), then the rotation row by row (9).
+POSE_P, POSE_R = 0, 3
+POSE_SIZE = POSE_R + 9
+
+
 # The controller's constants, warm states and scratch live in one float64 buffer ``ws`` whose
-# layout is in the int64 array ``iw`` (built by ``controller.py``): one call per tick then
-# unboxes six arguments instead of thirty-odd, which is most of a tick's Python overhead.
+# layout is in the int64 array ``iw`` (built by :func:`controller_layout`): one call per
+# tick then unboxes two arrays instead of thirty-odd, which is most of a tick's Python
+# overhead, and a compiled loop runs the same tick on the same buffer. The segments, in
+# buffer order (shapes in :func:`segment_shapes`):
+SEGMENTS = ("a", "bp", "offset", "L1", "L2", "W1", "W2", "B", "b0", "S", "rowleg", "fopt",
+            "x", "x_rel", "dyn", "J", "r", "A2", "alpha", "b", "M", "c", "G", "Gm", "pr",
+            "tau_solver", "tau", "kkt", "out", "MV", "Gm22", "pin", "Rref", "pref", "traj",
+            "work")
+# Their indices (``tests/test_layout.py`` checks them against SEGMENTS). Constants: base and
+# platform points, the end-effector offset, Λ1, Λ2, their inverse factors, the limits
+# B τ ≤ b0 + S r (eq 22) and each row's box leg, the float options. Warm states: the
+# network's state and relaxed state, ``dyn`` (D_*). Per tick: A1 = J (eq 19), the leg
+# lengths at the measured pose, the task A2, α (eq 20), the bounds b, the network's M, c,
+# G, Gm (eq 33), the outputs π̇, τ of the solver and the command τ, the KKT residuals, the
+# ``out`` values (O_*), the network's constants MV, Gm22, the tick's inputs ``pin``
+# (PIN_*), the reference rotation and preferred rate of note 9, the trajectory (TRAJ_*),
+# the scratch of :func:`tick_work`.
+SEG_A = 0
+SEG_BP = 1
+SEG_OFFSET = 2
+SEG_L1 = 3
+SEG_L2 = 4
+SEG_W1 = 5
+SEG_W2 = 6
+SEG_B = 7
+SEG_B0 = 8
+SEG_S = 9
+SEG_ROWLEG = 10
+SEG_FOPT = 11
+SEG_X = 12
+SEG_X_REL = 13
+SEG_DYN = 14
+SEG_J = 15
+SEG_R = 16
+SEG_A2 = 17
+SEG_ALPHA = 18
+SEG_BOUND = 19  # "b": the bounds b0 + S r of this tick (SEG_B is the matrix B)
+SEG_M = 20
+SEG_C = 21
+SEG_G = 22
+SEG_GM = 23
+SEG_PR = 24
+SEG_TAU_SOLVER = 25
+SEG_TAU = 26
+SEG_KKT = 27
+SEG_OUT = 28
+SEG_MV = 29
+SEG_GM22 = 30
+SEG_PIN = 31
+SEG_RREF = 32
+SEG_PREF = 33
+SEG_TRAJ = 34
+SEG_WORK = 35
+
+# pin: the measured pose (POSE_*), then p_d and ṗ_d of the tick.
+PIN_POSE = 0
+PIN_PD = PIN_POSE + POSE_SIZE
+PIN_VD = PIN_PD + 3
+PIN_SIZE = PIN_VD + 3
+
+# iw: the number of limit rows k; where each segment starts (segment j is
+# ``ws[iw[IW_SEG + j]:iw[IW_SEG + j + 1]]``), then the buffer's end; the integer options
+# (I_*); the rows of ``b0`` that bound each leg's speed (the first LegSpeedLimit's, leg by
+# leg: its upper then its lower row; -1 without one), which a fault rewrites.
 IW_K = 0
-_SEGMENTS = ("a", "bp", "offset", "L1", "L2", "W1", "W2", "B", "b0", "S", "rowleg", "fopt",
-             "x", "x_rel", "dyn", "J", "r", "A2", "alpha", "b", "M", "c", "G", "Gm", "pr",
-             "tau_solver", "tau", "kkt", "out", "MV", "Gm22", "pin", "Rref", "pref", "traj",
-             "work")
-IW_IOPT = 1 + len(_SEGMENTS)
-IW_SIZE = IW_IOPT + I_SIZE
+IW_SEG = 1
+IW_END = IW_SEG + len(SEGMENTS)
+IW_IOPT = IW_END + 1
+IW_SPEED_ROWS = IW_IOPT + I_SIZE
+IW_SIZE = IW_SPEED_ROWS + 6 * 2
 
 
 def segment_shapes(k: int) -> dict[str, tuple[int, ...]]:
@@ -159,5 +236,61 @@ def segment_shapes(k: int) -> dict[str, tuple[int, ...]]:
             "J": (6, 6), "r": (6,), "A2": (3, 6), "alpha": (3,), "b": (k,), "M": (n, n),
             "c": (n,), "G": (6, n), "Gm": (12, 12), "pr": (6,), "tau_solver": (6,),
             "tau": (6,), "kkt": (7,), "out": (O_SIZE,), "MV": (n, n), "Gm22": (6, 6),
-            "pin": (18,), "Rref": (3, 3), "pref": (6,), "traj": (TRAJ_SIZE,),
+            "pin": (PIN_SIZE,), "Rref": (3, 3), "pref": (6,), "traj": (TRAJ_SIZE,),
             "work": (tick_work(n, 9),)}
+
+
+def controller_layout(k: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """A zeroed packed controller buffer ``ws`` for ``k`` limit rows, its layout ``iw``
+    (the segments' offsets and end; options zero, no speed rows) and
+    :func:`segment_views` of the two."""
+    shapes = segment_shapes(k)
+    iw = np.zeros(IW_SIZE, dtype=np.int64)
+    iw[IW_K] = k
+    iw[IW_SEG + 1:IW_END + 1] = np.cumsum([math.prod(shapes[name]) for name in SEGMENTS])
+    iw[IW_SPEED_ROWS:IW_SIZE] = -1
+    ws = np.zeros(int(iw[IW_END]))
+    return ws, iw, segment_views(ws, iw)
+
+
+def segment_views(ws: np.ndarray, iw: np.ndarray) -> dict[str, np.ndarray]:
+    """Every segment of ``ws`` by name (shaped as :func:`segment_shapes`), and the integer
+    options ``"iopt"`` (I_*) and ``"speed_rows"`` (6, 2) of ``iw``, as views."""
+    shapes = segment_shapes(int(iw[IW_K]))
+    views = {name: ws[iw[IW_SEG + j]:iw[IW_SEG + j + 1]].reshape(shapes[name])
+             for j, name in enumerate(SEGMENTS)}
+    views["iopt"] = iw[IW_IOPT:IW_IOPT + I_SIZE]
+    views["speed_rows"] = iw[IW_SPEED_ROWS:IW_SIZE].reshape(6, 2)
+    return views
+
+
+@_jit
+def segment(ws, iw, j):
+    """Segment ``j`` (SEG_*) of the packed buffer ``ws`` whose layout is ``iw``."""
+    return ws[iw[IW_SEG + j]:iw[IW_SEG + j + 1]]
+
+
+# A compiled loop's faults (one row each): the tick it takes effect, the leg, its new speed
+# bound (0: locked). A batch pads with tick -1.
+FAULT_TICK, FAULT_LEG, FAULT_ETA = 0, 1, 2
+FAULT_SIZE = 3
+
+# One recorded tick of a compiled loop (a row of ``rec``): the measured pose (POSE_*), the
+# plant's leg lengths, the command τ, the solver's τ, the objective (eq 23a), the ``out``
+# values (O_*), then the network state reported (6 + 3 + k; a batch pads to the largest).
+REC_POSE = 0
+REC_R = REC_POSE + POSE_SIZE
+REC_TAU = REC_R + 6
+REC_TAU_SOLVER = REC_TAU + 6
+REC_OBJECTIVE = REC_TAU_SOLVER + 6
+REC_OUT = REC_OBJECTIVE + 1
+REC_X = REC_OUT + O_SIZE
+# the fixed columns by the name of the series they hold: (first column, shape of a tick's)
+REC_FIELDS = {"p": (REC_POSE + POSE_P, (3,)), "R": (REC_POSE + POSE_R, (3, 3)),
+              "r": (REC_R, (6,)), "tau": (REC_TAU, (6,)), "tau_solver": (REC_TAU_SOLVER, (6,)),
+              "objective": (REC_OBJECTIVE, ()), "out": (REC_OUT, (O_SIZE,))}
+
+# A batch's per-platform integers (one row each): its RUN_* status (it runs while RUN_OK)
+# and the ticks it has done.
+BATCH_STATUS, BATCH_TICKS = 0, 1
+BATCH_SIZE = 2

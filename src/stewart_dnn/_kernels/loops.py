@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from .jit import _jit, _pjit
+from .jit import _jit, _mat, _pjit
 from .layout import (
     ACC_AFTER_ANY,
     ACC_CLIP_MAX,
@@ -28,10 +28,17 @@ from .layout import (
     ACC_TAU_SENT_MAX,
     ACC_TAU_SOLVER_MAX,
     ACC_TICKS,
+    BATCH_STATUS,
+    BATCH_TICKS,
     CLIP_ROUNDOFF,
     D_LIMITS,
     F_COND,
     F_TOL,
+    FAULT_ETA,
+    FAULT_LEG,
+    FAULT_TICK,
+    IW_K,
+    IW_SPEED_ROWS,
     O_CLIP,
     O_COND,
     O_ITER,
@@ -39,106 +46,131 @@ from .layout import (
     O_SIZE,
     O_STATUS,
     O_TASK,
-    PLANT_STEP_WORK,
+    PIN_PD,
+    PIN_POSE,
+    PLANT_CAP,
+    PLANT_P,
+    PLANT_R,
+    POSE_SIZE,
+    REC_OBJECTIVE,
+    REC_OUT,
+    REC_POSE,
+    REC_R,
+    REC_TAU,
+    REC_TAU_SOLVER,
+    REC_X,
     RUN_OK,
+    SEG_B0,
+    SEG_DYN,
+    SEG_FOPT,
+    SEG_L1,
+    SEG_L2,
+    SEG_OUT,
+    SEG_PIN,
+    SEG_PR,
+    SEG_PREF,
+    SEG_TAU,
+    SEG_TAU_SOLVER,
+    SEG_X,
+    SEG_X_REL,
     SETTLE_S,
     TICK_MAX_ITER,
     TICK_OPTIMAL,
     TICK_RELAXED,
     TRANSIENT_S,
-    tick_work,
+    segment,
 )
-from .network import network_constants_into
-from .plant import plant_step
+from .plant import plant_step_packed
 from .tick import controller_tick
 
 
 @_jit
-def _apply_faults(i, fault_tick, fault_leg, fault_eta, speed_rows, b0, cap):
-    """Faults due at tick ``i``: the leg's speed rows of ``b0`` become its new bound (0 when
-    locked) for the controller, and the plant's ``cap`` likewise. Returns whether any was
-    due."""
+def _apply_faults(i, faults, speed_rows, b0, cap):
+    """Faults due at tick ``i`` (rows of ``faults``, FAULT_*): the leg's speed rows of ``b0``
+    (``speed_rows``, IW_SPEED_ROWS) become its new bound (0 when locked) for the controller,
+    and the plant's ``cap`` likewise. Returns whether any was due."""
     due = False
-    for f in range(fault_tick.shape[0]):
-        if fault_tick[f] == i:
-            leg = fault_leg[f]
-            eta = fault_eta[f]
+    for f in range(faults.shape[0]):
+        if faults[f, FAULT_TICK] == i:
+            leg = int(faults[f, FAULT_LEG])
+            eta = faults[f, FAULT_ETA]
             cap[leg] = eta
             due = True
             for q in range(2):
-                row = speed_rows[leg, q]
+                row = speed_rows[2 * leg + q]
                 if row >= 0:
                     b0[row] = eta
     return due
 
 
 @_jit
-def sampled_loop(a, bp, stroke_lo, stroke_hi, offset, Rref, L1, L2, W1, W2, B, b0, S, rowleg,
-                 fopt, iopt, fault_tick, fault_leg, fault_eta, speed_rows, cap, dt, pd, vd, i0,
-                 n_total, p, R, r, x, x_rel, dyn, rec_p, rec_R, rec_r, rec_tau,
-                 rec_tau_solver, rec_x, rec_obj, rec_out, acc, record_series):
-    """Run ticks ``i0 .. i0 + len(pd) − 1`` of a sampled run of one platform.
+def sampled_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, record_series):
+    """Run ticks ``i0 .. i0 + len(traj) − 1`` of a sampled run of one platform.
 
-    ``pd``, ``vd`` are the trajectory's samples for these ticks (computed beforehand, in
-    chunks); ``p``, ``R``, ``r``, ``x``, ``x_rel``, ``dyn``, ``b0``, ``cap`` (the plant's
-    pose and lengths, the network states, the limits and leg caps as faults change them)
-    are carried from chunk to chunk, in place. Faults (``fault_*``, one per entry) take
-    effect at their tick. With ``record_series`` every tick is written to the ``rec_*``
-    arrays (row = tick within the chunk; ``rec_out`` holds the ``O_*`` values); the running
-    metrics are always accumulated in ``acc`` (``ACC_*``). The plant moves after every
-    tick but the run's last (``n_total`` ticks in all).
+    ``ctrl`` is the controller's packed buffer (layout ``iw``: the tick of
+    :meth:`Controller.step_arrays`, :func:`controller_tick`), ``plant`` the kinematic plant's
+    (PLANT_*); their states (network states, pose, lengths, limits and leg caps as faults
+    change them) carry from chunk to chunk in them. ``traj`` holds the trajectory's samples
+    ``[p_d, ṗ_d]`` for these ticks (computed beforehand, in chunks). Faults (rows of
+    ``faults``, FAULT_*) take effect at their tick. With ``record_series`` every tick is
+    written to its row of ``rec`` (row = tick within the chunk, REC_*); the running metrics
+    are always accumulated in ``acc`` (``ACC_*``). The plant moves after every tick but the
+    run's last (``n_total`` ticks in all).
 
     Returns ``(status, ticks_done)``: ``status`` a ``RUN_*`` code.
     """
-    m = 3
-    k = B.shape[0]
-    n = 6 + m + k
-    J = np.empty((6, 6))
-    A2 = np.empty((m, 6))
-    alpha = np.empty(m)
-    pref = np.empty(6)
-    b = np.empty(k)
-    M = np.empty((n, n))
-    c = np.empty(n)
-    G = np.empty((6, n))
-    Gm = np.empty((12, 12))
-    MV = np.empty((n, n))
-    Gm22 = np.empty((6, 6))
-    network_constants_into(B, W2, 6 + m, MV, Gm22)
-    pr = np.empty(6)
-    tau_solver = np.empty(6)
-    tau = np.empty(6)
-    kkt = np.empty(7)
-    rr = np.empty(6)
-    out = np.empty(O_SIZE)
-    work = np.empty(tick_work(n, 6 + m))
-    plant_work = np.empty(PLANT_STEP_WORK)
-    nt = pd.shape[0]
+    n = 9 + iw[IW_K]
+    speed_rows = iw[IW_SPEED_ROWS:IW_SPEED_ROWS + 12]
+    pin = segment(ctrl, iw, SEG_PIN)
+    b0 = segment(ctrl, iw, SEG_B0)
+    dyn = segment(ctrl, iw, SEG_DYN)
+    fopt = segment(ctrl, iw, SEG_FOPT)
+    L1 = _mat(segment(ctrl, iw, SEG_L1), 6, 6)
+    L2 = _mat(segment(ctrl, iw, SEG_L2), 6, 6)
+    pr = segment(ctrl, iw, SEG_PR)
+    pref = segment(ctrl, iw, SEG_PREF)
+    tau_solver = segment(ctrl, iw, SEG_TAU_SOLVER)
+    tau = segment(ctrl, iw, SEG_TAU)
+    out = segment(ctrl, iw, SEG_OUT)
+    x = segment(ctrl, iw, SEG_X)
+    x_rel = segment(ctrl, iw, SEG_X_REL)
+    cap = plant[PLANT_CAP:PLANT_CAP + 6]
+    pose = plant[PLANT_P:PLANT_P + POSE_SIZE]
+    lengths = plant[PLANT_R:PLANT_R + 6]
+    p = pin[PIN_POSE:PIN_POSE + 3]
+    pd = pin[PIN_PD:PIN_PD + 3]
+    nt = traj.shape[0]
     for j in range(nt):
         i = i0 + j
-        if _apply_faults(i, fault_tick, fault_leg, fault_eta, speed_rows, b0, cap):
+        if _apply_faults(i, faults, speed_rows, b0, cap):
             dyn[D_LIMITS] = 1.0
-        controller_tick(a, bp, offset, Rref, L1, L2, W1, W2, MV, Gm22, B, b0, S, rowleg, fopt,
-                        iopt, p, R, pd[j], vd[j], x, x_rel, dyn, J, rr, A2, alpha, pref, b, M,
-                        c, G, Gm, pr, tau_solver, tau, kkt, out, work)
+        for q in range(POSE_SIZE):
+            pin[PIN_POSE + q] = pose[q]
+        for q in range(6):
+            pin[PIN_PD + q] = traj[j, q]
+        controller_tick(ctrl, iw)
         obj = 0.0  # eq (23a), with the preferred rate of note 9 where there is one
         for q in range(6):
             for u in range(6):
                 obj += 0.5 * (pr[q] - pref[q]) * L1[q, u] * (pr[u] - pref[u]) \
                     + 0.5 * tau_solver[q] * L2[q, u] * tau_solver[u]
         if record_series:
-            rec_p[j] = p
-            rec_R[j] = R
-            rec_r[j] = r
-            rec_tau[j] = tau
-            rec_tau_solver[j] = tau_solver
-            rec_x[j] = x_rel if out[O_STATUS] == TICK_RELAXED else x
-            rec_obj[j] = obj
-            rec_out[j] = out
-        _accumulate(acc, i, dt, p, pd[j], tau, tau_solver, obj, out, fopt[F_COND], fopt[F_TOL])
+            row = rec[j]
+            for q in range(POSE_SIZE):
+                row[REC_POSE + q] = pose[q]
+            for q in range(6):
+                row[REC_R + q] = lengths[q]
+                row[REC_TAU + q] = tau[q]
+                row[REC_TAU_SOLVER + q] = tau_solver[q]
+            xs = x_rel if out[O_STATUS] == TICK_RELAXED else x
+            for q in range(n):
+                row[REC_X + q] = xs[q]
+            row[REC_OBJECTIVE] = obj
+            for q in range(O_SIZE):
+                row[REC_OUT + q] = out[q]
+        _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, out, fopt[F_COND], fopt[F_TOL])
         if i < n_total - 1:
-            status = plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, 1e-12, 50,
-                                plant_work)
+            status = plant_step_packed(plant, tau, dt)
             if status != RUN_OK:
                 return status, j + 1
     return RUN_OK, nt
@@ -185,47 +217,19 @@ def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, out, cond_threshold, to
 
 
 @_pjit
-def batch_loop(a, bp, stroke_lo, stroke_hi, offset, Rref, L1, L2, W1, W2, B, b0, S, rowleg,
-               kk, fopt, iopt, fault_tick, fault_leg, fault_eta, speed_rows, cap, dt, pd, vd, i0,
-               n_total, p, R, r, x, x_rel, dyn, alive, status, ticks_done, rec_p, rec_R,
-               rec_r, rec_tau, rec_tau_solver, rec_x, rec_obj, rec_out, acc, record_series):
+def batch_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, runs, record_series):
     """:func:`sampled_loop` for N platforms in lockstep, parallel over platforms.
 
-    Every per-platform array has a leading axis N; limits are padded to the largest ``k``
-    and ``kk[i]`` says how many rows platform ``i`` has (its state is ``6 + 3 + kk[i]``
-    long); faults are padded with ``fault_tick = -1``. A platform whose run fails stops
-    (``alive[i] = False``, ``status[i]``) and the others go on.
+    Every array has a leading axis N: the controllers' buffers padded to the largest
+    (``iw[i]`` is platform ``i``'s layout), the faults padded with tick -1, the records'
+    states with zeros. ``runs[i]`` (BATCH_*) holds platform ``i``'s status and ticks done: a
+    platform whose run fails stops (its status a ``RUN_*`` code) and the others go on.
     """
-    N = p.shape[0]
+    N = ctrl.shape[0]
     for i in prange(N):
-        if not alive[i]:
+        if runs[i, BATCH_STATUS] != RUN_OK:
             continue
-        k = kk[i]
-        n = 9 + k
-        # contiguous per-platform copies: one array type for the whole compiled chain
-        xi = np.ascontiguousarray(x[i, :n])
-        xri = np.ascontiguousarray(x_rel[i, :n])
-        b0i = np.ascontiguousarray(b0[i, :k])
-        rec_xi = np.ascontiguousarray(rec_x[i, :, :n])
-        st, done = sampled_loop(
-            np.ascontiguousarray(a[i]), np.ascontiguousarray(bp[i]), stroke_lo[i],
-            stroke_hi[i], np.ascontiguousarray(offset[i]), np.ascontiguousarray(Rref[i]),
-            np.ascontiguousarray(L1[i]),
-            np.ascontiguousarray(L2[i]), np.ascontiguousarray(W1[i]),
-            np.ascontiguousarray(W2[i]), np.ascontiguousarray(B[i, :k]), b0i,
-            np.ascontiguousarray(S[i, :k]), np.ascontiguousarray(rowleg[i, :k]),
-            np.ascontiguousarray(fopt[i]), np.ascontiguousarray(iopt[i]),
-            np.ascontiguousarray(fault_tick[i]), np.ascontiguousarray(fault_leg[i]),
-            np.ascontiguousarray(fault_eta[i]), np.ascontiguousarray(speed_rows[i]),
-            cap[i], dt, np.ascontiguousarray(pd[i]), np.ascontiguousarray(vd[i]), i0, n_total,
-            p[i], R[i], r[i], xi, xri, dyn[i], rec_p[i], rec_R[i], rec_r[i], rec_tau[i],
-            rec_tau_solver[i], rec_xi, rec_obj[i], rec_out[i], acc[i], record_series)
-        x[i, :n] = xi
-        x_rel[i, :n] = xri
-        b0[i, :k] = b0i
-        if record_series:
-            rec_x[i, :, :n] = rec_xi
-        ticks_done[i] += done
-        if st != RUN_OK:
-            alive[i] = False
-            status[i] = st
+        st, done = sampled_loop(ctrl[i], iw[i], plant[i], faults[i], dt, traj[i], i0, n_total,
+                                rec[i], acc[i], record_series)
+        runs[i, BATCH_TICKS] += done
+        runs[i, BATCH_STATUS] = st

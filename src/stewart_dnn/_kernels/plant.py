@@ -15,8 +15,12 @@ from .layout import (
     PLANT_LO,
     PLANT_P,
     PLANT_R,
+    PLANT_STEP_WORK,
     PLANT_TOL,
     PLANT_WORK,
+    POSE_P,
+    POSE_R,
+    POSE_SIZE,
     RUN_FK,
     RUN_OK,
     RUN_STROKE,
@@ -24,16 +28,21 @@ from .layout import (
 
 
 @_jit
-def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, fk_tol, fk_iter, ws):
-    """The kinematic plant: legs move by ``τ dt`` exactly, the pose follows by FK.
+def plant_step(ws, r, tau, cap, dt, p, R):
+    """The kinematic plant of buffer ``ws`` (PLANT_*: its points, stroke, FK tolerance and
+    scratch): legs at lengths ``r`` move by ``τ dt`` exactly, the pose ``(p, R)`` follows by
+    FK.
 
     ``cap`` (6,) is what each leg can do whatever it is sent (``|τ_i| ≤ cap_i``: 0 for a
     locked leg, a reduced speed for a slow one, ``inf`` when healthy). A length that
     overshoots the stroke by round-off only (1e-12 m, a command computed to end exactly on
     it) is put on it. Updates ``r``, ``p``, ``R`` in place. Returns a ``RUN_*`` status; on a
-    failure nothing is changed. ``ws``: float scratch of ``PLANT_STEP_WORK``.
+    failure nothing is changed.
     """
-    r_new = ws[0:6]
+    stroke_lo = ws[PLANT_LO]
+    stroke_hi = ws[PLANT_HI]
+    work = ws[PLANT_WORK:PLANT_WORK + PLANT_STEP_WORK]
+    r_new = work[0:6]
     for i in range(6):
         v = tau[i]
         if v > cap[i]:
@@ -49,11 +58,13 @@ def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, fk_tol, fk_it
             if r_new[i] > stroke_hi + 1e-12:
                 return RUN_STROKE
             r_new[i] = stroke_hi
-    p_old = ws[6:9]
-    R_old = _mat(ws[9:18], 3, 3)
+    p_old = work[6:9]
+    R_old = _mat(work[9:18], 3, 3)
     p_old[:] = p
     R_old[:, :] = R
-    res, _, status = forward_kinematics_work(a, bp, r_new, p, R, fk_tol, fk_iter, ws[18:])
+    res, _, status = forward_kinematics_work(
+        _mat(ws[PLANT_A:PLANT_A + 18], 6, 3), _mat(ws[PLANT_BP:PLANT_BP + 18], 6, 3), r_new, p, R,
+        ws[PLANT_TOL], PLANT_FK_ITER, work[18:])
     if status != 0:
         p[:] = p_old
         R[:, :] = R_old
@@ -63,16 +74,19 @@ def plant_step(a, bp, stroke_lo, stroke_hi, r, tau, cap, dt, p, R, fk_tol, fk_it
 
 
 @_jit
-def plant_step_packed(ws, tau, dt, poses, j):
-    """:func:`plant_step` on a plant buffer (layout ``PLANT_*``), in place; on success the
-    new pose (position, then the rotation row by row) is also copied to ``poses[j]``."""
-    status = plant_step(_mat(ws[PLANT_A:PLANT_A + 18], 6, 3),
-                      _mat(ws[PLANT_BP:PLANT_BP + 18], 6, 3), ws[PLANT_LO], ws[PLANT_HI],
-                      ws[PLANT_R:PLANT_R + 6], np.ascontiguousarray(tau),
-                      ws[PLANT_CAP:PLANT_CAP + 6], dt, ws[PLANT_P:PLANT_P + 3],
-                      _mat(ws[PLANT_P + 3:PLANT_P + 12], 3, 3), ws[PLANT_TOL],
-                      PLANT_FK_ITER, ws[PLANT_WORK:])
+def plant_step_packed(ws, tau, dt):
+    """:func:`plant_step` of the buffer's own state (its lengths, caps and pose), in place."""
+    pose = ws[PLANT_P:PLANT_P + POSE_SIZE]
+    return plant_step(ws, ws[PLANT_R:PLANT_R + 6], tau, ws[PLANT_CAP:PLANT_CAP + 6], dt,
+                      pose[POSE_P:POSE_P + 3], _mat(pose[POSE_R:POSE_SIZE], 3, 3))
+
+
+@_jit
+def plant_apply_packed(ws, tau, dt, poses, j):
+    """:func:`plant_step_packed`; on success the new pose (POSE_*) is also copied to
+    ``poses[j]``."""
+    status = plant_step_packed(ws, np.ascontiguousarray(tau), dt)
     if status == RUN_OK:
-        for i in range(12):
+        for i in range(POSE_SIZE):
             poses[j, i] = ws[PLANT_P + i]
     return status

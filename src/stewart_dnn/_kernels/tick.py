@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 
 from .certificate import CERT_FEASIBLE, CERT_INFEASIBLE, CERT_UNKNOWN, box_task_certificate
@@ -12,12 +14,10 @@ from .layout import (
     D_CMIN,
     D_LIMITS,
     D_RELAXED,
-    D_SIZE,
     F_COND,
     F_GAIN,
     F_ORIENT,
     F_RHO,
-    F_SIZE,
     F_TOL,
     I_CHECK,
     I_DETECT,
@@ -31,27 +31,98 @@ from .layout import (
     O_COND,
     O_ITER,
     O_KKT,
-    O_SIZE,
     O_STATUS,
     O_TASK,
+    PIN_PD,
+    PIN_POSE,
+    PIN_VD,
+    POSE_P,
+    POSE_R,
+    POSE_SIZE,
+    SEG_A,
+    SEG_A2,
+    SEG_ALPHA,
+    SEG_B,
+    SEG_B0,
+    SEG_BOUND,
+    SEG_BP,
+    SEG_C,
+    SEG_DYN,
+    SEG_FOPT,
+    SEG_G,
+    SEG_GM,
+    SEG_GM22,
+    SEG_J,
+    SEG_KKT,
+    SEG_L1,
+    SEG_L2,
+    SEG_M,
+    SEG_MV,
+    SEG_OFFSET,
+    SEG_OUT,
+    SEG_PIN,
+    SEG_PR,
+    SEG_PREF,
+    SEG_R,
+    SEG_ROWLEG,
+    SEG_RREF,
+    SEG_S,
+    SEG_TAU,
+    SEG_TAU_SOLVER,
+    SEG_TRAJ,
+    SEG_W1,
+    SEG_W2,
+    SEG_WORK,
+    SEG_X,
+    SEG_X_REL,
     TICK_MAX_ITER,
     TICK_OPTIMAL,
     TICK_RELAXED,
     memo_size,
     network_solve_work,
-    tick_work,
+    segment,
 )
 from .linalg import _condition_warm
 from .network import equilibrium_into, network_matrices_into, tick_step_size
 from .qp import _task_residual, affine_limits_into
 from .relaxed import RELAXED_RTOL, RHO_RATIO, relaxed_equilibrium_into
 from .tasks import position_task_into, preferred_rate_into
-from .trajectories import TRAJ_NONE, TRAJ_SIZE, trajectory_at_into
+from .trajectories import TRAJ_NONE, trajectory_at_into
+
+# One tick's QP (eq 23) as the network's solves read it: the network's M, c, G (eq 33),
+# A1 = J (eq 19), the task A2, α (eq 20), the preferred rate π̇_r (note 9), the limits
+# B τ ≤ b (eq 22) and each row's box leg (``rowleg``), the weights Λ1, Λ2.
+TickQP = namedtuple("TickQP", ("M", "c", "G", "J", "A2", "alpha", "pref", "B", "b", "rowleg",
+                               "L1", "L2"))
+# Where a solve writes its answer: π̇, the solver's τ, the KKT residuals (eq 24).
+Answer = namedtuple("Answer", ("pr", "tau_solver", "kkt"))
 
 
 @_jit
-def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, L2, s, lmax, fopt,
-                  iopt, pr, tau_solver, kkt, out, work):
+def _feasible_steps(x, qp, s, tol, steps, check, polish, ans, memo, work):
+    """At most ``steps`` Euler steps of eq (33) towards eq (23)'s rest point
+    (:func:`equilibrium_into`)."""
+    return equilibrium_into(x, qp.M, qp.c, qp.G, qp.J, qp.A2, qp.alpha, qp.pref, qp.B, qp.b,
+                            qp.L1, qp.L2, 6 + qp.A2.shape[0], s, tol, steps, check, polish,
+                            ans.pr, ans.tau_solver, ans.kkt, 0.0, memo, work)
+
+
+@_jit
+def _relaxed_steps(x_rel, qp, lmax, rho, tol, steps, check, polish, ans, work):
+    """At most ``steps`` steps towards the relaxed QP's rest point at ``rho`` (note 8,
+    :func:`relaxed_equilibrium_into`)."""
+    return relaxed_equilibrium_into(x_rel, qp.M, qp.c, qp.G, qp.J, qp.A2, qp.alpha, qp.pref,
+                                    qp.B, qp.b, qp.L1, qp.L2, lmax, rho, tol, steps, check,
+                                    polish, ans.pr, ans.tau_solver, ans.kkt, work)
+
+
+@_jit
+def _certificate(qp, work):
+    return box_task_certificate(qp.J, qp.A2, qp.alpha, qp.B, qp.b, qp.rowleg, work)
+
+
+@_jit
+def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
     """Solve one instant's QP with the network, degrading gracefully when it is infeasible.
 
     When every limit is a per-leg box, :func:`box_task_certificate` decides feasibility
@@ -68,12 +139,13 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
     and its network goes on with the steps left. After a relaxed tick the verdict stands
     (one relaxed solve at ``ρ``) until the probe meets eq (23) again. Writes ``out``:
     iterations, KKT residual, status (``TICK_*``), task residual ``‖A2π̇ − α‖``. Never more than
-    ``iopt[I_MAX_ITER]`` steps in all (relaxed passes counted as steps); ``pr``,
-    ``tau_solver`` are the outputs of the answer reported (the relaxed one when out of steps:
-    it keeps every limit). ``work``: float scratch of :func:`network_solve_work` (no tick,
-    feasible or relaxed, allocates).
+    ``iopt[I_MAX_ITER]`` steps in all (relaxed passes counted as steps); ``ans`` (an
+    :data:`Answer`) receives the outputs of the answer reported (the relaxed one when out of
+    steps: it keeps every limit). ``qp``: the tick's :data:`TickQP`; ``s``, ``lmax``: its
+    Euler step and step bound (:func:`tick_step_size`). ``work``: float scratch of
+    :func:`network_solve_work` (no tick, feasible or relaxed, allocates).
     """
-    m = A2.shape[0]
+    m = qp.A2.shape[0]
     n_free = 6 + m
     n = x.shape[0]
     nb = (memo_size(n, n_free) + 7) // 8
@@ -85,8 +157,7 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
     rho = fopt[F_RHO]
     status = TICK_MAX_ITER
     if rho <= 0.0:
-        it, res = equilibrium_into(x, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, s, tol,
-                                   budget, check, polish, pr, tau_solver, kkt, 0.0, None, ew)
+        it, res = _feasible_steps(x, qp, s, tol, budget, check, polish, ans, None, ew)
         if res <= tol:
             status = TICK_OPTIMAL
     else:
@@ -96,7 +167,7 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
         cert = CERT_UNKNOWN
         if relaxed_before or dyn[D_LIMITS] != 0.0:
             # after a relaxed tick, or when a fault has just changed the limits
-            cert = box_task_certificate(J, A2, alpha, B, b, rowleg, ew)
+            cert = _certificate(qp, ew)
         dyn[D_LIMITS] = 0.0
         if relaxed_before and cert == CERT_FEASIBLE:
             # back within reach: the full detection budget, from the last eq-(23) state
@@ -114,23 +185,19 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
             # the detection budget. The run then resumes exactly where it stopped (memo).
             split = max(check, (iopt[I_PROBE] // check) * check)
             if not relaxed_before and cert == CERT_UNKNOWN and split < first:
-                it, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, s,
-                                           tol, split, check, polish, pr, tau_solver, kkt,
-                                           0.0, memo, ew)
+                it, res = _feasible_steps(xt, qp, s, tol, split, check, polish, ans, memo, ew)
                 if res > tol:
-                    cert = box_task_certificate(J, A2, alpha, B, b, rowleg, ew)
+                    cert = _certificate(qp, ew)
             if res > tol and cert != CERT_INFEASIBLE:
-                it2, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2,
-                                            n_free, s, tol, first - it, check, polish, pr,
-                                            tau_solver, kkt, 0.0, memo, ew)
+                it2, res = _feasible_steps(xt, qp, s, tol, first - it, check, polish, ans, memo,
+                                           ew)
                 it += it2
         if res <= tol:
             status = TICK_OPTIMAL
         elif cert == CERT_INFEASIBLE and it < budget:
             # proven infeasible: the relaxed QP at ρ, warm from the last relaxed state
-            it_r, res, rtol = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1,
-                                                       L2, lmax, rho, tol, budget - it, check,
-                                                       polish, pr, tau_solver, kkt, ew)
+            it_r, res, rtol = _relaxed_steps(x_rel, qp, lmax, rho, tol, budget - it, check,
+                                             polish, ans, ew)
             it += it_r
             status = TICK_RELAXED if res <= rtol else TICK_MAX_ITER
         elif it < budget:
@@ -143,16 +210,13 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
                 # feasible needs no test: the relaxed answer below is its fallback only.)
                 xh = work[n:2 * n]
                 xh[:] = x_rel
-                it_h, res_h, rtol_h = relaxed_equilibrium_into(
-                    xh, M, c, G, J, A2, alpha, pref, B, b, L1, L2, lmax, 0.1 * rho, tol,
-                    budget - it, check, polish, pr, tau_solver, kkt, ew)
-                task_h = _task_residual(A2, alpha, pr)
+                it_h, res_h, rtol_h = _relaxed_steps(xh, qp, lmax, 0.1 * rho, tol, budget - it,
+                                                     check, polish, ans, ew)
+                task_h = _task_residual(qp.A2, qp.alpha, ans.pr)
                 it += it_h
-            it_r, res_r, rtol = relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B,
-                                                         b, L1, L2, lmax, rho, tol,
-                                                         max(budget - it, 0), check, polish,
-                                                         pr, tau_solver, kkt, ew)
-            task_r = _task_residual(A2, alpha, pr)
+            it_r, res_r, rtol = _relaxed_steps(x_rel, qp, lmax, rho, tol, max(budget - it, 0),
+                                               check, polish, ans, ew)
+            task_r = _task_residual(qp.A2, qp.alpha, ans.pr)
             it += it_r
             if cert == CERT_FEASIBLE:
                 infeasible = False
@@ -168,17 +232,15 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
                 # proven feasible: resumed where it stopped; else its polish memory afresh
                 if cert != CERT_FEASIBLE:
                     memo[:] = False
-                it3, res = equilibrium_into(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free,
-                                            s, tol, budget - it, check, polish, pr,
-                                            tau_solver, kkt, 0.0, memo, ew)
+                it3, res = _feasible_steps(xt, qp, s, tol, budget - it, check, polish, ans,
+                                           memo, ew)
                 it += it3
                 if res <= tol:
                     status = TICK_OPTIMAL
             if status == TICK_MAX_ITER:
                 res = res_r
                 # the safest answer at hand: the relaxed one keeps every limit
-                relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, lmax,
-                                         rho, tol, 0, check, False, pr, tau_solver, kkt, ew)
+                _relaxed_steps(x_rel, qp, lmax, rho, tol, 0, check, False, ans, ew)
         if status == TICK_OPTIMAL:
             dyn[D_RELAXED] = 0.0
             x[:] = xt
@@ -190,7 +252,7 @@ def network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, 
     out[O_ITER] = it
     out[O_KKT] = res
     out[O_STATUS] = status
-    out[O_TASK] = _task_residual(A2, alpha, pr)
+    out[O_TASK] = _task_residual(qp.A2, qp.alpha, ans.pr)
 
 
 @_jit
@@ -224,28 +286,59 @@ def clip_to_rows(tau_solver, B, b, rowleg, tau):
 
 
 @_jit
-def controller_tick(a, bp, offset, Rref, L1, L2, W1, W2, MV, Gm22, B, b0, S, rowleg, fopt,
-                    iopt, p, R, pd, vd, x, x_rel, dyn, J, r, A2, alpha, pref, b, M, c, G, Gm,
-                    pr, tau_solver, tau, kkt, out, work):
-    """One sampled tick of the network controller at the measured pose ``(p, R)``.
+def controller_tick(ws, iw):
+    """One sampled tick of the network controller on its packed buffer ``ws`` (layout
+    ``iw``, :func:`~stewart_dnn._kernels.layout.controller_layout`), at the measured pose
+    and the desired point ``p_d``, ``ṗ_d`` in its ``pin`` segment (PIN_*).
 
     Builds the QP of eq (23) (``A1`` by eq 19, the position task, the affine limits
     ``b = b0 + S r``), solves it with :func:`network_solve` from the warm states, records
     ``cond(J)``, and writes the solver's ``τ`` and the command: ``τ`` clipped into every box
     limit (:func:`clip_to_rows`). ``out`` receives iterations, KKT residual, clip, status,
     task residual and condition number (``O_*``). With ``fopt[F_ORIENT] > 0`` the
-    objective prefers turning back to ``Rref`` (note 9; ``pref`` is its scratch).
-    ``work``: float scratch of :func:`tick_work`; no tick allocates.
+    objective prefers turning back to ``Rref`` (note 9). No tick allocates.
     """
-    jacobian_into(a, bp, p, R, J, r)
-    position_task_into(p, R, offset, pd, vd, fopt[F_GAIN], A2, alpha)
-    preferred_rate_into(R, Rref, fopt[F_ORIENT], pref, work)
-    affine_limits_into(b0, S, r, b)
-    network_matrices_into(J, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm, work)
+    k = iw[IW_K]
+    n = 9 + k
+    pin = segment(ws, iw, SEG_PIN)
+    pose = pin[PIN_POSE:PIN_POSE + POSE_SIZE]
+    p = pose[POSE_P:POSE_P + 3]
+    R = _mat(pose[POSE_R:POSE_SIZE], 3, 3)
+    fopt = segment(ws, iw, SEG_FOPT)
+    dyn = segment(ws, iw, SEG_DYN)
+    J = _mat(segment(ws, iw, SEG_J), 6, 6)
+    r = segment(ws, iw, SEG_R)
+    A2 = _mat(segment(ws, iw, SEG_A2), 3, 6)
+    alpha = segment(ws, iw, SEG_ALPHA)
+    pref = segment(ws, iw, SEG_PREF)
+    B = _mat(segment(ws, iw, SEG_B), k, 6)
+    b = segment(ws, iw, SEG_BOUND)
+    rowleg = segment(ws, iw, SEG_ROWLEG)
+    M = _mat(segment(ws, iw, SEG_M), n, n)
+    c = segment(ws, iw, SEG_C)
+    G = _mat(segment(ws, iw, SEG_G), 6, n)
+    Gm = _mat(segment(ws, iw, SEG_GM), 12, 12)
+    tau_solver = segment(ws, iw, SEG_TAU_SOLVER)
+    out = segment(ws, iw, SEG_OUT)
+    work = segment(ws, iw, SEG_WORK)
+    jacobian_into(_mat(segment(ws, iw, SEG_A), 6, 3), _mat(segment(ws, iw, SEG_BP), 6, 3), p,
+                  R, J, r)
+    position_task_into(p, R, segment(ws, iw, SEG_OFFSET), pin[PIN_PD:PIN_PD + 3],
+                       pin[PIN_VD:PIN_VD + 3], fopt[F_GAIN], A2, alpha)
+    preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT], pref, work)
+    affine_limits_into(segment(ws, iw, SEG_B0), _mat(segment(ws, iw, SEG_S), k, 6), r, b)
+    network_matrices_into(J, A2, alpha, pref, b, _mat(segment(ws, iw, SEG_W1), 6, 6),
+                          _mat(segment(ws, iw, SEG_W2), 6, 6),
+                          _mat(segment(ws, iw, SEG_MV), n, n),
+                          _mat(segment(ws, iw, SEG_GM22), 6, 6), M, c, G, Gm, work)
     s, lmax = tick_step_size(M, Gm, dyn, work)
-    network_solve(x, x_rel, dyn, M, c, G, J, A2, alpha, pref, B, b, rowleg, L1, L2, s, lmax, fopt,
-                  iopt, pr, tau_solver, kkt, out, work)
-    out[O_CLIP] = clip_to_rows(tau_solver, B, b, rowleg, tau)
+    qp = TickQP(M, c, G, J, A2, alpha, pref, B, b, rowleg, _mat(segment(ws, iw, SEG_L1), 6, 6),
+                _mat(segment(ws, iw, SEG_L2), 6, 6))
+    network_solve(qp, segment(ws, iw, SEG_X), segment(ws, iw, SEG_X_REL), dyn, s, lmax, fopt,
+                  np.ascontiguousarray(iw[IW_IOPT:IW_IOPT + I_SIZE]),
+                  Answer(segment(ws, iw, SEG_PR), tau_solver, segment(ws, iw, SEG_KKT)), out,
+                  work)
+    out[O_CLIP] = clip_to_rows(tau_solver, B, b, rowleg, segment(ws, iw, SEG_TAU))
     cond = 0.0
     if fopt[F_COND] > 0.0:
         cond, dyn[D_CMAX], dyn[D_CMIN] = _condition_warm(J, dyn[D_CMAX], dyn[D_CMIN], work)
@@ -253,58 +346,31 @@ def controller_tick(a, bp, offset, Rref, L1, L2, W1, W2, MV, Gm22, B, b0, S, row
 
 
 @_jit
-def _seg(ws, iw, j, size):
-    o = iw[1 + j]
-    return ws[o:o + size]
-
-
-@_jit
 def controller_tick_packed(ws, iw, t, p, R):
-    """:func:`controller_tick` at time ``t`` on the packed buffer (results in its ``out``
-    segment). The desired point ``p_d(t)``, ``ṗ_d(t)`` is the ``traj`` segment's
-    (:func:`trajectory_at_into`), or, when that is ``TRAJ_NONE``, what the caller wrote
-    into ``pin[12:18]``. Returns False for a non-finite measured pose (nothing is changed
-    then)."""
+    """:func:`controller_tick` at time ``t`` and measured pose ``(p, R)`` on the packed
+    buffer (results in its ``out`` segment). The desired point ``p_d(t)``, ``ṗ_d(t)`` is the
+    ``traj`` segment's (:func:`trajectory_at_into`), or, when that is ``TRAJ_NONE``, what the
+    caller wrote into ``pin`` (PIN_PD, PIN_VD). Returns False for a non-finite measured pose
+    (nothing is changed then)."""
     # Copies into the buffer: the compiled chain below then sees one array type whatever
     # the caller passes (read-only pose arrays, views), so it is compiled once.
-    pin = _seg(ws, iw, 31, 18)
-    pc = pin[0:3]
-    Rc = _mat(pin[3:12], 3, 3)
-    pdc = pin[12:15]
-    vdc = pin[15:18]
+    pin = segment(ws, iw, SEG_PIN)
     for i in range(3):
         if not np.isfinite(p[i]):
             return False
         for j in range(3):
             if not np.isfinite(R[i, j]):
                 return False
+    pose = pin[PIN_POSE:PIN_POSE + POSE_SIZE]
+    Rc = _mat(pose[POSE_R:POSE_SIZE], 3, 3)
     for i in range(3):
-        pc[i] = p[i]
+        pose[POSE_P + i] = p[i]
         for j in range(3):
             Rc[i, j] = R[i, j]
-    traj = _seg(ws, iw, 34, TRAJ_SIZE)
+    traj = segment(ws, iw, SEG_TRAJ)
     if traj[0] != TRAJ_NONE:
-        trajectory_at_into(traj, t, pdc, vdc)
-    k = iw[IW_K]
-    n = 9 + k
-    iopt = iw[IW_IOPT:IW_IOPT + I_SIZE]
-    controller_tick(
-        _mat(_seg(ws, iw, 0, 18), 6, 3), _mat(_seg(ws, iw, 1, 18), 6, 3),
-        _seg(ws, iw, 2, 3), _mat(_seg(ws, iw, 32, 9), 3, 3),
-        _mat(_seg(ws, iw, 3, 36), 6, 6),
-        _mat(_seg(ws, iw, 4, 36), 6, 6), _mat(_seg(ws, iw, 5, 36), 6, 6),
-        _mat(_seg(ws, iw, 6, 36), 6, 6), _mat(_seg(ws, iw, 29, n * n), n, n),
-        _mat(_seg(ws, iw, 30, 36), 6, 6), _mat(_seg(ws, iw, 7, 6 * k), k, 6),
-        _seg(ws, iw, 8, k), _mat(_seg(ws, iw, 9, 6 * k), k, 6), _seg(ws, iw, 10, k),
-        _seg(ws, iw, 11, F_SIZE), np.ascontiguousarray(iopt), pc, Rc, pdc, vdc,
-        _seg(ws, iw, 12, n), _seg(ws, iw, 13, n), _seg(ws, iw, 14, D_SIZE),
-        _mat(_seg(ws, iw, 15, 36), 6, 6), _seg(ws, iw, 16, 6),
-        _mat(_seg(ws, iw, 17, 18), 3, 6), _seg(ws, iw, 18, 3), _seg(ws, iw, 33, 6),
-        _seg(ws, iw, 19, k),
-        _mat(_seg(ws, iw, 20, n * n), n, n), _seg(ws, iw, 21, n),
-        _mat(_seg(ws, iw, 22, 6 * n), 6, n), _mat(_seg(ws, iw, 23, 144), 12, 12),
-        _seg(ws, iw, 24, 6), _seg(ws, iw, 25, 6), _seg(ws, iw, 26, 6), _seg(ws, iw, 27, 7),
-        _seg(ws, iw, 28, O_SIZE), _seg(ws, iw, 35, tick_work(n, 9)))
+        trajectory_at_into(traj, t, pin[PIN_PD:PIN_PD + 3], pin[PIN_VD:PIN_VD + 3])
+    controller_tick(ws, iw)
     return True
 
 
@@ -314,14 +380,13 @@ def assemble_packed(ws, iw, p, R, pd, vd):
     preferred rate (note 9) of the packed buffer at the measured pose, for the solvers that
     are not the network."""
     k = iw[IW_K]
-    fopt = _seg(ws, iw, 11, F_SIZE)
-    J = _mat(_seg(ws, iw, 15, 36), 6, 6)
-    r = _seg(ws, iw, 16, 6)
-    jacobian_into(_mat(_seg(ws, iw, 0, 18), 6, 3), _mat(_seg(ws, iw, 1, 18), 6, 3),
-                  p, R, J, r)
-    position_task_into(p, R, _seg(ws, iw, 2, 3), pd, vd, fopt[F_GAIN],
-                       _mat(_seg(ws, iw, 17, 18), 3, 6), _seg(ws, iw, 18, 3))
-    affine_limits_into(_seg(ws, iw, 8, k), _mat(_seg(ws, iw, 9, 6 * k), k, 6), r,
-                       _seg(ws, iw, 19, k))
-    preferred_rate_into(R, _mat(_seg(ws, iw, 32, 9), 3, 3), fopt[F_ORIENT],
-                        _seg(ws, iw, 33, 6))
+    fopt = segment(ws, iw, SEG_FOPT)
+    r = segment(ws, iw, SEG_R)
+    jacobian_into(_mat(segment(ws, iw, SEG_A), 6, 3), _mat(segment(ws, iw, SEG_BP), 6, 3),
+                  p, R, _mat(segment(ws, iw, SEG_J), 6, 6), r)
+    position_task_into(p, R, segment(ws, iw, SEG_OFFSET), pd, vd, fopt[F_GAIN],
+                       _mat(segment(ws, iw, SEG_A2), 3, 6), segment(ws, iw, SEG_ALPHA))
+    affine_limits_into(segment(ws, iw, SEG_B0), _mat(segment(ws, iw, SEG_S), k, 6), r,
+                       segment(ws, iw, SEG_BOUND))
+    preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT],
+                        segment(ws, iw, SEG_PREF))

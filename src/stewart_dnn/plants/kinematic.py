@@ -22,7 +22,7 @@ _RUN_OK = K.RUN_OK
 _F64 = np.dtype(np.float64)
 _INF = float("inf")
 _new_pose = object.__new__
-_plant_step = K.plant_step_packed
+_plant_step = K.plant_apply_packed
 
 # Forward-kinematics tolerance on leg lengths (m): round-off level for ~1 m legs.
 _FK_TOL = 1e-12
@@ -63,7 +63,6 @@ class KinematicPlant:
         self._R[:] = pose0.rotation
         ws[K.PLANT_LO], ws[K.PLANT_HI] = lo, hi
         ws[K.PLANT_TOL] = _FK_TOL
-        self._lo, self._hi = float(lo), float(hi)
         self._new_block()
 
     def _new_block(self) -> None:
@@ -99,6 +98,14 @@ class KinematicPlant:
     def pose(self) -> Pose:
         return Pose(self._p, self._R)
 
+    @property
+    def packed(self) -> np.ndarray:
+        """The plant's buffer (layout ``_kernels.PLANT_*``), read-only: what a compiled loop
+        copies to run this plant (``simulate``, ``simulate_batch``)."""
+        ws = self._ws.view()
+        ws.flags.writeable = False
+        return ws
+
     def set_lengths(self, lengths: np.ndarray) -> Pose:
         """Move the legs to ``lengths`` (6,) and return the new pose (FK from the last pose)."""
         r = np.asarray(lengths, dtype=np.float64)
@@ -106,9 +113,7 @@ class KinematicPlant:
             raise ValueError(f"lengths: expected 6 finite values, got {r!r}")
         self._check_stroke(r, "lengths")
         moved = np.zeros(6)  # 0 + r·1 is r exactly
-        status = K.plant_step(self._a, self._bp, self._lo, self._hi, moved, r,
-                              np.full(6, np.inf), 1.0, self._p, self._R, _FK_TOL, 50,
-                              self._ws[K.PLANT_WORK:])
+        status = K.plant_step(self._ws, moved, r, np.full(6, np.inf), 1.0, self._p, self._R)
         if status != K.RUN_OK:
             raise KinematicsError("the legs reached lengths with no pose (forward kinematics "
                                   f"failed from the last pose; lengths {r.tolist()} m)")
