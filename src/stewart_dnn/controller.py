@@ -58,7 +58,7 @@ class PackedController:
 
     ``ws`` is the float buffer (segments ``_kernels.SEGMENTS``), ``iw`` its layout, integer
     options and fault rows (``_kernels.IW_*``); ``compiled`` says whether
-    :func:`~stewart_dnn._kernels.controller_tick` runs this controller's ticks (the network,
+    :func:`~stewart_dnn._kernels.tick.controller_tick` runs this controller's ticks (the network,
     the position task, affine limits), i.e. whether a compiled loop may run it.
     """
 
@@ -221,7 +221,7 @@ class Controller:
     # ------------------------------------------------------------------ set-up
     def _pack(self) -> None:
         """Lay out the constants, the warm states and the scratch in one buffer (see
-        :mod:`stewart_dnn._kernels`, "packed controller")."""
+        :func:`stewart_dnn._kernels.layout.controller_layout`)."""
         aff = affine_rows(self.limits, self.geometry)
         # The compiled tick handles the position task and limits of the form B τ ≤ b0 + S r;
         # anything else is stacked in Python per tick.
