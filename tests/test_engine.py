@@ -26,7 +26,7 @@ def test_each_constant_is_defined_once():
 
     assert metrics.TRANSIENT_S is K.TRANSIENT_S and metrics.SETTLE_S is K.SETTLE_S
     assert metrics.CLIP_ROUNDOFF is K.CLIP_ROUNDOFF
-    assert kinematics._MIN_LENGTH is analysis._MIN_LENGTH is K.analysis._WS_MIN_LENGTH
+    assert kinematics._MIN_LENGTH is analysis._MIN_LENGTH is K.MIN_LEG_LENGTH
     assert scenario.DEFAULT_COND_THRESHOLD is controller.COND_THRESHOLD
     assert analysis.MAX_CONDITION is geometry._SINGULAR_COND
     assert analysis._ORTHO_TOL is pose._ORTHO_TOL

@@ -34,7 +34,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from . import _kernels as K
-from ._kernels.analysis import _WS_MIN_LENGTH as _MIN_LENGTH
+from ._kernels import MIN_LEG_LENGTH as _MIN_LENGTH
 from ._validate import as_array, as_positive, as_vector
 from .errors import KinematicsError
 from .geometry import _SINGULAR_COND, Geometry
@@ -79,7 +79,7 @@ INDEX_NAMES = KINEMATIC_INDICES + SPEED_INDICES
 MAX_CONDITION = _SINGULAR_COND
 # Imported, each defined once: the orthonormality tolerance for rotations passed in
 # (``pose._ORTHO_TOL``), and the length (m) below which a leg has no direction
-# (``_kernels.analysis._WS_MIN_LENGTH``).
+# (``_kernels.MIN_LEG_LENGTH``).
 # Poses per call of the compiled kernels inside workspace(): 65536 poses hold 19 MB of
 # Jacobians, so a 10⁶-point map never holds more than a few tens of MB at once.
 _CHUNK = 1 << 16

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _kernels as K
-from ._kernels.analysis import _WS_MIN_LENGTH as _MIN_LENGTH
+from ._kernels import MIN_LEG_LENGTH as _MIN_LENGTH
 from .errors import KinematicsError
 from .geometry import Geometry
 from .pose import Pose

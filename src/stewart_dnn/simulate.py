@@ -34,6 +34,7 @@ from .errors import KinematicsError, ScenarioError
 from .limits import Limit, StrokeLimit, check_limits, has_affine_form, stack_limits
 from .metrics import AFTER_SETTLE, SETTLE_S, compute_metrics
 from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
+from .plants.kinematic import FK_TOL
 from .pose import paper_euler_angles
 from .qp import RHO
 from .result import Result
@@ -172,7 +173,7 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
 
     def network_at(t: float, r: np.ndarray, x: np.ndarray):
         p, R = last[0].copy(), last[1].copy()
-        res, _, status = K.forward_kinematics_into(a, bp, r, p, R, 1e-12, 50)
+        res, _, status = K.forward_kinematics_into(a, bp, r, p, R, FK_TOL, K.PLANT_FK_ITER)
         if status != 0:
             raise KinematicsError(f"t = {t:.4f} s: the legs reached lengths with no pose "
                                   f"(residual {res:.3g} m)")

@@ -7,6 +7,7 @@ from numba import prange
 
 from .jit import _jit, _pjit, runtime
 from .kinematics import jacobian_into
+from .layout import MIN_LEG_LENGTH
 from .linalg import lu_solve_into
 from .tasks import position_task_into
 
@@ -212,10 +213,9 @@ def speed_capability_batch(J, Rs, offset, D):
 
 
 # Bits of workspace_batch's status per pose.
-WS_LEGS = 1  # every leg longer than _WS_MIN_LENGTH (the Jacobian exists)
+WS_LEGS = 1  # every leg longer than MIN_LEG_LENGTH (the Jacobian exists)
 WS_ABOVE = 2  # every leg points up, b_iz > a_iz: none passes through the base plane
 WS_STROKE = 4  # every length within [lo, hi]
-_WS_MIN_LENGTH = 1e-9  # kinematics._MIN_LENGTH
 
 
 @_pjit
@@ -250,7 +250,7 @@ def workspace_batch(a, bp, P, Rs, lo, hi, inv_length):
             above = True
             within = True
             for i in range(6):
-                if not (r[i] >= _WS_MIN_LENGTH):
+                if not (r[i] >= MIN_LEG_LENGTH):
                     legs = False
                 if not (Jb[k, i, 2] * r[i] > 0.0):
                     above = False

@@ -5,7 +5,20 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import _jit, _mat
-from .layout import CERT_WORK
+from .layout import (
+    CERT_COL,
+    CERT_GLEN,
+    CERT_GS,
+    CERT_HI,
+    CERT_JT,
+    CERT_LO,
+    CERT_PIV,
+    CERT_Q,
+    CERT_RHS,
+    CERT_T,
+    CERT_W,
+    CERT_WORK,
+)
 from .linalg import lu_solve_into
 
 # Verdicts of :func:`box_task_certificate`.
@@ -42,16 +55,16 @@ def box_task_certificate(J, A2, alpha, B, b, rowleg, work=None):
     if A2.shape[0] != 3:
         return CERT_UNKNOWN
     ws = np.empty(CERT_WORK) if work is None else work[:CERT_WORK]
-    piv = ws[150:156].view(np.int64)
-    lo = ws[0:6]
-    hi = ws[6:12]
-    JT = _mat(ws[12:48], 6, 6)
-    W = _mat(ws[48:84], 6, 6)
-    T = _mat(ws[84:102], 3, 6)
-    Gs = _mat(ws[102:120], 6, 3)
-    rhs = ws[120:126]
-    col = ws[126:132]
-    q = ws[132:135]
+    piv = ws[CERT_PIV:CERT_GLEN].view(np.int64)
+    lo = ws[CERT_LO:CERT_HI]
+    hi = ws[CERT_HI:CERT_JT]
+    JT = _mat(ws[CERT_JT:CERT_W], 6, 6)
+    W = _mat(ws[CERT_W:CERT_T], 6, 6)
+    T = _mat(ws[CERT_T:CERT_GS], 3, 6)
+    Gs = _mat(ws[CERT_GS:CERT_RHS], 6, 3)
+    rhs = ws[CERT_RHS:CERT_COL]
+    col = ws[CERT_COL:CERT_Q]
+    q = ws[CERT_Q:CERT_PIV]
     for i in range(6):
         lo[i] = -np.inf
         hi[i] = np.inf
@@ -85,7 +98,7 @@ def box_task_certificate(J, A2, alpha, B, b, rowleg, work=None):
         h = 0.5 * (hi[i] - lo[i])
         for r in range(3):
             Gs[i, r] = T[r, i] * h
-    glen = ws[156:162]
+    glen = ws[CERT_GLEN:CERT_WORK]
     for i in range(6):
         glen[i] = np.sqrt(Gs[i, 0] ** 2 + Gs[i, 1] ** 2 + Gs[i, 2] ** 2)
     qlen = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])

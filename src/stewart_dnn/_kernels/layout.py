@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .jit import _jit
+from .jit import _jit, _jit_inline
 from .trajectories import TRAJ_SIZE
 
 # Status codes shared with the Python side (simulate.py maps them to messages).
@@ -82,7 +82,24 @@ def relaxed_equilibrium_work(n, n_free):
 
 # its scratch: the system and its vectors for d = 6 + 6 active rows at most, then 12 pivots
 RELAXED_PRIMAL_WORK = 2 * 12 * 12 + 4 * 12 + 12 + 12
-CERT_WORK = 162  # its scratch: 150 floats, 6 pivots, 6 generator lengths
+# Scratch of :func:`box_task_certificate`, in order: the box's bounds lo, hi (6 each), Jᵀ
+# and W (6 × 6 each), T (3 × 6), Gs (6 × 3), rhs and col (6 each), q (3), the pivots (6, an
+# int64 view) and the generators' lengths (6).
+CERT_LO = 0
+CERT_HI = CERT_LO + 6
+CERT_JT = CERT_HI + 6
+CERT_W = CERT_JT + 36
+CERT_T = CERT_W + 36
+CERT_GS = CERT_T + 18
+CERT_RHS = CERT_GS + 18
+CERT_COL = CERT_RHS + 6
+CERT_Q = CERT_COL + 6
+CERT_PIV = CERT_Q + 3
+CERT_GLEN = CERT_PIV + 6
+CERT_WORK = CERT_GLEN + 6
+# Scratch of :func:`_condition_warm`: JᵀJ (6 × 6), its tridiagonal form d (6) and e (5),
+# two vectors (6 each).
+CONDITION_WORK = 36 + 6 + 5 + 6 + 6
 
 
 @_jit
@@ -95,7 +112,7 @@ def network_solve_work(n, n_free):
 @_jit
 def tick_work(n, n_free):
     """Size of the float scratch of :func:`controller_tick` (its steps use it in turn)."""
-    return max(network_solve_work(n, n_free), 6 * n_free, step_size_work(n), 59)
+    return max(network_solve_work(n, n_free), 6 * n_free, step_size_work(n), CONDITION_WORK)
 
 
 PLANT_STEP_WORK = 18 + FK_WORK
@@ -140,13 +157,14 @@ ACC_TASK_MAX = 18
 ACC_COND_MAX = 19
 ACC_SINGULAR = 20
 ACC_SIZE = 24
-TRANSIENT_S = 0.1  # metrics.TRANSIENT_S (kept equal by a test)
-SETTLE_S = 0.3  # metrics.SETTLE_S (kept equal by a test)
+# The metrics' windows (s): errors after the transient, and after settling (metrics.py).
+TRANSIENT_S = 0.1
+SETTLE_S = 0.3
 CLIP_ROUNDOFF = 1e-12  # metrics.CLIP_ROUNDOFF
 
 
-# Task residuals (m/s) below this are round-off of a met task (metrics.TASK_ROUNDOFF).
-TASK_ROUNDOFF = 1e-9
+# A leg shorter than this (m) has no direction: the Jacobian row of eq (17) divides by r_i.
+MIN_LEG_LENGTH = 1e-9
 
 
 # A pose in a buffer: the position (3), then the rotation row by row (9).
@@ -264,7 +282,7 @@ def segment_views(ws: np.ndarray, iw: np.ndarray) -> dict[str, np.ndarray]:
     return views
 
 
-@_jit
+@_jit_inline
 def segment(ws, iw, j):
     """Segment ``j`` (SEG_*) of the packed buffer ``ws`` whose layout is ``iw``."""
     return ws[iw[IW_SEG + j]:iw[IW_SEG + j + 1]]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import _jit, _mat
+from .layout import CONDITION_WORK
 
 # Cholesky pivots below this fraction of the largest diagonal entry count as singular: a
 # principal block of the PSD network matrix is then rank deficient (redundant limits), and
@@ -308,10 +309,6 @@ def _matvec_into(A, x, out, scale=1.0):
     if scale != 1.0:
         for i in range(r):
             out[i] *= scale
-
-
-# Float scratch of :func:`_condition_warm`: JᵀJ, its tridiagonal form (d, e) and two vectors.
-CONDITION_WORK = 6 * 6 + 6 + 5 + 6 + 6
 
 
 @_jit

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .jit import _jit, _mat
+from .jit import _copy1, _copy2, _jit, _mat, runtime
 from .kinematics import forward_kinematics_work
 from .layout import (
     PLANT_A,
@@ -60,16 +60,16 @@ def plant_step(ws, r, tau, cap, dt, p, R):
             r_new[i] = stroke_hi
     p_old = work[6:9]
     R_old = _mat(work[9:18], 3, 3)
-    p_old[:] = p
-    R_old[:, :] = R
+    _copy1(p_old, p)
+    _copy2(R_old, R)
     res, _, status = forward_kinematics_work(
         _mat(ws[PLANT_A:PLANT_A + 18], 6, 3), _mat(ws[PLANT_BP:PLANT_BP + 18], 6, 3), r_new, p, R,
-        ws[PLANT_TOL], PLANT_FK_ITER, work[18:])
+        ws[PLANT_TOL], runtime(PLANT_FK_ITER), work[18:])
     if status != 0:
-        p[:] = p_old
-        R[:, :] = R_old
+        _copy1(p, p_old)
+        _copy2(R, R_old)
         return RUN_FK
-    r[:] = r_new
+    _copy1(r, r_new)
     return RUN_OK
 
 

@@ -7,7 +7,7 @@ from collections import namedtuple
 import numpy as np
 
 from .certificate import CERT_FEASIBLE, CERT_INFEASIBLE, CERT_UNKNOWN, box_task_certificate
-from .jit import _jit, _mat
+from .jit import _copy1, _jit, _mat, runtime
 from .kinematics import jacobian_into
 from .layout import (
     D_CMAX,
@@ -83,7 +83,7 @@ from .layout import (
     segment,
 )
 from .linalg import _condition_warm
-from .network import equilibrium_into, network_matrices_into, tick_step_size
+from .network import equilibrium_into, fresh_memo, network_matrices_into, tick_step_size
 from .qp import _task_residual, affine_limits_into
 from .relaxed import RELAXED_RTOL, RHO_RATIO, relaxed_equilibrium_into
 from .tasks import position_task_into, preferred_rate_into
@@ -157,13 +157,14 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
     rho = fopt[F_RHO]
     status = TICK_MAX_ITER
     if rho <= 0.0:
-        it, res = _feasible_steps(x, qp, s, tol, budget, check, polish, ans, None, ew)
+        it, res = _feasible_steps(x, qp, s, tol, budget, check, polish, ans,
+                                  fresh_memo(ew, n, n_free), ew)
         if res <= tol:
             status = TICK_OPTIMAL
     else:
         relaxed_before = dyn[D_RELAXED] != 0.0
         xt = work[:n]
-        xt[:] = x_rel if relaxed_before else x
+        _copy1(xt, x_rel if relaxed_before else x)
         cert = CERT_UNKNOWN
         if relaxed_before or dyn[D_LIMITS] != 0.0:
             # after a relaxed tick, or when a fault has just changed the limits
@@ -173,7 +174,7 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
             # back within reach: the full detection budget, from the last eq-(23) state
             # (the relaxed one carries multipliers of ρ × the residual it had)
             relaxed_before = False
-            xt[:] = x
+            _copy1(xt, x)
         it = 0
         res = np.inf
         memo = work[2 * n:2 * n + nb].view(np.bool_)[:memo_size(n, n_free)]
@@ -209,7 +210,7 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
                 # verdict stands until the probe above meets eq (23) again. (A tick proven
                 # feasible needs no test: the relaxed answer below is its fallback only.)
                 xh = work[n:2 * n]
-                xh[:] = x_rel
+                _copy1(xh, x_rel)
                 it_h, res_h, rtol_h = _relaxed_steps(xh, qp, lmax, 0.1 * rho, tol, budget - it,
                                                      check, polish, ans, ew)
                 task_h = _task_residual(qp.A2, qp.alpha, ans.pr)
@@ -240,15 +241,16 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
             if status == TICK_MAX_ITER:
                 res = res_r
                 # the safest answer at hand: the relaxed one keeps every limit
-                _relaxed_steps(x_rel, qp, lmax, rho, tol, 0, check, False, ans, ew)
+                _relaxed_steps(x_rel, qp, lmax, rho, tol, runtime(0), check, runtime(False), ans,
+                               ew)
         if status == TICK_OPTIMAL:
             dyn[D_RELAXED] = 0.0
-            x[:] = xt
-            x_rel[:] = xt
+            _copy1(x, xt)
+            _copy1(x_rel, xt)
         elif status == TICK_RELAXED:
             dyn[D_RELAXED] = 1.0
         elif cert != CERT_INFEASIBLE:
-            x[:] = xt  # out of steps: the next tick goes on from where this one stopped
+            _copy1(x, xt)  # out of steps: the next tick goes on from where this one stopped
     out[O_ITER] = it
     out[O_KKT] = res
     out[O_STATUS] = status
@@ -389,4 +391,4 @@ def assemble_packed(ws, iw, p, R, pd, vd):
     affine_limits_into(segment(ws, iw, SEG_B0), _mat(segment(ws, iw, SEG_S), k, 6), r,
                        segment(ws, iw, SEG_BOUND))
     preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT],
-                        segment(ws, iw, SEG_PREF))
+                        segment(ws, iw, SEG_PREF), segment(ws, iw, SEG_WORK))

@@ -25,7 +25,7 @@ _new_pose = object.__new__
 _plant_step = K.plant_apply_packed
 
 # Forward-kinematics tolerance on leg lengths (m): round-off level for ~1 m legs.
-_FK_TOL = 1e-12
+FK_TOL = 1e-12
 # Poses returned by apply are rows of read-only blocks of this many, written once each: a
 # Pose then costs two views, not a copy and a flag change. Small, since a pose a caller
 # keeps keeps its block (16 × 96 bytes) alive.
@@ -62,7 +62,7 @@ class KinematicPlant:
         self._p[:] = pose0.position
         self._R[:] = pose0.rotation
         ws[K.PLANT_LO], ws[K.PLANT_HI] = lo, hi
-        ws[K.PLANT_TOL] = _FK_TOL
+        ws[K.PLANT_TOL] = FK_TOL
         self._new_block()
 
     def _new_block(self) -> None:
