@@ -246,7 +246,7 @@ def _tick_matrices(name="circle", eta=0.22, ticks=300):
     pose, out = plant.pose, []
     for i in range(ticks):
         pose = plant.apply(ctrl.step_arrays(i * 1e-3, pose.position, pose.rotation), 1e-3)
-        out.append((ctrl._v["M"].copy(), ctrl._v["Gm"].copy()))
+        out.append((ctrl._v["M"].copy(), ctrl._v["gram"].copy()))
     return out
 
 
@@ -290,12 +290,12 @@ def test_equilibrium_resumed_equals_one_run():
         """From x = 0 (a cold start), in calls of ``pieces`` steps sharing one memo."""
         x = np.zeros(n)
         pr, tau, kkt = np.empty(6), np.empty(6), np.empty(7)
-        memo = np.zeros(K.memo_size(n, 9), dtype=bool)
+        memo = np.zeros(K.polish_memo_size(n, 9), dtype=bool)
         it, res = 0, np.inf
         while res > 1e-9 and it < 600:
             di, res = K.equilibrium_into(x, M, v["c"], v["G"], v["J"], v["A2"], v["alpha"],
-                                         v["pref"], v["B"], v["b"], v["L1"], v["L2"], 9, step,
-                                         1e-9,
+                                         v["pose_rate_ref"], v["B"], v["b"], v["L1"], v["L2"], 9,
+                                         step, 1e-9,
                                          min(pieces, 600 - it), 10, True, pr, tau, kkt, 0.0,
                                          memo)
             it += di
@@ -318,7 +318,7 @@ def test_solve_free_on_a_singular_pattern_matches_least_squares():
     c = -M @ rng.normal(size=10)  # consistent: −c lies in the range of M
     inW = np.zeros(10, dtype=bool)
     y = np.empty(10)
-    K._solve_free(M, c, 10, inW, y, np.empty(K.solve_free_work(10)))
+    K._solve_unclamped(M, c, 10, inW, y, np.empty(K.solve_unclamped_work(10)))
     ref = np.linalg.lstsq(M, -c, rcond=None)[0]
     np.testing.assert_allclose(M @ y, -c, atol=1e-9 * np.abs(c).max())  # a solution
     # solutions differ by null vectors of M = Z Zᵀ, which Zᵀ (hence the outputs, eq 26)
@@ -356,18 +356,18 @@ def test_controller_path_and_geometry_are_fixed_at_construction():
 
 def test_network_kernels_refuse_a_non_symmetric_matrix():
     from stewart_dnn.solvers.dnn import (
-        network_derivative_kernel,
-        network_euler_kernel,
-        polish_kernel,
+        network_derivative_arrays,
+        network_euler_arrays,
+        polish_arrays,
     )
 
     M = np.eye(4)
     M[0, 1] = 0.5
     x, c = np.zeros(4), np.ones(4)
-    for call in (lambda: network_derivative_kernel(x, M, c, 2, 0.01),
-                 lambda: network_euler_kernel(x, M, c, 2, 0.5, 3),
-                 lambda: polish_kernel(x, M, c, 2)):
+    for call in (lambda: network_derivative_arrays(x, M, c, 2, 0.01),
+                 lambda: network_euler_arrays(x, M, c, 2, 0.5, 3),
+                 lambda: polish_arrays(x, M, c, 2)):
         with pytest.raises(ValueError, match="symmetric"):
             call()
     S = M + M.T
-    assert np.all(np.isfinite(network_euler_kernel(x, S, c, 2, 0.1, 3)))
+    assert np.all(np.isfinite(network_euler_arrays(x, S, c, 2, 0.1, 3)))

@@ -92,11 +92,11 @@ def test_first_tick_sets_the_reference_by_default():
     ctrl.step_arrays(0.0, p, R0)
     np.testing.assert_array_equal(ctrl._v["Rref"], R0)
     # the rotation it starts from is preferred: no turning back from it
-    np.testing.assert_allclose(ctrl._v["pref"], 0.0, atol=1e-15)
+    np.testing.assert_allclose(ctrl._v["pose_rate_ref"], 0.0, atol=1e-15)
     fixed = Controller(sc.geometry, sc.trajectory, sc.limits, gain=50.0,
                        orientation_gain=2.0, orientation_ref=np.eye(3))
     fixed.step_arrays(0.0, p, R0)
-    np.testing.assert_allclose(fixed._v["pref"][3:], [0.0, 0.0, -0.1], atol=1e-12)
+    np.testing.assert_allclose(fixed._v["pose_rate_ref"][3:], [0.0, 0.0, -0.1], atol=1e-12)
 
 
 def test_batch_equals_single_with_orientation_gain():

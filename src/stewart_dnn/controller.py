@@ -139,8 +139,7 @@ class Controller:
     """
 
     def __init__(
-        self,
-        geometry: Geometry,
+        self, geometry: Geometry,
         trajectory: Trajectory,
         limits: Limit | Sequence[Limit] = (),
         solver: str = "dnn",
@@ -238,7 +237,7 @@ class Controller:
                             self.probe_iter)
         g = self.geometry
         views["a"][:] = g.base_points
-        views["bp"][:] = g.platform_points
+        views["b_prime"][:] = g.platform_points
         views["offset"][:] = self.offset
         views["L1"][:] = self._L1
         views["L2"][:] = self._L2
@@ -249,7 +248,7 @@ class Controller:
         views["S"][:] = S
         views["rowleg"][:] = box_rows(B)
         K.network_constants_into(np.ascontiguousarray(B, dtype=np.float64), views["W2"], 9,
-                                 views["MV"], views["Gm22"])
+                                 views["M_limits"], views["gram_limits"])
         views["fopt"][:] = (self.gain, self.tol, self.rho, self.cond_threshold,
                             self.orientation_gain)
         views["Rref"][:] = self._ref0
@@ -305,7 +304,7 @@ class Controller:
         self._speed_eta[leg] = eta
         if self._packed:
             self._v["b0"][self._speed_rows[leg]] = eta
-            self._v["dyn"][K.D_LIMITS] = 1.0  # the next tick checks feasibility first
+            self._v["tick_state"][K.D_LIMITS] = 1.0  # the next tick checks feasibility first
         # The Python path (and build_qp) stacks the limits every tick: there, the same box
         # rows with the bounds in force (a LegSpeedLimit's are positive; a locked leg's is 0).
         B = self.limits[self._speed_index].affine(self.geometry)[0]
@@ -327,7 +326,7 @@ class Controller:
         """Forget the network state (the next tick starts from zero, like the paper)."""
         self._v["x"][:] = 0.0
         self._v["x_rel"][:] = 0.0
-        self._v["dyn"][:] = 0.0
+        self._v["tick_state"][:] = 0.0
         self._started = False
         self._last = None
         self._tick = None
@@ -346,7 +345,7 @@ class Controller:
     def build_qp(self, t: float, pose: Pose) -> RedundancyQP:
         """The (validated) QP of eq (23) this controller solves at ``t`` and ``pose``."""
         tasks = [PositionTask(self.task_velocity(t, pose), self.offset), *self.tasks]
-        pref = self._v["pref"]  # this tick's, where every path leaves it
+        pref = self._v["pose_rate_ref"]  # this tick's, where every path leaves it
         K.preferred_rate_into(np.ascontiguousarray(pose.rotation), self._v["Rref"],
                               self.orientation_gain, pref)
         return RedundancyQP.build(self.geometry, pose, tasks, self._qp_limits, self.L1, self.L2,
@@ -401,7 +400,7 @@ class Controller:
         if self._packed:
             K.assemble_packed(self._ws, self._iw, position, rotation, self._pd, self._vd)
             qp = _UncheckedQP(v["J"], v["A2"], v["alpha"], v["B"], v["b"], self._L1, self._L2,
-                              v["pref"])
+                              v["pose_rate_ref"])
         else:
             qp = self.build_qp(t, Pose._trusted(position, rotation))
         if self.solver == "dnn":
@@ -451,7 +450,8 @@ class Controller:
             kkt = dict(zip(KKT_KEYS, (float(q) for q in v["kkt"]), strict=True))
             kkt["max"] = float(out[K.O_KKT])
             task = float(out[K.O_TASK])
-            sol = Solution(v["tau_solver"].copy(), v["pr"].copy(), x[:6].copy(), x[6:9].copy(),
+            sol = Solution(v["tau_solver"].copy(), v["pose_rate"].copy(), x[:6].copy(),
+                           x[6:9].copy(),
                            x[9:].copy(), status, int(out[K.O_ITER]), kkt["max"], "dnn", kkt, x,
                            task)
             qp, clip = None, float(out[K.O_CLIP])
@@ -460,7 +460,7 @@ class Controller:
         if self.compare_exact:
             if qp is None:
                 qp = _UncheckedQP(v["J"].copy(), v["A2"].copy(), v["alpha"].copy(), v["B"],
-                                  v["b"].copy(), self._L1, self._L2, v["pref"].copy())
+                                  v["b"].copy(), self._L1, self._L2, v["pose_rate_ref"].copy())
             ex = solve_exact(qp, solver=self.exact_solver, rho=self.rho)
             gap = float(np.max(np.abs(sol.tau - ex.tau))) if ex.status in (
                 "optimal", "relaxed") else np.inf

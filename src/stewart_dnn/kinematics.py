@@ -17,20 +17,16 @@ from .geometry import Geometry
 from .pose import Pose
 
 __all__ = [
-    "KinematicsError",
-    "FKResult",
-    "leg_vectors",
-    "leg_lengths",
-    "jacobian",
-    "forward_kinematics",
-    "fk_kernel",
-]
+    "KinematicsError", "FKResult",
+    "leg_vectors", "leg_lengths",
+    "jacobian", "forward_kinematics",
+    "forward_kinematics_arrays", ]
 
 # _MIN_LENGTH: a leg shorter than this (m) has no direction: the Jacobian row (eq 17)
 # divides by r_i. Defined once, in the kernels (their workspace test uses it too).
 
 
-def fk_kernel(a: np.ndarray, bp: np.ndarray, lengths: np.ndarray, p0: np.ndarray,
+def forward_kinematics_arrays(a: np.ndarray, bp: np.ndarray, lengths: np.ndarray, p0: np.ndarray,
               R0: np.ndarray, tol: float, max_iter: int
               ) -> tuple[np.ndarray, np.ndarray, float, int, int]:
     """:func:`~stewart_dnn._kernels.forward_kinematics_into` on copies of the guess:
@@ -128,11 +124,9 @@ def forward_kinematics(
         guess = geometry.home()
     elif not isinstance(guess, Pose):
         raise ValueError(f"guess: expected a Pose, got {type(guess).__name__}")
-    p, R, res, it, status = fk_kernel(
-        geometry.base_points,
-        geometry.platform_points,
-        lengths,
-        np.array(guess.position),
+    p, R, res, it, status = forward_kinematics_arrays(
+        geometry.base_points, geometry.platform_points,
+        lengths, np.array(guess.position),
         np.array(guess.rotation),
         float(tol),
         int(max_iter),

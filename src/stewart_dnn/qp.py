@@ -31,7 +31,7 @@ from .limits import Limit, stack_limits
 from .pose import Pose
 from .tasks import Task, stack_tasks
 
-__all__ = ["RedundancyQP", "Solution", "KKT_KEYS", "kkt_residuals_kernel", "RHO"]
+__all__ = ["RedundancyQP", "Solution", "KKT_KEYS", "kkt_residuals_arrays", "RHO"]
 
 # ρ of the relaxed QP (note 8 of docs/paper-notes.md): eq (23a) + ½ρ‖A2π̇ − α‖² subject to
 # the limits only. With Λ ~ I a task residual of 1 mm/s costs as much as a leg rate of
@@ -49,7 +49,7 @@ KKT_KEYS = (
 )
 
 
-def kkt_residuals_kernel(
+def kkt_residuals_arrays(
     A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray, b: np.ndarray,
     L1: np.ndarray, L2: np.ndarray,
     pose_rate: np.ndarray, tau: np.ndarray, lam1: np.ndarray, lam2: np.ndarray, mu: np.ndarray,
@@ -134,8 +134,7 @@ class RedundancyQP:
 
     @classmethod
     def build(
-        cls,
-        geometry: Geometry,
+        cls, geometry: Geometry,
         pose: Pose,
         tasks: Task | Sequence[Task],
         limits: Limit | Sequence[Limit] = (),
@@ -155,7 +154,7 @@ class RedundancyQP:
 
     def kkt_residual(self, solution: Solution) -> dict[str, float]:
         """The KKT residuals of eq (24) for ``solution`` (max-norms), plus ``"max"``."""
-        vals = kkt_residuals_kernel(
+        vals = kkt_residuals_arrays(
             self.A1, self.A2, self.alpha, self.B, self.b, self.L1, self.L2,
             solution.pose_rate, solution.tau, solution.lambda1, solution.lambda2, solution.mu,
             pose_rate_ref=self.pose_rate_ref,
@@ -229,7 +228,7 @@ class Solution:
         for a ``"relaxed"`` one (``rho > 0``) against the relaxed problem."""
         arrays = [np.ascontiguousarray(v, dtype=np.float64)
                   for v in (tau, pose_rate, lambda1, lambda2, mu)]
-        vals = kkt_residuals_kernel(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2,
+        vals = kkt_residuals_arrays(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2,
                                     arrays[1], arrays[0], arrays[2], arrays[3], arrays[4],
                                     1.0 / rho if rho > 0 else 0.0, qp.pose_rate_ref)
         kkt = dict(zip(KKT_KEYS, (float(v) for v in vals), strict=True))

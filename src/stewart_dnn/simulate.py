@@ -235,7 +235,7 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool,
                        **(sc.plant_options if sc.plant == "mujoco" else {}))
     probes = plant_probes(plant)
     ctrl = _controller(sc, compare_exact, tasks, limits)
-    pref = ctrl.packed.segment("pref")  # this tick's preferred rate (note 9), read-only
+    pref = ctrl.packed.segment("pose_rate_ref")  # this tick's preferred rate (note 9), read-only
     faults = _fault_schedule(sc)
     if faults and not hasattr(plant, "set_leg_cap"):
         raise ScenarioError(f"faults: the {sc.plant} plant does not model failed legs")

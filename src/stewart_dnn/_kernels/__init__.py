@@ -8,7 +8,7 @@ by a ``*_work`` function or constant (integer pivots and boolean flags are views
 where ``work`` may be ``None`` it is allocated, for callers outside the tick. The tick
 (:func:`controller_tick`, :func:`plant_step`) always passes it: no tick calls malloc,
 feasible, relaxed or faulted (the one exception: LAPACK's least squares in
-:func:`_solve_free`, when even the shifted Cholesky fails).
+:func:`_solve_unclamped`, when even the shifted Cholesky fails).
 
 The package re-exports, by name, what the rest of the package uses. Modules, by concern
 (equation numbers are the paper's; each imports only numpy, numba and its siblings):
@@ -121,15 +121,15 @@ from .layout import (  # noqa: F401
     RUN_FK,
     RUN_OK,
     RUN_STROKE,
-    SEG_PREF,
+    SEG_POSE_RATE_REF,
     SEGMENTS,
     SETTLE_S,
     TRANSIENT_S,
     controller_layout,
-    memo_size,
+    polish_memo_size,
     segment_shapes,
     segment_views,
-    solve_free_work,
+    solve_unclamped_work,
     step_size_work,
 )
 from .linalg import (  # noqa: F401
@@ -142,16 +142,16 @@ from .loops import (  # noqa: F401
 )
 from .network import (  # noqa: F401
     STEP_BRACKET,
-    _solve_free,
+    _solve_unclamped,
     equilibrium_into,
     euler_step_size,
     euler_steps_into,
+    kkt_at_state,
     network_constants_into,
     network_derivative_into,
     network_matrices_into,
     network_output_into,
     polish_into,
-    state_kkt,
     tick_step_size,
 )
 from .plant import (  # noqa: F401

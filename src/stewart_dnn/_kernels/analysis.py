@@ -219,7 +219,7 @@ WS_STROKE = 4  # every length within [lo, hi]
 
 
 @_pjit
-def workspace_batch(a, bp, P, Rs, lo, hi, inv_length):
+def workspace_batch(a, b_prime, P, Rs, lo, hi, inv_length):
     """Reachability and the singular values of ``A1`` (eq 19) at N poses, fused per block.
 
     ``P`` (N, 3); ``Rs`` (N, 3, 3), or (1, 3, 3) for one rotation at every position. For
@@ -245,7 +245,7 @@ def workspace_batch(a, bp, P, Rs, lo, hi, inv_length):
         k0 = b * _SV_BLOCK
         m = min(_SV_BLOCK, N - k0)
         for k in range(m):
-            jacobian_into(a, bp, P[k0 + k], Rs[0] if one else Rs[k0 + k], Jb[k], r)
+            jacobian_into(a, b_prime, P[k0 + k], Rs[0] if one else Rs[k0 + k], Jb[k], r)
             legs = True
             above = True
             within = True

@@ -11,43 +11,44 @@ from .linalg import _matmul3_into, lu_solve_into
 
 
 @_jit
-def leg_vectors_into(a, bp, p, R, d):
+def leg_vectors_into(a, b_prime, p, R, d):
     """``d_i = p + R b'_i − a_i`` (eq 10), rows of ``d`` (6, 3)."""
     for i in range(6):
         for r in range(3):
-            d[i, r] = p[r] + R[r, 0] * bp[i, 0] + R[r, 1] * bp[i, 1] + R[r, 2] * bp[i, 2] \
-                - a[i, r]
+            d[i, r] = p[r] + R[r, 0] * b_prime[i, 0] + R[r, 1] * b_prime[i, 1] \
+                + R[r, 2] * b_prime[i, 2] - a[i, r]
 
 
 @_jit
-def leg_vectors(a, bp, p, R):
+def leg_vectors(a, b_prime, p, R):
     d = np.empty((6, 3))
-    leg_vectors_into(a, bp, p, R, d)
+    leg_vectors_into(a, b_prime, p, R, d)
     return d
 
 
 @_jit
-def leg_lengths_into(a, bp, p, R, r):
+def leg_lengths_into(a, b_prime, p, R, r):
     """``r_i = |d_i|`` (eq 11)."""
     for i in range(6):
         s = 0.0
         for c in range(3):
-            v = p[c] + R[c, 0] * bp[i, 0] + R[c, 1] * bp[i, 1] + R[c, 2] * bp[i, 2] - a[i, c]
+            v = (p[c] + R[c, 0] * b_prime[i, 0] + R[c, 1] * b_prime[i, 1]
+                 + R[c, 2] * b_prime[i, 2] - a[i, c])
             s += v * v
         r[i] = np.sqrt(s)
 
 
 @_jit
-def jacobian_into(a, bp, p, R, J, r):
+def jacobian_into(a, b_prime, p, R, J, r):
     """``A1`` of eq (19) read with ``ω`` (errata 2) and the lengths ``r`` it divides by.
 
     Row i is ``[d_iᵀ, ((R b'_i) × d_i)ᵀ] / r_i``. A zero-length leg gives non-finite rows;
     the public :func:`~stewart_dnn.kinematics.jacobian` checks for it.
     """
     for i in range(6):
-        rb0 = R[0, 0] * bp[i, 0] + R[0, 1] * bp[i, 1] + R[0, 2] * bp[i, 2]
-        rb1 = R[1, 0] * bp[i, 0] + R[1, 1] * bp[i, 1] + R[1, 2] * bp[i, 2]
-        rb2 = R[2, 0] * bp[i, 0] + R[2, 1] * bp[i, 1] + R[2, 2] * bp[i, 2]
+        rb0 = R[0, 0] * b_prime[i, 0] + R[0, 1] * b_prime[i, 1] + R[0, 2] * b_prime[i, 2]
+        rb1 = R[1, 0] * b_prime[i, 0] + R[1, 1] * b_prime[i, 1] + R[1, 2] * b_prime[i, 2]
+        rb2 = R[2, 0] * b_prime[i, 0] + R[2, 1] * b_prime[i, 1] + R[2, 2] * b_prime[i, 2]
         d0 = p[0] + rb0 - a[i, 0]
         d1 = p[1] + rb1 - a[i, 1]
         d2 = p[2] + rb2 - a[i, 2]
@@ -62,22 +63,22 @@ def jacobian_into(a, bp, p, R, J, r):
 
 
 @_jit
-def jacobian_lengths(a, bp, p, R):
+def jacobian_lengths(a, b_prime, p, R):
     """``(A1, r)`` of eq (19) and (11), freshly allocated."""
     J = np.empty((6, 6))
     r = np.empty(6)
-    jacobian_into(a, bp, p, R, J, r)
+    jacobian_into(a, b_prime, p, R, J, r)
     return J, r
 
 
 @_pjit
-def jacobian_batch(a, bp, P, Rs):
+def jacobian_batch(a, b_prime, P, Rs):
     """``A1`` and ``r`` for N poses ``P`` (N, 3), ``Rs`` (N, 3, 3): ``(N, 6, 6)``, ``(N, 6)``."""
     n = P.shape[0]
     J = np.empty((n, 6, 6))
     r = np.empty((n, 6))
     for k in prange(n):
-        jacobian_into(a, bp, P[k], Rs[k], J[k], r[k])
+        jacobian_into(a, b_prime, P[k], Rs[k], J[k], r[k])
     return J, r
 
 
@@ -140,9 +141,9 @@ def so3_log_into(R, w):
 
 
 @_jit
-def fk_residual_into(a, bp, lengths, p, R, f):
+def fk_residual_into(a, b_prime, lengths, p, R, f):
     """``f = r − r(p, R)`` (the eq-11 residual FK drives to zero); returns ``|f|²``."""
-    leg_lengths_into(a, bp, p, R, f)
+    leg_lengths_into(a, b_prime, p, R, f)
     cost = 0.0
     for i in range(6):
         f[i] = lengths[i] - f[i]
@@ -151,14 +152,14 @@ def fk_residual_into(a, bp, lengths, p, R, f):
 
 
 @_jit
-def _fk_try(a, bp, lengths, p, R, step, delta, p_new, R_new, E, f_new, w):
+def _fk_trial_residual(a, b_prime, lengths, p, R, step, delta, p_new, R_new, E, f_new, w):
     for c in range(3):
         p_new[c] = p[c] + step * delta[c]
     for c in range(3):
         w[c] = step * delta[3 + c]
     so3_exp_into(w, E)
     _matmul3_into(E, R, R_new)
-    return fk_residual_into(a, bp, lengths, p_new, R_new, f_new)
+    return fk_residual_into(a, b_prime, lengths, p_new, R_new, f_new)
 
 
 @_jit
@@ -176,13 +177,13 @@ def _absmax(f):
 
 
 @_jit
-def forward_kinematics_into(a, bp, lengths, p, R, tol, max_iter):
+def forward_kinematics_into(a, b_prime, lengths, p, R, tol, max_iter):
     """:func:`forward_kinematics_work` with its scratch allocated."""
-    return forward_kinematics_work(a, bp, lengths, p, R, tol, max_iter, np.empty(FK_WORK))
+    return forward_kinematics_work(a, b_prime, lengths, p, R, tol, max_iter, np.empty(FK_WORK))
 
 
 @_jit
-def forward_kinematics_work(a, bp, lengths, p, R, tol, max_iter, ws):
+def forward_kinematics_work(a, b_prime, lengths, p, R, tol, max_iter, ws):
     """Newton's method on the twist, then Levenberg-Marquardt if Newton stalls.
 
     Solves ``|p + R b'_i − a_i| = r_i`` (eq 11) for ``(p, R)``, starting from (and writing
@@ -214,19 +215,20 @@ def forward_kinematics_work(a, bp, lengths, p, R, tol, max_iter, ws):
     w = ws[129:132]
     _copy1(p0, p)
     _copy2(R0, R)
-    cost = fk_residual_into(a, bp, lengths, p, R, f)
+    cost = fk_residual_into(a, b_prime, lengths, p, R, f)
     it = 0
     for it in range(1, max_iter + 1):
         res = _absmax(f)
         if res <= tol:
             return res, it - 1, 0
-        jacobian_into(a, bp, p, R, J, rr)
+        jacobian_into(a, b_prime, p, R, J, rr)
         if not lu_solve_into(J, f, delta, W, piv):
             break
         step = 1.0
         ok = False
         for _ in range(30):
-            cost_new = _fk_try(a, bp, lengths, p, R, step, delta, p_new, R_new, E, f_new, w)
+            cost_new = _fk_trial_residual(a, b_prime, lengths, p, R, step, delta, p_new, R_new, E,
+                                          f_new, w)
             if cost_new < cost or cost_new == 0.0:
                 ok = True
                 break
@@ -237,18 +239,18 @@ def forward_kinematics_work(a, bp, lengths, p, R, tol, max_iter, ws):
         _copy2(R, R_new)
         _copy1(f, f_new)
         cost = cost_new
-    cost = fk_residual_into(a, bp, lengths, p, R, f)
+    cost = fk_residual_into(a, b_prime, lengths, p, R, f)
     if not np.isfinite(cost):
         _copy1(p, p0)
         _copy2(R, R0)
-        cost = fk_residual_into(a, bp, lengths, p, R, f)
+        cost = fk_residual_into(a, b_prime, lengths, p, R, f)
     lam = 1e-3
     k = 0
     for k in range(1, 20 * max_iter + 1):
         res = _absmax(f)
         if res <= tol:
             return res, it + k - 1, 0
-        jacobian_into(a, bp, p, R, J, rr)
+        jacobian_into(a, b_prime, p, R, J, rr)
         for i in range(6):
             s = 0.0
             for q in range(6):
@@ -265,7 +267,8 @@ def forward_kinematics_work(a, bp, lengths, p, R, tol, max_iter, ws):
         solved = lu_solve_into(A, g, delta, W, piv)
         cost_new = np.inf
         if solved:
-            cost_new = _fk_try(a, bp, lengths, p, R, 1.0, delta, p_new, R_new, E, f_new, w)
+            cost_new = _fk_trial_residual(a, b_prime, lengths, p, R, 1.0, delta, p_new, R_new, E,
+                                          f_new, w)
         if solved and np.isfinite(cost_new) and cost_new < cost:
             _copy1(p, p_new)
             _copy2(R, R_new)

@@ -28,13 +28,13 @@ def step_size_work(n):
 
 
 @_jit
-def solve_free_work(n):
-    """Size of the float scratch :func:`_solve_free` needs for a state of size ``n``."""
+def solve_unclamped_work(n):
+    """Size of the float scratch :func:`_solve_unclamped` needs for a state of size ``n``."""
     return 2 * n * n + 6 * n
 
 
 @_jit
-def memo_size(n, n_free):
+def polish_memo_size(n, n_free):
     """Size of the bool ``memo`` that makes :func:`equilibrium_into` resumable."""
     return 2 + 3 * (n - n_free) + n
 
@@ -43,7 +43,7 @@ def memo_size(n, n_free):
 def equilibrium_work(n, n_free):
     """Size of the float scratch of :func:`equilibrium_into` (its flags, when it is given
     no ``memo``, are a bool view of the last floats)."""
-    return 2 * n + solve_free_work(n) + (memo_size(n, n_free) + 7) // 8
+    return 2 * n + solve_unclamped_work(n) + (polish_memo_size(n, n_free) + 7) // 8
 
 
 TICK_OPTIMAL = 0
@@ -51,14 +51,14 @@ TICK_RELAXED = 1
 TICK_MAX_ITER = 2
 
 
-# fopt, iopt, dyn, out: the small option and state vectors of a controller tick
+# fopt, iopt, tick_state, out: the small option and state vectors of a controller tick
 F_GAIN, F_TOL, F_RHO, F_COND, F_ORIENT = 0, 1, 2, 3, 4
 F_SIZE = 5
 I_MAX_ITER, I_CHECK, I_POLISH, I_DETECT, I_PROBE = 0, 1, 2, 3, 4
 I_SIZE = 5
 
 
-# dyn: the step bound (an upper bound of λ_max of M), whether the last tick was relaxed,
+# tick_state: the step bound (an upper bound of λ_max of M), whether the last tick was relaxed,
 # the last extreme eigenvalues of JᵀJ (warm starts of cond(J)), whether the limits changed
 # since the last tick (a fault: the next tick takes the certificate first), the power vector
 D_LMAX, D_RELAXED, D_CMAX, D_CMIN, D_LIMITS, D_VEC = 0, 1, 2, 3, 4, 5
@@ -71,7 +71,7 @@ O_SIZE = 6
 def active_set_work(n):
     """Size of the float scratch of :func:`active_set_into` (its working set is a bool view
     of the last floats)."""
-    return n + solve_free_work(n) + (n + 7) // 8
+    return n + solve_unclamped_work(n) + (n + 7) // 8
 
 
 @_jit
@@ -105,7 +105,7 @@ CONDITION_WORK = 36 + 6 + 5 + 6 + 6
 @_jit
 def network_solve_work(n, n_free):
     """Size of the float scratch of :func:`network_solve`."""
-    return 2 * n + (memo_size(n, n_free) + 7) // 8 + max(
+    return 2 * n + (polish_memo_size(n, n_free) + 7) // 8 + max(
         equilibrium_work(n, n_free), relaxed_equilibrium_work(n, n_free), CERT_WORK)
 
 
@@ -177,21 +177,23 @@ POSE_SIZE = POSE_R + 9
 # tick then unboxes two arrays instead of thirty-odd, which is most of a tick's Python
 # overhead, and a compiled loop runs the same tick on the same buffer. The segments, in
 # buffer order (shapes in :func:`segment_shapes`):
-SEGMENTS = ("a", "bp", "offset", "L1", "L2", "W1", "W2", "B", "b0", "S", "rowleg", "fopt",
-            "x", "x_rel", "dyn", "J", "r", "A2", "alpha", "b", "M", "c", "G", "Gm", "pr",
-            "tau_solver", "tau", "kkt", "out", "MV", "Gm22", "pin", "Rref", "pref", "traj",
+SEGMENTS = ("a", "b_prime", "offset", "L1", "L2", "W1", "W2", "B", "b0", "S", "rowleg", "fopt",
+            "x", "x_rel", "tick_state", "J", "r", "A2", "alpha", "b", "M", "c", "G", "gram",
+            "pose_rate",
+            "tau_solver", "tau", "kkt", "out", "M_limits", "gram_limits", "pin", "Rref",
+            "pose_rate_ref", "traj",
             "work")
 # Their indices (``tests/test_layout.py`` checks them against SEGMENTS). Constants: base and
 # platform points, the end-effector offset, Λ1, Λ2, their inverse factors, the limits
 # B τ ≤ b0 + S r (eq 22) and each row's box leg, the float options. Warm states: the
-# network's state and relaxed state, ``dyn`` (D_*). Per tick: A1 = J (eq 19), the leg
+# network's state and relaxed state, ``tick_state`` (D_*). Per tick: A1 = J (eq 19), the leg
 # lengths at the measured pose, the task A2, α (eq 20), the bounds b, the network's M, c,
-# G, Gm (eq 33), the outputs π̇, τ of the solver and the command τ, the KKT residuals, the
-# ``out`` values (O_*), the network's constants MV, Gm22, the tick's inputs ``pin``
+# G, gram (eq 33), the outputs π̇, τ of the solver and the command τ, the KKT residuals, the
+# ``out`` values (O_*), the network's constants M_limits, gram_limits, the tick's inputs ``pin``
 # (PIN_*), the reference rotation and preferred rate of note 9, the trajectory (TRAJ_*),
 # the scratch of :func:`tick_work`.
 SEG_A = 0
-SEG_BP = 1
+SEG_B_PRIME = 1
 SEG_OFFSET = 2
 SEG_L1 = 3
 SEG_L2 = 4
@@ -204,7 +206,7 @@ SEG_ROWLEG = 10
 SEG_FOPT = 11
 SEG_X = 12
 SEG_X_REL = 13
-SEG_DYN = 14
+SEG_TICK_STATE = 14
 SEG_J = 15
 SEG_R = 16
 SEG_A2 = 17
@@ -213,17 +215,17 @@ SEG_BOUND = 19  # "b": the bounds b0 + S r of this tick (SEG_B is the matrix B)
 SEG_M = 20
 SEG_C = 21
 SEG_G = 22
-SEG_GM = 23
-SEG_PR = 24
+SEG_GRAM = 23
+SEG_POSE_RATE = 24
 SEG_TAU_SOLVER = 25
 SEG_TAU = 26
 SEG_KKT = 27
 SEG_OUT = 28
-SEG_MV = 29
-SEG_GM22 = 30
+SEG_M_LIMITS = 29
+SEG_GRAM_LIMITS = 30
 SEG_PIN = 31
 SEG_RREF = 32
-SEG_PREF = 33
+SEG_POSE_RATE_REF = 33
 SEG_TRAJ = 34
 SEG_WORK = 35
 
@@ -248,13 +250,13 @@ IW_SIZE = IW_SPEED_ROWS + 6 * 2
 def segment_shapes(k: int) -> dict[str, tuple[int, ...]]:
     """Shape of each segment of the packed buffer for ``k`` limit rows (m = 3)."""
     n = 9 + k
-    return {"a": (6, 3), "bp": (6, 3), "offset": (3,), "L1": (6, 6), "L2": (6, 6),
+    return {"a": (6, 3), "b_prime": (6, 3), "offset": (3,), "L1": (6, 6), "L2": (6, 6),
             "W1": (6, 6), "W2": (6, 6), "B": (k, 6), "b0": (k,), "S": (k, 6),
-            "rowleg": (k,), "fopt": (F_SIZE,), "x": (n,), "x_rel": (n,), "dyn": (D_SIZE,),
+            "rowleg": (k,), "fopt": (F_SIZE,), "x": (n,), "x_rel": (n,), "tick_state": (D_SIZE,),
             "J": (6, 6), "r": (6,), "A2": (3, 6), "alpha": (3,), "b": (k,), "M": (n, n),
-            "c": (n,), "G": (6, n), "Gm": (12, 12), "pr": (6,), "tau_solver": (6,),
-            "tau": (6,), "kkt": (7,), "out": (O_SIZE,), "MV": (n, n), "Gm22": (6, 6),
-            "pin": (PIN_SIZE,), "Rref": (3, 3), "pref": (6,), "traj": (TRAJ_SIZE,),
+            "c": (n,), "G": (6, n), "gram": (12, 12), "pose_rate": (6,), "tau_solver": (6,),
+            "tau": (6,), "kkt": (7,), "out": (O_SIZE,), "M_limits": (n, n), "gram_limits": (6, 6),
+            "pin": (PIN_SIZE,), "Rref": (3, 3), "pose_rate_ref": (6,), "traj": (TRAJ_SIZE,),
             "work": (tick_work(n, 9),)}
 
 

@@ -61,16 +61,16 @@ from .layout import (
     REC_X,
     RUN_OK,
     SEG_B0,
-    SEG_DYN,
     SEG_FOPT,
     SEG_L1,
     SEG_L2,
     SEG_OUT,
     SEG_PIN,
-    SEG_PR,
-    SEG_PREF,
+    SEG_POSE_RATE,
+    SEG_POSE_RATE_REF,
     SEG_TAU,
     SEG_TAU_SOLVER,
+    SEG_TICK_STATE,
     SEG_X,
     SEG_X_REL,
     SETTLE_S,
@@ -123,12 +123,12 @@ def sampled_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, recor
     speed_rows = iw[IW_SPEED_ROWS:IW_SPEED_ROWS + 12]
     pin = segment(ctrl, iw, SEG_PIN)
     b0 = segment(ctrl, iw, SEG_B0)
-    dyn = segment(ctrl, iw, SEG_DYN)
+    tick_state = segment(ctrl, iw, SEG_TICK_STATE)
     fopt = segment(ctrl, iw, SEG_FOPT)
     L1 = _mat(segment(ctrl, iw, SEG_L1), 6, 6)
     L2 = _mat(segment(ctrl, iw, SEG_L2), 6, 6)
-    pr = segment(ctrl, iw, SEG_PR)
-    pref = segment(ctrl, iw, SEG_PREF)
+    pose_rate = segment(ctrl, iw, SEG_POSE_RATE)
+    pose_rate_ref = segment(ctrl, iw, SEG_POSE_RATE_REF)
     tau_solver = segment(ctrl, iw, SEG_TAU_SOLVER)
     tau = segment(ctrl, iw, SEG_TAU)
     out = segment(ctrl, iw, SEG_OUT)
@@ -143,7 +143,7 @@ def sampled_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, recor
     for j in range(nt):
         i = i0 + j
         if _apply_faults(i, faults, speed_rows, b0, cap):
-            dyn[D_LIMITS] = 1.0
+            tick_state[D_LIMITS] = 1.0
         for q in range(POSE_SIZE):
             pin[PIN_POSE + q] = pose[q]
         for q in range(6):
@@ -152,7 +152,8 @@ def sampled_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, recor
         obj = 0.0  # eq (23a), with the preferred rate of note 9 where there is one
         for q in range(6):
             for u in range(6):
-                obj += 0.5 * (pr[q] - pref[q]) * L1[q, u] * (pr[u] - pref[u]) \
+                obj += 0.5 * (pose_rate[q] - pose_rate_ref[q]) * L1[q, u] \
+                    * (pose_rate[u] - pose_rate_ref[u]) \
                     + 0.5 * tau_solver[q] * L2[q, u] * tau_solver[u]
         if record_series:
             row = rec[j]

@@ -5,18 +5,19 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import _copy1, _jit, _jit_inline, _mat, runtime
-from .layout import D_LMAX, D_VEC, equilibrium_work, memo_size, solve_free_work
+from .layout import D_LMAX, D_VEC, equilibrium_work, polish_memo_size, solve_unclamped_work
 from .linalg import _matvec_into, _power_steps, cho_solve_into, cholesky_into, max_eigenvalue
-from .qp import _kkt_state_into
+from .qp import _kkt_at_state_into
 
 
 @_jit
-def network_constants_into(B, W2, n_free, MV, Gm22):
+def network_constants_into(B, W2, n_free, M_limits, gram_limits):
     """The parts of eq (40)'s ``M`` that do not change from tick to tick.
 
     ``V = [I; 0; B]`` (``n × 6``, ``n = n_free + k``) and ``Λ2`` are constant for a
-    controller, so ``MV = V Λ2⁻¹ Vᵀ = Z2 Z2ᵀ`` (``Z2 = V W2ᵀ``, ``W2 = C2⁻¹`` the inverse of the
-    Cholesky factor of ``Λ2``) and the block ``Gm22 = Z2ᵀ Z2`` (6, 6) of the Gram matrix are
+    controller, so ``M_limits = V Λ2⁻¹ Vᵀ = Z2 Z2ᵀ`` (``Z2 = V W2ᵀ``,
+                                                      ``W2 = C2⁻¹`` the inverse of the
+    Cholesky factor of ``Λ2``) and the block ``gram_limits = Z2ᵀ Z2`` (6, 6) of the Gram matrix are
     computed once (:func:`network_matrices_into` adds the per-tick ``U`` part).
     """
     k = B.shape[0]
@@ -38,30 +39,31 @@ def network_constants_into(B, W2, n_free, MV, Gm22):
             if (i < 6 or i >= n_free) and (j < 6 or j >= n_free):
                 for q in range(6):
                     s += Z2[i, q] * Z2[j, q]
-            MV[i, j] = s
-            MV[j, i] = s
+            M_limits[i, j] = s
+            M_limits[j, i] = s
     for u in range(6):
         for v in range(u, 6):
             s = 0.0
             for j in range(n):
                 s += Z2[j, u] * Z2[j, v]
-            Gm22[u, v] = s
-            Gm22[v, u] = s
+            gram_limits[u, v] = s
+            gram_limits[v, u] = s
 
 
 @_jit
-def network_matrices_into(A1, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm, work=None):
-    """``M``, ``c`` of eq (40)/(45), ``G = Λ1⁻¹ Uᵀ`` (eq 26) and the Gram matrix ``Gm``.
+def network_matrices_into(A1, A2, alpha, pose_rate_ref, b, W1, W2, M_limits, gram_limits, M, c, G,
+                          gram, work=None):
+    """``M``, ``c`` of eq (40)/(45), ``G = Λ1⁻¹ Uᵀ`` (eq 26) and the Gram matrix ``gram``.
 
     ``U = [A1; A2; 0]``, ``V = [I; 0; B]`` (``n × 6``, ``n = 6 + m + k``) and
     ``M = U Λ1⁻¹ Uᵀ + V Λ2⁻¹ Vᵀ = Z Zᵀ`` with ``Z = [U W1ᵀ, V W2ᵀ]``, where ``W = C⁻¹`` is
     the inverse of the Cholesky factor ``Λ = C Cᵀ`` (so ``Λ⁻¹ = Wᵀ W``), computed once per
     controller: every per-tick product is then a multiplication, no division. The constant
-    ``V`` part ``MV`` and ``Gm22`` come from :func:`network_constants_into`; only the
+    ``V`` part ``M_limits`` and ``gram_limits`` come from :func:`network_constants_into`; only the
     ``(6 + m)``-square block of ``U`` rows is formed here. ``M`` is symmetric by
-    construction. ``Gm = Zᵀ Z`` (12, 12) has the same non-zero eigenvalues as ``M`` and is
+    construction. ``gram = Zᵀ Z`` (12, 12) has the same non-zero eigenvalues as ``M`` and is
     the smaller one when ``n > 12`` (:func:`euler_step_size`). With a preferred pose rate
-    ``pref`` (note 9) the task rows of ``c`` gain ``U π̇_r``. ``work``: ``6 (6 + m)``
+    ``pose_rate_ref`` (note 9) the task rows of ``c`` gain ``U π̇_r``. ``work``: ``6 (6 + m)``
     floats of scratch (None: allocated).
     """
     m = A2.shape[0]
@@ -78,7 +80,7 @@ def network_matrices_into(A1, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm,
             Z1[j, q] = s
     for i in range(n):
         for j in range(n):
-            M[i, j] = MV[i, j]
+            M[i, j] = M_limits[i, j]
     for i in range(nf):
         for j in range(i, nf):
             s = 0.0
@@ -95,46 +97,46 @@ def network_matrices_into(A1, A2, alpha, pref, b, W1, W2, MV, Gm22, M, c, G, Gm,
                 for u in range(q, 6):
                     s += W1[u, q] * Z1[j, u]
             G[q, j] = s
-    # Gm = [[Z1ᵀZ1, Z1ᵀZ2], [Z2ᵀZ1, Z2ᵀZ2]]; Z1 and Z2 = V W2ᵀ share only the λ1 rows,
+    # gram = [[Z1ᵀZ1, Z1ᵀZ2], [Z2ᵀZ1, Z2ᵀZ2]]; Z1 and Z2 = V W2ᵀ share only the λ1 rows,
     # where Z2 = W2ᵀ
     for u in range(6):
         for v in range(u, 6):
             s11 = 0.0
             for j in range(nf):
                 s11 += Z1[j, u] * Z1[j, v]
-            Gm[u, v] = s11
-            Gm[v, u] = s11
-            Gm[6 + u, 6 + v] = Gm22[u, v]
-            Gm[6 + v, 6 + u] = Gm22[u, v]
+            gram[u, v] = s11
+            gram[v, u] = s11
+            gram[6 + u, 6 + v] = gram_limits[u, v]
+            gram[6 + v, 6 + u] = gram_limits[u, v]
         for v in range(6):
             s12 = 0.0
             for j in range(6):
                 s12 += Z1[j, u] * W2[v, j]
-            Gm[u, 6 + v] = s12
-            Gm[6 + v, u] = s12
+            gram[u, 6 + v] = s12
+            gram[6 + v, u] = s12
     for i in range(6):
         s = 0.0
         for j in range(6):
-            s += A1[i, j] * pref[j]
+            s += A1[i, j] * pose_rate_ref[j]
         c[i] = s
     for i in range(m):
         s = -alpha[i]
         for j in range(6):
-            s += A2[i, j] * pref[j]
+            s += A2[i, j] * pose_rate_ref[j]
         c[6 + i] = s
     for i in range(k):
         c[nf + i] = b[i]
 
 
 @_jit
-def euler_step_size(M, Gm, guess, work=None):
+def euler_step_size(M, gram, guess, work=None):
     """``s = min(1, 1/λ_max(M))`` (why: the module docstring of ``solvers.dnn``), with
-    ``λ_max`` from the smaller of ``M`` and its Gram matrix ``Gm``; ``guess`` (e.g. the
+    ``λ_max`` from the smaller of ``M`` and its Gram matrix ``gram``; ``guess`` (e.g. the
     previous tick's ``λ_max``, or 0) warm-starts :func:`max_eigenvalue`. Returns
     ``(s, λ_max)``. ``work``: ``d² + 4d`` floats of scratch, ``d = min(n, 12)`` (None:
     allocated)."""
     n = M.shape[0]
-    A = M if n <= 12 else Gm
+    A = M if n <= 12 else gram
     d = A.shape[0]
     wk = np.empty(d * d + 4 * d) if work is None else work[:d * d + 4 * d]
     lmax = max_eigenvalue(A, _mat(wk[:d * d], d, d), guess, wk[d * d:])
@@ -151,7 +153,7 @@ POWER_STEPS = 2
 
 
 @_jit
-def _above_spectrum(A, ub, T, L):
+def _is_spectral_upper_bound(A, ub, T, L):
     """Whether ``ub I − A`` is positive definite, i.e. ``λ_max(A) < ub`` (Cholesky; ``T``,
     ``L`` are scratch of ``A``'s shape)."""
     d = A.shape[0]
@@ -163,28 +165,28 @@ def _above_spectrum(A, ub, T, L):
 
 
 @_jit
-def tick_step_size(M, Gm, dyn, work):
+def tick_step_size(M, gram, tick_state, work):
     """The Euler step of a controller tick, ``s = min(1, 1/ub)`` with ``ub ≥ λ_max(M)``
-    within ``STEP_BRACKET`` (see there), warm from the power vector in ``dyn``; the exact
+    within ``STEP_BRACKET`` (see there), warm from the power vector in ``tick_state``; the exact
     :func:`euler_step_size` when the bracket fails (first tick, a jump of the spectrum).
-    Stores ``ub`` in ``dyn[D_LMAX]``; returns ``(s, ub)``. ``work``: float scratch of
+    Stores ``ub`` in ``tick_state[D_LMAX]``; returns ``(s, ub)``. ``work``: float scratch of
     :func:`step_size_work`."""
     n = M.shape[0]
-    A = M if n <= 12 else Gm
+    A = M if n <= 12 else gram
     d = A.shape[0]
-    v = dyn[D_VEC:D_VEC + d]
+    v = tick_state[D_VEC:D_VEC + d]
     ws = work[:d + 2 * d * d]
     w = ws[:d]
-    if dyn[D_LMAX] > 0.0:
+    if tick_state[D_LMAX] > 0.0:
         theta = _power_steps(A, v, runtime(POWER_STEPS), w)
         ub = theta * (1.0 + STEP_BRACKET)
-        if theta > 0.0 and _above_spectrum(A, ub, _mat(ws[d:d + d * d], d, d),
+        if theta > 0.0 and _is_spectral_upper_bound(A, ub, _mat(ws[d:d + d * d], d, d),
                                            _mat(ws[d + d * d:], d, d)):
-            dyn[D_LMAX] = ub
+            tick_state[D_LMAX] = ub
             return min(1.0, 1.0 / ub), ub
-    s, lmax = euler_step_size(M, Gm, dyn[D_LMAX], work[d + 2 * d * d:])
+    s, lmax = euler_step_size(M, gram, tick_state[D_LMAX], work[d + 2 * d * d:])
     _power_steps(A, v, runtime(4), w)  # the vector for the next tick's bracket
-    dyn[D_LMAX] = lmax
+    tick_state[D_LMAX] = lmax
     return s, lmax
 
 
@@ -247,17 +249,17 @@ def euler_steps_into(x, M, c, n_free, s, n_steps, y):
 
 
 @_jit
-def network_output_into(x, G, A1, pref, pr, tau):
-    """``π̇ = G x + π̇_r`` (eq 26; ``π̇_r = pref`` of note 9, zero for eq 23a) and
+def network_output_into(x, G, A1, pose_rate_ref, pose_rate, tau):
+    """``π̇ = G x + π̇_r`` (eq 26; ``π̇_r = pose_rate_ref`` of note 9, zero for eq 23a) and
     ``τ = A1 π̇`` (eq 33d)."""
-    _matvec_into(G, x, pr, 1.0)
+    _matvec_into(G, x, pose_rate, 1.0)
     for i in range(6):
-        pr[i] += pref[i]
-    _matvec_into(A1, pr, tau, 1.0)
+        pose_rate[i] += pose_rate_ref[i]
+    _matvec_into(A1, pose_rate, tau, 1.0)
 
 
 @_jit
-def _pattern_into(x, M, c, n_free, pattern, y):
+def _projection_pattern_into(x, M, c, n_free, pattern, y):
     """Which ``μ`` the projection passes: ``(x − F(x))_i > 0`` for ``i ≥ n_free`` (``y``:
     scratch of the state's size)."""
     n = x.shape[0]
@@ -266,16 +268,16 @@ def _pattern_into(x, M, c, n_free, pattern, y):
         pattern[i - n_free] = (x[i] - y[i]) > 0.0
 
 
-# The shift of the Tikhonov fallback of :func:`_solve_free` (relative to the largest
+# The shift of the Tikhonov fallback of :func:`_solve_unclamped` (relative to the largest
 # diagonal): far above the Cholesky pivot threshold (_CHOL_REL_PIVOT), far below any
 # eigenvalue that matters at the tolerances used (1e-9 relative).
 SINGULAR_SHIFT = 1e-11
 
 
 @_jit
-def _solve_free(M, c, n, inW, y, work, refine=True):
+def _solve_unclamped(M, c, n, inW, y, work, refine=True):
     """``y_F = −M_FF⁻¹ c_F`` on the indices not in the working set ``inW``, ``y_W = 0``.
-    ``work`` is float scratch of :func:`solve_free_work` ``(n)`` (no allocation per call);
+    ``work`` is float scratch of :func:`solve_unclamped_work` ``(n)`` (no allocation per call);
     ``refine=False`` skips the iterative refinement (an active set's inner passes)."""
     idx = work[2 * n * n + 5 * n:2 * n * n + 6 * n].view(np.int64)
     nf = 0
@@ -357,9 +359,9 @@ def polish_into(x, M, c, n_free, out, clamped, work):
 
     With ``S`` = the free block plus the ``μ`` entries the projection does not clamp, a
     rest point with that pattern has ``x_S`` solving ``M_SS x_S = −c_S`` and ``x_i = 0``
-    elsewhere (eq 34-36), solved by :func:`_solve_free` (Cholesky; least squares when
+    elsewhere (eq 34-36), solved by :func:`_solve_unclamped` (Cholesky; least squares when
     redundant limits make it singular). ``μ`` is kept in ``Ω`` (eq 41). ``M`` is symmetric
-    (:func:`_affine_into`); ``clamped`` (n, bool) and ``work`` (:func:`solve_free_work`)
+    (:func:`_affine_into`); ``clamped`` (n, bool) and ``work`` (:func:`solve_unclamped_work`)
     are scratch.
     """
     n = x.shape[0]
@@ -377,7 +379,7 @@ def polish_pattern_into(M, c, n_free, out, clamped, work):
     negative are clamped to 0 and marked in ``clamped`` (the pattern of the answer); returns
     how many."""
     n = out.shape[0]
-    _solve_free(M, c, n, clamped, out, work, runtime(True))
+    _solve_unclamped(M, c, n, clamped, out, work, runtime(True))
     for i in range(n_free, n):
         if out[i] < 0.0 and not clamped[i]:
             # A locked leg's two rows (B_j = −B_i, both passed): M e_i = −M e_j, so the rest
@@ -400,11 +402,13 @@ def polish_pattern_into(M, c, n_free, out, clamped, work):
 
 
 @_jit
-def state_kkt(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt):
+def kkt_at_state(x, M, c, G, A1, A2, alpha, pose_rate_ref, B, b, L1, L2, n_free, inv_rho,
+                 pose_rate, tau, kkt):
     """KKT residuals (eq 24) of the network's outputs at state ``x``; returns their max
     (for the relaxed problem, ``inv_rho > 0``, relative to ``max(1, ‖x‖∞)``)."""
-    network_output_into(x, G, A1, pref, pr, tau)
-    res = _kkt_state_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, x, inv_rho, kkt)
+    network_output_into(x, G, A1, pose_rate_ref, pose_rate, tau)
+    res = _kkt_at_state_into(A1, A2, alpha, pose_rate_ref, B, b, L1, L2, pose_rate, tau, x,
+                             inv_rho, kkt)
     if inv_rho > 0.0:
         # The relaxed problem's multipliers are ρ × the task residual (1e5 at ρ = 1e6 and a
         # task 0.1 m/s out of reach), so its residuals are measured relative to them.
@@ -416,19 +420,21 @@ def state_kkt(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr
 
 
 @_jit
-def fresh_memo(work, n, n_free):
+def fresh_polish_memo(work, n, n_free):
     """The zeroed ``memo`` of a fresh :func:`equilibrium_into` run, carved from ``work``
     (:func:`equilibrium_work`) where that run would carve its own: callers pass it instead
     of ``None``, so that the kernel is compiled once, for a bool array."""
-    nsw = solve_free_work(n)
-    flags = work[2 * n + nsw:equilibrium_work(n, n_free)].view(np.bool_)[:memo_size(n, n_free)]
+    nsw = solve_unclamped_work(n)
+    region = work[2 * n + nsw:equilibrium_work(n, n_free)].view(np.bool_)
+    flags = region[:polish_memo_size(n, n_free)]
     flags[:] = False
     return flags
 
 
 @_jit
-def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, tol, max_iter,
-                     check_every, polish, pr, tau, kkt, inv_rho=0.0, memo=None, work=None):
+def equilibrium_into(x, M, c, G, A1, A2, alpha, pose_rate_ref, B, b, L1, L2, n_free, s, tol,
+                     max_iter,
+                     check_every, polish, pose_rate, tau, kkt, inv_rho=0.0, memo=None, work=None):
     """Run the network from ``x`` (in place) until its KKT residual is ``≤ tol``.
 
     Every ``check_every`` Euler steps the residual is checked. With ``polish``, whenever
@@ -437,19 +443,19 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, t
     an equilibrium of eq (33), found early (note 7). Returns ``(iterations, residual)``;
     never more than ``max_iter`` steps.
 
-    ``memo`` (bool, :func:`memo_size`; its first two entries False for a fresh start) keeps
+    ``memo`` (bool, :func:`polish_memo_size`; its first two entries False for a fresh start) keeps
     what the polish remembers of the clamping patterns: a run stopped after ``max_iter``
     steps and called again with the same ``memo`` goes on exactly as one uninterrupted run.
     ``work``: float scratch of :func:`equilibrium_work` (None: allocated).
     """
     n = x.shape[0]
     k = n - n_free
-    nsw = solve_free_work(n)
+    nsw = solve_unclamped_work(n)
     wk = np.empty(equilibrium_work(n, n_free)) if work is None else work
     y = wk[:n]
     xp = wk[n:2 * n]
     solve_work = wk[2 * n:2 * n + nsw]
-    flags = fresh_memo(wk, n, n_free) if memo is None else memo
+    flags = fresh_polish_memo(wk, n, n_free) if memo is None else memo
     pat = flags[2:2 + k]
     last = flags[2 + k:2 + 2 * k]
     tried = flags[2 + 2 * k:2 + 3 * k]
@@ -457,10 +463,11 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, t
     have_last = flags[0]
     have_tried = flags[1]
     it = 0
-    res = state_kkt(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr, tau, kkt)
+    res = kkt_at_state(x, M, c, G, A1, A2, alpha, pose_rate_ref, B, b, L1, L2, n_free, inv_rho,
+                       pose_rate, tau, kkt)
     while res > tol and it < max_iter:
         if polish:
-            _pattern_into(x, M, c, n_free, pat, y)
+            _projection_pattern_into(x, M, c, n_free, pat, y)
             same_last = have_last
             if have_last:
                 for i in range(k):
@@ -477,7 +484,8 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, t
                 _copy1(tried, pat)
                 have_tried = True
                 dropped = polish_into(x, M, c, n_free, xp, clamped, solve_work)
-                rp = state_kkt(xp, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr,
+                rp = kkt_at_state(xp, M, c, G, A1, A2, alpha, pose_rate_ref, B, b, L1, L2, n_free,
+                                  inv_rho, pose_rate,
                                tau, kkt)
                 for _ in range(POLISH_DROPS):
                     if rp <= tol or dropped == 0:
@@ -485,8 +493,8 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, t
                     # μ that came out negative: not the final pattern yet; the rest point
                     # with them clamped too (one active-set step), before more dynamics
                     dropped = polish_pattern_into(M, c, n_free, xp, clamped, solve_work)
-                    rp = state_kkt(xp, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free,
-                                   inv_rho, pr, tau, kkt)
+                    rp = kkt_at_state(xp, M, c, G, A1, A2, alpha, pose_rate_ref, B, b, L1, L2,
+                                      n_free, inv_rho, pose_rate, tau, kkt)
                 if rp <= tol:
                     _copy1(x, xp)
                     flags[0] = have_last
@@ -497,9 +505,9 @@ def equilibrium_into(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, s, t
         nst = min(check_every, max_iter - it)
         euler_steps_into(x, M, c, n_free, s, nst, y)
         it += nst
-        res = state_kkt(x, M, c, G, A1, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr,
-                        tau, kkt)
+        res = kkt_at_state(x, M, c, G, A1, A2, alpha, pose_rate_ref, B, b, L1, L2, n_free, inv_rho,
+                           pose_rate, tau, kkt)
     flags[0] = have_last
     flags[1] = have_tried
-    # pr, tau, kkt hold the outputs of the final x
+    # pose_rate, tau, kkt hold the outputs of the final x
     return it, res

@@ -20,12 +20,12 @@ def affine_limits_into(b0, S, r, b):
 
 
 @_jit
-def kkt_residuals_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, lam1, lam2, mu, inv_rho,
-                       out):
+def kkt_residuals_into(A1, A2, alpha, pose_rate_ref, B, b, L1, L2, pose_rate, tau, lam1, lam2, mu,
+                       inv_rho, out):
     """The seven KKT residuals of eq (24) (max-norms, order of ``qp.KKT_KEYS``); their max.
 
     ``inv_rho > 0`` checks the relaxed problem instead (``docs/paper-notes.md``, note 8):
-    its task condition is ``α − A2 π̇ = λ2 / ρ`` in place of (24d). ``pref`` is the
+    its task condition is ``α − A2 π̇ = λ2 / ρ`` in place of (24d). ``pose_rate_ref`` is the
     preferred pose rate ``π̇_r`` (note 9; zero for the paper's eq 23a): (24a) reads
     ``Λ1 (π̇ − π̇_r) − A1ᵀλ1 − A2ᵀλ2 = 0``.
     """
@@ -35,11 +35,12 @@ def kkt_residuals_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, lam1, lam2, m
     x[:6] = lam1
     x[6:6 + m] = lam2
     x[6 + m:] = mu
-    return _kkt_state_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, x, inv_rho, out)
+    return _kkt_at_state_into(A1, A2, alpha, pose_rate_ref, B, b, L1, L2, pose_rate, tau, x,
+                              inv_rho, out)
 
 
 @_jit
-def _kkt_state_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, x, inv_rho, out):
+def _kkt_at_state_into(A1, A2, alpha, pose_rate_ref, B, b, L1, L2, pose_rate, tau, x, inv_rho, out):
     """:func:`kkt_residuals_into` with the multipliers as one state ``x = [λ1, λ2, μ]``
     (indexed in place: slices of it would cost more than the arithmetic)."""
     m = A2.shape[0]
@@ -52,7 +53,7 @@ def _kkt_state_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, x, inv_rho, out)
     for i in range(6):
         s = 0.0
         for j in range(6):
-            s += L1[i, j] * (pr[j] - pref[j]) - A1[j, i] * x[j]
+            s += L1[i, j] * (pose_rate[j] - pose_rate_ref[j]) - A1[j, i] * x[j]
         for j in range(m):
             s -= A2[j, i] * x[6 + j]
         r0 = max(r0, abs(s))
@@ -64,12 +65,12 @@ def _kkt_state_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, x, inv_rho, out)
         r1 = max(r1, abs(s))
         s = tau[i]
         for j in range(6):
-            s -= A1[i, j] * pr[j]
+            s -= A1[i, j] * pose_rate[j]
         r2 = max(r2, abs(s))
     for i in range(m):
         s = alpha[i] - inv_rho * x[6 + i]
         for j in range(6):
-            s -= A2[i, j] * pr[j]
+            s -= A2[i, j] * pose_rate[j]
         r3 = max(r3, abs(s))
     r4 = 0.0
     r5 = 0.0
@@ -93,7 +94,7 @@ def _kkt_state_into(A1, A2, alpha, pref, B, b, L1, L2, pr, tau, x, inv_rho, out)
 
 
 @_jit
-def pinv_into(A1, A2, alpha, pref, L1, L2, pr, tau, lam1, lam2):
+def pinv_into(A1, A2, alpha, pose_rate_ref, L1, L2, pose_rate, tau, lam1, lam2):
     """The limit-free weighted minimum-norm solution (Table I's baseline).
 
     ``W = Λ1 + A1ᵀ Λ2 A1``, ``π̇ = W⁻¹A2ᵀ (A2 W⁻¹ A2ᵀ)⁻¹ α``, ``λ1 = −Λ2 τ`` (eq 24b, μ = 0);
@@ -132,7 +133,7 @@ def pinv_into(A1, A2, alpha, pref, L1, L2, pr, tau, lam1, lam2):
     if not cholesky_into(S, Ls):
         return False
     u = np.empty(6)
-    _matvec_into(L1, pref, u, 1.0)
+    _matvec_into(L1, pose_rate_ref, u, 1.0)
     cho_solve_into(Lw, u, u)
     rhs = np.empty(m)
     for i in range(m):
@@ -141,20 +142,20 @@ def pinv_into(A1, A2, alpha, pref, L1, L2, pr, tau, lam1, lam2):
             acc -= A2[i, q] * u[q]
         rhs[i] = acc
     cho_solve_into(Ls, rhs, lam2)
-    _matvec_into(WA, lam2, pr, 1.0)
+    _matvec_into(WA, lam2, pose_rate, 1.0)
     for i in range(6):
-        pr[i] += u[i]
-    _matvec_into(A1, pr, tau, 1.0)
+        pose_rate[i] += u[i]
+    _matvec_into(A1, pose_rate, tau, 1.0)
     _matvec_into(L2, tau, lam1, -1.0)
     return True
 
 
 @_jit
-def _task_residual(A2, alpha, pr):
+def _task_residual(A2, alpha, pose_rate):
     s2 = 0.0
     for i in range(A2.shape[0]):
         s = alpha[i]
         for j in range(6):
-            s -= A2[i, j] * pr[j]
+            s -= A2[i, j] * pose_rate[j]
         s2 += s * s
     return np.sqrt(s2)

@@ -5,9 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import _copy1, _jit, _mat, runtime
-from .layout import RELAXED_PRIMAL_WORK, active_set_work, relaxed_equilibrium_work, solve_free_work
+from .layout import (
+    RELAXED_PRIMAL_WORK,
+    active_set_work,
+    relaxed_equilibrium_work,
+    solve_unclamped_work,
+)
 from .linalg import lu_solve_into
-from .network import _solve_free, equilibrium_into, fresh_memo, state_kkt
+from .network import _solve_unclamped, equilibrium_into, fresh_polish_memo, kkt_at_state
 
 
 @_jit
@@ -74,7 +79,7 @@ def active_set_into(x, M, c, n_free, passes, work=None):
     (``passes`` at most). ``work``: float scratch of :func:`active_set_work` (None:
     allocated)."""
     n = x.shape[0]
-    nsw = solve_free_work(n)
+    nsw = solve_unclamped_work(n)
     wk = np.empty(active_set_work(n)) if work is None else work
     inW = wk[n + nsw:active_set_work(n)].view(np.bool_)[:n]
     inW[:] = False
@@ -86,7 +91,7 @@ def active_set_into(x, M, c, n_free, passes, work=None):
     work = wk[n:n + nsw]
     for it in range(passes):
         # the inner passes only pick the working set; the last one is solved refined below
-        _solve_free(M, c, n, inW, y, work, runtime(False))
+        _solve_unclamped(M, c, n, inW, y, work, runtime(False))
         step = 1.0
         block = -1
         for i in range(n_free, n):
@@ -113,7 +118,7 @@ def active_set_into(x, M, c, n_free, passes, work=None):
                     leave = i
         if leave < 0:
             # the optimal working set: its point once more, refined (note 8's conditioning)
-            _solve_free(M, c, n, inW, x, work, runtime(True))
+            _solve_unclamped(M, c, n, inW, x, work, runtime(True))
             for i in range(n_free, n):
                 if x[i] < 0.0:
                     x[i] = 0.0
@@ -123,8 +128,8 @@ def active_set_into(x, M, c, n_free, passes, work=None):
 
 
 @_jit
-def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, lmax, rho, tol,
-                             max_iter, check, polish, pr, tau_solver, kkt, work=None):
+def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pose_rate_ref, B, b, L1, L2, lmax, rho,
+                             tol, max_iter, check, polish, pose_rate, tau_solver, kkt, work=None):
     """The relaxed QP (note 8) by the same network: ``M + ρ⁻¹ E_λ2`` (the task rows get a
     ``1/ρ`` diagonal; ``M`` is restored on return). Its rest point is found by
     :func:`active_set_into` (each pass counted as a step) and accepted if it meets ``tol``;
@@ -142,7 +147,8 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, l
     _relax_diagonal(M, m, inv_rho)
     _copy1(xt, x_rel)
     used = active_set_into(xt, M, c, n_free, min(ACTIVE_SET_PASSES, max_iter), rest)
-    res = state_kkt(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr, tau_solver,
+    res = kkt_at_state(xt, M, c, G, J, A2, alpha, pose_rate_ref, B, b, L1, L2, n_free, inv_rho,
+                       pose_rate, tau_solver,
                     kkt)
     tol0 = tol
     tol = relaxed_tolerance(xt, G, tol0)
@@ -152,24 +158,25 @@ def relaxed_equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, l
         xt[:] = 0.0
         used += active_set_into(xt, M, c, n_free, min(ACTIVE_SET_PASSES, max_iter - used),
                                 rest)
-        res = state_kkt(xt, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, inv_rho, pr,
-                        tau_solver, kkt)
+        res = kkt_at_state(xt, M, c, G, J, A2, alpha, pose_rate_ref, B, b, L1, L2, n_free, inv_rho,
+                           pose_rate, tau_solver, kkt)
         tol = relaxed_tolerance(xt, G, tol0)
     if res <= tol or used >= max_iter:
         _copy1(x_rel, xt)
         _relax_diagonal(M, m, -inv_rho)
         if res <= tol:
-            relaxed_primal_into(xt, J, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr,
-                                tau_solver, rest)
+            relaxed_primal_into(xt, J, A2, alpha, pose_rate_ref, B, b, L1, L2, rho, n_free,
+                                pose_rate, tau_solver, rest)
         return used, res, tol
     sr = min(1.0, 1.0 / (lmax + inv_rho))
-    it, res = equilibrium_into(x_rel, M, c, G, J, A2, alpha, pref, B, b, L1, L2, n_free, sr, tol,
-                               max_iter - used, check, polish, pr, tau_solver, kkt, inv_rho,
-                               fresh_memo(rest, n, n_free), rest)
+    it, res = equilibrium_into(x_rel, M, c, G, J, A2, alpha, pose_rate_ref, B, b, L1, L2, n_free,
+                               sr, tol,
+                               max_iter - used, check, polish, pose_rate, tau_solver, kkt, inv_rho,
+                               fresh_polish_memo(rest, n, n_free), rest)
     _relax_diagonal(M, m, -inv_rho)
     if res <= tol:
-        relaxed_primal_into(x_rel, J, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr,
-                            tau_solver, rest)
+        relaxed_primal_into(x_rel, J, A2, alpha, pose_rate_ref, B, b, L1, L2, rho, n_free,
+                            pose_rate, tau_solver, rest)
     return used + it, res, tol
 
 
@@ -182,7 +189,8 @@ RELAXED_PRIMAL_MOVE = 1e-3
 
 
 @_jit
-def relaxed_primal_into(x, A1, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr, tau, work=None):
+def relaxed_primal_into(x, A1, A2, alpha, pose_rate_ref, B, b, L1, L2, rho, n_free, pose_rate, tau,
+                        work=None):
     """The primal of a relaxed rest point (note 8), solved on its active set.
 
     ``π̇ = G x`` recovered from multipliers of size ρ × the task residual carries an
@@ -191,7 +199,7 @@ def relaxed_primal_into(x, A1, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr, t
     relaxed primal is the KKT system ``[H, Cᵀ; C, 0] [π̇; ν] = [g; d]``, ``H = Λ1 + A1ᵀΛ2A1 +
     ρA2ᵀA2``, ``g = Λ1π̇_r + ρA2ᵀα``, by LU with partial pivoting after scaling ``C`` and
     ``d`` by ``√max H_ii`` (unscaled, ``H ~ ρ`` against ``C ~ 1`` gives a condition number of
-    3e14 on the 5 m circle; scaled, ≤ 4e7, and τ to 4e-13 m/s). ``pr``, ``tau`` are
+    3e14 on the 5 m circle; scaled, ≤ 4e7, and τ to 4e-13 m/s). ``pose_rate``, ``tau`` are
     replaced when the answer keeps every limit (``RELAXED_PRIMAL_SLACK``) and agrees with
     them (``RELAXED_PRIMAL_MOVE``); a singular system (dependent active rows: a locked leg)
     keeps them. Returns whether it replaced. ``work``: ``RELAXED_PRIMAL_WORK`` floats of
@@ -224,7 +232,7 @@ def relaxed_primal_into(x, A1, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr, t
             Kk[i, j] = h
         g = 0.0
         for j in range(6):
-            g += L1[i, j] * pref[j]
+            g += L1[i, j] * pose_rate_ref[j]
         for q in range(m):
             g += rho * A2[q, i] * alpha[q]
         rhs[i] = g
@@ -265,6 +273,6 @@ def relaxed_primal_into(x, A1, A2, alpha, pref, B, b, L1, L2, rho, n_free, pr, t
         if not (s <= RELAXED_PRIMAL_SLACK):
             return False
     for i in range(6):
-        pr[i] = sol[i]
+        pose_rate[i] = sol[i]
         tau[i] = t_new[i]
     return True

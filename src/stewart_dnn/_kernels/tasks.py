@@ -9,21 +9,21 @@ from .kinematics import so3_log_into
 
 
 @_jit
-def preferred_rate_into(R, Rref, gain, pref, work=None):
+def preferred_rate_into(R, Rref, gain, pose_rate_ref, work=None):
     """The preferred pose rate ``π̇_r`` of note 9: no translation, and the rotation
     ``ω_r = −gain · log(R Rrefᵀ)`` that turns the platform back to ``Rref`` (zero when
     ``gain`` is 0: the paper's eq 23a). ``work``: 9 floats of scratch (None: allocated)."""
     for i in range(6):
-        pref[i] = 0.0
+        pose_rate_ref[i] = 0.0
     if gain > 0.0:
         E = _mat(np.empty(9) if work is None else work[:9], 3, 3)
         for i in range(3):
             for j in range(3):
                 E[i, j] = R[i, 0] * Rref[j, 0] + R[i, 1] * Rref[j, 1] + R[i, 2] * Rref[j, 2]
-        w = pref[3:6]
+        w = pose_rate_ref[3:6]
         so3_log_into(E, w)
         for i in range(3):
-            pref[3 + i] = -gain * w[i]
+            pose_rate_ref[3 + i] = -gain * w[i]
 
 
 @_jit

@@ -44,31 +44,31 @@ from .layout import (
     SEG_ALPHA,
     SEG_B,
     SEG_B0,
+    SEG_B_PRIME,
     SEG_BOUND,
-    SEG_BP,
     SEG_C,
-    SEG_DYN,
     SEG_FOPT,
     SEG_G,
-    SEG_GM,
-    SEG_GM22,
+    SEG_GRAM,
+    SEG_GRAM_LIMITS,
     SEG_J,
     SEG_KKT,
     SEG_L1,
     SEG_L2,
     SEG_M,
-    SEG_MV,
+    SEG_M_LIMITS,
     SEG_OFFSET,
     SEG_OUT,
     SEG_PIN,
-    SEG_PR,
-    SEG_PREF,
+    SEG_POSE_RATE,
+    SEG_POSE_RATE_REF,
     SEG_R,
     SEG_ROWLEG,
     SEG_RREF,
     SEG_S,
     SEG_TAU,
     SEG_TAU_SOLVER,
+    SEG_TICK_STATE,
     SEG_TRAJ,
     SEG_W1,
     SEG_W2,
@@ -78,12 +78,12 @@ from .layout import (
     TICK_MAX_ITER,
     TICK_OPTIMAL,
     TICK_RELAXED,
-    memo_size,
     network_solve_work,
+    polish_memo_size,
     segment,
 )
 from .linalg import _condition_warm
-from .network import equilibrium_into, fresh_memo, network_matrices_into, tick_step_size
+from .network import equilibrium_into, fresh_polish_memo, network_matrices_into, tick_step_size
 from .qp import _task_residual, affine_limits_into
 from .relaxed import RELAXED_RTOL, RHO_RATIO, relaxed_equilibrium_into
 from .tasks import position_task_into, preferred_rate_into
@@ -92,28 +92,29 @@ from .trajectories import TRAJ_NONE, trajectory_at_into
 # One tick's QP (eq 23) as the network's solves read it: the network's M, c, G (eq 33),
 # A1 = J (eq 19), the task A2, α (eq 20), the preferred rate π̇_r (note 9), the limits
 # B τ ≤ b (eq 22) and each row's box leg (``rowleg``), the weights Λ1, Λ2.
-TickQP = namedtuple("TickQP", ("M", "c", "G", "J", "A2", "alpha", "pref", "B", "b", "rowleg",
-                               "L1", "L2"))
+TickQP = namedtuple("TickQP", ("M", "c", "G", "J", "A2", "alpha", "pose_rate_ref", "B", "b",
+                               "rowleg", "L1", "L2"))
 # Where a solve writes its answer: π̇, the solver's τ, the KKT residuals (eq 24).
-Answer = namedtuple("Answer", ("pr", "tau_solver", "kkt"))
+Answer = namedtuple("Answer", ("pose_rate", "tau_solver", "kkt"))
 
 
 @_jit
 def _feasible_steps(x, qp, s, tol, steps, check, polish, ans, memo, work):
     """At most ``steps`` Euler steps of eq (33) towards eq (23)'s rest point
     (:func:`equilibrium_into`)."""
-    return equilibrium_into(x, qp.M, qp.c, qp.G, qp.J, qp.A2, qp.alpha, qp.pref, qp.B, qp.b,
-                            qp.L1, qp.L2, 6 + qp.A2.shape[0], s, tol, steps, check, polish,
-                            ans.pr, ans.tau_solver, ans.kkt, 0.0, memo, work)
+    return equilibrium_into(x, qp.M, qp.c, qp.G, qp.J, qp.A2, qp.alpha, qp.pose_rate_ref, qp.B,
+                            qp.b, qp.L1, qp.L2, 6 + qp.A2.shape[0], s, tol, steps, check, polish,
+                            ans.pose_rate, ans.tau_solver, ans.kkt, 0.0, memo, work)
 
 
 @_jit
 def _relaxed_steps(x_rel, qp, lmax, rho, tol, steps, check, polish, ans, work):
     """At most ``steps`` steps towards the relaxed QP's rest point at ``rho`` (note 8,
     :func:`relaxed_equilibrium_into`)."""
-    return relaxed_equilibrium_into(x_rel, qp.M, qp.c, qp.G, qp.J, qp.A2, qp.alpha, qp.pref,
+    return relaxed_equilibrium_into(x_rel, qp.M, qp.c, qp.G, qp.J, qp.A2, qp.alpha,
+                                    qp.pose_rate_ref,
                                     qp.B, qp.b, qp.L1, qp.L2, lmax, rho, tol, steps, check,
-                                    polish, ans.pr, ans.tau_solver, ans.kkt, work)
+                                    polish, ans.pose_rate, ans.tau_solver, ans.kkt, work)
 
 
 @_jit
@@ -122,11 +123,11 @@ def _certificate(qp, work):
 
 
 @_jit
-def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
+def network_solve(qp, x, x_rel, tick_state, s, lmax, fopt, iopt, ans, out, work):
     """Solve one instant's QP with the network, degrading gracefully when it is infeasible.
 
     When every limit is a per-leg box, :func:`box_task_certificate` decides feasibility
-    exactly: after a relaxed tick or a change of the limits (``dyn[D_LIMITS]``, set by a
+    exactly: after a relaxed tick or a change of the limits (``tick_state[D_LIMITS]``, set by a
     fault), at once; otherwise once the first ``iopt[I_PROBE]`` Euler steps have not solved
     the tick. A task it proves infeasible is solved relaxed at once,
     with no detection steps. Otherwise (and when it does not apply): the network of eq (33)
@@ -148,7 +149,7 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
     m = qp.A2.shape[0]
     n_free = 6 + m
     n = x.shape[0]
-    nb = (memo_size(n, n_free) + 7) // 8
+    nb = (polish_memo_size(n, n_free) + 7) // 8
     ew = work[2 * n + nb:network_solve_work(n, n_free)]
     tol = fopt[F_TOL]
     budget = iopt[I_MAX_ITER]
@@ -158,18 +159,18 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
     status = TICK_MAX_ITER
     if rho <= 0.0:
         it, res = _feasible_steps(x, qp, s, tol, budget, check, polish, ans,
-                                  fresh_memo(ew, n, n_free), ew)
+                                  fresh_polish_memo(ew, n, n_free), ew)
         if res <= tol:
             status = TICK_OPTIMAL
     else:
-        relaxed_before = dyn[D_RELAXED] != 0.0
+        relaxed_before = tick_state[D_RELAXED] != 0.0
         xt = work[:n]
         _copy1(xt, x_rel if relaxed_before else x)
         cert = CERT_UNKNOWN
-        if relaxed_before or dyn[D_LIMITS] != 0.0:
+        if relaxed_before or tick_state[D_LIMITS] != 0.0:
             # after a relaxed tick, or when a fault has just changed the limits
             cert = _certificate(qp, ew)
-        dyn[D_LIMITS] = 0.0
+        tick_state[D_LIMITS] = 0.0
         if relaxed_before and cert == CERT_FEASIBLE:
             # back within reach: the full detection budget, from the last eq-(23) state
             # (the relaxed one carries multipliers of ρ × the residual it had)
@@ -177,7 +178,7 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
             _copy1(xt, x)
         it = 0
         res = np.inf
-        memo = work[2 * n:2 * n + nb].view(np.bool_)[:memo_size(n, n_free)]
+        memo = work[2 * n:2 * n + nb].view(np.bool_)[:polish_memo_size(n, n_free)]
         memo[:] = False
         if cert != CERT_INFEASIBLE:
             first = min(iopt[I_PROBE] if relaxed_before else iopt[I_DETECT], budget)
@@ -213,11 +214,11 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
                 _copy1(xh, x_rel)
                 it_h, res_h, rtol_h = _relaxed_steps(xh, qp, lmax, 0.1 * rho, tol, budget - it,
                                                      check, polish, ans, ew)
-                task_h = _task_residual(qp.A2, qp.alpha, ans.pr)
+                task_h = _task_residual(qp.A2, qp.alpha, ans.pose_rate)
                 it += it_h
             it_r, res_r, rtol = _relaxed_steps(x_rel, qp, lmax, rho, tol, max(budget - it, 0),
                                                check, polish, ans, ew)
-            task_r = _task_residual(qp.A2, qp.alpha, ans.pr)
+            task_r = _task_residual(qp.A2, qp.alpha, ans.pose_rate)
             it += it_r
             if cert == CERT_FEASIBLE:
                 infeasible = False
@@ -244,17 +245,17 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
                 _relaxed_steps(x_rel, qp, lmax, rho, tol, runtime(0), check, runtime(False), ans,
                                ew)
         if status == TICK_OPTIMAL:
-            dyn[D_RELAXED] = 0.0
+            tick_state[D_RELAXED] = 0.0
             _copy1(x, xt)
             _copy1(x_rel, xt)
         elif status == TICK_RELAXED:
-            dyn[D_RELAXED] = 1.0
+            tick_state[D_RELAXED] = 1.0
         elif cert != CERT_INFEASIBLE:
             _copy1(x, xt)  # out of steps: the next tick goes on from where this one stopped
     out[O_ITER] = it
     out[O_KKT] = res
     out[O_STATUS] = status
-    out[O_TASK] = _task_residual(qp.A2, qp.alpha, ans.pr)
+    out[O_TASK] = _task_residual(qp.A2, qp.alpha, ans.pose_rate)
 
 
 @_jit
@@ -307,43 +308,46 @@ def controller_tick(ws, iw):
     p = pose[POSE_P:POSE_P + 3]
     R = _mat(pose[POSE_R:POSE_SIZE], 3, 3)
     fopt = segment(ws, iw, SEG_FOPT)
-    dyn = segment(ws, iw, SEG_DYN)
+    tick_state = segment(ws, iw, SEG_TICK_STATE)
     J = _mat(segment(ws, iw, SEG_J), 6, 6)
     r = segment(ws, iw, SEG_R)
     A2 = _mat(segment(ws, iw, SEG_A2), 3, 6)
     alpha = segment(ws, iw, SEG_ALPHA)
-    pref = segment(ws, iw, SEG_PREF)
+    pose_rate_ref = segment(ws, iw, SEG_POSE_RATE_REF)
     B = _mat(segment(ws, iw, SEG_B), k, 6)
     b = segment(ws, iw, SEG_BOUND)
     rowleg = segment(ws, iw, SEG_ROWLEG)
     M = _mat(segment(ws, iw, SEG_M), n, n)
     c = segment(ws, iw, SEG_C)
     G = _mat(segment(ws, iw, SEG_G), 6, n)
-    Gm = _mat(segment(ws, iw, SEG_GM), 12, 12)
+    gram = _mat(segment(ws, iw, SEG_GRAM), 12, 12)
     tau_solver = segment(ws, iw, SEG_TAU_SOLVER)
     out = segment(ws, iw, SEG_OUT)
     work = segment(ws, iw, SEG_WORK)
-    jacobian_into(_mat(segment(ws, iw, SEG_A), 6, 3), _mat(segment(ws, iw, SEG_BP), 6, 3), p,
+    jacobian_into(_mat(segment(ws, iw, SEG_A), 6, 3), _mat(segment(ws, iw, SEG_B_PRIME), 6, 3), p,
                   R, J, r)
     position_task_into(p, R, segment(ws, iw, SEG_OFFSET), pin[PIN_PD:PIN_PD + 3],
                        pin[PIN_VD:PIN_VD + 3], fopt[F_GAIN], A2, alpha)
-    preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT], pref, work)
+    preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT], pose_rate_ref,
+                        work)
     affine_limits_into(segment(ws, iw, SEG_B0), _mat(segment(ws, iw, SEG_S), k, 6), r, b)
-    network_matrices_into(J, A2, alpha, pref, b, _mat(segment(ws, iw, SEG_W1), 6, 6),
+    network_matrices_into(J, A2, alpha, pose_rate_ref, b, _mat(segment(ws, iw, SEG_W1), 6, 6),
                           _mat(segment(ws, iw, SEG_W2), 6, 6),
-                          _mat(segment(ws, iw, SEG_MV), n, n),
-                          _mat(segment(ws, iw, SEG_GM22), 6, 6), M, c, G, Gm, work)
-    s, lmax = tick_step_size(M, Gm, dyn, work)
-    qp = TickQP(M, c, G, J, A2, alpha, pref, B, b, rowleg, _mat(segment(ws, iw, SEG_L1), 6, 6),
+                          _mat(segment(ws, iw, SEG_M_LIMITS), n, n),
+                          _mat(segment(ws, iw, SEG_GRAM_LIMITS), 6, 6), M, c, G, gram, work)
+    s, lmax = tick_step_size(M, gram, tick_state, work)
+    qp = TickQP(M, c, G, J, A2, alpha, pose_rate_ref, B, b, rowleg,
+                _mat(segment(ws, iw, SEG_L1), 6, 6),
                 _mat(segment(ws, iw, SEG_L2), 6, 6))
-    network_solve(qp, segment(ws, iw, SEG_X), segment(ws, iw, SEG_X_REL), dyn, s, lmax, fopt,
+    network_solve(qp, segment(ws, iw, SEG_X), segment(ws, iw, SEG_X_REL), tick_state, s, lmax, fopt,
                   np.ascontiguousarray(iw[IW_IOPT:IW_IOPT + I_SIZE]),
-                  Answer(segment(ws, iw, SEG_PR), tau_solver, segment(ws, iw, SEG_KKT)), out,
+                  Answer(segment(ws, iw, SEG_POSE_RATE), tau_solver, segment(ws, iw, SEG_KKT)), out,
                   work)
     out[O_CLIP] = clip_to_rows(tau_solver, B, b, rowleg, segment(ws, iw, SEG_TAU))
     cond = 0.0
     if fopt[F_COND] > 0.0:
-        cond, dyn[D_CMAX], dyn[D_CMIN] = _condition_warm(J, dyn[D_CMAX], dyn[D_CMIN], work)
+        cond, tick_state[D_CMAX], tick_state[D_CMIN] = _condition_warm(
+            J, tick_state[D_CMAX], tick_state[D_CMIN], work)
     out[O_COND] = cond
 
 
@@ -384,11 +388,11 @@ def assemble_packed(ws, iw, p, R, pd, vd):
     k = iw[IW_K]
     fopt = segment(ws, iw, SEG_FOPT)
     r = segment(ws, iw, SEG_R)
-    jacobian_into(_mat(segment(ws, iw, SEG_A), 6, 3), _mat(segment(ws, iw, SEG_BP), 6, 3),
+    jacobian_into(_mat(segment(ws, iw, SEG_A), 6, 3), _mat(segment(ws, iw, SEG_B_PRIME), 6, 3),
                   p, R, _mat(segment(ws, iw, SEG_J), 6, 6), r)
     position_task_into(p, R, segment(ws, iw, SEG_OFFSET), pd, vd, fopt[F_GAIN],
                        _mat(segment(ws, iw, SEG_A2), 3, 6), segment(ws, iw, SEG_ALPHA))
     affine_limits_into(segment(ws, iw, SEG_B0), _mat(segment(ws, iw, SEG_S), k, 6), r,
                        segment(ws, iw, SEG_BOUND))
     preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT],
-                        segment(ws, iw, SEG_PREF), segment(ws, iw, SEG_WORK))
+                        segment(ws, iw, SEG_POSE_RATE_REF), segment(ws, iw, SEG_WORK))

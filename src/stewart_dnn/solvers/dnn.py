@@ -32,15 +32,10 @@ from .. import _kernels as K
 from ..qp import RHO, RedundancyQP, Solution
 
 __all__ = [
-    "DualNeuralNetwork",
-    "network_matrices",
-    "network_derivative_kernel",
-    "network_euler_kernel",
-    "network_output_kernel",
-    "polish_kernel",
-    "euler_step_size",
-    "inverse_factor",
-]
+    "DualNeuralNetwork", "network_matrices",
+    "network_derivative_arrays", "network_euler_arrays",
+    "network_output_arrays", "polish_arrays",
+    "inverse_factor", ]
 
 
 # Euler steps after which a QP counts as infeasible (then the relaxed QP is solved, note 8).
@@ -95,7 +90,7 @@ def _check_symmetric(M: np.ndarray) -> None:
         raise ValueError("M: expected the symmetric matrix of eq (40)")
 
 
-def network_derivative_kernel(
+def network_derivative_arrays(
     x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int, eps: float
 ) -> np.ndarray:
     """``ẋ`` of eq (33a-c) / (43): ``(−x + P_Ω(x − Mx − c)) / ε``; ``n_free = 6 + m``;
@@ -111,7 +106,7 @@ def _derivative(x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int,
     return out
 
 
-def network_euler_kernel(
+def network_euler_arrays(
     x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int, s: float, n_steps: int
 ) -> np.ndarray:
     """``n_steps`` forward-Euler steps of eq (44) with step ``s`` in ``φ = t/ε`` (``M``
@@ -127,7 +122,7 @@ def _euler(x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int, s: float,
     return x
 
 
-def network_output_kernel(
+def network_output_arrays(
     x: np.ndarray, G: np.ndarray, A1: np.ndarray, pose_rate_ref: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(π̇, τ)``: eq (26) (plus ``π̇_r``, note 9) and eq (33d)."""
@@ -137,20 +132,15 @@ def network_output_kernel(
     return pr, tau
 
 
-def polish_kernel(x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int) -> np.ndarray:
+def polish_arrays(x: np.ndarray, M: np.ndarray, c: np.ndarray, n_free: int) -> np.ndarray:
     """The rest point of eq (43) that keeps the clamping pattern of ``x`` (note 7;
     :func:`~stewart_dnn._kernels.polish_into`); ``M`` symmetric (eq 40)."""
     _check_symmetric(M)
     out = np.empty_like(x)
     n = out.shape[0]
     K.polish_into(np.asarray(x, dtype=np.float64), M, c, n_free, out, np.empty(n, dtype=bool),
-                  np.empty(K.solve_free_work(n)))
+                  np.empty(K.solve_unclamped_work(n)))
     return out
-
-
-def euler_step_size(M: np.ndarray) -> float:
-    """``s = min(1, 1/λ_max(M))`` (see the module docstring for why)."""
-    return min(1.0, 1.0 / K.max_eigenvalue(M, np.empty_like(M), 0.0))
 
 
 # ---------------------------------------------------------------------- object API
@@ -210,7 +200,7 @@ class DualNeuralNetwork:
 
     def output(self, state: np.ndarray) -> np.ndarray:
         """``τ`` of eq (33d)."""
-        return network_output_kernel(self._state(state), self.G, self.qp.A1,
+        return network_output_arrays(self._state(state), self.G, self.qp.A1,
                                      self.qp.pose_rate_ref)[1]
 
     def pose_rate(self, state: np.ndarray) -> np.ndarray:
@@ -247,7 +237,7 @@ class DualNeuralNetwork:
         x = self._state(state)
         A1, A2, alpha, pref, B, b, L1, L2 = self._q
         out = np.empty(7)
-        K.state_kkt(x, self.M, self.c, self.G, A1, A2, alpha, pref, B, b, L1, L2,
+        K.kkt_at_state(x, self.M, self.c, self.G, A1, A2, alpha, pref, B, b, L1, L2,
                     self.n_free, 0.0, np.empty(6), np.empty(6), out)
         return out
 
@@ -265,7 +255,7 @@ class DualNeuralNetwork:
         active sets), i.e. millions of steps. With ``polish`` (default), whenever the network's
         clamping pattern (which ``μ`` the projection passes) has been the same for
         ``check_every`` steps, the rest point with that pattern is solved for directly
-        (:func:`polish_kernel`) and accepted only if it meets ``tol``: it is then an
+        (:func:`polish_arrays`) and accepted only if it meets ``tol``: it is then an
         equilibrium of eq (33), found early. Otherwise the dynamics go on unchanged.
         ``polish=False`` runs the pure dynamics.
         """
@@ -284,7 +274,7 @@ class DualNeuralNetwork:
         """The :class:`Solution` of ``state``: ``"optimal"`` if its KKT residual is ``≤ tol``."""
         x = self._state(state)
         lam1, lam2, mu = self.split(x)
-        pr, tau = network_output_kernel(x, self.G, self.qp.A1, self.qp.pose_rate_ref)
+        pr, tau = network_output_arrays(x, self.G, self.qp.A1, self.qp.pose_rate_ref)
         kkt = self.kkt(x)
         status = "optimal" if float(np.max(kkt)) <= tol else "max_iter"
         return Solution.make(self.qp, tau, pr, lam1, lam2, mu, status, iterations, "dnn",

@@ -17,7 +17,7 @@ from ..qp import RedundancyQP, Solution
 __all__ = ["solve_pinv"]
 
 
-def pinv_kernel(A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, L1: np.ndarray,
+def pinv_arrays(A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, L1: np.ndarray,
                 L2: np.ndarray, pose_rate_ref: np.ndarray | None = None
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(π̇, τ, λ1, λ2)`` of the limit-free problem, by two Cholesky solves
@@ -32,7 +32,7 @@ def pinv_kernel(A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, L1: np.ndarra
 
 def solve_pinv(qp: RedundancyQP) -> Solution:
     """Weighted minimum-norm task solution, ignoring the limits (status ``"unconstrained"``)."""
-    pose_rate, tau, lam1, lam2 = pinv_kernel(qp.A1, qp.A2, qp.alpha, qp.L1, qp.L2,
+    pose_rate, tau, lam1, lam2 = pinv_arrays(qp.A1, qp.A2, qp.alpha, qp.L1, qp.L2,
                                              qp.pose_rate_ref)
     return Solution.make(qp, tau, pose_rate, lam1, lam2, np.zeros(qp.k), "unconstrained", 0,
                          "pinv")
