@@ -430,8 +430,8 @@ def _cmd_compile(args: argparse.Namespace) -> int:
 
 # The stages of stewart_dnn.warmup that each command compiles on first use, for the notice.
 _STAGES_OF = {
-    "ik": ("kinematics",), "fk": ("kinematics",), "analyze": ("kinematics",),
-    "workspace": ("kinematics",),
+    "ik": ("inverse kinematics",), "fk": ("forward kinematics",),
+    "analyze": ("inverse kinematics",), "workspace": ("inverse kinematics",),
     "simulate": ("controller tick (network)", "kinematic plant", "sampled run"),
     "reproduce": ("controller tick (network)", "controller tick (exact, pinv)",
                   "kinematic plant", "sampled run", "continuous run"),

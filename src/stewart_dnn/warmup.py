@@ -31,15 +31,20 @@ class Stage:
     run: Callable[[], object]
 
 
-def _kinematics() -> None:
-    from .geometry import Geometry
-    from .kinematics import forward_kinematics, jacobian, leg_lengths
-    from .pose import Pose
+def _kinematics(forward: bool) -> Callable[[], None]:
+    def run() -> None:
+        from .geometry import Geometry
+        from .kinematics import forward_kinematics, jacobian, leg_lengths
+        from .pose import Pose
 
-    g = Geometry.paper()
-    pose = Pose.from_euler([1.0, -1.0, 2.0], position=[0.01, 0.0, 1.05], degrees=True)
-    jacobian(g, pose)
-    forward_kinematics(g, leg_lengths(g, pose))
+        g = Geometry.paper()
+        pose = Pose.from_euler(np.array([1.0, -1.0, 2.0]),
+                               position=np.array([0.01, 0.0, 1.05]), degrees=True)
+        jacobian(g, pose)
+        r = leg_lengths(g, pose)
+        if forward:
+            forward_kinematics(g, r)
+    return run
 
 
 def _controller(solver: str) -> Callable[[], None]:
@@ -82,7 +87,8 @@ def _batch() -> None:
 
 
 STAGES: tuple[Stage, ...] = (
-    Stage("kinematics", ("jacobian_lengths", "forward_kinematics_into"), _kinematics),
+    Stage("inverse kinematics", ("jacobian_lengths", "leg_vectors"), _kinematics(False)),
+    Stage("forward kinematics", ("forward_kinematics_into",), _kinematics(True)),
     Stage("controller tick (network)", ("controller_tick_packed",), _controller("dnn")),
     Stage("controller tick (exact, pinv)", ("assemble_packed", "pinv_into"), _controller("pinv")),
     Stage("kinematic plant", ("plant_step_packed",), _plant),

@@ -1,0 +1,71 @@
+"""The kernels' cache: telling a cold one from a warm one, and warming it (`compile`)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from stewart_dnn import Controller, Geometry, LegSpeedLimit
+from stewart_dnn.trajectories import Circle
+from stewart_dnn.warmup import STAGES, CompileProfile, cold_stages, warm
+
+
+def _run(args: list[str], cache: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache, "MPLBACKEND": "Agg"}
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env,
+                          timeout=300)
+
+
+def test_an_empty_cache_is_cold_for_every_stage_without_compiling(tmp_path):
+    code = ("from stewart_dnn.warmup import cold_stages; "
+            "print([s.name for s in cold_stages()])")
+    out = _run(["-c", code], str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == str([s.name for s in STAGES])
+    assert not any(tmp_path.rglob("*.nbc"))  # it only read the (absent) index: no compile
+
+
+def test_a_stage_run_in_this_process_is_warm():
+    c = Controller(Geometry.paper(), Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0),
+                   [LegSpeedLimit(0.25)], solver="dnn", gain=50.0)
+    c.step_arrays(0.0, np.array([0.04, 0.06, 1.05]), np.eye(3))
+    assert cold_stages(["controller tick (network)"]) == []
+
+
+def test_warm_reports_each_stage_and_the_profile_sees_compiles():
+    seen = []
+    with CompileProfile() as prof:
+        done = warm(["inverse kinematics"], lambda i, n, name, s, cold: seen.append((i, n, name)))
+    assert seen == [(1, 1, "inverse kinematics")]
+    assert [d[0] for d in done] == ["inverse kinematics"] and done[0][1] >= 0
+    # in this (warm) process nothing compiles, or only what was not cached: rows are sane
+    assert all(excl <= incl + 1e-9 and n >= 1 for _, excl, incl, n in prof.rows())
+
+
+@pytest.mark.slow
+def test_cli_says_when_it_compiles_and_compile_warms_the_cache(tmp_path):
+    cache = str(tmp_path)
+    first = _run(["-m", "stewart_dnn.cli", "ik"], cache)
+    assert first.returncode == 0, first.stderr
+    assert "compiling kernels for this machine, once: inverse kinematics" in first.stderr
+    again = _run(["-m", "stewart_dnn.cli", "ik"], cache)
+    assert again.returncode == 0 and "compiling" not in again.stderr
+    # a fresh cache: `compile --stage kinematics` compiles it, a second call finds it cached
+    fresh = str(tmp_path / "fresh")
+    c1 = _run(["-m", "stewart_dnn.cli", "compile", "--stage", "inverse kinematics"], fresh)
+    assert c1.returncode == 0, c1.stderr
+    assert "[1/1] inverse kinematics: compiled in" in c1.stderr
+    c2 = _run(["-m", "stewart_dnn.cli", "compile", "--stage", "inverse kinematics"], fresh)
+    assert "[1/1] inverse kinematics: cached in" in c2.stderr
+
+
+def test_compile_rejects_an_unknown_stage(capsys):
+    from stewart_dnn import cli
+
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["compile", "--stage", "nonsense"])
+    assert exc.value.code == 2
