@@ -164,14 +164,12 @@ def _run_single(cell_id: str, sc: Scenario, compare_exact: bool) -> dict:
 
 
 def _warm() -> bool:
-    """Compile (or load from numba's cache) everything a cell runs: one tiny run."""
-    from ..simulate import simulate
+    """Compile (or load from numba's cache) everything a cell can run: every stage of
+    :mod:`stewart_dnn.warmup` (what ``stewart-dnn compile`` does), so that no two workers
+    compile the same kernel at once."""
+    from ..warmup import warm
 
-    sc = Scenario.load("circle").with_overrides(mode="sampled", duration=0.01)
-    simulate(sc, compare_exact=False)
-    batch = _batch_engine()
-    if batch is not None:
-        batch([sc], threads=1, record="metrics")
+    warm()
     return True
 
 
