@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, TypeGuard
 
 import numpy as np
 
@@ -49,13 +49,13 @@ class Maximum(NamedTuple):
     unit: str
 
 
-def is_number(value: object) -> bool:
+def is_number(value: object) -> TypeGuard[int | float | np.integer | np.floating]:
     """A real number: a Python or NumPy integer or float, not a bool (nor ``np.bool_``)."""
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
         value, (bool, np.bool_))
 
 
-def is_integer(value: object) -> bool:
+def is_integer(value: object) -> TypeGuard[int | np.integer]:
     """A Python or NumPy integer, not a bool."""
     return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
@@ -90,10 +90,10 @@ def as_int(value: object, key: str, *, lo: int | None = None, hi: int | None = N
            maximum: Maximum | None = None, error: ErrorType = ValueError) -> int:
     """``value`` as an ``int``: an integer (not a bool, not a float) in ``lo..hi`` (either
     bound may be omitted); ``maximum``: a named bound checked after those."""
-    if not is_integer(value) or (lo is not None and value < lo) or (  # type: ignore[operator]
-            hi is not None and value > hi):  # type: ignore[operator]
+    if not is_integer(value) or (lo is not None and value < lo) or (
+            hi is not None and value > hi):
         raise error(f"{key}: expected {_integer_range(lo, hi)}, got {value!r}")
-    v = int(value)  # type: ignore[call-overload]
+    v = int(value)
     if maximum is not None and v > maximum.value:
         raise error(f"{key}: {v} {maximum.unit} is above the maximum {maximum.value} "
                     f"({maximum.name})")
@@ -121,7 +121,7 @@ def as_number(value: object, key: str, kind: str = "num", *, maximum: Maximum | 
     if not is_number(value):
         raise error(f"{key}: expected a number, got {describe(value)}")
     try:
-        v = float(value)  # type: ignore[arg-type]
+        v = float(value)
     except OverflowError:
         raise error(f"{key}: expected a finite number, got an integer too large for a "
                     "float") from None
@@ -211,11 +211,16 @@ def _finite_readonly(arr: np.ndarray, key: str) -> np.ndarray:
     return arr
 
 
+def _shape(value: object) -> tuple[int, ...]:
+    # numpy's stub takes array-likes only; at run time np.shape takes any object
+    return np.shape(value)  # type: ignore[call-overload]
+
+
 def as_vector(value: object, n: int, key: str) -> np.ndarray:
     """``value`` as a finite, read-only (n,) array (a scalar counts as one value)."""
     arr = np.atleast_1d(as_array(value, key))
     if arr.shape != (n,):
-        raise ValueError(f"{key}: expected {n} values, got shape {np.shape(value)}")
+        raise ValueError(f"{key}: expected {n} values, got shape {_shape(value)}")
     return _finite_readonly(arr, key)
 
 
@@ -234,7 +239,7 @@ def as_matrix(value: object, cols: int, key: str, rows: int | None = None,
         arr.shape[0] == rows if rows is not None
         else 1 <= arr.shape[0] <= (max_rows or arr.shape[0]))
     if not ok:
-        raise ValueError(f"{key}: expected shape ({want_rows}, {cols}), got {np.shape(value)}")
+        raise ValueError(f"{key}: expected shape ({want_rows}, {cols}), got {_shape(value)}")
     return _finite_readonly(arr, key)
 
 

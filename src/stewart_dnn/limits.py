@@ -220,8 +220,9 @@ def affine_rows(limits: Sequence[Limit], geometry: Geometry) -> Rows | None:
     """
     if not has_affine_form(limits):
         return None
-    rows = [lim.affine(geometry) for lim in limits]
-    if any(r is None for r in rows):  # declared, but not for this geometry
+    declared = [lim.affine(geometry) for lim in limits]
+    rows = [r for r in declared if r is not None]
+    if len(rows) < len(declared):  # declared, but not for this geometry
         return None
     if not rows:
         return np.zeros((0, 6)), np.zeros(0), np.zeros((0, 6))

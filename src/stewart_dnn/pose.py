@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from ._validate import as_matrix, as_vector
@@ -103,7 +104,7 @@ def _as_rotation_matrix(rotation: object) -> np.ndarray:
     return R
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class Pose:
     """Platform pose: position ``p`` (m, base frame) and rotation ``R`` with ``x = p + R x'``.
 
@@ -114,9 +115,10 @@ class Pose:
     position: np.ndarray
     rotation: np.ndarray
 
-    def __post_init__(self) -> None:
-        p = as_vector(self.position, 3, "position")
-        R = np.array(_as_rotation_matrix(self.rotation), dtype=np.float64)
+    # written out (not the dataclass's): it takes any array-like and keeps read-only arrays
+    def __init__(self, position: ArrayLike, rotation: ArrayLike | Rotation) -> None:
+        p = as_vector(position, 3, "position")
+        R = np.array(_as_rotation_matrix(rotation), dtype=np.float64)
         R.setflags(write=False)
         object.__setattr__(self, "position", p)
         object.__setattr__(self, "rotation", R)
@@ -146,13 +148,13 @@ class Pose:
         return pose
 
     @classmethod
-    def identity(cls, position: np.ndarray | None = None) -> Pose:
+    def identity(cls, position: ArrayLike | None = None) -> Pose:
         """``R = I`` at ``position`` (default the origin)."""
         return cls(np.zeros(3) if position is None else position, np.eye(3))
 
     @classmethod
     def from_euler(
-        cls, angles: np.ndarray, convention: str = "paper", position: np.ndarray | None = None,
+        cls, angles: ArrayLike, convention: str = "paper", position: ArrayLike | None = None,
         degrees: bool = False,
     ) -> Pose:
         """Pose from Euler angles, at ``position`` (default the origin).
@@ -162,12 +164,12 @@ class Pose:
         """
         if position is None:
             position = np.zeros(3)
-        angles = as_vector(angles, 3, "angles")
+        theta = as_vector(angles, 3, "angles")
         if degrees:
-            angles = np.deg2rad(angles)
+            theta = np.deg2rad(theta)
         if convention == "paper":
-            return cls(position, paper_euler_matrix(angles))
-        return cls(position, Rotation.from_euler(convention, angles).as_matrix())
+            return cls(position, paper_euler_matrix(theta))
+        return cls(position, Rotation.from_euler(convention, theta).as_matrix())
 
     def euler(self, convention: str = "paper", degrees: bool = False) -> np.ndarray:
         """Euler angles of ``R``; ``"paper"`` is eq (8), anything else a scipy sequence."""

@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _kernels as K
 from ._validate import as_matrix, as_vector
@@ -81,7 +82,7 @@ def _spd(value: object, key: str) -> np.ndarray:
     return arr
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class RedundancyQP:
     """One instant's QP (eq 23). ``L1``, ``L2`` are ``Λ1``, ``Λ2`` (default identity).
 
@@ -97,28 +98,31 @@ class RedundancyQP:
     alpha: np.ndarray
     B: np.ndarray
     b: np.ndarray
-    L1: np.ndarray | None = None
-    L2: np.ndarray | None = None
-    pose_rate_ref: np.ndarray | None = None
+    L1: np.ndarray
+    L2: np.ndarray
+    pose_rate_ref: np.ndarray
 
-    def __post_init__(self) -> None:
-        A1 = as_matrix(self.A1, 6, "A1", rows=6)
-        A2 = as_matrix(self.A2, 6, "A2", max_rows=6)
+    # written out (not the dataclass's) so that the attributes are arrays, never None
+    def __init__(self, A1: ArrayLike, A2: ArrayLike, alpha: ArrayLike, B: ArrayLike,
+                 b: ArrayLike, L1: ArrayLike | None = None, L2: ArrayLike | None = None,
+                 pose_rate_ref: ArrayLike | None = None) -> None:
+        A1 = as_matrix(A1, 6, "A1", rows=6)
+        A2 = as_matrix(A2, 6, "A2", max_rows=6)
         m = A2.shape[0]
         if np.linalg.matrix_rank(A2) < m:
             raise ValueError(f"A2: the {m} task rows are linearly dependent")
-        B = np.asarray(self.B)
+        B = np.asarray(B)
         B = np.zeros((0, 6)) if B.size == 0 else as_matrix(B, 6, "B")
         object.__setattr__(self, "A1", A1)
         object.__setattr__(self, "A2", A2)
-        object.__setattr__(self, "alpha", as_vector(self.alpha, m, "alpha"))
+        object.__setattr__(self, "alpha", as_vector(alpha, m, "alpha"))
         object.__setattr__(self, "B", B)
-        object.__setattr__(self, "b", as_vector(self.b, B.shape[0], "b") if B.shape[0]
+        object.__setattr__(self, "b", as_vector(b, B.shape[0], "b") if B.shape[0]
                            else np.zeros(0))
-        object.__setattr__(self, "L1", _spd(self.L1, "L1"))
-        object.__setattr__(self, "L2", _spd(self.L2, "L2"))
-        pref = np.zeros(6) if self.pose_rate_ref is None else \
-            as_vector(self.pose_rate_ref, 6, "pose_rate_ref")
+        object.__setattr__(self, "L1", _spd(L1, "L1"))
+        object.__setattr__(self, "L2", _spd(L2, "L2"))
+        pref = np.zeros(6) if pose_rate_ref is None else \
+            as_vector(pose_rate_ref, 6, "pose_rate_ref")
         pref.setflags(write=False)
         object.__setattr__(self, "pose_rate_ref", pref)
 
@@ -226,15 +230,17 @@ class Solution:
     ) -> Solution:
         """A solution whose residuals are computed against ``qp`` (so they are never claimed);
         for a ``"relaxed"`` one (``rho > 0``) against the relaxed problem."""
-        arrays = [np.ascontiguousarray(v, dtype=np.float64)
-                  for v in (tau, pose_rate, lambda1, lambda2, mu)]
+        tau, pose_rate, lambda1, lambda2, mu = (np.ascontiguousarray(v, dtype=np.float64)
+                                                for v in (tau, pose_rate, lambda1, lambda2, mu))
+        arrays = (tau, pose_rate, lambda1, lambda2, mu)
         vals = kkt_residuals_arrays(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2,
-                                    arrays[1], arrays[0], arrays[2], arrays[3], arrays[4],
+                                    pose_rate, tau, lambda1, lambda2, mu,
                                     1.0 / rho if rho > 0 else 0.0, qp.pose_rate_ref)
         kkt = dict(zip(KKT_KEYS, (float(v) for v in vals), strict=True))
         kkt["max"] = float(np.max(vals))
-        task = float(np.linalg.norm(qp.A2 @ arrays[1] - qp.alpha))
+        task = float(np.linalg.norm(qp.A2 @ pose_rate - qp.alpha))
         if not all(np.all(np.isfinite(a)) for a in arrays):
             # an overflow somewhere (extreme data): never a NaN answer claimed as solved
             status, kkt["max"], task = "failed", float("inf"), float("inf")
-        return cls(*arrays, status, int(iterations), kkt["max"], method, kkt, state, task)
+        return cls(tau, pose_rate, lambda1, lambda2, mu, status, int(iterations), kkt["max"],
+                   method, kkt, state, task)

@@ -37,7 +37,7 @@ __all__ = [
 COMPILED_KINDS = {"position": 3}
 # The stacks of kinds the compiled tick evaluates, in order (a stack is the controller's own
 # position task followed by its extra tasks): today the position task alone.
-_COMPILED_STACKS = (("position",),)
+_COMPILED_STACKS: tuple[tuple[str, ...], ...] = (("position",),)
 
 
 @dataclass(frozen=True)
@@ -205,7 +205,8 @@ def compiled_stack(tasks: Sequence[Task]) -> tuple[CompiledTask, ...] | None:
     """The compiled forms of ``tasks`` (a controller's whole stack, its own position task
     first) when the compiled tick evaluates that stack; ``None`` when some task is a Python
     one or the tick has no code for that stack (then it is stacked in Python every tick)."""
-    forms = tuple(task.compiled_form() for task in tasks)
-    if any(f is None for f in forms) or tuple(f.kind for f in forms) not in _COMPILED_STACKS:
+    forms = [task.compiled_form() for task in tasks]
+    compiled = tuple(f for f in forms if f is not None)
+    if len(compiled) < len(forms) or tuple(f.kind for f in compiled) not in _COMPILED_STACKS:
         return None
-    return forms
+    return compiled

@@ -63,6 +63,10 @@ class _Builtin(Trajectory):
 
     _kind = K.TRAJ_NONE
     _names = ("size", "time")  # the names of its size and of its period (or edge time)
+    # set once by _build (and those of _names by each subclass)
+    _code: np.ndarray
+    center: np.ndarray
+    tilt_deg: float
 
     def _build(self, center, size: float, tilt_deg: float, time: float) -> None:
         size_name, time_name = self._names
@@ -122,6 +126,8 @@ class Circle(_Builtin):
 
     _kind = K.TRAJ_CIRCLE
     _names = ("radius", "period")
+    radius: float
+    period: float
 
     def __init__(self, center, radius: float, tilt_deg: float = 0.0, period: float = 1.0):
         self._build(center, radius, tilt_deg, period)
@@ -133,6 +139,8 @@ class Infinity(_Builtin):
 
     _kind = K.TRAJ_INFINITY
     _names = ("a", "period")
+    a: float
+    period: float
 
     def __init__(self, center, a: float, tilt_deg: float = 0.0, period: float = 1.0):
         self._build(center, a, tilt_deg, period)
@@ -145,6 +153,8 @@ class Square(_Builtin):
 
     _kind = K.TRAJ_SQUARE
     _names = ("side", "edge_time")
+    side: float
+    edge_time: float
 
     def __init__(self, center, side: float, tilt_deg: float = 0.0, edge_time: float = 0.3):
         self._build(center, side, tilt_deg, edge_time)

@@ -33,7 +33,7 @@ _EXACT = {"solver": "str", "rho": "nonneg", "primal_tol": "pos", "dual_tol": "po
           "iter_limit": "steps", "zero_tol": "pos", "eps_prox": "nonneg", "eta_prox": "pos"}
 
 
-def _check_options(method: str, options: dict, allowed: dict) -> None:
+def _check_options(method: str, options: dict, allowed: Mapping[str, str]) -> None:
     for key, value in options.items():
         kind = allowed.get(key)
         if kind is None:

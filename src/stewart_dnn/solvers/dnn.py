@@ -66,9 +66,10 @@ def network_matrices(
     (:func:`~stewart_dnn._kernels.network_matrices_into`).
     """
     pref = np.zeros(6) if pose_rate_ref is None else pose_rate_ref
-    arrays = [np.ascontiguousarray(v, dtype=np.float64) for v in (A1, A2, alpha, pref, B, b)]
-    arrays[4] = arrays[4].reshape(-1, 6)
-    M, c, G, _ = _matrices(*arrays, inverse_factor(L1), inverse_factor(L2))
+    A1, A2, alpha, pref, B, b = (np.ascontiguousarray(v, dtype=np.float64)
+                                 for v in (A1, A2, alpha, pref, B, b))
+    M, c, G, _ = _matrices(A1, A2, alpha, pref, B.reshape(-1, 6), b, inverse_factor(L1),
+                           inverse_factor(L2))
     return M, c, G
 
 

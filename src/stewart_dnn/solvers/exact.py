@@ -75,19 +75,20 @@ def daqp_arrays(A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray
     return H, f, A, bupper, blower, sense
 
 
-def _solve_daqp(qp: RedundancyQP, **options) -> tuple[np.ndarray | None, np.ndarray | None]:
+def _solve_daqp(qp: RedundancyQP, **options) -> tuple[np.ndarray, np.ndarray] | None:
+    """daqp's ``(x, λ)`` for eq (23), or ``None`` when it finds no solution."""
     import daqp
 
     H, f, A, bu, bl, sense = daqp_arrays(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2,
                                          qp.pose_rate_ref)
     x, _, exitflag, info = daqp.solve(H, f, A, bu, bl, sense, **{**_DAQP_OPTIONS, **options})
     if exitflag <= 0:
-        return None, None
+        return None
     return np.asarray(x), np.asarray(info["lam"])
 
 
 def _solve_daqp_relaxed(qp: RedundancyQP, rho: float, **options
-                        ) -> tuple[np.ndarray | None, np.ndarray | None]:
+                        ) -> tuple[np.ndarray, np.ndarray] | None:
     """The relaxed QP (note 8) over ``z = (π̇, τ, s)``: eq (23a) + ``½ρ‖s‖²`` with the task
     ``A2 π̇ + s = α`` and the limits; feasible whenever ``τ = 0`` meets the limits."""
     import daqp
@@ -104,7 +105,7 @@ def _solve_daqp_relaxed(qp: RedundancyQP, rho: float, **options
     x, _, exitflag, info = daqp.solve(H, np.r_[f0, np.zeros(m)], A, bu0, bl0, sense0,
                                       **{**_DAQP_OPTIONS, **options})
     if exitflag <= 0:
-        return None, None
+        return None
     return np.asarray(x), np.asarray(info["lam"])
 
 
@@ -119,37 +120,50 @@ def solve_exact(qp: RedundancyQP, solver: str = "daqp", rho: float = RHO,
     """
     if not (np.isfinite(rho) and rho >= 0):
         raise ValueError(f"rho: expected a non-negative number, got {rho!r}")
-    m, k = qp.m, qp.k
+    k = qp.k
     if solver == "daqp":
-        x, lam = _solve_daqp(qp, **options)
-        z = lam[:k] if lam is not None else None
-        y = lam[k:] if lam is not None else None
-        if x is None and rho > 0 and not is_feasible(qp):
-            xr, lr = _solve_daqp_relaxed(qp, rho, **options)
-            if xr is not None:
-                y = lr[k:]
-                return Solution.make(qp, xr[6:12], xr[:6], -y[:6], -y[6:], lr[:k],
-                                     "relaxed", 0, f"exact:{solver}", rho=rho)
-    else:
-        import qpsolvers
+        found = _solve_daqp(qp, **options)
+        if found is None:
+            if rho > 0 and not is_feasible(qp):
+                relaxed = _solve_daqp_relaxed(qp, rho, **options)
+                if relaxed is not None:
+                    xr, lr = relaxed
+                    y = lr[k:]
+                    return Solution.make(qp, xr[6:12], xr[:6], -y[:6], -y[6:], lr[:k],
+                                         "relaxed", 0, f"exact:{solver}", rho=rho)
+            return _no_solution(qp, solver)
+        x, lam = found
+        return _optimal(qp, x, lam[k:], lam[:k], solver)
+    import qpsolvers
 
-        if solver not in qpsolvers.available_solvers:
-            raise ValueError(
-                f"solver: {solver!r} is not an installed qpsolvers backend "
-                f"(available: {', '.join(qpsolvers.available_solvers)})"
-            )
-        with warnings.catch_warnings():
-            # Sparse backends convert our 12×12 dense matrices; at this size that costs
-            # nothing.
-            warnings.filterwarnings("ignore", message="Converted matrix")
-            sol = qpsolvers.solve_problem(qp.to_qpsolvers(), solver=solver, **options)
-        x = np.asarray(sol.x) if (sol.found and sol.x is not None) else None
-        y = np.asarray(sol.y) if sol.y is not None else np.zeros(6 + m)
-        z = np.asarray(sol.z) if (k and sol.z is not None) else np.zeros(k)
-    if x is None:
-        status = "infeasible" if not is_feasible(qp) else "failed"
-        zero = np.zeros(6)
-        return Solution.make(qp, zero, zero, zero, np.zeros(m), np.zeros(k), status, 0,
-                             f"exact:{solver}")
-    mu = z if k else np.zeros(k)
+    if solver not in qpsolvers.available_solvers:
+        raise ValueError(
+            f"solver: {solver!r} is not an installed qpsolvers backend "
+            f"(available: {', '.join(qpsolvers.available_solvers)})"
+        )
+    with warnings.catch_warnings():
+        # Sparse backends convert our 12×12 dense matrices; at this size that costs
+        # nothing.
+        warnings.filterwarnings("ignore", message="Converted matrix")
+        sol = qpsolvers.solve_problem(qp.to_qpsolvers(), solver=solver, **options)
+    if not sol.found or sol.x is None:
+        return _no_solution(qp, solver)
+    y = np.asarray(sol.y) if sol.y is not None else np.zeros(6 + qp.m)
+    z = np.asarray(sol.z) if (k and sol.z is not None) else np.zeros(k)
+    return _optimal(qp, np.asarray(sol.x), y, z, solver)
+
+
+def _no_solution(qp: RedundancyQP, solver: str) -> Solution:
+    """``τ = 0``, status ``"infeasible"`` (an LP says so) or ``"failed"``."""
+    status = "infeasible" if not is_feasible(qp) else "failed"
+    zero = np.zeros(6)
+    return Solution.make(qp, zero, zero, zero, np.zeros(qp.m), np.zeros(qp.k), status, 0,
+                         f"exact:{solver}")
+
+
+def _optimal(qp: RedundancyQP, x: np.ndarray, y: np.ndarray, z: np.ndarray,
+             solver: str) -> Solution:
+    """The solution from the primal ``x = (π̇, τ)``, equality duals ``y`` and inequality
+    duals ``z`` (the paper's ``λ1 = −y[:6]``, ``λ2 = −y[6:]``, ``μ = z``)."""
+    mu = z if qp.k else np.zeros(qp.k)
     return Solution.make(qp, x[6:], x[:6], -y[:6], -y[6:], mu, "optimal", 0, f"exact:{solver}")

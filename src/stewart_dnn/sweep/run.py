@@ -20,9 +20,9 @@ import os
 import sys
 import time
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -56,6 +56,7 @@ def _batchable(sc: Scenario, compare_exact: bool) -> bool:
 
 def _batch_key(cell: Cell) -> tuple:
     sc = cell.scenario
+    assert sc is not None, "only pending cells (which have their scenario) are run"
     return (_batchable(sc, cell.compare_exact), sc.mode, sc.solver, sc.rate, sc.duration,
             cell.compare_exact)
 
@@ -107,7 +108,8 @@ def _numba_threads(n: int):
         yield
         return
     before = numba.get_num_threads()
-    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    # numba.config sets its settings at import, so its module has no static attributes
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
     try:
         yield
     finally:
@@ -156,7 +158,8 @@ def _run_single(cell_id: str, sc: Scenario, compare_exact: bool) -> dict:
     try:
         res = simulate(sc, compare_exact=compare_exact)
         extra = _no_lp_check()
-        if res.scenario.mode == "sampled" and res.metrics.get("clipped_ticks", 0) > 0:
+        ran = cast(Scenario, res.scenario)  # TODO(lead): Result.scenario is typed object
+        if ran.mode == "sampled" and res.metrics.get("clipped_ticks", 0) > 0:
             extra = _lp_check(res)
     except Exception as exc:  # noqa: BLE001 - any failure of one cell is that cell's row
         return _row(cell_id, None, "failed", f"{type(exc).__name__}: {exc}")
@@ -193,7 +196,7 @@ def _warm_workers(cl) -> None:
         cl.run(_warm, workers=rest)
 
 
-def _metric_names(plants: set[str] = frozenset()) -> set[str]:
+def _metric_names(plants: Iterable[str] = frozenset()) -> set[str]:
     """Every metric key a run can report (one tiny run in each mode and on each plant)."""
     from ..simulate import simulate
 
@@ -382,7 +385,8 @@ def _fan_out(cl, out: Path, pending: list[Cell], size: int,
         fut = cl.submit(run_chunk, payload, key=f"stewart-dnn-{name}-{token}", pure=False)
         futures.append(fut)
         names[fut.key] = (name, ch)
-    total, done, lost, seen, errors = len(pending), 0, 0, set(), []
+    total, done, lost, errors = len(pending), 0, 0, []
+    seen: set[str] = set()
     try:
         for fut in as_completed(futures):
             name, ch = names[fut.key]

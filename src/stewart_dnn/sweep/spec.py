@@ -482,6 +482,7 @@ def _build(base: Scenario, settings: dict) -> Scenario:
         p0 = base.trajectory(0.0)[0]
         default = Pose(p0, np.eye(3))
         ip = base.initial_pose
+        assert ip is not None, "a Scenario sets its initial pose when it is built"
         if (np.array_equal(ip.position, default.position)
                 and np.array_equal(ip.rotation, default.rotation)):
             fields["initial_pose"] = None  # follow the new path's first point

@@ -38,7 +38,8 @@ def _fmt(v: Any) -> str:
 
 def _axes_by_kind(spec: SweepSpec, df) -> tuple[list[str], list[str]]:
     """(numeric, categorical) non-Monte-Carlo axis columns that take more than one value."""
-    num, cat = [], []
+    num: list[str] = []
+    cat: list[str] = []
     for ax in spec.axes:
         if ax.monte_carlo or df[ax.key].nunique(dropna=True) < 2:
             continue

@@ -88,11 +88,12 @@ def _table(spec: SweepSpec, rows: list[dict]) -> pd.DataFrame:
     import pandas as pd
 
     by_id: dict[str, dict] = {}
-    for r in rows:
-        by_id.setdefault(r["cell_id"], r)
+    for row in rows:
+        by_id.setdefault(row["cell_id"], row)
     cols = spec.columns
     has_seed = any(ax.monte_carlo for ax in spec.axes)
-    records, metric_cols = [], {}
+    records = []
+    metric_cols: dict[str, None] = {}  # the metric columns, in order of first appearance
     for c in spec.cells():
         r = by_id.get(c.cell_id)
         if r is None:
