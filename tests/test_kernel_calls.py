@@ -84,3 +84,21 @@ def test_the_check_sees_a_specialising_call(tmp_path, monkeypatch):
     found = _specialising_calls()
     assert any("constant N" in f and "omitted" in f for f in found)
     assert any("constant 3" in f and "constant False" in f for f in found)
+
+
+def test_every_kernel_is_stamped_with_the_whole_package(tmp_path):
+    # a kernel's cached code contains the kernels it calls from other files, so its cache
+    # entry must go stale when any kernel file changes, not only its own
+    import shutil
+
+    from stewart_dnn._kernels import jit, loops, plant
+
+    kernels = (loops.sampled_loop, plant.plant_step, K.jacobian_into)
+    stamps = {d._cache._impl.locator.get_source_stamp() for d in kernels}
+    assert stamps == {jit.kernels_source_stamp()}
+    copy = tmp_path / "k"
+    shutil.copytree(_DIR, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    before = jit.kernels_source_stamp(copy)
+    assert before == jit.kernels_source_stamp()
+    (copy / "plant.py").write_text((copy / "plant.py").read_text() + "\n# changed\n")
+    assert jit.kernels_source_stamp(copy) != before

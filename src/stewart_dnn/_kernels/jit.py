@@ -11,10 +11,80 @@ explicitly and wrap constants in :func:`runtime`; tiny helpers are inlined by nu
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import os
+from pathlib import Path
+
 from numba import njit, types
+from numba.core import caching
 from numba.core.imputils import impl_ret_borrowed
 from numba.extending import intrinsic
 from numba.np.arrayobj import make_array, populate_array
+
+_KERNELS_DIR = Path(__file__).resolve().parent
+
+
+@functools.cache
+def _package_hash(stamps: tuple[tuple[str, float, int], ...]) -> bytes:
+    """sha256 of every kernel module's source, in name order (memoised on their mtimes and
+    sizes, so a file changed while the process runs is read again)."""
+    h = hashlib.sha256()
+    for name, _, _ in stamps:
+        h.update(name.encode())
+        h.update((_KERNELS_DIR / name).read_bytes())
+    return h.digest()
+
+
+def kernels_source_stamp(directory: Path = _KERNELS_DIR) -> bytes:
+    """The cache stamp of every kernel: a hash of the whole package's source.
+
+    Numba stamps a cached kernel with its own file only, but a kernel's cached machine code
+    contains every kernel it calls, from other files: after a change to ``plant.py`` a
+    cached ``loops.sampled_loop`` would still run the old ``plant_step``. With this stamp a
+    change to any kernel module recompiles them all (as when they were one file)."""
+    if directory != _KERNELS_DIR:  # (a test's copy of the package)
+        h = hashlib.sha256()
+        for f in sorted(directory.glob("*.py")):
+            h.update(f.name.encode())
+            h.update(f.read_bytes())
+        return h.digest()
+    files = sorted(_KERNELS_DIR.glob("*.py"))
+    return _package_hash(tuple((f.name, f.stat().st_mtime, f.stat().st_size) for f in files))
+
+
+class _PackageStamp:
+    """A cache locator mixin: kernels of this package take :func:`kernels_source_stamp`;
+    any other function is left to numba's own locators."""
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        try:
+            inside = Path(os.path.realpath(py_file)).parent == _KERNELS_DIR
+        except (OSError, ValueError):
+            inside = False
+        return super().from_function(py_func, py_file) if inside else None
+
+    def get_source_stamp(self):
+        return kernels_source_stamp()
+
+
+class _UserProvidedLocator(_PackageStamp, caching.UserProvidedCacheLocator):
+    pass
+
+
+class _InTreeLocator(_PackageStamp, caching.InTreeCacheLocator):
+    pass
+
+
+class _UserWideLocator(_PackageStamp, caching.UserWideCacheLocator):
+    pass
+
+
+# numba tries its locators in order; ours first, in the order of numba's own
+for _loc in reversed((_UserProvidedLocator, _InTreeLocator, _UserWideLocator)):
+    if _loc not in caching.CacheImpl._locator_classes:
+        caching.CacheImpl._locator_classes.insert(0, _loc)
 
 # error_model="numpy": a division by zero gives inf/nan (checked by the callers) instead of
 # raising inside a compiled loop, and it lets loops vectorise.
