@@ -40,6 +40,8 @@ KINDS = ("any", "str", "bool", "int", "count", "num", "pos", "nonneg", "vec3")
 
 ErrorType = type[ValueError]
 
+_BOM = "\ufeff"  # U+FEFF at the start of a file: a byte-order mark, not text
+
 
 class Maximum(NamedTuple):
     """A named upper bound of one setting: ``value`` in ``unit``, documented as ``name``."""
@@ -240,7 +242,11 @@ def as_matrix(value: object, cols: int, key: str, rows: int | None = None,
 
 def read_text_file(path: object, key: str) -> str:
     """The UTF-8 text of a regular file of at most :data:`MAX_FILE_BYTES`; otherwise a
-    ``ValueError`` naming ``key`` and the path (an ``OSError`` only for the read itself)."""
+    ``ValueError`` naming ``key`` and the path (an ``OSError`` only for the read itself).
+
+    The one place the package reads an input file (scenarios, geometries, sweeps): a
+    leading UTF-8 byte-order mark, which some Windows editors write and which TOML and JSON
+    parsers reject ("Invalid statement (line 1, column 1)"), is dropped."""
     p = Path(path)  # type: ignore[arg-type]
     if not p.exists():
         raise ValueError(f"{key}: {p}: no such file")
@@ -251,6 +257,6 @@ def read_text_file(path: object, key: str) -> str:
     if len(data) > MAX_FILE_BYTES:
         raise ValueError(f"{key}: {p}: larger than {MAX_FILE_BYTES} bytes (not an input file)")
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8").removeprefix(_BOM)
     except UnicodeDecodeError as exc:
         raise ValueError(f"{key}: {p}: not UTF-8 text (byte {exc.start})") from None

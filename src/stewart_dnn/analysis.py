@@ -35,7 +35,14 @@ from scipy.spatial.transform import Rotation
 
 from . import _kernels as K
 from ._kernels import MIN_LEG_LENGTH as _MIN_LENGTH
-from ._validate import as_array, as_positive, as_vector
+from ._validate import (
+    MAX_MAGNITUDE,
+    as_array,
+    as_number,
+    as_positive,
+    as_vector,
+    read_text_file,
+)
 from .errors import KinematicsError
 from .geometry import _SINGULAR_COND, Geometry
 from .pose import _ORTHO_TOL, Pose
@@ -55,6 +62,7 @@ __all__ = [
     "minimum_speed_bound",
     "orientation_workspace",
     "platform_wrench",
+    "reachability",
     "required_speed_bound",
     "singularities",
     "speed_capability",
@@ -78,8 +86,8 @@ INDEX_NAMES = KINEMATIC_INDICES + SPEED_INDICES
 # The same bound as Geometry's home-pose check (1e8), defined there.
 MAX_CONDITION = _SINGULAR_COND
 # Imported, each defined once: the orthonormality tolerance for rotations passed in
-# (``pose._ORTHO_TOL``), and the length (m) below which a leg has no direction
-# (``_kernels.MIN_LEG_LENGTH``).
+# (``pose._ORTHO_TOL``), and the length below which a leg has no direction
+# (``_kernels.MIN_LEG_LENGTH``, in the geometry's ``length_unit``).
 # Poses per call of the compiled kernels inside workspace(): 65536 poses hold 19 MB of
 # Jacobians, so a 10⁶-point map never holds more than a few tens of MB at once.
 _CHUNK = 1 << 16
@@ -97,7 +105,7 @@ def load_geometry(path: str | Path) -> Geometry:
         import tomllib
 
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(read_text_file(path, "geometry file"))
         except tomllib.TOMLDecodeError as exc:
             raise ValueError(f"{path}: not valid TOML ({exc})") from None
         if isinstance(data.get("geometry"), dict):
@@ -181,7 +189,7 @@ def _defined_jacobians(geometry: Geometry, P: np.ndarray, Rs: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:
     J, r = _jacobians(geometry, P, Rs)
     rmin = np.min(r, axis=1)
-    if np.any(~(rmin >= _MIN_LENGTH)):
+    if np.any(~(rmin >= _MIN_LENGTH * geometry.length_unit)):
         i = int(np.argmin(np.where(np.isfinite(rmin), rmin, -1.0)))
         leg = int(np.argmin(r[i]))
         raise KinematicsError(f"pose {i}: leg {leg} has zero length ({r[i, leg]:.3g} m); the "
@@ -339,8 +347,10 @@ def gravity_leg_forces(geometry: Geometry, poses: object, mass: float,
     ``com`` is the payload's centre of mass in the platform frame (default the platform
     origin); gravity ``g`` acts along −z of the base frame. The legs must supply the wrench
     ``(m g ẑ, (R com) × m g ẑ)``; solved by :func:`leg_forces` (same shapes and errors).
+    ``mass`` is at most ``MAX_MAGNITUDE`` (1e6 kg, a thousand tonnes: far beyond any hexapod's
+    payload, and it keeps the forces finite).
     """
-    m = as_positive(mass, "mass")
+    m = as_number(mass, "mass", "pos", max_abs=MAX_MAGNITUDE)
     gv = as_positive(gravity, "gravity")
     c = np.zeros(3) if com is None else np.array(as_vector(com, 3, "com"))
     P, Rs, single = _pose_batch(poses, "poses")
@@ -478,7 +488,7 @@ def workspace(geometry: Geometry, positions: object, rotation: object = None,
     R_arg = np.ascontiguousarray(Rs[:1]) if one else np.ascontiguousarray(Rs)
     with np.errstate(divide="ignore", invalid="ignore"):
         sv, sv_scaled, status = K.workspace_batch(g.base_points, g.platform_points, P, R_arg,
-                                                  lo, hi, 1.0 / L)
+                                                  lo, hi, _MIN_LENGTH * g.length_unit, 1.0 / L)
     out["above_base"] = (status & K.WS_ABOVE) != 0
     out["in_stroke"] = (status & K.WS_STROKE) != 0
     out["reachable"] = out["above_base"] & out["in_stroke"]
@@ -503,6 +513,16 @@ def workspace(geometry: Geometry, positions: object, rotation: object = None,
                 if name in vals:
                     out[name][sl] = vals[name]
     return out
+
+
+def reachability(geometry: Geometry, positions: object, rotation: object = None,
+                 stroke: bool = True) -> dict[str, np.ndarray]:
+    """:func:`workspace`'s reachability alone: (N,) bool arrays ``reachable``, its parts
+    ``above_base`` (every leg points up, ``b_iz > a_iz``: a pose below the base, or with a
+    leg through its plane, has legs of valid lengths but is no pose of the machine) and
+    ``in_stroke``."""
+    ws = workspace(geometry, positions, rotation, stroke=stroke, index="sigma_min")
+    return {k: ws[k] for k in ("reachable", "above_base", "in_stroke")}
 
 
 def orientation_workspace(geometry: Geometry, position: object, angles: object,
@@ -614,19 +634,31 @@ class SingularPoses:
         return [Pose(p, R) for p, R in zip(self.positions, self.rotations, strict=True)]
 
 
-def _signed_sigma(geometry: Geometry, q: np.ndarray, h: float
+# The finite-difference step of the singularity search, and the distance under which two
+# singular poses found are one: in the geometry's length_unit for positions, rad for angles.
+_POSE_STEP = 1e-6
+
+
+def _pose_units(geometry: Geometry) -> np.ndarray:
+    """The unit of each pose coordinate ``(x, y, z, θx, θy, θz)``: the geometry's
+    ``length_unit`` for the position, 1 (rad) for the angles."""
+    return np.array([geometry.length_unit] * 3 + [1.0] * 3)
+
+
+def _signed_sigma(geometry: Geometry, q: np.ndarray, h: np.ndarray
                   ) -> tuple[float, np.ndarray]:
     """``s = sign(det A1) σ_min`` at pose coordinates ``q = (p, θ)`` and its gradient:
-    ``∂σ_min = u_minᵀ (∂A1) v_min`` (simple ``σ_min``), ``∂A1`` by central differences."""
+    ``∂σ_min = u_minᵀ (∂A1) v_min`` (simple ``σ_min``), ``∂A1`` by central differences of
+    steps ``h`` (6,)."""
     Q = np.repeat(q[None], 13, axis=0)
     for k in range(6):
-        Q[1 + 2 * k, k] += h
-        Q[2 + 2 * k, k] -= h
+        Q[1 + 2 * k, k] += h[k]
+        Q[2 + 2 * k, k] -= h[k]
     J, _ = _jacobians(geometry, Q[:, :3], euler_matrices(Q[:, 3:]))
     U, S, Vt = np.linalg.svd(J[0])
     sign = np.sign(np.linalg.det(U) * np.linalg.det(Vt))
     u, v = U[:, -1], Vt[-1]
-    dJ = (J[1::2] - J[2::2]) / (2.0 * h)
+    dJ = (J[1::2] - J[2::2]) / (2.0 * h[:, None, None])
     grad = sign * np.einsum("i,kij,j->k", u, dJ, v)
     return float(sign * S[-1]), grad
 
@@ -638,8 +670,9 @@ def _refine(geometry: Geometry, q: np.ndarray, lo: np.ndarray, hi: np.ndarray,
     singular value."""
     free = hi > lo
     best_q, best_s = q.copy(), np.inf
+    h = _POSE_STEP * _pose_units(geometry)
     for _ in range(max_iter):
-        s, g = _signed_sigma(geometry, q, 1e-6)
+        s, g = _signed_sigma(geometry, q, h)
         if abs(s) < best_s:
             best_q, best_s = q.copy(), abs(s)
         if best_s < 1e-15:
@@ -691,7 +724,8 @@ def singularities(geometry: Geometry, box: object, n: int | Sequence[int] = 9,
     values: list[float] = []
     for q0 in starts:
         q, s = _refine(g, q0.copy(), lo, hi, int(max_iter))
-        if s <= tol and not any(np.max(np.abs(q - f)) < 1e-6 for f in found):
+        units = _pose_units(g)
+        if s <= tol and not any(np.max(np.abs(q - f) / units) < _POSE_STEP for f in found):
             found.append(q)
             values.append(s)
     order = np.argsort(values)

@@ -193,7 +193,9 @@ def slow_ticks(runs: int = 3, lock_at: int = 500, ticks: int = 2001) -> dict:
     * ``locked_leg``: the circle with leg 0 (``leg0``, the task stays feasible) or leg 2
       (``leg2``, infeasible) locked at tick ``lock_at``: the tick times, the network steps a
       tick (from the same run through :func:`simulate`), the ticks that spent the budget and
-      the ticks over 1 ms.
+      the ticks over 1 ms. A tick's time is its median over the ``runs`` runs (one run's
+      preemption by the OS is not the tick's cost), and the median, p99, max and the count
+      over 1 ms are all of those per-tick medians.
     """
     from .faults import Fault
 
@@ -212,7 +214,7 @@ def slow_ticks(runs: int = 3, lock_at: int = 500, ticks: int = 2001) -> dict:
                  for leg in (0, 2)}
     times = _interleaved(factories, ticks, runs=runs, skip=0)
     for leg in (0, 2):
-        t = times[f"leg{leg}"] * 1e6
+        t = np.median(times[f"leg{leg}"], axis=0) * 1e6  # each tick's median over the runs
         fault = Fault(leg, lock_at * 1e-3, "locked")
         res = simulate(base.with_overrides(duration=(ticks - 1) * 1e-3, faults=[fault]),
                        mode="sampled", compare_exact=False)
@@ -222,7 +224,7 @@ def slow_ticks(runs: int = 3, lock_at: int = 500, ticks: int = 2001) -> dict:
             "max_us": float(t.max()), "steps_median": float(np.median(steps)),
             "steps_p99": float(np.percentile(steps, 99)), "steps_max": int(steps.max()),
             "ticks_at_budget": int((steps >= max_iter).sum()),
-            "ticks_over_1ms": int((np.median(t, axis=0) > 1000.0).sum()), "ticks": ticks}
+            "ticks_over_1ms": int((t > 1000.0).sum()), "ticks": ticks, "runs": runs}
     return out
 
 
@@ -540,7 +542,8 @@ def format_bench(r: dict) -> str:
               f"budget of {b['max_iter']} network steps {b['median_us']:.0f} µs "
               f"({b['us_per_step']:.3f} µs a step: {b['steps_per_ms']} steps fit in 1 ms)"]
     for name, v in g["locked_leg"].items():
-        lines.append(f"  circle, {name} locked at 0.5 s: median {v['median_us']:.1f} µs, p99 "
+        lines.append(f"  circle, {name} locked at 0.5 s, a tick's median of {v['runs']} runs: "
+                     f"median {v['median_us']:.1f} µs, p99 "
                      f"{v['p99_us']:.0f} µs, max {v['max_us']:.0f} µs; steps a tick median "
                      f"{v['steps_median']:.0f}, p99 {v['steps_p99']:.0f}, max "
                      f"{v['steps_max']}; {v['ticks_at_budget']} of {v['ticks']} ticks at the "

@@ -240,6 +240,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         indices,
         leg_forces,
         load_geometry,
+        reachability,
         speed_capability,
     )
     from .geometry import Geometry
@@ -259,6 +260,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         "euler_paper_deg": list(args.euler_deg),
         "leg_lengths_m": r.tolist(),
         "within_stroke": g.within_stroke(r),
+        "above_base": bool(reachability(g, P, R)["above_base"][0]),
         "indices": {k: float(v[0]) for k, v in idx.items() if k != "singular_values"},
         "characteristic_length_m": args.length,
         "singular_values": idx["singular_values"][0].tolist(),
@@ -281,6 +283,9 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
           f"θ = {list(args.euler_deg)}°")
     print(f"  leg lengths (m)        {np.array2string(r, precision=4)}"
           f"{'' if out['within_stroke'] else '  (outside the stroke)'}")
+    if not out["above_base"]:
+        print("  below the base: a leg points down through the base plane (no pose of the "
+              "machine)")
     for k, v in out["indices"].items():
         print(f"  {k:22s} {v:.6g}")
     print(f"  speed capability at η = {args.eta:g} m/s:")

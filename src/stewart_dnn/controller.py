@@ -12,6 +12,7 @@ it; every clip is recorded.
 from __future__ import annotations
 
 import functools
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -29,7 +30,7 @@ from .tasks import PositionTask, Task, check_tasks, compiled_stack
 from .trajectories import Trajectory
 
 __all__ = ["Controller", "Tick", "PackedController", "RHO", "DETECT_ITER", "PROBE_ITER",
-           "COND_THRESHOLD", "TICK_STATUS"]
+           "COND_THRESHOLD", "TICK_STATUS", "length_scaled_weight", "METRE_SCALE"]
 
 # Jacobian condition number above which a tick is marked near-singular: past it a leg-rate
 # error of 1e-9 m/s (the KKT tolerance) can mean a pose-rate error of 1e-3.
@@ -76,6 +77,50 @@ class PackedController:
         return K.segment_views(self.ws, self.iw)[name]
 
 
+#: Sizes (``Geometry.size``, the largest attachment radius, m) within which the paper's
+#: identity weight Λ1 = I is used without a warning. Λ1 = I weighs a rotation rate ω as the
+#: linear speed it gives 1 m from the axis; on a rig of size s the weight that means the same
+#: is s² (``length_scale = s``), so outside this range the default is off by more than 100×
+#: in either direction. The paper's platform scaled by 300 (identity weights) runs out of
+#: network steps on 207 of 2001 ticks of the circle, by 500 on 1968 of them; scaled by 0.01
+#: it tracks but solves another problem (the rotation 10⁴ times too dear).
+METRE_SCALE = (0.1, 10.0)
+
+
+def length_scaled_weight(L1: np.ndarray | None, length_scale: float | None) -> np.ndarray:
+    """The weight Λ1 of eq (23a) with the characteristic length ``L = length_scale``:
+    ``S Λ1 S`` with ``S = diag(1, 1, 1, L, L, L)`` (``Λ1 = I`` when ``L1`` is None), i.e.
+    the rotational block times ``L²`` and the coupling blocks times ``L``.
+
+    ``½ π̇ᵀ (S Λ1 S) π̇ = ½ (v, Lω)ᵀ Λ1 (v, Lω)``: the objective weighs a rotation rate ``ω``
+    as the linear speed ``L ω`` it gives at distance ``L``, so ``L1`` is a weight on two
+    speeds of one unit and the problem is the same in any unit of length (the rig in mm
+    with ``L`` in mm is the rig in m with ``L`` in m). ``length_scale`` None: ``L1`` as
+    given (``I`` if None), the paper's weights (``docs/library.md``, "Units").
+    """
+    W = np.eye(6) if L1 is None else np.array(L1, dtype=np.float64)
+    if length_scale is not None:
+        S = np.array([1.0, 1.0, 1.0, length_scale, length_scale, length_scale])
+        W = S[:, None] * W * S[None, :]
+    return W
+
+
+def warn_if_unit_dependent(geometry: Geometry, L1: np.ndarray | None,
+                           length_scale: float | None) -> None:
+    """Warn when the paper's identity weights meet a rig whose size is outside
+    :data:`METRE_SCALE`: the objective then depends on the unit of length. Issued from this
+    one line, so Python shows it once per geometry however many controllers and scenarios
+    ask."""
+    lo, hi = METRE_SCALE
+    if L1 is None and length_scale is None and not lo <= geometry.size <= hi:
+        warnings.warn(
+            f"Λ1 = I on a platform of size {geometry.size:.3g} (its largest attachment radius; "
+            f"outside {lo:g}..{hi:g} m): the objective weighs a rotation rate as the speed it "
+            "gives 1 m from the axis, so the problem changes with the unit of length and the "
+            f"network may run out of steps; set length_scale (e.g. {geometry.size:.3g}, the "
+            "[controller] length_scale of a scenario) or L1", UserWarning, stacklevel=1)
+
+
 # The default weights Λ1 = Λ2 = I, validated once for every controller that uses them.
 _F64 = np.dtype(np.float64)  # the one native float64 dtype: `is` is the cheapest check
 _tick_packed = K.controller_tick_packed
@@ -113,7 +158,11 @@ class Controller:
     offset
         End-effector point in the platform frame (default the origin, as in Sec. VII-A).
     eps, tol, max_iter
-        Network ``ε`` (s), KKT tolerance per tick and Euler-step budget per tick.
+        Network ``ε`` (s), KKT tolerance per tick and Euler-step budget per tick. ``tol``
+        is in the geometry's ``length_unit`` per second, like every length tolerance: the
+        residuals of eq (24) are speeds, whose round-off grows with the rig's unit, so the
+        solver stops at ``tol × geometry.length_unit`` (the attribute :attr:`tol`; 1e-9 m/s
+        on a metre-sized rig, 1e-6 mm/s on it in millimetres).
     polish
         Let :meth:`DualNeuralNetwork.equilibrium` solve for the rest point once the clamping
         pattern settles (default); ``False`` runs the pure dynamics.
@@ -128,6 +177,16 @@ class Controller:
     cond_threshold
         Jacobian condition number above which a tick counts as near-singular (0: not
         computed).
+    L1, L2
+        The weights of eq (23a), 6×6 symmetric positive definite (default ``I``, the
+        paper's).
+    length_scale
+        The characteristic length ``L`` (m, or the rig's unit of length) that makes ``L1``
+        a weight on ``(v, L ω)``: the QP's Λ1 is :func:`length_scaled_weight` of ``L1``, the
+        rotational block times ``L²``. ``None`` (default) keeps ``L1`` as given, i.e. the
+        paper's ``Λ1 = I``, which weighs ω as the speed 1 m from the axis; a rig whose size
+        is outside :data:`METRE_SCALE` then gets a warning. A natural choice is
+        ``geometry.size``; the same rig and path in any unit then give the same answers.
     orientation_gain, orientation_ref
         Spend the spare degrees of freedom on holding the rotation (note 9 of
         ``docs/paper-notes.md``): the objective becomes ``½(π̇ − π̇_r)ᵀΛ1(π̇ − π̇_r) +
@@ -160,6 +219,7 @@ class Controller:
         cond_threshold: float = COND_THRESHOLD,
         orientation_gain: float = 0.0,
         orientation_ref: np.ndarray | None = None,
+        length_scale: float | None = None,
     ) -> None:
         if solver not in METHODS:
             raise ValueError(f"solver: expected one of {', '.join(METHODS)}, got {solver!r}")
@@ -195,14 +255,24 @@ class Controller:
         self.tasks = check_tasks(tasks)
         self.offset = np.zeros(3) if offset is None else np.asarray(offset, dtype=np.float64)
         # Validated (symmetric positive definite) once, here, and factorised once.
-        self.L1, self.L2 = L1, L2
+        if length_scale is not None:
+            if not (np.isfinite(length_scale) and length_scale > 0):
+                raise ValueError(f"length_scale: expected a positive length, got "
+                                 f"{length_scale!r}")
+            length_scale = float(length_scale)
+            L1 = length_scaled_weight(L1, length_scale)
+        else:
+            warn_if_unit_dependent(geometry, L1, None)
+        self.length_scale = length_scale
+        self.L1, self.L2 = L1, L2  # L1 as the QP weighs it (length_scale applied)
         if L1 is None and L2 is None:
             self._L1, self._L2 = _IDENTITY.L1, _IDENTITY.L2
         else:
             ref = RedundancyQP(np.eye(6), np.eye(3, 6), np.zeros(3), np.zeros((0, 6)),
                                np.zeros(0), L1, L2)
             self._L1, self._L2 = ref.L1, ref.L2
-        self.eps, self.tol, self.max_iter = float(eps), float(tol), int(max_iter)
+        self.eps, self.max_iter = float(eps), int(max_iter)
+        self.tol = float(tol) * geometry.length_unit  # as the solver meets it (rig units)
         self.exact_solver = exact_solver
         self.compare_exact = compare_exact
         self.polish = polish

@@ -7,7 +7,9 @@ paper's order.
 
 from __future__ import annotations
 
+import functools
 import json
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,16 +28,21 @@ else:  # pragma: no cover
 __all__ = ["Geometry"]
 
 _KEYS = ("name", "base_points", "platform_points", "stroke", "home_height")
-# Points closer than this (m) count as the same point when checking for repeated legs.
+# Lengths below are relative: multiples of the geometry's length_unit (1 m for the paper's).
+# Points closer than this count as the same point when checking for repeated legs.
 _SAME_POINT = 1e-9
+# The lowest home height the stroke's bisection tries (above the base plane).
+_LOWEST_HOME = 1e-6
 # A home-pose Jacobian with a condition number above this is treated as singular.
 _SINGULAR_COND = 1e8
 
 
 def _collinear(points: np.ndarray) -> bool:
+    """All six points on one line: the second singular value of the centred points is
+    round-off of the first (a ratio, so in any unit of length)."""
     centred = points - points.mean(axis=0)
     s = np.linalg.svd(centred, compute_uv=False)
-    return bool(s[1] <= 1e-9 * max(1.0, s[0]))
+    return bool(s[1] <= 1e-9 * s[0])
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,6 +62,12 @@ class Geometry:
     home_height : float, optional
         Height of the home pose ``(0, 0, h)``, ``R = I``. When omitted: the height at which
         the mean leg length is mid-stroke if a stroke is given, else the largest base radius.
+
+    Lengths may be given in any unit (metres by convention, or millimetres for a machine
+    drawing) as long as every length of a run (η, the path, strokes) uses the same one:
+    every length tolerance of the package is a multiple of :attr:`length_unit`, and
+    ``Controller(..., length_scale=...)`` makes the objective's weights unit-free
+    (``docs/library.md``, "Units").
     """
 
     base_points: np.ndarray
@@ -68,6 +81,7 @@ class Geometry:
         b = as_matrix(self.platform_points, 3, "platform_points", rows=6)
         object.__setattr__(self, "base_points", a)
         object.__setattr__(self, "platform_points", b)
+        unit = self.length_unit
         if not isinstance(self.name, str):
             raise ValueError(f"name: expected a string, got {type(self.name).__name__}")
         if self.stroke is not None:
@@ -87,8 +101,8 @@ class Geometry:
         for i in range(6):
             for j in range(i + 1, 6):
                 if (
-                    np.linalg.norm(a[i] - a[j]) < _SAME_POINT
-                    and np.linalg.norm(b[i] - b[j]) < _SAME_POINT
+                    np.linalg.norm(a[i] - a[j]) < _SAME_POINT * unit
+                    and np.linalg.norm(b[i] - b[j]) < _SAME_POINT * unit
                 ):
                     raise ValueError(f"legs {i} and {j} are the same leg (same a_i and b'_i)")
         if self.home_height is not None:
@@ -105,12 +119,31 @@ class Geometry:
             object.__setattr__(self, "home_height", self._default_home_height())
         self._check_home()
 
+    @functools.cached_property
+    def size(self) -> float:
+        """The geometry's characteristic length: its largest attachment radius, the largest
+        ``|a_i|`` or ``|b'_i|`` from the origin of its frame (0.75 m for the paper's)."""
+        return float(max(np.max(np.linalg.norm(self.base_points, axis=1)),
+                         np.max(np.linalg.norm(self.platform_points, axis=1))))
+
+    @functools.cached_property
+    def length_unit(self) -> float:
+        """The power of ten nearest :attr:`size` (in log scale): 1.0 for every size from 0.32
+        to 3.2 m (the paper's among them), 1000.0 for a metre-sized rig given in mm. Every
+        length tolerance (forward kinematics, a leg's round-off past its stroke, the shortest
+        leg with a direction) is a fixed multiple of it, so a rig given in other units
+        behaves as the same rig in metres; a power of ten, so that the paper's tolerances are
+        exactly the numbers they were before this existed."""
+        if not self.size > 0.0:
+            return 1.0  # every point at the origin (refused: collinear)
+        return 10.0 ** round(math.log10(self.size))
+
     def _default_home_height(self) -> float:
         if self.stroke is None:
             return float(np.max(np.linalg.norm(self.base_points[:, :2], axis=1)))
         target = 0.5 * (self.stroke[0] + self.stroke[1])
         # Mean leg length is increasing in h above the base; bisection is robust and cheap.
-        lo, hi = 1e-6, 10.0 * self.stroke[1]
+        lo, hi = _LOWEST_HOME * self.length_unit, 10.0 * self.stroke[1]
         for _ in range(200):
             mid = 0.5 * (lo + hi)
             d = self.platform_points + np.array([0.0, 0.0, mid]) - self.base_points
@@ -124,7 +157,7 @@ class Geometry:
         home = self.home()
         J, r = K.jacobian_lengths(self.base_points, self.platform_points, home.position,
                                   home.rotation)
-        if np.min(r) <= 1e-9:
+        if np.min(r) <= K.MIN_LEG_LENGTH * self.length_unit:
             raise ValueError("home_height: a leg has zero length at the home pose")
         cond = np.linalg.cond(J)
         if not np.isfinite(cond) or cond > _SINGULAR_COND:

@@ -20,10 +20,15 @@ __all__ = [
     "KinematicsError", "FKResult",
     "leg_vectors", "leg_lengths",
     "jacobian", "forward_kinematics",
-    "forward_kinematics_arrays", ]
+    "forward_kinematics_arrays", "FK_TOL", "fk_tolerance", ]
 
-# _MIN_LENGTH: a leg shorter than this (m) has no direction: the Jacobian row (eq 17)
-# divides by r_i. Defined once, in the kernels (their workspace test uses it too).
+# _MIN_LENGTH: a leg shorter than this many of the geometry's length_unit has no direction:
+# the Jacobian row (eq 17) divides by r_i. Defined once, in the kernels (their workspace test
+# uses it too).
+#: Forward kinematics' default tolerance on the leg lengths, in the geometry's length_unit:
+#: 1e-12 is a few hundred ulps of a leg of one unit, so a pose error of 1e-10 units (or rad)
+#: at a well-conditioned pose is reached; FK of a rig in millimetres then asks for 1e-9 mm.
+FK_TOL = 1e-12
 
 
 def forward_kinematics_arrays(a: np.ndarray, bp: np.ndarray, lengths: np.ndarray, p0: np.ndarray,
@@ -39,6 +44,12 @@ def forward_kinematics_arrays(a: np.ndarray, bp: np.ndarray, lengths: np.ndarray
         np.array(a, dtype=np.float64), np.array(bp, dtype=np.float64),
         np.array(lengths, dtype=np.float64), p, R, float(tol), int(max_iter))
     return p, R, float(res), int(it), int(status)
+
+
+def fk_tolerance(geometry: Geometry) -> float:
+    """Forward kinematics' tolerance on the leg lengths of ``geometry``: :data:`FK_TOL` of
+    its ``length_unit`` (1e-12 m for the paper's platform, 1e-9 mm for it in millimetres)."""
+    return FK_TOL * geometry.length_unit
 
 
 # ---------------------------------------------------------------------- public API
@@ -75,7 +86,7 @@ def jacobian(geometry: Geometry, pose: Pose) -> np.ndarray:
         J, r = K.jacobian_lengths(
             geometry.base_points, geometry.platform_points, pose.position, pose.rotation
         )
-    if np.min(r) < _MIN_LENGTH:
+    if np.min(r) < _MIN_LENGTH * geometry.length_unit:
         i = int(np.argmin(r))
         raise KinematicsError(f"leg {i} has zero length ({r[i]:.3g} m): the Jacobian is undefined")
     return J
@@ -92,7 +103,7 @@ def forward_kinematics(
     geometry: Geometry,
     lengths: np.ndarray,
     guess: Pose | None = None,
-    tol: float = 1e-12,
+    tol: float | None = None,
     max_iter: int = 50,
     full_output: bool = False,
 ) -> Pose | FKResult:
@@ -100,8 +111,9 @@ def forward_kinematics(
 
     ``guess`` defaults to ``geometry.home()`` (``p = (0, 0, home_height)``, ``R = I``). The
     Stewart platform has several assembly modes; Newton finds the one nearest the guess.
-    ``tol`` bounds ``max_i |r_i(pose) − r_i|`` in metres; 1e-12 is a few hundred ulps of a
-    1 m leg, so a pose error of 1e-10 m/rad at a well-conditioned pose is reached.
+    ``tol`` bounds ``max_i |r_i(pose) − r_i|`` (m, or the geometry's unit of length);
+    default :data:`FK_TOL` × ``geometry.length_unit``, i.e. 1e-12 m for a metre-sized rig
+    (a few hundred ulps of its legs) and 1e-9 mm for the same rig given in millimetres.
 
     Raises :class:`KinematicsError` (with the residual) when no pose within ``tol`` is found,
     e.g. because the lengths are not reachable. With ``full_output`` returns an
@@ -116,6 +128,8 @@ def forward_kinematics(
         raise ValueError("lengths: contains NaN or infinite entries")
     if np.any(lengths <= 0):
         raise ValueError(f"lengths: must be positive, got min {lengths.min():.3g}")
+    if tol is None:
+        tol = fk_tolerance(geometry)
     if not (tol > 0 and np.isfinite(tol)):
         raise ValueError(f"tol: expected a positive number, got {tol}")
     if int(max_iter) < 1:

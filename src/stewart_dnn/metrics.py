@@ -42,8 +42,10 @@ AFTER_SETTLE = f"max_error_after_{SETTLE_S:g}s_m"
 
 def clip_floor(scenario) -> float:
     """Clips at or below this (m/s) are not counted: round-off, or a solver answer within its
-    own KKT tolerance ``tol`` of a bound (which it may overshoot by that much)."""
-    return max(CLIP_ROUNDOFF, float(getattr(scenario, "tol", 0.0) or 0.0))
+    own KKT tolerance of a bound (which it may overshoot by that much): ``tol`` of the
+    geometry's ``length_unit``, as the controller meets it."""
+    unit = getattr(getattr(scenario, "geometry", None), "length_unit", 1.0)
+    return max(CLIP_ROUNDOFF, float(getattr(scenario, "tol", 0.0) or 0.0) * unit)
 
 
 def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,

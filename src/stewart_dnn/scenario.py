@@ -9,13 +9,13 @@ file. File layout (every key optional unless marked)::
     description = "..."
     [geometry]    preset = "paper" | file = "g.toml" | base_points = [...], platform_points = [...]
     [trajectory]  type = "circle" | "infinity" | "square"  (required), and its parameters
-    [controller]  eta, eps, gain, L1, L2 (6 numbers: a diagonal, or 6×6),
+    [controller]  eta, eps, gain, L1, L2 (6 numbers: a diagonal, or 6×6), length_scale,
                   stroke, stroke_margin, cond_threshold, orientation_gain
     [run]         mode = "continuous" | "sampled", solver, duration, rate
     [sampled]     gain, tol, max_iter, polish  (used when the run is sampled)
     [initial]     position (default: p_d(0)), euler_deg (paper convention, default 0)
     [plant]       kind = "kinematic" | "mujoco", and the MuJoCo plant's options (payload_mass,
-                  leg_mass, timestep, servo_gain, ...; used when kind = "mujoco")
+                  leg_mass, timestep, servo_gain, ...; only with kind = "mujoco")
     [paper]       max_error_m, quote            (the paper's reported result, for the report)
     [[faults]]    leg, at, kind = "locked" | "slow", eta   (see :mod:`stewart_dnn.faults`)
 
@@ -41,6 +41,7 @@ import numpy as np
 
 from ._validate import MAX_MAGNITUDE, Maximum, check_value, read_text_file
 from .controller import COND_THRESHOLD as DEFAULT_COND_THRESHOLD
+from .controller import warn_if_unit_dependent
 from .errors import KinematicsError, ScenarioError
 from .faults import Fault
 from .geometry import _SINGULAR_COND, Geometry
@@ -59,7 +60,7 @@ else:  # pragma: no cover
 
 __all__ = ["Scenario", "ScenarioError", "PAPER_SCENARIOS", "MODES", "MAX_TICKS", "MAX_RATE_HZ",
            "MAX_DURATION_S", "MAX_ITER", "MAX_TIME_CONSTANTS", "MAX_MAGNITUDE", "MIN_TIME_S",
-           "DEFAULT_COND_THRESHOLD"]
+           "MIN_LENGTH_SCALE", "DEFAULT_COND_THRESHOLD"]
 
 PAPER_SCENARIOS = ("circle", "infinity", "square")
 MODES = ("continuous", "sampled")
@@ -86,6 +87,10 @@ MAX_TIME_CONSTANTS = 1_000_000
 #: Shortest trajectory period / edge time (s): one microsecond, below the shortest control
 #: period (1 / MAX_RATE_HZ); it keeps the reference velocity finite.
 MIN_TIME_S = 1e-6
+#: Smallest ``[controller] length_scale`` (in the rig's unit of length), ``1/MAX_MAGNITUDE``:
+#: the rotational weight ``L² Λ1`` stays within 12 orders of magnitude of the linear one, the
+#: range of MAX_MAGNITUDE (whose bound the largest length scale shares).
+MIN_LENGTH_SCALE = 1.0 / MAX_MAGNITUDE
 # DEFAULT_COND_THRESHOLD (the controller's COND_THRESHOLD): the Jacobian condition number
 # above which a tick is marked near-singular (``cond_threshold``), 1e6.
 
@@ -99,8 +104,8 @@ _SCHEMA: dict[str, dict[str, str]] = {
     "geometry": {"preset": "str", "file": "str", "name": "str", "base_points": "any",
                  "platform_points": "any", "stroke": "any", "home_height": "pos"},
     "controller": {"eta": "pos", "eps": "pos", "gain": "nonneg", "L1": "any", "L2": "any",
-                   "stroke": "bool", "stroke_margin": "nonneg", "cond_threshold": "pos",
-                   "orientation_gain": "nonneg"},
+                   "length_scale": "pos", "stroke": "bool", "stroke_margin": "nonneg",
+                   "cond_threshold": "pos", "orientation_gain": "nonneg"},
     "run": {"mode": "str", "solver": "str", "duration": "pos", "rate": "pos"},
     "sampled": {"gain": "nonneg", "tol": "pos", "max_iter": "count", "polish": "bool"},
     "initial": {"position": "vec3", "euler_deg": "vec3"},
@@ -111,7 +116,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
 _FIELD_KEYS = {
     "eta": "controller.eta", "eps": "controller.eps", "gain": "gain",
     "stroke_margin": "controller.stroke_margin", "cond_threshold": "controller.cond_threshold",
-    "orientation_gain": "controller.orientation_gain",
+    "orientation_gain": "controller.orientation_gain", "length_scale": "controller.length_scale",
     "duration": "run.duration", "rate": "run.rate", "sampled_gain": "sampled.gain",
     "tol": "sampled.tol", "max_iter": "sampled.max_iter", "polish": "sampled.polish",
     "stroke": "controller.stroke", "paper_max_error_m": "paper.max_error_m",
@@ -235,7 +240,7 @@ def _check_pose(g: Geometry, pose: Pose) -> np.ndarray:
     except KinematicsError as exc:
         raise ScenarioError(f"initial: the plant cannot resolve the initial pose ({exc})"
                             ) from None
-    if np.max(np.abs(back.position - pose.position)) > 1e-6:
+    if np.max(np.abs(back.position - pose.position)) > 1e-6 * g.length_unit:
         raise ScenarioError("initial: forward kinematics of the initial leg lengths does "
                             "not return the initial pose")
     return r0
@@ -258,6 +263,11 @@ class Scenario:
         ``k`` (1/s) of the preferred rotation rate ``ω_r = −k log(R R0ᵀ)`` back to the
         initial rotation ``R0`` (note 9 of ``docs/paper-notes.md``): spends the spare degrees
         of freedom on keeping the rotation from wandering; 0 (default) is the paper's eq (23a).
+    ``length_scale``
+        The characteristic length ``L`` (m, or the rig's unit) of the weights: the QP's Λ1
+        is ``L1`` (default ``I``) with its rotational block times ``L²``
+        (:func:`~stewart_dnn.controller.length_scaled_weight`), so that ``L1`` weighs
+        ``(v, L ω)``; None (default) is the paper's ``Λ1 = I``.
     ``faults``
         Scheduled leg faults (:class:`~stewart_dnn.faults.Fault`), ``[[faults]]`` in a file.
     """
@@ -290,6 +300,7 @@ class Scenario:
     cond_threshold: float = DEFAULT_COND_THRESHOLD
     orientation_gain: float = 0.0
     faults: tuple[Fault, ...] = ()
+    length_scale: float | None = None
 
     def __post_init__(self) -> None:
         self._check_types()
@@ -297,6 +308,7 @@ class Scenario:
         self._check_stroke_settings()
         self._check_initial_pose()
         self._check_plant()
+        warn_if_unit_dependent(self.geometry, self.L1, self.length_scale)
 
     def _set(self, name: str, value: Any) -> None:
         object.__setattr__(self, name, value)
@@ -324,6 +336,12 @@ class Scenario:
         if self.paper_max_error_m is not None:
             self._set("paper_max_error_m", _check_value(self.paper_max_error_m, "pos",
                                                         "paper.max_error_m"))
+        if self.length_scale is not None:
+            L = _check_value(self.length_scale, "pos", "controller.length_scale")
+            if L < MIN_LENGTH_SCALE:
+                raise ScenarioError(f"controller.length_scale: {L:g} is below {MIN_LENGTH_SCALE:g} "
+                                    "(MIN_LENGTH_SCALE)")
+            self._set("length_scale", L)
         self._set("L1", _weight(self.L1, "controller.L1"))
         self._set("L2", _weight(self.L2, "controller.L2"))
         self._set("faults", _faults(self.faults))
@@ -514,6 +532,11 @@ class Scenario:
             "controller", "run", "sampled", "initial", "paper", "plant"))
         if "eta" not in ctrl:
             raise ScenarioError("controller.eta: missing (the leg-speed bound, m/s)")
+        unused = [k for k in plant if k != "kind"] if plant.get("kind", "kinematic") == \
+            "kinematic" else []
+        if unused:
+            raise ScenarioError(f"plant.{unused[0]}: a MuJoCo plant option, not used by the "
+                                "kinematic plant (set plant.kind = \"mujoco\", or remove it)")
         initial = None
         if init:
             p0 = init.get("position", traj(0.0)[0])
@@ -531,7 +554,7 @@ class Scenario:
             plant_options={k: v for k, v in plant.items() if k != "kind"},
         )
         for k in ("eps", "gain", "stroke", "stroke_margin", "cond_threshold",
-                  "orientation_gain"):
+                  "orientation_gain", "length_scale"):
             if k in ctrl:
                 kw[k] = ctrl[k]
         for k in ("mode", "solver", "duration", "rate"):

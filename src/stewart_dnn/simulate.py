@@ -29,12 +29,12 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import _kernels as K
-from .controller import COND_THRESHOLD, TICK_STATUS, Controller
+from .controller import COND_THRESHOLD, TICK_STATUS, Controller, length_scaled_weight
 from .errors import KinematicsError, ScenarioError
+from .kinematics import fk_tolerance
 from .limits import Limit, StrokeLimit, check_limits, has_affine_form, stack_limits
 from .metrics import AFTER_SETTLE, SETTLE_S, compute_metrics
 from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
-from .plants.kinematic import FK_TOL
 from .pose import paper_euler_angles
 from .qp import RHO
 from .result import Result
@@ -146,6 +146,7 @@ def _record(sc: Scenario, ts, ps, Rs, rs, taus, xs, m: int, extra: dict) -> dict
 def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     g = sc.geometry
     a, bp = g.base_points, g.platform_points
+    fk_tol = fk_tolerance(g)
     traj = sc.trajectory
     pose0 = sc.initial_pose
     plant = KinematicPlant(g, pose0)  # checks the stroke at the start
@@ -153,7 +154,7 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     A2 = np.ascontiguousarray(A2)
     offset = np.zeros(3)
     B, b = stack_limits(sc.limits, g, pose0)
-    L1 = np.eye(6) if sc.L1 is None else sc.L1
+    L1 = length_scaled_weight(sc.L1, sc.length_scale)
     L2 = np.eye(6) if sc.L2 is None else sc.L2
     m, k = A2.shape[0], B.shape[0]
     n = 6 + m + k
@@ -173,7 +174,7 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
 
     def network_at(t: float, r: np.ndarray, x: np.ndarray):
         p, R = last[0].copy(), last[1].copy()
-        res, _, status = K.forward_kinematics_into(a, bp, r, p, R, FK_TOL, K.PLANT_FK_ITER)
+        res, _, status = K.forward_kinematics_into(a, bp, r, p, R, fk_tol, K.PLANT_FK_ITER)
         if status != 0:
             raise KinematicsError(f"t = {t:.4f} s: the legs reached lengths with no pose "
                                   f"(residual {res:.3g} m)")
@@ -245,7 +246,7 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool,
     cols: dict[str, list] = {k: [] for k in (
         "p", "R", "r", "tau", "tau_solver", "x", "objective", "kkt", "iterations", "clip",
         "gap", "status", "task", "cond", *probes)}
-    L1 = np.eye(6) if sc.L1 is None else sc.L1
+    L1 = length_scaled_weight(sc.L1, sc.length_scale)
     L2 = np.eye(6) if sc.L2 is None else sc.L2
     wall0 = time.perf_counter()
     pose = plant.pose
@@ -496,7 +497,7 @@ def _controller(sc: Scenario, compare_exact: bool = False, tasks: Sequence[Task]
                       max_iter=sc.max_iter, compare_exact=compare_exact, polish=sc.polish,
                       cond_threshold=getattr(sc, "cond_threshold", COND_THRESHOLD),
                       orientation_gain=sc.orientation_gain,
-                      orientation_ref=sc.initial_pose.rotation,
+                      orientation_ref=sc.initial_pose.rotation, length_scale=sc.length_scale,
                       # polish = false asks for the paper's network alone (note 7): no
                       # polish, and no relaxation either (note 8)
                       rho=RHO if sc.polish else 0.0)
@@ -559,7 +560,7 @@ def _gap_to_exact(sc: Scenario, ts: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
                       gain=sc.gain, L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol,
                       max_iter=sc.max_iter, cond_threshold=0.0,
                       orientation_gain=sc.orientation_gain,
-                      orientation_ref=sc.initial_pose.rotation)
+                      orientation_ref=sc.initial_pose.rotation, length_scale=sc.length_scale)
     gap = np.empty(len(ts))
     for i, t in enumerate(ts):
         for tick_f, leg, eta in _fault_schedule(sc):

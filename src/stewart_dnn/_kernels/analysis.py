@@ -7,7 +7,6 @@ from numba import prange
 
 from .jit import _jit, _pjit, runtime
 from .kinematics import jacobian_into
-from .layout import MIN_LEG_LENGTH
 from .linalg import lu_solve_into
 from .tasks import position_task_into
 
@@ -213,13 +212,13 @@ def speed_capability_batch(J, Rs, offset, D):
 
 
 # Bits of workspace_batch's status per pose.
-WS_LEGS = 1  # every leg longer than MIN_LEG_LENGTH (the Jacobian exists)
+WS_LEGS = 1  # every leg at least min_length long (the Jacobian exists)
 WS_ABOVE = 2  # every leg points up, b_iz > a_iz: none passes through the base plane
 WS_STROKE = 4  # every length within [lo, hi]
 
 
 @_pjit
-def workspace_batch(a, b_prime, P, Rs, lo, hi, inv_length):
+def workspace_batch(a, b_prime, P, Rs, lo, hi, min_length, inv_length):
     """Reachability and the singular values of ``A1`` (eq 19) at N poses, fused per block.
 
     ``P`` (N, 3); ``Rs`` (N, 3, 3), or (1, 3, 3) for one rotation at every position. For
@@ -228,7 +227,8 @@ def workspace_batch(a, b_prime, P, Rs, lo, hi, inv_length):
     vectors' z (``d_iz = (A1)_i2 r_i``), and :func:`_singular_values_block` takes the block:
     no (N, 6, 6) array is ever held. Returns ``(sv, sv_scaled, status)``: singular values
     (N, 6), descending, of ``A1`` and, unless ``inv_length == 1`` (then (0, 6)), of ``A1``
-    with its rotational columns times ``inv_length``; status (N,) uint8.
+    with its rotational columns times ``inv_length``; status (N,) uint8. ``min_length``:
+    the shortest leg with a direction (``MIN_LEG_LENGTH`` of the geometry's length unit).
     """
     N = P.shape[0]
     one = Rs.shape[0] == 1
@@ -250,7 +250,7 @@ def workspace_batch(a, b_prime, P, Rs, lo, hi, inv_length):
             above = True
             within = True
             for i in range(6):
-                if not (r[i] >= MIN_LEG_LENGTH):
+                if not (r[i] >= min_length):
                     legs = False
                 if not (Jb[k, i, 2] * r[i] > 0.0):
                     above = False

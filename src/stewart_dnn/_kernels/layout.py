@@ -163,7 +163,8 @@ SETTLE_S = 0.3
 CLIP_ROUNDOFF = 1e-12  # metrics.CLIP_ROUNDOFF
 
 
-# A leg shorter than this (m) has no direction: the Jacobian row of eq (17) divides by r_i.
+# A leg shorter than this has no direction: the Jacobian row of eq (17) divides by r_i. In
+# the geometry's length_unit (Geometry.length_unit): 1e-9 m for a metre-sized rig.
 MIN_LEG_LENGTH = 1e-9
 
 

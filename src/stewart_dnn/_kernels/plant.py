@@ -35,12 +35,14 @@ def plant_step(ws, r, tau, cap, dt, p, R):
 
     ``cap`` (6,) is what each leg can do whatever it is sent (``|τ_i| ≤ cap_i``: 0 for a
     locked leg, a reduced speed for a slow one, ``inf`` when healthy). A length that
-    overshoots the stroke by round-off only (1e-12 m, a command computed to end exactly on
-    it) is put on it. Updates ``r``, ``p``, ``R`` in place. Returns a ``RUN_*`` status; on a
-    failure nothing is changed.
+    overshoots the stroke by round-off only (at most the FK tolerance ``ws[PLANT_TOL]``, the
+    round-off level of the legs: 1e-12 m for a metre-sized rig; a command computed to end
+    exactly on the stroke) is put on it. Updates ``r``, ``p``, ``R`` in place. Returns a
+    ``RUN_*`` status; on a failure nothing is changed.
     """
     stroke_lo = ws[PLANT_LO]
     stroke_hi = ws[PLANT_HI]
+    roundoff = ws[PLANT_TOL]
     work = ws[PLANT_WORK:PLANT_WORK + PLANT_STEP_WORK]
     r_new = work[0:6]
     for i in range(6):
@@ -51,11 +53,11 @@ def plant_step(ws, r, tau, cap, dt, p, R):
             v = -cap[i]
         r_new[i] = r[i] + v * dt
         if r_new[i] < stroke_lo:
-            if r_new[i] < stroke_lo - 1e-12:
+            if r_new[i] < stroke_lo - roundoff:
                 return RUN_STROKE
             r_new[i] = stroke_lo
         if r_new[i] > stroke_hi:
-            if r_new[i] > stroke_hi + 1e-12:
+            if r_new[i] > stroke_hi + roundoff:
                 return RUN_STROKE
             r_new[i] = stroke_hi
     p_old = work[6:9]

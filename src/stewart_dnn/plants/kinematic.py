@@ -13,7 +13,7 @@ import numpy as np
 from .. import _kernels as K
 from ..errors import KinematicsError
 from ..geometry import Geometry
-from ..kinematics import leg_lengths
+from ..kinematics import fk_tolerance, leg_lengths
 from ..pose import Pose
 
 __all__ = ["KinematicPlant"]
@@ -24,8 +24,8 @@ _INF = float("inf")
 _new_pose = object.__new__
 _plant_step = K.plant_apply_packed
 
-# Forward-kinematics tolerance on leg lengths (m): round-off level for ~1 m legs.
-FK_TOL = 1e-12
+# The forward-kinematics tolerance (kinematics.fk_tolerance: 1e-12 m for a metre-sized rig)
+# also bounds the round-off by which a leg may overshoot its stroke and be put back on it.
 # Poses returned by apply are rows of read-only blocks of this many, written once each: a
 # Pose then costs two views, not a copy and a flag change. Small, since a pose a caller
 # keeps keeps its block (16 × 96 bytes) alive.
@@ -62,7 +62,7 @@ class KinematicPlant:
         self._p[:] = pose0.position
         self._R[:] = pose0.rotation
         ws[K.PLANT_LO], ws[K.PLANT_HI] = lo, hi
-        ws[K.PLANT_TOL] = FK_TOL
+        ws[K.PLANT_TOL] = fk_tolerance(geometry)
         self._new_block()
 
     def _new_block(self) -> None:

@@ -320,10 +320,12 @@ class MujocoPlant:
                 or not gap < self._broken):
             # MuJoCo resets the state on a bad acceleration, and a stiff servo can tear the
             # loops open without one: never carry on silently.
+            # No time in the message: the caller knows when it sent the command (a run's
+            # message says "the run stopped at t = …: " before this).
             raise KinematicsError(
-                f"t = {d.time:.4f} s: the MuJoCo simulation diverged (loop closure error "
-                f"{gap:.3g} m; timestep {h:g} s, servo gain {self.options['servo_gain']:g} "
-                "N s/m); see docs/mujoco.md")
+                f"the MuJoCo simulation diverged while this command was held for {dt:g} s "
+                f"(loop closure error {gap:.3g} m; timestep {h:g} s, servo gain "
+                f"{self.options['servo_gain']:g} N s/m); see docs/mujoco.md")
         return self.pose
 
     def metrics(self) -> dict[str, float | int]:

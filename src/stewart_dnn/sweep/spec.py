@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import check_value, describe, is_number
+from .._validate import check_value, describe, is_number, read_text_file
 from ..errors import StewartDnnError
 from ..geometry import Geometry
 from ..pose import Pose
@@ -367,7 +367,7 @@ def _resolve_base(base: Any, spec_dir: Path | None) -> tuple[str, Scenario, str]
     if not path.exists():
         raise SweepError(f"base: {base!r} is neither a shipped scenario "
                          f"({', '.join(PAPER_SCENARIOS)}) nor a file")
-    return base, Scenario.load(path), path.read_text()
+    return base, Scenario.load(path), read_text_file(path, "base")
 
 
 def parse_spec(data: dict, source: str = "<sweep>", spec_dir: Path | None = None,
@@ -443,7 +443,11 @@ def load_spec(name_or_path: str | Path) -> SweepSpec:
         path = Path(s)
         if not path.is_file():
             raise SweepError(f"{s}: no such sweep file (shipped: {', '.join(SHIPPED)})")
-        text, source, spec_dir = path.read_text(), str(path), path.parent
+        try:
+            text = read_text_file(path, "sweep file")
+        except (OSError, ValueError) as exc:
+            raise SweepError(f"{s}: cannot read ({exc})") from None
+        source, spec_dir = str(path), path.parent
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
