@@ -442,3 +442,45 @@ def test_cli_analyze_bad_geometry_file_exit_2(tmp_path, capsys):
     assert main_rc(["analyze", "--geometry", str(bad), "--position", "0", "0", "1"]) == 2
     assert "base_points" in capsys.readouterr().err
 
+
+
+def test_cli_analyze_flags_a_pose_below_the_base(capsys):
+    # legs of valid length (the paper's platform has no stroke), but no pose of the machine
+    assert cli.main(["analyze", "--position", "0", "0", "-1.05", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["within_stroke"] is True and out["above_base"] is False
+    assert cli.main(["analyze", "--position", "0", "0", "-1.05"]) == 0
+    assert "below the base" in capsys.readouterr().out
+    assert cli.main(["analyze", "--position", "0", "0", "1.05", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["above_base"] is True
+    assert A.reachability(Geometry.paper(), [[0, 0, 1.05], [0, 0, -1.05]])["above_base"].tolist() \
+        == [True, False]
+
+
+def test_payload_mass_is_bounded(capsys):
+    g = Geometry.paper()
+    with pytest.raises(ValueError, match="mass: .*MAX_MAGNITUDE"):
+        A.gravity_leg_forces(g, g.home(), 1e300)
+    assert np.all(np.isfinite(A.gravity_leg_forces(g, g.home(), 1e6)))
+    assert cli.main(["analyze", "--position", "0", "0", "1.0", "--mass", "1e300"]) == 2
+    assert "mass" in capsys.readouterr().err
+
+
+def test_a_rig_in_millimetres_has_the_same_workspace_and_singularities():
+    # every length tolerance is relative to the geometry's length unit
+    g = Geometry.paper()
+    mm = Geometry(1000 * g.base_points, 1000 * g.platform_points, home_height=1000.0)
+    P = np.array([[0.0, 0.0, 1.0], [0.1, -0.05, 0.9], [0.0, 0.0, -1.0]])
+    a, b = A.workspace(g, P), A.workspace(mm, 1000 * P)
+    for key in ("reachable", "above_base", "in_stroke"):
+        np.testing.assert_array_equal(a[key], b[key])
+    np.testing.assert_allclose(A.indices(mm, 1000 * P, length=1000.0)["condition"],
+                               a["condition"], rtol=1e-12)
+    box = [0, 0, 0, 0, 0.6, 1.2, 0, 0, 0, 0, 0.0, 2.0]
+    fm = A.singularities(FICHTER, box, n=7)
+    fichter_mm = Geometry(1000 * FICHTER.base_points, 1000 * FICHTER.platform_points,
+                          home_height=1000 * FICHTER.home_height)
+    fmm = A.singularities(fichter_mm, [1000 * v if i < 6 else v for i, v in enumerate(box)],
+                          n=7, tol=1e-5)
+    assert len(fm) > 0 and len(fmm) > 0  # Fichter's rotation is singular at every height
+    np.testing.assert_allclose(np.abs(fmm.angles[:, 2]), np.pi / 2, atol=1e-7)

@@ -75,3 +75,17 @@ def test_bench_cli_prints_one_json_object(capsys):
                      "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["runs"] == 1 and out["ticks"] == 100
+
+
+def test_slow_ticks_statistics_are_of_one_kind():
+    # the max and the count over 1 ms are of the same per-tick medians (once the max was of
+    # every sample and the count of medians: "max 1228 µs … 0 over 1 ms")
+    from stewart_dnn.bench import format_slow_ticks, slow_ticks
+
+    g = slow_ticks(runs=3, ticks=520)
+    for v in g["locked_leg"].values():
+        assert v["runs"] == 3
+        assert v["median_us"] <= v["p99_us"] <= v["max_us"]
+        assert (v["ticks_over_1ms"] > 0) == (v["max_us"] > 1000.0)
+    text = "\n".join(format_slow_ticks(g))
+    assert "a tick's median of 3 runs" in text

@@ -109,3 +109,33 @@ def test_invalid_symmetric_parameters():
         Geometry.symmetric(-1, 0.5, 20, 20)
     with pytest.raises(ValueError, match="platform_spread_deg"):
         Geometry.symmetric(1, 0.5, 20, 130)
+
+
+def test_size_and_length_unit():
+    g = Geometry.paper()
+    assert g.size == pytest.approx(0.75, abs=1e-4) and g.length_unit == 1.0
+    mm = Geometry(1000 * g.base_points, 1000 * g.platform_points, home_height=1000.0)
+    assert mm.size == pytest.approx(1000 * g.size) and mm.length_unit == 1000.0
+    assert Geometry.symmetric(0.5, 0.3, 20, 30).length_unit == 1.0  # 0.32..3.2: metres
+    assert Geometry.symmetric(0.2, 0.1, 20, 30).length_unit == 0.1
+
+
+@pytest.mark.parametrize("s", [1e-10, 1e4])
+def test_layout_checks_are_in_the_geometry_s_own_unit(s):
+    # collinear points, repeated legs and zero legs are judged relative to the size, so the
+    # paper's platform at any scale is a platform (1e-10: its points 1e-10 apart)
+    g = Geometry.paper()
+    small = Geometry(s * g.base_points, s * g.platform_points, home_height=s,
+                     stroke=(0.9 * s, 1.5 * s))
+    assert small.length_unit == pytest.approx(s)
+    assert small.home_height == s
+    a, b = s * g.base_points.copy(), s * g.platform_points.copy()
+    a[1], b[1] = a[0] + 1e-10 * s, b[0]  # leg 1 is leg 0, up to round-off of the rig
+    with pytest.raises(ValueError, match="legs 0 and 1 are the same leg"):
+        Geometry(a, b, home_height=s)
+    line = np.outer(np.arange(6.0), [s, 0, 0]) + [0, 1e-12 * s, 0]
+    with pytest.raises(ValueError, match="collinear"):
+        Geometry(line, g.platform_points * s, home_height=s)
+    # a stroke's default home height, found by bisection from the base plane up
+    mid = Geometry(s * g.base_points, s * g.platform_points, stroke=(1.1 * s, 1.3 * s))
+    assert np.mean(leg_lengths(mid, mid.home())) == pytest.approx(1.2 * s, rel=1e-9)

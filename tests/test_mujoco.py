@@ -236,3 +236,12 @@ def test_plant_table_in_scenario_files():
         simulate("circle", mode="continuous", plant="mujoco")
     with pytest.raises(ScenarioError, match="plant: expected one of"):
         simulate("circle", plant="rigid")
+
+
+def test_a_diverged_run_says_when_once():
+    # "stopped at t = 0.0000 s: t = 0.0010 s: ..." said the time twice, in two senses
+    sc = Scenario.load("circle").with_overrides(duration=0.05, plant="mujoco", mode="sampled",
+                                                plant_options={"servo_gain": 1e6})
+    res = simulate(sc, "sampled")
+    assert res.status == "failed" and "diverged while this command was held" in res.message
+    assert res.message.count("t = ") == 1, res.message

@@ -58,6 +58,15 @@ def mutate(name, old, new):
     ("max_iter = 5000", "max_iter = 0.5", "sampled.max_iter"),
     ("preset = \"paper\"", "preset = \"mine\"", "geometry.preset"),
     ("[controller]", "[controller]\nL1 = [1, 1, 1, 1, 1, -1]", "controller.L1"),
+    ("[controller]", "[controller]\nlength_scale = \"1 m\"",
+     "controller.length_scale: expected a number"),
+    ("[controller]", "[controller]\nlength_scale = 0.0", "controller.length_scale: expected a pos"),
+    ("[controller]", "[controller]\nlength_scale = 1e-7", "controller.length_scale: .*MIN_LENGTH"),
+    ("[controller]", "[controller]\nlength_scale = 1e7", "controller.length_scale: .*MAX_MAGNI"),
+    ("[controller]", "[controller]\nlength_scal = 1.0", "controller.length_scal: unknown key"),
+    # MuJoCo options with the kinematic plant (by default, or said) are not silently unused
+    ("[run]", "[plant]\npayload_mass = 5.0\n[run]", "plant.payload_mass: a MuJoCo plant option"),
+    ("[run]", "[plant]\nkind = \"kinematic\"\ntimestep = 1e-4\n[run]", "plant.timestep: a MuJoCo"),
 ])
 def test_bad_file_names_the_key(old, new, match):
     with pytest.raises(ScenarioError, match=match):
@@ -97,3 +106,49 @@ def test_overrides():
         Scenario.load("circle").with_overrides(speed=1)
     with pytest.raises(ScenarioError, match="eta"):
         Scenario.load("circle").with_overrides(eta=-1.0)
+
+
+def test_length_scale_is_a_scenario_setting():
+    sc = Scenario.from_toml(mutate("circle", "[controller]", "[controller]\nlength_scale = 0.75"))
+    assert sc.length_scale == 0.75 and Scenario.load("circle").length_scale is None
+    assert sc.with_overrides(length_scale=2.0).length_scale == 2.0
+    with pytest.raises(ScenarioError, match="controller.length_scale"):
+        sc.with_overrides(length_scale=-1.0)
+    # the MuJoCo options stay with a MuJoCo scenario run on the kinematic plant
+    mj = Scenario.from_toml(mutate("circle", "[run]", "[plant]\nkind = \"mujoco\"\n"
+                                   "payload_mass = 5.0\n[run]\nmode = \"sampled\""
+                                   ).replace('mode = "continuous"', ""))
+    assert mj.with_overrides(plant="kinematic").plant_options == {"payload_mass": 5.0}
+
+
+def test_a_bad_length_scale_exits_2_naming_the_key(tmp_path, capsys):
+    from stewart_dnn.cli import main
+
+    path = tmp_path / "s.toml"
+    path.write_text(mutate("circle", "[controller]", "[controller]\nlength_scale = -3"))
+    assert main(["simulate", str(path), "--mode", "sampled", "--duration", "0.01"]) == 2
+    assert "controller.length_scale" in capsys.readouterr().err
+
+
+def test_files_may_start_with_a_byte_order_mark(tmp_path):
+    # Windows editors write one; it is no statement of the file
+    from stewart_dnn import Geometry
+    from stewart_dnn.sweep.spec import load_spec
+
+    bom = "\ufeff"
+    Geometry.paper().save(tmp_path / "g.toml")
+    (tmp_path / "g.toml").write_text(bom + (tmp_path / "g.toml").read_text(), encoding="utf-8")
+    Geometry.paper().save(tmp_path / "g.json")
+    (tmp_path / "g.json").write_text(bom + (tmp_path / "g.json").read_text(), encoding="utf-8")
+    scenario = bom + mutate("circle", "preset = \"paper\"", "file = \"g.toml\"")
+    (tmp_path / "s.toml").write_text(scenario, encoding="utf-8")
+    (tmp_path / "sweep.toml").write_text(bom + 'base = "s.toml"\n[axes]\neta = [0.2, 0.25]\n',
+                                         encoding="utf-8")
+    assert (tmp_path / "s.toml").read_bytes().startswith(b"\xef\xbb\xbf")
+    for name in ("g.toml", "g.json"):
+        np.testing.assert_array_equal(Geometry.load(tmp_path / name).base_points,
+                                      Geometry.paper().base_points)
+    assert Scenario.load(tmp_path / "s.toml").name == "circle"
+    assert len(load_spec(tmp_path / "sweep.toml").cells()) == 2
+    with pytest.raises(ScenarioError, match="not valid TOML"):  # only at the start
+        Scenario.from_toml(bom + scenario)

@@ -40,7 +40,7 @@ from .simulate import simulate, simulate_batch
 from .tasks import Task
 
 __all__ = ["run_bench", "plain_tick_loop", "plain_ticks", "our_ticks", "nrt_allocations",
-           "allocations_per_tick", "slow_ticks", "extension_ticks"]
+           "allocations_per_tick", "slow_ticks", "format_slow_ticks", "extension_ticks"]
 
 
 # ---------------------------------------------------------------------- (a) baseline
@@ -492,6 +492,22 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
     return out
 
 
+def format_slow_ticks(g: dict) -> list[str]:
+    """Part (g)'s lines, from :func:`slow_ticks`'s dict."""
+    b = g["budget_tick"]
+    lines = ["", f"(g) the slowest ticks (step_arrays + apply): one that spends the whole "
+             f"budget of {b['max_iter']} network steps {b['median_us']:.0f} µs "
+             f"({b['us_per_step']:.3f} µs a step: {b['steps_per_ms']} steps fit in 1 ms)"]
+    for name, v in g["locked_leg"].items():
+        lines.append(f"  circle, {name} locked at 0.5 s, a tick's median of {v['runs']} runs: "
+                     f"median {v['median_us']:.1f} µs, p99 "
+                     f"{v['p99_us']:.0f} µs, max {v['max_us']:.0f} µs; steps a tick median "
+                     f"{v['steps_median']:.0f}, p99 {v['steps_p99']:.0f}, max "
+                     f"{v['steps_max']}; {v['ticks_at_budget']} of {v['ticks']} ticks at the "
+                     f"budget, {v['ticks_over_1ms']} over 1 ms")
+    return lines
+
+
 def format_bench(r: dict) -> str:
     base = r["baseline"]
     lines = [f"stewart-dnn bench: {r['scenario']}, {r['ticks']} ticks",
@@ -536,18 +552,7 @@ def format_bench(r: dict) -> str:
     lines += [f"  {path:18s} " + ", ".join(f"{case} {v:g}" if v is not None else f"{case} n/a"
                                           for case, v in cases.items())
               for path, cases in a.items()]
-    g = r["slow_ticks"]
-    b = g["budget_tick"]
-    lines += ["", f"(g) the slowest ticks (step_arrays + apply): one that spends the whole "
-              f"budget of {b['max_iter']} network steps {b['median_us']:.0f} µs "
-              f"({b['us_per_step']:.3f} µs a step: {b['steps_per_ms']} steps fit in 1 ms)"]
-    for name, v in g["locked_leg"].items():
-        lines.append(f"  circle, {name} locked at 0.5 s, a tick's median of {v['runs']} runs: "
-                     f"median {v['median_us']:.1f} µs, p99 "
-                     f"{v['p99_us']:.0f} µs, max {v['max_us']:.0f} µs; steps a tick median "
-                     f"{v['steps_median']:.0f}, p99 {v['steps_p99']:.0f}, max "
-                     f"{v['steps_max']}; {v['ticks_at_budget']} of {v['ticks']} ticks at the "
-                     f"budget, {v['ticks_over_1ms']} over 1 ms")
+    lines += format_slow_ticks(r["slow_ticks"])
     x = r["extensions"]
     lines += ["", f"(h) your own task or limit (step_arrays + apply, network, {x['ticks']} "
               f"ticks × {x['runs']} runs)     median µs    p99 µs   × compiled med   × p99"

@@ -80,10 +80,11 @@ class PackedController:
 #: Sizes (``Geometry.size``, the largest attachment radius, m) within which the paper's
 #: identity weight Λ1 = I is used without a warning. Λ1 = I weighs a rotation rate ω as the
 #: linear speed it gives 1 m from the axis; on a rig of size s the weight that means the same
-#: is s² (``length_scale = s``), so outside this range the default is off by more than 100×
-#: in either direction. The paper's platform scaled by 300 (identity weights) runs out of
-#: network steps on 207 of 2001 ticks of the circle, by 500 on 1968 of them; scaled by 0.01
-#: it tracks but solves another problem (the rotation 10⁴ times too dear).
+#: is s² (``length_scale = s``), so outside this range the default misweighs the rotation
+#: more than 100-fold, one way or the other. The paper's circle scaled by 3000 (identity
+#: weights) runs out of network steps on 177 of its 2001 ticks, by 10⁴ on 1887; scaled by
+#: 0.01 or 100 it tracks, but solves another problem (relative errors 8.3794e-6 and
+#: 8.3637e-6 where the paper's run has 8.3676e-6).
 METRE_SCALE = (0.1, 10.0)
 
 
@@ -114,11 +115,11 @@ def warn_if_unit_dependent(geometry: Geometry, L1: np.ndarray | None,
     lo, hi = METRE_SCALE
     if L1 is None and length_scale is None and not lo <= geometry.size <= hi:
         warnings.warn(
-            f"Λ1 = I on a platform of size {geometry.size:.3g} (its largest attachment radius; "
-            f"outside {lo:g}..{hi:g} m): the objective weighs a rotation rate as the speed it "
-            "gives 1 m from the axis, so the problem changes with the unit of length and the "
-            f"network may run out of steps; set length_scale (e.g. {geometry.size:.3g}, the "
-            "[controller] length_scale of a scenario) or L1", UserWarning, stacklevel=1)
+            f"Λ1 = I on a platform of size {geometry.size:.3g} (its largest attachment radius, "
+            f"outside METRE_SCALE = {lo:g}..{hi:g}): Λ1 = I weighs a rotation rate as the speed "
+            "it gives one unit of length from the axis, so the problem changes with the unit "
+            f"and the network may run out of steps; set length_scale (e.g. {geometry.size:.3g};"
+            " [controller] length_scale in a scenario) or L1", UserWarning, stacklevel=1)
 
 
 # The default weights Λ1 = Λ2 = I, validated once for every controller that uses them.

@@ -159,11 +159,19 @@ class Geometry:
                                   home.rotation)
         if np.min(r) <= K.MIN_LEG_LENGTH * self.length_unit:
             raise ValueError("home_height: a leg has zero length at the home pose")
-        cond = np.linalg.cond(J)
+        cond = self.condition(J)
         if not np.isfinite(cond) or cond > _SINGULAR_COND:
             raise ValueError(
                 f"the layout is singular at its home pose (Jacobian condition {cond:.3g})"
             )
+
+    def condition(self, J: np.ndarray) -> float:
+        """The condition number of a Jacobian ``A1`` (eq 19) of this geometry in its own
+        unit: of ``A1 diag(1, 1, 1, 1/u, 1/u, 1/u)``, ``u`` = :attr:`length_unit`, whose
+        rotational columns (length × rad⁻¹) then count in units of the rig. ``A1`` itself for
+        a metre-sized rig; the same number for the rig in any unit of length."""
+        u = self.length_unit
+        return float(np.linalg.cond(J if u == 1.0 else J * np.array([1.0] * 3 + [1 / u] * 3)))
 
     # ------------------------------------------------------------------ presets
     @classmethod

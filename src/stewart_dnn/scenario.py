@@ -231,7 +231,7 @@ def _check_pose(g: Geometry, pose: Pose) -> np.ndarray:
         raise ScenarioError(
             f"initial: the initial pose puts leg lengths {np.round(r0, 4).tolist()} "
             f"outside the stroke {g.stroke}")
-    cond = float(np.linalg.cond(J))
+    cond = g.condition(J)
     if not (math.isfinite(cond) and cond <= _SINGULAR_COND):
         raise ScenarioError(f"initial: the pose is singular (Jacobian condition "
                             f"{cond:.3g} > {_SINGULAR_COND:g})")
