@@ -71,6 +71,16 @@ def test_a_scaled_run_gives_the_same_relative_errors_steps_and_statuses(name, s,
     np.testing.assert_allclose(res.series["p"] / s, ref.series["p"], rtol=0, atol=1e-9)
 
 
+def test_a_scaled_continuous_run_gives_the_same_relative_errors():
+    # the network ODE and the legs integrated together (the ODE's atol in the length unit)
+    base = Scenario.load("circle").with_overrides(duration=0.2)
+    ref = simulate(base, "continuous")
+    for s in (1e-3, 1e4):
+        res = simulate(scaled(base, s), "continuous")
+        for key in RELATIVE[:2]:
+            assert res.metrics[key] / s == pytest.approx(ref.metrics[key], rel=1e-9), (s, key)
+
+
 def test_the_scaling_is_needed():
     # the test above can fail: with the paper's Λ1 = I the same rig in other units is another
     # problem (scaled by 1e4 the network runs out of steps on most ticks), and it warns

@@ -203,9 +203,10 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     wall0 = time.perf_counter()
     # max_step = ε: the network's time constant; it keeps LSODA from stepping over the
     # square's corners, where the reference velocity jumps. rtol/atol: leg lengths ~1 m to
-    # 1e-9 m, far below the millimetre errors being measured.
+    # 1e-9 m, far below the millimetre errors being measured; atol (on lengths and on the
+    # network's state, speeds) in the geometry's length unit, as every length tolerance.
     sol = solve_ivp(rhs, (0.0, sc.duration), y0, method="LSODA", t_eval=ts, rtol=1e-8,
-                    atol=1e-10, max_step=eps)
+                    atol=1e-10 * g.length_unit, max_step=eps)
     wall = time.perf_counter() - wall0
     if sol.status != 0:
         raise ScenarioError(f"the ODE solver failed: {sol.message}")
