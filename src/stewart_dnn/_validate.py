@@ -16,10 +16,24 @@ file), NaN and ±inf are never finite numbers.
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 from typing import Any, NamedTuple, TypeGuard
 
 import numpy as np
+
+# the one TOML reader of the package (tomli before Python 3.11)
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+TOMLDecodeError = tomllib.TOMLDecodeError
+
+
+def toml_loads(text: str) -> dict[str, Any]:
+    """``tomllib.loads`` (``tomli`` before Python 3.11)."""
+    return tomllib.loads(text)
 
 __all__ = ["is_number", "is_integer", "describe", "as_str", "as_bool", "as_int", "as_number",
            "as_positive", "as_vec3", "check_value", "check_option", "Maximum", "KINDS", "as_array",

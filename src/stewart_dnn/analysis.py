@@ -37,11 +37,13 @@ from . import _kernels as K
 from ._kernels import MIN_LEG_LENGTH as _MIN_LENGTH
 from ._validate import (
     MAX_MAGNITUDE,
+    TOMLDecodeError,
     as_array,
     as_number,
     as_positive,
     as_vector,
     read_text_file,
+    toml_loads,
 )
 from .errors import KinematicsError
 from .geometry import _SINGULAR_COND, Geometry
@@ -102,11 +104,9 @@ def load_geometry(path: str | Path) -> Geometry:
     scenario runs on."""
     path = Path(path)
     if path.suffix == ".toml":
-        import tomllib
-
         try:
-            data = tomllib.loads(read_text_file(path, "geometry file"))
-        except tomllib.TOMLDecodeError as exc:
+            data = toml_loads(read_text_file(path, "geometry file"))
+        except TOMLDecodeError as exc:
             raise ValueError(f"{path}: not valid TOML ({exc})") from None
         if isinstance(data.get("geometry"), dict):
             from .scenario import Scenario

@@ -10,20 +10,14 @@ from __future__ import annotations
 import functools
 import json
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from . import _kernels as K
-from ._validate import as_matrix, is_number, read_text_file
+from ._validate import as_matrix, is_number, read_text_file, toml_loads
 from .pose import Pose
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["Geometry"]
 
@@ -321,7 +315,7 @@ class Geometry:
             if path.suffix == ".json":
                 data = json.loads(text)
             else:
-                data = tomllib.loads(text)
+                data = toml_loads(text)
         except RecursionError:
             raise ValueError(f"{path}: nested too deeply to be a geometry file") from None
         except ValueError as exc:  # JSONDecodeError, TOMLDecodeError, over-long integers

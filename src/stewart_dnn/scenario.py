@@ -31,7 +31,6 @@ import dataclasses
 import functools
 import math
 import re
-import sys
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -39,7 +38,13 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import MAX_MAGNITUDE, Maximum, check_value, read_text_file
+from ._validate import (
+    MAX_MAGNITUDE,
+    Maximum,
+    check_value,
+    read_text_file,
+    toml_loads,
+)
 from .controller import COND_THRESHOLD as DEFAULT_COND_THRESHOLD
 from .controller import warn_if_unit_dependent
 from .errors import KinematicsError, ScenarioError
@@ -52,11 +57,6 @@ from .plants.mujoco import MUJOCO_OPTION_KINDS, mujoco_options
 from .pose import Pose
 from .solvers import METHODS
 from .trajectories import Circle, Infinity, Square, Trajectory
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["Scenario", "ScenarioError", "PAPER_SCENARIOS", "MODES", "MAX_TICKS", "MAX_RATE_HZ",
            "MAX_DURATION_S", "MAX_ITER", "MAX_TIME_CONSTANTS", "MAX_MAGNITUDE", "MIN_TIME_S",
@@ -490,7 +490,7 @@ class Scenario:
         if not isinstance(text, str):
             raise ScenarioError(f"{source}: expected TOML text, got {type(text).__name__}")
         try:
-            data = tomllib.loads(text)
+            data = toml_loads(text)
         except RecursionError:
             raise ScenarioError(f"{source}: not valid TOML (nested too deeply)") from None
         except ValueError as exc:  # TOMLDecodeError, and integers of over 4300 digits

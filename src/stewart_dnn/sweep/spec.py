@@ -16,7 +16,6 @@ import inspect
 import itertools
 import json
 import math
-import sys
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -24,17 +23,19 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import check_value, describe, is_number, read_text_file
+from .._validate import (
+    TOMLDecodeError,
+    check_value,
+    describe,
+    is_number,
+    read_text_file,
+    toml_loads,
+)
 from ..errors import StewartDnnError
 from ..geometry import Geometry
 from ..pose import Pose
 from ..scenario import PAPER_SCENARIOS, Scenario
 from ..trajectories import Circle, Infinity, Square, Trajectory
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["SweepError", "SweepSpec", "Cell", "Axis", "SHIPPED", "PERTURB", "SAMPLE_COLUMN",
            "FEASIBLE_ERROR_M", "load_spec", "parse_spec", "lap_time", "path_speed"]
@@ -449,8 +450,8 @@ def load_spec(name_or_path: str | Path) -> SweepSpec:
             raise SweepError(f"{s}: cannot read ({exc})") from None
         source, spec_dir = str(path), path.parent
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+        data = toml_loads(text)
+    except TOMLDecodeError as exc:
         raise SweepError(f"{source}: not valid TOML ({exc})") from None
     spec = parse_spec(data, source=source, spec_dir=spec_dir, text=text)
     spec.cells()
