@@ -187,8 +187,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _run_verdict(res, strict: bool) -> int:
     """Exit code of a finished run, with one stderr line for what went wrong: 2 for a run
-    that stopped early, else 3 under ``--strict`` when any tick was relaxed, clipped or ran
-    out of steps, else 0 (with a warning line)."""
+    that stopped early, else 3 under ``--strict`` when any tick was relaxed, clipped, ran
+    out of steps, refused or failed, else 0 (with a warning line)."""
     if res.status != "ok":
         print(f"stewart-dnn: error: the run stopped at {res.message}", file=sys.stderr)
         return 2
@@ -198,6 +198,8 @@ def _run_verdict(res, strict: bool) -> int:
          f"residual {m.get('max_task_residual', 0.0):.3g} m/s)"),
         ("clipped_ticks", "ticks clipped to the limits"),
         ("max_iter_ticks", "ticks out of network steps"),
+        ("invalid_input_ticks", "ticks refused (the measured pose was no pose; command zero)"),
+        ("failed_ticks", "ticks failed (non-finite network state; command zero)"),
         ("singular_ticks", "ticks near a singularity")) if m.get(k, 0)]
     if m.get("max_bound_violation", 0.0) > 0:
         issues.append(f"legs driven beyond η by up to {m['max_bound_violation']:.3g} m/s (the "

@@ -12,6 +12,8 @@ it; every clip is recorded.
 from __future__ import annotations
 
 import functools
+import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -20,7 +22,7 @@ import numpy as np
 from . import _kernels as K
 from .geometry import Geometry
 from .limits import LegSpeedLimit, Limit, LinearLimit, affine_rows, box_rows, check_limits
-from .pose import Pose
+from .pose import _ORTHO_TOL, Pose
 from .qp import KKT_KEYS, RHO, RedundancyQP, Solution
 from .solvers import METHODS, solve
 from .solvers.dnn import DETECT_ITER, PROBE_ITER, DualNeuralNetwork, inverse_factor
@@ -29,12 +31,18 @@ from .tasks import PositionTask, Task, check_tasks, compiled_stack
 from .trajectories import Trajectory
 
 __all__ = ["Controller", "Tick", "PackedController", "RHO", "DETECT_ITER", "PROBE_ITER",
-           "COND_THRESHOLD", "TICK_STATUS"]
+           "COND_THRESHOLD", "TICK_STATUS", "REACH_FACTOR"]
 
 # Jacobian condition number above which a tick is marked near-singular: past it a leg-rate
 # error of 1e-9 m/s (the KKT tolerance) can mean a pose-rate error of 1e-3.
 COND_THRESHOLD = 1e6
-TICK_STATUS = ("optimal", "relaxed", "max_iter")
+# A tick's status by its code (``_kernels.TICK_*``): solved, relaxed (note 8), out of steps;
+# refused, its inputs no pose or no time; failed, its state or answer not finite. The last
+# two send a zero command and discard the warm state (docs/robustness.md).
+TICK_STATUS = ("optimal", "relaxed", "max_iter", "invalid_input", "failed")
+# A measured position farther from the base's origin than this many times the platform's
+# reach (:func:`reach_bound`) is no pose of it: a sensor glitch, an uninitialised buffer.
+REACH_FACTOR = 1e3
 
 
 @dataclass(frozen=True)
@@ -46,7 +54,9 @@ class Tick:
     solution: Solution  # the solver's answer (before clipping)
     clip: float  # max amount by which the solver's τ left the box (0 if inside)
     gap_to_exact: float  # max |τ − τ_exact| of this tick's QP (nan unless compare_exact)
-    status: str = "optimal"  # "optimal", "relaxed" (task not met: see task_residual), "max_iter"
+    # "optimal", "relaxed" (task not met: see task_residual), "max_iter"; "invalid_input"
+    # (the inputs are no pose or time) and "failed" (non-finite state): τ = 0, state reset
+    status: str = "optimal"
     task_residual: float = 0.0  # ‖A2 π̇ − α‖ (m/s) of the command's QP solution
     cond: float = float("nan")  # condition number of the Jacobian at the measured pose
 
@@ -250,7 +260,7 @@ class Controller:
         K.network_constants_into(np.ascontiguousarray(B, dtype=np.float64), views["W2"], 9,
                                  views["M_limits"], views["gram_limits"])
         views["fopt"][:] = (self.gain, self.tol, self.rho, self.cond_threshold,
-                            self.orientation_gain)
+                            self.orientation_gain, reach_bound(g), _ORTHO_TOL)
         views["Rref"][:] = self._ref0
         traj = self.trajectory
         self._traj_compiled = hasattr(traj, "_compiled") and traj._compiled()
@@ -279,6 +289,7 @@ class Controller:
         # p_d(t), ṗ_d(t) of the tick: where the compiled tick reads them
         self._pd, self._vd = views["pin"][K.PIN_PD:K.PIN_VD], views["pin"][K.PIN_VD:K.PIN_SIZE]
         self._started = False
+        self._warned = False  # a refused or failed tick warns once per controller
         self._last: Tick | None = None
         self._tick: tuple | None = None
 
@@ -367,36 +378,72 @@ class Controller:
         the next tick (copy it to keep it). With the network, the position task and limits of
         the affine form (every built-in one), the whole tick is one compiled call that
         allocates nothing.
+
+        Arrays of any dtype and layout are converted here (a wrong shape or type is a
+        ValueError). Values that are no pose — a position not finite or farther than
+        :func:`reach_bound` from the base, a rotation not finite or not a rotation (to
+        ``pose._ORTHO_TOL``, det +1), a time not finite — are refused: the tick's status is
+        ``"invalid_input"``; a solve whose state or answer is not finite is ``"failed"``.
+        Either way the command is zero (every leg holds), the warm state is discarded, so
+        the next good tick is solved afresh, and a warning is given (once per controller).
         """
-        # (the checks are ordered cheapest first: this is the per-tick path)
+        # (the checks are ordered cheapest first: this is the per-tick path; an array of
+        # another dtype or layout would compile the tick once more)
         if not (type(position) is np.ndarray and position.dtype is _F64
-                and position.shape == (3,)):
+                and position.shape == (3,) and position.flags.c_contiguous):
             position = _as_array(position, (3,), "position")
         if not (type(rotation) is np.ndarray and rotation.dtype is _F64
-                and rotation.shape == (3, 3)):
+                and rotation.shape == (3, 3) and rotation.flags.c_contiguous):
             rotation = _as_array(rotation, (3, 3), "rotation")
-        if not (t - t == 0.0):  # finite, and a number
-            raise ValueError(f"t: expected a finite time, got {t!r}")
-        t = float(t)  # one compiled signature
-        if not self._traj_compiled:
+        if not (type(t) is float and t - t == 0.0):  # a finite float: one compiled signature
+            t = _as_time(t)  # NaN and inf are the tick's to refuse
+        if not self._traj_compiled and t - t == 0.0:
             self._trajectory.at_into(t, self._pd, self._vd)
         self._last = None
         if not self._started and self._ref_pending and np.all(np.isfinite(rotation)):
             self._v["Rref"][:] = rotation  # hold the rotation the controller starts from
         if self._fast:
-            if not _tick_packed(self._ws, self._iw, t, position, rotation):
-                raise ValueError("position, rotation: contain NaN or infinite entries")
-            self._started = True
+            guard = _tick_packed(self._ws, self._iw, t, position, rotation)
             self._tick = (t, None)
+            if guard:
+                self._refused(guard, t, position, rotation)
+            else:
+                self._started = True
             return self._tau
-        if self._traj_compiled:
+        if self._traj_compiled and t - t == 0.0:
             self._trajectory.at_into(t, self._pd, self._vd)
         return self._step_general(t, position, rotation)
 
+    def _stop(self, status: int, iterations: int, guard: int, t: float, position: np.ndarray,
+              rotation: np.ndarray) -> np.ndarray:
+        """A tick of the Python path with no answer: what the compiled tick does then."""
+        K.safe_stop(self._ws, self._iw, status, float(iterations))
+        self._tick = (t, None)
+        self._refused(guard, t, position, rotation, depth=5)
+        return self._tau
+
+    def _refused(self, guard: int, t: float, position: np.ndarray, rotation: np.ndarray,
+                 depth: int = 3) -> None:
+        """Warn (once per controller) of a tick that was refused or failed (``guard``, a
+        ``_kernels.GUARD_*`` code), naming what was wrong; ``depth``: the caller's frame."""
+        if self._warned:
+            return
+        self._warned = True
+        status = "failed" if guard == K.GUARD_STATE else "invalid_input"
+        reason = _guard_reason(guard, self, position, rotation)
+        warnings.warn(f"Controller: the tick at t = {t!r} s {reason}: its "
+                      f"command is zero (every leg holds) and the network state was reset "
+                      f"(status {status!r}). Warned once per controller: later such ticks "
+                      "are reported in their status (Controller.last.status; the metrics' "
+                      "invalid_input_ticks, failed_ticks)", RuntimeWarning, stacklevel=depth)
+
     def _step_general(self, t: float, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
-        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(rotation))):
-            raise ValueError("position, rotation: contain NaN or infinite entries")
         v = self._v
+        fopt = v["fopt"]
+        guard = K.input_guard(position, rotation, self._pd, self._vd, fopt[K.F_REACH],
+                              fopt[K.F_ORTHO_TOL]) if t - t == 0.0 else K.GUARD_TIME
+        if guard:
+            return self._stop(K.TICK_INVALID_INPUT, 0, guard, t, position, rotation)
         if self._packed:
             K.assemble_packed(self._ws, self._iw, position, rotation, self._pd, self._vd)
             qp = _UncheckedQP(v["J"], v["A2"], v["alpha"], v["B"], v["b"], self._L1, self._L2,
@@ -415,6 +462,10 @@ class Controller:
             sol = solve_exact(qp, solver=self.exact_solver, rho=self.rho)
         else:
             sol = solve(qp, self.solver)  # "pinv" or a registered solver
+        if not (np.all(np.isfinite(sol.tau)) and np.all(np.isfinite(sol.pose_rate))
+                and (sol.state is None or np.all(np.isfinite(sol.state)))):
+            return self._stop(K.TICK_FAILED, sol.iterations, K.GUARD_STATE, t, position,
+                              rotation)
         self._started = True
         tau_s = sol.tau
         tau = self._v["tau"]
@@ -446,16 +497,19 @@ class Controller:
         else:
             out = v["out"]
             status = TICK_STATUS[int(out[K.O_STATUS])]
+            refused = status in ("invalid_input", "failed")  # no QP solved: no gap, no cond
             x = (v["x_rel"] if status == "relaxed" else v["x"]).copy()
             kkt = dict(zip(KKT_KEYS, (float(q) for q in v["kkt"]), strict=True))
             kkt["max"] = float(out[K.O_KKT])
             task = float(out[K.O_TASK])
             sol = Solution(v["tau_solver"].copy(), v["pose_rate"].copy(), x[:6].copy(),
                            x[6:9].copy(),
-                           x[9:].copy(), status, int(out[K.O_ITER]), kkt["max"], "dnn", kkt, x,
-                           task)
+                           x[9:].copy(), status, int(out[K.O_ITER]), kkt["max"], self.solver,
+                           kkt, x, task)
             qp, clip = None, float(out[K.O_CLIP])
-            cond = float(out[K.O_COND]) if self.cond_threshold > 0 else np.nan
+            cond = float(out[K.O_COND]) if self.cond_threshold > 0 and not refused else np.nan
+            if refused:
+                return Tick(t, v["tau"].copy(), sol, clip, np.nan, status, task, cond)
         gap = np.nan
         if self.compare_exact:
             if qp is None:
@@ -465,6 +519,53 @@ class Controller:
             gap = float(np.max(np.abs(sol.tau - ex.tau))) if ex.status in (
                 "optimal", "relaxed") else np.inf
         return Tick(t, v["tau"].copy(), sol, clip, gap, sol.status, task, cond)
+
+
+def reach_bound(g: Geometry) -> float:
+    """How far from the base's origin (m) a measured position may be: :data:`REACH_FACTOR`
+    × the platform's reach ``max|a_i| + max|b'_i| + r_max``, beyond which no pose of it puts
+    its origin (``p = a_i + l_i − R b'_i``, eq 10, with every leg ``|l_i| ≤ r_max``); ``r_max``
+    is the stroke's longest leg or, without a stroke, the home height (its workspace's
+    scale). Relative to the geometry's size, so a rig in millimetres gets the same bound."""
+    r_max = g.stroke[1] if g.stroke is not None else g.home_height
+    reach = float(np.max(np.linalg.norm(g.base_points, axis=1))
+                  + np.max(np.linalg.norm(g.platform_points, axis=1)) + max(r_max, g.home_height))
+    return REACH_FACTOR * reach
+
+
+def _guard_reason(guard: int, ctrl: Controller, position: np.ndarray,
+                  rotation: np.ndarray) -> str:
+    """What a ``_kernels.GUARD_*`` code found wrong, with the values, for the warning."""
+    with np.printoptions(precision=4):
+        if guard == K.GUARD_TIME:
+            return "was refused: t is not a finite time"
+        if guard == K.GUARD_POSITION:
+            return f"was refused: the measured position {position} has NaN or infinite entries"
+        if guard == K.GUARD_FAR:
+            return (f"was refused: the measured position {position} is "
+                    f"{math.hypot(*position):.3g} m from the base's origin, beyond "
+                    f"{reach_bound(ctrl.geometry):.3g} m ({REACH_FACTOR:g}× the platform's "
+                    "reach): no pose of this platform")
+        if guard == K.GUARD_ROTATION:
+            return "was refused: the measured rotation has NaN or infinite entries"
+        if guard == K.GUARD_NOT_ROTATION:
+            err = float(np.max(np.abs(rotation.T @ rotation - np.eye(3))))
+            return (f"was refused: the measured rotation is not a rotation (max |RᵀR − I| = "
+                    f"{err:.3g}, tolerance {_ORTHO_TOL:g}; det R = "
+                    f"{np.linalg.det(rotation):.3g})")
+        if guard == K.GUARD_REFERENCE:
+            return (f"was refused: the desired point p_d(t) = {ctrl._pd}, ṗ_d(t) = "
+                    f"{ctrl._vd} is not finite")
+    return "failed: the network's state or answer became NaN or infinite"
+
+
+def _as_time(t: object) -> float:
+    if not isinstance(t, (str, bytes)):
+        try:
+            return float(t)
+        except (TypeError, ValueError):
+            pass
+    raise ValueError(f"t: expected a time (s), got {t!r}")
 
 
 def _as_array(value: object, shape: tuple[int, ...], key: str) -> np.ndarray:

@@ -17,7 +17,9 @@
   the limits, so the relaxed QP was solved: note 8), ``max_iter_ticks`` (ticks that ran out
   of steps), ``max_task_residual`` (the largest ``‖A2 π̇ − α‖`` of those, m/s),
   ``max_cond`` and ``singular_ticks`` (the Jacobian's condition number, and the ticks above
-  the controller's ``cond_threshold``).
+  the controller's ``cond_threshold``); ``invalid_input_ticks`` (ticks refused: their
+  measured pose or time was no pose) and ``failed_ticks`` (ticks whose solve left a
+  non-finite state); both sent a zero command and discarded the warm state.
 * plants that report them (MuJoCo): ``max_constraint_error_m``, the largest distance between
   a leg's tip and its platform point (the loop closures are soft), and ``max_leg_force_n``,
   the largest servo force along a leg.
@@ -29,7 +31,13 @@ import numpy as np
 from scipy.integrate import trapezoid
 
 from ._kernels import CLIP_ROUNDOFF, SETTLE_S, TRANSIENT_S
-from ._kernels.layout import TICK_MAX_ITER, TICK_OPTIMAL, TICK_RELAXED
+from ._kernels.layout import (
+    TICK_FAILED,
+    TICK_INVALID_INPUT,
+    TICK_MAX_ITER,
+    TICK_OPTIMAL,
+    TICK_RELAXED,
+)
 from .controller import COND_THRESHOLD
 
 __all__ = ["compute_metrics", "clip_floor", "TRANSIENT_S", "SETTLE_S", "AFTER_SETTLE"]
@@ -80,6 +88,8 @@ def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,
         st = series["status"]
         out["relaxed_ticks"] = int(np.sum(st == TICK_RELAXED))
         out["max_iter_ticks"] = int(np.sum(st == TICK_MAX_ITER))
+        out["invalid_input_ticks"] = int(np.sum(st == TICK_INVALID_INPUT))
+        out["failed_ticks"] = int(np.sum(st == TICK_FAILED))
         bad = st != TICK_OPTIMAL
         out["max_task_residual"] = float(np.max(series["task_residual"][bad])) if bad.any() \
             else 0.0

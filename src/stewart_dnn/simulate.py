@@ -541,6 +541,8 @@ def metrics_from_acc(sc: Scenario, acc: np.ndarray, wall_s: float) -> dict:
         "max_gap_to_exact": float("nan"),
         "relaxed_ticks": int(acc[K.ACC_RELAXED]),
         "max_iter_ticks": int(acc[K.ACC_MAX_ITER_TICKS]),
+        "invalid_input_ticks": int(acc[K.ACC_INVALID_INPUT]),
+        "failed_ticks": int(acc[K.ACC_FAILED]),
         "max_task_residual": float(acc[K.ACC_TASK_MAX]),
         "max_cond": float(acc[K.ACC_COND_MAX]),
         "singular_ticks": int(acc[K.ACC_SINGULAR]),

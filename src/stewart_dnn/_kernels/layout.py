@@ -49,11 +49,29 @@ def equilibrium_work(n, n_free):
 TICK_OPTIMAL = 0
 TICK_RELAXED = 1
 TICK_MAX_ITER = 2
+# A tick with no answer: the command is zero and the warm state is discarded (safe_stop).
+TICK_INVALID_INPUT = 3  # its inputs are no pose or no time (a GUARD_* code says which)
+TICK_FAILED = 4  # its solve left the network's state or answer non-finite (GUARD_STATE)
+
+# What a tick found wrong (the tick returns it; 0: nothing). Inputs, checked before any
+# work (input_guard): t not finite; the measured position not finite, or farther from the
+# base's origin than fopt[F_REACH]; the measured rotation not finite, or not a rotation
+# (|RᵀR − I| above fopt[F_ORTHO_TOL], or det < 0); p_d, ṗ_d not finite. Then its own state
+# and answer after the solve (x, x_rel, π̇ and the solver's τ).
+GUARD_OK = 0
+GUARD_TIME = 1
+GUARD_POSITION = 2
+GUARD_FAR = 3
+GUARD_ROTATION = 4
+GUARD_NOT_ROTATION = 5
+GUARD_REFERENCE = 6
+GUARD_STATE = 7
 
 
 # fopt, iopt, tick_state, out: the small option and state vectors of a controller tick
-F_GAIN, F_TOL, F_RHO, F_COND, F_ORIENT = 0, 1, 2, 3, 4
-F_SIZE = 5
+# (F_REACH, F_ORTHO_TOL: the bounds of input_guard)
+F_GAIN, F_TOL, F_RHO, F_COND, F_ORIENT, F_REACH, F_ORTHO_TOL = 0, 1, 2, 3, 4, 5, 6
+F_SIZE = 7
 I_MAX_ITER, I_CHECK, I_POLISH, I_DETECT, I_PROBE = 0, 1, 2, 3, 4
 I_SIZE = 5
 
@@ -156,6 +174,8 @@ ACC_MAX_ITER_TICKS = 17
 ACC_TASK_MAX = 18
 ACC_COND_MAX = 19
 ACC_SINGULAR = 20
+ACC_INVALID_INPUT = 21
+ACC_FAILED = 22
 ACC_SIZE = 24
 # The metrics' windows (s): errors after the transient, and after settling (metrics.py).
 TRANSIENT_S = 0.1
@@ -291,9 +311,12 @@ def segment(ws, iw, j):
 
 
 # A compiled loop's faults (one row each): the tick it takes effect, the leg, its new speed
-# bound (0: locked). A batch pads with tick -1.
+# bound (0: locked). A batch pads with tick -1. A row whose leg is FAULT_GLITCH is a sensor
+# glitch instead: at its tick the controller reads the position (v, v, v), v = FAULT_ETA
+# (the plant does not move there; how tests and soaks inject one into the compiled loop).
 FAULT_TICK, FAULT_LEG, FAULT_ETA = 0, 1, 2
 FAULT_SIZE = 3
+FAULT_GLITCH = -1
 
 # One recorded tick of a compiled loop (a row of ``rec``): the measured pose (POSE_*), the
 # plant's leg lengths, the command τ, the solver's τ, the objective (eq 23a), the ``out``

@@ -17,6 +17,8 @@ from .layout import (
     ACC_ERR_MAX_AFTER,
     ACC_ERR_MAX_SETTLE,
     ACC_ERR_SQ,
+    ACC_FAILED,
+    ACC_INVALID_INPUT,
     ACC_ITER_MAX,
     ACC_ITER_SUM,
     ACC_KKT_MAX,
@@ -35,6 +37,7 @@ from .layout import (
     F_COND,
     F_TOL,
     FAULT_ETA,
+    FAULT_GLITCH,
     FAULT_LEG,
     FAULT_TICK,
     IW_K,
@@ -51,6 +54,7 @@ from .layout import (
     PLANT_CAP,
     PLANT_P,
     PLANT_R,
+    POSE_P,
     POSE_SIZE,
     REC_OBJECTIVE,
     REC_OUT,
@@ -74,6 +78,8 @@ from .layout import (
     SEG_X,
     SEG_X_REL,
     SETTLE_S,
+    TICK_FAILED,
+    TICK_INVALID_INPUT,
     TICK_MAX_ITER,
     TICK_OPTIMAL,
     TICK_RELAXED,
@@ -85,15 +91,20 @@ from .tick import controller_tick
 
 
 @_jit
-def _apply_faults(i, faults, speed_rows, b0, cap):
+def _apply_faults(i, faults, speed_rows, b0, cap, p):
     """Faults due at tick ``i`` (rows of ``faults``, FAULT_*): the leg's speed rows of ``b0``
     (``speed_rows``, IW_SPEED_ROWS) become its new bound (0 when locked) for the controller,
-    and the plant's ``cap`` likewise. Returns whether any was due."""
+    and the plant's ``cap`` likewise; a sensor glitch (FAULT_GLITCH) writes its value into
+    every entry of the measured position ``p``. Returns whether any limit changed."""
     due = False
     for f in range(faults.shape[0]):
         if faults[f, FAULT_TICK] == i:
             leg = int(faults[f, FAULT_LEG])
             eta = faults[f, FAULT_ETA]
+            if leg == FAULT_GLITCH:
+                for q in range(3):
+                    p[q] = eta
+                continue
             cap[leg] = eta
             due = True
             for q in range(2):
@@ -112,7 +123,9 @@ def sampled_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, recor
     (PLANT_*); their states (network states, pose, lengths, limits and leg caps as faults
     change them) carry from chunk to chunk in them. ``traj`` holds the trajectory's samples
     ``[p_d, ṗ_d]`` for these ticks (computed beforehand, in chunks). Faults (rows of
-    ``faults``, FAULT_*) take effect at their tick. With ``record_series`` every tick is
+    ``faults``, FAULT_*) take effect at their tick (a sensor glitch is what the controller
+    reads, not where the platform is: the errors are the plant's). With ``record_series``
+    every tick is
     written to its row of ``rec`` (row = tick within the chunk, REC_*); the running metrics
     are always accumulated in ``acc`` (``ACC_*``). The plant moves after every tick but the
     run's last (``n_total`` ticks in all).
@@ -137,15 +150,16 @@ def sampled_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, recor
     cap = plant[PLANT_CAP:PLANT_CAP + 6]
     pose = plant[PLANT_P:PLANT_P + POSE_SIZE]
     lengths = plant[PLANT_R:PLANT_R + 6]
-    p = pin[PIN_POSE:PIN_POSE + 3]
+    p = pose[POSE_P:POSE_P + 3]  # where the platform is (the errors are the plant's)
+    measured = pin[PIN_POSE + POSE_P:PIN_POSE + POSE_P + 3]
     pd = pin[PIN_PD:PIN_PD + 3]
     nt = traj.shape[0]
     for j in range(nt):
         i = i0 + j
-        if _apply_faults(i, faults, speed_rows, b0, cap):
-            tick_state[D_LIMITS] = 1.0
         for q in range(POSE_SIZE):
             pin[PIN_POSE + q] = pose[q]
+        if _apply_faults(i, faults, speed_rows, b0, cap, measured):
+            tick_state[D_LIMITS] = 1.0
         for q in range(6):
             pin[PIN_PD + q] = traj[j, q]
         controller_tick(ctrl, iw)
@@ -210,6 +224,10 @@ def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, out, cond_threshold, to
         acc[ACC_RELAXED] += 1.0
     elif out[O_STATUS] == TICK_MAX_ITER:
         acc[ACC_MAX_ITER_TICKS] += 1.0
+    elif out[O_STATUS] == TICK_INVALID_INPUT:
+        acc[ACC_INVALID_INPUT] += 1.0
+    elif out[O_STATUS] == TICK_FAILED:
+        acc[ACC_FAILED] += 1.0
     if out[O_STATUS] != TICK_OPTIMAL:
         acc[ACC_TASK_MAX] = max(acc[ACC_TASK_MAX], out[O_TASK])
     acc[ACC_COND_MAX] = max(acc[ACC_COND_MAX], out[O_COND])

@@ -7,7 +7,7 @@ from collections import namedtuple
 import numpy as np
 
 from .certificate import CERT_FEASIBLE, CERT_INFEASIBLE, CERT_UNKNOWN, box_task_certificate
-from .jit import _copy1, _jit, _mat, runtime
+from .jit import _copy1, _jit, _jit_inline, _mat, runtime
 from .kinematics import jacobian_into
 from .layout import (
     D_CMAX,
@@ -17,8 +17,18 @@ from .layout import (
     F_COND,
     F_GAIN,
     F_ORIENT,
+    F_ORTHO_TOL,
+    F_REACH,
     F_RHO,
     F_TOL,
+    GUARD_FAR,
+    GUARD_NOT_ROTATION,
+    GUARD_OK,
+    GUARD_POSITION,
+    GUARD_REFERENCE,
+    GUARD_ROTATION,
+    GUARD_STATE,
+    GUARD_TIME,
     I_CHECK,
     I_DETECT,
     I_MAX_ITER,
@@ -75,6 +85,8 @@ from .layout import (
     SEG_WORK,
     SEG_X,
     SEG_X_REL,
+    TICK_FAILED,
+    TICK_INVALID_INPUT,
     TICK_MAX_ITER,
     TICK_OPTIMAL,
     TICK_RELAXED,
@@ -288,6 +300,82 @@ def clip_to_rows(tau_solver, B, b, rowleg, tau):
     return clip
 
 
+@_jit_inline
+def _finite(a):
+    """Whether every entry of the 1-D ``a`` is finite."""
+    for i in range(a.shape[0]):
+        if not np.isfinite(a[i]):
+            return False
+    return True
+
+
+@_jit_inline
+def _zero(a):
+    for i in range(a.shape[0]):
+        a[i] = 0.0
+
+
+@_jit
+def input_guard(p, R, pd, vd, reach, ortho_tol):
+    """What is wrong with a tick's inputs (a GUARD_* code; GUARD_OK: nothing): the measured
+    position ``p`` must be finite and within ``reach`` (m) of the base's origin, the measured
+    ``R`` finite and a rotation (``max |RᵀR − I| ≤ ortho_tol``, as :class:`Pose` checks,
+    and ``det R > 0``), the desired point ``p_d``, ``ṗ_d`` finite. A few dozen flops: every
+    tick pays them, so that no tick builds eq (23) from a value that is no pose."""
+    for i in range(3):
+        if not np.isfinite(p[i]):
+            return GUARD_POSITION
+    if not p[0] * p[0] + p[1] * p[1] + p[2] * p[2] <= reach * reach:
+        return GUARD_FAR
+    for i in range(3):
+        for j in range(3):
+            if not np.isfinite(R[i, j]):
+                return GUARD_ROTATION
+    err = 0.0
+    for i in range(3):
+        for j in range(i, 3):
+            d = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j]
+            if i == j:
+                d -= 1.0
+            err = max(err, abs(d))
+    det = R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) \
+        - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0]) \
+        + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0])
+    if not (err <= ortho_tol and det > 0.0):
+        return GUARD_NOT_ROTATION
+    for i in range(3):
+        if not (np.isfinite(pd[i]) and np.isfinite(vd[i])):
+            return GUARD_REFERENCE
+    return GUARD_OK
+
+
+@_jit
+def safe_stop(ws, iw, status, iterations):
+    """The tick that has no answer (``status`` TICK_INVALID_INPUT or TICK_FAILED, after
+    ``iterations`` steps): the command is zero — every leg holds, which every limit of eq
+    (22) allows (a leg within its stroke, a locked leg) — and so are π̇, the solver's τ, the
+    preferred rate and the KKT residuals; the warm state is discarded as by
+    :meth:`Controller.reset` (``x``, ``x_rel``, ``tick_state``; a pending change of the
+    limits, D_LIMITS, is kept), so the next tick starts as a fresh controller's would.
+    ``out``: the status, the steps spent, zeros."""
+    _zero(segment(ws, iw, SEG_TAU))
+    _zero(segment(ws, iw, SEG_TAU_SOLVER))
+    _zero(segment(ws, iw, SEG_POSE_RATE))
+    _zero(segment(ws, iw, SEG_POSE_RATE_REF))
+    _zero(segment(ws, iw, SEG_KKT))
+    _zero(segment(ws, iw, SEG_X))
+    _zero(segment(ws, iw, SEG_X_REL))
+    tick_state = segment(ws, iw, SEG_TICK_STATE)
+    limits = tick_state[D_LIMITS]
+    for i in range(tick_state.shape[0]):
+        tick_state[i] = 0.0
+    tick_state[D_LIMITS] = limits
+    out = segment(ws, iw, SEG_OUT)
+    _zero(out)
+    out[O_STATUS] = status
+    out[O_ITER] = iterations
+
+
 @_jit
 def controller_tick(ws, iw):
     """One sampled tick of the network controller on its packed buffer ``ws`` (layout
@@ -300,6 +388,11 @@ def controller_tick(ws, iw):
     limit (:func:`clip_to_rows`). ``out`` receives iterations, KKT residual, clip, status,
     task residual and condition number (``O_*``). With ``fopt[F_ORIENT] > 0`` the
     objective prefers turning back to ``Rref`` (note 9). No tick allocates.
+
+    Returns what was wrong (GUARD_*; GUARD_OK: nothing). Inputs that are no pose
+    (:func:`input_guard`) are not solved: the tick is TICK_INVALID_INPUT. A solve that leaves
+    the network's state or answer non-finite is TICK_FAILED. Either way the command is zero
+    and the warm state is discarded (:func:`safe_stop`): a bad tick never poisons the next.
     """
     k = iw[IW_K]
     n = 9 + k
@@ -308,6 +401,11 @@ def controller_tick(ws, iw):
     p = pose[POSE_P:POSE_P + 3]
     R = _mat(pose[POSE_R:POSE_SIZE], 3, 3)
     fopt = segment(ws, iw, SEG_FOPT)
+    guard = input_guard(p, R, pin[PIN_PD:PIN_PD + 3], pin[PIN_VD:PIN_VD + 3], fopt[F_REACH],
+                        fopt[F_ORTHO_TOL])
+    if guard != GUARD_OK:
+        safe_stop(ws, iw, runtime(TICK_INVALID_INPUT), 0.0)
+        return guard
     tick_state = segment(ws, iw, SEG_TICK_STATE)
     J = _mat(segment(ws, iw, SEG_J), 6, 6)
     r = segment(ws, iw, SEG_R)
@@ -322,6 +420,9 @@ def controller_tick(ws, iw):
     G = _mat(segment(ws, iw, SEG_G), 6, n)
     gram = _mat(segment(ws, iw, SEG_GRAM), 12, 12)
     tau_solver = segment(ws, iw, SEG_TAU_SOLVER)
+    pose_rate = segment(ws, iw, SEG_POSE_RATE)
+    x = segment(ws, iw, SEG_X)
+    x_rel = segment(ws, iw, SEG_X_REL)
     out = segment(ws, iw, SEG_OUT)
     work = segment(ws, iw, SEG_WORK)
     jacobian_into(_mat(segment(ws, iw, SEG_A), 6, 3), _mat(segment(ws, iw, SEG_B_PRIME), 6, 3), p,
@@ -339,16 +440,19 @@ def controller_tick(ws, iw):
     qp = TickQP(M, c, G, J, A2, alpha, pose_rate_ref, B, b, rowleg,
                 _mat(segment(ws, iw, SEG_L1), 6, 6),
                 _mat(segment(ws, iw, SEG_L2), 6, 6))
-    network_solve(qp, segment(ws, iw, SEG_X), segment(ws, iw, SEG_X_REL), tick_state, s, lmax, fopt,
+    network_solve(qp, x, x_rel, tick_state, s, lmax, fopt,
                   np.ascontiguousarray(iw[IW_IOPT:IW_IOPT + I_SIZE]),
-                  Answer(segment(ws, iw, SEG_POSE_RATE), tau_solver, segment(ws, iw, SEG_KKT)), out,
-                  work)
+                  Answer(pose_rate, tau_solver, segment(ws, iw, SEG_KKT)), out, work)
+    if not (_finite(x) and _finite(x_rel) and _finite(tau_solver) and _finite(pose_rate)):
+        safe_stop(ws, iw, runtime(TICK_FAILED), out[O_ITER])
+        return GUARD_STATE
     out[O_CLIP] = clip_to_rows(tau_solver, B, b, rowleg, segment(ws, iw, SEG_TAU))
     cond = 0.0
     if fopt[F_COND] > 0.0:
         cond, tick_state[D_CMAX], tick_state[D_CMIN] = _condition_warm(
             J, tick_state[D_CMAX], tick_state[D_CMIN], work)
     out[O_COND] = cond
+    return GUARD_OK
 
 
 @_jit
@@ -356,17 +460,14 @@ def controller_tick_packed(ws, iw, t, p, R):
     """:func:`controller_tick` at time ``t`` and measured pose ``(p, R)`` on the packed
     buffer (results in its ``out`` segment). The desired point ``p_d(t)``, ``ṗ_d(t)`` is the
     ``traj`` segment's (:func:`trajectory_at_into`), or, when that is ``TRAJ_NONE``, what the
-    caller wrote into ``pin`` (PIN_PD, PIN_VD). Returns False for a non-finite measured pose
-    (nothing is changed then)."""
+    caller wrote into ``pin`` (PIN_PD, PIN_VD). Returns what was wrong (GUARD_*, as
+    :func:`controller_tick`; GUARD_TIME for a ``t`` that is not finite)."""
+    if not np.isfinite(t):
+        safe_stop(ws, iw, runtime(TICK_INVALID_INPUT), 0.0)
+        return GUARD_TIME
     # Copies into the buffer: the compiled chain below then sees one array type whatever
     # the caller passes (read-only pose arrays, views), so it is compiled once.
     pin = segment(ws, iw, SEG_PIN)
-    for i in range(3):
-        if not np.isfinite(p[i]):
-            return False
-        for j in range(3):
-            if not np.isfinite(R[i, j]):
-                return False
     pose = pin[PIN_POSE:PIN_POSE + POSE_SIZE]
     Rc = _mat(pose[POSE_R:POSE_SIZE], 3, 3)
     for i in range(3):
@@ -376,8 +477,7 @@ def controller_tick_packed(ws, iw, t, p, R):
     traj = segment(ws, iw, SEG_TRAJ)
     if traj[0] != TRAJ_NONE:
         trajectory_at_into(traj, t, pin[PIN_PD:PIN_PD + 3], pin[PIN_VD:PIN_VD + 3])
-    controller_tick(ws, iw)
-    return True
+    return controller_tick(ws, iw)
 
 
 @_jit
