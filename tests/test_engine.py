@@ -173,10 +173,14 @@ def test_step_checks_its_arguments():
         ctrl.step(0.0, None)
     with pytest.raises(ValueError, match="position"):
         ctrl.step_arrays(0.0, [0, 0], np.eye(3))
-    with pytest.raises(ValueError, match="NaN"):
-        ctrl.step_arrays(0.0, np.array([np.nan, 0, 1.0]), np.eye(3))
     with pytest.raises(ValueError, match="t:"):
-        ctrl.step_arrays(float("nan"), np.zeros(3), np.eye(3))
+        ctrl.step_arrays("0", np.zeros(3), np.eye(3))
+    # a NaN pose or time is a value, not a type: the tick refuses it (tests/test_poison.py)
+    with pytest.warns(RuntimeWarning, match="NaN or infinite"):
+        ctrl.step_arrays(0.0, np.array([np.nan, 0, 1.0]), np.eye(3))
+    assert ctrl.last.status == "invalid_input"
+    ctrl.step_arrays(float("nan"), np.zeros(3), np.eye(3))
+    assert ctrl.last.status == "invalid_input"
 
 
 @pytest.mark.parametrize("traj", [Circle([0.1, 0, 1], 0.2, 30, 1.5),
