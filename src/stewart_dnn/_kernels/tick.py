@@ -302,11 +302,12 @@ def clip_to_rows(tau_solver, B, b, rowleg, tau):
 
 @_jit_inline
 def _finite(a):
-    """Whether every entry of the 1-D ``a`` is finite."""
+    """Whether every entry of the 1-D ``a`` is finite (no early exit: a loop LLVM can
+    vectorise)."""
+    bad = False
     for i in range(a.shape[0]):
-        if not np.isfinite(a[i]):
-            return False
-    return True
+        bad |= not (a[i] - a[i] == 0.0)
+    return not bad
 
 
 @_jit_inline
@@ -315,7 +316,7 @@ def _zero(a):
         a[i] = 0.0
 
 
-@_jit
+@_jit_inline
 def input_guard(p, R, pd, vd, reach, ortho_tol):
     """What is wrong with a tick's inputs (a GUARD_* code; GUARD_OK: nothing): the measured
     position ``p`` must be finite and within ``reach`` (m) of the base's origin, the measured
@@ -443,7 +444,7 @@ def controller_tick(ws, iw):
     network_solve(qp, x, x_rel, tick_state, s, lmax, fopt,
                   np.ascontiguousarray(iw[IW_IOPT:IW_IOPT + I_SIZE]),
                   Answer(pose_rate, tau_solver, segment(ws, iw, SEG_KKT)), out, work)
-    if not (_finite(x) and _finite(x_rel) and _finite(tau_solver) and _finite(pose_rate)):
+    if not (_finite(x) & _finite(x_rel) & _finite(tau_solver) & _finite(pose_rate)):
         safe_stop(ws, iw, runtime(TICK_FAILED), out[O_ITER])
         return GUARD_STATE
     out[O_CLIP] = clip_to_rows(tau_solver, B, b, rowleg, segment(ws, iw, SEG_TAU))
