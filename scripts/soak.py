@@ -87,7 +87,8 @@ def soak(ticks: int, noise: float = 1e-6, blocks: int = 10, seed: int = 0,
             t = k * dt
             p = pose.position + noise_block[j]
             R = np.array(pose.rotation)
-            glitch = glitch_every > 0 and k % glitch_every == glitch_every - 1
+            # mid-block (the block's checks read the state after good ticks)
+            glitch = glitch_every > 0 and k % glitch_every == glitch_every // 2
             if glitch:
                 name = kinds[glitches % len(kinds)]
                 attack, expected = ATTACKS[name]
@@ -190,9 +191,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     r = soak(args.ticks, args.noise, orientation_gain=args.orientation_gain,
              glitch_every=args.glitch_every or 0)
-    glitch = (f"; {r['glitches']} glitches, {r['invalid_input_ticks']} ticks invalid_input "
-              f"and {r['failed_ticks']} failed ({r['unexpected_bad_ticks']} unasked), "
-              f"{r['recovered']} of {r['checked']} recovered at once") if r["glitches"] else ""
+    glitch = ""
+    if r["glitches"] or r["unexpected_bad_ticks"]:
+        glitch = (f"; {r['glitches']} glitches, {r['invalid_input_ticks']} ticks invalid_input "
+                  f"and {r['failed_ticks']} failed ({r['unexpected_bad_ticks']} unasked), "
+                  f"{r['recovered']} of {r['checked']} recovered at once")
     print(f"{r['ticks']} ticks: max drift {r['max_drift_m']:.2e} m (≤ 1e-9), max|τ| "
           f"{r['max_command']:.4f} m/s (η = {r['eta']}), max |state| {r['max_state']:.3g}, "
           f"last block {r['last_over_first_block']:.2f}× the first, rotation drift "

@@ -330,3 +330,42 @@ def test_metrics_and_the_run_verdict_count_refused_and_failed_ticks(capsys):
     assert _run_verdict(res, strict=True) == 3
     err = capsys.readouterr().err
     assert "2 ticks refused" in err and "1 ticks failed" in err
+
+
+# ------------------------------------------------------------------ scripts/soak.py
+@pytest.fixture(scope="module")
+def soak_script():
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "soak", Path(__file__).resolve().parents[1] / "scripts" / "soak.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_soak_recovers_after_every_glitch(soak_script):
+    r = soak_script.soak(4000, blocks=2, orientation_gain=1.0, glitch_every=400,
+                         log=lambda msg: None)
+    # ten glitches, the eight attacks in turn (the corrupt state once)
+    assert r["glitches"] == 10 and r["checked"] == r["recovered"] == 10, r["wrong"]
+    assert (r["invalid_input_ticks"], r["failed_ticks"], r["unexpected_bad_ticks"]) == (9, 1, 0)
+    assert r["ok"] and 0 < r["max_state"] < 1e6
+
+
+def test_soak_is_not_ok_when_every_tick_is_refused(soak_script):
+    # issue 17: `--noise 1e160` printed "ok" while every command was a silent zero
+    with pytest.warns(RuntimeWarning, match="from the base's origin"):
+        r = soak_script.soak(200, noise=1e160, blocks=1, log=lambda msg: None)
+    assert not r["ok"] and r["unexpected_bad_ticks"] == r["invalid_input_ticks"] == 200
+
+
+@pytest.mark.parametrize("argv", [["--noise", "nan"], ["--noise", "-1"],
+                                  ["--orientation-gain", "nan"], ["--ticks", "-5"],
+                                  ["--ticks", "1.5"], ["--glitch-every", "0"]])
+def test_soak_refuses_bad_arguments(soak_script, argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        soak_script.main(argv)
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and f"argument {argv[0]}: expected a " in err, err
