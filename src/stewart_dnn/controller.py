@@ -525,11 +525,12 @@ def reach_bound(g: Geometry) -> float:
     """How far from the base's origin (m) a measured position may be: :data:`REACH_FACTOR`
     × the platform's reach ``max|a_i| + max|b'_i| + r_max``, beyond which no pose of it puts
     its origin (``p = a_i + l_i − R b'_i``, eq 10, with every leg ``|l_i| ≤ r_max``); ``r_max``
-    is the stroke's longest leg or, without a stroke, the home height (its workspace's
-    scale). Relative to the geometry's size, so a rig in millimetres gets the same bound."""
-    r_max = g.stroke[1] if g.stroke is not None else g.home_height
+    is the stroke's longest leg (without a stroke, or a shorter one: the home height, the
+    scale of its workspace). Relative to the geometry's size, so a rig in millimetres gets
+    the same bound in its units."""
+    r_max = max(g.stroke[1], g.home_height) if g.stroke is not None else g.home_height
     reach = float(np.max(np.linalg.norm(g.base_points, axis=1))
-                  + np.max(np.linalg.norm(g.platform_points, axis=1)) + max(r_max, g.home_height))
+                  + np.max(np.linalg.norm(g.platform_points, axis=1)) + r_max)
     return REACH_FACTOR * reach
 
 
