@@ -33,8 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import StewartDnnError
+from .errors import Interrupted, StewartDnnError
 from .geometry import Geometry
+from .outputs import atomic_path, write_bytes
 from .pose import paper_euler_matrix
 
 __all__ = ["RunData", "load_run", "frame_indices", "animate", "check_output", "RENDERERS"]
@@ -372,38 +373,60 @@ def _ffmpeg() -> str | None:
     return exe
 
 
-def _write_gif(frames: Iterator[np.ndarray], path: Path, fps: float) -> int:
+def _write_gif(frames: Iterator[np.ndarray], path: Path, fps: float,
+               total: int) -> tuple[int, bool]:
+    """Write the frames; on Ctrl-C, those rendered so far (the GIF's comment says so).
+    Returns (frames written, whether interrupted)."""
     from PIL import Image
 
-    images = [Image.fromarray(f).quantize(colors=128, method=Image.Quantize.MEDIANCUT)
-              for f in frames]
-    buf = io.BytesIO()
-    # disposal 1 and no optimiser merging of frames: one GIF frame per sample shown.
-    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
-                   duration=int(round(1000 / fps)), loop=0, optimize=False, disposal=1)
-    path.write_bytes(buf.getvalue())
-    return len(images)
-
-
-def _write_mp4(frames: Iterator[np.ndarray], path: Path, fps: float, exe: str) -> int:
-    n = 0
-    proc = None
+    images, stopped = [], False
     try:
         for f in frames:
-            if proc is None:
-                h, w = f.shape[0] // 2 * 2, f.shape[1] // 2 * 2  # yuv420p needs even sizes
-                proc = subprocess.Popen(
-                    [exe, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
-                     "-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-", "-pix_fmt", "yuv420p",
-                     "-vcodec", "libx264", str(path)], stdin=subprocess.PIPE)
-            proc.stdin.write(np.ascontiguousarray(f[:h, :w]).tobytes())
-            n += 1
-    finally:
-        if proc is not None:
-            proc.stdin.close()
-            if proc.wait() != 0:
-                raise StewartDnnError(f"{path}: ffmpeg failed (exit {proc.returncode})")
-    return n
+            images.append(Image.fromarray(f).quantize(colors=128,
+                                                      method=Image.Quantize.MEDIANCUT))
+    except KeyboardInterrupt:
+        stopped = True
+    if not images:
+        return 0, stopped
+    buf = io.BytesIO()
+    note = {"comment": f"interrupted after {len(images)} of {total} frames"} if stopped else {}
+    # disposal 1 and no optimiser merging of frames: one GIF frame per sample shown.
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
+                   duration=int(round(1000 / fps)), loop=0, optimize=False, disposal=1, **note)
+    write_bytes(path, buf.getvalue())
+    return len(images), stopped
+
+
+def _write_mp4(frames: Iterator[np.ndarray], path: Path, fps: float,
+               exe: str) -> tuple[int, bool]:
+    """Stream the frames to ffmpeg, writing a temporary file renamed to ``path`` once
+    ffmpeg has finished it; on Ctrl-C, the frames sent so far."""
+    n, stopped = 0, False
+    proc = None
+    with atomic_path(path) as tmp:
+        try:
+            for f in frames:
+                if proc is None:
+                    h, w = f.shape[0] // 2 * 2, f.shape[1] // 2 * 2  # yuv420p: even sizes
+                    proc = subprocess.Popen(
+                        [exe, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt",
+                         "rgb24", "-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-", "-pix_fmt",
+                         "yuv420p", "-vcodec", "libx264", str(tmp)], stdin=subprocess.PIPE)
+                proc.stdin.write(np.ascontiguousarray(f[:h, :w]).tobytes())
+                n += 1
+        except KeyboardInterrupt:
+            stopped = True
+        finally:
+            if proc is not None:
+                proc.stdin.close()
+                if proc.wait() != 0 and stopped:  # ffmpeg had the Ctrl-C too
+                    raise Interrupted(0, f"interrupted after {n} frames; ffmpeg stopped "
+                                      "too, nothing written")
+                if proc.returncode != 0:
+                    raise StewartDnnError(f"{path}: ffmpeg failed (exit {proc.returncode})")
+        if n == 0:  # nothing to keep: the temporary file goes
+            raise Interrupted(0, "interrupted before the first frame; nothing written")
+    return n, stopped
 
 
 def check_output(path: str | Path) -> str | None:
@@ -430,7 +453,9 @@ def animate(run, path: str | Path, *, renderer: str = "matplotlib", fps: float =
     ``.gif`` always; ``.mp4`` when ffmpeg is found. ``renderer``: ``"matplotlib"`` or
     ``"mujoco"`` (offscreen EGL/OSMesa). ``every``: samples per frame (default: real time at
     ``fps``). ``dpi`` sizes the matplotlib frames, ``size`` (width, height) the MuJoCo ones.
-    Returns the number of frames written.
+    Returns the number of frames written. The file appears complete or not at all
+    (:mod:`stewart_dnn.outputs`); on Ctrl-C the frames rendered so far are written and
+    :class:`~stewart_dnn.errors.Interrupted` is raised with their number as its ``result``.
     """
     if renderer not in RENDERERS:
         raise ValueError(f"renderer: expected one of {', '.join(RENDERERS)}, got {renderer!r}")
@@ -450,6 +475,9 @@ def animate(run, path: str | Path, *, renderer: str = "matplotlib", fps: float =
     else:
         frames = _matplotlib_frames(data, idx, dpi)
     path.parent.mkdir(parents=True, exist_ok=True)
-    if exe is None:
-        return _write_gif(frames, path, fps)
-    return _write_mp4(frames, path, fps, exe)
+    n, stopped = (_write_gif(frames, path, fps, len(idx)) if exe is None
+                  else _write_mp4(frames, path, fps, exe))
+    if stopped:
+        raise Interrupted(n, f"interrupted after {n} of {len(idx)} frames"
+                          + (f"; wrote {path} with them" if n else "; nothing written"))
+    return n

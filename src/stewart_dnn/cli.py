@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import shlex
+import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -91,84 +94,108 @@ _coordinate = _number(signed=True, maximum=MAX_MAGNITUDE)
 _length = _number(maximum=MAX_MAGNITUDE)
 
 
-def _output_dir(path: str, flag: str) -> tuple[Path, bool]:
-    """Make sure ``path`` is a directory we can write, before any run (so no run's results
-    are lost to a bad path): create it, write and delete a probe file. Returns the path and
-    whether it was created here."""
-    d = Path(path)
-    if d.exists() and not d.is_dir():
-        raise ValueError(f"{flag} {path}: exists and is not a directory")
-    created = not d.exists()
-    try:
-        d.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=d):
-            pass
-    except OSError as exc:
-        raise ValueError(f"{flag} {path}: cannot write there ({exc.strerror or exc})") from None
-    return d, created
+def _path(text: str) -> str:
+    """An argparse type: a path, not empty (``--out ""`` is an error, not "no output")."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a path, got {text!r}")
+    return text
+
+
+def _out_dir(args: argparse.Namespace, flag: str = "--out", **rules):
+    """The locked output directory of a command (:func:`stewart_dnn.outputs.output_directory`,
+    every rule checked before any work), or a no-op context when ``--out`` was not given."""
+    from .outputs import output_directory
+
+    if args.out is None:
+        return contextlib.nullcontext(None)
+    return output_directory(args.out, flag, overwrite=getattr(args, "overwrite", False),
+                            command=args.command_line, **rules)
 
 
 def _output_file(path: str, flag: str) -> None:
     """Make sure the file ``path`` can be written, before any work: its directory exists
     and takes a probe file, and ``path`` itself is not a directory."""
+    from .outputs import os_error_message
+
     p = Path(path)
-    if p.is_dir():
-        raise ValueError(f"{flag} {path}: is a directory")
-    parent = p.parent
-    if not parent.is_dir():
-        raise ValueError(f"{flag} {path}: no such directory {str(parent)!r}")
     try:
+        if p.is_dir():
+            raise ValueError(f"{flag} {path}: is a directory")
+        parent = p.parent
+        if not parent.is_dir():
+            raise ValueError(f"{flag} {path}: no such directory {str(parent)!r}")
         with tempfile.TemporaryFile(dir=parent):
             pass
     except OSError as exc:
-        raise ValueError(f"{flag} {path}: cannot write there ({exc.strerror or exc})") from None
-
-
-def _remove_if_empty(d: Path) -> None:
-    try:
-        d.rmdir()  # only succeeds on an empty directory
-    except OSError:
-        pass
+        raise ValueError(f"{flag} {path}: cannot write there ({os_error_message(exc)})") \
+            from None
 
 
 def _progress_printer(label: str, enabled: bool):
+    """Progress on stderr: one line redrawn on a terminal, else a line per 5 %."""
     if not enabled:
         return None
+    if sys.stderr.isatty():
+        def progress(frac: float) -> None:
+            print(f"\r{label}: {100 * frac:5.1f} %", end="", file=sys.stderr, flush=True)
 
-    def progress(frac: float) -> None:
-        print(f"\r{label}: {100 * frac:5.1f} %", end="", file=sys.stderr, flush=True)
+        return progress
+    last = [-1]
 
-    return progress
+    def progress_lines(frac: float) -> None:
+        step = int(20 * frac)
+        if step > last[0]:
+            last[0] = step
+            print(f"{label}: {100 * frac:5.1f} %", file=sys.stderr, flush=True)
+
+    return progress_lines
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .scenario import Scenario
-    from .simulate import simulate
 
     sc = Scenario.load(args.scenario)  # errors in the file stop here, before any computation
-    out, created = _output_dir(args.out, "--out") if args.out else (None, False)
-    show = not args.json and sys.stderr.isatty()
-    if args.animate:  # a bad file name fails here, before the run
+    if args.animate is not None:  # a bad file name fails here, before the run
         from .animate import check_output
 
         check_output(args.animate)
         _output_file(args.animate, "--animate")
+    with _out_dir(args) as out:  # locked until the run's files are written
+        return _simulate_into(args, sc, out)
+
+
+def _simulate_into(args: argparse.Namespace, sc, out: Path | None) -> int:
+    from .errors import Interrupted
+    from .simulate import simulate
+
+    show = args.progress or (not args.json and sys.stderr.isatty())
     try:
         res = simulate(sc, mode=args.mode, solver=args.solver, gain=args.gain, rate=args.rate,
                        eps=args.eps, eta=args.eta, duration=args.duration, plant=args.plant,
-                       orientation_gain=args.orientation_gain,
+                       orientation_gain=args.orientation_gain, compare_exact=args.compare_exact,
                        progress=_progress_printer(sc.name, show))
-    except BaseException:
-        if created:
-            _remove_if_empty(out)
-        raise
-    if show:
+    except Interrupted as exc:
+        if exc.result is None:  # nothing computed yet: nothing to keep
+            raise
+        res = exc.result
+    if show and sys.stderr.isatty():
         print(file=sys.stderr)
     if out is not None:
-        from .plots import save_figures
+        from .plots import remove_figures, save_figures
 
-        d = res.save(out)
-        save_figures(res, d)
+        res.save(out)
+        if res.status == "interrupted":  # none of another run beside this one's files
+            remove_figures(out)
+        else:
+            save_figures(res, out)
+    if res.status == "interrupted":
+        if args.json:
+            _print_json(res.summary())
+        where = (f"; wrote the {res.metrics['samples']} samples reached to {out} (status "
+                 "\"interrupted\"; no figures" + (", no animation" if args.animate else "")
+                 + ")") if out is not None else "; nothing written (no --out)"
+        print(f"stewart-dnn: {res.message}{where}", file=sys.stderr)
+        return 130
     if args.animate:
         from .animate import animate
 
@@ -180,8 +207,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(f"{res.label}")
         for k, v in res.metrics.items():
             print(f"  {k:30s} {v:.6g}" if isinstance(v, float) else f"  {k:30s} {v}")
-        if args.out:
-            print(f"wrote {args.out}")
+        if out is not None:
+            print(f"wrote {out}")
     return _run_verdict(res, args.strict)
 
 
@@ -210,27 +237,39 @@ def _run_verdict(res, strict: bool) -> int:
 
 def _cmd_animate(args: argparse.Namespace) -> int:
     from .animate import animate, check_output
+    from .errors import Interrupted
 
     check_output(args.output)
     _output_file(args.output, "--output")
-    n = animate(args.run_dir, args.output, renderer=args.renderer, fps=args.fps,
-                every=args.every)
+    try:
+        n = animate(args.run_dir, args.output, renderer=args.renderer, fps=args.fps,
+                    every=args.every)
+    except Interrupted as exc:
+        print(f"stewart-dnn: {exc}", file=sys.stderr)
+        return 130
     print(f"wrote {args.output} ({n} frames)")
     return 0
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .errors import Interrupted
     from .report import check_readme, reproduce, update_readme
 
     # Both paths are checked before the runs (minutes of work) so no result is lost.
-    if args.readme:
+    if args.readme is not None:
         check_readme(args.readme)
-    _output_dir(args.out, "--out")
-    rows = reproduce(args.out, figures=not args.no_figures)
-    if args.readme:
-        update_readme(args.readme, rows)
-        print(f"updated the table in {args.readme}", file=sys.stderr)
-    print((Path(args.out) / "summary.md").read_text(), end="")
+    with _out_dir(args) as out:
+        try:
+            rows = reproduce(out, figures=not args.no_figures)
+        except Interrupted as exc:  # the finished runs and a summary are written
+            print((out / "summary.md").read_text(), end="")
+            print(f"stewart-dnn: {exc}; the README was not updated" if args.readme is not None
+                  else f"stewart-dnn: {exc}", file=sys.stderr)
+            return 130
+        if args.readme is not None:
+            update_readme(args.readme, rows)
+            print(f"updated the table in {args.readme}", file=sys.stderr)
+        print((out / "summary.md").read_text(), end="")
     return 0
 
 
@@ -297,9 +336,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def _cmd_workspace(args: argparse.Namespace) -> int:
-    from .analysis import load_geometry, workspace_bench, workspace_figures, workspace_grid
+    from .analysis import load_geometry, workspace_bench
     from .geometry import Geometry
-    from .pose import Pose
 
     g = load_geometry(args.geometry) if args.geometry else None
     if args.bench is not None:
@@ -317,7 +355,14 @@ def _cmd_workspace(args: argparse.Namespace) -> int:
         return 0
     if args.box is None:
         raise ValueError("--box: required (XMIN XMAX YMIN YMAX ZMIN ZMAX, m) unless --bench")
-    g = g or Geometry.paper()
+    with _out_dir(args) as out:
+        return _workspace_into(args, g or Geometry.paper(), out)
+
+
+def _workspace_into(args: argparse.Namespace, g, out: Path | None) -> int:
+    from .analysis import workspace_figures, workspace_grid
+    from .pose import Pose
+
     R = Pose.from_euler(args.euler_deg, degrees=True).rotation
     wmap = workspace_grid(g, args.box, args.n, R, index=args.index, eta=args.eta,
                           offset=args.offset, length=args.length)
@@ -330,13 +375,20 @@ def _cmd_workspace(args: argparse.Namespace) -> int:
               f"median {np.median(vals):.6g}, max {vals.max():.6g}")
     else:
         print("  no reachable point in the box")
-    if args.out:
-        d = Path(args.out)
-        d.mkdir(parents=True, exist_ok=True)
-        wmap.save(d / "workspace.npz")
-        for name, fig in workspace_figures(wmap, args.index, g).items():
-            fig.savefig(d / f"{name}.png", dpi=110)
-        print(f"wrote {d}/workspace.npz, slices.png, reachable3d.png, speed_gain.png")
+    if out is not None:
+        from .outputs import atomic_path, staged
+
+        with atomic_path(out / "workspace.npz") as tmp:  # the map first: it is the result
+            wmap.save(tmp)
+        try:
+            with staged() as stage:
+                for name, fig in workspace_figures(wmap, args.index, g).items():
+                    fig.savefig(stage.path(out / f"{name}.png"), dpi=110, format="png")
+        except KeyboardInterrupt:
+            print(f"stewart-dnn: interrupted; wrote {out}/workspace.npz, not the figures",
+                  file=sys.stderr)
+            return 130
+        print(f"wrote {out}/workspace.npz, slices.png, reachable3d.png, speed_gain.png")
     return 0
 
 
@@ -464,7 +516,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"stewart-dnn {__version__}")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
     ik = sub.add_parser("ik", help="leg lengths and Jacobian condition at a pose")
-    ik.add_argument("--geometry", help="geometry file (.toml/.json); default: the paper's")
+    ik.add_argument("--geometry", type=_path,
+                    help="geometry file (.toml/.json); default: the paper's")
     ik.add_argument("--position", type=_coordinate, nargs=3, default=[0.0, 0.0, 1.0],
                     metavar=("X", "Y", "Z"), help="platform position, m (default 0 0 1)")
     ik.add_argument("--euler-deg", type=_coordinate, nargs=3, default=[0.0, 0.0, 0.0],
@@ -473,7 +526,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     fk = sub.add_parser("fk", help="the pose for six leg lengths (Newton from the home pose)")
     fk.add_argument("lengths", type=_length, nargs=6, metavar="R", help="leg lengths, m")
-    fk.add_argument("--geometry", help="geometry file (.toml/.json); default: the paper's")
+    fk.add_argument("--geometry", type=_path,
+                    help="geometry file (.toml/.json); default: the paper's")
     fk.set_defaults(func=_cmd_fk)
 
     sim = sub.add_parser("simulate", help="run one scenario (circle, infinity, square or a file)")
@@ -494,9 +548,19 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--plant", choices=["kinematic", "mujoco"],
                      help="what the commands drive: ideal legs, or the MuJoCo physics model "
                      "(sampled only; default: the scenario's)")
-    sim.add_argument("--out", help="directory for series, metrics and figures")
-    sim.add_argument("--animate", metavar="FILE", help="also write a 3-D animation (.gif, "
-                     "or .mp4 with ffmpeg)")
+    sim.add_argument("--out", type=_path, help="directory for series, metrics and figures "
+                     "(a new or empty one, unless --overwrite)")
+    sim.add_argument("--overwrite", action="store_true",
+                     help="write into an existing, non-empty --out (its files of the same "
+                     "names are replaced)")
+    sim.add_argument("--animate", type=_path, metavar="FILE", help="also write a 3-D "
+                     "animation (.gif, or .mp4 with ffmpeg)")
+    sim.add_argument("--compare-exact", choices=["all", "sampled", "off"],
+                     help="sampled network runs: also solve the ticks' QPs exactly (daqp) "
+                     "for max_gap_to_exact: every tick, every tick up to 10⁴ and 10⁴ evenly "
+                     "spaced ones of a longer run (default), or none")
+    sim.add_argument("--progress", action="store_true",
+                     help="progress lines on stderr even when it is not a terminal")
     sim.add_argument("--strict", action="store_true",
                      help="exit 3 when any tick was relaxed, clipped, out of steps or near a "
                      "singularity (a warning line on stderr says which)")
@@ -505,8 +569,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=_cmd_simulate)
 
     ani = sub.add_parser("animate", help="3-D animation of a saved run (simulate --out DIR)")
-    ani.add_argument("run_dir", metavar="RUN_DIR", help="a directory written by --out")
-    ani.add_argument("-o", "--output", default="run.gif",
+    ani.add_argument("run_dir", type=_path, metavar="RUN_DIR",
+                     help="a directory written by --out")
+    ani.add_argument("-o", "--output", type=_path, default="run.gif",
                      help="output file, .gif or .mp4 (needs ffmpeg); default run.gif")
     ani.add_argument("--renderer", choices=["matplotlib", "mujoco"], default="matplotlib",
                      help="matplotlib (everywhere) or MuJoCo's offscreen renderer "
@@ -518,16 +583,20 @@ def build_parser() -> argparse.ArgumentParser:
     ani.set_defaults(func=_cmd_animate)
 
     rep = sub.add_parser("reproduce", help="the paper's experiments, baselines and a table")
-    rep.add_argument("--out", default="reproduce-out", help="output directory")
-    rep.add_argument("--readme", help="also rewrite the table between the markers in this file")
+    rep.add_argument("--out", type=_path, default="reproduce-out",
+                     help="output directory (a new or empty one, unless --overwrite)")
+    rep.add_argument("--overwrite", action="store_true",
+                     help="write into an existing, non-empty --out")
+    rep.add_argument("--readme", type=_path,
+                     help="also rewrite the table between the markers in this file")
     rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rep.set_defaults(func=_cmd_reproduce)
 
     from .analysis import INDEX_NAMES
 
     an = sub.add_parser("analyze", help="indices, leg forces and speed capability at one pose")
-    an.add_argument("--geometry", help="geometry or scenario file (.toml/.json); default: the "
-                    "paper's")
+    an.add_argument("--geometry", type=_path, help="geometry or scenario file (.toml/.json); "
+                    "default: the paper's")
     an.add_argument("--position", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"),
                     help="platform position, m")
     an.add_argument("--euler-deg", "--euler", type=float, nargs=3, default=[0.0, 0.0, 0.0],
@@ -552,8 +621,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     ws = sub.add_parser("workspace", help="reachable workspace and an index on a grid: NPZ "
                         "and figures")
-    ws.add_argument("--geometry", help="geometry or scenario file (.toml/.json); default: the "
-                    "paper's")
+    ws.add_argument("--geometry", type=_path, help="geometry or scenario file (.toml/.json); "
+                    "default: the paper's")
     ws.add_argument("--box", type=float, nargs=6,
                     metavar=("XMIN", "XMAX", "YMIN", "YMAX", "ZMIN", "ZMAX"),
                     help="the box of positions, m")
@@ -570,7 +639,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="end-effector point e' in the platform frame, m (default origin)")
     ws.add_argument("--length", type=_positive, default=1.0,
                     help="characteristic length L (m) for the Jacobian indices (default 1)")
-    ws.add_argument("--out", help="directory for workspace.npz and the figures")
+    ws.add_argument("--out", type=_path, help="directory for workspace.npz and the figures "
+                    "(a new or empty one, unless --overwrite)")
+    ws.add_argument("--overwrite", action="store_true",
+                    help="write into an existing, non-empty --out")
     ws.add_argument("--bench", type=_count(1, 100_000_000), nargs="?", const=1_000_000,
                     metavar="N",
                     help="time a map of N poses (default 10⁶) against a per-pose Python loop")
@@ -579,7 +651,7 @@ def build_parser() -> argparse.ArgumentParser:
     swp = sub.add_parser("sweep", help="a parameter sweep on Dask (a sweep file or a shipped "
                          "one: feasibility, gains, tolerance)")
     swp.add_argument("spec", help="feasibility | gains | tolerance | path/to/sweep.toml")
-    swp.add_argument("--out", help="output directory (default: sweep-NAME)")
+    swp.add_argument("--out", type=_path, help="output directory (default: sweep-NAME)")
     swp.add_argument("--scheduler", metavar="ADDRESS",
                      help="a running Dask scheduler, e.g. tcp://host:8786 (default: "
                      "$DASK_SCHEDULER_ADDRESS, else a local cluster)")
@@ -623,18 +695,44 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _sigterm(signum: int, frame: object) -> None:
+    """SIGTERM stops a command as Ctrl-C does: the run so far is kept, exit 130."""
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        before = signal.signal(signal.SIGTERM, _sigterm)
+    except ValueError:  # not the main thread: leave signals alone
+        before = None
+    try:
+        return _main(argv)
+    except KeyboardInterrupt as exc:
+        print(f"stewart-dnn: {str(exc) or 'interrupted'}", file=sys.stderr)
+        return 130
+    finally:
+        if before is not None:
+            signal.signal(signal.SIGTERM, before)
+
+
+def _main(argv: list[str]) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
+    args.command_line = shlex.join(["stewart-dnn", *argv])  # for the output lock's holder
     from .errors import StewartDnnError
+    from .outputs import os_error_message
 
     try:
         _notice_if_cold(args.command)
         return int(args.func(args))
-    except (StewartDnnError, ValueError, OSError) as exc:
+    except OSError as exc:  # "PATH: what is wrong", not "[Errno 36] File name too long"
+        print(f"stewart-dnn: error: {os_error_message(exc)}".splitlines()[0], file=sys.stderr)
+        return 2
+    except (StewartDnnError, ValueError) as exc:
         print(f"stewart-dnn: error: {exc}".splitlines()[0], file=sys.stderr)
         return 2
 

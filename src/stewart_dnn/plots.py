@@ -21,7 +21,10 @@ from matplotlib.figure import Figure
 
 from .result import Result
 
-__all__ = ["plot_tracking", "plot_states", "plot_network", "save_figures"]
+__all__ = ["plot_tracking", "plot_states", "plot_network", "save_figures", "remove_figures",
+           "FIGURES"]
+
+FIGURES = ("tracking", "states", "network")  # the files of save_figures, without prefix
 
 
 def _title(result: Result) -> str:
@@ -100,14 +103,24 @@ def plot_network(result: Result):
 
 
 def save_figures(result: Result, directory: str | Path, prefix: str = "") -> list[Path]:
-    """Write ``{prefix}tracking.png``, ``{prefix}states.png``, ``{prefix}network.png``."""
+    """Write ``{prefix}tracking.png``, ``{prefix}states.png``, ``{prefix}network.png`` (the
+    directory locked, each file complete under its name: :mod:`stewart_dnn.outputs`)."""
+    from .outputs import lock_directory, staged
+
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, fn in (("tracking", plot_tracking), ("states", plot_states),
-                     ("network", plot_network)):
-        fig = fn(result)
-        path = d / f"{prefix}{name}.png"
-        fig.savefig(path, dpi=110)
-        paths.append(path)
+    with lock_directory(d), staged() as stage:
+        for name, fn in zip(FIGURES, (plot_tracking, plot_states, plot_network), strict=True):
+            fig = fn(result)
+            path = d / f"{prefix}{name}.png"
+            fig.savefig(stage.path(path), dpi=110, format="png")
+            paths.append(path)
     return paths
+
+
+def remove_figures(directory: str | Path, prefix: str = "") -> None:
+    """Delete the figures :func:`save_figures` writes, where there are any (so that a run
+    saved without them is not shown beside another run's)."""
+    for name in FIGURES:
+        (Path(directory) / f"{prefix}{name}.png").unlink(missing_ok=True)

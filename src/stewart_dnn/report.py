@@ -6,7 +6,9 @@ baseline; and a "tight bound" circle (η = 0.22 m/s, where the bound is active),
 one sampled run of the pure network dynamics (no polish) to show what the budget buys; and
 the sampled network on the MuJoCo plant (mass, gravity, servo lag) for the three scenarios.
 Writes ``summary.json``, ``summary.md``, every run's series, metrics and figures, and one
-animation per paper scenario (``animations/<scenario>.gif``, of its MuJoCo run).
+animation per paper scenario (``animations/<scenario>.gif``, of its MuJoCo run). A Ctrl-C
+keeps the runs finished (and the one under way, up to its tick reached) and writes a summary
+that marks the rest as not run.
 """
 
 from __future__ import annotations
@@ -18,8 +20,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .errors import Interrupted
 from .metrics import AFTER_SETTLE
-from .plots import save_figures
+from .outputs import lock_directory, staged, write_text
+from .plots import remove_figures, save_figures
 from .result import dumps
 from .scenario import PAPER_SCENARIOS, Scenario
 from .simulate import simulate
@@ -90,60 +94,126 @@ def reproduce(out: str | Path = "reproduce-out", runs: list[Run] | None = None,
     """Run ``runs`` (default :data:`RUNS`), write everything under ``out``; return the rows.
 
     With ``animations``, each paper scenario's run on the MuJoCo plant (or, without one, its
-    first sampled run) is animated to ``out/animations/<scenario>.gif``."""
+    first sampled run) is animated to ``out/animations/<scenario>.gif``. ``out`` is locked
+    while it is written (:mod:`stewart_dnn.outputs`). On Ctrl-C the runs so far are kept,
+    the summary is written with the rest marked ``"not run"``, and
+    :class:`~stewart_dnn.errors.Interrupted` is raised with the rows as its ``result``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
-    runs = RUNS if runs is None else runs
-    rows = []
+    with lock_directory(out):
+        return _reproduce(out, RUNS if runs is None else runs, figures,
+                          log or (lambda msg: print(msg, file=sys.stderr, flush=True)),
+                          animations)
+
+
+def _reproduce(out: Path, runs: list[Run], figures: bool, log: Callable[[str], None],
+               animations: bool) -> list[dict]:
+    rows: list[dict] = []
     t0 = time.perf_counter()
     to_animate: dict[str, Path] = {}
+    stopped = ""
     for i, run in enumerate(runs, 1):
-        sc = Scenario.load(run.scenario)
-        log(f"[{i}/{len(runs)}] {run.scenario} {run.mode} {run.solver} "
-            f"{' '.join(f'{k}={v}' for k, v in run.overrides.items())}"
-            f"{'' if run.plant == 'kinematic' else ' plant=' + run.plant} ...")
-        res = simulate(sc, mode=run.mode, solver=run.solver, plant=run.plant, **run.overrides)
-        label = res.label + ("-pure" if run.overrides.get("polish") is False else "")
-        run_dir = out / "runs" / label
-        res.save(run_dir)
-        if figures:
-            save_figures(res, run_dir)
+        log(f"[{i}/{len(runs)}] {_describe(run)} ...")
+        try:
+            row, run_dir = _one_run(out, run, figures)
+        except Interrupted as exc:  # keep the ticks reached, if any
+            stopped = str(exc)
+            if exc.result is not None:
+                rows.append(_row(out, run, exc.result, _save(out, run, exc.result, False)))
+            break
+        except KeyboardInterrupt:  # between two runs' computations
+            stopped = "interrupted"
+            break
+        rows.append(row)
         if run.scenario in PAPER_SCENARIOS and run.mode == "sampled" and (
                 run.plant == "mujoco" or run.scenario not in to_animate):
             to_animate[run.scenario] = run_dir
-        bound, metric, source = _target(run, res.scenario)
-        row = res.summary()
-        m = res.metrics
-        row.update({
-            "label": label, "note": run.note, "target_m": bound, "target_metric": metric,
-            "target_source": source, "paper_quote": res.scenario.paper_quote if source == "paper"
-            else "",
-            "meets_target": None if bound is None else bool(
-                m[metric] < bound and m.get("max_constraint_error_m", 0.0)
-                < MUJOCO_CONSTRAINT_TARGET_M),
-            "exceeds_eta": bool(m["max_abs_tau"] > m["eta"] * (1 + 1e-6)),
-            "tau_over_eta": m["max_abs_tau"] / m["eta"],
-            "dir": str(run_dir.relative_to(out)),
-            "plant": run.plant,
-        })
-        rows.append(row)
-        log(f"      max error {m['max_error_m']:.3g} m, max|τ|/η {row['tau_over_eta']:.3f}, "
-            f"{m['wall_s']:.1f} s")
-    if animations and to_animate:
+        log(f"      max error {row['metrics']['max_error_m']:.3g} m, max|τ|/η "
+            f"{row['tau_over_eta']:.3f}, {row['metrics']['wall_s']:.1f} s")
+    if animations and to_animate and not stopped:
         from .animate import animate
 
         for name, run_dir in to_animate.items():
             gif = out / "animations" / f"{name}.gif"
-            n = animate(run_dir, gif, fps=ANIMATION_FPS)
+            try:
+                n = animate(run_dir, gif, fps=ANIMATION_FPS)
+            except KeyboardInterrupt as exc:
+                stopped = str(exc) or "interrupted while writing the animations"
+                break
             log(f"      animation of {run_dir.name}: {gif} ({n} frames)")
             for row in rows:
                 if row["dir"] == str(run_dir.relative_to(out)):
                     row["animation"] = str(gif.relative_to(out))
-    (out / "summary.json").write_text(dumps(rows, indent=2) + "\n")
-    (out / "summary.md").write_text(markdown_table(rows) + "\n")
+    done = len(rows)
+    if stopped:
+        rows += [_not_run(run) for run in runs[done:]]
+    with staged() as stage:  # both or neither
+        stage.path(out / "summary.json").write_text(dumps(rows, indent=2) + "\n")
+        stage.path(out / "summary.md").write_text(
+            (f"Interrupted ({stopped}): {sum(r['status'] == 'not run' for r in rows)} of "
+             f"{len(rows)} runs not run.\n\n" if stopped else "") + markdown_table(rows) + "\n")
+    if stopped:
+        log(f"interrupted: {done} of {len(runs)} runs kept; wrote {out}/summary.md")
+        raise Interrupted(rows, f"{stopped}; the finished runs and a summary are in {out}")
     log(f"done: {len(rows)} runs in {time.perf_counter() - t0:.0f} s; wrote {out}/summary.md")
     return rows
+
+
+def _describe(run: Run) -> str:
+    return (f"{run.scenario} {run.mode} {run.solver} "
+            f"{' '.join(f'{k}={v}' for k, v in run.overrides.items())}"
+            f"{'' if run.plant == 'kinematic' else ' plant=' + run.plant}")
+
+
+def _one_run(out: Path, run: Run, figures: bool) -> tuple[dict, Path]:
+    sc = Scenario.load(run.scenario)
+    # The gap column is the comparison on every tick (simulate's default compares a
+    # sample of a long run's ticks; these runs are short, and the table says "max").
+    res = simulate(sc, mode=run.mode, solver=run.solver, plant=run.plant,
+                   compare_exact=run.solver == "dnn" and run.mode == "sampled",
+                   **run.overrides)
+    run_dir = _save(out, run, res, figures)
+    return _row(out, run, res, run_dir), run_dir
+
+
+def _label(run: Run, res) -> str:
+    return res.label + ("-pure" if run.overrides.get("polish") is False else "")
+
+
+def _save(out: Path, run: Run, res, figures: bool) -> Path:
+    run_dir = out / "runs" / _label(run, res)
+    res.save(run_dir)
+    if res.status == "interrupted":
+        remove_figures(run_dir)  # none of an earlier run beside this one's files
+    elif figures:
+        save_figures(res, run_dir)
+    return run_dir
+
+
+def _row(out: Path, run: Run, res, run_dir: Path) -> dict:
+    bound, metric, source = _target(run, res.scenario)
+    row = res.summary()
+    m = res.metrics
+    row.update({
+        "label": _label(run, res), "note": run.note, "target_m": bound,
+        "target_metric": metric, "target_source": source,
+        "paper_quote": res.scenario.paper_quote if source == "paper" else "",
+        "meets_target": None if bound is None else bool(
+            m[metric] < bound and m.get("max_constraint_error_m", 0.0)
+            < MUJOCO_CONSTRAINT_TARGET_M),
+        "exceeds_eta": bool(m["max_abs_tau"] > m["eta"] * (1 + 1e-6)),
+        "tau_over_eta": m["max_abs_tau"] / m["eta"],
+        "dir": str(run_dir.relative_to(out)),
+        "plant": run.plant,
+    })
+    return row
+
+
+def _not_run(run: Run) -> dict:
+    """The summary row of a run that an interrupt left out."""
+    return {"scenario": run.scenario, "mode": run.mode, "solver": run.solver,
+            "plant": run.plant, "note": run.note, "overrides": dict(run.overrides),
+            "status": "not run", "label": _describe(run).strip()}
 
 
 def _fmt(v, spec: str = ".3g") -> str:
@@ -160,6 +230,10 @@ def markdown_table(rows: list[dict]) -> str:
             "| mean iters | wall (s) |")
     lines = [head, "|" + "---|" * 18]
     for r in rows:
+        if r.get("status") == "not run":
+            lines.append(f"| {r['scenario']} | {r['plant']} | {r['mode']} | {r['solver']} "
+                         f"| not run (interrupted) |" + " |" * 13)
+            continue
         m = r["metrics"]
         after = {"max_error_m": "", "max_error_after_transient_m": " after 0.1 s",
                  AFTER_SETTLE: " after 0.3 s"}.get(r["target_metric"], "")
@@ -167,7 +241,8 @@ def markdown_table(rows: list[dict]) -> str:
                    if r.get("plant", "kinematic") == "mujoco" else "")
         target = ("–" if r["target_m"] is None
                   else f"< {r['target_m']:g}{after}{closure} ({r['target_source']})")
-        met = {None: "–", True: "yes", False: "**no**"}[r["meets_target"]]
+        met = ("interrupted" if r.get("status") == "interrupted"
+               else {None: "–", True: "yes", False: "**no**"}[r["meets_target"]])
         tau = _fmt(r["tau_over_eta"], ".3f") + (" (exceeds)" if r["exceeds_eta"] else "")
         solver = r["solver"] + (" (pure)" if "pure" in r["note"] else "")
         iters = _fmt(m.get("mean_iterations"), ".1f") if r["solver"] == "dnn" else "–"
@@ -215,5 +290,4 @@ def update_readme(readme: str | Path, rows: list[dict]) -> None:
     text = path.read_text(encoding="utf-8")
     head, rest = text.split(README_BEGIN, 1)
     _, tail = rest.split(README_END, 1)
-    path.write_text(f"{head}{README_BEGIN}\n{markdown_table(rows)}\n{README_END}{tail}",
-                    encoding="utf-8")
+    write_text(path, f"{head}{README_BEGIN}\n{markdown_table(rows)}\n{README_END}{tail}")

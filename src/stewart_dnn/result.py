@@ -48,7 +48,9 @@ class Result:
     scenario: object
     series: dict[str, np.ndarray]
     metrics: dict
-    status: str = "ok"  # "ok", or "failed" when the run stopped early (see ``message``)
+    # "ok"; "failed" when the run stopped early, "interrupted" when Ctrl-C stopped it (the
+    # ticks reached are the series; ``message`` says where)
+    status: str = "ok"
     message: str = ""
 
     def __getattr__(self, name: str) -> np.ndarray:
@@ -79,20 +81,27 @@ class Result:
 
     def save(self, directory: str | Path) -> Path:
         """Write ``series.npz``, ``series.csv`` (one row per sample), ``metrics.json`` and
-        ``geometry.json`` (the platform, so that a saved run can be animated)."""
+        ``geometry.json`` (the platform, so that a saved run can be animated).
+
+        The directory is locked while it is written (a second writer is refused, see
+        :mod:`stewart_dnn.outputs`) and the files appear together, each complete: all are
+        written to temporary names first, then renamed, ``metrics.json`` last."""
+        from .outputs import lock_directory, staged
+
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
-        geometry = getattr(self.scenario, "geometry", None)
-        if geometry is not None:
-            geometry.save(d / "geometry.json")
-        np.savez_compressed(d / "series.npz", **self.series)
-        cols, names = [], []
-        for key, arr in self.series.items():
-            a = np.asarray(arr, dtype=float)
-            a = a[:, None] if a.ndim == 1 else a.reshape(len(a), -1)
-            cols.append(a)
-            names += [key] if a.shape[1] == 1 else [f"{key}_{j}" for j in range(a.shape[1])]
-        np.savetxt(d / "series.csv", np.hstack(cols), delimiter=",", header=",".join(names),
-                   comments="", fmt="%.10g")
-        (d / "metrics.json").write_text(dumps(self.summary(), indent=2) + "\n")
+        with lock_directory(d), staged() as stage:
+            geometry = getattr(self.scenario, "geometry", None)
+            if geometry is not None:
+                geometry.save(stage.path(d / "geometry.json"))
+            np.savez_compressed(stage.path(d / "series.npz"), **self.series)
+            cols, names = [], []
+            for key, arr in self.series.items():
+                a = np.asarray(arr, dtype=float)
+                a = a[:, None] if a.ndim == 1 else a.reshape(len(a), -1)
+                cols.append(a)
+                names += [key] if a.shape[1] == 1 else [f"{key}_{j}" for j in range(a.shape[1])]
+            np.savetxt(stage.path(d / "series.csv"), np.hstack(cols), delimiter=",",
+                       header=",".join(names), comments="", fmt="%.10g")
+            stage.path(d / "metrics.json").write_text(dumps(self.summary(), indent=2) + "\n")
         return d

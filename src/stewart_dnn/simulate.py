@@ -3,7 +3,7 @@
 Two modes (design notes, "Two ways to run the network"):
 
 * ``"continuous"`` (paper-faithful): the network ODE (eq 33) and the legs ``ṙ = τ`` are one
-  ODE system, integrated by ``scipy.integrate.solve_ivp`` with LSODA (it switches to a stiff
+  ODE system, integrated by ``scipy.integrate.LSODA`` (``solve_ivp``'s loop; it switches to a stiff
   method when ``ε`` makes the network stiff). The pose at each evaluation is the forward
   kinematics of the integrated legs; ``A1`` is recomputed from it (eq 19, "computed in real
   time"). Samples are recorded at ``rate`` Hz. Only ``solver="dnn"`` exists in this mode.
@@ -26,11 +26,11 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import LSODA
 
 from . import _kernels as K
 from .controller import COND_THRESHOLD, TICK_STATUS, Controller
-from .errors import KinematicsError, ScenarioError
+from .errors import Interrupted, KinematicsError, ScenarioError
 from .limits import Limit, StrokeLimit, check_limits, has_affine_form, stack_limits
 from .metrics import AFTER_SETTLE, SETTLE_S, compute_metrics
 from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
@@ -42,9 +42,15 @@ from .solvers import METHODS
 from .solvers.dnn import inverse_factor
 from .tasks import PositionTask, Task, check_tasks, compiled_stack, stack_tasks
 
-__all__ = ["simulate", "simulate_batch", "LOOPS"]
+__all__ = ["simulate", "simulate_batch", "LOOPS", "COMPARE_EXACT", "COMPARE_TICKS"]
 
 LOOPS = ("auto", "python")
+# How many ticks a sampled run also solves exactly (daqp) for ``max_gap_to_exact``: "all";
+# "sampled", every tick of a run of at most COMPARE_TICKS ticks and COMPARE_TICKS evenly
+# spaced ones of a longer run (a daqp solve from Python costs ~8 compiled ticks, so the
+# comparison costs at most ~1 s whatever the run's length); "off".
+COMPARE_EXACT = ("all", "sampled", "off")
+COMPARE_TICKS = 10_000
 
 Progress = Callable[[float], None]
 
@@ -54,7 +60,7 @@ def simulate(
     mode: str | None = None,
     solver: str | None = None,
     progress: Progress | None = None,
-    compare_exact: bool | None = None,
+    compare_exact: bool | str | None = None,
     loop: str = "auto",
     plant: str | None = None,
     tasks: Sequence[Task] = (),
@@ -66,8 +72,11 @@ def simulate(
     ``mode`` and ``solver`` default to the scenario's. ``overrides`` replace scenario fields
     (``gain``, ``eta``, ``eps``, ``duration``, ``rate``, ``tol``, ``max_iter``, ...). In
     sampled mode the gain is ``overrides["gain"]`` if given, else the scenario's
-    ``sampled_gain``. ``compare_exact`` (default: on for sampled ``dnn`` runs) solves every
-    tick's QP exactly too and reports ``max_gap_to_exact``. ``progress(fraction)`` is called
+    ``sampled_gain``. ``compare_exact`` (:data:`COMPARE_EXACT`: ``"all"`` or ``True``,
+    ``"sampled"``, ``"off"`` or ``False``; default ``"sampled"`` for sampled ``dnn`` runs,
+    else off) solves the ticks' QPs exactly too and reports ``max_gap_to_exact`` over them
+    (metrics ``gap_to_exact_ticks``, and ``gap_to_exact_s``, its time, beside ``wall_s``).
+    ``progress(fraction)`` is called
     now and then. ``loop="auto"`` runs a sampled network run as one compiled loop;
     ``loop="python"`` ticks :class:`Controller` and :class:`KinematicPlant` from Python (the
     two agree to round-off). ``plant`` (``"kinematic"`` or ``"mujoco"``, default the
@@ -76,7 +85,9 @@ def simulate(
     ``limits`` (enforced with the scenario's own) are :class:`~stewart_dnn.tasks.Task` and
     :class:`~stewart_dnn.limits.Limit` objects, your own included (sampled mode): the run is
     compiled when they all have compiled forms (:attr:`Controller.compiled`), else ticked
-    from Python.
+    from Python. Ctrl-C raises :class:`~stewart_dnn.errors.Interrupted` (a
+    ``KeyboardInterrupt``) whose ``result`` is the run up to the tick (or sample) reached,
+    with ``status = "interrupted"``.
     """
     tasks, limits = _extensions(tasks, limits)
     if loop not in LOOPS:
@@ -106,12 +117,36 @@ def simulate(
         if tasks or limits:
             raise ScenarioError("tasks, limits: extra tasks and limits run in sampled mode "
                                 "only (use --mode sampled)")
-        return _continuous(sc, progress)
-    if compare_exact is None:
-        compare_exact = solver == "dnn"
+        return _finished(_continuous(sc, progress))
+    stride = _compare_stride(compare_exact, solver, _n_ticks(sc))
     if loop == "auto" and _compilable(sc, tasks, limits):
-        return _run_compiled([sc], "series", progress, compare_exact, limits)[0]
-    return _sampled(sc, progress, compare_exact, tasks, limits)
+        return _finished(_run_compiled([sc], "series", progress, stride, limits)[0])
+    return _finished(_sampled(sc, progress, stride, tasks, limits))
+
+
+def _compare_stride(compare_exact: bool | str | None, solver: str, n_ticks: int) -> int:
+    """Ticks from one exact comparison to the next (0: none) for ``compare_exact``."""
+    if compare_exact is None:
+        compare_exact = "sampled" if solver == "dnn" else "off"
+    mode = ("all" if compare_exact else "off") if isinstance(compare_exact, bool) \
+        else compare_exact
+    if mode not in COMPARE_EXACT:
+        raise ScenarioError(f"compare_exact: expected one of {', '.join(COMPARE_EXACT)} "
+                            f"(or True/False), got {compare_exact!r}")
+    return {"all": 1, "off": 0}.get(mode, -(-n_ticks // COMPARE_TICKS))
+
+
+def _finished(res: Result | list[Result]) -> Result | list[Result]:
+    """``res``, or :class:`Interrupted` carrying it when Ctrl-C stopped the run."""
+    stopped = [r for r in (res if isinstance(res, list) else [res])
+               if r.status == "interrupted"]
+    if stopped:
+        raise Interrupted(res, stopped[0].message)
+    return res
+
+
+def _interrupted(what: str, n: int, total: int, dt: float) -> str:
+    return f"interrupted at t = {(n - 1) * dt:.4f} s ({what} {n} of {total})"
 
 
 def _extensions(tasks: Sequence[Task], limits: Sequence[Limit]) -> tuple[list, list]:
@@ -202,38 +237,81 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     # max_step = ε: the network's time constant; it keeps LSODA from stepping over the
     # square's corners, where the reference velocity jumps. rtol/atol: leg lengths ~1 m to
     # 1e-9 m, far below the millimetre errors being measured.
-    sol = solve_ivp(rhs, (0.0, sc.duration), y0, method="LSODA", t_eval=ts, rtol=1e-8,
-                    atol=1e-10, max_step=eps)
+    sol_t, sol_y, nfev, failure, stopped = _lsoda(rhs, y0, ts, rtol=1e-8, atol=1e-10,
+                                                  max_step=eps)
     wall = time.perf_counter() - wall0
-    if sol.status != 0:
-        raise ScenarioError(f"the ODE solver failed: {sol.message}")
+    if failure:
+        raise ScenarioError(f"the ODE solver failed: {failure}")
     # Reconstruct the recorded quantities at the samples.
     last[0], last[1] = np.array(pose0.position), np.array(pose0.rotation)
     ps, Rs, taus, objs = [], [], [], []
-    for t, y in zip(sol.t, sol.y.T, strict=True):
-        x, r = np.ascontiguousarray(y[:n]), y[n:]
-        p, R = network_at(t, r, x)
-        K.network_output_into(x, G, A1, pref, pr, tau)
-        ps.append(p)
-        Rs.append(R)
-        taus.append(tau.copy())
-        objs.append(0.5 * (pr - pref) @ L1 @ (pr - pref) + 0.5 * tau @ L2 @ tau)
-    xs = sol.y[:n].T
-    series = _record(sc, sol.t, np.array(ps), Rs, sol.y[n:].T, np.array(taus), xs, m,
+    try:
+        for t, y in zip(sol_t, sol_y.T, strict=True):
+            x, r = np.ascontiguousarray(y[:n]), y[n:]
+            p, R = network_at(t, r, x)
+            K.network_output_into(x, G, A1, pref, pr, tau)
+            ps.append(p)
+            Rs.append(R)
+            taus.append(tau.copy())
+            objs.append(0.5 * (pr - pref) @ L1 @ (pr - pref) + 0.5 * tau @ L2 @ tau)
+    except KeyboardInterrupt:  # keep the samples reconstructed
+        stopped = True
+    k = min(len(ps), len(Rs), len(taus), len(objs))
+    if k == 0:
+        raise Interrupted(None, "interrupted before the first sample")
+    del ps[k:], Rs[k:], taus[k:], objs[k:]
+    sol_t, sol_y = sol_t[:k], sol_y[:, :k]
+    xs = sol_y[:n].T
+    series = _record(sc, sol_t, np.array(ps), Rs, sol_y[n:].T, np.array(taus), xs, m,
                      {"tau_solver": np.array(taus), "objective": np.array(objs)})
-    extra = {"ode_evaluations": int(sol.nfev), "ode_method": "LSODA"}
-    return Result(sc, series, compute_metrics(sc, series, wall, extra))
+    extra = {"ode_evaluations": int(nfev), "ode_method": "LSODA"}
+    metrics = compute_metrics(sc, series, wall, extra)
+    if stopped:
+        return Result(sc, series, metrics, "interrupted",
+                      _interrupted("sample", k, n_samples, 1.0 / sc.rate))
+    return Result(sc, series, metrics)
 
 
-def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool,
+def _lsoda(fun: Callable, y0: np.ndarray, ts: np.ndarray, **options: Any
+           ) -> tuple[np.ndarray, np.ndarray, int, str, bool]:
+    """``solve_ivp(fun, (ts[0], ts[-1]), y0, method="LSODA", t_eval=ts, **options)`` with
+    its loop written out here (the same steps, the same samples from each step's dense
+    output), so that a Ctrl-C keeps the samples reached. Returns ``(t, y, nfev, failure,
+    interrupted)``: the samples (``y`` one column each), the right-hand side's evaluations,
+    the solver's message if it failed (else ``""``), and whether Ctrl-C stopped it."""
+    solver = LSODA(fun, float(ts[0]), y0, float(ts[-1]), **options)
+    t_out, y_out = [], []
+    i, failure, stopped = 0, "", False
+    try:
+        while solver.status == "running":
+            message = solver.step()
+            if solver.status == "failed":
+                failure = message or "a step failed"
+                break
+            j = int(np.searchsorted(ts, solver.t, side="right"))  # samples up to this step
+            if j > i:
+                y_out.append(solver.dense_output()(ts[i:j]))
+                t_out.append(ts[i:j])
+                i = j
+    except KeyboardInterrupt:
+        stopped = True
+    k = min(len(t_out), len(y_out))
+    t = np.hstack(t_out[:k]) if k else np.empty(0)
+    y = np.hstack(y_out[:k]) if k else np.empty((len(y0), 0))
+    return t, y, solver.nfev, failure, stopped
+
+
+def _sampled(sc: Scenario, progress: Progress | None, compare_exact: int,
              tasks: Sequence[Task] = (), limits: Sequence[Limit] = ()) -> Result:
     """The sampled run ticked from Python: :meth:`Controller.step` then
-    :meth:`KinematicPlant.apply`, one tick at a time (any solver, any tasks and limits)."""
+    :meth:`KinematicPlant.apply`, one tick at a time (any solver, any tasks and limits).
+    ``compare_exact``: ticks from one exact comparison to the next (0: none), the
+    comparison made inside the tick (its time is part of ``wall_s``)."""
     g = sc.geometry
     plant = make_plant(sc.plant, g, sc.initial_pose,
                        **(sc.plant_options if sc.plant == "mujoco" else {}))
     probes = plant_probes(plant)
-    ctrl = _controller(sc, compare_exact, tasks, limits)
+    ctrl = _controller(sc, compare_exact > 0, tasks, limits)
     faults = _fault_schedule(sc)
     if faults and not hasattr(plant, "set_leg_cap"):
         raise ScenarioError(f"faults: the {sc.plant} plant does not model failed legs")
@@ -248,40 +326,52 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool,
     wall0 = time.perf_counter()
     pose = plant.pose
     failure = ""
-    for i, t in enumerate(ts):
-        for tick_f, leg, eta in faults:
-            if tick_f == i:
-                ctrl.set_leg_speed(leg, eta)
-                plant.set_leg_cap(leg, eta)
-        tau = ctrl.step(t, pose)
-        tick = ctrl.last
-        s = tick.solution
-        cols["p"].append(pose.position)
-        cols["R"].append(pose.rotation)
-        cols["r"].append(plant.lengths)
-        cols["tau"].append(tau)
-        cols["tau_solver"].append(s.tau)
-        cols["x"].append(np.concatenate([s.lambda1, s.lambda2, s.mu]))
-        d = s.pose_rate - ctrl._v["pref"]  # eq (23a), with note 9's preferred rate
-        cols["objective"].append(0.5 * d @ L1 @ d + 0.5 * s.tau @ L2 @ s.tau)
-        cols["kkt"].append(s.kkt_residual)
-        cols["iterations"].append(s.iterations)
-        cols["clip"].append(tick.clip)
-        cols["gap"].append(tick.gap_to_exact)
-        cols["status"].append(TICK_STATUS.index(s.status) if s.status in TICK_STATUS else 2)
-        cols["task"].append(tick.task_residual)
-        cols["cond"].append(tick.cond)
-        for name, probe in probes.items():
-            cols[name].append(probe())
-        if i < n_ticks - 1:
-            try:
-                pose = plant.apply(tau, dt)
-            except KinematicsError as exc:  # a clear stop: the ticks so far are the result
-                failure = f"t = {t:.4f} s: {exc}"
-                ts = ts[:i + 1]
-                break
-        if progress is not None and i % max(1, n_ticks // 20) == 0:
-            progress(i / n_ticks)
+    done, stopped = 0, False
+    try:
+        for i, t in enumerate(ts):
+            for tick_f, leg, eta in faults:
+                if tick_f == i:
+                    ctrl.set_leg_speed(leg, eta)
+                    plant.set_leg_cap(leg, eta)
+            if compare_exact > 1:  # "sampled": only every compare_exact-th tick
+                ctrl.compare_exact = i % compare_exact == 0
+            tau = ctrl.step(t, pose)
+            tick = ctrl.last
+            s = tick.solution
+            cols["p"].append(pose.position)
+            cols["R"].append(pose.rotation)
+            cols["r"].append(plant.lengths)
+            cols["tau"].append(tau)
+            cols["tau_solver"].append(s.tau)
+            cols["x"].append(np.concatenate([s.lambda1, s.lambda2, s.mu]))
+            d = s.pose_rate - ctrl._v["pref"]  # eq (23a), with note 9's preferred rate
+            cols["objective"].append(0.5 * d @ L1 @ d + 0.5 * s.tau @ L2 @ s.tau)
+            cols["kkt"].append(s.kkt_residual)
+            cols["iterations"].append(s.iterations)
+            cols["clip"].append(tick.clip)
+            cols["gap"].append(tick.gap_to_exact)
+            cols["status"].append(TICK_STATUS.index(s.status) if s.status in TICK_STATUS else 2)
+            cols["task"].append(tick.task_residual)
+            cols["cond"].append(tick.cond)
+            for name, probe in probes.items():
+                cols[name].append(probe())
+            if i < n_ticks - 1:
+                try:
+                    pose = plant.apply(tau, dt)
+                except KinematicsError as exc:  # a clear stop: the ticks so far are the result
+                    failure = f"t = {t:.4f} s: {exc}"
+                    ts = ts[:i + 1]
+                    break
+            done = i + 1  # the records of tick i are complete
+            if progress is not None and i % max(1, n_ticks // 20) == 0:
+                progress(i / n_ticks)
+    except KeyboardInterrupt:  # keep the ticks recorded
+        if done == 0:
+            raise Interrupted(None, "interrupted before the first tick") from None
+        for col in cols.values():
+            del col[done:]
+        ts = ts[:done]
+        stopped = True
     wall = time.perf_counter() - wall0
     xs = np.array(cols["x"])
     m = ctrl.build_qp(0.0, sc.initial_pose).m
@@ -299,6 +389,13 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: bool,
                          **{name: np.array(cols[name]) for name in probes},
                      })
     extra = plant.metrics() if hasattr(plant, "metrics") else {}
+    gap = series["gap_to_exact"]
+    # the comparisons run inside the ticks, not timed apart: null when there were any
+    extra.update(gap_to_exact_ticks=int(np.sum(~np.isnan(gap))),
+                 gap_to_exact_s=float("nan") if compare_exact else 0.0)
+    if stopped:
+        return Result(sc, series, compute_metrics(sc, series, wall, extra), "interrupted",
+                      _interrupted("tick", len(ts), n_ticks, dt))
     return Result(sc, series, compute_metrics(sc, series, wall, extra),
                   "failed" if failure else "ok", failure)
 
@@ -311,6 +408,9 @@ _RUN_MESSAGES = {
 # Trajectory samples held at once for a batch (platforms × ticks): bounds the memory of the
 # pre-computed p_d, ṗ_d to ~100 MB whatever the batch size or the run length.
 _CHUNK_SAMPLES = 1 << 21
+# Ticks per chunk at most: a Ctrl-C (raised in Python, between two chunks) and the progress
+# come every ~0.2 s of a single compiled run, not once at its end.
+_CHUNK_TICKS = 1 << 14
 
 
 def _compilable(sc: Scenario, tasks: Sequence[Task] = (),
@@ -366,10 +466,15 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
     if not _compilable(prepared[0], tasks, limits):  # the same for all: the same extras
         out = []
         for sc in prepared:
-            res = _sampled(sc, None, False, tasks, limits)
+            try:
+                res = _sampled(sc, None, False, tasks, limits)
+            except Interrupted as exc:  # before this one's first tick: the others are kept
+                raise Interrupted(out, str(exc)) from None
             out.append(res if record == "series" else
                        Result(sc, {}, res.metrics, res.status, res.message))
-        return out
+            if res.status == "interrupted":  # Ctrl-C: the later scenarios are not run
+                break
+        return _finished(out)
     if threads is not None:
         import numba
 
@@ -379,14 +484,16 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
         before = numba.get_num_threads()
         numba.set_num_threads(threads)
         try:
-            return _run_compiled(prepared, record, None, limits=limits)
+            return _finished(_run_compiled(prepared, record, None, limits=limits))
         finally:
             numba.set_num_threads(before)
-    return _run_compiled(prepared, record, None, limits=limits)
+    return _finished(_run_compiled(prepared, record, None, limits=limits))
 
 
 def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
-                  compare_exact: bool = False, limits: Sequence[Limit] = ()) -> list[Result]:
+                  compare_exact: int = 0, limits: Sequence[Limit] = ()) -> list[Result]:
+    """The compiled loop, chunk by chunk; ``compare_exact``: ticks from one exact comparison
+    to the next (0: none), made after the loop. A Ctrl-C keeps the chunks done."""
     N = len(scs)
     T = _n_ticks(scs[0])
     dt = 1.0 / scs[0].rate
@@ -447,38 +554,45 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
         "x": np.zeros((N, L, nmax)), "objective": np.zeros((N, L)),
         "out": np.zeros((N, L, K.O_SIZE)),
     }
-    chunk = max(16, min(T, _CHUNK_SAMPLES // N))
+    chunk = max(16, min(T, _CHUNK_SAMPLES // N, _CHUNK_TICKS))
     C = min(chunk, T) if series else 0
     buf = {key: np.zeros((N, C) + arr.shape[2:], dtype=arr.dtype) for key, arr in rec.items()}
     wall0 = time.perf_counter()
-    for i0 in range(0, T, chunk):
-        i1 = min(T, i0 + chunk)
-        pd = np.empty((N, i1 - i0, 3))
-        vd = np.empty((N, i1 - i0, 3))
-        for i, sc in enumerate(scs):
-            if alive[i]:
-                pd[i], vd[i] = sc.trajectory(ts[i0:i1])
-        K.batch_loop(a, bp, lo, hi, offset, Rref, L1, L2, W1, W2, B, b0, S, rowleg, kk, fopt,
-                     iopt,
-                     fault_tick, fault_leg, fault_eta, speed_rows, cap, dt, pd, vd, i0, T, p, R,
-                     r, x, x_rel, dyn, alive, status, done, buf["p"], buf["R"], buf["r"],
-                     buf["tau"], buf["tau_solver"], buf["x"], buf["objective"], buf["out"], acc,
-                     series)
-        if series:
-            for key, arr in rec.items():
-                arr[:, i0:i1] = buf[key][:, :i1 - i0]
-        if progress is not None:
-            progress(i1 / T)
-        if not alive.any():
-            break
+    kept, stopped = 0, False  # ticks copied out of the loop: what a Ctrl-C keeps
+    try:
+        for i0 in range(0, T, chunk):
+            i1 = min(T, i0 + chunk)
+            pd = np.empty((N, i1 - i0, 3))
+            vd = np.empty((N, i1 - i0, 3))
+            for i, sc in enumerate(scs):
+                if alive[i]:
+                    pd[i], vd[i] = sc.trajectory(ts[i0:i1])
+            K.batch_loop(a, bp, lo, hi, offset, Rref, L1, L2, W1, W2, B, b0, S, rowleg, kk,
+                         fopt, iopt, fault_tick, fault_leg, fault_eta, speed_rows, cap, dt, pd,
+                         vd, i0, T, p, R, r, x, x_rel, dyn, alive, status, done, buf["p"],
+                         buf["R"], buf["r"], buf["tau"], buf["tau_solver"], buf["x"],
+                         buf["objective"], buf["out"], acc, series)
+            if series:
+                for key, arr in rec.items():
+                    arr[:, i0:i1] = buf[key][:, :i1 - i0]
+            kept = i1
+            if progress is not None:
+                progress(i1 / T)
+            if not alive.any():
+                break
+    except KeyboardInterrupt:
+        stopped = True
     wall = (time.perf_counter() - wall0) / N
     out = []
     for i, sc in enumerate(scs):
         ok = status[i] == K.RUN_OK
         message = "" if ok else (f"t = {(done[i] - 1) * dt:.4f} s: "
                                  f"{_RUN_MESSAGES.get(int(status[i]), 'the run failed')}")
+        gap = {"gap_to_exact_ticks": 0, "gap_to_exact_s": 0.0}
         if series:
-            n_i = int(done[i])
+            n_i = min(int(done[i]), kept) if stopped else int(done[i])
+            if stopped and n_i == 0:
+                raise Interrupted(None, "interrupted before the first ticks were computed")
             m_x = 9 + int(kk[i])
             xs = rec["x"][i, :n_i, :m_x]
             o = rec["out"][i, :n_i]
@@ -492,16 +606,27 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
                             "status": o[:, K.O_STATUS].copy(),
                             "task_residual": o[:, K.O_TASK].copy(),
                             "cond": o[:, K.O_COND].copy(),
-                            "gap_to_exact": _gap_to_exact(sc, ts[:n_i], rec["p"][i, :n_i],
-                                                          rec["R"][i, :n_i],
-                                                          rec["tau_solver"][i, :n_i], limits)
-                            if compare_exact else np.full(n_i, np.nan),
+                            "gap_to_exact": np.full(n_i, np.nan),
                         })
-            metrics = compute_metrics(sc, s, wall, {})
+            if compare_exact and not stopped:
+                t0 = time.perf_counter()
+                complete = _gap_to_exact(sc, ts[:n_i], rec["p"][i, :n_i], rec["R"][i, :n_i],
+                                         rec["tau_solver"][i, :n_i], limits, compare_exact,
+                                         s["gap_to_exact"])
+                gap["gap_to_exact_s"] = time.perf_counter() - t0
+                if not complete:
+                    stopped, message = True, ("interrupted while comparing with the exact QP "
+                                              "(the run itself is complete)")
+            gap["gap_to_exact_ticks"] = int(np.sum(~np.isnan(s["gap_to_exact"])))
+            metrics = compute_metrics(sc, s, wall, gap)
         else:
             s = {}
-            metrics = metrics_from_acc(sc, acc[i], wall)
-        out.append(Result(sc, s, metrics, "ok" if ok else "failed", message))
+            metrics = {**metrics_from_acc(sc, acc[i], wall), **gap}
+        if stopped and ok:
+            message = message or _interrupted("tick", len(s["t"]) if series else
+                                              int(done[i]), T, dt)
+        out.append(Result(sc, s, metrics, ("interrupted" if stopped else "ok") if ok
+                          else "failed", message))
     return out
 
 
@@ -574,8 +699,11 @@ def metrics_from_acc(sc: Scenario, acc: np.ndarray, wall_s: float) -> dict:
 
 
 def _gap_to_exact(sc: Scenario, ts: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
-                  tau_solver: np.ndarray, limits: Sequence[Limit] = ()) -> np.ndarray:
-    """``max |τ − τ_exact|`` per tick, each tick's QP solved exactly (daqp).
+                  tau_solver: np.ndarray, limits: Sequence[Limit], every: int,
+                  gap: np.ndarray) -> bool:
+    """``gap[i] = max |τ − τ_exact|`` for every ``every``-th tick ``i`` (the others keep
+    their NaN), each of those ticks' QP solved exactly (daqp); ``False`` when a Ctrl-C
+    stopped it (the ticks compared so far are kept).
 
     The QP of a tick is a function of its time and measured pose, so it is rebuilt after the
     compiled loop, exactly as a :class:`Controller` with ``compare_exact`` builds it.
@@ -586,13 +714,17 @@ def _gap_to_exact(sc: Scenario, ts: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
                       max_iter=sc.max_iter, cond_threshold=0.0,
                       orientation_gain=sc.orientation_gain,
                       orientation_ref=sc.initial_pose.rotation)
-    gap = np.empty(len(ts))
-    for i, t in enumerate(ts):
-        for tick_f, leg, eta in _fault_schedule(sc):
-            if tick_f == i:
+    faults = sorted(_fault_schedule(sc), key=lambda f: f[0])  # stable: ties keep their order
+    try:
+        for i in range(0, len(ts), every):
+            while faults and faults[0][0] <= i:  # every fault up to this tick, in time order
+                _, leg, eta = faults.pop(0)
                 ctrl.set_leg_speed(leg, eta)
-        ctrl.step_arrays(float(t), np.ascontiguousarray(ps[i]), np.ascontiguousarray(Rs[i]))
-        sol = ctrl.last.solution
-        gap[i] = float(np.max(np.abs(tau_solver[i] - sol.tau))) \
-            if sol.status in ("optimal", "relaxed") else np.inf
-    return gap
+            ctrl.step_arrays(float(ts[i]), np.ascontiguousarray(ps[i]),
+                             np.ascontiguousarray(Rs[i]))
+            sol = ctrl.last.solution
+            gap[i] = float(np.max(np.abs(tau_solver[i] - sol.tau))) \
+                if sol.status in ("optimal", "relaxed") else np.inf
+    except KeyboardInterrupt:
+        return False
+    return True
