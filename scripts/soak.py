@@ -12,13 +12,30 @@ started (the position task leaves it free: velocity-level redundancy resolution 
 repeatable, so noise makes it a random walk; ``--orientation-gain k`` holds it, note 9 of
 docs/paper-notes.md). Prints one line per block and a verdict;
 exits 1 if any check fails or the run stops (the plant refusing the legs' lengths).
+
+``--interrupts N`` runs the interrupt check instead: N ``stewart-dnn simulate ... --out D``
+processes (the continuous circle, the compiled sampled loop with its exact comparison, the
+Python-ticked exact solver, and an ``--overwrite`` of a finished run), each sent SIGINT at a
+random moment between its first progress line and ~6 s later (during the computation, the
+comparison, the saving or the figures, or after it ended); then every file under ``D`` is
+read back. Prints the counts (``files lost``, ``half-written``, ``tracebacks`` must be 0);
+exits 1 otherwise.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import random
+import re
+import signal
+import subprocess
 import sys
+import tempfile
+import threading
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -75,14 +92,139 @@ def soak(ticks: int, noise: float = 1e-6, blocks: int = 10, seed: int = 0,
             "rotation_drift_deg": angle, "stopped": stopped, "ok": ok}
 
 
+# The commands of the interrupt check: (name, arguments after `simulate`, with --out D).
+_INTERRUPTED = (
+    ("continuous", ["circle", "--duration", "200"]),
+    ("compiled", ["circle", "--mode", "sampled", "--duration", "300"]),
+    ("python tick", ["square", "--mode", "sampled", "--solver", "exact", "--duration", "10"]),
+    ("overwrite", ["infinity", "--duration", "200", "--overwrite"]),
+)
+_FIGURES = ("tracking.png", "states.png", "network.png")
+
+
+def _read_run(d: Path) -> tuple[str, str, int, str]:
+    """Read back the run in ``d``: ``(kind, what, samples, status)`` with kind ``""`` when it
+    is one whole run (figures, where present, whole PNGs), ``"lost"`` when a file is missing
+    or holds another number of samples than the metrics say, ``"half-written"`` when a file
+    does not parse."""
+    try:
+        summary = json.loads((d / "metrics.json").read_text())
+        n, status = int(summary["metrics"]["samples"]), summary["status"]
+        with np.load(d / "series.npz") as z:
+            t = z["t"]
+        rows = (d / "series.csv").read_text().splitlines()
+        json.loads((d / "geometry.json").read_text())
+    except FileNotFoundError as exc:
+        return "lost", f"{Path(exc.filename).name} missing", -1, ""
+    except Exception as exc:  # anything that does not parse
+        return "half-written", f"{type(exc).__name__}: {exc}", -1, ""
+    if len(rows[-1].split(",")) != len(rows[0].split(",")):
+        return "half-written", "series.csv ends mid-row", n, status
+    if len(t) != n or len(rows) != n + 1:
+        return "lost", f"series of {len(t)} and {len(rows) - 1} samples, metrics {n}", n, status
+    for name in _FIGURES:
+        f = d / name
+        if f.exists() and not (f.read_bytes().startswith(b"\x89PNG")
+                               and f.read_bytes().endswith(b"IEND\xaeB`\x82")):
+            return "half-written", f"{name} is not a whole PNG", n, status
+    return "", "", n, status
+
+
+def _judge(d: Path, rc: int, err: str) -> tuple[str, str, int]:
+    """What the directory should hold after exit code ``rc`` and the stderr ``err``, and
+    whether it does: ``(kind, what, samples)``, kind ``""`` when it does."""
+    kind, what, n, status = _read_run(d)
+    if kind:
+        return kind, what, n
+    figures = all((d / name).exists() for name in _FIGURES)
+    said = re.search(r"wrote the (\d+) samples reached", err)
+    if said:  # interrupted while computing: the ticks reached, marked so
+        ok = status == "interrupted" and n == int(said.group(1))
+        return ("", "", n) if ok else ("lost", f"said {said.group(1)} samples, wrote {n} "
+                                       f"({status})", n)
+    if "wrote the finished run" in err:  # interrupted while saving: the whole run
+        return ("", "", n) if status == "ok" else ("lost", f"status {status}", n)
+    # finished (rc 0), or interrupted after saving: the whole run and its figures
+    return ("", "", n) if status == "ok" and figures else (
+        "lost", f"exit {rc}, status {status}, figures {'all' if figures else 'missing'}", n)
+
+
+def interrupt_check(runs: int, seed: int = 0, spread_s: float = 6.0, log=print) -> dict:
+    """SIGINT ``runs`` simulate processes at random moments; count what was lost."""
+    rng = random.Random(seed)
+    counts = {"runs": runs, "finished": 0, "interrupted": 0, "other exit": 0,
+              "tracebacks": 0, "lost": 0, "half-written": 0, "temporary files left": 0}
+    env = dict(os.environ, MPLBACKEND="Agg")
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(runs):
+            name, args = _INTERRUPTED[k % len(_INTERRUPTED)]
+            d = Path(tmp) / (name if name == "overwrite" else f"run{k}")
+            if name == "overwrite" and not d.exists():  # a finished run to replace
+                subprocess.run([sys.executable, "-m", "stewart_dnn", "simulate", *args,
+                                "--out", str(d)], env=env, capture_output=True, check=True)
+            p = subprocess.Popen([sys.executable, "-m", "stewart_dnn", "simulate", *args,
+                                  "--out", str(d), "--progress"], env=env, text=True,
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+            lines: list[str] = []
+            started = threading.Event()
+
+            def read(p=p, lines=lines, started=started):
+                for line in iter(p.stderr.readline, ""):
+                    lines.append(line)
+                    if " %" in line:  # a progress line: the run is computing
+                        started.set()
+                started.set()
+
+            reader = threading.Thread(target=read, daemon=True)
+            reader.start()
+            started.wait(600)
+            delay = rng.uniform(0.0, spread_s)
+            time.sleep(delay)
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+            rc = p.wait(600)
+            reader.join(60)
+            err = "".join(lines)
+            counts["finished" if rc == 0 else "interrupted" if rc == 130 else "other exit"] += 1
+            counts["tracebacks"] += "Traceback" in err
+            left = [f.name for f in d.rglob(".*")] if d.exists() else []
+            counts["temporary files left"] += bool(left)
+            kind, what, n = _judge(d, rc, err)
+            if kind:
+                counts[kind] += 1
+            said = [ln for ln in lines if ln.startswith("stewart-dnn: ")]
+            log(f"{k + 1:3d} {name:12s} SIGINT at +{delay:4.2f} s: exit {rc}"
+                + (f" ({said[-1][13:].split(';')[0].strip()})" if said else "") + ", "
+                + (f"{n} samples read back" if not kind else f"{kind.upper()}: {what}")
+                + (f"; left {', '.join(left)}" if left else "")
+                + ("; TRACEBACK" if "Traceback" in err else ""))
+    counts["ok"] = not (counts["tracebacks"] or counts["lost"] or counts["half-written"]
+                        or counts["temporary files left"] or counts["other exit"])
+    return counts
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--interrupts", type=int, metavar="N",
+                    help="instead of the soak: SIGINT N simulate runs at random moments and "
+                    "check their files (see the module's docstring)")
+    ap.add_argument("--seed", type=int, default=0, help="of the random moments (default 0)")
     ap.add_argument("--ticks", type=int, default=1_000_000)
     ap.add_argument("--noise", type=float, default=1e-6)
     ap.add_argument("--orientation-gain", type=float, default=0.0,
                     help="k (1/s) of the preferred rotation rate back to the start (note 9 "
                     "of docs/paper-notes.md); 0: the paper's objective, the rotation is free")
     args = ap.parse_args()
+    if args.interrupts is not None:
+        if args.interrupts < 1:
+            ap.error(f"--interrupts: expected a positive count, got {args.interrupts}")
+        c = interrupt_check(args.interrupts, args.seed)
+        print(f"{c['runs']} runs SIGINT at random moments: {c['interrupted']} interrupted, "
+              f"{c['finished']} finished first, {c['other exit']} other exits; files lost "
+              f"{c['lost']}, half-written {c['half-written']}, temporary files left "
+              f"{c['temporary files left']}, tracebacks {c['tracebacks']}: "
+              f"{'ok' if c['ok'] else 'FAILED'}")
+        return 0 if c["ok"] else 1
     r = soak(args.ticks, args.noise, orientation_gain=args.orientation_gain)
     print(f"{r['ticks']} ticks: max drift {r['max_drift_m']:.2e} m (≤ 1e-9), max|τ| "
           f"{r['max_command']:.4f} m/s (η = {r['eta']}), max |state| {r['max_state']:.3g}, "

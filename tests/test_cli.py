@@ -1,7 +1,12 @@
 import json
+import os
+import signal
 import subprocess
 import sys
+import threading
+import time
 
+import numpy as np
 import pytest
 
 from stewart_dnn import cli
@@ -81,3 +86,138 @@ def test_ik_then_fk_round_trip(capsys):
     assert out["position_m"] == pytest.approx([0.01, 0.02, 1.03], abs=1e-10)
     assert out["euler_paper_deg"] == pytest.approx([1, 2, 3], abs=1e-8)
     assert cli.main(["fk", "0.5", "3", "0.5", "3", "0.5", "3"]) == 2  # unreachable
+
+
+# ---------------------------------------------------------------------- outputs, interrupts
+def _start(*args):
+    """A CLI subprocess whose stderr is read line by line."""
+    return subprocess.Popen([sys.executable, "-m", "stewart_dnn", *args], text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def _wait_for_progress(p, timeout=300.0):
+    """Block until the process has printed a progress line (it is computing), or fail."""
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(p.stderr.readline, "")),
+                              daemon=True)
+    reader.start()
+    deadline = time.monotonic() + timeout  # a bound on waiting, not an assertion on speed
+    while time.monotonic() < deadline:
+        if any(" %" in line for line in lines):
+            return lines, reader
+        if p.poll() is not None:
+            break
+        time.sleep(0.05)
+    p.kill()
+    pytest.fail(f"no progress line from {p.args}: {''.join(lines)}")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_simulate_keeps_the_samples_reached(tmp_path, sig):
+    d = tmp_path / "d"
+    # 200 s of the continuous circle take ~2 s here: long enough to be stopped midway
+    p = _start("simulate", "circle", "--duration", "200", "--out", str(d), "--progress")
+    lines, reader = _wait_for_progress(p)
+    p.send_signal(sig)
+    assert p.wait(timeout=300) == 130
+    reader.join(timeout=60)
+    err = "".join(lines)
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    assert "stewart-dnn: interrupted at t = " in err and f"to {d} (status" in err
+    summary = json.loads((d / "metrics.json").read_text())
+    assert summary["status"] == "interrupted" and "sample" in summary["message"]
+    n = summary["metrics"]["samples"]
+    assert 0 < n < 200001
+    with np.load(d / "series.npz") as z:
+        assert len(z["t"]) == n and z["p"].shape == (n, 3)
+    assert len((d / "series.csv").read_text().splitlines()) == n + 1  # header + rows
+    assert not [f for f in d.iterdir() if f.name.startswith(".")]  # no lock, no partial
+
+
+@pytest.mark.slow
+def test_second_simulate_into_a_locked_out_is_refused(tmp_path):
+    from stewart_dnn.outputs import lock_directory
+
+    d = tmp_path / "d"
+    d.mkdir()
+    with lock_directory(d, command="stewart-dnn simulate circle --out d"):
+        p = run("simulate", "circle", "--duration", "0.1", "--out", str(d))
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.stderr.strip() == (f"stewart-dnn: error: --out {d}: being written by pid "
+                                f"{os.getpid()} (stewart-dnn simulate circle --out d); wait "
+                                "for it to finish, or write elsewhere")
+    assert list(d.iterdir()) == []  # the refused writer wrote nothing
+
+
+@pytest.mark.slow
+def test_two_concurrent_simulate_into_one_out(tmp_path):
+    d = tmp_path / "d"
+    # the Python-ticked exact solver: slow enough to still be running when the second starts
+    first = _start("simulate", "circle", "--mode", "sampled", "--solver", "exact",
+                   "--duration", "20", "--out", str(d), "--progress")
+    lines, reader = _wait_for_progress(first)
+    second = run("simulate", "infinity", "--duration", "0.1", "--out", str(d))
+    first.send_signal(signal.SIGINT)  # no need to wait for all of it
+    assert first.wait(timeout=300) == 130
+    reader.join(timeout=60)
+    assert second.returncode == 2
+    assert f"--out {d}: being written by pid {first.pid} (stewart-dnn simulate circle " \
+        f"--mode sampled --solver exact --duration 20 --out {d} --progress)" in second.stderr
+    summary = json.loads((d / "metrics.json").read_text())  # the first's files, intact
+    assert summary["scenario"] == "circle" and summary["solver"] == "exact"
+    with np.load(d / "series.npz") as z:
+        assert len(z["t"]) == summary["metrics"]["samples"] > 0
+
+
+def test_existing_nonempty_out_needs_overwrite(tmp_path, capsys):
+    d = tmp_path / "d"
+    d.mkdir()
+    (d / "notes.txt").write_text("mine")
+    called = []
+    import importlib
+
+    sim = importlib.import_module("stewart_dnn.simulate")
+    orig = sim.simulate
+    try:
+        sim.simulate = lambda *a, **k: called.append(1)
+        assert cli.main(["simulate", "circle", "--out", str(d)]) == 2
+    finally:
+        sim.simulate = orig
+    assert not called
+    err = capsys.readouterr().err
+    assert err.strip() == (f"stewart-dnn: error: --out {d}: exists and is not empty; add "
+                           "--overwrite to replace its files, or choose another directory")
+    assert cli.main(["simulate", "circle", "--mode", "sampled", "--duration", "0.02",
+                     "--out", str(d), "--overwrite"]) == 0
+    assert (d / "notes.txt").read_text() == "mine" and (d / "metrics.json").exists()
+
+
+@pytest.mark.parametrize("args, flag", [
+    (["simulate", "circle", "--out", ""], "--out"),
+    (["simulate", "circle", "--animate", ""], "--animate"),
+    (["animate", "x", "-o", ""], "-o/--output"),
+    (["reproduce", "--out", ""], "--out"),
+    (["reproduce", "--readme", ""], "--readme"),
+    (["workspace", "--box", "0", "0", "0", "0", "1", "1", "--out", ""], "--out"),
+    (["sweep", "gains", "--out", ""], "--out"),
+    (["ik", "--geometry", ""], "--geometry"),
+])
+def test_empty_paths_exit_2_naming_the_option(args, flag, capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(args)
+    assert exc.value.code == 2
+    assert f"error: argument {flag}: expected a path, got ''" in capsys.readouterr().err
+
+
+def test_os_errors_are_said_in_words(tmp_path, capsys):
+    long = tmp_path / ("a" * 300)
+    assert cli.main(["simulate", "circle", "--out", str(long)]) == 2
+    err = capsys.readouterr().err
+    assert "Errno" not in err and err.rstrip().endswith("the name is too long for the file "
+                                                       "system)")
+    (tmp_path / "f").write_text("x")
+    assert cli.main(["workspace", "--box", "0", "0", "0", "0", "1", "1", "--n", "2",
+                     "--out", str(tmp_path / "f" / "w")]) == 2
+    err = capsys.readouterr().err
+    assert "Errno" not in err and "a part of the path is a file, not a directory" in err

@@ -180,21 +180,22 @@ def _simulate_into(args: argparse.Namespace, sc, out: Path | None) -> int:
         res = exc.result
     if show and sys.stderr.isatty():
         print(file=sys.stderr)
+    saving = ""
     if out is not None:
-        from .plots import remove_figures, save_figures
-
-        res.save(out)
-        if res.status == "interrupted":  # none of another run beside this one's files
-            remove_figures(out)
-        else:
-            save_figures(res, out)
-    if res.status == "interrupted":
+        try:
+            _save_run(res, out, figures=res.status != "interrupted")
+        except KeyboardInterrupt:  # the run is computed: keep it, without the figures
+            _save_run(res, out, figures=False)
+            saving = "interrupted while saving"
+    if res.status == "interrupted" or saving:
         if args.json:
             _print_json(res.summary())
-        where = (f"; wrote the {res.metrics['samples']} samples reached to {out} (status "
-                 "\"interrupted\"; no figures" + (", no animation" if args.animate else "")
-                 + ")") if out is not None else "; nothing written (no --out)"
-        print(f"stewart-dnn: {res.message}{where}", file=sys.stderr)
+        what = (f"the {res.metrics['samples']} samples reached" if res.status == "interrupted"
+                else "the finished run")
+        where = (f"; wrote {what} to {out} (status \"{res.status}\"; no figures"
+                 + (", no animation" if args.animate else "") + ")") if out is not None \
+            else "; nothing written (no --out)"
+        print(f"stewart-dnn: {saving or res.message}{where}", file=sys.stderr)
         return 130
     if args.animate:
         from .animate import animate
@@ -210,6 +211,16 @@ def _simulate_into(args: argparse.Namespace, sc, out: Path | None) -> int:
         if out is not None:
             print(f"wrote {out}")
     return _run_verdict(res, args.strict)
+
+
+def _save_run(res, out: Path, figures: bool) -> None:
+    from .plots import remove_figures, save_figures
+
+    res.save(out)
+    if figures:
+        save_figures(res, out)
+    else:  # none of another run beside this one's files
+        remove_figures(out)
 
 
 def _run_verdict(res, strict: bool) -> int:

@@ -114,22 +114,28 @@ def _reproduce(out: Path, runs: list[Run], figures: bool, log: Callable[[str], N
     stopped = ""
     for i, run in enumerate(runs, 1):
         log(f"[{i}/{len(runs)}] {_describe(run)} ...")
+        res = None
         try:
-            row, run_dir = _one_run(out, run, figures)
+            res = _simulate(run)
         except Interrupted as exc:  # keep the ticks reached, if any
-            stopped = str(exc)
-            if exc.result is not None:
-                rows.append(_row(out, run, exc.result, _save(out, run, exc.result, False)))
-            break
-        except KeyboardInterrupt:  # between two runs' computations
+            stopped, res = str(exc), exc.result
+        except KeyboardInterrupt:  # before this run had computed anything
             stopped = "interrupted"
+        if res is not None:
+            try:
+                run_dir = _save(out, run, res, figures and res.status != "interrupted")
+            except KeyboardInterrupt:  # the run is computed: keep it, without figures
+                stopped = stopped or "interrupted while saving"
+                run_dir = _save(out, run, res, False)
+            row = _row(out, run, res, run_dir)
+            rows.append(row)
+            if run.scenario in PAPER_SCENARIOS and run.mode == "sampled" and (
+                    run.plant == "mujoco" or run.scenario not in to_animate):
+                to_animate[run.scenario] = run_dir
+            log(f"      max error {row['metrics']['max_error_m']:.3g} m, max|τ|/η "
+                f"{row['tau_over_eta']:.3f}, {row['metrics']['wall_s']:.1f} s")
+        if stopped:
             break
-        rows.append(row)
-        if run.scenario in PAPER_SCENARIOS and run.mode == "sampled" and (
-                run.plant == "mujoco" or run.scenario not in to_animate):
-            to_animate[run.scenario] = run_dir
-        log(f"      max error {row['metrics']['max_error_m']:.3g} m, max|τ|/η "
-            f"{row['tau_over_eta']:.3f}, {row['metrics']['wall_s']:.1f} s")
     if animations and to_animate and not stopped:
         from .animate import animate
 
@@ -165,15 +171,12 @@ def _describe(run: Run) -> str:
             f"{'' if run.plant == 'kinematic' else ' plant=' + run.plant}")
 
 
-def _one_run(out: Path, run: Run, figures: bool) -> tuple[dict, Path]:
-    sc = Scenario.load(run.scenario)
+def _simulate(run: Run):
     # The gap column is the comparison on every tick (simulate's default compares a
     # sample of a long run's ticks; these runs are short, and the table says "max").
-    res = simulate(sc, mode=run.mode, solver=run.solver, plant=run.plant,
-                   compare_exact=run.solver == "dnn" and run.mode == "sampled",
-                   **run.overrides)
-    run_dir = _save(out, run, res, figures)
-    return _row(out, run, res, run_dir), run_dir
+    return simulate(Scenario.load(run.scenario), mode=run.mode, solver=run.solver,
+                    plant=run.plant, compare_exact=run.solver == "dnn" and run.mode == "sampled",
+                    **run.overrides)
 
 
 def _label(run: Run, res) -> str:
@@ -183,10 +186,10 @@ def _label(run: Run, res) -> str:
 def _save(out: Path, run: Run, res, figures: bool) -> Path:
     run_dir = out / "runs" / _label(run, res)
     res.save(run_dir)
-    if res.status == "interrupted":
-        remove_figures(run_dir)  # none of an earlier run beside this one's files
-    elif figures:
+    if figures:
         save_figures(res, run_dir)
+    else:
+        remove_figures(run_dir)  # none of an earlier run beside this one's files
     return run_dir
 
 

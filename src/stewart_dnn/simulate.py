@@ -149,6 +149,16 @@ def _interrupted(what: str, n: int, total: int, dt: float) -> str:
     return f"interrupted at t = {(n - 1) * dt:.4f} s ({what} {n} of {total})"
 
 
+def _build(build: Callable[[bool], Any], stopped: bool) -> Any:
+    """``build(stopped)``, the result made from the ticks run; a Ctrl-C while it is made
+    (after the last tick) makes it again, marked interrupted: a late Ctrl-C never loses the
+    ticks computed (a second one does stop at once)."""
+    try:
+        return build(stopped)
+    except KeyboardInterrupt:
+        return build(True)
+
+
 def _extensions(tasks: Sequence[Task], limits: Sequence[Limit]) -> tuple[list, list]:
     """The extra tasks and limits of a run, checked once (a ``ScenarioError`` naming the
     first that is not a Task / Limit)."""
@@ -261,15 +271,19 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
         raise Interrupted(None, "interrupted before the first sample")
     del ps[k:], Rs[k:], taus[k:], objs[k:]
     sol_t, sol_y = sol_t[:k], sol_y[:, :k]
-    xs = sol_y[:n].T
-    series = _record(sc, sol_t, np.array(ps), Rs, sol_y[n:].T, np.array(taus), xs, m,
-                     {"tau_solver": np.array(taus), "objective": np.array(objs)})
-    extra = {"ode_evaluations": int(nfev), "ode_method": "LSODA"}
-    metrics = compute_metrics(sc, series, wall, extra)
-    if stopped:
-        return Result(sc, series, metrics, "interrupted",
-                      _interrupted("sample", k, n_samples, 1.0 / sc.rate))
-    return Result(sc, series, metrics)
+
+    def build(stopped: bool) -> Result:
+        xs = sol_y[:n].T
+        series = _record(sc, sol_t, np.array(ps), Rs, sol_y[n:].T, np.array(taus), xs, m,
+                         {"tau_solver": np.array(taus), "objective": np.array(objs)})
+        extra = {"ode_evaluations": int(nfev), "ode_method": "LSODA"}
+        metrics = compute_metrics(sc, series, wall, extra)
+        if stopped:
+            return Result(sc, series, metrics, "interrupted",
+                          _interrupted("sample", k, n_samples, 1.0 / sc.rate))
+        return Result(sc, series, metrics)
+
+    return _build(build, stopped)
 
 
 def _lsoda(fun: Callable, y0: np.ndarray, ts: np.ndarray, **options: Any
@@ -373,31 +387,35 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: int,
         ts = ts[:done]
         stopped = True
     wall = time.perf_counter() - wall0
-    xs = np.array(cols["x"])
-    m = ctrl.build_qp(0.0, sc.initial_pose).m
-    series = _record(sc, ts, np.array(cols["p"]), cols["R"], np.array(cols["r"]),
-                     np.array(cols["tau"]), xs, m, {
-                         "tau_solver": np.array(cols["tau_solver"]),
-                         "objective": np.array(cols["objective"]),
-                         "kkt_residual": np.array(cols["kkt"]),
-                         "iterations": np.array(cols["iterations"], dtype=float),
-                         "clip": np.array(cols["clip"]),
-                         "gap_to_exact": np.array(cols["gap"]),
-                         "status": np.array(cols["status"], dtype=float),
-                         "task_residual": np.array(cols["task"]),
-                         "cond": np.array(cols["cond"]),
-                         **{name: np.array(cols[name]) for name in probes},
-                     })
-    extra = plant.metrics() if hasattr(plant, "metrics") else {}
-    gap = series["gap_to_exact"]
-    # the comparisons run inside the ticks, not timed apart: null when there were any
-    extra.update(gap_to_exact_ticks=int(np.sum(~np.isnan(gap))),
-                 gap_to_exact_s=float("nan") if compare_exact else 0.0)
-    if stopped:
-        return Result(sc, series, compute_metrics(sc, series, wall, extra), "interrupted",
-                      _interrupted("tick", len(ts), n_ticks, dt))
-    return Result(sc, series, compute_metrics(sc, series, wall, extra),
-                  "failed" if failure else "ok", failure)
+
+    def build(stopped: bool) -> Result:
+        xs = np.array(cols["x"])
+        m = ctrl.build_qp(0.0, sc.initial_pose).m
+        series = _record(sc, ts, np.array(cols["p"]), cols["R"], np.array(cols["r"]),
+                         np.array(cols["tau"]), xs, m, {
+                             "tau_solver": np.array(cols["tau_solver"]),
+                             "objective": np.array(cols["objective"]),
+                             "kkt_residual": np.array(cols["kkt"]),
+                             "iterations": np.array(cols["iterations"], dtype=float),
+                             "clip": np.array(cols["clip"]),
+                             "gap_to_exact": np.array(cols["gap"]),
+                             "status": np.array(cols["status"], dtype=float),
+                             "task_residual": np.array(cols["task"]),
+                             "cond": np.array(cols["cond"]),
+                             **{name: np.array(cols[name]) for name in probes},
+                         })
+        extra = dict(plant.metrics()) if hasattr(plant, "metrics") else {}
+        gap = series["gap_to_exact"]
+        # the comparisons run inside the ticks, not timed apart: null when there were any
+        extra.update(gap_to_exact_ticks=int(np.sum(~np.isnan(gap))),
+                     gap_to_exact_s=float("nan") if compare_exact else 0.0)
+        if stopped:
+            return Result(sc, series, compute_metrics(sc, series, wall, extra), "interrupted",
+                          _interrupted("tick", len(ts), n_ticks, dt))
+        return Result(sc, series, compute_metrics(sc, series, wall, extra),
+                      "failed" if failure else "ok", failure)
+
+    return _build(build, stopped)
 
 
 # ---------------------------------------------------------------------- compiled loops
@@ -583,51 +601,55 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
     except KeyboardInterrupt:
         stopped = True
     wall = (time.perf_counter() - wall0) / N
-    out = []
-    for i, sc in enumerate(scs):
-        ok = status[i] == K.RUN_OK
-        message = "" if ok else (f"t = {(done[i] - 1) * dt:.4f} s: "
-                                 f"{_RUN_MESSAGES.get(int(status[i]), 'the run failed')}")
-        gap = {"gap_to_exact_ticks": 0, "gap_to_exact_s": 0.0}
-        if series:
-            n_i = min(int(done[i]), kept) if stopped else int(done[i])
-            if stopped and n_i == 0:
-                raise Interrupted(None, "interrupted before the first ticks were computed")
-            m_x = 9 + int(kk[i])
-            xs = rec["x"][i, :n_i, :m_x]
-            o = rec["out"][i, :n_i]
-            s = _record(sc, ts[:n_i], rec["p"][i, :n_i], rec["R"][i, :n_i],
-                        rec["r"][i, :n_i], rec["tau"][i, :n_i], xs, 3, {
-                            "tau_solver": rec["tau_solver"][i, :n_i],
-                            "objective": rec["objective"][i, :n_i],
-                            "kkt_residual": o[:, K.O_KKT].copy(),
-                            "iterations": o[:, K.O_ITER].copy(),
-                            "clip": o[:, K.O_CLIP].copy(),
-                            "status": o[:, K.O_STATUS].copy(),
-                            "task_residual": o[:, K.O_TASK].copy(),
-                            "cond": o[:, K.O_COND].copy(),
-                            "gap_to_exact": np.full(n_i, np.nan),
-                        })
-            if compare_exact and not stopped:
-                t0 = time.perf_counter()
-                complete = _gap_to_exact(sc, ts[:n_i], rec["p"][i, :n_i], rec["R"][i, :n_i],
-                                         rec["tau_solver"][i, :n_i], limits, compare_exact,
-                                         s["gap_to_exact"])
-                gap["gap_to_exact_s"] = time.perf_counter() - t0
-                if not complete:
-                    stopped, message = True, ("interrupted while comparing with the exact QP "
-                                              "(the run itself is complete)")
-            gap["gap_to_exact_ticks"] = int(np.sum(~np.isnan(s["gap_to_exact"])))
-            metrics = compute_metrics(sc, s, wall, gap)
-        else:
-            s = {}
-            metrics = {**metrics_from_acc(sc, acc[i], wall), **gap}
-        if stopped and ok:
-            message = message or _interrupted("tick", len(s["t"]) if series else
-                                              int(done[i]), T, dt)
-        out.append(Result(sc, s, metrics, ("interrupted" if stopped else "ok") if ok
-                          else "failed", message))
-    return out
+
+    def build(stopped: bool) -> list[Result]:
+        out = []
+        for i, sc in enumerate(scs):
+            ok = status[i] == K.RUN_OK
+            message = "" if ok else (f"t = {(done[i] - 1) * dt:.4f} s: "
+                                     f"{_RUN_MESSAGES.get(int(status[i]), 'the run failed')}")
+            gap = {"gap_to_exact_ticks": 0, "gap_to_exact_s": 0.0}
+            if series:
+                n_i = min(int(done[i]), kept) if stopped else int(done[i])
+                if stopped and n_i == 0:
+                    raise Interrupted(None, "interrupted before the first ticks were computed")
+                m_x = 9 + int(kk[i])
+                xs = rec["x"][i, :n_i, :m_x]
+                o = rec["out"][i, :n_i]
+                s = _record(sc, ts[:n_i], rec["p"][i, :n_i], rec["R"][i, :n_i],
+                            rec["r"][i, :n_i], rec["tau"][i, :n_i], xs, 3, {
+                                "tau_solver": rec["tau_solver"][i, :n_i],
+                                "objective": rec["objective"][i, :n_i],
+                                "kkt_residual": o[:, K.O_KKT].copy(),
+                                "iterations": o[:, K.O_ITER].copy(),
+                                "clip": o[:, K.O_CLIP].copy(),
+                                "status": o[:, K.O_STATUS].copy(),
+                                "task_residual": o[:, K.O_TASK].copy(),
+                                "cond": o[:, K.O_COND].copy(),
+                                "gap_to_exact": np.full(n_i, np.nan),
+                            })
+                if compare_exact and not stopped:
+                    t0 = time.perf_counter()
+                    complete = _gap_to_exact(sc, ts[:n_i], rec["p"][i, :n_i], rec["R"][i, :n_i],
+                                             rec["tau_solver"][i, :n_i], limits, compare_exact,
+                                             s["gap_to_exact"])
+                    gap["gap_to_exact_s"] = time.perf_counter() - t0
+                    if not complete:
+                        stopped, message = True, ("interrupted while comparing with the exact QP "
+                                                  "(the run itself is complete)")
+                gap["gap_to_exact_ticks"] = int(np.sum(~np.isnan(s["gap_to_exact"])))
+                metrics = compute_metrics(sc, s, wall, gap)
+            else:
+                s = {}
+                metrics = {**metrics_from_acc(sc, acc[i], wall), **gap}
+            if stopped and ok:
+                message = message or _interrupted("tick", len(s["t"]) if series else
+                                                  int(done[i]), T, dt)
+            out.append(Result(sc, s, metrics, ("interrupted" if stopped else "ok") if ok
+                              else "failed", message))
+        return out
+
+    return _build(build, stopped)
 
 
 def scenario_limits(sc: Scenario) -> list:
