@@ -428,6 +428,7 @@ def _count(lo: int, hi: int):
 def _cmd_sweep(args: argparse.Namespace) -> int:
     import os
 
+    from .outputs import output_directory
     from .sweep import ProgressBar, SweepError, load_spec, require_extra, run_sweep
 
     for opt, v, least in (("--workers", args.workers, 1), ("--chunk", args.chunk, 1),
@@ -439,14 +440,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.workers is not None and (args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")):
         raise SweepError("--workers: sizes the local cluster; a running cluster has its own")
     out = args.out or f"sweep-{spec.name}"
-    try:
-        rep = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
-                        chunk=args.chunk, resume=args.resume, baseline=args.baseline,
-                        progress=ProgressBar(f"sweep {spec.name}"))
-    except KeyboardInterrupt:
-        print(f"\ninterrupted: finished cells are saved in {out}/parts; run again with "
-              "--resume to continue", file=sys.stderr)
-        return 130
+    with output_directory(out, "--out", resume=args.resume, command=args.command_line,
+                          hint="add --resume to continue the sweep in it"):
+        try:
+            rep = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
+                            chunk=args.chunk, resume=args.resume, baseline=args.baseline,
+                            progress=ProgressBar(f"sweep {spec.name}"))
+        except KeyboardInterrupt:
+            print(f"\ninterrupted: finished cells are saved in {out}/parts; run again with "
+                  "--resume to continue", file=sys.stderr)
+            return 130
     if args.json:
         _print_json(rep)
     else:

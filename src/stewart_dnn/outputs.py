@@ -184,14 +184,16 @@ def _release(path: Path, fh) -> None:
 # ---------------------------------------------------------------------- directories
 @contextlib.contextmanager
 def output_directory(path: str | Path, flag: str = "--out", *, overwrite: bool = False,
-                     resume: bool = False, command: str | None = None) -> Iterator[Path]:
+                     resume: bool = False, command: str | None = None,
+                     hint: str = "add --overwrite to replace its files") -> Iterator[Path]:
     """The output directory of a command, checked, created and locked for the ``with``
     block (every check before any work, so that no result is lost to a bad path).
 
     An existing directory that holds anything but this module's own lock and temporary
     files is refused unless ``overwrite`` (files of the same name are replaced, nothing
     else is removed) or ``resume`` (the command continues what is there). A directory
-    created here is removed again if the block fails before writing anything into it."""
+    created here is removed again if the block fails before writing anything into it.
+    ``hint`` ends the message of a non-empty directory (what the command offers instead)."""
     d = check_path(path, flag)
     try:
         if d.exists() and not d.is_dir():
@@ -207,8 +209,8 @@ def output_directory(path: str | Path, flag: str = "--out", *, overwrite: bool =
             _clean_partials(d)
             if not (created or overwrite or resume) and any(
                     not is_partial(p.name) for p in d.iterdir()):
-                raise OutputError(f"{flag} {d}: exists and is not empty; add --overwrite to "
-                                  "replace its files, or choose another directory")
+                raise OutputError(f"{flag} {d}: exists and is not empty; {hint}, or choose "
+                                  "another directory")
             yield d
     except BaseException:
         if created:

@@ -17,6 +17,7 @@ import json
 import logging
 import math
 import os
+import signal
 import sys
 import time
 import uuid
@@ -26,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from ..outputs import lock_directory, staged, write_text
 from ..pose import Pose
 from ..scenario import Scenario
 from .spec import Cell, SweepError, SweepSpec, load_spec
@@ -272,10 +274,35 @@ def _client(client, scheduler: str | None, workers: int | None):
     n = workers or os.cpu_count() or 1
     # One thread per worker process: cells are CPU-bound Python (the GIL); no dashboard, so
     # several sweeps (or test runs) on one machine never clash over its port.
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as c:
+    with _workers_ignore_ctrl_c():
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+    with cluster, Client(cluster) as c:
+        c.run(_ignore_ctrl_c)  # also in a worker the nanny starts again later
         yield c, f"LocalCluster({n} workers)"
+
+
+@contextlib.contextmanager
+def _workers_ignore_ctrl_c():
+    """SIGINT ignored while the local cluster starts its worker processes, which inherit
+    that. A terminal's Ctrl-C reaches the whole process group: this process (the client)
+    handles it and closes the cluster, and each worker would only print its tracebacks.
+    (A Ctrl-C during those seconds of start-up is ignored too.)"""
+    try:
+        before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread: no Ctrl-C comes here anyway
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, before)
+
+
+def _ignore_ctrl_c() -> None:
+    """In a worker process (its main thread): ignore SIGINT from now on."""
+    with contextlib.suppress(ValueError):
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def run_sweep(
@@ -320,12 +347,21 @@ def run_sweep(
             raise SweepError(f"{spec.source}: metrics: {m!r} is not a metric "
                              f"(available: {', '.join(sorted(known))})")
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with lock_directory(out, "--out"):  # one sweep at a time writes out (a second: refused)
+        return _sweep_into(out, spec, cells, client, scheduler, workers, chunk, resume,
+                           baseline, progress, figures, t_start)
+
+
+def _sweep_into(out: Path, spec: SweepSpec, cells: list[Cell], client, scheduler: str | None,
+                workers: int | None, chunk: int | None, resume: bool, baseline: int,
+                progress: Callable[[int, int, float], None] | None, figures: bool,
+                t_start: float) -> dict:
     have_parts = _parts_dir(out).is_dir() and any(_parts_dir(out).glob("*.parquet"))
     if have_parts and not resume:
         raise SweepError(f"{out}: holds results of an earlier run; pass --resume to continue "
                          "it, or choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "sweep.toml").write_text(spec.text or "")
+    write_text(out / "sweep.toml", spec.text or "")
     done_ids = {r["cell_id"] for r in _read_parts(out)} if have_parts else set()
     valid_ids = {c.cell_id for c in cells}
     skipped = len(done_ids & valid_ids)
@@ -351,8 +387,9 @@ def run_sweep(
             report.update(_fan_out(cl, out, pending, size, progress))
     rows = _read_parts(out)
     df = _table(spec, rows)
-    df.to_parquet(out / "results.parquet", engine="pyarrow", index=False)
-    df.to_csv(out / "results.csv", index=False)
+    with staged() as stage:  # both tables or neither
+        df.to_parquet(stage.path(out / "results.parquet"), engine="pyarrow", index=False)
+        df.to_csv(stage.path(out / "results.csv"), index=False)
     report.update({
         "done": int(len(df)), "failed": int((df["status"] != "ok").sum()),
         "wall_s": time.perf_counter() - t_start, "out": str(out),
@@ -360,7 +397,7 @@ def run_sweep(
     if report["cells_per_s"] and report["loop_cells_per_s"]:
         report["speedup"] = report["cells_per_s"] / report["loop_cells_per_s"]
     write_summary(spec, df, report, out, figures=figures)
-    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    write_text(out / "report.json", json.dumps(report, indent=2) + "\n")
     return report
 
 

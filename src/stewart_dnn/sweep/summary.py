@@ -13,6 +13,7 @@ import numpy as np
 
 from .._validate import is_number
 from ..geometry import Geometry
+from ..outputs import atomic_path, write_text
 from ..pose import Pose
 from ..trajectories import Trajectory
 from .spec import PERTURB, SAMPLE_COLUMN, Axis, SweepSpec, lap_time
@@ -80,7 +81,8 @@ def _figure(w: float = 6.4, h: float = 4.2):
 
 def _save(fig, out: Path, name: str) -> str:
     fig.tight_layout()
-    fig.savefig(out / name, dpi=110)
+    with atomic_path(out / name) as tmp:  # never half a figure under its name
+        fig.savefig(tmp, dpi=110, format=Path(name).suffix[1:])
     return name
 
 
@@ -332,9 +334,7 @@ def write_summary(spec: SweepSpec, df: pd.DataFrame, report: dict, out: Path,
         L += ["## Figures", ""] + [f"![{f}]({f})" for f in figs] + [""]
     L += ["Table: `results.parquet` / `results.csv` (one row per cell); "
           "`stewart_dnn.sweep.load(DIR)` reads it as a pandas DataFrame.", ""]
-    path = out / "summary.md"
-    path.write_text("\n".join(L))
-    return path
+    return write_text(out / "summary.md", "\n".join(L))
 
 
 def path_bound(geometry: Geometry, traj: Trajectory, n: int = 101) -> float:
