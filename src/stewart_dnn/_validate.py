@@ -279,3 +279,14 @@ def read_text_file(path: object, key: str) -> str:
         return data.decode("utf-8").removeprefix(_BOM)
     except UnicodeDecodeError as exc:
         raise ValueError(f"{key}: {p}: not UTF-8 text (byte {exc.start})") from None
+
+
+def as_list_of(values: Any, cls: type, key: str) -> list:
+    """``values`` (one ``cls`` or a sequence of them) as a list, every entry a ``cls`` (a
+    ``ValueError`` naming the first that is not, and the class to subclass)."""
+    items = [values] if isinstance(values, cls) else list(values)
+    for i, item in enumerate(items):
+        if not isinstance(item, cls):
+            raise ValueError(f"{key}[{i}]: expected a {cls.__name__} (a subclass of "
+                             f"{cls.__module__}.{cls.__name__}), got {type(item).__name__}")
+    return items

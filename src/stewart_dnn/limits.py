@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import as_array, as_matrix, as_vector
+from ._validate import as_array, as_list_of, as_matrix, as_vector
 from .geometry import Geometry
 from .pose import Pose
 
@@ -197,12 +197,7 @@ def box_rows(B: np.ndarray) -> np.ndarray:
 def check_limits(limits: Limit | Sequence[Limit], key: str = "limits") -> list[Limit]:
     """``limits`` as a list, every entry a :class:`Limit` (a ``ValueError`` naming the first
     that is not)."""
-    limits = [limits] if isinstance(limits, Limit) else list(limits)
-    for i, lim in enumerate(limits):
-        if not isinstance(lim, Limit):
-            raise ValueError(f"{key}[{i}]: expected a Limit (a subclass of "
-                             f"stewart_dnn.limits.Limit), got {type(lim).__name__}")
-    return limits
+    return as_list_of(limits, Limit, key)
 
 
 def has_affine_form(limits: Sequence[Limit]) -> bool:

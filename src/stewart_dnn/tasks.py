@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import as_matrix, as_vector
+from ._validate import as_list_of, as_matrix, as_vector
 from .pose import Pose, skew
 
 __all__ = [
@@ -177,12 +177,7 @@ class LinearTask(Task):
 def check_tasks(tasks: Task | Sequence[Task], key: str = "tasks") -> list[Task]:
     """``tasks`` as a list, every entry a :class:`Task` (a ``ValueError`` naming the first
     that is not)."""
-    tasks = [tasks] if isinstance(tasks, Task) else list(tasks)
-    for i, task in enumerate(tasks):
-        if not isinstance(task, Task):
-            raise ValueError(f"{key}[{i}]: expected a Task (a subclass of "
-                             f"stewart_dnn.tasks.Task), got {type(task).__name__}")
-    return tasks
+    return as_list_of(tasks, Task, key)
 
 
 def stack_tasks(tasks: Task | Sequence[Task], pose: Pose) -> tuple[np.ndarray, np.ndarray]:
