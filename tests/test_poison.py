@@ -16,9 +16,9 @@ from stewart_dnn.bench import nrt_allocations
 from stewart_dnn.cli import _run_verdict
 from stewart_dnn.controller import REACH_FACTOR, TICK_STATUS, reach_bound
 from stewart_dnn.limits import LegSpeedLimit
-from stewart_dnn.metrics import compute_metrics
+from stewart_dnn.metrics import compute_metrics, metrics_from_acc
 from stewart_dnn.pose import _ORTHO_TOL
-from stewart_dnn.simulate import _controller, metrics_from_acc
+from stewart_dnn.simulate import _controller
 from stewart_dnn.trajectories import Circle
 
 P0 = np.array([0.04, 0.06, 1.05])

@@ -1,4 +1,6 @@
-"""Metrics of a run, computed from its recorded series (one place, for every mode and solver).
+"""Metrics of a run, in one place for every mode, solver and loop: :func:`compute_metrics` from
+its recorded series, :func:`metrics_from_acc` from the running sums of a compiled run that
+records none (the same keys; the two agree to round-off, tests/test_engine.py).
 
 * ``max_error_m``, ``rms_error_m``: ``|p_d − p|`` over the run; ``max_error_after_transient_m``
   after the first ``TRANSIENT_S`` (0.1 s), when the network started from zero has caught up;
@@ -30,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import trapezoid
 
+from . import _kernels as K
 from ._kernels import CLIP_ROUNDOFF, SETTLE_S, TRANSIENT_S
 from ._kernels.layout import (
     TICK_FAILED,
@@ -40,7 +43,8 @@ from ._kernels.layout import (
 )
 from .controller import COND_THRESHOLD
 
-__all__ = ["compute_metrics", "clip_floor", "TRANSIENT_S", "SETTLE_S", "AFTER_SETTLE"]
+__all__ = ["compute_metrics", "metrics_from_acc", "clip_floor", "TRANSIENT_S", "SETTLE_S",
+           "AFTER_SETTLE"]
 
 # TRANSIENT_S (0.1 s), SETTLE_S (0.3 s) and CLIP_ROUNDOFF (1e-12 m/s: clips smaller than
 # this are round-off of a solution that sits on the bound) are defined once, in the kernels,
@@ -114,3 +118,40 @@ def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,
         out["max_leg_force_n"] = float(np.max(np.abs(series["leg_force"])))
     out.update(extra)
     return out
+
+
+def metrics_from_acc(sc, acc: np.ndarray, wall_s: float) -> dict[str, float | int | str]:
+    """The metrics of :func:`compute_metrics` from the running sums that the compiled loop
+    keeps when no series is recorded (``record="metrics"``: ``_kernels.loops._accumulate``,
+    layout ``ACC_*``); the same keys, equal to round-off (tests/test_engine.py)."""
+    n = int(acc[K.ACC_TICKS])
+    eta = float(sc.eta)
+    return {
+        "max_error_m": float(acc[K.ACC_ERR_MAX]),
+        "rms_error_m": float(np.sqrt(acc[K.ACC_ERR_SQ] / max(n, 1))),
+        "max_error_after_transient_m": float(acc[K.ACC_ERR_MAX_AFTER])
+        if acc[K.ACC_AFTER_ANY] else float("nan"),
+        AFTER_SETTLE: float(acc[K.ACC_ERR_MAX_SETTLE])
+        if np.any(np.arange(n) * (1.0 / sc.rate) > SETTLE_S) else float("nan"),
+        "final_error_m": float(acc[K.ACC_ERR_FINAL]),
+        "max_abs_tau": float(acc[K.ACC_TAU_SOLVER_MAX]),
+        "max_abs_command": float(acc[K.ACC_TAU_SENT_MAX]),
+        "eta": eta,
+        "max_bound_violation": float(max(0.0, acc[K.ACC_TAU_SENT_MAX] - eta)),
+        "energy": float(acc[K.ACC_ENERGY]),
+        "wall_s": float(wall_s),
+        "samples": n,
+        "clipped_ticks": int(acc[K.ACC_CLIPPED]),
+        "max_clip": float(acc[K.ACC_CLIP_MAX]),
+        "max_kkt_residual": float(acc[K.ACC_KKT_MAX]),
+        "mean_iterations": float(acc[K.ACC_ITER_SUM] / max(n, 1)),
+        "max_iterations": int(acc[K.ACC_ITER_MAX]),
+        "max_gap_to_exact": float("nan"),
+        "relaxed_ticks": int(acc[K.ACC_RELAXED]),
+        "max_iter_ticks": int(acc[K.ACC_MAX_ITER_TICKS]),
+        "invalid_input_ticks": int(acc[K.ACC_INVALID_INPUT]),
+        "failed_ticks": int(acc[K.ACC_FAILED]),
+        "max_task_residual": float(acc[K.ACC_TASK_MAX]),
+        "max_cond": float(acc[K.ACC_COND_MAX]),
+        "singular_ticks": int(acc[K.ACC_SINGULAR]),
+    }

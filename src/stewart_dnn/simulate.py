@@ -33,7 +33,7 @@ from .controller import COND_THRESHOLD, TICK_STATUS, Controller, length_scaled_w
 from .errors import Interrupted, KinematicsError, ScenarioError
 from .kinematics import fk_tolerance
 from .limits import Limit, StrokeLimit, check_limits, has_affine_form, stack_limits
-from .metrics import AFTER_SETTLE, SETTLE_S, compute_metrics
+from .metrics import compute_metrics, metrics_from_acc
 from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
 from .pose import paper_euler_angles
 from .qp import RHO
@@ -662,42 +662,6 @@ def _fault_schedule(sc: Scenario) -> list[tuple[int, int, float]]:
         eta = 0.0 if f.kind == "locked" else float(f.eta)
         out.append((tick, int(f.leg), eta))
     return out
-
-
-def metrics_from_acc(sc: Scenario, acc: np.ndarray, wall_s: float) -> dict:
-    """The metrics of :func:`~stewart_dnn.metrics.compute_metrics` from the running sums
-    that the compiled loop keeps when no series is recorded (``record="metrics"``)."""
-    n = int(acc[K.ACC_TICKS])
-    eta = float(sc.eta)
-    return {
-        "max_error_m": float(acc[K.ACC_ERR_MAX]),
-        "rms_error_m": float(np.sqrt(acc[K.ACC_ERR_SQ] / max(n, 1))),
-        "max_error_after_transient_m": float(acc[K.ACC_ERR_MAX_AFTER])
-        if acc[K.ACC_AFTER_ANY] else float("nan"),
-        AFTER_SETTLE: float(acc[K.ACC_ERR_MAX_SETTLE])
-        if np.any(np.arange(n) * (1.0 / sc.rate) > SETTLE_S) else float("nan"),
-        "final_error_m": float(acc[K.ACC_ERR_FINAL]),
-        "max_abs_tau": float(acc[K.ACC_TAU_SOLVER_MAX]),
-        "max_abs_command": float(acc[K.ACC_TAU_SENT_MAX]),
-        "eta": eta,
-        "max_bound_violation": float(max(0.0, acc[K.ACC_TAU_SENT_MAX] - eta)),
-        "energy": float(acc[K.ACC_ENERGY]),
-        "wall_s": float(wall_s),
-        "samples": n,
-        "clipped_ticks": int(acc[K.ACC_CLIPPED]),
-        "max_clip": float(acc[K.ACC_CLIP_MAX]),
-        "max_kkt_residual": float(acc[K.ACC_KKT_MAX]),
-        "mean_iterations": float(acc[K.ACC_ITER_SUM] / max(n, 1)),
-        "max_iterations": int(acc[K.ACC_ITER_MAX]),
-        "max_gap_to_exact": float("nan"),
-        "relaxed_ticks": int(acc[K.ACC_RELAXED]),
-        "max_iter_ticks": int(acc[K.ACC_MAX_ITER_TICKS]),
-        "invalid_input_ticks": int(acc[K.ACC_INVALID_INPUT]),
-        "failed_ticks": int(acc[K.ACC_FAILED]),
-        "max_task_residual": float(acc[K.ACC_TASK_MAX]),
-        "max_cond": float(acc[K.ACC_COND_MAX]),
-        "singular_ticks": int(acc[K.ACC_SINGULAR]),
-    }
 
 
 def _gap_to_exact(sc: Scenario, ts: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
