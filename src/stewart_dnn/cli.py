@@ -152,9 +152,12 @@ def _progress_printer(label: str, enabled: bool):
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .errors import ScenarioError
     from .scenario import Scenario
 
     sc = Scenario.load(args.scenario)  # errors in the file stop here, before any computation
+    if args.animate is not None and args.record == "metrics":
+        raise ScenarioError("--animate: an animation needs the series (not --record metrics)")
     if args.animate is not None:  # a bad file name fails here, before the run
         from .animate import check_output
 
@@ -173,7 +176,7 @@ def _simulate_into(args: argparse.Namespace, sc, out: Path | None) -> int:
         res = simulate(sc, mode=args.mode, solver=args.solver, gain=args.gain, rate=args.rate,
                        eps=args.eps, eta=args.eta, duration=args.duration, plant=args.plant,
                        orientation_gain=args.orientation_gain, compare_exact=args.compare_exact,
-                       progress=_progress_printer(sc.name, show))
+                       record=args.record, progress=_progress_printer(sc.name, show))
     except Interrupted as exc:
         if exc.result is None:  # nothing computed yet: nothing to keep
             raise
@@ -183,7 +186,7 @@ def _simulate_into(args: argparse.Namespace, sc, out: Path | None) -> int:
     saving = ""
     if out is not None:
         try:
-            _save_run(res, out, figures=res.status != "interrupted")
+            _save_run(res, out, figures=res.status != "interrupted" and bool(res.series))
         except KeyboardInterrupt:  # the run is computed: keep it, without the figures
             _save_run(res, out, figures=False)
             saving = "interrupted while saving"
@@ -437,11 +440,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     from .outputs import output_directory
     from .sweep import ProgressBar, SweepError, load_spec, require_extra, run_sweep
+    from .sweep.run import check_workers
 
     for opt, v, least in (("--workers", args.workers, 1), ("--chunk", args.chunk, 1),
                           ("--baseline", args.baseline, 0)):
         if v is not None and v < least:
             raise SweepError(f"{opt}: expected an integer ≥ {least}, got {v}")
+    check_workers(args.workers, "--workers")
     require_extra()
     spec = load_spec(args.spec)  # the file and every cell are checked before any work
     if args.workers is not None and (args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")):
@@ -580,6 +585,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="sampled network runs: also solve the ticks' QPs exactly (daqp) "
                      "for max_gap_to_exact: every tick, every tick up to 10⁴ and 10⁴ evenly "
                      "spaced ones of a longer run (default), or none")
+    sim.add_argument("--record", choices=["series", "metrics"], default="series",
+                     help="keep every tick's series (default; at most MAX_SERIES_TICKS, the "
+                     "2 GB budget), or only the running metrics: bounded memory for any "
+                     "length (compiled sampled network runs; no figures, no series files)")
     sim.add_argument("--progress", action="store_true",
                      help="progress lines on stderr even when it is not a terminal")
     sim.add_argument("--strict", action="store_true",

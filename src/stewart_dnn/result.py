@@ -80,8 +80,9 @@ class Result:
         }
 
     def save(self, directory: str | Path) -> Path:
-        """Write ``series.npz``, ``series.csv`` (one row per sample), ``metrics.json`` and
-        ``geometry.json`` (the platform, so that a saved run can be animated).
+        """Write ``series.npz``, ``series.csv`` (one row per sample; neither without a
+        series), ``metrics.json`` and ``geometry.json`` (the platform, so that a saved run can
+        be animated).
 
         The directory is locked while it is written (a second writer is refused, see
         :mod:`stewart_dnn.outputs`) and the files appear together, each complete: all are
@@ -94,14 +95,16 @@ class Result:
             geometry = getattr(self.scenario, "geometry", None)
             if geometry is not None:
                 geometry.save(stage.path(d / "geometry.json"))
-            np.savez_compressed(stage.path(d / "series.npz"), **self.series)
-            cols, names = [], []
-            for key, arr in self.series.items():
-                a = np.asarray(arr, dtype=float)
-                a = a[:, None] if a.ndim == 1 else a.reshape(len(a), -1)
-                cols.append(a)
-                names += [key] if a.shape[1] == 1 else [f"{key}_{j}" for j in range(a.shape[1])]
-            np.savetxt(stage.path(d / "series.csv"), np.hstack(cols), delimiter=",",
-                       header=",".join(names), comments="", fmt="%.10g")
+            if self.series:  # none for a run that kept only its metrics (record="metrics")
+                np.savez_compressed(stage.path(d / "series.npz"), **self.series)
+                cols, names = [], []
+                for key, arr in self.series.items():
+                    a = np.asarray(arr, dtype=float)
+                    a = a[:, None] if a.ndim == 1 else a.reshape(len(a), -1)
+                    cols.append(a)
+                    names += [key] if a.shape[1] == 1 else \
+                        [f"{key}_{j}" for j in range(a.shape[1])]
+                np.savetxt(stage.path(d / "series.csv"), np.hstack(cols), delimiter=",",
+                           header=",".join(names), comments="", fmt="%.10g")
             stage.path(d / "metrics.json").write_text(dumps(self.summary(), indent=2) + "\n")
         return d

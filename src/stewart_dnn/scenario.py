@@ -60,7 +60,9 @@ from .trajectories import Circle, Infinity, Square, Trajectory
 
 __all__ = ["Scenario", "ScenarioError", "PAPER_SCENARIOS", "MODES", "MAX_TICKS", "MAX_RATE_HZ",
            "MAX_DURATION_S", "MAX_ITER", "MAX_TIME_CONSTANTS", "MAX_MAGNITUDE", "MIN_TIME_S",
-           "MIN_LENGTH_SCALE", "DEFAULT_COND_THRESHOLD"]
+           "MIN_LENGTH_SCALE", "DEFAULT_COND_THRESHOLD", "MEMORY_BUDGET_BYTES", "TIME_BUDGET_S",
+           "BUDGET_CORES", "SERIES_BYTES_PER_TICK", "MAX_SERIES_TICKS", "PHYSICS_STEP_COST_S",
+           "MAX_PHYSICS_STEPS", "TICK_COST_S", "MAX_SWEEP_TICKS", "MAX_WORKERS_PER_CORE"]
 
 PAPER_SCENARIOS = ("circle", "infinity", "square")
 MODES = ("continuous", "sampled")
@@ -91,6 +93,34 @@ MIN_TIME_S = 1e-6
 #: the rotational weight ``L² Λ1`` stays within 12 orders of magnitude of the linear one, the
 #: range of MAX_MAGNITUDE (whose bound the largest length scale shares).
 MIN_LENGTH_SCALE = 1.0 / MAX_MAGNITUDE
+# Budgets of one run or sweep, and the ceilings derived from them, all checked before any
+# work (docs/robustness.md, "Budgets"). The costs are measured on the 2-core reference machine.
+#: Memory a run's recorded series may take (bytes): 2 GB.
+MEMORY_BUDGET_BYTES = 2_000_000_000
+#: Wall time a run's physics, or a sweep, may take (s): one hour ...
+TIME_BUDGET_S = 3600.0
+#: ... on this many cores (a sweep's workers share them).
+BUDGET_CORES = 2
+#: Bytes one recorded tick costs, rounded up: the compiled loop's record row (≈ 60 floats)
+#: plus the result's derived series and the saved frame; ``simulate circle --rate 100000
+#: --duration 100`` (10⁷ ticks) held 6.3 GB before it finished (≈ 630 B a tick).
+SERIES_BYTES_PER_TICK = 1000
+#: Most ticks (or samples) a run may record as a series: MEMORY_BUDGET_BYTES /
+#: SERIES_BYTES_PER_TICK = 2·10⁶; longer runs keep only running metrics (``--record metrics``).
+MAX_SERIES_TICKS = MEMORY_BUDGET_BYTES // SERIES_BYTES_PER_TICK
+#: Cost of one MuJoCo physics step of the paper platform (s), measured: 12.7 µs.
+PHYSICS_STEP_COST_S = 1.3e-5
+#: Most MuJoCo physics steps in one run (``duration / [plant] timestep``, i.e. physics steps
+#: per tick × ticks): TIME_BUDGET_S / PHYSICS_STEP_COST_S ≈ 2.8·10⁸ (the run is one process).
+MAX_PHYSICS_STEPS = int(TIME_BUDGET_S / PHYSICS_STEP_COST_S)
+#: Cost of one compiled network tick (s), measured: 10⁶ ticks in 10.9 s.
+TICK_COST_S = 1.1e-5
+#: Most ticks in one sweep (cells × ticks per cell): BUDGET_CORES × TIME_BUDGET_S /
+#: TICK_COST_S ≈ 6.5·10⁸.
+MAX_SWEEP_TICKS = int(BUDGET_CORES * TIME_BUDGET_S / TICK_COST_S)
+#: Most local sweep workers per core (``--workers`` ≤ MAX_WORKERS_PER_CORE × os.cpu_count()):
+#: more only adds processes that wait (and memory, ≈ 100 MB each).
+MAX_WORKERS_PER_CORE = 4
 # DEFAULT_COND_THRESHOLD (the controller's COND_THRESHOLD): the Jacobian condition number
 # above which a tick is marked near-singular (``cond_threshold``), 1e6.
 
@@ -421,9 +451,18 @@ class Scenario:
         if not isinstance(self.plant_options, dict):
             raise ScenarioError("plant: the options must be a table of MuJoCo plant options")
         try:
-            mujoco_options(self.plant_options)
+            opts = mujoco_options(self.plant_options)
         except ValueError as exc:
             raise ScenarioError(f"plant.{exc}") from None
+        steps = self.duration / opts["timestep"]
+        if self.plant == "mujoco" and steps > MAX_PHYSICS_STEPS:
+            raise ScenarioError(
+                f"plant.timestep: {opts['timestep']:g} s is too small for a {self.duration:g} s "
+                f"run: {steps:.3g} physics steps ({1 / self.rate / opts['timestep']:.3g}"
+                f" per tick) would take about {steps * PHYSICS_STEP_COST_S / 3600:.3g} h, above "
+                f"the budget of {TIME_BUDGET_S / 3600:g} h (at most {MAX_PHYSICS_STEPS:.3g} "
+                f"steps, MAX_PHYSICS_STEPS); use plant.timestep ≥ "
+                f"{self.duration / MAX_PHYSICS_STEPS:.3g} s or a shorter run")
         if self.plant == "mujoco" and self.mode == "continuous":
             raise ScenarioError("plant.kind: the MuJoCo plant runs only in sampled mode "
                                 "(run.mode = \"sampled\")")

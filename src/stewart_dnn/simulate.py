@@ -38,14 +38,17 @@ from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
 from .pose import paper_euler_angles
 from .qp import RHO
 from .result import Result
-from .scenario import MODES, Scenario
+from .scenario import MAX_SERIES_TICKS, MEMORY_BUDGET_BYTES, MODES, SERIES_BYTES_PER_TICK, Scenario
 from .solvers import METHODS
 from .solvers.dnn import inverse_factor
 from .tasks import PositionTask, Task, check_tasks, compiled_stack, stack_tasks
 
-__all__ = ["simulate", "simulate_batch", "LOOPS", "COMPARE_EXACT", "COMPARE_TICKS"]
+__all__ = ["simulate", "simulate_batch", "check_series_size", "LOOPS", "RECORDS",
+           "COMPARE_EXACT", "COMPARE_TICKS"]
 
 LOOPS = ("auto", "python")
+#: What a run keeps: every tick's series, or only the running metrics (bounded memory).
+RECORDS = ("series", "metrics")
 # How many ticks a sampled run also solves exactly (daqp) for ``max_gap_to_exact``: "all";
 # "sampled", every tick of a run of at most COMPARE_TICKS ticks and COMPARE_TICKS evenly
 # spaced ones of a longer run (a daqp solve from Python costs ~8 compiled ticks, so the
@@ -66,6 +69,7 @@ def simulate(
     plant: str | None = None,
     tasks: Sequence[Task] = (),
     limits: Sequence[Limit] = (),
+    record: str = "series",
     **overrides: Any,
 ) -> Result:
     """Run ``scenario`` (a :class:`Scenario` or a name/path for :meth:`Scenario.load`).
@@ -88,9 +92,14 @@ def simulate(
     compiled when they all have compiled forms (:attr:`Controller.compiled`), else ticked
     from Python. Ctrl-C raises :class:`~stewart_dnn.errors.Interrupted` (a
     ``KeyboardInterrupt``) whose ``result`` is the run up to the tick (or sample) reached,
-    with ``status = "interrupted"``.
+    with ``status = "interrupted"``. ``record="metrics"`` keeps no series, only the running
+    metrics of the compiled loop (bounded memory for any length; no exact comparison); a
+    ``"series"`` run longer than :data:`~stewart_dnn.scenario.MAX_SERIES_TICKS` is refused
+    before any work.
     """
     tasks, limits = _extensions(tasks, limits)
+    if record not in RECORDS:
+        raise ScenarioError(f"record: expected one of {', '.join(RECORDS)}, got {record!r}")
     if loop not in LOOPS:
         raise ScenarioError(f"loop: expected one of {', '.join(LOOPS)}, got {loop!r}")
     if not isinstance(scenario, Scenario):
@@ -118,11 +127,36 @@ def simulate(
         if tasks or limits:
             raise ScenarioError("tasks, limits: extra tasks and limits run in sampled mode "
                                 "only (use --mode sampled)")
+        if record == "metrics":
+            raise ScenarioError("record: 'metrics' runs the compiled sampled loop only "
+                                "(use --mode sampled, or record the series)")
+        check_series_size(_n_ticks(sc))
         return _finished(_continuous(sc, progress))
+    if record == "metrics":
+        if not (loop == "auto" and _compilable(sc, tasks, limits)):
+            raise ScenarioError("record: 'metrics' needs the compiled loop (the network solver "
+                                "on the kinematic plant, with compiled tasks and limits)")
+        if compare_exact not in (None, False, "off"):
+            raise ScenarioError("compare_exact: the exact comparison needs the recorded series "
+                                "(use record 'series', or compare_exact 'off')")
+        return _finished(_run_compiled([sc], "metrics", progress, 0, limits)[0])
+    check_series_size(_n_ticks(sc))
     stride = _compare_stride(compare_exact, solver, _n_ticks(sc))
     if loop == "auto" and _compilable(sc, tasks, limits):
         return _finished(_run_compiled([sc], "series", progress, stride, limits)[0])
     return _finished(_sampled(sc, progress, stride, tasks, limits))
+
+
+def check_series_size(ticks: int, what: str = "run.duration × run.rate") -> None:
+    """Refuse, before any work, a recorded series of ``ticks`` ticks (all runs together) above
+    :data:`~stewart_dnn.scenario.MAX_SERIES_TICKS`, the memory budget's share."""
+    if ticks > MAX_SERIES_TICKS:
+        raise ScenarioError(
+            f"{what}: {ticks:.3g} recorded ticks would take about "
+            f"{ticks * SERIES_BYTES_PER_TICK / 1e9:.3g} GB, above the memory budget of "
+            f"{MEMORY_BUDGET_BYTES / 1e9:g} GB (at most {MAX_SERIES_TICKS:.3g} ticks, "
+            "MAX_SERIES_TICKS); use --record metrics (record=\"metrics\": running metrics "
+            "only), a shorter run or a lower rate")
 
 
 def _compare_stride(compare_exact: bool | str | None, solver: str, n_ticks: int) -> int:
@@ -466,8 +500,8 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
     through the Python tick (same results, far slower; see ``docs/extending.md``).
     """
     tasks, limits = _extensions(tasks, limits)
-    if record not in ("series", "metrics"):
-        raise ScenarioError(f"record: expected 'series' or 'metrics', got {record!r}")
+    if record not in RECORDS:
+        raise ScenarioError(f"record: expected one of {', '.join(RECORDS)}, got {record!r}")
     scenarios = list(scenarios)
     if not scenarios:
         return []
@@ -485,6 +519,9 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
         if sc.rate != rate or sc.duration != duration:
             raise ScenarioError(f"scenarios[{i}]: rate and duration must be those of "
                                 f"scenarios[0] ({rate:g} Hz, {duration:g} s)")
+    if record == "series":
+        check_series_size(len(prepared) * _n_ticks(prepared[0]),
+                          "scenarios × run.duration × run.rate")
     if not _compilable(prepared[0], tasks, limits):  # the same for all: the same extras
         out = []
         for sc in prepared:

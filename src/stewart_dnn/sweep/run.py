@@ -29,12 +29,13 @@ import numpy as np
 
 from ..outputs import lock_directory, staged, write_text
 from ..pose import Pose
-from ..scenario import Scenario
+from ..scenario import MAX_WORKERS_PER_CORE, Scenario
 from .spec import Cell, SweepError, SweepSpec, load_spec
 from .summary import write_summary
 from .table import _parts_dir, _read_parts, _table, _write_part, require_extra
 
-__all__ = ["run_sweep", "run_chunk", "ProgressBar", "SERIES_BUDGET", "LP_CHECKS"]
+__all__ = ["run_sweep", "run_chunk", "check_workers", "ProgressBar", "SERIES_BUDGET",
+           "LP_CHECKS"]
 
 # Cell-ticks of a chunk up to which the batch engine keeps series (about 0.5 kB per
 # cell-tick), so clipped ticks can be checked without running the cell again.
@@ -306,6 +307,18 @@ def _ignore_ctrl_c() -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def check_workers(workers: int | None, option: str = "workers") -> None:
+    """Refuse, before any Dask work, a local cluster of more than
+    :data:`~stewart_dnn.scenario.MAX_WORKERS_PER_CORE` workers per core (or fewer than one)."""
+    if workers is None:
+        return
+    cores = os.cpu_count() or 1
+    most = MAX_WORKERS_PER_CORE * cores
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= most:
+        raise SweepError(f"{option}: expected an integer 1..{most} ({MAX_WORKERS_PER_CORE} × "
+                         f"{cores} cores, MAX_WORKERS_PER_CORE), got {workers!r}")
+
+
 def run_sweep(
     spec: SweepSpec | str | Path,
     out: str | Path,
@@ -336,6 +349,7 @@ def run_sweep(
     ``lost`` (cells whose task failed; run again with resume), ``lost_errors`` (why, one
     line per failed task), ``out``.
     """
+    check_workers(workers)
     require_extra()
     t_start = time.perf_counter()
     if not isinstance(spec, SweepSpec):

@@ -34,7 +34,14 @@ from .._validate import (
 from ..errors import StewartDnnError
 from ..geometry import Geometry
 from ..pose import Pose
-from ..scenario import PAPER_SCENARIOS, Scenario
+from ..scenario import (
+    BUDGET_CORES,
+    MAX_SWEEP_TICKS,
+    PAPER_SCENARIOS,
+    TICK_COST_S,
+    TIME_BUDGET_S,
+    Scenario,
+)
 from ..trajectories import Circle, Infinity, Square, Trajectory
 
 __all__ = ["SweepError", "SweepSpec", "Cell", "Axis", "SHIPPED", "PERTURB", "SAMPLE_COLUMN",
@@ -312,6 +319,15 @@ class SweepSpec:
         if len(set(ids)) != len(ids):
             raise SweepError(f"{self.source}: axes: two cells have the same parameters "
                              "(repeated values in an axis)")
+        ticks = sum(round(c.scenario.duration * c.scenario.rate) + 1 for c in cells
+                    if c.scenario is not None)
+        if ticks > MAX_SWEEP_TICKS:
+            raise SweepError(
+                f"{self.source}: axes × run.duration × run.rate: {len(cells)} cells of "
+                f"{ticks:.3g} ticks in all would take about "
+                f"{ticks * TICK_COST_S / BUDGET_CORES / 3600:.3g} h on {BUDGET_CORES} cores, "
+                f"above the budget of {TIME_BUDGET_S / 3600:g} h (at most {MAX_SWEEP_TICKS:.3g} "
+                "ticks, MAX_SWEEP_TICKS); use fewer cells or shorter runs")
         return cells
 
     def _valid_without_perturb(self, settings: dict) -> bool:
