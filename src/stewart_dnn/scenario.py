@@ -454,6 +454,9 @@ class Scenario:
             opts = mujoco_options(self.plant_options)
         except ValueError as exc:
             raise ScenarioError(f"plant.{exc}") from None
+        if self.plant == "mujoco" and self.mode == "continuous":
+            raise ScenarioError("plant.kind: the MuJoCo plant runs only in sampled mode "
+                                "(run.mode = \"sampled\")")
         steps = self.duration / opts["timestep"]
         if self.plant == "mujoco" and steps > MAX_PHYSICS_STEPS:
             raise ScenarioError(
@@ -463,9 +466,6 @@ class Scenario:
                 f"the budget of {TIME_BUDGET_S / 3600:g} h (at most {MAX_PHYSICS_STEPS:.3g} "
                 f"steps, MAX_PHYSICS_STEPS); use plant.timestep ≥ "
                 f"{self.duration / MAX_PHYSICS_STEPS:.3g} s or a shorter run")
-        if self.plant == "mujoco" and self.mode == "continuous":
-            raise ScenarioError("plant.kind: the MuJoCo plant runs only in sampled mode "
-                                "(run.mode = \"sampled\")")
 
     @property
     def limits(self) -> list[LegSpeedLimit]:

@@ -1,0 +1,181 @@
+"""Budgets of memory and time, each ceiling refused before any work (issue 17, item 3;
+docs/robustness.md, "Budgets").
+
+"Before any work" is shown by making every function that would start a run (or a Dask
+cluster) fail the test when it is called, and by checking that no output was written.
+"""
+
+import importlib
+import re
+from importlib import resources
+
+import pytest
+
+from stewart_dnn import cli
+from stewart_dnn import scenario as scenario_mod
+from stewart_dnn.errors import ScenarioError
+from stewart_dnn.scenario import Scenario
+from stewart_dnn.simulate import check_series_size, simulate, simulate_batch
+from stewart_dnn.sweep import SweepError, load_spec
+from stewart_dnn.sweep import run as sweep_run
+
+sim_mod = importlib.import_module("stewart_dnn.simulate")  # the module, not the function
+
+
+class RunReached(AssertionError):
+    pass
+
+
+def _reached(*a, **k):
+    raise RunReached("work was started")
+
+
+@pytest.fixture
+def no_runs(monkeypatch):
+    for name in ("_continuous", "_sampled", "_run_compiled"):
+        monkeypatch.setattr(sim_mod, name, _reached)
+    for name in ("_client", "_warm", "require_extra"):
+        monkeypatch.setattr(sweep_run, name, _reached)
+
+
+def main(args, capsys):
+    """``stewart-dnn ARGS`` in-process: (exit code, last stderr line)."""
+    try:
+        code = cli.main(args)
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    return code, (err.strip().splitlines() or [""])[-1]
+
+
+def test_budgets_and_their_ceilings_are_consistent():
+    s = scenario_mod
+    assert s.MAX_SERIES_TICKS == s.MEMORY_BUDGET_BYTES // s.SERIES_BYTES_PER_TICK
+    assert s.MAX_PHYSICS_STEPS == int(s.TIME_BUDGET_S / s.PHYSICS_STEP_COST_S)
+    assert s.MAX_SWEEP_TICKS == int(s.BUDGET_CORES * s.TIME_BUDGET_S / s.TICK_COST_S)
+    # the issue's 10⁷-tick run exceeds the series budget, so it needs record="metrics"
+    assert s.MAX_SERIES_TICKS < s.MAX_TICKS
+
+
+# ------------------------------------------------------------------ recorded series
+def test_long_series_refused_on_the_cli_before_the_run(tmp_path, capsys, no_runs):
+    out = tmp_path / "run"
+    code, err = main(["simulate", "circle", "--mode", "sampled", "--rate", "100000",
+                      "--duration", "100", "--out", str(out)], capsys)
+    assert code == 2
+    assert "run.duration × run.rate" in err and "MAX_SERIES_TICKS" in err
+    assert "--record metrics" in err and "2 GB" in err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_long_continuous_run_refused_too(no_runs):
+    n = scenario_mod.MAX_SERIES_TICKS
+    with pytest.raises(ScenarioError, match="MAX_SERIES_TICKS"):
+        simulate("circle", mode="continuous", rate=10_000.0, duration=1.01 * n / 10_000.0,
+                 eps=1.0)
+
+
+def test_series_bound_is_the_budget():
+    check_series_size(scenario_mod.MAX_SERIES_TICKS)  # at the bound: accepted
+    with pytest.raises(ScenarioError, match="MEMORY_BUDGET|memory budget"):
+        check_series_size(scenario_mod.MAX_SERIES_TICKS + 1)
+
+
+def test_a_max_ticks_metrics_run_passes_the_checks(monkeypatch):
+    """10⁷ ticks (MAX_TICKS) with record="metrics" reaches the compiled loop, asked to keep
+    no series (the loop itself is replaced: the suite does not run it)."""
+    seen = {}
+
+    def fake(scs, record, progress, stride, limits):
+        seen.update(ticks=round(scs[0].duration * scs[0].rate), record=record, stride=stride)
+        raise RunReached
+
+    monkeypatch.setattr(sim_mod, "_run_compiled", fake)
+    with pytest.raises(RunReached):
+        simulate("circle", mode="sampled", rate=1e5, duration=100.0, record="metrics")
+    assert seen == {"ticks": scenario_mod.MAX_TICKS, "record": "metrics", "stride": 0}
+
+
+def test_record_metrics_refusals(no_runs):
+    with pytest.raises(ScenarioError, match="record: expected one of series, metrics"):
+        simulate("circle", record="all")
+    with pytest.raises(ScenarioError, match="record: 'metrics' runs the compiled sampled"):
+        simulate("circle", mode="continuous", record="metrics")
+    with pytest.raises(ScenarioError, match="compare_exact"):
+        simulate("circle", mode="sampled", record="metrics", compare_exact="all")
+
+
+def test_batch_series_bounded_by_scenarios_times_ticks(no_runs):
+    sc = Scenario.load("circle").with_overrides(mode="sampled", rate=1e5, duration=10.0)
+    with pytest.raises(ScenarioError, match=r"scenarios × run\.duration × run\.rate"):
+        simulate_batch([sc, sc, sc], record="series")  # 3·10⁶ ticks
+
+
+def test_record_metrics_run_writes_only_metrics(tmp_path, capsys):
+    out = tmp_path / "run"
+    code, _ = main(["simulate", "circle", "--mode", "sampled", "--duration", "0.05",
+                    "--record", "metrics", "--out", str(out)], capsys)
+    assert code == 0
+    assert sorted(p.name for p in out.iterdir()) == ["geometry.json", "metrics.json"]
+
+
+def test_record_metrics_refuses_animate(tmp_path, capsys, no_runs):
+    code, err = main(["simulate", "circle", "--mode", "sampled", "--record", "metrics",
+                      "--animate", str(tmp_path / "a.gif")], capsys)
+    assert code == 2 and "--animate" in err and "--record metrics" in err
+
+
+# ------------------------------------------------------------------ MuJoCo physics steps
+def _mujoco_toml(timestep: str) -> str:
+    text = resources.files("stewart_dnn.scenarios").joinpath("circle.toml").read_text()
+    text = text.replace('mode = "continuous"', 'mode = "sampled"', 1)
+    return text + f'\n[plant]\nkind = "mujoco"\ntimestep = {timestep}\n'
+
+
+def test_tiny_physics_timestep_refused_naming_the_key(tmp_path, capsys, no_runs):
+    with pytest.raises(ScenarioError, match=r"plant\.timestep: 1e-09 s .*MAX_PHYSICS_STEPS"):
+        Scenario.from_toml(_mujoco_toml("1e-9"))
+    f = tmp_path / "s.toml"
+    f.write_text(_mujoco_toml("1e-9"))
+    code, err = main(["simulate", str(f), "--out", str(tmp_path / "run")], capsys)
+    assert code == 2 and "plant.timestep" in err and "1 h" in err
+    assert not (tmp_path / "run").exists()
+
+
+def test_physics_bound_is_the_budget():
+    sc = Scenario.from_toml(_mujoco_toml("1e-6"))
+    # at the ceiling: accepted; above: refused (the same check for overrides)
+    h = sc.duration / scenario_mod.MAX_PHYSICS_STEPS
+    assert Scenario.from_toml(_mujoco_toml(repr(h * 1.001))).plant == "mujoco"
+    with pytest.raises(ScenarioError, match="plant.timestep"):
+        sc.with_overrides(duration=1.01 * scenario_mod.MAX_PHYSICS_STEPS * 1e-6)
+    # the kinematic plant has no physics steps to bound
+    text = _mujoco_toml("1e-9").replace('kind = "mujoco"', 'kind = "kinematic"')
+    text = text.replace("timestep = 1e-9\n", "")
+    assert Scenario.from_toml(text).plant == "kinematic"
+
+
+# ------------------------------------------------------------------ sweeps
+def test_workers_bounded_by_cores(tmp_path, capsys, no_runs, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sweep_run.os, "cpu_count", lambda: 2)
+    code, err = main(["sweep", "feasibility", "--workers", "100000"], capsys)
+    assert code == 2 and "--workers" in err and "MAX_WORKERS_PER_CORE" in err
+    assert "1..8" in err
+    assert list(tmp_path.iterdir()) == []  # no output directory
+    sweep_run.check_workers(8)
+    with pytest.raises(SweepError, match="workers: expected an integer 1..8"):
+        sweep_run.run_sweep("feasibility", tmp_path / "out", workers=9)
+    assert not (tmp_path / "out").exists()
+
+
+def test_sweep_cells_times_ticks_bounded(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('base = "circle"\n[set]\nmode = "sampled"\nrate = 100000.0\n'
+                 'duration = 100.0\n[axes]\neta = {from = 0.1, to = 0.3, num = 70}\n')
+    with pytest.raises(SweepError, match=re.escape("70 cells of 7e+08 ticks")) as info:
+        load_spec(f).cells()
+    assert "MAX_SWEEP_TICKS" in str(info.value)
+    f.write_text(f.read_text().replace("num = 70", "num = 60"))
+    assert len(load_spec(f).cells()) == 60  # 6·10⁸ ticks: within the budget
