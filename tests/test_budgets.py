@@ -112,12 +112,14 @@ def test_batch_series_bounded_by_scenarios_times_ticks(no_runs):
         simulate_batch([sc, sc, sc], record="series")  # 3·10⁶ ticks
 
 
-def test_record_metrics_run_writes_only_metrics(tmp_path, capsys):
+def test_record_metrics_run_writes_only_metrics_with_progress(tmp_path, capsys):
     out = tmp_path / "run"
-    code, _ = main(["simulate", "circle", "--mode", "sampled", "--duration", "0.05",
-                    "--record", "metrics", "--out", str(out)], capsys)
+    code = cli.main(["simulate", "circle", "--mode", "sampled", "--duration", "0.05",
+                     "--record", "metrics", "--progress", "--out", str(out)])
+    err = capsys.readouterr().err
     assert code == 0
     assert sorted(p.name for p in out.iterdir()) == ["geometry.json", "metrics.json"]
+    assert "circle: 100.0 %" in err  # the compiled loop reports its chunks
 
 
 def test_record_metrics_refuses_animate(tmp_path, capsys, no_runs):

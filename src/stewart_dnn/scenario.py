@@ -67,9 +67,9 @@ __all__ = ["Scenario", "ScenarioError", "PAPER_SCENARIOS", "MODES", "MAX_TICKS",
 PAPER_SCENARIOS = ("circle", "infinity", "square")
 MODES = ("continuous", "sampled")
 
-#: Most ticks (sampled) or recorded samples (continuous) in one run: ``duration × rate``.
-#: Every tick's series stays in memory until the run ends; 10⁷ ticks is 2.8 hours of control
-#: at 1 kHz.
+#: Most ticks (sampled) or recorded samples (continuous) in one run: ``duration × rate``;
+#: 10⁷ ticks is 2.8 hours of control at 1 kHz. A run that records its series is bounded
+#: further by MAX_SERIES_TICKS (the memory budget, below).
 MAX_TICKS = 10_000_000
 #: Highest control / sample rate (Hz). A 10 µs period is beyond any hexapod servo loop
 #: (1-10 kHz).
