@@ -6,9 +6,12 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
 
 __all__ = ["Result", "json_safe", "dumps"]
 
@@ -45,7 +48,7 @@ class Result:
     lambda2, mu, objective`` (+ ``kkt_residual, iterations, clip, gap_to_exact`` when
     sampled), first axis time. ``metrics``: see :mod:`stewart_dnn.metrics`."""
 
-    scenario: object
+    scenario: Scenario
     series: dict[str, np.ndarray]
     metrics: dict
     # "ok"; "failed" when the run stopped early, "interrupted" when Ctrl-C stopped it (the
@@ -94,7 +97,10 @@ class Result:
             geometry = getattr(self.scenario, "geometry", None)
             if geometry is not None:
                 geometry.save(stage.path(d / "geometry.json"))
-            np.savez_compressed(stage.path(d / "series.npz"), **self.series)
+            # the cast: mypy matches ``**dict[str, ndarray]`` against the keyword
+            # ``allow_pickle: bool`` too, though no series is named so
+            np.savez_compressed(stage.path(d / "series.npz"),
+                                **cast(dict[str, Any], self.series))
             cols, names = [], []
             for key, arr in self.series.items():
                 a = np.asarray(arr, dtype=float)

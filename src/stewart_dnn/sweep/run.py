@@ -23,7 +23,7 @@ import time
 import uuid
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
@@ -160,8 +160,7 @@ def _run_single(cell_id: str, sc: Scenario, compare_exact: bool) -> dict:
     try:
         res = simulate(sc, compare_exact=compare_exact)
         extra = _no_lp_check()
-        ran = cast(Scenario, res.scenario)  # TODO(lead): Result.scenario is typed object
-        if ran.mode == "sampled" and res.metrics.get("clipped_ticks", 0) > 0:
+        if res.scenario.mode == "sampled" and res.metrics.get("clipped_ticks", 0) > 0:
             extra = _lp_check(res)
     except Exception as exc:  # noqa: BLE001 - any failure of one cell is that cell's row
         return _row(cell_id, None, "failed", f"{type(exc).__name__}: {exc}")
