@@ -16,6 +16,7 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from .solvers import METHODS, solve
 from .solvers.dnn import DETECT_ITER, PROBE_ITER, DualNeuralNetwork, inverse_factor
 from .solvers.exact import solve_exact
 from .tasks import PositionTask, Task, check_tasks, compiled_stack
-from .trajectories import Trajectory
+from .trajectories import Trajectory, _Builtin
 
 __all__ = ["Controller", "Tick", "PackedController", "RHO", "DETECT_ITER", "PROBE_ITER",
            "COND_THRESHOLD", "TICK_STATUS", "length_scaled_weight", "METRE_SCALE",
@@ -287,7 +288,7 @@ class Controller:
         self.exact_solver = exact_solver
         self.compare_exact = compare_exact
         self.polish = polish
-        etas = [lim.eta for lim in self.limits if isinstance(lim, LegSpeedLimit)]
+        etas = [np.asarray(lim.eta) for lim in self.limits if isinstance(lim, LegSpeedLimit)]
         self.box = np.min(etas, axis=0) if etas else None
         self._pack()
 
@@ -334,20 +335,21 @@ class Controller:
                             self.orientation_gain, reach_bound(g), _ORTHO_TOL)
         views["Rref"][:] = self._ref0
         traj = self.trajectory
-        self._traj_compiled = hasattr(traj, "_compiled") and traj._compiled()
-        if self._traj_compiled:  # a built-in path: the compiled tick evaluates it itself
-            views["traj"][:] = traj._code
-        # the first LegSpeedLimit, for faults that change one leg's bound: its index, its
-        # bounds in force, and its rows in the compiled limits (a view of iw: -1 for none)
-        self._speed_index = next((i for i, lim in enumerate(self.limits)
-                                  if isinstance(lim, LegSpeedLimit)), None)
-        self._speed_eta = None if self._speed_index is None else \
-            np.array(self.limits[self._speed_index].eta)
+        built_in = traj if isinstance(traj, _Builtin) and traj._compiled() else None
+        self._traj_compiled = built_in is not None
+        if built_in is not None:  # a built-in path: the compiled tick evaluates it itself
+            views["traj"][:] = built_in._code
+        # the first LegSpeedLimit, for faults that change one leg's bound: its index, the
+        # limit, its bounds in force (None: there is none), and its rows in the compiled
+        # limits (a view of iw: -1 for none)
+        self._speed = next(((i, lim, np.array(lim.eta)) for i, lim in enumerate(self.limits)
+                            if isinstance(lim, LegSpeedLimit)), None)
         self._qp_limits = list(self.limits)  # what the per-tick Python path stacks
         self._speed_rows = views["speed_rows"]
         row = 0
         for lim in self.limits:
-            n_rows = lim.affine(g)[0].shape[0] if aff is not None else 0
+            rows = lim.affine(g) if aff is not None else None  # all affine when aff is
+            n_rows = rows[0].shape[0] if rows is not None else 0
             if isinstance(lim, LegSpeedLimit):
                 self._speed_rows[:, 0] = row + np.arange(6)
                 self._speed_rows[:, 1] = row + 6 + np.arange(6)
@@ -380,18 +382,18 @@ class Controller:
             raise ValueError(f"leg: expected a leg index 0..5, got {leg!r}")
         if not (np.isfinite(eta) and eta >= 0):
             raise ValueError(f"eta: expected a non-negative speed (m/s), got {eta!r}")
-        if self._speed_index is None:
+        if self._speed is None:
             raise ValueError("set_leg_speed: the controller has no LegSpeedLimit among its "
                              "limits")
-        self._speed_eta[leg] = eta
+        index, speed_limit, speed_eta = self._speed
+        speed_eta[leg] = eta
         if self._packed:
             self._v["b0"][self._speed_rows[leg]] = eta
             self._v["tick_state"][K.D_LIMITS] = 1.0  # the next tick checks feasibility first
         # The Python path (and build_qp) stacks the limits every tick: there, the same box
         # rows with the bounds in force (a LegSpeedLimit's are positive; a locked leg's is 0).
-        B = self.limits[self._speed_index].affine(self.geometry)[0]
-        self._qp_limits[self._speed_index] = LinearLimit(
-            B, np.concatenate([self._speed_eta, self._speed_eta]))
+        B = speed_limit.affine(self.geometry)[0]
+        self._qp_limits[index] = LinearLimit(B, np.concatenate([speed_eta, speed_eta]))
         if self.box is not None:
             self.box = self.box.copy()
             self.box[leg] = min(self.box[leg], eta)
@@ -515,6 +517,7 @@ class Controller:
                               fopt[K.F_ORTHO_TOL]) if t - t == 0.0 else K.GUARD_TIME
         if guard:
             return self._stop(K.TICK_INVALID_INPUT, 0, guard, t, position, rotation)
+        qp: RedundancyQP
         if self._packed:
             K.assemble_packed(self._ws, self._iw, position, rotation, self._pd, self._vd)
             qp = _UncheckedQP(v["J"], v["A2"], v["alpha"], v["B"], v["b"], self._L1, self._L2,
@@ -555,11 +558,11 @@ class Controller:
     def last(self) -> Tick | None:
         """What the last tick did (built on first access, then kept)."""
         if self._last is None and self._tick is not None:
-            self._last = self._build_tick()
+            self._last = self._build_tick(self._tick)
         return self._last
 
-    def _build_tick(self) -> Tick:
-        t, general = self._tick
+    def _build_tick(self, tick: tuple) -> Tick:
+        t, general = tick
         v = self._v
         cond = np.nan
         if general is not None:
@@ -631,7 +634,7 @@ def _guard_reason(guard: int, ctrl: Controller, position: np.ndarray,
     return "failed: the network's state or answer became NaN or infinite"
 
 
-def _as_time(t: object) -> float:
+def _as_time(t: Any) -> float:
     if not isinstance(t, (str, bytes)):
         try:
             return float(t)
