@@ -10,10 +10,13 @@ from __future__ import annotations
 import functools
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import SupportsFloat
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _kernels as K
 from ._validate import as_matrix, is_number, read_text_file, toml_loads
@@ -64,26 +67,32 @@ class Geometry:
     (``docs/library.md``, "Units").
     """
 
+    # stored as validated: the arrays (6, 3), the stroke as two floats, the home height
+    # always a number (computed when not given): hence the explicit __init__
     base_points: np.ndarray
     platform_points: np.ndarray
-    stroke: tuple[float, float] | None = None
-    name: str = ""
-    home_height: float | None = None
+    stroke: tuple[float, float] | None
+    name: str
+    home_height: float
 
-    def __post_init__(self) -> None:
-        a = as_matrix(self.base_points, 3, "base_points", rows=6)
-        b = as_matrix(self.platform_points, 3, "platform_points", rows=6)
+    def __init__(self, base_points: ArrayLike, platform_points: ArrayLike,
+                 stroke: Sequence[SupportsFloat] | None = None, name: str = "",
+                 home_height: SupportsFloat | None = None) -> None:
+        a = as_matrix(base_points, 3, "base_points", rows=6)
+        b = as_matrix(platform_points, 3, "platform_points", rows=6)
         object.__setattr__(self, "base_points", a)
         object.__setattr__(self, "platform_points", b)
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "stroke", None)
         unit = self.length_unit
         if not isinstance(self.name, str):
             raise ValueError(f"name: expected a string, got {type(self.name).__name__}")
-        if self.stroke is not None:
+        if stroke is not None:
             try:
-                lo, hi = (float(v) for v in self.stroke)
+                lo, hi = (float(v) for v in stroke)
             except (TypeError, ValueError, OverflowError):
                 raise ValueError(
-                    f"stroke: expected (r_min, r_max), got {self.stroke!r}"
+                    f"stroke: expected (r_min, r_max), got {stroke!r}"
                 ) from None
             if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 < lo < hi):
                 raise ValueError(f"stroke: need 0 < r_min < r_max, got ({lo}, {hi})")
@@ -99,12 +108,12 @@ class Geometry:
                     and np.linalg.norm(b[i] - b[j]) < _SAME_POINT * unit
                 ):
                     raise ValueError(f"legs {i} and {j} are the same leg (same a_i and b'_i)")
-        if self.home_height is not None:
+        if home_height is not None:
             try:
-                h = float(self.home_height)
+                h = float(home_height)
             except (TypeError, ValueError, OverflowError):
                 raise ValueError(
-                    f"home_height: expected a positive number, got {self.home_height!r}"
+                    f"home_height: expected a positive number, got {home_height!r}"
                 ) from None
             if not np.isfinite(h) or h <= 0.0:
                 raise ValueError(f"home_height: expected a positive number, got {h}")
