@@ -25,11 +25,12 @@ import sys
 import tempfile
 import textwrap
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 
 import numpy as np
 
 from .controller import Controller
+from .errors import SolverError
 from .geometry import Geometry
 from .kinematics import jacobian
 from .limits import Limit
@@ -43,6 +44,13 @@ __all__ = ["run_bench", "plain_tick_loop", "plain_ticks", "our_ticks", "nrt_allo
            "allocations_per_tick", "slow_ticks", "format_slow_ticks", "extension_ticks"]
 
 
+def _start(sc: Scenario) -> Pose:
+    """The run's first pose: ``Scenario`` fills ``initial_pose`` (the home pose) when it is
+    not given, so it is never None here."""
+    assert sc.initial_pose is not None, "Scenario.__post_init__ sets initial_pose"
+    return sc.initial_pose
+
+
 # ---------------------------------------------------------------------- (a) baseline
 def plain_ticks(sc: Scenario, dt: float = 1e-3) -> Iterator[tuple[float, np.ndarray]]:
     """The closed loop as a user would write it with numpy and qpsolvers, one tick per
@@ -51,8 +59,9 @@ def plain_ticks(sc: Scenario, dt: float = 1e-3) -> Iterator[tuple[float, np.ndar
 
     a, bp = sc.geometry.base_points, sc.geometry.platform_points
     eta, gain = sc.eta, sc.sampled_gain
-    p = np.array(sc.initial_pose.position)
-    R = np.array(sc.initial_pose.rotation)
+    pose0 = _start(sc)
+    p = np.array(pose0.position)
+    R = np.array(pose0.rotation)
     r = np.linalg.norm(p + bp @ R.T - a, axis=1)
     P = np.eye(12)
     q = np.zeros(12)
@@ -82,6 +91,9 @@ def plain_ticks(sc: Scenario, dt: float = 1e-3) -> Iterator[tuple[float, np.ndar
         A = np.block([[J, -np.eye(6)], [A2, np.zeros((3, 6))]])
         b = np.concatenate([np.zeros(6), alpha])
         z = solve_qp(P, q, G, h, A, b, solver="daqp")
+        if z is None:  # infeasible (or daqp failed): the baseline has no relaxation
+            raise SolverError(f"plain_ticks: daqp found no solution at tick {i} "
+                              f"(t = {i * dt:g} s, eta = {eta:g})")
         tau = np.clip(z[6:], -eta, eta)
         r = r + tau * dt
         for _ in range(20):  # Newton on the twist for the new pose
@@ -109,7 +121,7 @@ def our_ticks(sc: Scenario, solver: str, arrays: bool, dt: float = 1e-3,
     ``slow_at``, the speed bound of each leg in ``legs`` (all by default) drops to
     ``slow_eta`` from that tick on, in the controller and in the plant (0: locked).
     ``tasks``, ``limits``: extra ones, as :func:`simulate` takes them."""
-    plant = KinematicPlant(sc.geometry, sc.initial_pose)
+    plant = KinematicPlant(sc.geometry, _start(sc))
     ctrl = Controller(sc.geometry, sc.trajectory, [*sc.limits, *limits], solver=solver,
                       gain=sc.sampled_gain, eps=sc.eps, tol=tol, tasks=tasks)
     pose = plant.pose
@@ -140,7 +152,7 @@ def _gap(sc: Scenario, solver: str, ticks: int, dt: float = 1e-3) -> float:
     return float(res.metrics["max_gap_to_exact"])
 
 
-def _interleaved(factories: dict[str, Callable[[], Iterator]], ticks: int, runs: int = 5,
+def _interleaved(factories: Mapping[str, Callable[[], Iterator]], ticks: int, runs: int = 5,
                  turns: int = 4, skip: int = 50) -> dict[str, np.ndarray]:
     """Time ``runs`` runs of ``ticks`` ticks of every loop; returns each loop's per-tick
     seconds, shape ``(runs, ticks)``.
@@ -299,7 +311,8 @@ def nrt_allocations(fn: Callable[[], object]) -> int | None:
     """How many heap allocations numba's runtime makes while ``fn()`` runs (its own
     counter, switched on for the call); None where this numba cannot count them."""
     try:
-        from numba.core.runtime import _nrt_python as nrt
+        # a C extension module: no source or stub for mypy to read
+        from numba.core.runtime import _nrt_python as nrt  # type: ignore[attr-defined]
         from numba.core.runtime import rtsys
     except ImportError:  # pragma: no cover - the counter is numba's, not a public API
         return None
@@ -331,7 +344,8 @@ def allocations_per_tick(ticks: int = 200) -> dict:
             fn = make(n)
             fn()  # compile, first buffers
             counts.append(nrt_allocations(fn))
-        return None if None in counts else (counts[1] - counts[0]) / ticks
+        c1, c2 = counts
+        return None if c1 is None or c2 is None else (c2 - c1) / ticks
 
     base = Scenario.load("circle")
     locked = Fault(2, ticks // 5 * 1e-3, "locked")
@@ -340,16 +354,22 @@ def allocations_per_tick(ticks: int = 200) -> dict:
     noop = numba.njit(lambda *args: None)
     out: dict = {"simulate": {}, "simulate_batch": {}, "step_arrays_apply": {}}
     for name, sc in cases.items():
-        out["simulate"][name] = per_tick(lambda n, sc=sc: functools.partial(
-            simulate, sc.with_overrides(duration=n * 1e-3), mode="sampled",
-            compare_exact=False))
-        out["simulate_batch"][name] = per_tick(lambda n, sc=sc: functools.partial(
-            simulate_batch, [sc.with_overrides(duration=n * 1e-3)] * 2, record="metrics"))
+        def single(n: int, sc: Scenario = sc) -> Callable[[], object]:
+            return functools.partial(simulate, sc.with_overrides(duration=n * 1e-3),
+                                     mode="sampled", compare_exact=False)
+
+        def batch(n: int, sc: Scenario = sc) -> Callable[[], object]:
+            return functools.partial(simulate_batch, [sc.with_overrides(duration=n * 1e-3)] * 2,
+                                     record="metrics")
+
+        out["simulate"][name] = per_tick(single)
+        out["simulate_batch"][name] = per_tick(batch)
 
         def loop(n, sc=sc, boxing_only=False):
             ctrl = _controller(sc)
-            plant = KinematicPlant(sc.geometry, sc.initial_pose)
-            p, R = np.array(sc.initial_pose.position), np.array(sc.initial_pose.rotation)
+            pose0 = _start(sc)
+            plant = KinematicPlant(sc.geometry, pose0)
+            p, R = np.array(pose0.position), np.array(pose0.rotation)
 
             def run():
                 for i in range(n):
@@ -364,7 +384,8 @@ def allocations_per_tick(ticks: int = 200) -> dict:
 
         ticked = per_tick(loop)
         boxed = per_tick(functools.partial(loop, boxing_only=True))
-        out["step_arrays_apply"][name] = None if None in (ticked, boxed) else ticked - boxed
+        out["step_arrays_apply"][name] = (None if ticked is None or boxed is None
+                                          else ticked - boxed)
     return out
 
 
