@@ -28,7 +28,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -123,10 +123,11 @@ def _check_geometry(geometry: object) -> Geometry:
 
 def _positions(positions: object, key: str = "positions") -> np.ndarray:
     P = as_array(positions, key)
+    given = P.shape
     if P.ndim == 1:
         P = P[None, :]
     if P.ndim != 2 or P.shape[1] != 3:
-        raise ValueError(f"{key}: expected shape (N, 3), got {np.shape(positions)}")
+        raise ValueError(f"{key}: expected shape (N, 3), got {given}")
     if P.shape[0] == 0:
         raise ValueError(f"{key}: no poses (an empty array)")
     if not np.all(np.isfinite(P)):
@@ -243,10 +244,11 @@ def euler_matrices(angles: object) -> np.ndarray:
     Rx(−θx)``: scipy's intrinsic ``"ZYX"`` sequence of ``(−θz, −θy, −θx)``.
     """
     A = as_array(angles, "angles")
+    given = A.shape
     if A.ndim == 1:
         A = A[None, :]
     if A.ndim != 2 or A.shape[1] != 3:
-        raise ValueError(f"angles: expected shape (N, 3), got {np.shape(angles)}")
+        raise ValueError(f"angles: expected shape (N, 3), got {given}")
     if not np.all(np.isfinite(A)):
         raise ValueError("angles: contains NaN or infinite entries")
     return Rotation.from_euler("ZYX", -A[:, ::-1]).as_matrix()
@@ -440,7 +442,7 @@ def required_speed_bound(geometry: Geometry, positions: object, rotations: objec
 
 
 # ====================================================================== workspace
-def _index_names(index: object) -> tuple[str, ...]:
+def _index_names(index: str | Sequence[str]) -> tuple[str, ...]:
     names = (index,) if isinstance(index, str) else tuple(index)
     for name in names:
         if name not in INDEX_NAMES:
@@ -595,8 +597,11 @@ class WorkspaceMap:
     def save(self, path: str | Path) -> Path:
         """Write an ``.npz`` with the axes, rotation, η and every array."""
         path = Path(path)
+        # the cast: mypy matches ``**dict[str, ndarray]`` against the keyword
+        # ``allow_pickle: bool`` too, though no index is named so
         np.savez_compressed(path, x=self.x, y=self.y, z=self.z, rotation=self.rotation,
-                            eta=self.eta, geometry=self.geometry_name, **self.values)
+                            eta=self.eta, geometry=self.geometry_name,
+                            **cast(dict[str, Any], self.values))
         return path
 
 
