@@ -30,6 +30,7 @@ import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
@@ -403,22 +404,26 @@ def _write_mp4(frames: Iterator[np.ndarray], path: Path, fps: float,
     ffmpeg has finished it; on Ctrl-C, the frames sent so far."""
     n, stopped = 0, False
     proc = None
+    stdin: IO[bytes] | None = None  # proc's (stdin=PIPE)
     with atomic_path(path) as tmp:
         try:
             for f in frames:
-                if proc is None:
+                if stdin is None:
                     h, w = f.shape[0] // 2 * 2, f.shape[1] // 2 * 2  # yuv420p: even sizes
                     proc = subprocess.Popen(
                         [exe, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt",
                          "rgb24", "-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-", "-pix_fmt",
                          "yuv420p", "-vcodec", "libx264", str(tmp)], stdin=subprocess.PIPE)
-                proc.stdin.write(np.ascontiguousarray(f[:h, :w]).tobytes())
+                    stdin = proc.stdin
+                    assert stdin is not None  # stdin=PIPE
+                stdin.write(np.ascontiguousarray(f[:h, :w]).tobytes())
                 n += 1
         except KeyboardInterrupt:
             stopped = True
         finally:
             if proc is not None:
-                proc.stdin.close()
+                if proc.stdin is not None:  # always (stdin=PIPE)
+                    proc.stdin.close()
                 if proc.wait() != 0 and stopped:  # ffmpeg had the Ctrl-C too
                     raise Interrupted(0, f"interrupted after {n} frames; ffmpeg stopped "
                                       "too, nothing written")

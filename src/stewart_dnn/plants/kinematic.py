@@ -83,8 +83,9 @@ class KinematicPlant:
         self._cap[leg] = float(speed)
 
     def _check_stroke(self, r: np.ndarray, what: str) -> None:
-        if not self.geometry.within_stroke(r):
-            lo, hi = self.geometry.stroke
+        stroke = self.geometry.stroke  # within_stroke is True without one
+        if stroke is not None and not self.geometry.within_stroke(r):
+            lo, hi = stroke
             i = int(np.argmax(np.maximum(lo - r, r - hi)))
             raise KinematicsError(
                 f"{what}: leg {i} length {r[i]:.6g} m is outside the stroke [{lo}, {hi}] m"
