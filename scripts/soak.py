@@ -198,6 +198,8 @@ def interrupt_check(runs: int, seed: int = 0, spread_s: float = 6.0, log=print) 
                 + (f"{n} samples read back" if not kind else f"{kind.upper()}: {what}")
                 + (f"; left {', '.join(left)}" if left else "")
                 + ("; TRACEBACK" if "Traceback" in err else ""))
+            if kind or "Traceback" in err or rc not in (0, 130):
+                log("      stderr: " + "      ".join(lines[-12:]))
     counts["ok"] = not (counts["tracebacks"] or counts["lost"] or counts["half-written"]
                         or counts["temporary files left"] or counts["other exit"])
     return counts

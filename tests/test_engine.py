@@ -42,7 +42,7 @@ def test_compiled_loop_equals_python_step_loop(name, eta):
         np.testing.assert_allclose(fast.series[key], slow.series[key], rtol=0, atol=1e-12,
                                    err_msg=key)
     for key, v in slow.metrics.items():
-        if key != "wall_s" and isinstance(v, float):
+        if key not in ("wall_s", "gap_to_exact_s") and isinstance(v, float):  # times differ
             assert fast.metrics[key] == pytest.approx(v, rel=1e-9, abs=1e-12), key
 
 

@@ -101,15 +101,15 @@ def _path(text: str) -> str:
     return text
 
 
-def _out_dir(args: argparse.Namespace, flag: str = "--out", **rules):
-    """The locked output directory of a command (:func:`stewart_dnn.outputs.output_directory`,
+def _out_dir(args: argparse.Namespace):
+    """The locked ``--out`` directory of a command (:func:`stewart_dnn.outputs.output_directory`,
     every rule checked before any work), or a no-op context when ``--out`` was not given."""
     from .outputs import output_directory
 
     if args.out is None:
         return contextlib.nullcontext(None)
-    return output_directory(args.out, flag, overwrite=getattr(args, "overwrite", False),
-                            command=args.command_line, **rules)
+    return output_directory(args.out, "--out", overwrite=args.overwrite,
+                            command=args.command_line)
 
 
 def _output_file(path: str, flag: str) -> None:
@@ -165,6 +165,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _simulate_into(args: argparse.Namespace, sc, out: Path | None) -> int:
+    from . import plots  # noqa: F401 (imported before the run: see _save_run)
     from .errors import Interrupted
     from .simulate import simulate
 
@@ -214,6 +215,9 @@ def _simulate_into(args: argparse.Namespace, sc, out: Path | None) -> int:
 
 
 def _save_run(res, out: Path, figures: bool) -> None:
+    """Save a run (its figures, or none). Everything it imports is imported before the run:
+    a Ctrl-C during an import would leave a half-imported module that breaks the save made
+    again after it."""
     from .plots import remove_figures, save_figures
 
     res.save(out)

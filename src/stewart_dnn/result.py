@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import zipfile  # noqa: F401 (see below)
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -11,6 +12,10 @@ from typing import Any
 import numpy as np
 
 __all__ = ["Result", "json_safe", "dumps"]
+
+# zipfile: numpy's savez imports it when first called; imported with this module, so that a
+# Ctrl-C during a save never cuts that import short (a half-imported module would break the
+# save made again after the Ctrl-C).
 
 
 def json_safe(value: Any) -> Any:
