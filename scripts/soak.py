@@ -144,7 +144,8 @@ def _judge(d: Path, rc: int, err: str) -> tuple[str, str, int]:
                                        f"({status})", n)
     if "wrote the finished run" in err:  # interrupted while saving: the whole run
         return ("", "", n) if status == "ok" else ("lost", f"status {status}", n)
-    # finished (rc 0), or interrupted after saving: the whole run and its figures
+    # finished (rc 0, or killed as it exited), or interrupted after saving: the whole run and
+    # its figures
     return ("", "", n) if status == "ok" and figures else (
         "lost", f"exit {rc}, status {status}, figures {'all' if figures else 'missing'}", n)
 
@@ -152,7 +153,7 @@ def _judge(d: Path, rc: int, err: str) -> tuple[str, str, int]:
 def interrupt_check(runs: int, seed: int = 0, spread_s: float = 6.0, log=print) -> dict:
     """SIGINT ``runs`` simulate processes at random moments; count what was lost."""
     rng = random.Random(seed)
-    counts = {"runs": runs, "finished": 0, "interrupted": 0, "other exit": 0,
+    counts = {"runs": runs, "finished": 0, "interrupted": 0, "killed at exit": 0, "other exit": 0,
               "tracebacks": 0, "lost": 0, "half-written": 0, "temporary files left": 0}
     env = dict(os.environ, MPLBACKEND="Agg")
     with tempfile.TemporaryDirectory() as tmp:
@@ -185,11 +186,14 @@ def interrupt_check(runs: int, seed: int = 0, spread_s: float = 6.0, log=print) 
             rc = p.wait(600)
             reader.join(60)
             err = "".join(lines)
-            counts["finished" if rc == 0 else "interrupted" if rc == 130 else "other exit"] += 1
+            kind, what, n = _judge(d, rc, err)
+            # -SIGINT: the signal came as the interpreter was exiting (its handlers gone),
+            # after the command had finished; what it wrote must be whole
+            counts["finished" if rc == 0 else "interrupted" if rc == 130 else
+                   "killed at exit" if rc == -signal.SIGINT else "other exit"] += 1
             counts["tracebacks"] += "Traceback" in err
             left = [f.name for f in d.rglob(".*")] if d.exists() else []
             counts["temporary files left"] += bool(left)
-            kind, what, n = _judge(d, rc, err)
             if kind:
                 counts[kind] += 1
             said = [ln for ln in lines if ln.startswith("stewart-dnn: ")]
@@ -198,7 +202,7 @@ def interrupt_check(runs: int, seed: int = 0, spread_s: float = 6.0, log=print) 
                 + (f"{n} samples read back" if not kind else f"{kind.upper()}: {what}")
                 + (f"; left {', '.join(left)}" if left else "")
                 + ("; TRACEBACK" if "Traceback" in err else ""))
-            if kind or "Traceback" in err or rc not in (0, 130):
+            if kind or "Traceback" in err or rc not in (0, 130, -signal.SIGINT):
                 log("      stderr: " + "      ".join(lines[-12:]))
     counts["ok"] = not (counts["tracebacks"] or counts["lost"] or counts["half-written"]
                         or counts["temporary files left"] or counts["other exit"])
@@ -222,7 +226,8 @@ def main() -> int:
             ap.error(f"--interrupts: expected a positive count, got {args.interrupts}")
         c = interrupt_check(args.interrupts, args.seed)
         print(f"{c['runs']} runs SIGINT at random moments: {c['interrupted']} interrupted, "
-              f"{c['finished']} finished first, {c['other exit']} other exits; files lost "
+              f"{c['finished']} finished first, {c['killed at exit']} killed as they exited "
+              f"after finishing, {c['other exit']} other exits; files lost "
               f"{c['lost']}, half-written {c['half-written']}, temporary files left "
               f"{c['temporary files left']}, tracebacks {c['tracebacks']}: "
               f"{'ok' if c['ok'] else 'FAILED'}")

@@ -221,3 +221,49 @@ def test_os_errors_are_said_in_words(tmp_path, capsys):
                      "--out", str(tmp_path / "f" / "w")]) == 2
     err = capsys.readouterr().err
     assert "Errno" not in err and "a part of the path is a file, not a directory" in err
+
+
+@pytest.mark.slow
+def test_second_sweep_into_a_locked_out_is_refused(tmp_path):
+    from stewart_dnn.outputs import lock_directory
+
+    d = tmp_path / "d"
+    d.mkdir()
+    with lock_directory(d, command="stewart-dnn sweep gains --out d"):
+        p = run("sweep", "gains", "--out", str(d), "--workers", "1", "--baseline", "0")
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert f"--out {d}: being written by pid {os.getpid()} (stewart-dnn sweep gains --out d)" \
+        in p.stderr
+    assert list(d.iterdir()) == []
+
+
+def test_sweep_into_a_directory_with_files_needs_resume(tmp_path, capsys):
+    (tmp_path / "x.txt").write_text("x")
+    assert cli.main(["sweep", "gains", "--out", str(tmp_path), "--baseline", "0"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"stewart-dnn: error: --out {tmp_path}: exists and is not empty; add --resume to "
+        "continue the sweep in it, or choose another directory")
+
+
+@pytest.mark.slow
+def test_ctrl_c_of_a_sweep_prints_no_worker_tracebacks(tmp_path):
+    """A terminal's Ctrl-C goes to the whole process group, Dask's workers included."""
+    p = subprocess.Popen([sys.executable, "-m", "stewart_dnn", "sweep", "feasibility", "--out",
+                          str(tmp_path / "s"), "--workers", "2", "--baseline", "0"],
+                         text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         start_new_session=True)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(p.stderr.readline, "")),
+                              daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 600  # a bound on waiting, not an assertion on speed
+    while not any(" cells " in line for line in lines) and p.poll() is None:
+        assert time.monotonic() < deadline, "".join(lines)
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGINT)
+    assert p.wait(timeout=300) == 130
+    reader.join(timeout=60)
+    err = "".join(lines)
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert err.rstrip().endswith(f"interrupted: finished cells are saved in {tmp_path / 's'}"
+                                 "/parts; run again with --resume to continue")
