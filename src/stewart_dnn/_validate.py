@@ -16,10 +16,24 @@ file), NaN and ±inf are never finite numbers.
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, TypeGuard
 
 import numpy as np
+
+# the one TOML reader of the package (tomli before Python 3.11)
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+TOMLDecodeError = tomllib.TOMLDecodeError
+
+
+def toml_loads(text: str) -> dict[str, Any]:
+    """``tomllib.loads`` (``tomli`` before Python 3.11)."""
+    return tomllib.loads(text)
 
 __all__ = ["is_number", "is_integer", "describe", "as_str", "as_bool", "as_int", "as_number",
            "as_positive", "as_vec3", "check_value", "check_option", "Maximum", "KINDS", "as_array",
@@ -40,6 +54,8 @@ KINDS = ("any", "str", "bool", "int", "count", "num", "pos", "nonneg", "vec3")
 
 ErrorType = type[ValueError]
 
+_BOM = "\ufeff"  # U+FEFF at the start of a file: a byte-order mark, not text
+
 
 class Maximum(NamedTuple):
     """A named upper bound of one setting: ``value`` in ``unit``, documented as ``name``."""
@@ -49,13 +65,13 @@ class Maximum(NamedTuple):
     unit: str
 
 
-def is_number(value: object) -> bool:
+def is_number(value: object) -> TypeGuard[int | float | np.integer | np.floating]:
     """A real number: a Python or NumPy integer or float, not a bool (nor ``np.bool_``)."""
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
         value, (bool, np.bool_))
 
 
-def is_integer(value: object) -> bool:
+def is_integer(value: object) -> TypeGuard[int | np.integer]:
     """A Python or NumPy integer, not a bool."""
     return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
@@ -90,10 +106,10 @@ def as_int(value: object, key: str, *, lo: int | None = None, hi: int | None = N
            maximum: Maximum | None = None, error: ErrorType = ValueError) -> int:
     """``value`` as an ``int``: an integer (not a bool, not a float) in ``lo..hi`` (either
     bound may be omitted); ``maximum``: a named bound checked after those."""
-    if not is_integer(value) or (lo is not None and value < lo) or (  # type: ignore[operator]
-            hi is not None and value > hi):  # type: ignore[operator]
+    if not is_integer(value) or (lo is not None and value < lo) or (
+            hi is not None and value > hi):
         raise error(f"{key}: expected {_integer_range(lo, hi)}, got {value!r}")
-    v = int(value)  # type: ignore[call-overload]
+    v = int(value)
     if maximum is not None and v > maximum.value:
         raise error(f"{key}: {v} {maximum.unit} is above the maximum {maximum.value} "
                     f"({maximum.name})")
@@ -121,7 +137,7 @@ def as_number(value: object, key: str, kind: str = "num", *, maximum: Maximum | 
     if not is_number(value):
         raise error(f"{key}: expected a number, got {describe(value)}")
     try:
-        v = float(value)  # type: ignore[arg-type]
+        v = float(value)
     except OverflowError:
         raise error(f"{key}: expected a finite number, got an integer too large for a "
                     "float") from None
@@ -211,11 +227,16 @@ def _finite_readonly(arr: np.ndarray, key: str) -> np.ndarray:
     return arr
 
 
+def _shape(value: object) -> tuple[int, ...]:
+    # numpy's stub takes array-likes only; at run time np.shape takes any object
+    return np.shape(value)  # type: ignore[call-overload]
+
+
 def as_vector(value: object, n: int, key: str) -> np.ndarray:
     """``value`` as a finite, read-only (n,) array (a scalar counts as one value)."""
     arr = np.atleast_1d(as_array(value, key))
     if arr.shape != (n,):
-        raise ValueError(f"{key}: expected {n} values, got shape {np.shape(value)}")
+        raise ValueError(f"{key}: expected {n} values, got shape {_shape(value)}")
     return _finite_readonly(arr, key)
 
 
@@ -234,13 +255,17 @@ def as_matrix(value: object, cols: int, key: str, rows: int | None = None,
         arr.shape[0] == rows if rows is not None
         else 1 <= arr.shape[0] <= (max_rows or arr.shape[0]))
     if not ok:
-        raise ValueError(f"{key}: expected shape ({want_rows}, {cols}), got {np.shape(value)}")
+        raise ValueError(f"{key}: expected shape ({want_rows}, {cols}), got {_shape(value)}")
     return _finite_readonly(arr, key)
 
 
 def read_text_file(path: object, key: str) -> str:
     """The UTF-8 text of a regular file of at most :data:`MAX_FILE_BYTES`; otherwise a
-    ``ValueError`` naming ``key`` and the path (an ``OSError`` only for the read itself)."""
+    ``ValueError`` naming ``key`` and the path (an ``OSError`` only for the read itself).
+
+    The one place the package reads an input file (scenarios, geometries, sweeps): a
+    leading UTF-8 byte-order mark, which some Windows editors write and which TOML and JSON
+    parsers reject ("Invalid statement (line 1, column 1)"), is dropped."""
     p = Path(path)  # type: ignore[arg-type]
     if not p.exists():
         raise ValueError(f"{key}: {p}: no such file")
@@ -251,6 +276,17 @@ def read_text_file(path: object, key: str) -> str:
     if len(data) > MAX_FILE_BYTES:
         raise ValueError(f"{key}: {p}: larger than {MAX_FILE_BYTES} bytes (not an input file)")
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8").removeprefix(_BOM)
     except UnicodeDecodeError as exc:
         raise ValueError(f"{key}: {p}: not UTF-8 text (byte {exc.start})") from None
+
+
+def as_list_of(values: Any, cls: type, key: str) -> list:
+    """``values`` (one ``cls`` or a sequence of them) as a list, every entry a ``cls`` (a
+    ``ValueError`` naming the first that is not, and the class to subclass)."""
+    items = [values] if isinstance(values, cls) else list(values)
+    for i, item in enumerate(items):
+        if not isinstance(item, cls):
+            raise ValueError(f"{key}[{i}]: expected a {cls.__name__} (a subclass of "
+                             f"{cls.__module__}.{cls.__name__}), got {type(item).__name__}")
+    return items

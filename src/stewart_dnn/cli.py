@@ -152,9 +152,12 @@ def _progress_printer(label: str, enabled: bool):
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .errors import ScenarioError
     from .scenario import Scenario
 
     sc = Scenario.load(args.scenario)  # errors in the file stop here, before any computation
+    if args.animate is not None and args.record == "metrics":
+        raise ScenarioError("--animate: an animation needs the series (not --record metrics)")
     if args.animate is not None:  # a bad file name fails here, before the run
         from .animate import check_output
 
@@ -174,7 +177,7 @@ def _simulate_into(args: argparse.Namespace, sc, out: Path | None) -> int:
         res = simulate(sc, mode=args.mode, solver=args.solver, gain=args.gain, rate=args.rate,
                        eps=args.eps, eta=args.eta, duration=args.duration, plant=args.plant,
                        orientation_gain=args.orientation_gain, compare_exact=args.compare_exact,
-                       progress=_progress_printer(sc.name, show))
+                       record=args.record, progress=_progress_printer(sc.name, show))
     except Interrupted as exc:
         if exc.result is None:  # nothing computed yet: nothing to keep
             raise
@@ -184,7 +187,7 @@ def _simulate_into(args: argparse.Namespace, sc, out: Path | None) -> int:
     saving = ""
     if out is not None:
         try:
-            _save_run(res, out, figures=res.status != "interrupted")
+            _save_run(res, out, figures=res.status != "interrupted" and bool(res.series))
         except KeyboardInterrupt:  # the run is computed: keep it, without the figures
             _save_run(res, out, figures=False)
             saving = "interrupted while saving"
@@ -229,8 +232,8 @@ def _save_run(res, out: Path, figures: bool) -> None:
 
 def _run_verdict(res, strict: bool) -> int:
     """Exit code of a finished run, with one stderr line for what went wrong: 2 for a run
-    that stopped early, else 3 under ``--strict`` when any tick was relaxed, clipped or ran
-    out of steps, else 0 (with a warning line)."""
+    that stopped early, else 3 under ``--strict`` when any tick was relaxed, clipped, ran
+    out of steps, refused or failed, else 0 (with a warning line)."""
     if res.status != "ok":
         print(f"stewart-dnn: error: the run stopped at {res.message}", file=sys.stderr)
         return 2
@@ -240,6 +243,8 @@ def _run_verdict(res, strict: bool) -> int:
          f"residual {m.get('max_task_residual', 0.0):.3g} m/s)"),
         ("clipped_ticks", "ticks clipped to the limits"),
         ("max_iter_ticks", "ticks out of network steps"),
+        ("invalid_input_ticks", "ticks refused (the measured pose was no pose; command zero)"),
+        ("failed_ticks", "ticks failed (non-finite network state; command zero)"),
         ("singular_ticks", "ticks near a singularity")) if m.get(k, 0)]
     if m.get("max_bound_violation", 0.0) > 0:
         issues.append(f"legs driven beyond η by up to {m['max_bound_violation']:.3g} m/s (the "
@@ -294,6 +299,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         indices,
         leg_forces,
         load_geometry,
+        reachability,
         speed_capability,
     )
     from .geometry import Geometry
@@ -313,6 +319,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         "euler_paper_deg": list(args.euler_deg),
         "leg_lengths_m": r.tolist(),
         "within_stroke": g.within_stroke(r),
+        "above_base": bool(reachability(g, P, R)["above_base"][0]),
         "indices": {k: float(v[0]) for k, v in idx.items() if k != "singular_values"},
         "characteristic_length_m": args.length,
         "singular_values": idx["singular_values"][0].tolist(),
@@ -335,6 +342,9 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
           f"θ = {list(args.euler_deg)}°")
     print(f"  leg lengths (m)        {np.array2string(r, precision=4)}"
           f"{'' if out['within_stroke'] else '  (outside the stroke)'}")
+    if not out["above_base"]:
+        print("  below the base: a leg points down through the base plane (no pose of the "
+              "machine)")
     for k, v in out["indices"].items():
         print(f"  {k:22s} {v:.6g}")
     print(f"  speed capability at η = {args.eta:g} m/s:")
@@ -434,11 +444,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     from .outputs import output_directory
     from .sweep import ProgressBar, SweepError, load_spec, require_extra, run_sweep
+    from .sweep.run import check_workers
 
     for opt, v, least in (("--workers", args.workers, 1), ("--chunk", args.chunk, 1),
                           ("--baseline", args.baseline, 0)):
         if v is not None and v < least:
             raise SweepError(f"{opt}: expected an integer ≥ {least}, got {v}")
+    check_workers(args.workers, "--workers")
     require_extra()
     spec = load_spec(args.spec)  # the file and every cell are checked before any work
     if args.workers is not None and (args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")):
@@ -500,8 +512,8 @@ def _cmd_compile(args: argparse.Namespace) -> int:
 
 # The stages of stewart_dnn.warmup that each command compiles on first use, for the notice.
 _STAGES_OF = {
-    "ik": ("kinematics",), "fk": ("kinematics",), "analyze": ("kinematics",),
-    "workspace": ("kinematics",),
+    "ik": ("inverse kinematics",), "fk": ("forward kinematics",),
+    "analyze": ("inverse kinematics",), "workspace": ("inverse kinematics",),
     "simulate": ("controller tick (network)", "kinematic plant", "sampled run"),
     "reproduce": ("controller tick (network)", "controller tick (exact, pinv)",
                   "kinematic plant", "sampled run", "continuous run"),
@@ -577,6 +589,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="sampled network runs: also solve the ticks' QPs exactly (daqp) "
                      "for max_gap_to_exact: every tick, every tick up to 10⁴ and 10⁴ evenly "
                      "spaced ones of a longer run (default), or none")
+    sim.add_argument("--record", choices=["series", "metrics"], default="series",
+                     help="keep every tick's series (default; at most MAX_SERIES_TICKS, the "
+                     "2 GB budget), or only the running metrics: bounded memory for any "
+                     "length (compiled sampled network runs; no figures, no series files)")
     sim.add_argument("--progress", action="store_true",
                      help="progress lines on stderr even when it is not a terminal")
     sim.add_argument("--strict", action="store_true",

@@ -12,29 +12,39 @@ it; every clip is recorded.
 from __future__ import annotations
 
 import functools
+import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from . import _kernels as K
 from .geometry import Geometry
 from .limits import LegSpeedLimit, Limit, LinearLimit, affine_rows, box_rows, check_limits
-from .pose import Pose
+from .pose import _ORTHO_TOL, Pose
 from .qp import KKT_KEYS, RHO, RedundancyQP, Solution
 from .solvers import METHODS, solve
 from .solvers.dnn import DETECT_ITER, PROBE_ITER, DualNeuralNetwork, inverse_factor
 from .solvers.exact import solve_exact
 from .tasks import PositionTask, Task, check_tasks, compiled_stack
-from .trajectories import Trajectory
+from .trajectories import Trajectory, _Builtin
 
 __all__ = ["Controller", "Tick", "PackedController", "RHO", "DETECT_ITER", "PROBE_ITER",
-           "COND_THRESHOLD", "TICK_STATUS"]
+           "COND_THRESHOLD", "TICK_STATUS", "length_scaled_weight", "METRE_SCALE",
+           "REACH_FACTOR"]
 
 # Jacobian condition number above which a tick is marked near-singular: past it a leg-rate
 # error of 1e-9 m/s (the KKT tolerance) can mean a pose-rate error of 1e-3.
 COND_THRESHOLD = 1e6
-TICK_STATUS = ("optimal", "relaxed", "max_iter")
+# A tick's status by its code (``_kernels.TICK_*``): solved, relaxed (note 8), out of steps;
+# refused, its inputs no pose or no time; failed, its state or answer not finite. The last
+# two send a zero command and discard the warm state (docs/robustness.md).
+TICK_STATUS = ("optimal", "relaxed", "max_iter", "invalid_input", "failed")
+# A measured position farther from the base's origin than this many times the platform's
+# reach (:func:`reach_bound`) is no pose of it: a sensor glitch, an uninitialised buffer.
+REACH_FACTOR = 1e3
 
 
 @dataclass(frozen=True)
@@ -46,7 +56,9 @@ class Tick:
     solution: Solution  # the solver's answer (before clipping)
     clip: float  # max amount by which the solver's τ left the box (0 if inside)
     gap_to_exact: float  # max |τ − τ_exact| of this tick's QP (nan unless compare_exact)
-    status: str = "optimal"  # "optimal", "relaxed" (task not met: see task_residual), "max_iter"
+    # "optimal", "relaxed" (task not met: see task_residual), "max_iter"; "invalid_input"
+    # (the inputs are no pose or time) and "failed" (non-finite state): τ = 0, state reset
+    status: str = "optimal"
     task_residual: float = 0.0  # ‖A2 π̇ − α‖ (m/s) of the command's QP solution
     cond: float = float("nan")  # condition number of the Jacobian at the measured pose
 
@@ -74,6 +86,51 @@ class PackedController:
     def segment(self, name: str) -> np.ndarray:
         """The segment ``name`` (one of ``_kernels.SEGMENTS``), shaped, read-only."""
         return K.segment_views(self.ws, self.iw)[name]
+
+
+#: Sizes (``Geometry.size``, the largest attachment radius, m) within which the paper's
+#: identity weight Λ1 = I is used without a warning. Λ1 = I weighs a rotation rate ω as the
+#: linear speed it gives 1 m from the axis; on a rig of size s the weight that means the same
+#: is s² (``length_scale = s``), so outside this range the default misweighs the rotation
+#: more than 100-fold, one way or the other. The paper's circle scaled by 3000 (identity
+#: weights) runs out of network steps on 177 of its 2001 ticks, by 10⁴ on 1887; scaled by
+#: 0.01 or 100 it tracks, but solves another problem (relative errors 8.3794e-6 and
+#: 8.3637e-6 where the paper's run has 8.3676e-6).
+METRE_SCALE = (0.1, 10.0)
+
+
+def length_scaled_weight(L1: np.ndarray | None, length_scale: float | None) -> np.ndarray:
+    """The weight Λ1 of eq (23a) with the characteristic length ``L = length_scale``:
+    ``S Λ1 S`` with ``S = diag(1, 1, 1, L, L, L)`` (``Λ1 = I`` when ``L1`` is None), i.e.
+    the rotational block times ``L²`` and the coupling blocks times ``L``.
+
+    ``½ π̇ᵀ (S Λ1 S) π̇ = ½ (v, Lω)ᵀ Λ1 (v, Lω)``: the objective weighs a rotation rate ``ω``
+    as the linear speed ``L ω`` it gives at distance ``L``, so ``L1`` is a weight on two
+    speeds of one unit and the problem is the same in any unit of length (the rig in mm
+    with ``L`` in mm is the rig in m with ``L`` in m). ``length_scale`` None: ``L1`` as
+    given (``I`` if None), the paper's weights (``docs/library.md``, "Units").
+    """
+    W = np.eye(6) if L1 is None else np.array(L1, dtype=np.float64)
+    if length_scale is not None:
+        S = np.array([1.0, 1.0, 1.0, length_scale, length_scale, length_scale])
+        W = S[:, None] * W * S[None, :]
+    return W
+
+
+def warn_if_unit_dependent(geometry: Geometry, L1: np.ndarray | None,
+                           length_scale: float | None) -> None:
+    """Warn when the paper's identity weights meet a rig whose size is outside
+    :data:`METRE_SCALE`: the objective then depends on the unit of length. Issued from this
+    one line, so Python shows it once per geometry however many controllers and scenarios
+    ask."""
+    lo, hi = METRE_SCALE
+    if L1 is None and length_scale is None and not lo <= geometry.size <= hi:
+        warnings.warn(
+            f"Λ1 = I on a platform of size {geometry.size:.3g} (its largest attachment radius, "
+            f"outside METRE_SCALE = {lo:g}..{hi:g}): Λ1 = I weighs a rotation rate as the speed "
+            "it gives one unit of length from the axis, so the problem changes with the unit "
+            f"and the network may run out of steps; set length_scale (e.g. {geometry.size:.3g};"
+            " [controller] length_scale in a scenario) or L1", UserWarning, stacklevel=1)
 
 
 # The default weights Λ1 = Λ2 = I, validated once for every controller that uses them.
@@ -113,7 +170,11 @@ class Controller:
     offset
         End-effector point in the platform frame (default the origin, as in Sec. VII-A).
     eps, tol, max_iter
-        Network ``ε`` (s), KKT tolerance per tick and Euler-step budget per tick.
+        Network ``ε`` (s), KKT tolerance per tick and Euler-step budget per tick. ``tol``
+        is in the geometry's ``length_unit`` per second, like every length tolerance: the
+        residuals of eq (24) are speeds, whose round-off grows with the rig's unit, so the
+        solver stops at ``tol × geometry.length_unit`` (the attribute :attr:`tol`; 1e-9 m/s
+        on a metre-sized rig, 1e-6 mm/s on it in millimetres).
     polish
         Let :meth:`DualNeuralNetwork.equilibrium` solve for the rest point once the clamping
         pattern settles (default); ``False`` runs the pure dynamics.
@@ -128,6 +189,16 @@ class Controller:
     cond_threshold
         Jacobian condition number above which a tick counts as near-singular (0: not
         computed).
+    L1, L2
+        The weights of eq (23a), 6×6 symmetric positive definite (default ``I``, the
+        paper's).
+    length_scale
+        The characteristic length ``L`` (m, or the rig's unit of length) that makes ``L1``
+        a weight on ``(v, L ω)``: the QP's Λ1 is :func:`length_scaled_weight` of ``L1``, the
+        rotational block times ``L²``. ``None`` (default) keeps ``L1`` as given, i.e. the
+        paper's ``Λ1 = I``, which weighs ω as the speed 1 m from the axis; a rig whose size
+        is outside :data:`METRE_SCALE` then gets a warning. A natural choice is
+        ``geometry.size``; the same rig and path in any unit then give the same answers.
     orientation_gain, orientation_ref
         Spend the spare degrees of freedom on holding the rotation (note 9 of
         ``docs/paper-notes.md``): the objective becomes ``½(π̇ − π̇_r)ᵀΛ1(π̇ − π̇_r) +
@@ -139,8 +210,7 @@ class Controller:
     """
 
     def __init__(
-        self,
-        geometry: Geometry,
+        self, geometry: Geometry,
         trajectory: Trajectory,
         limits: Limit | Sequence[Limit] = (),
         solver: str = "dnn",
@@ -161,6 +231,7 @@ class Controller:
         cond_threshold: float = COND_THRESHOLD,
         orientation_gain: float = 0.0,
         orientation_ref: np.ndarray | None = None,
+        length_scale: float | None = None,
     ) -> None:
         if solver not in METHODS:
             raise ValueError(f"solver: expected one of {', '.join(METHODS)}, got {solver!r}")
@@ -196,18 +267,28 @@ class Controller:
         self.tasks = check_tasks(tasks)
         self.offset = np.zeros(3) if offset is None else np.asarray(offset, dtype=np.float64)
         # Validated (symmetric positive definite) once, here, and factorised once.
-        self.L1, self.L2 = L1, L2
+        if length_scale is not None:
+            if not (np.isfinite(length_scale) and length_scale > 0):
+                raise ValueError(f"length_scale: expected a positive length, got "
+                                 f"{length_scale!r}")
+            length_scale = float(length_scale)
+            L1 = length_scaled_weight(L1, length_scale)
+        else:
+            warn_if_unit_dependent(geometry, L1, None)
+        self.length_scale = length_scale
+        self.L1, self.L2 = L1, L2  # L1 as the QP weighs it (length_scale applied)
         if L1 is None and L2 is None:
             self._L1, self._L2 = _IDENTITY.L1, _IDENTITY.L2
         else:
             ref = RedundancyQP(np.eye(6), np.eye(3, 6), np.zeros(3), np.zeros((0, 6)),
                                np.zeros(0), L1, L2)
             self._L1, self._L2 = ref.L1, ref.L2
-        self.eps, self.tol, self.max_iter = float(eps), float(tol), int(max_iter)
+        self.eps, self.max_iter = float(eps), int(max_iter)
+        self.tol = float(tol) * geometry.length_unit  # as the solver meets it (rig units)
         self.exact_solver = exact_solver
         self.compare_exact = compare_exact
         self.polish = polish
-        etas = [lim.eta for lim in self.limits if isinstance(lim, LegSpeedLimit)]
+        etas = [np.asarray(lim.eta) for lim in self.limits if isinstance(lim, LegSpeedLimit)]
         self.box = np.min(etas, axis=0) if etas else None
         self._pack()
 
@@ -238,7 +319,7 @@ class Controller:
                             self.probe_iter)
         g = self.geometry
         views["a"][:] = g.base_points
-        views["bp"][:] = g.platform_points
+        views["b_prime"][:] = g.platform_points
         views["offset"][:] = self.offset
         views["L1"][:] = self._L1
         views["L2"][:] = self._L2
@@ -249,25 +330,26 @@ class Controller:
         views["S"][:] = S
         views["rowleg"][:] = box_rows(B)
         K.network_constants_into(np.ascontiguousarray(B, dtype=np.float64), views["W2"], 9,
-                                 views["MV"], views["Gm22"])
+                                 views["M_limits"], views["gram_limits"])
         views["fopt"][:] = (self.gain, self.tol, self.rho, self.cond_threshold,
-                            self.orientation_gain)
+                            self.orientation_gain, reach_bound(g), _ORTHO_TOL)
         views["Rref"][:] = self._ref0
         traj = self.trajectory
-        self._traj_compiled = hasattr(traj, "_compiled") and traj._compiled()
-        if self._traj_compiled:  # a built-in path: the compiled tick evaluates it itself
-            views["traj"][:] = traj._code
-        # the first LegSpeedLimit, for faults that change one leg's bound: its index, its
-        # bounds in force, and its rows in the compiled limits (a view of iw: -1 for none)
-        self._speed_index = next((i for i, lim in enumerate(self.limits)
-                                  if isinstance(lim, LegSpeedLimit)), None)
-        self._speed_eta = None if self._speed_index is None else \
-            np.array(self.limits[self._speed_index].eta)
+        built_in = traj if isinstance(traj, _Builtin) and traj._compiled() else None
+        self._traj_compiled = built_in is not None
+        if built_in is not None:  # a built-in path: the compiled tick evaluates it itself
+            views["traj"][:] = built_in._code
+        # the first LegSpeedLimit, for faults that change one leg's bound: its index, the
+        # limit, its bounds in force (None: there is none), and its rows in the compiled
+        # limits (a view of iw: -1 for none)
+        self._speed = next(((i, lim, np.array(lim.eta)) for i, lim in enumerate(self.limits)
+                            if isinstance(lim, LegSpeedLimit)), None)
         self._qp_limits = list(self.limits)  # what the per-tick Python path stacks
         self._speed_rows = views["speed_rows"]
         row = 0
         for lim in self.limits:
-            n_rows = lim.affine(g)[0].shape[0] if aff is not None else 0
+            rows = lim.affine(g) if aff is not None else None  # all affine when aff is
+            n_rows = rows[0].shape[0] if rows is not None else 0
             if isinstance(lim, LegSpeedLimit):
                 self._speed_rows[:, 0] = row + np.arange(6)
                 self._speed_rows[:, 1] = row + 6 + np.arange(6)
@@ -280,6 +362,7 @@ class Controller:
         # p_d(t), ṗ_d(t) of the tick: where the compiled tick reads them
         self._pd, self._vd = views["pin"][K.PIN_PD:K.PIN_VD], views["pin"][K.PIN_VD:K.PIN_SIZE]
         self._started = False
+        self._warned = False  # a refused or failed tick warns once per controller
         self._last: Tick | None = None
         self._tick: tuple | None = None
 
@@ -299,18 +382,18 @@ class Controller:
             raise ValueError(f"leg: expected a leg index 0..5, got {leg!r}")
         if not (np.isfinite(eta) and eta >= 0):
             raise ValueError(f"eta: expected a non-negative speed (m/s), got {eta!r}")
-        if self._speed_index is None:
+        if self._speed is None:
             raise ValueError("set_leg_speed: the controller has no LegSpeedLimit among its "
                              "limits")
-        self._speed_eta[leg] = eta
+        index, speed_limit, speed_eta = self._speed
+        speed_eta[leg] = eta
         if self._packed:
             self._v["b0"][self._speed_rows[leg]] = eta
-            self._v["dyn"][K.D_LIMITS] = 1.0  # the next tick checks feasibility first
+            self._v["tick_state"][K.D_LIMITS] = 1.0  # the next tick checks feasibility first
         # The Python path (and build_qp) stacks the limits every tick: there, the same box
         # rows with the bounds in force (a LegSpeedLimit's are positive; a locked leg's is 0).
-        B = self.limits[self._speed_index].affine(self.geometry)[0]
-        self._qp_limits[self._speed_index] = LinearLimit(
-            B, np.concatenate([self._speed_eta, self._speed_eta]))
+        B = speed_limit.affine(self.geometry)[0]
+        self._qp_limits[index] = LinearLimit(B, np.concatenate([speed_eta, speed_eta]))
         if self.box is not None:
             self.box = self.box.copy()
             self.box[leg] = min(self.box[leg], eta)
@@ -327,7 +410,7 @@ class Controller:
         """Forget the network state (the next tick starts from zero, like the paper)."""
         self._v["x"][:] = 0.0
         self._v["x_rel"][:] = 0.0
-        self._v["dyn"][:] = 0.0
+        self._v["tick_state"][:] = 0.0
         self._started = False
         self._last = None
         self._tick = None
@@ -346,7 +429,7 @@ class Controller:
     def build_qp(self, t: float, pose: Pose) -> RedundancyQP:
         """The (validated) QP of eq (23) this controller solves at ``t`` and ``pose``."""
         tasks = [PositionTask(self.task_velocity(t, pose), self.offset), *self.tasks]
-        pref = self._v["pref"]  # this tick's, where every path leaves it
+        pref = self._v["pose_rate_ref"]  # this tick's, where every path leaves it
         K.preferred_rate_into(np.ascontiguousarray(pose.rotation), self._v["Rref"],
                               self.orientation_gain, pref)
         return RedundancyQP.build(self.geometry, pose, tasks, self._qp_limits, self.L1, self.L2,
@@ -368,40 +451,77 @@ class Controller:
         the next tick (copy it to keep it). With the network, the position task and limits of
         the affine form (every built-in one), the whole tick is one compiled call that
         allocates nothing.
+
+        Arrays of any dtype and layout are converted here (a wrong shape or type is a
+        ValueError). Values that are no pose — a position not finite or farther than
+        :func:`reach_bound` from the base, a rotation not finite or not a rotation (to
+        ``pose._ORTHO_TOL``, det +1), a time not finite — are refused: the tick's status is
+        ``"invalid_input"``; a solve whose state or answer is not finite is ``"failed"``.
+        Either way the command is zero (every leg holds), the warm state is discarded, so
+        the next good tick is solved afresh, and a warning is given (once per controller).
         """
-        # (the checks are ordered cheapest first: this is the per-tick path)
+        # (the checks are ordered cheapest first: this is the per-tick path; an array of
+        # another dtype or layout would compile the tick once more)
         if not (type(position) is np.ndarray and position.dtype is _F64
-                and position.shape == (3,)):
+                and position.shape == (3,) and position.flags.c_contiguous):
             position = _as_array(position, (3,), "position")
         if not (type(rotation) is np.ndarray and rotation.dtype is _F64
-                and rotation.shape == (3, 3)):
+                and rotation.shape == (3, 3) and rotation.flags.c_contiguous):
             rotation = _as_array(rotation, (3, 3), "rotation")
-        if not (t - t == 0.0):  # finite, and a number
-            raise ValueError(f"t: expected a finite time, got {t!r}")
-        t = float(t)  # one compiled signature
-        if not self._traj_compiled:
+        if not (type(t) is float and t - t == 0.0):  # a finite float: one compiled signature
+            t = _as_time(t)  # NaN and inf are the tick's to refuse
+        if not self._traj_compiled and t - t == 0.0:
             self._trajectory.at_into(t, self._pd, self._vd)
         self._last = None
         if not self._started and self._ref_pending and np.all(np.isfinite(rotation)):
             self._v["Rref"][:] = rotation  # hold the rotation the controller starts from
         if self._fast:
-            if not _tick_packed(self._ws, self._iw, t, position, rotation):
-                raise ValueError("position, rotation: contain NaN or infinite entries")
-            self._started = True
+            guard = _tick_packed(self._ws, self._iw, t, position, rotation)
             self._tick = (t, None)
+            if guard:
+                self._refused(guard, t, position, rotation)
+            else:
+                self._started = True
             return self._tau
-        if self._traj_compiled:
+        if self._traj_compiled and t - t == 0.0:
             self._trajectory.at_into(t, self._pd, self._vd)
         return self._step_general(t, position, rotation)
 
+    def _stop(self, status: int, iterations: int, guard: int, t: float, position: np.ndarray,
+              rotation: np.ndarray) -> np.ndarray:
+        """A tick of the Python path with no answer: what the compiled tick does then."""
+        K.safe_stop(self._ws, self._iw, status, float(iterations))
+        self._tick = (t, None)
+        self._refused(guard, t, position, rotation, depth=5)
+        return self._tau
+
+    def _refused(self, guard: int, t: float, position: np.ndarray, rotation: np.ndarray,
+                 depth: int = 3) -> None:
+        """Warn (once per controller) of a tick that was refused or failed (``guard``, a
+        ``_kernels.GUARD_*`` code), naming what was wrong; ``depth``: the caller's frame."""
+        if self._warned:
+            return
+        self._warned = True
+        status = "failed" if guard == K.GUARD_STATE else "invalid_input"
+        reason = _guard_reason(guard, self, position, rotation)
+        warnings.warn(f"Controller: the tick at t = {t!r} s {reason}: its "
+                      f"command is zero (every leg holds) and the network state was reset "
+                      f"(status {status!r}). Warned once per controller: later such ticks "
+                      "are reported in their status (Controller.last.status; the metrics' "
+                      "invalid_input_ticks, failed_ticks)", RuntimeWarning, stacklevel=depth)
+
     def _step_general(self, t: float, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
-        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(rotation))):
-            raise ValueError("position, rotation: contain NaN or infinite entries")
         v = self._v
+        fopt = v["fopt"]
+        guard = K.input_guard(position, rotation, self._pd, self._vd, fopt[K.F_REACH],
+                              fopt[K.F_ORTHO_TOL]) if t - t == 0.0 else K.GUARD_TIME
+        if guard:
+            return self._stop(K.TICK_INVALID_INPUT, 0, guard, t, position, rotation)
+        qp: RedundancyQP
         if self._packed:
             K.assemble_packed(self._ws, self._iw, position, rotation, self._pd, self._vd)
             qp = _UncheckedQP(v["J"], v["A2"], v["alpha"], v["B"], v["b"], self._L1, self._L2,
-                              v["pref"])
+                              v["pose_rate_ref"])
         else:
             qp = self.build_qp(t, Pose._trusted(position, rotation))
         if self.solver == "dnn":
@@ -416,6 +536,10 @@ class Controller:
             sol = solve_exact(qp, solver=self.exact_solver, rho=self.rho)
         else:
             sol = solve(qp, self.solver)  # "pinv" or a registered solver
+        if not (np.all(np.isfinite(sol.tau)) and np.all(np.isfinite(sol.pose_rate))
+                and (sol.state is None or np.all(np.isfinite(sol.state)))):
+            return self._stop(K.TICK_FAILED, sol.iterations, K.GUARD_STATE, t, position,
+                              rotation)
         self._started = True
         tau_s = sol.tau
         tau = self._v["tau"]
@@ -434,11 +558,11 @@ class Controller:
     def last(self) -> Tick | None:
         """What the last tick did (built on first access, then kept)."""
         if self._last is None and self._tick is not None:
-            self._last = self._build_tick()
+            self._last = self._build_tick(self._tick)
         return self._last
 
-    def _build_tick(self) -> Tick:
-        t, general = self._tick
+    def _build_tick(self, tick: tuple) -> Tick:
+        t, general = tick
         v = self._v
         cond = np.nan
         if general is not None:
@@ -447,24 +571,76 @@ class Controller:
         else:
             out = v["out"]
             status = TICK_STATUS[int(out[K.O_STATUS])]
+            refused = status in ("invalid_input", "failed")  # no QP solved: no gap, no cond
             x = (v["x_rel"] if status == "relaxed" else v["x"]).copy()
             kkt = dict(zip(KKT_KEYS, (float(q) for q in v["kkt"]), strict=True))
             kkt["max"] = float(out[K.O_KKT])
             task = float(out[K.O_TASK])
-            sol = Solution(v["tau_solver"].copy(), v["pr"].copy(), x[:6].copy(), x[6:9].copy(),
-                           x[9:].copy(), status, int(out[K.O_ITER]), kkt["max"], "dnn", kkt, x,
-                           task)
+            sol = Solution(v["tau_solver"].copy(), v["pose_rate"].copy(), x[:6].copy(),
+                           x[6:9].copy(),
+                           x[9:].copy(), status, int(out[K.O_ITER]), kkt["max"], self.solver,
+                           kkt, x, task)
             qp, clip = None, float(out[K.O_CLIP])
-            cond = float(out[K.O_COND]) if self.cond_threshold > 0 else np.nan
+            cond = float(out[K.O_COND]) if self.cond_threshold > 0 and not refused else np.nan
+            if refused:
+                return Tick(t, v["tau"].copy(), sol, clip, np.nan, status, task, cond)
         gap = np.nan
         if self.compare_exact:
             if qp is None:
                 qp = _UncheckedQP(v["J"].copy(), v["A2"].copy(), v["alpha"].copy(), v["B"],
-                                  v["b"].copy(), self._L1, self._L2, v["pref"].copy())
+                                  v["b"].copy(), self._L1, self._L2, v["pose_rate_ref"].copy())
             ex = solve_exact(qp, solver=self.exact_solver, rho=self.rho)
             gap = float(np.max(np.abs(sol.tau - ex.tau))) if ex.status in (
                 "optimal", "relaxed") else np.inf
         return Tick(t, v["tau"].copy(), sol, clip, gap, sol.status, task, cond)
+
+
+def reach_bound(g: Geometry) -> float:
+    """How far from the base's origin (m) a measured position may be: :data:`REACH_FACTOR`
+    × the platform's reach ``max|a_i| + max|b'_i| + r_max``, beyond which no pose of it puts
+    its origin (``p = a_i + l_i − R b'_i``, eq 10, with every leg ``|l_i| ≤ r_max``); ``r_max``
+    is the stroke's longest leg (without a stroke, or a shorter one: the home height, the
+    scale of its workspace). Relative to the geometry's size, so a rig in millimetres gets
+    the same bound in its units."""
+    r_max = max(g.stroke[1], g.home_height) if g.stroke is not None else g.home_height
+    reach = float(np.max(np.linalg.norm(g.base_points, axis=1))
+                  + np.max(np.linalg.norm(g.platform_points, axis=1)) + r_max)
+    return REACH_FACTOR * reach
+
+
+def _guard_reason(guard: int, ctrl: Controller, position: np.ndarray,
+                  rotation: np.ndarray) -> str:
+    """What a ``_kernels.GUARD_*`` code found wrong, with the values, for the warning."""
+    with np.printoptions(precision=4):
+        if guard == K.GUARD_TIME:
+            return "was refused: t is not a finite time"
+        if guard == K.GUARD_POSITION:
+            return f"was refused: the measured position {position} has NaN or infinite entries"
+        if guard == K.GUARD_FAR:
+            return (f"was refused: the measured position {position} is "
+                    f"{math.hypot(*position):.3g} m from the base's origin, beyond "
+                    f"{reach_bound(ctrl.geometry):.3g} m ({REACH_FACTOR:g}× the platform's "
+                    "reach): no pose of this platform")
+        if guard == K.GUARD_ROTATION:
+            return "was refused: the measured rotation has NaN or infinite entries"
+        if guard == K.GUARD_NOT_ROTATION:
+            err = float(np.max(np.abs(rotation.T @ rotation - np.eye(3))))
+            return (f"was refused: the measured rotation is not a rotation (max |RᵀR − I| = "
+                    f"{err:.3g}, tolerance {_ORTHO_TOL:g}; det R = "
+                    f"{np.linalg.det(rotation):.3g})")
+        if guard == K.GUARD_REFERENCE:
+            return (f"was refused: the desired point p_d(t) = {ctrl._pd}, ṗ_d(t) = "
+                    f"{ctrl._vd} is not finite")
+    return "failed: the network's state or answer became NaN or infinite"
+
+
+def _as_time(t: Any) -> float:
+    if not isinstance(t, (str, bytes)):
+        try:
+            return float(t)
+        except (TypeError, ValueError):
+            pass
+    raise ValueError(f"t: expected a time (s), got {t!r}")
 
 
 def _as_array(value: object, shape: tuple[int, ...], key: str) -> np.ndarray:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import as_array, as_matrix, as_vector
+from ._validate import as_array, as_list_of, as_matrix, as_vector
 from .geometry import Geometry
 from .pose import Pose
 
@@ -197,12 +197,7 @@ def box_rows(B: np.ndarray) -> np.ndarray:
 def check_limits(limits: Limit | Sequence[Limit], key: str = "limits") -> list[Limit]:
     """``limits`` as a list, every entry a :class:`Limit` (a ``ValueError`` naming the first
     that is not)."""
-    limits = [limits] if isinstance(limits, Limit) else list(limits)
-    for i, lim in enumerate(limits):
-        if not isinstance(lim, Limit):
-            raise ValueError(f"{key}[{i}]: expected a Limit (a subclass of "
-                             f"stewart_dnn.limits.Limit), got {type(lim).__name__}")
-    return limits
+    return as_list_of(limits, Limit, key)
 
 
 def has_affine_form(limits: Sequence[Limit]) -> bool:
@@ -220,8 +215,9 @@ def affine_rows(limits: Sequence[Limit], geometry: Geometry) -> Rows | None:
     """
     if not has_affine_form(limits):
         return None
-    rows = [lim.affine(geometry) for lim in limits]
-    if any(r is None for r in rows):  # declared, but not for this geometry
+    declared = [lim.affine(geometry) for lim in limits]
+    rows = [r for r in declared if r is not None]
+    if len(rows) < len(declared):  # declared, but not for this geometry
         return None
     if not rows:
         return np.zeros((0, 6)), np.zeros(0), np.zeros((0, 6))

@@ -7,9 +7,12 @@ import math
 import zipfile  # noqa: F401 (see below)
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
 
 __all__ = ["Result", "json_safe", "dumps"]
 
@@ -50,7 +53,7 @@ class Result:
     lambda2, mu, objective`` (+ ``kkt_residual, iterations, clip, gap_to_exact`` when
     sampled), first axis time. ``metrics``: see :mod:`stewart_dnn.metrics`."""
 
-    scenario: object
+    scenario: Scenario
     series: dict[str, np.ndarray]
     metrics: dict
     # "ok"; "failed" when the run stopped early, "interrupted" when Ctrl-C stopped it (the
@@ -85,8 +88,9 @@ class Result:
         }
 
     def save(self, directory: str | Path) -> Path:
-        """Write ``series.npz``, ``series.csv`` (one row per sample), ``metrics.json`` and
-        ``geometry.json`` (the platform, so that a saved run can be animated).
+        """Write ``series.npz``, ``series.csv`` (one row per sample; neither without a
+        series), ``metrics.json`` and ``geometry.json`` (the platform, so that a saved run can
+        be animated).
 
         The directory is locked while it is written (a second writer is refused, see
         :mod:`stewart_dnn.outputs`) and the files appear together, each complete: all are
@@ -99,14 +103,19 @@ class Result:
             geometry = getattr(self.scenario, "geometry", None)
             if geometry is not None:
                 geometry.save(stage.path(d / "geometry.json"))
-            np.savez_compressed(stage.path(d / "series.npz"), **self.series)
-            cols, names = [], []
-            for key, arr in self.series.items():
-                a = np.asarray(arr, dtype=float)
-                a = a[:, None] if a.ndim == 1 else a.reshape(len(a), -1)
-                cols.append(a)
-                names += [key] if a.shape[1] == 1 else [f"{key}_{j}" for j in range(a.shape[1])]
-            np.savetxt(stage.path(d / "series.csv"), np.hstack(cols), delimiter=",",
-                       header=",".join(names), comments="", fmt="%.10g")
+            if self.series:  # none for a run that kept only its metrics (record="metrics")
+                # the cast: mypy matches ``**dict[str, ndarray]`` against the keyword
+                # ``allow_pickle: bool`` too, though no series is named so
+                np.savez_compressed(stage.path(d / "series.npz"),
+                                    **cast(dict[str, Any], self.series))
+                cols, names = [], []
+                for key, arr in self.series.items():
+                    a = np.asarray(arr, dtype=float)
+                    a = a[:, None] if a.ndim == 1 else a.reshape(len(a), -1)
+                    cols.append(a)
+                    names += [key] if a.shape[1] == 1 else \
+                        [f"{key}_{j}" for j in range(a.shape[1])]
+                np.savetxt(stage.path(d / "series.csv"), np.hstack(cols), delimiter=",",
+                           header=",".join(names), comments="", fmt="%.10g")
             stage.path(d / "metrics.json").write_text(dumps(self.summary(), indent=2) + "\n")
         return d

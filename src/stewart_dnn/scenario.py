@@ -9,13 +9,13 @@ file. File layout (every key optional unless marked)::
     description = "..."
     [geometry]    preset = "paper" | file = "g.toml" | base_points = [...], platform_points = [...]
     [trajectory]  type = "circle" | "infinity" | "square"  (required), and its parameters
-    [controller]  eta, eps, gain, L1, L2 (6 numbers: a diagonal, or 6×6),
+    [controller]  eta, eps, gain, L1, L2 (6 numbers: a diagonal, or 6×6), length_scale,
                   stroke, stroke_margin, cond_threshold, orientation_gain
     [run]         mode = "continuous" | "sampled", solver, duration, rate
     [sampled]     gain, tol, max_iter, polish  (used when the run is sampled)
     [initial]     position (default: p_d(0)), euler_deg (paper convention, default 0)
     [plant]       kind = "kinematic" | "mujoco", and the MuJoCo plant's options (payload_mass,
-                  leg_mass, timestep, servo_gain, ...; used when kind = "mujoco")
+                  leg_mass, timestep, servo_gain, ...; only with kind = "mujoco")
     [paper]       max_error_m, quote            (the paper's reported result, for the report)
     [[faults]]    leg, at, kind = "locked" | "slow", eta   (see :mod:`stewart_dnn.faults`)
 
@@ -31,7 +31,6 @@ import dataclasses
 import functools
 import math
 import re
-import sys
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -39,8 +38,15 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import MAX_MAGNITUDE, Maximum, check_value, read_text_file
+from ._validate import (
+    MAX_MAGNITUDE,
+    Maximum,
+    check_value,
+    read_text_file,
+    toml_loads,
+)
 from .controller import COND_THRESHOLD as DEFAULT_COND_THRESHOLD
+from .controller import warn_if_unit_dependent
 from .errors import KinematicsError, ScenarioError
 from .faults import Fault
 from .geometry import _SINGULAR_COND, Geometry
@@ -52,21 +58,18 @@ from .pose import Pose
 from .solvers import METHODS
 from .trajectories import Circle, Infinity, Square, Trajectory
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
 __all__ = ["Scenario", "ScenarioError", "PAPER_SCENARIOS", "MODES", "MAX_TICKS", "MAX_RATE_HZ",
            "MAX_DURATION_S", "MAX_ITER", "MAX_TIME_CONSTANTS", "MAX_MAGNITUDE", "MIN_TIME_S",
-           "DEFAULT_COND_THRESHOLD"]
+           "MIN_LENGTH_SCALE", "DEFAULT_COND_THRESHOLD", "MEMORY_BUDGET_BYTES", "TIME_BUDGET_S",
+           "BUDGET_CORES", "SERIES_BYTES_PER_TICK", "MAX_SERIES_TICKS", "PHYSICS_STEP_COST_S",
+           "MAX_PHYSICS_STEPS", "TICK_COST_S", "MAX_SWEEP_TICKS", "MAX_WORKERS_PER_CORE"]
 
 PAPER_SCENARIOS = ("circle", "infinity", "square")
 MODES = ("continuous", "sampled")
 
-#: Most ticks (sampled) or recorded samples (continuous) in one run: ``duration × rate``.
-#: Every tick's series stays in memory until the run ends; 10⁷ ticks is 2.8 hours of control
-#: at 1 kHz.
+#: Most ticks (sampled) or recorded samples (continuous) in one run: ``duration × rate``;
+#: 10⁷ ticks is 2.8 hours of control at 1 kHz. A run that records its series is bounded
+#: further by MAX_SERIES_TICKS (the memory budget, below).
 MAX_TICKS = 10_000_000
 #: Highest control / sample rate (Hz). A 10 µs period is beyond any hexapod servo loop
 #: (1-10 kHz).
@@ -86,6 +89,38 @@ MAX_TIME_CONSTANTS = 1_000_000
 #: Shortest trajectory period / edge time (s): one microsecond, below the shortest control
 #: period (1 / MAX_RATE_HZ); it keeps the reference velocity finite.
 MIN_TIME_S = 1e-6
+#: Smallest ``[controller] length_scale`` (in the rig's unit of length), ``1/MAX_MAGNITUDE``:
+#: the rotational weight ``L² Λ1`` stays within 12 orders of magnitude of the linear one, the
+#: range of MAX_MAGNITUDE (whose bound the largest length scale shares).
+MIN_LENGTH_SCALE = 1.0 / MAX_MAGNITUDE
+# Budgets of one run or sweep, and the ceilings derived from them, all checked before any
+# work (docs/robustness.md, "Budgets"). The costs are measured on the 2-core reference machine.
+#: Memory a run's recorded series may take (bytes): 2 GB.
+MEMORY_BUDGET_BYTES = 2_000_000_000
+#: Wall time a run's physics, or a sweep, may take (s): one hour ...
+TIME_BUDGET_S = 3600.0
+#: ... on this many cores (a sweep's workers share them).
+BUDGET_CORES = 2
+#: Bytes one recorded tick costs, rounded up: the compiled loop's record row (≈ 60 floats)
+#: plus the result's derived series and the saved frame; ``simulate circle --rate 100000
+#: --duration 100`` (10⁷ ticks) held 6.3 GB before it finished (≈ 630 B a tick).
+SERIES_BYTES_PER_TICK = 1000
+#: Most ticks (or samples) a run may record as a series: MEMORY_BUDGET_BYTES /
+#: SERIES_BYTES_PER_TICK = 2·10⁶; longer runs keep only running metrics (``--record metrics``).
+MAX_SERIES_TICKS = MEMORY_BUDGET_BYTES // SERIES_BYTES_PER_TICK
+#: Cost of one MuJoCo physics step of the paper platform (s), measured: 12.7 µs.
+PHYSICS_STEP_COST_S = 1.3e-5
+#: Most MuJoCo physics steps in one run (``duration / [plant] timestep``, i.e. physics steps
+#: per tick × ticks): TIME_BUDGET_S / PHYSICS_STEP_COST_S ≈ 2.8·10⁸ (the run is one process).
+MAX_PHYSICS_STEPS = int(TIME_BUDGET_S / PHYSICS_STEP_COST_S)
+#: Cost of one compiled network tick (s), measured: 10⁶ ticks in 10.9 s.
+TICK_COST_S = 1.1e-5
+#: Most ticks in one sweep (cells × ticks per cell): BUDGET_CORES × TIME_BUDGET_S /
+#: TICK_COST_S ≈ 6.5·10⁸.
+MAX_SWEEP_TICKS = int(BUDGET_CORES * TIME_BUDGET_S / TICK_COST_S)
+#: Most local sweep workers per core (``--workers`` ≤ MAX_WORKERS_PER_CORE × os.cpu_count()):
+#: more only adds processes that wait (and memory, ≈ 100 MB each).
+MAX_WORKERS_PER_CORE = 4
 # DEFAULT_COND_THRESHOLD (the controller's COND_THRESHOLD): the Jacobian condition number
 # above which a tick is marked near-singular (``cond_threshold``), 1e6.
 
@@ -99,8 +134,8 @@ _SCHEMA: dict[str, dict[str, str]] = {
     "geometry": {"preset": "str", "file": "str", "name": "str", "base_points": "any",
                  "platform_points": "any", "stroke": "any", "home_height": "pos"},
     "controller": {"eta": "pos", "eps": "pos", "gain": "nonneg", "L1": "any", "L2": "any",
-                   "stroke": "bool", "stroke_margin": "nonneg", "cond_threshold": "pos",
-                   "orientation_gain": "nonneg"},
+                   "length_scale": "pos", "stroke": "bool", "stroke_margin": "nonneg",
+                   "cond_threshold": "pos", "orientation_gain": "nonneg"},
     "run": {"mode": "str", "solver": "str", "duration": "pos", "rate": "pos"},
     "sampled": {"gain": "nonneg", "tol": "pos", "max_iter": "count", "polish": "bool"},
     "initial": {"position": "vec3", "euler_deg": "vec3"},
@@ -111,7 +146,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
 _FIELD_KEYS = {
     "eta": "controller.eta", "eps": "controller.eps", "gain": "gain",
     "stroke_margin": "controller.stroke_margin", "cond_threshold": "controller.cond_threshold",
-    "orientation_gain": "controller.orientation_gain",
+    "orientation_gain": "controller.orientation_gain", "length_scale": "controller.length_scale",
     "duration": "run.duration", "rate": "run.rate", "sampled_gain": "sampled.gain",
     "tol": "sampled.tol", "max_iter": "sampled.max_iter", "polish": "sampled.polish",
     "stroke": "controller.stroke", "paper_max_error_m": "paper.max_error_m",
@@ -226,7 +261,7 @@ def _check_pose(g: Geometry, pose: Pose) -> np.ndarray:
         raise ScenarioError(
             f"initial: the initial pose puts leg lengths {np.round(r0, 4).tolist()} "
             f"outside the stroke {g.stroke}")
-    cond = float(np.linalg.cond(J))
+    cond = g.condition(J)
     if not (math.isfinite(cond) and cond <= _SINGULAR_COND):
         raise ScenarioError(f"initial: the pose is singular (Jacobian condition "
                             f"{cond:.3g} > {_SINGULAR_COND:g})")
@@ -235,7 +270,7 @@ def _check_pose(g: Geometry, pose: Pose) -> np.ndarray:
     except KinematicsError as exc:
         raise ScenarioError(f"initial: the plant cannot resolve the initial pose ({exc})"
                             ) from None
-    if np.max(np.abs(back.position - pose.position)) > 1e-6:
+    if np.max(np.abs(back.position - pose.position)) > 1e-6 * g.length_unit:
         raise ScenarioError("initial: forward kinematics of the initial leg lengths does "
                             "not return the initial pose")
     return r0
@@ -258,6 +293,11 @@ class Scenario:
         ``k`` (1/s) of the preferred rotation rate ``ω_r = −k log(R R0ᵀ)`` back to the
         initial rotation ``R0`` (note 9 of ``docs/paper-notes.md``): spends the spare degrees
         of freedom on keeping the rotation from wandering; 0 (default) is the paper's eq (23a).
+    ``length_scale``
+        The characteristic length ``L`` (m, or the rig's unit) of the weights: the QP's Λ1
+        is ``L1`` (default ``I``) with its rotational block times ``L²``
+        (:func:`~stewart_dnn.controller.length_scaled_weight`), so that ``L1`` weighs
+        ``(v, L ω)``; None (default) is the paper's ``Λ1 = I``.
     ``faults``
         Scheduled leg faults (:class:`~stewart_dnn.faults.Fault`), ``[[faults]]`` in a file.
     """
@@ -290,6 +330,7 @@ class Scenario:
     cond_threshold: float = DEFAULT_COND_THRESHOLD
     orientation_gain: float = 0.0
     faults: tuple[Fault, ...] = ()
+    length_scale: float | None = None
 
     def __post_init__(self) -> None:
         self._check_types()
@@ -297,6 +338,7 @@ class Scenario:
         self._check_stroke_settings()
         self._check_initial_pose()
         self._check_plant()
+        warn_if_unit_dependent(self.geometry, self.L1, self.length_scale)
 
     def _set(self, name: str, value: Any) -> None:
         object.__setattr__(self, name, value)
@@ -324,6 +366,12 @@ class Scenario:
         if self.paper_max_error_m is not None:
             self._set("paper_max_error_m", _check_value(self.paper_max_error_m, "pos",
                                                         "paper.max_error_m"))
+        if self.length_scale is not None:
+            L = _check_value(self.length_scale, "pos", "controller.length_scale")
+            if L < MIN_LENGTH_SCALE:
+                raise ScenarioError(f"controller.length_scale: {L:g} is below {MIN_LENGTH_SCALE:g} "
+                                    "(MIN_LENGTH_SCALE)")
+            self._set("length_scale", L)
         self._set("L1", _weight(self.L1, "controller.L1"))
         self._set("L2", _weight(self.L2, "controller.L2"))
         self._set("faults", _faults(self.faults))
@@ -403,12 +451,21 @@ class Scenario:
         if not isinstance(self.plant_options, dict):
             raise ScenarioError("plant: the options must be a table of MuJoCo plant options")
         try:
-            mujoco_options(self.plant_options)
+            opts = mujoco_options(self.plant_options)
         except ValueError as exc:
             raise ScenarioError(f"plant.{exc}") from None
         if self.plant == "mujoco" and self.mode == "continuous":
             raise ScenarioError("plant.kind: the MuJoCo plant runs only in sampled mode "
                                 "(run.mode = \"sampled\")")
+        steps = self.duration / opts["timestep"]
+        if self.plant == "mujoco" and steps > MAX_PHYSICS_STEPS:
+            raise ScenarioError(
+                f"plant.timestep: {opts['timestep']:g} s is too small for a {self.duration:g} s "
+                f"run: {steps:.3g} physics steps ({1 / self.rate / opts['timestep']:.3g}"
+                f" per tick) would take about {steps * PHYSICS_STEP_COST_S / 3600:.3g} h, above "
+                f"the budget of {TIME_BUDGET_S / 3600:g} h (at most {MAX_PHYSICS_STEPS:.3g} "
+                f"steps, MAX_PHYSICS_STEPS); use plant.timestep ≥ "
+                f"{self.duration / MAX_PHYSICS_STEPS:.3g} s or a shorter run")
 
     @property
     def limits(self) -> list[LegSpeedLimit]:
@@ -472,7 +529,7 @@ class Scenario:
         if not isinstance(text, str):
             raise ScenarioError(f"{source}: expected TOML text, got {type(text).__name__}")
         try:
-            data = tomllib.loads(text)
+            data = toml_loads(text)
         except RecursionError:
             raise ScenarioError(f"{source}: not valid TOML (nested too deeply)") from None
         except ValueError as exc:  # TOMLDecodeError, and integers of over 4300 digits
@@ -514,6 +571,11 @@ class Scenario:
             "controller", "run", "sampled", "initial", "paper", "plant"))
         if "eta" not in ctrl:
             raise ScenarioError("controller.eta: missing (the leg-speed bound, m/s)")
+        unused = [k for k in plant if k != "kind"] if plant.get("kind", "kinematic") == \
+            "kinematic" else []
+        if unused:
+            raise ScenarioError(f"plant.{unused[0]}: a MuJoCo plant option, not used by the "
+                                "kinematic plant (set plant.kind = \"mujoco\", or remove it)")
         initial = None
         if init:
             p0 = init.get("position", traj(0.0)[0])
@@ -531,7 +593,7 @@ class Scenario:
             plant_options={k: v for k, v in plant.items() if k != "kind"},
         )
         for k in ("eps", "gain", "stroke", "stroke_margin", "cond_threshold",
-                  "orientation_gain"):
+                  "orientation_gain", "length_scale"):
             if k in ctrl:
                 kw[k] = ctrl[k]
         for k in ("mode", "solver", "duration", "rate"):

@@ -29,23 +29,26 @@ import numpy as np
 from scipy.integrate import LSODA
 
 from . import _kernels as K
-from .controller import COND_THRESHOLD, TICK_STATUS, Controller
+from .controller import COND_THRESHOLD, TICK_STATUS, Controller, length_scaled_weight
 from .errors import Interrupted, KinematicsError, ScenarioError
+from .kinematics import fk_tolerance
 from .limits import Limit, StrokeLimit, check_limits, has_affine_form, stack_limits
-from .metrics import AFTER_SETTLE, SETTLE_S, compute_metrics
+from .metrics import compute_metrics, metrics_from_acc
 from .plants import PLANTS, KinematicPlant, make_plant, plant_probes
-from .plants.kinematic import FK_TOL
 from .pose import paper_euler_angles
 from .qp import RHO
 from .result import Result
-from .scenario import MODES, Scenario
+from .scenario import MAX_SERIES_TICKS, MEMORY_BUDGET_BYTES, MODES, SERIES_BYTES_PER_TICK, Scenario
 from .solvers import METHODS
 from .solvers.dnn import inverse_factor
 from .tasks import PositionTask, Task, check_tasks, compiled_stack, stack_tasks
 
-__all__ = ["simulate", "simulate_batch", "LOOPS", "COMPARE_EXACT", "COMPARE_TICKS"]
+__all__ = ["simulate", "simulate_batch", "check_series_size", "LOOPS", "RECORDS",
+           "COMPARE_EXACT", "COMPARE_TICKS"]
 
 LOOPS = ("auto", "python")
+#: What a run keeps: every tick's series, or only the running metrics (bounded memory).
+RECORDS = ("series", "metrics")
 # How many ticks a sampled run also solves exactly (daqp) for ``max_gap_to_exact``: "all";
 # "sampled", every tick of a run of at most COMPARE_TICKS ticks and COMPARE_TICKS evenly
 # spaced ones of a longer run (a daqp solve from Python costs ~8 compiled ticks, so the
@@ -66,6 +69,7 @@ def simulate(
     plant: str | None = None,
     tasks: Sequence[Task] = (),
     limits: Sequence[Limit] = (),
+    record: str = "series",
     **overrides: Any,
 ) -> Result:
     """Run ``scenario`` (a :class:`Scenario` or a name/path for :meth:`Scenario.load`).
@@ -88,9 +92,14 @@ def simulate(
     compiled when they all have compiled forms (:attr:`Controller.compiled`), else ticked
     from Python. Ctrl-C raises :class:`~stewart_dnn.errors.Interrupted` (a
     ``KeyboardInterrupt``) whose ``result`` is the run up to the tick (or sample) reached,
-    with ``status = "interrupted"``.
+    with ``status = "interrupted"``. ``record="metrics"`` keeps no series, only the running
+    metrics of the compiled loop (bounded memory for any length; no exact comparison); a
+    ``"series"`` run longer than :data:`~stewart_dnn.scenario.MAX_SERIES_TICKS` is refused
+    before any work.
     """
     tasks, limits = _extensions(tasks, limits)
+    if record not in RECORDS:
+        raise ScenarioError(f"record: expected one of {', '.join(RECORDS)}, got {record!r}")
     if loop not in LOOPS:
         raise ScenarioError(f"loop: expected one of {', '.join(LOOPS)}, got {loop!r}")
     if not isinstance(scenario, Scenario):
@@ -118,11 +127,36 @@ def simulate(
         if tasks or limits:
             raise ScenarioError("tasks, limits: extra tasks and limits run in sampled mode "
                                 "only (use --mode sampled)")
+        if record == "metrics":
+            raise ScenarioError("record: 'metrics' runs the compiled sampled loop only "
+                                "(use --mode sampled, or record the series)")
+        check_series_size(_n_ticks(sc))
         return _finished(_continuous(sc, progress))
+    if record == "metrics":
+        if not (loop == "auto" and _compilable(sc, tasks, limits)):
+            raise ScenarioError("record: 'metrics' needs the compiled loop (the network solver "
+                                "on the kinematic plant, with compiled tasks and limits)")
+        if compare_exact not in (None, False, "off"):
+            raise ScenarioError("compare_exact: the exact comparison needs the recorded series "
+                                "(use record 'series', or compare_exact 'off')")
+        return _finished(_run_compiled([sc], "metrics", progress, 0, limits)[0])
+    check_series_size(_n_ticks(sc))
     stride = _compare_stride(compare_exact, solver, _n_ticks(sc))
     if loop == "auto" and _compilable(sc, tasks, limits):
         return _finished(_run_compiled([sc], "series", progress, stride, limits)[0])
     return _finished(_sampled(sc, progress, stride, tasks, limits))
+
+
+def check_series_size(ticks: int, what: str = "run.duration × run.rate") -> None:
+    """Refuse, before any work, a recorded series of ``ticks`` ticks (all runs together) above
+    :data:`~stewart_dnn.scenario.MAX_SERIES_TICKS`, the memory budget's share."""
+    if ticks > MAX_SERIES_TICKS:
+        raise ScenarioError(
+            f"{what}: {ticks:.3g} recorded ticks would take about "
+            f"{ticks * SERIES_BYTES_PER_TICK / 1e9:.3g} GB, above the memory budget of "
+            f"{MEMORY_BUDGET_BYTES / 1e9:g} GB (at most {MAX_SERIES_TICKS:.3g} ticks, "
+            "MAX_SERIES_TICKS); use --record metrics (record=\"metrics\": running metrics "
+            "only), a shorter run or a lower rate")
 
 
 def _compare_stride(compare_exact: bool | str | None, solver: str, n_ticks: int) -> int:
@@ -191,6 +225,7 @@ def _record(sc: Scenario, ts, ps, Rs, rs, taus, xs, m: int, extra: dict) -> dict
 def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     g = sc.geometry
     a, bp = g.base_points, g.platform_points
+    fk_tol = fk_tolerance(g)
     traj = sc.trajectory
     pose0 = sc.initial_pose
     plant = KinematicPlant(g, pose0)  # checks the stroke at the start
@@ -198,7 +233,7 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     A2 = np.ascontiguousarray(A2)
     offset = np.zeros(3)
     B, b = stack_limits(sc.limits, g, pose0)
-    L1 = np.eye(6) if sc.L1 is None else sc.L1
+    L1 = length_scaled_weight(sc.L1, sc.length_scale)
     L2 = np.eye(6) if sc.L2 is None else sc.L2
     m, k = A2.shape[0], B.shape[0]
     n = 6 + m + k
@@ -218,7 +253,7 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
 
     def network_at(t: float, r: np.ndarray, x: np.ndarray):
         p, R = last[0].copy(), last[1].copy()
-        res, _, status = K.forward_kinematics_into(a, bp, r, p, R, FK_TOL, K.PLANT_FK_ITER)
+        res, _, status = K.forward_kinematics_into(a, bp, r, p, R, fk_tol, K.PLANT_FK_ITER)
         if status != 0:
             raise KinematicsError(f"t = {t:.4f} s: the legs reached lengths with no pose "
                                   f"(residual {res:.3g} m)")
@@ -247,9 +282,10 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     wall0 = time.perf_counter()
     # max_step = ε: the network's time constant; it keeps LSODA from stepping over the
     # square's corners, where the reference velocity jumps. rtol/atol: leg lengths ~1 m to
-    # 1e-9 m, far below the millimetre errors being measured.
-    sol_t, sol_y, nfev, failure, stopped = _lsoda(rhs, y0, ts, rtol=1e-8, atol=1e-10,
-                                                  max_step=eps)
+    # 1e-9 m, far below the millimetre errors being measured; atol (on lengths and on the
+    # network's state, speeds) in the geometry's length unit, as every length tolerance.
+    sol_t, sol_y, nfev, failure, stopped = _lsoda(rhs, y0, ts, rtol=1e-8,
+                                                  atol=1e-10 * g.length_unit, max_step=eps)
     wall = time.perf_counter() - wall0
     if failure:
         raise ScenarioError(f"the ODE solver failed: {failure}")
@@ -327,7 +363,7 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: int,
                        **(sc.plant_options if sc.plant == "mujoco" else {}))
     probes = plant_probes(plant)
     ctrl = _controller(sc, compare_exact > 0, tasks, limits)
-    pref = ctrl.packed.segment("pref")  # this tick's preferred rate (note 9), read-only
+    pref = ctrl.packed.segment("pose_rate_ref")  # this tick's preferred rate (note 9), read-only
     faults = _fault_schedule(sc)
     if faults and not hasattr(plant, "set_leg_cap"):
         raise ScenarioError(f"faults: the {sc.plant} plant does not model failed legs")
@@ -337,7 +373,7 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: int,
     cols: dict[str, list] = {k: [] for k in (
         "p", "R", "r", "tau", "tau_solver", "x", "objective", "kkt", "iterations", "clip",
         "gap", "status", "task", "cond", *probes)}
-    L1 = np.eye(6) if sc.L1 is None else sc.L1
+    L1 = length_scaled_weight(sc.L1, sc.length_scale)
     L2 = np.eye(6) if sc.L2 is None else sc.L2
     wall0 = time.perf_counter()
     pose = plant.pose
@@ -464,8 +500,8 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
     through the Python tick (same results, far slower; see ``docs/extending.md``).
     """
     tasks, limits = _extensions(tasks, limits)
-    if record not in ("series", "metrics"):
-        raise ScenarioError(f"record: expected 'series' or 'metrics', got {record!r}")
+    if record not in RECORDS:
+        raise ScenarioError(f"record: expected one of {', '.join(RECORDS)}, got {record!r}")
     scenarios = list(scenarios)
     if not scenarios:
         return []
@@ -483,6 +519,9 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
         if sc.rate != rate or sc.duration != duration:
             raise ScenarioError(f"scenarios[{i}]: rate and duration must be those of "
                                 f"scenarios[0] ({rate:g} Hz, {duration:g} s)")
+    if record == "series":
+        check_series_size(len(prepared) * _n_ticks(prepared[0]),
+                          "scenarios × run.duration × run.rate")
     if not _compilable(prepared[0], tasks, limits):  # the same for all: the same extras
         out = []
         for sc in prepared:
@@ -645,7 +684,7 @@ def _controller(sc: Scenario, compare_exact: bool = False, tasks: Sequence[Task]
                       max_iter=sc.max_iter, compare_exact=compare_exact, polish=sc.polish,
                       cond_threshold=getattr(sc, "cond_threshold", COND_THRESHOLD),
                       orientation_gain=sc.orientation_gain,
-                      orientation_ref=sc.initial_pose.rotation,
+                      orientation_ref=sc.initial_pose.rotation, length_scale=sc.length_scale,
                       # polish = false asks for the paper's network alone (note 7): no
                       # polish, and no relaxation either (note 8)
                       rho=RHO if sc.polish else 0.0)
@@ -660,40 +699,6 @@ def _fault_schedule(sc: Scenario) -> list[tuple[int, int, float]]:
         eta = 0.0 if f.kind == "locked" else float(f.eta)
         out.append((tick, int(f.leg), eta))
     return out
-
-
-def metrics_from_acc(sc: Scenario, acc: np.ndarray, wall_s: float) -> dict:
-    """The metrics of :func:`~stewart_dnn.metrics.compute_metrics` from the running sums
-    that the compiled loop keeps when no series is recorded (``record="metrics"``)."""
-    n = int(acc[K.ACC_TICKS])
-    eta = float(sc.eta)
-    return {
-        "max_error_m": float(acc[K.ACC_ERR_MAX]),
-        "rms_error_m": float(np.sqrt(acc[K.ACC_ERR_SQ] / max(n, 1))),
-        "max_error_after_transient_m": float(acc[K.ACC_ERR_MAX_AFTER])
-        if acc[K.ACC_AFTER_ANY] else float("nan"),
-        AFTER_SETTLE: float(acc[K.ACC_ERR_MAX_SETTLE])
-        if np.any(np.arange(n) * (1.0 / sc.rate) > SETTLE_S) else float("nan"),
-        "final_error_m": float(acc[K.ACC_ERR_FINAL]),
-        "max_abs_tau": float(acc[K.ACC_TAU_SOLVER_MAX]),
-        "max_abs_command": float(acc[K.ACC_TAU_SENT_MAX]),
-        "eta": eta,
-        "max_bound_violation": float(max(0.0, acc[K.ACC_TAU_SENT_MAX] - eta)),
-        "energy": float(acc[K.ACC_ENERGY]),
-        "wall_s": float(wall_s),
-        "samples": n,
-        "clipped_ticks": int(acc[K.ACC_CLIPPED]),
-        "max_clip": float(acc[K.ACC_CLIP_MAX]),
-        "max_kkt_residual": float(acc[K.ACC_KKT_MAX]),
-        "mean_iterations": float(acc[K.ACC_ITER_SUM] / max(n, 1)),
-        "max_iterations": int(acc[K.ACC_ITER_MAX]),
-        "max_gap_to_exact": float("nan"),
-        "relaxed_ticks": int(acc[K.ACC_RELAXED]),
-        "max_iter_ticks": int(acc[K.ACC_MAX_ITER_TICKS]),
-        "max_task_residual": float(acc[K.ACC_TASK_MAX]),
-        "max_cond": float(acc[K.ACC_COND_MAX]),
-        "singular_ticks": int(acc[K.ACC_SINGULAR]),
-    }
 
 
 def _gap_to_exact(sc: Scenario, ts: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
@@ -711,7 +716,7 @@ def _gap_to_exact(sc: Scenario, ts: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
                       gain=sc.gain, L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol,
                       max_iter=sc.max_iter, cond_threshold=0.0,
                       orientation_gain=sc.orientation_gain,
-                      orientation_ref=sc.initial_pose.rotation)
+                      orientation_ref=sc.initial_pose.rotation, length_scale=sc.length_scale)
     faults = sorted(_fault_schedule(sc), key=lambda f: f[0])  # stable: ties keep their order
     try:
         for i in range(0, len(ts), every):

@@ -7,7 +7,7 @@ from collections import namedtuple
 import numpy as np
 
 from .certificate import CERT_FEASIBLE, CERT_INFEASIBLE, CERT_UNKNOWN, box_task_certificate
-from .jit import _copy1, _jit, _mat, runtime
+from .jit import _copy1, _jit, _jit_inline, _mat, runtime
 from .kinematics import jacobian_into
 from .layout import (
     D_CMAX,
@@ -17,8 +17,18 @@ from .layout import (
     F_COND,
     F_GAIN,
     F_ORIENT,
+    F_ORTHO_TOL,
+    F_REACH,
     F_RHO,
     F_TOL,
+    GUARD_FAR,
+    GUARD_NOT_ROTATION,
+    GUARD_OK,
+    GUARD_POSITION,
+    GUARD_REFERENCE,
+    GUARD_ROTATION,
+    GUARD_STATE,
+    GUARD_TIME,
     I_CHECK,
     I_DETECT,
     I_MAX_ITER,
@@ -44,46 +54,48 @@ from .layout import (
     SEG_ALPHA,
     SEG_B,
     SEG_B0,
+    SEG_B_PRIME,
     SEG_BOUND,
-    SEG_BP,
     SEG_C,
-    SEG_DYN,
     SEG_FOPT,
     SEG_G,
-    SEG_GM,
-    SEG_GM22,
+    SEG_GRAM,
+    SEG_GRAM_LIMITS,
     SEG_J,
     SEG_KKT,
     SEG_L1,
     SEG_L2,
     SEG_M,
-    SEG_MV,
+    SEG_M_LIMITS,
     SEG_OFFSET,
     SEG_OUT,
     SEG_PIN,
-    SEG_PR,
-    SEG_PREF,
+    SEG_POSE_RATE,
+    SEG_POSE_RATE_REF,
     SEG_R,
     SEG_ROWLEG,
     SEG_RREF,
     SEG_S,
     SEG_TAU,
     SEG_TAU_SOLVER,
+    SEG_TICK_STATE,
     SEG_TRAJ,
     SEG_W1,
     SEG_W2,
     SEG_WORK,
     SEG_X,
     SEG_X_REL,
+    TICK_FAILED,
+    TICK_INVALID_INPUT,
     TICK_MAX_ITER,
     TICK_OPTIMAL,
     TICK_RELAXED,
-    memo_size,
     network_solve_work,
+    polish_memo_size,
     segment,
 )
 from .linalg import _condition_warm
-from .network import equilibrium_into, fresh_memo, network_matrices_into, tick_step_size
+from .network import equilibrium_into, fresh_polish_memo, network_matrices_into, tick_step_size
 from .qp import _task_residual, affine_limits_into
 from .relaxed import RELAXED_RTOL, RHO_RATIO, relaxed_equilibrium_into
 from .tasks import position_task_into, preferred_rate_into
@@ -92,28 +104,29 @@ from .trajectories import TRAJ_NONE, trajectory_at_into
 # One tick's QP (eq 23) as the network's solves read it: the network's M, c, G (eq 33),
 # A1 = J (eq 19), the task A2, α (eq 20), the preferred rate π̇_r (note 9), the limits
 # B τ ≤ b (eq 22) and each row's box leg (``rowleg``), the weights Λ1, Λ2.
-TickQP = namedtuple("TickQP", ("M", "c", "G", "J", "A2", "alpha", "pref", "B", "b", "rowleg",
-                               "L1", "L2"))
+TickQP = namedtuple("TickQP", ("M", "c", "G", "J", "A2", "alpha", "pose_rate_ref", "B", "b",
+                               "rowleg", "L1", "L2"))
 # Where a solve writes its answer: π̇, the solver's τ, the KKT residuals (eq 24).
-Answer = namedtuple("Answer", ("pr", "tau_solver", "kkt"))
+Answer = namedtuple("Answer", ("pose_rate", "tau_solver", "kkt"))
 
 
 @_jit
 def _feasible_steps(x, qp, s, tol, steps, check, polish, ans, memo, work):
     """At most ``steps`` Euler steps of eq (33) towards eq (23)'s rest point
     (:func:`equilibrium_into`)."""
-    return equilibrium_into(x, qp.M, qp.c, qp.G, qp.J, qp.A2, qp.alpha, qp.pref, qp.B, qp.b,
-                            qp.L1, qp.L2, 6 + qp.A2.shape[0], s, tol, steps, check, polish,
-                            ans.pr, ans.tau_solver, ans.kkt, 0.0, memo, work)
+    return equilibrium_into(x, qp.M, qp.c, qp.G, qp.J, qp.A2, qp.alpha, qp.pose_rate_ref, qp.B,
+                            qp.b, qp.L1, qp.L2, 6 + qp.A2.shape[0], s, tol, steps, check, polish,
+                            ans.pose_rate, ans.tau_solver, ans.kkt, 0.0, memo, work)
 
 
 @_jit
 def _relaxed_steps(x_rel, qp, lmax, rho, tol, steps, check, polish, ans, work):
     """At most ``steps`` steps towards the relaxed QP's rest point at ``rho`` (note 8,
     :func:`relaxed_equilibrium_into`)."""
-    return relaxed_equilibrium_into(x_rel, qp.M, qp.c, qp.G, qp.J, qp.A2, qp.alpha, qp.pref,
+    return relaxed_equilibrium_into(x_rel, qp.M, qp.c, qp.G, qp.J, qp.A2, qp.alpha,
+                                    qp.pose_rate_ref,
                                     qp.B, qp.b, qp.L1, qp.L2, lmax, rho, tol, steps, check,
-                                    polish, ans.pr, ans.tau_solver, ans.kkt, work)
+                                    polish, ans.pose_rate, ans.tau_solver, ans.kkt, work)
 
 
 @_jit
@@ -122,11 +135,11 @@ def _certificate(qp, work):
 
 
 @_jit
-def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
+def network_solve(qp, x, x_rel, tick_state, s, lmax, fopt, iopt, ans, out, work):
     """Solve one instant's QP with the network, degrading gracefully when it is infeasible.
 
     When every limit is a per-leg box, :func:`box_task_certificate` decides feasibility
-    exactly: after a relaxed tick or a change of the limits (``dyn[D_LIMITS]``, set by a
+    exactly: after a relaxed tick or a change of the limits (``tick_state[D_LIMITS]``, set by a
     fault), at once; otherwise once the first ``iopt[I_PROBE]`` Euler steps have not solved
     the tick. A task it proves infeasible is solved relaxed at once,
     with no detection steps. Otherwise (and when it does not apply): the network of eq (33)
@@ -148,7 +161,7 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
     m = qp.A2.shape[0]
     n_free = 6 + m
     n = x.shape[0]
-    nb = (memo_size(n, n_free) + 7) // 8
+    nb = (polish_memo_size(n, n_free) + 7) // 8
     ew = work[2 * n + nb:network_solve_work(n, n_free)]
     tol = fopt[F_TOL]
     budget = iopt[I_MAX_ITER]
@@ -158,18 +171,18 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
     status = TICK_MAX_ITER
     if rho <= 0.0:
         it, res = _feasible_steps(x, qp, s, tol, budget, check, polish, ans,
-                                  fresh_memo(ew, n, n_free), ew)
+                                  fresh_polish_memo(ew, n, n_free), ew)
         if res <= tol:
             status = TICK_OPTIMAL
     else:
-        relaxed_before = dyn[D_RELAXED] != 0.0
+        relaxed_before = tick_state[D_RELAXED] != 0.0
         xt = work[:n]
         _copy1(xt, x_rel if relaxed_before else x)
         cert = CERT_UNKNOWN
-        if relaxed_before or dyn[D_LIMITS] != 0.0:
+        if relaxed_before or tick_state[D_LIMITS] != 0.0:
             # after a relaxed tick, or when a fault has just changed the limits
             cert = _certificate(qp, ew)
-        dyn[D_LIMITS] = 0.0
+        tick_state[D_LIMITS] = 0.0
         if relaxed_before and cert == CERT_FEASIBLE:
             # back within reach: the full detection budget, from the last eq-(23) state
             # (the relaxed one carries multipliers of ρ × the residual it had)
@@ -177,7 +190,7 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
             _copy1(xt, x)
         it = 0
         res = np.inf
-        memo = work[2 * n:2 * n + nb].view(np.bool_)[:memo_size(n, n_free)]
+        memo = work[2 * n:2 * n + nb].view(np.bool_)[:polish_memo_size(n, n_free)]
         memo[:] = False
         if cert != CERT_INFEASIBLE:
             first = min(iopt[I_PROBE] if relaxed_before else iopt[I_DETECT], budget)
@@ -213,11 +226,11 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
                 _copy1(xh, x_rel)
                 it_h, res_h, rtol_h = _relaxed_steps(xh, qp, lmax, 0.1 * rho, tol, budget - it,
                                                      check, polish, ans, ew)
-                task_h = _task_residual(qp.A2, qp.alpha, ans.pr)
+                task_h = _task_residual(qp.A2, qp.alpha, ans.pose_rate)
                 it += it_h
             it_r, res_r, rtol = _relaxed_steps(x_rel, qp, lmax, rho, tol, max(budget - it, 0),
                                                check, polish, ans, ew)
-            task_r = _task_residual(qp.A2, qp.alpha, ans.pr)
+            task_r = _task_residual(qp.A2, qp.alpha, ans.pose_rate)
             it += it_r
             if cert == CERT_FEASIBLE:
                 infeasible = False
@@ -244,17 +257,17 @@ def network_solve(qp, x, x_rel, dyn, s, lmax, fopt, iopt, ans, out, work):
                 _relaxed_steps(x_rel, qp, lmax, rho, tol, runtime(0), check, runtime(False), ans,
                                ew)
         if status == TICK_OPTIMAL:
-            dyn[D_RELAXED] = 0.0
+            tick_state[D_RELAXED] = 0.0
             _copy1(x, xt)
             _copy1(x_rel, xt)
         elif status == TICK_RELAXED:
-            dyn[D_RELAXED] = 1.0
+            tick_state[D_RELAXED] = 1.0
         elif cert != CERT_INFEASIBLE:
             _copy1(x, xt)  # out of steps: the next tick goes on from where this one stopped
     out[O_ITER] = it
     out[O_KKT] = res
     out[O_STATUS] = status
-    out[O_TASK] = _task_residual(qp.A2, qp.alpha, ans.pr)
+    out[O_TASK] = _task_residual(qp.A2, qp.alpha, ans.pose_rate)
 
 
 @_jit
@@ -287,6 +300,83 @@ def clip_to_rows(tau_solver, B, b, rowleg, tau):
     return clip
 
 
+@_jit_inline
+def _finite(a):
+    """Whether every entry of the 1-D ``a`` is finite (no early exit: a loop LLVM can
+    vectorise)."""
+    bad = False
+    for i in range(a.shape[0]):
+        bad |= not (a[i] - a[i] == 0.0)
+    return not bad
+
+
+@_jit_inline
+def _zero(a):
+    for i in range(a.shape[0]):
+        a[i] = 0.0
+
+
+@_jit_inline
+def input_guard(p, R, pd, vd, reach, ortho_tol):
+    """What is wrong with a tick's inputs (a GUARD_* code; GUARD_OK: nothing): the measured
+    position ``p`` must be finite and within ``reach`` (m) of the base's origin, the measured
+    ``R`` finite and a rotation (``max |RᵀR − I| ≤ ortho_tol``, as :class:`Pose` checks,
+    and ``det R > 0``), the desired point ``p_d``, ``ṗ_d`` finite. A few dozen flops: every
+    tick pays them, so that no tick builds eq (23) from a value that is no pose."""
+    for i in range(3):
+        if not np.isfinite(p[i]):
+            return GUARD_POSITION
+    if not p[0] * p[0] + p[1] * p[1] + p[2] * p[2] <= reach * reach:
+        return GUARD_FAR
+    for i in range(3):
+        for j in range(3):
+            if not np.isfinite(R[i, j]):
+                return GUARD_ROTATION
+    err = 0.0
+    for i in range(3):
+        for j in range(i, 3):
+            d = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j]
+            if i == j:
+                d -= 1.0
+            err = max(err, abs(d))
+    det = R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) \
+        - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0]) \
+        + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0])
+    if not (err <= ortho_tol and det > 0.0):
+        return GUARD_NOT_ROTATION
+    for i in range(3):
+        if not (np.isfinite(pd[i]) and np.isfinite(vd[i])):
+            return GUARD_REFERENCE
+    return GUARD_OK
+
+
+@_jit
+def safe_stop(ws, iw, status, iterations):
+    """The tick that has no answer (``status`` TICK_INVALID_INPUT or TICK_FAILED, after
+    ``iterations`` steps): the command is zero — every leg holds, which every limit of eq
+    (22) allows (a leg within its stroke, a locked leg) — and so are π̇, the solver's τ, the
+    preferred rate and the KKT residuals; the warm state is discarded as by
+    :meth:`Controller.reset` (``x``, ``x_rel``, ``tick_state``; a pending change of the
+    limits, D_LIMITS, is kept), so the next tick starts as a fresh controller's would.
+    ``out``: the status, the steps spent, zeros."""
+    _zero(segment(ws, iw, SEG_TAU))
+    _zero(segment(ws, iw, SEG_TAU_SOLVER))
+    _zero(segment(ws, iw, SEG_POSE_RATE))
+    _zero(segment(ws, iw, SEG_POSE_RATE_REF))
+    _zero(segment(ws, iw, SEG_KKT))
+    _zero(segment(ws, iw, SEG_X))
+    _zero(segment(ws, iw, SEG_X_REL))
+    tick_state = segment(ws, iw, SEG_TICK_STATE)
+    limits = tick_state[D_LIMITS]
+    for i in range(tick_state.shape[0]):
+        tick_state[i] = 0.0
+    tick_state[D_LIMITS] = limits
+    out = segment(ws, iw, SEG_OUT)
+    _zero(out)
+    out[O_STATUS] = status
+    out[O_ITER] = iterations
+
+
 @_jit
 def controller_tick(ws, iw):
     """One sampled tick of the network controller on its packed buffer ``ws`` (layout
@@ -299,6 +389,11 @@ def controller_tick(ws, iw):
     limit (:func:`clip_to_rows`). ``out`` receives iterations, KKT residual, clip, status,
     task residual and condition number (``O_*``). With ``fopt[F_ORIENT] > 0`` the
     objective prefers turning back to ``Rref`` (note 9). No tick allocates.
+
+    Returns what was wrong (GUARD_*; GUARD_OK: nothing). Inputs that are no pose
+    (:func:`input_guard`) are not solved: the tick is TICK_INVALID_INPUT. A solve that leaves
+    the network's state or answer non-finite is TICK_FAILED. Either way the command is zero
+    and the warm state is discarded (:func:`safe_stop`): a bad tick never poisons the next.
     """
     k = iw[IW_K]
     n = 9 + k
@@ -307,44 +402,58 @@ def controller_tick(ws, iw):
     p = pose[POSE_P:POSE_P + 3]
     R = _mat(pose[POSE_R:POSE_SIZE], 3, 3)
     fopt = segment(ws, iw, SEG_FOPT)
-    dyn = segment(ws, iw, SEG_DYN)
+    guard = input_guard(p, R, pin[PIN_PD:PIN_PD + 3], pin[PIN_VD:PIN_VD + 3], fopt[F_REACH],
+                        fopt[F_ORTHO_TOL])
+    if guard != GUARD_OK:
+        safe_stop(ws, iw, runtime(TICK_INVALID_INPUT), 0.0)
+        return guard
+    tick_state = segment(ws, iw, SEG_TICK_STATE)
     J = _mat(segment(ws, iw, SEG_J), 6, 6)
     r = segment(ws, iw, SEG_R)
     A2 = _mat(segment(ws, iw, SEG_A2), 3, 6)
     alpha = segment(ws, iw, SEG_ALPHA)
-    pref = segment(ws, iw, SEG_PREF)
+    pose_rate_ref = segment(ws, iw, SEG_POSE_RATE_REF)
     B = _mat(segment(ws, iw, SEG_B), k, 6)
     b = segment(ws, iw, SEG_BOUND)
     rowleg = segment(ws, iw, SEG_ROWLEG)
     M = _mat(segment(ws, iw, SEG_M), n, n)
     c = segment(ws, iw, SEG_C)
     G = _mat(segment(ws, iw, SEG_G), 6, n)
-    Gm = _mat(segment(ws, iw, SEG_GM), 12, 12)
+    gram = _mat(segment(ws, iw, SEG_GRAM), 12, 12)
     tau_solver = segment(ws, iw, SEG_TAU_SOLVER)
+    pose_rate = segment(ws, iw, SEG_POSE_RATE)
+    x = segment(ws, iw, SEG_X)
+    x_rel = segment(ws, iw, SEG_X_REL)
     out = segment(ws, iw, SEG_OUT)
     work = segment(ws, iw, SEG_WORK)
-    jacobian_into(_mat(segment(ws, iw, SEG_A), 6, 3), _mat(segment(ws, iw, SEG_BP), 6, 3), p,
+    jacobian_into(_mat(segment(ws, iw, SEG_A), 6, 3), _mat(segment(ws, iw, SEG_B_PRIME), 6, 3), p,
                   R, J, r)
     position_task_into(p, R, segment(ws, iw, SEG_OFFSET), pin[PIN_PD:PIN_PD + 3],
                        pin[PIN_VD:PIN_VD + 3], fopt[F_GAIN], A2, alpha)
-    preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT], pref, work)
+    preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT], pose_rate_ref,
+                        work)
     affine_limits_into(segment(ws, iw, SEG_B0), _mat(segment(ws, iw, SEG_S), k, 6), r, b)
-    network_matrices_into(J, A2, alpha, pref, b, _mat(segment(ws, iw, SEG_W1), 6, 6),
+    network_matrices_into(J, A2, alpha, pose_rate_ref, b, _mat(segment(ws, iw, SEG_W1), 6, 6),
                           _mat(segment(ws, iw, SEG_W2), 6, 6),
-                          _mat(segment(ws, iw, SEG_MV), n, n),
-                          _mat(segment(ws, iw, SEG_GM22), 6, 6), M, c, G, Gm, work)
-    s, lmax = tick_step_size(M, Gm, dyn, work)
-    qp = TickQP(M, c, G, J, A2, alpha, pref, B, b, rowleg, _mat(segment(ws, iw, SEG_L1), 6, 6),
+                          _mat(segment(ws, iw, SEG_M_LIMITS), n, n),
+                          _mat(segment(ws, iw, SEG_GRAM_LIMITS), 6, 6), M, c, G, gram, work)
+    s, lmax = tick_step_size(M, gram, tick_state, work)
+    qp = TickQP(M, c, G, J, A2, alpha, pose_rate_ref, B, b, rowleg,
+                _mat(segment(ws, iw, SEG_L1), 6, 6),
                 _mat(segment(ws, iw, SEG_L2), 6, 6))
-    network_solve(qp, segment(ws, iw, SEG_X), segment(ws, iw, SEG_X_REL), dyn, s, lmax, fopt,
+    network_solve(qp, x, x_rel, tick_state, s, lmax, fopt,
                   np.ascontiguousarray(iw[IW_IOPT:IW_IOPT + I_SIZE]),
-                  Answer(segment(ws, iw, SEG_PR), tau_solver, segment(ws, iw, SEG_KKT)), out,
-                  work)
+                  Answer(pose_rate, tau_solver, segment(ws, iw, SEG_KKT)), out, work)
+    if not (_finite(x) & _finite(x_rel) & _finite(tau_solver) & _finite(pose_rate)):
+        safe_stop(ws, iw, runtime(TICK_FAILED), out[O_ITER])
+        return GUARD_STATE
     out[O_CLIP] = clip_to_rows(tau_solver, B, b, rowleg, segment(ws, iw, SEG_TAU))
     cond = 0.0
     if fopt[F_COND] > 0.0:
-        cond, dyn[D_CMAX], dyn[D_CMIN] = _condition_warm(J, dyn[D_CMAX], dyn[D_CMIN], work)
+        cond, tick_state[D_CMAX], tick_state[D_CMIN] = _condition_warm(
+            J, tick_state[D_CMAX], tick_state[D_CMIN], work)
     out[O_COND] = cond
+    return GUARD_OK
 
 
 @_jit
@@ -352,17 +461,14 @@ def controller_tick_packed(ws, iw, t, p, R):
     """:func:`controller_tick` at time ``t`` and measured pose ``(p, R)`` on the packed
     buffer (results in its ``out`` segment). The desired point ``p_d(t)``, ``ṗ_d(t)`` is the
     ``traj`` segment's (:func:`trajectory_at_into`), or, when that is ``TRAJ_NONE``, what the
-    caller wrote into ``pin`` (PIN_PD, PIN_VD). Returns False for a non-finite measured pose
-    (nothing is changed then)."""
+    caller wrote into ``pin`` (PIN_PD, PIN_VD). Returns what was wrong (GUARD_*, as
+    :func:`controller_tick`; GUARD_TIME for a ``t`` that is not finite)."""
+    if not np.isfinite(t):
+        safe_stop(ws, iw, runtime(TICK_INVALID_INPUT), 0.0)
+        return GUARD_TIME
     # Copies into the buffer: the compiled chain below then sees one array type whatever
     # the caller passes (read-only pose arrays, views), so it is compiled once.
     pin = segment(ws, iw, SEG_PIN)
-    for i in range(3):
-        if not np.isfinite(p[i]):
-            return False
-        for j in range(3):
-            if not np.isfinite(R[i, j]):
-                return False
     pose = pin[PIN_POSE:PIN_POSE + POSE_SIZE]
     Rc = _mat(pose[POSE_R:POSE_SIZE], 3, 3)
     for i in range(3):
@@ -372,8 +478,7 @@ def controller_tick_packed(ws, iw, t, p, R):
     traj = segment(ws, iw, SEG_TRAJ)
     if traj[0] != TRAJ_NONE:
         trajectory_at_into(traj, t, pin[PIN_PD:PIN_PD + 3], pin[PIN_VD:PIN_VD + 3])
-    controller_tick(ws, iw)
-    return True
+    return controller_tick(ws, iw)
 
 
 @_jit
@@ -384,11 +489,11 @@ def assemble_packed(ws, iw, p, R, pd, vd):
     k = iw[IW_K]
     fopt = segment(ws, iw, SEG_FOPT)
     r = segment(ws, iw, SEG_R)
-    jacobian_into(_mat(segment(ws, iw, SEG_A), 6, 3), _mat(segment(ws, iw, SEG_BP), 6, 3),
+    jacobian_into(_mat(segment(ws, iw, SEG_A), 6, 3), _mat(segment(ws, iw, SEG_B_PRIME), 6, 3),
                   p, R, _mat(segment(ws, iw, SEG_J), 6, 6), r)
     position_task_into(p, R, segment(ws, iw, SEG_OFFSET), pd, vd, fopt[F_GAIN],
                        _mat(segment(ws, iw, SEG_A2), 3, 6), segment(ws, iw, SEG_ALPHA))
     affine_limits_into(segment(ws, iw, SEG_B0), _mat(segment(ws, iw, SEG_S), k, 6), r,
                        segment(ws, iw, SEG_BOUND))
     preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT],
-                        segment(ws, iw, SEG_PREF), segment(ws, iw, SEG_WORK))
+                        segment(ws, iw, SEG_POSE_RATE_REF), segment(ws, iw, SEG_WORK))

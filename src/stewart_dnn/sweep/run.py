@@ -21,7 +21,7 @@ import signal
 import sys
 import time
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,12 +29,13 @@ import numpy as np
 
 from ..outputs import lock_directory, staged, write_text
 from ..pose import Pose
-from ..scenario import Scenario
+from ..scenario import MAX_WORKERS_PER_CORE, Scenario
 from .spec import Cell, SweepError, SweepSpec, load_spec
 from .summary import write_summary
 from .table import _parts_dir, _read_parts, _table, _write_part, require_extra
 
-__all__ = ["run_sweep", "run_chunk", "ProgressBar", "SERIES_BUDGET", "LP_CHECKS"]
+__all__ = ["run_sweep", "run_chunk", "check_workers", "ProgressBar", "SERIES_BUDGET",
+           "LP_CHECKS"]
 
 # Cell-ticks of a chunk up to which the batch engine keeps series (about 0.5 kB per
 # cell-tick), so clipped ticks can be checked without running the cell again.
@@ -58,6 +59,7 @@ def _batchable(sc: Scenario, compare_exact: bool) -> bool:
 
 def _batch_key(cell: Cell) -> tuple:
     sc = cell.scenario
+    assert sc is not None, "only pending cells (which have their scenario) are run"
     return (_batchable(sc, cell.compare_exact), sc.mode, sc.solver, sc.rate, sc.duration,
             cell.compare_exact)
 
@@ -109,7 +111,8 @@ def _numba_threads(n: int):
         yield
         return
     before = numba.get_num_threads()
-    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    # numba.config sets its settings at import, so its module has no static attributes
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
     try:
         yield
     finally:
@@ -166,14 +169,12 @@ def _run_single(cell_id: str, sc: Scenario, compare_exact: bool) -> dict:
 
 
 def _warm() -> bool:
-    """Compile (or load from numba's cache) everything a cell runs: one tiny run."""
-    from ..simulate import simulate
+    """Compile (or load from numba's cache) everything a cell can run: every stage of
+    :mod:`stewart_dnn.warmup` (what ``stewart-dnn compile`` does), so that no two workers
+    compile the same kernel at once."""
+    from ..warmup import warm
 
-    sc = Scenario.load("circle").with_overrides(mode="sampled", duration=0.01)
-    simulate(sc, compare_exact=False)
-    batch = _batch_engine()
-    if batch is not None:
-        batch([sc], threads=1, record="metrics")
+    warm()
     return True
 
 
@@ -195,7 +196,7 @@ def _warm_workers(cl) -> None:
         cl.run(_warm, workers=rest)
 
 
-def _metric_names(plants: set[str] = frozenset()) -> set[str]:
+def _metric_names(plants: Iterable[str] = frozenset()) -> set[str]:
     """Every metric key a run can report (one tiny run in each mode and on each plant)."""
     from ..simulate import simulate
 
@@ -305,6 +306,18 @@ def _ignore_ctrl_c() -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def check_workers(workers: int | None, option: str = "workers") -> None:
+    """Refuse, before any Dask work, a local cluster of more than
+    :data:`~stewart_dnn.scenario.MAX_WORKERS_PER_CORE` workers per core (or fewer than one)."""
+    if workers is None:
+        return
+    cores = os.cpu_count() or 1
+    most = MAX_WORKERS_PER_CORE * cores
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= most:
+        raise SweepError(f"{option}: expected an integer 1..{most} ({MAX_WORKERS_PER_CORE} × "
+                         f"{cores} cores, MAX_WORKERS_PER_CORE), got {workers!r}")
+
+
 def run_sweep(
     spec: SweepSpec | str | Path,
     out: str | Path,
@@ -335,6 +348,7 @@ def run_sweep(
     ``lost`` (cells whose task failed; run again with resume), ``lost_errors`` (why, one
     line per failed task), ``out``.
     """
+    check_workers(workers)
     require_extra()
     t_start = time.perf_counter()
     if not isinstance(spec, SweepSpec):
@@ -419,7 +433,8 @@ def _fan_out(cl, out: Path, pending: list[Cell], size: int,
         fut = cl.submit(run_chunk, payload, key=f"stewart-dnn-{name}-{token}", pure=False)
         futures.append(fut)
         names[fut.key] = (name, ch)
-    total, done, lost, seen, errors = len(pending), 0, 0, set(), []
+    total, done, lost, errors = len(pending), 0, 0, []
+    seen: set[str] = set()
     try:
         for fut in as_completed(futures):
             name, ch = names[fut.key]

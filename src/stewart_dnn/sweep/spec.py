@@ -16,7 +16,6 @@ import inspect
 import itertools
 import json
 import math
-import sys
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -24,17 +23,26 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import check_value, describe, is_number
+from .._validate import (
+    TOMLDecodeError,
+    check_value,
+    describe,
+    is_number,
+    read_text_file,
+    toml_loads,
+)
 from ..errors import StewartDnnError
 from ..geometry import Geometry
 from ..pose import Pose
-from ..scenario import PAPER_SCENARIOS, Scenario
+from ..scenario import (
+    BUDGET_CORES,
+    MAX_SWEEP_TICKS,
+    PAPER_SCENARIOS,
+    TICK_COST_S,
+    TIME_BUDGET_S,
+    Scenario,
+)
 from ..trajectories import Circle, Infinity, Square, Trajectory
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["SweepError", "SweepSpec", "Cell", "Axis", "SHIPPED", "PERTURB", "SAMPLE_COLUMN",
            "FEASIBLE_ERROR_M", "load_spec", "parse_spec", "lap_time", "path_speed"]
@@ -311,6 +319,15 @@ class SweepSpec:
         if len(set(ids)) != len(ids):
             raise SweepError(f"{self.source}: axes: two cells have the same parameters "
                              "(repeated values in an axis)")
+        ticks = sum(round(c.scenario.duration * c.scenario.rate) + 1 for c in cells
+                    if c.scenario is not None)
+        if ticks > MAX_SWEEP_TICKS:
+            raise SweepError(
+                f"{self.source}: axes × run.duration × run.rate: {len(cells)} cells of "
+                f"{ticks:.3g} ticks in all would take about "
+                f"{ticks * TICK_COST_S / BUDGET_CORES / 3600:.3g} h on {BUDGET_CORES} cores, "
+                f"above the budget of {TIME_BUDGET_S / 3600:g} h (at most {MAX_SWEEP_TICKS:.3g} "
+                "ticks, MAX_SWEEP_TICKS); use fewer cells or shorter runs")
         return cells
 
     def _valid_without_perturb(self, settings: dict) -> bool:
@@ -367,7 +384,7 @@ def _resolve_base(base: Any, spec_dir: Path | None) -> tuple[str, Scenario, str]
     if not path.exists():
         raise SweepError(f"base: {base!r} is neither a shipped scenario "
                          f"({', '.join(PAPER_SCENARIOS)}) nor a file")
-    return base, Scenario.load(path), path.read_text()
+    return base, Scenario.load(path), read_text_file(path, "base")
 
 
 def parse_spec(data: dict, source: str = "<sweep>", spec_dir: Path | None = None,
@@ -443,10 +460,14 @@ def load_spec(name_or_path: str | Path) -> SweepSpec:
         path = Path(s)
         if not path.is_file():
             raise SweepError(f"{s}: no such sweep file (shipped: {', '.join(SHIPPED)})")
-        text, source, spec_dir = path.read_text(), str(path), path.parent
+        try:
+            text = read_text_file(path, "sweep file")
+        except (OSError, ValueError) as exc:
+            raise SweepError(f"{s}: cannot read ({exc})") from None
+        source, spec_dir = str(path), path.parent
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+        data = toml_loads(text)
+    except TOMLDecodeError as exc:
         raise SweepError(f"{source}: not valid TOML ({exc})") from None
     spec = parse_spec(data, source=source, spec_dir=spec_dir, text=text)
     spec.cells()
@@ -482,6 +503,7 @@ def _build(base: Scenario, settings: dict) -> Scenario:
         p0 = base.trajectory(0.0)[0]
         default = Pose(p0, np.eye(3))
         ip = base.initial_pose
+        assert ip is not None, "a Scenario sets its initial pose when it is built"
         if (np.array_equal(ip.position, default.position)
                 and np.array_equal(ip.rotation, default.rotation)):
             fields["initial_pose"] = None  # follow the new path's first point
