@@ -658,8 +658,8 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
                 s = {}
                 metrics = {**metrics_from_acc(sc, acc[i], wall), **gap}
             if stopped and ok:
-                message = message or _interrupted("tick", len(s["t"]) if series else done, T,
-                                                  dt)
+                # the ticks the metrics hold (a Ctrl-C may land between a chunk and its count)
+                message = message or _interrupted("tick", int(metrics["samples"]), T, dt)
             out.append(Result(sc, s, metrics, ("interrupted" if stopped else "ok") if ok
                               else "failed", message))
         return out
