@@ -107,15 +107,20 @@ asyncio.run(main())
 """
 
 
-def live_jitter(b, seconds: float, rounds: int = 3, picture_path: Path | None = None) -> dict:
+def live_jitter(b, seconds: float, rounds: int = 3, picture_path: Path | None = None,
+                loop_in: str = "process") -> dict:
     """Tick periods in three conditions, interleaved over ``rounds`` rounds of ``seconds``
     each (so that a change in the machine's other load falls on all three alike): no
     client; a websocket client in another process that reads every message of the page
     but draws nothing (what serving the page costs the loop's process); Chromium drawing
-    the page (which also takes this machine's CPUs)."""
+    the page (which also takes this machine's CPUs). ``loop_in``: ``"thread"`` (a thread of
+    the page's process) or ``"process"`` / ``"process:PRIORITY"`` (its own process, at
+    ``PRIORITY`` of stewart_dnn.view.process.PRIORITIES, ``auto`` by default)."""
     from stewart_dnn.view.live import period_stats, serve_live
 
-    server, live = serve_live("circle", port=0, block=False)
+    kind, _, priority = loop_in.partition(":")
+    server, live = serve_live("circle", port=0, block=False, process=kind == "process",
+                              priority=priority or "auto")
     loop = live.loop
     url = f"http://127.0.0.1:{server.get_port()}"
     got: dict[str, list[np.ndarray]] = {"alone": [], "client": [], "browser": []}
@@ -151,7 +156,8 @@ def live_jitter(b, seconds: float, rounds: int = 3, picture_path: Path | None = 
         stats = {key: period_stats(np.concatenate(v)) for key, v in got.items()}
         return {**stats, "p99_ratio": stats["browser"]["p99_s"] / stats["alone"]["p99_s"],
                 "client_ratio": stats["client"]["p99_s"] / stats["alone"]["p99_s"],
-                "page_hz": frames / wall, "error": loop.error, "rounds": rounds}
+                "page_hz": frames / wall, "error": loop.error, "rounds": rounds,
+                "loop": loop_in if kind == "thread" else f"process, priority {loop.priority}"}
     finally:
         live.close()
         server.stop()
@@ -165,6 +171,9 @@ def main() -> int:
     ap.add_argument("--picture", type=Path, default=Path("docs/img/view-circle.png"))
     ap.add_argument("--live-picture", type=Path, default=Path("docs/img/live-circle.png"))
     ap.add_argument("--skip", choices=["view", "live"], action="append", default=[])
+    ap.add_argument("--loop", nargs="+", default=["process"],
+                    help="where the live loop runs, one measurement each: thread, process, "
+                         "process:auto|realtime|high|normal (default: process)")
     args = ap.parse_args()
     os.environ.setdefault("MPLBACKEND", "Agg")
     with tempfile.TemporaryDirectory() as tmp, browser.browser() as b:
@@ -183,21 +192,23 @@ def main() -> int:
                       f"(median of 3: {', '.join(f'{x:.2f}' for x in times[:, 2])}; the "
                       f"page served after {served:.2f} s, its canvas after {canvas:.2f} s)")
         if "live" not in args.skip:
-            r = live_jitter(b, args.seconds, args.rounds, args.live_picture)
-            a, c, w = r["alone"], r["client"], r["browser"]
-
             def ms(x: dict) -> str:
                 return (f"p99 {x['p99_s'] * 1e3:.3f} ms (median {x['median_s'] * 1e3:.3f}, "
                         f"max {x['max_s'] * 1e3:.2f}, {x['ticks']} ticks)")
-            print(f"live, {args.rounds} rounds of {args.seconds:g} s each: tick period without "
-                  f"a client {ms(a)}; "
-                  f"with a websocket reader {ms(c)}: ratio {r['client_ratio']:.2f}; with "
-                  f"Chromium drawing the page {ms(w)}: ratio {r['p99_ratio']:.2f}; page "
-                  f"updates {r['page_hz']:.1f} /s")
+            for i, where in enumerate(args.loop):
+                last = i == len(args.loop) - 1
+                r = live_jitter(b, args.seconds, args.rounds,
+                                args.live_picture if last else None, where)
+                a, c, w = r["alone"], r["client"], r["browser"]
+                print(f"live, the loop in a {r['loop']}, {args.rounds} rounds of "
+                      f"{args.seconds:g} s each: tick period without a client {ms(a)}; "
+                      f"with a websocket reader {ms(c)}: ratio {r['client_ratio']:.2f}; with "
+                      f"Chromium drawing the page {ms(w)}: ratio {r['p99_ratio']:.2f}; page "
+                      f"updates {r['page_hz']:.1f} /s", flush=True)
+                if r["error"] is not None:
+                    print(f"the loop stopped: {r['error']!r}")
+                    return 1
             print(f"wrote {args.live_picture}")
-            if r["error"] is not None:
-                print(f"the loop stopped: {r['error']!r}")
-                return 1
     return 0
 
 

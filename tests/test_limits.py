@@ -263,3 +263,23 @@ def test_scenario_faults_with_a_user_limit(user):
     assert res.metrics["max_gap_to_exact"] < 1e-8
     (b,) = simulate_batch([sc], limits=[user])
     np.testing.assert_allclose(b.series["tau"], res.series["tau"], atol=1e-9)
+
+
+@pytest.mark.parametrize("user", [PairSpeedLimit(PAIR), YawRateLimit(YAW_RATE)],
+                         ids=["compiled", "python"])
+def test_a_leg_sped_up_again_is_no_longer_clipped(user):
+    # lowered, then raised again (a leg unlocked, η raised in `live`): the clipping box and
+    # the QP's rows both follow, on the compiled tick and on the Python path
+    sc = _circle()
+    ctrl = _controller(sc, [user, LegSpeedLimit(sc.eta), LegSpeedLimit(0.3)])
+    ctrl.set_leg_speed(0, 0.0)
+    assert ctrl.box.tolist() == [0.0] + [sc.eta] * 5
+    ctrl.set_leg_speed(0, 0.5)  # above the other limit's 0.3: that one binds
+    assert ctrl.box.tolist() == [0.3] + [sc.eta] * 5
+    ctrl.set_leg_speed(0, sc.eta)
+    fresh = _controller(sc, [user, LegSpeedLimit(sc.eta), LegSpeedLimit(0.3)])
+    assert ctrl.box.tolist() == fresh.box.tolist()
+    a = np.array([t.tau for t in _ticks(ctrl, sc, 30)])
+    b = np.array([t.tau for t in _ticks(fresh, sc, 30)])
+    np.testing.assert_array_equal(a, b)
+    assert np.abs(a[:, 0]).max() > 1e-3  # leg 0 moves again

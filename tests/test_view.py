@@ -95,29 +95,82 @@ def test_set_orientation_gain_is_the_gain_and_reference_given_at_construction():
         changed.set_orientation_gain(1.0, np.ones((3, 3)))  # no rotation
 
 
-def test_live_loop_applies_the_pages_commands_between_ticks():
+def _live(kind: str, scenario: str = "circle"):
     from stewart_dnn.view.live import LiveLoop
+    from stewart_dnn.view.process import LiveProcess
 
-    loop = LiveLoop("circle").start()
+    return (LiveLoop if kind == "thread" else LiveProcess)(scenario).start()
+
+
+@pytest.mark.parametrize("kind", ["thread", "process"])
+def test_live_loop_applies_the_pages_commands_between_ticks(kind):
+    loop = _live(kind)
     try:
         _until(lambda: loop.latest.tick > 0, what="the first snapshot")
         p0 = loop.latest.position.copy()
+        assert loop.latest.box.tolist() == [0.25] * 6
         loop.set_eta(0.1)
         loop.set_gain(20.0)
         loop.set_orientation_gain(2.0)
         loop.lock_leg(3)
         _until(lambda: loop.latest.locked == (3,), what="the lock")
-        assert loop.controller.box.tolist() == [0.1, 0.1, 0.1, 0.0, 0.1, 0.1]
-        assert (loop.controller.gain, loop.controller.orientation_gain) == (20.0, 2.0)
+        # the controller's bounds, read in the loop (its own process for "process")
+        assert loop.latest.box.tolist() == [0.1, 0.1, 0.1, 0.0, 0.1, 0.1]
+        assert (loop.latest.gain, loop.latest.orientation_gain) == (20.0, 2.0)
         assert (loop.latest.eta, loop.latest.gain) == (0.1, 20.0)
         loop.lock_leg(3, False)
+        _until(lambda: loop.latest.box.tolist() == [0.1] * 6, what="the unlock")
         loop.move_target(p0 + [0.0, 0.0, 0.02])
         _until(lambda: loop.latest.position[2] > p0[2] + 0.019, what="the platform following")
         loop.reset()
-        _until(lambda: np.allclose(loop.target.position_now, p0), what="the reset")
-        assert loop.error is None
+        _until(lambda: np.allclose(loop.latest.target, p0), what="the reset")
+        assert loop.error is None and loop.fault is None
+        assert loop.ticks >= loop.latest.tick > 0 and len(loop.periods(0)) > 0
     finally:
         loop.stop()
+
+
+@pytest.mark.parametrize("kind", ["thread", "process"])
+def test_live_commands_are_checked_where_the_page_calls_them(kind):
+    loop = _live(kind)
+    try:
+        for bad in (lambda: loop.set_eta(float("nan")), lambda: loop.set_gain(-1.0),
+                    lambda: loop.move_target([0.0, float("inf"), 1.0]),
+                    lambda: loop.move_target([0.0, 0.0, 1.0], np.ones((3, 3))),
+                    lambda: loop.lock_leg(6)):
+            with pytest.raises(ValueError):
+                bad()
+        tick = loop.latest.tick
+        _until(lambda: loop.latest.tick > tick + 100, what="the loop running on")
+        assert loop.error is None and loop.fault is None
+    finally:
+        loop.stop()
+
+
+def test_live_process_says_why_it_cannot_start_and_stops_with_the_page():
+    from stewart_dnn.errors import ScenarioError, StewartDnnError
+    from stewart_dnn.view.process import LiveProcess, raise_priority
+
+    with pytest.raises(ScenarioError):  # read in the caller's process, before any process
+        LiveProcess("no-such-scenario")
+    with pytest.raises(ValueError, match="priority"):
+        LiveProcess("circle", priority="urgent")
+    with pytest.raises(ValueError, match="priority"):
+        raise_priority("urgent")
+    loop = LiveProcess("circle").start()
+    try:
+        assert loop.priority in ("realtime (SCHED_FIFO 50)", "high (nice -10)", "normal")
+        _until(lambda: loop.ticks > 10, what="the loop's first ticks")
+        # the page's process gone: its end of the pipe closes, and the loop stops
+        loop._commands.close()
+        _until(lambda: not loop._process.is_alive(), what="the loop stopping")
+        assert loop._process.exitcode == 0
+        assert isinstance(loop.error, StewartDnnError)  # not stopped by stop(): said
+        assert "exited" in str(loop.error)
+    finally:
+        loop._stopped = True
+        loop._process.join(timeout=5.0)
+    assert not loop._process.is_alive()
 
 
 # ---------------------------------------------------------------------- the browser
@@ -227,12 +280,12 @@ def test_live_slider_reaches_the_controller_and_a_dragged_target_moves_the_platf
         browser.wait_for_platform(tab)
         assert loop.error is None and loop.ticks > 0
         # η: the page's first slider, five steps of 0.01 m/s down
-        assert np.all(loop.controller.box == 0.25)
+        assert np.all(loop.latest.box == 0.25)
         thumb = tab.locator('[role="slider"]').first
         thumb.focus()
         for _ in range(5):
             thumb.press("ArrowLeft")
-        _until(lambda: np.allclose(loop.controller.box, 0.20),
+        _until(lambda: np.allclose(loop.latest.box, 0.20),
                what="the η slider reaching the controller")
         # drag the gizmo's z arrow upwards on the screen
         _until(lambda: len(server.get_clients()) > 0, what="the page's connection")
@@ -248,9 +301,9 @@ def test_live_slider_reaches_the_controller_and_a_dragged_target_moves_the_platf
             tab.mouse.move(x, y - 4.0 * k)
             time.sleep(0.03)
         tab.mouse.up()
-        _until(lambda: loop.target.position_now[2] > p0[2] + 1e-3,
+        _until(lambda: loop.latest.target[2] > p0[2] + 1e-3,
                what="the dragged gizmo moving the target")
-        assert np.allclose(loop.target.position_now[:2], p0[:2], atol=1e-6)  # along z only
+        assert np.allclose(loop.latest.target[:2], p0[:2], atol=1e-6)  # along z only
         _until(lambda: loop.latest.position[2] > p0[2] + 1e-3,
                what="the platform following the target")
     finally:
@@ -455,3 +508,31 @@ def test_view_draws_a_rotary_run(chromium, rotary_run):
     finally:
         view.close()
         server.stop()
+
+
+def test_raise_priority_takes_what_is_allowed_and_says_what_it_needs(monkeypatch):
+    import os
+
+    from stewart_dnn.errors import StewartDnnError
+    from stewart_dnn.view import process
+
+    calls = []
+
+    def refuse(*args):
+        calls.append(args)
+        raise PermissionError("Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    with pytest.raises(StewartDnnError, match="CAP_SYS_NICE"):
+        process.raise_priority("realtime")
+    monkeypatch.setattr(os, "setpriority", refuse)
+    with pytest.raises(StewartDnnError, match="nice -10"):
+        process.raise_priority("high")
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    calls.clear()
+    assert process.raise_priority("auto") == "normal"  # both refused: the loop runs as is
+    assert len(calls) == 2  # SCHED_FIFO asked first, then the nice value
+    monkeypatch.setattr(os, "cpu_count", lambda: 1)  # one CPU: never SCHED_FIFO
+    calls.clear()
+    assert process.raise_priority("auto") == "normal" and len(calls) == 1
+    assert process.raise_priority("normal") == "normal" and len(calls) == 1

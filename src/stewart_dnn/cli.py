@@ -316,7 +316,8 @@ def _cmd_view(args: argparse.Namespace) -> int:
 def _cmd_live(args: argparse.Namespace) -> int:
     from .view.live import serve_live  # viser: imported by this command only
 
-    serve_live(args.scenario, plant=args.plant, port=args.port, host=args.host)
+    serve_live(args.scenario, plant=args.plant, port=args.port, host=args.host,
+               priority=args.priority)
     return 0
 
 
@@ -737,6 +738,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="port of the page (default 8080; 0: a free one)")
     liv.add_argument("--host", default="127.0.0.1",
                      help="address to serve on (default 127.0.0.1; 0.0.0.0 for every one)")
+    liv.add_argument("--priority", choices=["auto", "realtime", "high", "normal"],
+                     default="auto",
+                     help="scheduling priority of the loop's own process (default auto: "
+                          "SCHED_FIFO where allowed, else nice -10 where allowed, else "
+                          "normal; realtime or high that is not allowed: an error)")
     liv.set_defaults(func=_cmd_live)
 
     rep = sub.add_parser("reproduce", help="the paper's experiments, baselines and a table")

@@ -475,9 +475,11 @@ class Controller:
         # rows with the bounds in force (a LegSpeedLimit's are positive; a locked leg's is 0).
         B = speed_limit.affine(self.geometry)[0]
         self._qp_limits[index] = LinearLimit(B, np.concatenate([speed_eta, speed_eta]))
-        if self.box is not None:
-            self.box = self.box.copy()
-            self.box[leg] = min(self.box[leg], eta)
+        # the clipping box: the bounds in force of every LegSpeedLimit (a raised bound too:
+        # a leg unlocked or sped up again)
+        self.box = np.min([speed_eta, *(np.asarray(lim.eta) for i, lim in enumerate(self.limits)
+                                        if isinstance(lim, LegSpeedLimit) and i != index)],
+                          axis=0)
 
     def set_gain(self, gain: float) -> None:
         """From the next tick on, ``K`` (1/s) of ``α = ṗ_d + K (p_d − p)`` is ``gain``."""

@@ -32,8 +32,8 @@ import collections
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -46,8 +46,8 @@ from ..tasks import Task
 from ..trajectories import Trajectory
 from .scene import SCALE_NOTE, PlatformScene, quaternion_wxyz
 
-__all__ = ["Target", "Snapshot", "LiveLoop", "LivePage", "serve_live", "period_stats",
-           "live_stack", "PAGE_HZ", "PUBLISH_HZ", "STATUSES"]
+__all__ = ["Target", "Snapshot", "LiveSetup", "LiveCommands", "LiveLoop", "LivePage", "serve_live",
+           "period_stats", "periods_since", "live_stack", "PAGE_HZ", "PUBLISH_HZ", "STATUSES"]
 
 PAGE_HZ = 30.0  # how often the page redraws
 PUBLISH_HZ = 60.0  # how often the loop hands its state over
@@ -131,43 +131,134 @@ class Snapshot:
     orientation_gain: float
     locked: tuple[int, ...]
     lag_s: float = 0.0  # how far the loop is behind its schedule (s; 0 when on time)
+    #: the controller's speed bound of each actuator in force (``Controller.box``; ∞: none)
+    box: np.ndarray = field(default_factory=lambda: np.full(6, np.inf))
 
 
-class LiveLoop:
-    """The control loop of ``live``: ``scenario`` (a name or a file) run sampled on its
-    plant at its rate, in a thread, until :meth:`stop`."""
+@dataclass(frozen=True)
+class LiveSetup:
+    """What ``live`` runs, worked out from the scenario before anything runs: the scenario
+    made sampled on the network with its task stack's references held (:func:`live_stack`),
+    the initial pose, the steered tasks, the point the target is for (in the platform frame)
+    and the target's initial position. The loop and the page both start from it."""
 
-    def __init__(self, scenario: str | Path, plant: str = "kinematic") -> None:
+    scenario: Any  # stewart_dnn.scenario.Scenario
+    pose0: Pose
+    steered: tuple[int, ...]
+    offset: np.ndarray
+    target0: np.ndarray
+
+    @classmethod
+    def of(cls, scenario: str | Path, plant: str = "kinematic") -> LiveSetup:
         from ..scenario import Scenario
-        from ..simulate import _controller
 
         sc = Scenario.load(scenario)
         sc = sc.with_overrides(mode="sampled", gain=sc.sampled_gain, solver="dnn", plant=plant)
-        self.scenario = sc
-        self.geometry: Geometry = sc.geometry
-        self.dt = 1.0 / float(sc.rate)
         assert sc.initial_pose is not None  # a scenario sets it when it is built
-        self.pose0: Pose = sc.initial_pose
-        #: the task stack's steered tasks (:func:`live_stack`; empty: the shorthand's path)
-        self.steered: list[int] = []
-        #: the point the target is for, in the platform frame (a task stack's tool point)
-        self.offset = np.zeros(3)
+        pose0: Pose = sc.initial_pose
+        steered: list[int] = []
+        offset = np.zeros(3)
         if sc.tasks:
             from .scene import tool_of
 
-            stack, self.steered = live_stack(sc.tasks, self.pose0)
+            stack, steered = live_stack(sc.tasks, pose0)
             tool = tool_of(stack)
-            self.offset = tool[0] if tool is not None else np.zeros(3)
+            offset = tool[0] if tool is not None else np.zeros(3)
             sc = sc.with_overrides(tasks=tuple(stack))
-            self.scenario = sc
-        R0 = self.pose0.rotation
-        self.target = Target(self.pose0.position + R0 @ self.offset)
+        target0 = pose0.position + pose0.rotation @ offset
+        return cls(sc, pose0, tuple(steered), offset, target0)
+
+
+class LiveCommands:
+    """The page's side of a live loop: each setting checked here, where the page calls it
+    (a bad value is a ``ValueError`` to the caller, never a fault of the running loop), then
+    handed to the loop as a command ``(name, *args)`` that it applies between two ticks
+    (:meth:`LiveLoop.apply`). :class:`LiveLoop` queues them in its process,
+    :class:`~stewart_dnn.view.process.LiveProcess` sends them to the loop's process."""
+
+    def _command(self, *command: Any) -> None:
+        raise NotImplementedError
+
+    def set_eta(self, eta: float) -> None:
+        """Every unlocked actuator's speed bound η (m/s or rad/s), from the next tick on."""
+        self._command("eta", _non_negative("eta", eta))
+
+    def set_gain(self, gain: float) -> None:
+        """The task feedback gain K (1/s)."""
+        self._command("gain", _non_negative("gain", gain))
+
+    def set_orientation_gain(self, gain: float) -> None:
+        """The orientation feedback gain (1/s)."""
+        self._command("orientation_gain", _non_negative("orientation_gain", gain))
+
+    def move_target(self, position: np.ndarray, rotation: np.ndarray | None = None) -> None:
+        """Put the target at ``position`` (and the rotation references at ``rotation``)."""
+        p = np.array(position, dtype=np.float64)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"target: expected a finite 3-vector, got {position!r}")
+        R = None
+        if rotation is not None:
+            R = np.array(rotation, dtype=np.float64)
+            if (R.shape != (3, 3) or not np.all(np.isfinite(R))
+                    or not np.allclose(R @ R.T, np.eye(3), atol=1e-9)
+                    or np.linalg.det(R) <= 0.0):
+                raise ValueError(f"target rotation: expected a rotation matrix, got {rotation!r}")
+        self._command("move", p, R)
+
+    def lock_leg(self, leg: int, locked: bool = True) -> None:
+        """Lock actuator ``leg`` (0..5; its speed bound 0) or, with ``locked=False``, free it."""
+        if isinstance(leg, bool) or not isinstance(leg, (int, np.integer)) or not 0 <= leg <= 5:
+            raise ValueError(f"leg: expected an actuator index 0..5, got {leg!r}")
+        self._command("lock", int(leg), bool(locked))
+
+    def reset(self) -> None:
+        """The controller, the plant, the target and the locks as they were at the start."""
+        self._command("reset")
+
+
+def _non_negative(name: str, value: float) -> float:
+    x = float(value)
+    if not (np.isfinite(x) and x >= 0.0):
+        raise ValueError(f"{name}: expected a non-negative number, got {value!r}")
+    return x
+
+
+def periods_since(ring: np.ndarray, ticks: int, since: int = 0) -> np.ndarray:
+    """The tick periods (s) from tick ``since`` on, at most the last ``len(ring)``, of a
+    loop that has run ``ticks`` ticks writing the period before tick ``k`` at
+    ``ring[k % len(ring)]``."""
+    n = len(ring)
+    lo = max(since + 1, ticks - n + 1, 1)
+    return ring[np.arange(lo, ticks) % n].copy() if ticks > lo else np.zeros(0)
+
+
+class LiveLoop(LiveCommands):
+    """The control loop of ``live``: ``scenario`` (a name or a file) run sampled on its
+    plant at its rate until :meth:`stop`: in a thread of this process (:meth:`start`), or
+    in the caller's thread (:meth:`run`, what the loop's own process does,
+    :mod:`stewart_dnn.view.process`)."""
+
+    def __init__(self, scenario: str | Path | LiveSetup, plant: str = "kinematic") -> None:
+        from ..simulate import _controller
+
+        setup = scenario if isinstance(scenario, LiveSetup) else LiveSetup.of(scenario, plant)
+        sc = setup.scenario
+        self.setup = setup
+        self.scenario = sc
+        self.geometry: Geometry = sc.geometry
+        self.dt = 1.0 / float(sc.rate)
+        self.pose0: Pose = setup.pose0
+        #: the task stack's steered tasks (:func:`live_stack`; empty: the shorthand's path)
+        self.steered: list[int] = list(setup.steered)
+        #: the point the target is for, in the platform frame (a task stack's tool point)
+        self.offset = setup.offset
+        self.target = Target(setup.target0)
         self.target0 = self.target.position_now
         self.controller = _controller(sc.with_overrides(trajectory=self.target))
         self.eta = float(sc.eta)
         self.locked: set[int] = set()
         self.plant = self._new_plant()
-        self.commands: collections.deque[Callable[[], None]] = collections.deque()
+        self.commands: collections.deque[tuple[Any, ...]] = collections.deque()
         self.periods_ring = np.zeros(_PERIODS)  # seconds between tick starts
         self.ticks = 0
         self._publish_every = max(1, int(round(sc.rate / PUBLISH_HZ)))
@@ -176,7 +267,9 @@ class LiveLoop:
         self.latest: Snapshot = self._snapshot(0, 0.0, np.zeros(6), "optimal")
         self._thread = threading.Thread(target=self._run, name="live-control", daemon=True)
         self.error: BaseException | None = None  # what stopped the loop, if anything
-        self.fault: str | None = None  # what the plant refused last (until a reset)
+        self.fault: str | None = None  # what the plant or a command refused last (until a reset)
+        #: the scheduling priority the loop got (a thread: its process's; None, not raised)
+        self.priority: str | None = None
 
     def _new_plant(self) -> Any:
         if self.scenario.plant == "mujoco":
@@ -188,38 +281,39 @@ class LiveLoop:
         return KinematicPlant(self.geometry, self.pose0)
 
     # ------------------------------------------------------------------ the page's side
-    def send(self, command: Callable[[], None]) -> None:
-        """Queue ``command`` to run in the loop's thread between two ticks."""
-        self.commands.append(command)
-
-    def set_eta(self, eta: float) -> None:
-        self.send(lambda: self._set_eta(float(eta)))
-
-    def set_gain(self, gain: float) -> None:
-        self.send(lambda: self.controller.set_gain(float(gain)))
-
-    def set_orientation_gain(self, gain: float) -> None:
-        self.send(lambda: self.controller.set_orientation_gain(float(gain)))
-
-    def move_target(self, position: np.ndarray, rotation: np.ndarray | None = None) -> None:
-        p = np.array(position, dtype=np.float64)
-        R = None if rotation is None else np.array(rotation, dtype=np.float64)
-
-        def move() -> None:
-            self.target.move(p)
-            for i in self.steered:  # a task stack's references (docs/view.md)
-                self._hold(i, p, R)
-            if R is not None:
-                self.controller.set_orientation_gain(self.controller.orientation_gain, R)
-        self.send(move)
-
-    def lock_leg(self, leg: int, locked: bool = True) -> None:
-        self.send(lambda: self._lock(int(leg), bool(locked)))
-
-    def reset(self) -> None:
-        self.send(self._reset)
+    def _command(self, *command: Any) -> None:
+        self.commands.append(command)  # deque.append is atomic: no lock
 
     # ------------------------------------------------------------------ the loop's side
+    def apply(self, command: tuple[Any, ...]) -> None:
+        """Apply one command of :class:`LiveCommands` (between two ticks). One the
+        controller refuses leaves it as it was and says so in :attr:`fault`."""
+        name, *args = command
+        try:
+            if name == "eta":
+                self._set_eta(*args)
+            elif name == "gain":
+                self.controller.set_gain(*args)
+            elif name == "orientation_gain":
+                self.controller.set_orientation_gain(*args)
+            elif name == "move":
+                self._move(*args)
+            elif name == "lock":
+                self._lock(*args)
+            elif name == "reset":
+                self._reset()
+            else:
+                raise ValueError(f"unknown command {name!r}")
+        except (ValueError, StewartDnnError) as exc:
+            self.fault = f"refused {name}: {exc}"
+
+    def _move(self, p: np.ndarray, R: np.ndarray | None) -> None:
+        self.target.move(p)
+        for i in self.steered:  # a task stack's references (docs/view.md)
+            self._hold(i, p, R)
+        if R is not None:
+            self.controller.set_orientation_gain(self.controller.orientation_gain, R)
+
     def _set_eta(self, eta: float) -> None:
         self.eta = eta
         for leg in range(6):
@@ -256,10 +350,17 @@ class LiveLoop:
     def _snapshot(self, tick: int, t: float, tau: np.ndarray, status: str,
                   lag: float = 0.0) -> Snapshot:
         pose = self.plant.pose
+        box = self.controller.box
         return Snapshot(tick, t, pose.position.copy(), pose.rotation.copy(), tau.copy(),
                         self.target.position_now, status, STATUSES[self._worst], self.eta,
                         self.controller.gain, self.controller.orientation_gain,
-                        tuple(sorted(self.locked)), max(0.0, lag))
+                        tuple(sorted(self.locked)), max(0.0, lag),
+                        np.full(6, np.inf) if box is None else np.array(box, dtype=float))
+
+    def publish(self, snapshot: Snapshot) -> None:
+        """Hand ``snapshot`` to the page: here, one reference swapped (atomic); the loop's
+        own process writes it to memory shared with the page's."""
+        self.latest = snapshot
 
     def _run(self) -> None:
         try:
@@ -267,9 +368,14 @@ class LiveLoop:
         except BaseException as exc:  # shown on the page and raised by stop()
             self.error = exc
 
+    def run(self) -> None:
+        """The loop in the caller's thread, until :meth:`stop` (from another thread) or an
+        error (then in :attr:`error`)."""
+        self._run()
+
     def _loop(self) -> None:
         dt = self.dt
-        periods, n_ring = self.periods_ring, _PERIODS
+        periods, n_ring = self.periods_ring, len(self.periods_ring)
         start = time.perf_counter()
         last = start
         k = 0
@@ -289,7 +395,7 @@ class LiveLoop:
         """Tick ``k``: the queued commands, then one control step on the plant."""
         commands, ctrl, dt = self.commands, self.controller, self.dt
         while commands:
-            commands.popleft()()
+            self.apply(commands.popleft())
         plant = self.plant
         pose = plant.pose
         t = k * dt
@@ -304,7 +410,7 @@ class LiveLoop:
             self._worst = code
         self.ticks = k + 1
         if self.ticks % self._publish_every == 0:
-            self.latest = self._snapshot(self.ticks, t, tau, status, lag)
+            self.publish(self._snapshot(self.ticks, t, tau, status, lag))
             self._worst = 0
 
     def advance(self, ticks: int) -> None:
@@ -316,6 +422,8 @@ class LiveLoop:
             self._tick(self.ticks, 0.0)
 
     def start(self) -> LiveLoop:
+        """Run the loop in a thread of this process (the page's threads then share the
+        interpreter with it: :mod:`stewart_dnn.view.process` runs it in its own)."""
         # The page's thread and the server's share the interpreter with the loop: a thread
         # that wants the GIL waits up to the switch interval (5 ms by default) for another
         # to let go of it, which would be the loop's jitter; at SWITCH_INTERVAL it is less
@@ -333,9 +441,7 @@ class LiveLoop:
 
     def periods(self, since: int = 0) -> np.ndarray:
         """The tick periods (s) from tick ``since`` on, at most the last ``_PERIODS``."""
-        k = self.ticks
-        lo = max(since + 1, k - _PERIODS + 1, 1)
-        return self.periods_ring[np.arange(lo, k) % _PERIODS].copy() if k > lo else np.zeros(0)
+        return periods_since(self.periods_ring, self.ticks, since)
 
     def period_stats(self, since: int = 0) -> dict[str, float]:
         """Median, p99 and max (s) of :meth:`periods` ``(since)``."""
@@ -355,15 +461,17 @@ class LivePage:
     """The page of a :class:`LiveLoop`, redrawn at :data:`PAGE_HZ` from its latest
     snapshot."""
 
-    def __init__(self, server: Any, loop: LiveLoop) -> None:
+    def __init__(self, server: Any, loop: LiveLoop | Any) -> None:
+        # ``loop``: a LiveLoop (its thread in this process) or a process.LiveProcess
         self.server, self.loop = server, loop
+        first = loop.latest
         sc, g = loop.scenario, loop.geometry
         server.gui.configure_theme(control_width="large", dark_mode=False)
         from .scene import tool_of
 
         tool = tool_of(list(sc.tasks))
         offset, axis = tool if tool is not None else (None, None)
-        self.scene = PlatformScene(server, g, loop.eta, offset=offset, axis=axis)
+        self.scene = PlatformScene(server, g, first.eta, offset=offset, axis=axis)
         size = float(g.size)
         p0 = loop.target0  # the tool point where a task stack has one
         self.gizmo = server.scene.add_transform_controls(
@@ -371,16 +479,18 @@ class LivePage:
             wxyz=tuple(quaternion_wxyz(loop.pose0.rotation)))
         server.scene.add_icosphere("/target/point", radius=0.02 * size, color=(220, 40, 40))
         gui = server.gui
-        gui.add_markdown(f"**live: {sc.name}** · {sc.rate:g} Hz, {sc.plant} plant · drag the "
-                         f"gizmo to move the target · {SCALE_NOTE}")
+        where = (f"its own process, priority {loop.priority}"
+                 if loop.priority is not None else "a thread of the page's process")
+        gui.add_markdown(f"**live: {sc.name}** · {sc.rate:g} Hz, {sc.plant} plant, the loop "
+                         f"in {where} · drag the gizmo to move the target · {SCALE_NOTE}")
         self.status = gui.add_markdown("")
         unit = "rad/s" if g.is_rotary else "m/s"  # a servo's rate bound ω_max
-        self.eta = gui.add_slider(f"η ({unit})", min=0.01, max=max(1.0, 2.0 * loop.eta),
-                                  step=0.01, initial_value=round(loop.eta, 2))
+        self.eta = gui.add_slider(f"η ({unit})", min=0.01, max=max(1.0, 2.0 * first.eta),
+                                  step=0.01, initial_value=round(first.eta, 2))
         self.gain = gui.add_slider("K (1/s)", min=0.0, max=200.0, step=1.0,
-                                   initial_value=float(loop.controller.gain))
+                                   initial_value=float(first.gain))
         self.orient = gui.add_slider("orientation gain (1/s)", min=0.0, max=50.0, step=0.5,
-                                     initial_value=float(loop.controller.orientation_gain))
+                                     initial_value=float(first.orientation_gain))
         self.target_input = gui.add_vector3("target (m)", initial_value=tuple(p0), step=0.001)
         self.leg = gui.add_dropdown("leg", tuple(str(i + 1) for i in range(6)),
                                     initial_value="1")
@@ -493,17 +603,29 @@ class LivePage:
 
 
 def serve_live(scenario: str | Path, plant: str = "kinematic", port: int = 8080,
-               host: str = "127.0.0.1", block: bool = True) -> tuple[Any, LivePage]:
+               host: str = "127.0.0.1", block: bool = True, process: bool = True,
+               priority: str = "auto") -> tuple[Any, LivePage]:
     """Run ``scenario``'s controller live and serve its page on ``http://host:port``;
-    with ``block``, until Ctrl-C. Returns the server and the page (``block=False``: the
-    caller stops them, ``page.close()`` then ``server.stop()``)."""
+    with ``block``, until Ctrl-C. The loop runs in a process of its own at ``priority``
+    (:class:`~stewart_dnn.view.process.LiveProcess`), or with ``process=False`` in a thread
+    of this one (:meth:`LiveLoop.start`). Returns the server and the page (``block=False``:
+    the caller stops them, ``page.close()`` then ``server.stop()``)."""
     from ._server import start_server
 
-    loop = LiveLoop(scenario, plant)
-    server = start_server(host, port)
+    if process:
+        from .process import LiveProcess
+
+        loop: Any = LiveProcess(scenario, plant, priority)
+    else:
+        loop = LiveLoop(scenario, plant)
+    loop.start()
+    try:
+        server = start_server(host, port)
+    except BaseException:
+        loop.stop()
+        raise
     try:
         page = LivePage(server, loop)
-        loop.start()
         page.start()
     except BaseException:
         loop.stop()
@@ -512,5 +634,6 @@ def serve_live(scenario: str | Path, plant: str = "kinematic", port: int = 8080,
     if block:
         from ._server import serve_forever
 
-        serve_forever(server, f"live {scenario}", page.close)
+        where = f"loop priority {loop.priority}" if process else "loop in a thread"
+        serve_forever(server, f"live {scenario} ({where})", page.close)
     return server, page
