@@ -195,3 +195,21 @@ def test_a_sweep_takes_the_neural_solvers_as_an_axis_in_both_modes(tmp_path):
     rows = run_chunk([(c.cell_id, c.scenario, False) for c in cells
                       if c.scenario.solver != "dnn"])
     assert [r["status"] for r in rows] == ["ok"] * 4
+
+
+@pytest.mark.parametrize("method", ["penalty", "kennedy_chua"])
+def test_a_continuous_penalty_network_passes_the_squares_corners(method):
+    # At the square's corners (t = 0.3, 0.6, ... s) the reference velocity jumps; LSODA on
+    # a stiff penalty network then stepped on the spot one ulp before the corner, for ever
+    # (ODEPACK's "t + h = t" is a warning). It is started again just past the jump.
+    from stewart_dnn.simulate import RESTART_SKIP
+
+    sc = Scenario.load("square").with_overrides(duration=1.25)
+    res = simulate(sc, mode="continuous", solver=method)
+    mt = res.metrics
+    assert res.status == "ok" and mt["ode_restarts"] >= 1
+    assert len(res.series["t"]) == 1251 and res.series["t"][-1] == 1.25  # every sample
+    assert mt["max_error_m"] < 1e-4  # the penalty's O(1/σ) error, no blow-up at a restart
+    assert RESTART_SKIP * sc.eps <= 1e-11  # the time skipped is far below a sample
+    # the paper's network takes the corners without a restart
+    assert simulate(sc, mode="continuous").metrics["ode_restarts"] == 0

@@ -326,8 +326,8 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     # square's corners, where the reference velocity jumps. rtol/atol: leg lengths ~1 m to
     # 1e-9 m, far below the millimetre errors being measured; atol (on lengths and on the
     # network's state, speeds) in the geometry's length unit, as every length tolerance.
-    sol_t, sol_y, nfev, failure, stopped = _lsoda(rhs, y0, ts, rtol=1e-8,
-                                                  atol=1e-10 * g.length_unit, max_step=eps)
+    sol_t, sol_y, nfev, failure, stopped, restarts = _lsoda(
+        rhs, y0, ts, rtol=1e-8, atol=1e-10 * g.length_unit, max_step=eps)
     wall = time.perf_counter() - wall0
     if failure:
         raise ScenarioError(f"the ODE solver failed: {failure}")
@@ -355,7 +355,8 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
         xs = sol_y[:n].T
         series = _record(sc, sol_t, np.array(ps), Rs, sol_y[n:].T, np.array(taus), xs, m,
                          {"tau_solver": np.array(taus), "objective": np.array(objs)})
-        extra = {"ode_evaluations": int(nfev), "ode_method": "LSODA"}
+        extra = {"ode_evaluations": int(nfev), "ode_method": "LSODA",
+                 "ode_restarts": restarts}
         metrics = compute_metrics(sc, series, wall, extra)
         if stopped:
             return Result(sc, series, metrics, "interrupted",
@@ -365,22 +366,49 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
     return _build(build, stopped)
 
 
+# Steps in a row at one time that make LSODA's step "t + h = t": it has stopped at a jump of
+# the right-hand side in time (a square's corner) that it cannot step over, and would go on
+# stepping on the spot for ever (ODEPACK only warns of it).
+STALL_STEPS = 50
+# How far past such a jump the integration starts again, in the network's time constant ε
+# (the ``max_step`` of every continuous run): a billionth of it, 1e-12 s on the paper's rig.
+RESTART_SKIP = 1e-9
+
+
 def _lsoda(fun: Callable, y0: np.ndarray, ts: np.ndarray, **options: Any
-           ) -> tuple[np.ndarray, np.ndarray, int, str, bool]:
+           ) -> tuple[np.ndarray, np.ndarray, int, str, bool, int]:
     """``solve_ivp(fun, (ts[0], ts[-1]), y0, method="LSODA", t_eval=ts, **options)`` with
     its loop written out here (the same steps, the same samples from each step's dense
-    output), so that a Ctrl-C keeps the samples reached. Returns ``(t, y, nfev, failure,
-    interrupted)``: the samples (``y`` one column each), the right-hand side's evaluations,
-    the solver's message if it failed (else ``""``), and whether Ctrl-C stopped it."""
-    solver = LSODA(fun, float(ts[0]), y0, float(ts[-1]), **options)
+    output), so that a Ctrl-C keeps the samples reached, and so that a stall is seen: when
+    LSODA's step has fallen below the resolution of ``t`` (``STALL_STEPS`` steps without
+    moving, at a jump of ``fun`` in time), a new LSODA starts from its state
+    ``RESTART_SKIP × max_step`` later. Returns ``(t, y, nfev, failure, interrupted,
+    restarts)``: the samples (``y`` one column each), the right-hand side's evaluations, the
+    solver's message if it failed (else ``""``), whether Ctrl-C stopped it, and how many
+    times it was started again."""
+    t_end = float(ts[-1])
+    skip = RESTART_SKIP * float(options.get("max_step", t_end - float(ts[0])))
+    solver = LSODA(fun, float(ts[0]), y0, t_end, **options)
     t_out, y_out = [], []
     i, failure, stopped = 0, "", False
+    nfev, restarts, still, t_last = 0, 0, 0, -np.inf
     try:
         while solver.status == "running":
             message = solver.step()
             if solver.status == "failed":
                 failure = message or "a step failed"
                 break
+            still = still + 1 if solver.t <= t_last else 0
+            t_last = solver.t
+            if still >= STALL_STEPS:  # stopped at a jump: start again just past it
+                t_new = solver.t + skip
+                if t_new >= t_end:
+                    break
+                nfev += solver.nfev
+                restarts += 1
+                solver = LSODA(fun, t_new, solver.y.copy(), t_end, **options)
+                still, t_last = 0, -np.inf
+                continue
             j = int(np.searchsorted(ts, solver.t, side="right"))  # samples up to this step
             if j > i:
                 y_out.append(solver.dense_output()(ts[i:j]))
@@ -391,7 +419,7 @@ def _lsoda(fun: Callable, y0: np.ndarray, ts: np.ndarray, **options: Any
     k = min(len(t_out), len(y_out))
     t = np.hstack(t_out[:k]) if k else np.empty(0)
     y = np.hstack(y_out[:k]) if k else np.empty((len(y0), 0))
-    return t, y, solver.nfev, failure, stopped
+    return t, y, nfev + solver.nfev, failure, stopped, restarts
 
 
 def _sampled(sc: Scenario, progress: Progress | None, compare_exact: int,

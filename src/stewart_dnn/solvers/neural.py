@@ -383,8 +383,8 @@ def continuous_run(sc: Any, progress: Callable[[float], None] | None = None) -> 
     y0 = np.concatenate([np.zeros(n), plant.lengths])
     wall0 = time.perf_counter()
     # the settings of simulate's continuous run of eq (33): max_step = ε, rtol 1e-8
-    sol_t, sol_y, nfev, failure, stopped = _lsoda(rhs, y0, ts, rtol=1e-8,
-                                                  atol=1e-10 * g.length_unit, max_step=sc.eps)
+    sol_t, sol_y, nfev, failure, stopped, restarts = _lsoda(
+        rhs, y0, ts, rtol=1e-8, atol=1e-10 * g.length_unit, max_step=sc.eps)
     wall = time.perf_counter() - wall0
     if failure:
         raise ScenarioError(f"the ODE solver failed: {failure}")
@@ -409,7 +409,7 @@ def continuous_run(sc: Any, progress: Callable[[float], None] | None = None) -> 
                          np.array(lams), m, {"tau_solver": np.array(taus),
                                              "objective": np.array(objs)})
         extra = {"ode_evaluations": int(nfev), "ode_method": "LSODA",
-                 "max_kkt_residual": float(max(kkts))}
+                 "ode_restarts": restarts, "max_kkt_residual": float(max(kkts))}
         return Result(sc, series, compute_metrics(sc, series, wall, extra),
                       "interrupted" if stopped else "ok", "")
 
