@@ -233,7 +233,8 @@ def _row(sc: Scenario, mode: str, solver: str, log: Callable[[str], None]) -> di
                        max_iter_ticks=int(m["max_iter_ticks"]),
                        path="compiled loop" if solver == "dnn" else "Python tick")
         else:
-            row.update(ode_evaluations=m["ode_evaluations"], path="LSODA")
+            row.update(ode_evaluations=m["ode_evaluations"], path="LSODA",
+                       ode_restarts=int(m.get("ode_restarts", 0)))
         Rs = _rotations(res.scenario, se)
         row.update(_against_exact(res.scenario, se["t"], se["p"], Rs, se["tau_solver"], None,
                                   se["objective"]))
@@ -550,6 +551,8 @@ def markdown(r: dict, figure: str | None = None) -> str:
                                                                    "sliding_mode")
                  else (f"{x.get('ode_evaluations', 0)} ODE evals" if x["mode"] == "continuous"
                        else "–"))
+        if x.get("ode_restarts"):  # stalled at a jump of the reference, started again past it
+            steps += f", {x['ode_restarts']} restarts past a corner"
         if x.get("status") == "failed":
             lines.append(f"| {x['scenario']} η={x['eta']:g} | {x['mode']} "
                          f"| {_LABELS[x['solver']]} | **the run failed: {x['message']}** "
