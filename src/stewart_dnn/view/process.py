@@ -123,8 +123,7 @@ class _Shared:
     def read(self) -> Snapshot:
         f = self.floats
         got: dict[str, Any] = {name: f[_AT[name]].copy() for name, _ in _SNAPSHOT}
-        for name in ("tick",):
-            got[name] = int(got[name][0])
+        got["tick"] = int(got["tick"][0])
         for name in ("t", "eta", "gain", "orientation_gain", "lag_s"):
             got[name] = float(got[name][0])
         for name in ("status", "worst"):
