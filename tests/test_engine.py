@@ -142,10 +142,10 @@ def test_step_arrays_allocates_nothing_per_tick():
 def test_compiled_ticks_allocate_nothing():
     # numba's own counter (a real-time tick must not call malloc): the compiled loop, the
     # batch, and step_arrays + apply beyond boxing their arguments; feasible, relaxed
-    # (infeasible task) and failed-leg ticks
+    # (infeasible task) and failed-leg ticks, and a neural solver's (the LVI network's)
     counts = allocations_per_tick(ticks=100)
     flat = {(path, case): v for path, cases in counts.items() for case, v in cases.items()}
-    assert len(flat) == 9 and all(v == 0 for v in flat.values()), flat
+    assert len(flat) == 12 and all(v == 0 for v in flat.values()), flat
 
 
 def test_step_and_step_arrays_agree_and_tick_is_frozen():

@@ -7,6 +7,7 @@ import pytest
 
 from stewart_dnn.controller import Controller
 from stewart_dnn.limits import LegSpeedLimit
+from stewart_dnn.plants import KinematicPlant
 from stewart_dnn.scenario import Scenario
 from stewart_dnn.simulate import simulate, simulate_batch
 from stewart_dnn.solvers import NEURAL, solve
@@ -175,12 +176,91 @@ def test_sampled_and_continuous_runs_on_a_short_circle(method):
     assert cont.metrics["max_error_m"] < 1e-2
 
 
-def test_batch_runs_the_neural_solvers_through_the_python_tick():
+def test_batch_runs_the_neural_solvers_beside_the_network():
     sc = Scenario.load("circle").with_overrides(duration=0.02)
     out = simulate_batch([sc.with_overrides(solver="sdnn"), sc.with_overrides(solver="dnn")])
     one = simulate(sc, mode="sampled", solver="sdnn")
     assert out[0].scenario.solver == "sdnn" and out[1].scenario.solver == "dnn"
     assert np.array_equal(out[0].series["tau"], one.series["tau"])
+
+
+def _close(a, b, what):
+    """Equal to 1e-12 of the larger's size (bitwise where both paths do the same flops)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = max(1.0, float(np.max(np.abs(b)))) if b.size else 1.0
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * scale, err_msg=what)
+
+
+# σ = 100 (not the default): the option must reach the compiled tick
+@pytest.mark.parametrize("method,options", [("penalty", {"sigma": 100.0}), ("kennedy_chua", {}),
+                                            ("lvi", {}), ("sdnn", {})])
+def test_compiled_tick_equals_the_python_path(method, options):
+    # the compiled tick (iopt[I_SOLVER]) against the controller's Python path of the same
+    # solver (the QP assembled by assemble_packed, the network run from Python), both fed
+    # the poses of one closed-loop run on the tight circle (the bound active from the start)
+    sc = Scenario.load("circle")
+
+    def make():
+        return Controller(sc.geometry, sc.trajectory, [LegSpeedLimit(0.22)], solver=method,
+                          gain=sc.sampled_gain, solver_options=options, cond_threshold=0.0)
+
+    fast, slow = make(), make()
+    assert fast.packed.compiled
+    slow._fast = False  # the Python path (what every neural solver ticked through before)
+    plant = KinematicPlant(sc.geometry, sc.initial_pose)
+    statuses = set()
+    for i in range(40):
+        p, R = np.array(plant.pose.position), np.array(plant.pose.rotation)
+        tau = fast.step_arrays(i * 1e-3, p, R).copy()
+        _close(tau, slow.step_arrays(i * 1e-3, p, R), "tau")
+        a, b = fast.last, slow.last
+        assert fast._tick[1] is None and slow._tick[1] is not None  # the two paths
+        sa, sb = a.solution, b.solution
+        assert (sa.status, sa.iterations, sa.method) == (sb.status, sb.iterations, sb.method)
+        for key in ("tau", "pose_rate", "lambda1", "lambda2", "mu", "state"):
+            _close(getattr(sa, key), getattr(sb, key), f"tick {i}: {key}")
+        for key in sb.kkt:
+            _close(sa.kkt[key], sb.kkt[key], f"tick {i}: kkt {key}")
+        _close(sa.kkt_residual, sb.kkt_residual, "kkt_residual")
+        _close(a.task_residual, b.task_residual, "task_residual")
+        _close(a.clip, b.clip, "clip")
+        statuses.add(a.status)
+        plant.apply(tau, 1e-3)
+    # the penalty networks stop at their own rest point ("approximate") or out of steps
+    assert statuses <= ({"approximate", "max_iter"} if method in ("penalty", "kennedy_chua")
+                        else {"optimal", "max_iter"}), statuses
+    if method == "penalty":  # at σ = 100 its first tick comes to rest, the next run out
+        assert statuses == {"approximate", "max_iter"}
+
+
+@pytest.mark.parametrize("method", NEURAL)
+def test_simulate_and_simulate_batch_run_the_neural_solvers_in_the_compiled_loop(method,
+                                                                                  monkeypatch):
+    from stewart_dnn import _kernels as K
+
+    calls = {"sampled_loop": 0, "batch_loop": 0, "python_tick": 0}
+
+    def counting(name, fn):
+        def wrapped(*args, **kwargs):
+            calls[name] += 1
+            return fn(*args, **kwargs)
+        return wrapped
+
+    monkeypatch.setattr(K, "sampled_loop", counting("sampled_loop", K.sampled_loop))
+    monkeypatch.setattr(K, "batch_loop", counting("batch_loop", K.batch_loop))
+    monkeypatch.setattr(Controller, "_step_general",
+                        counting("python_tick", Controller._step_general))
+    sc = Scenario.load("circle").with_overrides(duration=0.02, eta=0.22, solver=method)
+    res = simulate(sc, mode="sampled")
+    assert calls == {"sampled_loop": 1, "batch_loop": 0, "python_tick": 0}
+    out = simulate_batch([sc, sc.with_overrides(eta=0.25)])
+    assert calls == {"sampled_loop": 1, "batch_loop": 1, "python_tick": 0}
+    assert [r.scenario.solver for r in out] == [method, method]
+    np.testing.assert_array_equal(out[0].series["tau"], res.series["tau"])
+    # the loop's ticks are the controller's own, ticked one step_arrays at a time
+    slow = simulate(sc, mode="sampled", loop="python")
+    for key in ("tau", "tau_solver", "kkt_residual", "iterations", "status", "mu"):
+        _close(res.series[key], slow.series[key], key)
 
 
 def test_a_sweep_takes_the_neural_solvers_as_an_axis_in_both_modes(tmp_path):

@@ -488,7 +488,8 @@ def nrt_allocations(fn: Callable[[], object]) -> int | None:
 
 def allocations_per_tick(ticks: int = 200) -> dict:
     """numba's heap allocations a tick, after warm-up, on the circle: feasible, relaxed
-    (η = 0.01, every tick infeasible) and with a failed leg (locked at tick ``ticks / 5``),
+    (η = 0.01, every tick infeasible), with a failed leg (locked at tick ``ticks / 5``) and
+    with the LVI network of ``docs/neural-solvers.md`` in place of eq (33),
     in the compiled loop of ``simulate``, in ``simulate_batch`` (2 platforms; each a run of
     ``2·ticks`` against one of ``ticks``, so set-up cancels) and in ``step_arrays`` +
     ``apply`` beyond the boxing of their arguments (a no-op compiled call with the same)."""
@@ -509,7 +510,9 @@ def allocations_per_tick(ticks: int = 200) -> dict:
     base = Scenario.load("circle")
     locked = Fault(2, ticks // 5 * 1e-3, "locked")
     cases = {"feasible": base, "relaxed": base.with_overrides(eta=0.01),
-             "failed_leg": base.with_overrides(faults=[locked])}
+             "failed_leg": base.with_overrides(faults=[locked]),
+             # a neural solver's compiled tick (docs/neural-solvers.md): the largest scratch
+             "neural_lvi": base.with_overrides(solver="lvi")}
     noop = numba.njit(lambda *args: None)
     out: dict = {"simulate": {}, "simulate_batch": {}, "step_arrays_apply": {}}
     for name, sc in cases.items():

@@ -231,7 +231,7 @@ def _row(sc: Scenario, mode: str, solver: str, log: Callable[[str], None]) -> di
             row.update(mean_iterations=m["mean_iterations"], max_iterations=m["max_iterations"],
                        max_kkt_residual=m["max_kkt_residual"],
                        max_iter_ticks=int(m["max_iter_ticks"]),
-                       path="compiled loop" if solver == "dnn" else "Python tick")
+                       path="compiled loop" if solver in ("dnn", *NEURAL) else "Python tick")
         else:
             row.update(ode_evaluations=m["ode_evaluations"], path="LSODA")
         Rs = _rotations(res.scenario, se)
@@ -534,11 +534,12 @@ def markdown(r: dict, figure: str | None = None) -> str:
              "continuous: LSODA, K = 0, as the paper, from rest, measured from "
              f"{TRANSIENT_EPS:g}ε on (the start-up excluded; max tracking error over the "
              "whole run). µs/tick is the loop's wall time per "
-             "tick: the dual network's loop is compiled, the other solvers tick through the "
-             "Controller's Python path, so their µs include that path's overhead (QP "
-             "assembly, the wrapper, the plant step), not only the network; the kernel-only "
-             "cost of one network step on one tick's QP is `stewart-dnn bench`'s part (k), "
-             "\"kernel only\" (`stewart_dnn.compare.network_steps`).",
+             "tick (controller and plant): the dual network and the neural solvers run in "
+             "the compiled loop (one compiled tick, dispatched on the solver), the exact QP "
+             "and the pseudo-inverse tick through the Controller's Python path, so their µs "
+             "include that path's overhead (QP assembly, the wrapper, the plant step); the "
+             "kernel-only cost of one network step on one tick's QP is `stewart-dnn bench`'s "
+             "part (k), \"kernel only\" (`stewart_dnn.compare.network_steps`).",
              "",
              "| scenario | mode | method | max\\|τ\\|/η (compliance) | max\\|τ − τ*\\| (m/s) "
              "| max rel. objective gap | max tracking error (m) | mean / max steps a tick "
@@ -682,7 +683,8 @@ def format_network_steps(b: dict) -> str:
 
 def format_neural_ticks(b: dict) -> str:
     lines = [f"(k) every solver's tick ({b['scenario']}, {b['ticks']} ticks × {b['runs']} "
-             "runs, step_arrays + apply: the Python path of the Controller for all but dnn)"
+             "runs, step_arrays + apply: one compiled tick for dnn and the neural solvers, "
+             "the Python path of the Controller for exact and pinv)"
              "   median µs   p99 µs   × dnn median"]
     for s, st in b["solvers"].items():
         lines.append(f"  {s:14s} {st['median_us']:12.1f} {st['p99_us']:9.1f} "

@@ -22,7 +22,7 @@ from typing import Any, cast
 import numpy as np
 
 from . import _kernels as K
-from ._kernels.layout import F_GAIN, F_ORIENT
+from ._kernels.layout import F_GAIN, F_ORIENT, I_SOLVER
 from .geometry import Geometry
 from .limits import LegSpeedLimit, Limit, LinearLimit, affine_rows, box_rows, check_limits
 from .paths import path_code
@@ -31,6 +31,7 @@ from .qp import KKT_KEYS, RHO, RedundancyQP, Solution
 from .solvers import METHODS, NEURAL, solve, solver_entry
 from .solvers.dnn import DETECT_ITER, PROBE_ITER, DualNeuralNetwork, inverse_factor
 from .solvers.exact import solve_exact
+from .solvers.neural import default_options
 from .tasks import (
     LinearTask,
     PositionTask,
@@ -50,9 +51,18 @@ __all__ = ["Controller", "Tick", "PackedController", "RHO", "DETECT_ITER", "PROB
 # error of 1e-9 m/s (the KKT tolerance) can mean a pose-rate error of 1e-3.
 COND_THRESHOLD = 1e6
 # A tick's status by its code (``_kernels.TICK_*``): solved, relaxed (note 8), out of steps;
-# refused, its inputs no pose or no time; failed, its state or answer not finite. The last
-# two send a zero command and discard the warm state (docs/robustness.md).
-TICK_STATUS = ("optimal", "relaxed", "max_iter", "invalid_input", "failed")
+# refused, its inputs no pose or no time; failed, its state or answer not finite (these two
+# send a zero command and discard the warm state, docs/robustness.md); a penalty network at
+# its own rest point, O(1/σ) from the optimum (docs/neural-solvers.md).
+TICK_STATUS = ("optimal", "relaxed", "max_iter", "invalid_input", "failed", "approximate")
+# The networks the compiled tick runs (``iopt[I_SOLVER]``): the paper's and the neural
+# solvers of docs/neural-solvers.md; "exact", "pinv" and registered solvers tick in Python.
+_COMPILED_SOLVERS = {"dnn": K.SOLVER_DNN, "penalty": K.SOLVER_PENALTY,
+                     "kennedy_chua": K.SOLVER_KENNEDY_CHUA, "lvi": K.SOLVER_LVI,
+                     "sdnn": K.SOLVER_SDNN}
+# What the controller's own arguments set for every solver (tol, max_iter) or keeps itself
+# (the warm state): not solver options.
+_OWN_OPTIONS = ("state0", "tol", "max_iter")
 # A measured position farther from the base's origin than this many times the platform's
 # reach (:func:`reach_bound`) is no pose of it: a sensor glitch, an uninitialised buffer.
 REACH_FACTOR = 1e3
@@ -183,7 +193,9 @@ class Controller:
     limits
         Limits of eq (22), e.g. ``[LegSpeedLimit(0.25)]``.
     solver
-        ``"dnn"`` (eq 33, warm-started), ``"exact"`` (qpsolvers) or ``"pinv"`` (baseline).
+        ``"dnn"`` (eq 33, warm-started), ``"exact"`` (qpsolvers), ``"pinv"`` (baseline), or
+        a neural solver of ``docs/neural-solvers.md`` (``"penalty"``, ``"kennedy_chua"``,
+        ``"lvi"``, ``"sdnn"``, warm-started like the network).
     gain
         ``K`` (1/s) of ``α = ṗ_d + K (p_d − p)``; 0 is the paper's open loop.
     tasks
@@ -269,6 +281,11 @@ class Controller:
         self.solver_options = dict(solver_options or {})
         if self.solver_options:
             solver_entry(solver).check(self.solver_options)
+            own = sorted(set(self.solver_options) & set(_OWN_OPTIONS))
+            if solver in NEURAL and own:
+                raise ValueError(f"solver_options: {', '.join(own)} are the controller's own "
+                                 "(its tol= and max_iter= arguments; the warm state is kept "
+                                 "between ticks), not options of the solver")
         self._neural_state: np.ndarray | None = None
         if not (np.isfinite(gain) and gain >= 0):
             raise ValueError(f"gain: expected a non-negative number, got {gain}")
@@ -387,11 +404,12 @@ class Controller:
         B, b0, S = aff if aff is not None else (np.zeros((0, 6)), np.zeros(0), np.zeros((0, 6)))
         k = B.shape[0]
         program = task_program(records) if records else np.zeros(0)
-        ws, iw, views = K.controller_layout(k, m, program.size)
+        kind = _COMPILED_SOLVERS.get(self.solver, K.SOLVER_DNN)
+        ws, iw, views = K.controller_layout(k, m, program.size, K.neural_tick_work(kind, m, k))
         views["tasks"][:] = program
         self._programmed = program.size > 0
         views["iopt"][:] = (self.max_iter, 10, int(bool(self.polish)), self.detect_iter,
-                            self.probe_iter)
+                            self.probe_iter, kind)
         g = self.geometry
         views["a"][:] = g.base_points
         views["b_prime"][:] = g.platform_points
@@ -407,8 +425,10 @@ class Controller:
         views["rowleg"][:] = box_rows(B)
         K.network_constants_into(np.ascontiguousarray(B, dtype=np.float64), views["W2"], 6 + m,
                                  views["M_limits"], views["gram_limits"])
+        # the penalty networks' σ (Kennedy–Chua's gain s): the option, else the default
+        sigma = self.solver_options.get("sigma", default_options(self.solver).get("sigma", 0.0))
         views["fopt"][:] = (self.gain, self.tol, self.rho, self.cond_threshold,
-                            self.orientation_gain, reach_bound(g), _ORTHO_TOL)
+                            self.orientation_gain, reach_bound(g), _ORTHO_TOL, sigma)
         views["Rref"][:] = self._ref0
         traj = self.trajectory
         built_in = traj if isinstance(traj, _Builtin) and traj._compiled() else None
@@ -434,7 +454,11 @@ class Controller:
                 break
             row += n_rows
         self._ws, self._iw, self._v = ws, iw, views
-        self._fast = self._packed and self.solver == "dnn"  # the whole tick in one call
+        # the whole tick in one call: the network's or a neural solver's (iopt[I_SOLVER])
+        self._fast = self._packed and self.solver in _COMPILED_SOLVERS
+        self._neural_size = {K.SOLVER_PENALTY: 12, K.SOLVER_KENNEDY_CHUA: 12,
+                             K.SOLVER_LVI: K.neural_state_size(m, k),
+                             K.SOLVER_SDNN: k}.get(int(views["iopt"][I_SOLVER]), 0)
         self._tau = views["tau"]
         self._k = k
         self._m = m
@@ -566,8 +590,9 @@ class Controller:
     def compiled(self) -> bool:
         """Whether each tick's QP is assembled by the compiled tick: every task and limit has
         its compiled form (:meth:`Task.compiled_form`, :meth:`Limit.affine`). With
-        ``solver="dnn"`` the whole tick is then one compiled call; otherwise the tasks and
-        limits are stacked in Python every tick (see ``docs/extending.md`` for the cost)."""
+        ``solver="dnn"`` or a neural solver the whole tick is then one compiled call; otherwise
+        the tasks and limits are stacked in Python every tick (see ``docs/extending.md`` for
+        the cost)."""
         return self._packed
 
     def reset(self) -> None:
@@ -575,6 +600,7 @@ class Controller:
         self._v["x"][:] = 0.0
         self._v["x_rel"][:] = 0.0
         self._v["tick_state"][:] = 0.0
+        self._v["neural"][:] = 0.0
         self._neural_state = None
         self._started = False
         self._last = None
@@ -617,9 +643,9 @@ class Controller:
         """One tick from arrays: ``position`` (3,), ``rotation`` (3, 3) of the measured pose.
 
         Returns the command ``τ`` (6,) in the controller's own buffer: it is overwritten by
-        the next tick (copy it to keep it). With the network, the position task and limits of
-        the affine form (every built-in one), the whole tick is one compiled call that
-        allocates nothing.
+        the next tick (copy it to keep it). With the network (or a neural solver), the
+        position task and limits of the affine form (every built-in one), the whole tick is
+        one compiled call that allocates nothing.
 
         Arrays of any dtype and layout are converted here (a wrong shape or type is a
         ValueError). Values that are no pose — a position not finite or farther than
@@ -761,10 +787,12 @@ class Controller:
             kkt["max"] = float(out[K.O_KKT])
             task = float(out[K.O_TASK])
             m = self._m
+            # a neural solver's multipliers are in x, its own state in "neural"
+            state = v["neural"][:self._neural_size].copy() if self._neural_size else x
             sol = Solution(v["tau_solver"].copy(), v["pose_rate"].copy(), x[:6].copy(),
                            x[6:6 + m].copy(),
                            x[6 + m:].copy(), status, int(out[K.O_ITER]), kkt["max"], self.solver,
-                           kkt, x, task)
+                           kkt, state, task)
             qp, clip = None, float(out[K.O_CLIP])
             cond = float(out[K.O_COND]) if self.cond_threshold > 0 and not refused else np.nan
             if refused:

@@ -14,7 +14,7 @@ import numpy as np
 if TYPE_CHECKING:
     from .scenario import Scenario
 
-__all__ = ["Result", "json_safe", "dumps"]
+__all__ = ["Result", "json_safe", "dumps", "solver_options_in_force"]
 
 # zipfile: numpy's savez imports it when first called; imported with this module, so that a
 # Ctrl-C during a save never cuts that import short (a half-imported module would break the
@@ -82,6 +82,7 @@ class Result:
             "orientation_gain": getattr(sc, "orientation_gain", 0.0),
             "plant": getattr(sc, "plant", "kinematic"),
             "plant_options": dict(getattr(sc, "plant_options", {})),
+            "solver_options": solver_options_in_force(sc),
             "status": self.status, "message": self.message,
             "metrics": json_safe(self.metrics),
             "paper_max_error_m": sc.paper_max_error_m,
@@ -126,3 +127,13 @@ class Result:
                            header=",".join(names), comments="", fmt="%.10g")
             stage.path(d / "metrics.json").write_text(dumps(self.summary(), indent=2) + "\n")
         return d
+
+
+def solver_options_in_force(sc: Any) -> dict:
+    """The options ``sc.solver`` ran with: the scenario's ``solver_options`` over the
+    solver's defaults (a penalty network's σ even when the scenario left it to the default,
+    ``docs/neural-solvers.md``), so that a saved run says which σ it used."""
+    from .solvers.neural import default_options
+
+    return {**default_options(getattr(sc, "solver", "")),
+            **dict(getattr(sc, "solver_options", {}) or {})}

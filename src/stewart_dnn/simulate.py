@@ -10,9 +10,10 @@ Two modes (design notes, "Two ways to run the network"):
 * ``"sampled"`` (a real controller): a :class:`~stewart_dnn.controller.Controller` ticks at
   ``rate`` Hz against a plant (:func:`~stewart_dnn.plants.make_plant`: the ideal
   :class:`~stewart_dnn.plants.KinematicPlant`, or ``"mujoco"``, a physics model); each
-  command is held for one period. Any solver. With the network on the kinematic plant the
-  whole loop (controller and plant) runs in compiled code on their packed buffers
-  (:func:`stewart_dnn._kernels.sampled_loop`), the trajectory sampled beforehand in chunks;
+  command is held for one period. Any solver. With the network (or a neural solver of
+  ``docs/neural-solvers.md``) on the kinematic plant the whole loop (controller and plant)
+  runs in compiled code on their packed buffers (:func:`stewart_dnn._kernels.sampled_loop`),
+  the trajectory sampled beforehand in chunks;
   ``loop="python"`` runs the same ticks one :meth:`Controller.step` at a time, and so does
   every run on the MuJoCo plant (MuJoCo steps ``nstep`` physics steps per tick).
 
@@ -82,7 +83,8 @@ def simulate(
     else off) solves the ticks' QPs exactly too and reports ``max_gap_to_exact`` over them
     (metrics ``gap_to_exact_ticks``, and ``gap_to_exact_s``, its time, beside ``wall_s``).
     ``progress(fraction)`` is called
-    now and then. ``loop="auto"`` runs a sampled network run as one compiled loop;
+    now and then. ``loop="auto"`` runs a sampled network run (the paper's or a neural
+    solver's) as one compiled loop;
     ``loop="python"`` ticks :class:`Controller` and :class:`KinematicPlant` from Python (the
     two agree to round-off). ``plant`` (``"kinematic"`` or ``"mujoco"``, default the
     scenario's) is what the commands drive; the MuJoCo plant runs sampled only (the default
@@ -514,11 +516,13 @@ _CHUNK_TICKS = 1 << 14
 
 def _compilable(sc: Scenario, tasks: Sequence[Task] = (),
                 limits: Sequence[Limit] = ()) -> bool:
-    """Whether the run fits the compiled loop: network, kinematic plant, and tasks and limits
-    that declare their compiled forms (as :attr:`Controller.compiled` decides)."""
+    """Whether the run fits the compiled loop: a network (the paper's or a neural solver of
+    ``docs/neural-solvers.md``), kinematic plant, and tasks and limits that declare their
+    compiled forms (as :attr:`Controller.compiled` decides)."""
     # without building the rows: the controller does that, once
     stack = [*sc.tasks, *tasks] if sc.tasks else [PositionTask(np.zeros(3)), *tasks]
-    return sc.mode == "sampled" and sc.solver == "dnn" and sc.plant == "kinematic" and \
+    return sc.mode == "sampled" and sc.solver in ("dnn", *NEURAL) and \
+        sc.plant == "kinematic" and \
         has_affine_form([*scenario_limits(sc), *limits]) and \
         compiled_stack(stack) is not None
 
@@ -534,7 +538,9 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
 
     The scenarios must share ``rate`` and ``duration``; geometry, trajectory, ``η``, ``ε``,
     ``K`` (``sampled_gain``), ``Λ1``, ``Λ2``, tolerance and initial pose may differ. Each
-    result equals ``simulate(sc, mode="sampled", solver="dnn", compare_exact=False)``.
+    result equals ``simulate(sc, mode="sampled", solver="dnn", compare_exact=False)``, or
+    with the scenario's solver when it is a neural one (``docs/neural-solvers.md``; those
+    run in the same compiled loop).
     ``record="series"`` keeps every tick (memory O(N × ticks)); ``"metrics"`` keeps only the
     metrics (memory O(N)). ``threads`` caps numba's threads (default: all cores). A scenario
     whose run fails (a leg would leave its stroke, no pose for the legs) stops alone:
@@ -553,7 +559,7 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
     for i, sc in enumerate(scenarios):
         if not isinstance(sc, Scenario):
             raise ScenarioError(f"scenarios[{i}]: expected a Scenario, got {type(sc).__name__}")
-        # the other networks run through the Python tick (docs/neural-solvers.md)
+        # the other networks keep their solver (docs/neural-solvers.md)
         sc = sc._sampled_network() if sc.solver not in NEURAL else sc.with_overrides(
             mode="sampled", gain=sc.sampled_gain)
         if sc.plant != "kinematic":

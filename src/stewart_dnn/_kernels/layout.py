@@ -52,6 +52,9 @@ TICK_MAX_ITER = 2
 # A tick with no answer: the command is zero and the warm state is discarded (safe_stop).
 TICK_INVALID_INPUT = 3  # its inputs are no pose or no time (a GUARD_* code says which)
 TICK_FAILED = 4  # its solve left the network's state or answer non-finite (GUARD_STATE)
+# A penalty network (SOLVER_PENALTY, SOLVER_KENNEDY_CHUA) at its own rest point, ‖∇E_σ‖∞ ≤
+# tol: an answer O(1/σ) from the optimum, its KKT residual of eq (24) above tol.
+TICK_APPROXIMATE = 5
 
 # What a tick found wrong (the tick returns it; 0: nothing). Inputs, checked before any
 # work (input_guard): t not finite; the measured position not finite, or farther from the
@@ -70,10 +73,17 @@ GUARD_STATE = 7
 
 # fopt, iopt, tick_state, out: the small option and state vectors of a controller tick
 # (F_REACH, F_ORTHO_TOL: the bounds of input_guard)
-F_GAIN, F_TOL, F_RHO, F_COND, F_ORIENT, F_REACH, F_ORTHO_TOL = 0, 1, 2, 3, 4, 5, 6
-F_SIZE = 7
-I_MAX_ITER, I_CHECK, I_POLISH, I_DETECT, I_PROBE = 0, 1, 2, 3, 4
-I_SIZE = 5
+# (F_SIGMA: the penalty networks' σ, Kennedy–Chua's gain s; I_SOLVER: a SOLVER_* kind)
+F_GAIN, F_TOL, F_RHO, F_COND, F_ORIENT, F_REACH, F_ORTHO_TOL, F_SIGMA = 0, 1, 2, 3, 4, 5, 6, 7
+F_SIZE = 8
+I_MAX_ITER, I_CHECK, I_POLISH, I_DETECT, I_PROBE, I_SOLVER = 0, 1, 2, 3, 4, 5
+I_SIZE = 6
+
+# Which network the compiled tick runs (iopt[I_SOLVER]): the paper's dual network (eq 33,
+# :func:`network_solve`), or one of the neural solvers of ``docs/neural-solvers.md``
+# (:func:`~stewart_dnn._kernels.neural.neural_solve`), warm-started from the ``neural``
+# segment.
+SOLVER_DNN, SOLVER_PENALTY, SOLVER_KENNEDY_CHUA, SOLVER_LVI, SOLVER_SDNN = 0, 1, 2, 3, 4
 
 
 # tick_state: the step bound (an upper bound of λ_max of M), whether the last tick was relaxed,
@@ -154,6 +164,52 @@ def network_solve_work(n, n_free):
     return 2 * n + (polish_memo_size(n, n_free) + 7) // 8 + max(
         equilibrium_work(n, n_free), relaxed_equilibrium_work(n, n_free), CERT_WORK,
         CERTM_WORK)
+
+
+# Scratch of :func:`~stewart_dnn._kernels.neural.penalty_step_size`: H and a copy (12 × 12
+# each), the eigenvalue's 4 × 12.
+PENALTY_STEP_WORK = 2 * 144 + 48
+
+
+@_jit
+def lvi_work(n):
+    """Floats of scratch :func:`~stewart_dnn._kernels.neural.lvi_step_size` needs for
+    ``n = 18 + m + k`` states (its run, ``3 n``, fits in it)."""
+    return 3 * n * n + 7 * n
+
+
+@_jit
+def sdnn_work(m):
+    """Floats of scratch :func:`~stewart_dnn._kernels.neural.sdnn_matrices_into` needs for a
+    task of ``m`` rows."""
+    ne = 6 + m
+    return 36 + 36 + 144 + ne * 12 + 2 * ne * ne + 24 + 2 * ne
+
+
+@_jit
+def sdnn_matrices_size(m, k):
+    """Floats of the simplified dual network's matrices (:data:`~stewart_dnn._kernels.
+    neural.SDNNMatrices`: PE, s, Ms, qs, Y, ys) for ``m`` task and ``k`` limit rows."""
+    return 12 * k + 12 + k * k + k + (6 + m) * k + 6 + m
+
+
+def neural_state_size(m: int, k: int) -> int:
+    """Entries of the ``neural`` segment: the largest state of the neural solvers (the LVI
+    network's ``18 + m + k``; the penalty networks' is 12, the simplified dual network's
+    ``k``)."""
+    return 18 + m + k
+
+
+def neural_tick_work(kind: int, m: int, k: int) -> int:
+    """Floats of the ``neural_work`` segment for solver ``kind`` (SOLVER_*): the scratch of
+    :func:`~stewart_dnn._kernels.neural.neural_solve` (none for the dual network)."""
+    if kind in (SOLVER_PENALTY, SOLVER_KENNEDY_CHUA):
+        return 12 + PENALTY_STEP_WORK  # the gradient, then the step's scratch
+    if kind == SOLVER_LVI:
+        return int(lvi_work(neural_state_size(m, k)))
+    if kind == SOLVER_SDNN:  # its matrices, the direction (k), then the scratch
+        return int(sdnn_matrices_size(m, k)) + k + max(int(sdnn_work(m)), k * k + 4 * k)
+    return 0
 
 
 @_jit
@@ -257,7 +313,7 @@ SEGMENTS = ("a", "b_prime", "offset", "L1", "L2", "W1", "W2", "B", "b0", "S", "r
             "pose_rate",
             "tau_solver", "tau", "kkt", "out", "M_limits", "gram_limits", "pin", "Rref",
             "pose_rate_ref", "traj",
-            "work", "act", "tasks")
+            "work", "act", "tasks", "neural", "neural_work")
 # Their indices (``tests/test_layout.py`` checks them against SEGMENTS). Constants: base and
 # platform points, the end-effector offset, Λ1, Λ2, their inverse factors, the limits
 # B τ ≤ b0 + S r (eq 22) and each row's box leg, the float options. Warm states: the
@@ -268,7 +324,9 @@ SEGMENTS = ("a", "b_prime", "offset", "L1", "L2", "W1", "W2", "B", "b0", "S", "r
 # (PIN_*), the reference rotation and preferred rate of note 9, the trajectory (TRAJ_*),
 # the scratch of :func:`tick_work`, the actuation (ACT_*: prismatic, or a rotary one whose
 # J_a and servo angles take the place of A1 and r); the task program (TP_*: empty for the
-# position task on ``traj``, the controller's shorthand).
+# position task on ``traj``, the controller's shorthand); the state of a neural solver
+# (SOLVER_*, sized for the largest: :func:`neural_state_size`) and its scratch
+# (:func:`neural_tick_work`; empty for the dual network).
 SEG_A = 0
 SEG_B_PRIME = 1
 SEG_OFFSET = 2
@@ -307,6 +365,8 @@ SEG_TRAJ = 34
 SEG_WORK = 35
 SEG_ACT = 36  # the actuation (ACT_*): how the tick turns a pose into J_a and q
 SEG_TASKS = 37
+SEG_NEURAL = 38  # a neural solver's warm state (its first entries: the state's size)
+SEG_NEURAL_WORK = 39
 
 # pin: the measured pose (POSE_*), then p_d and ṗ_d of the tick.
 PIN_POSE = 0
@@ -328,9 +388,11 @@ IW_SPEED_ROWS = IW_M + 1
 IW_SIZE = IW_SPEED_ROWS + 6 * 2
 
 
-def segment_shapes(k: int, m: int = 3, program: int = 0) -> dict[str, tuple[int, ...]]:
-    """Shape of each segment of the packed buffer for ``k`` limit rows, ``m`` task rows and
-    a task program of ``program`` floats (0: the position task on ``traj``)."""
+def segment_shapes(k: int, m: int = 3, program: int = 0, neural_work: int = 0
+                   ) -> dict[str, tuple[int, ...]]:
+    """Shape of each segment of the packed buffer for ``k`` limit rows, ``m`` task rows, a
+    task program of ``program`` floats (0: the position task on ``traj``) and a neural
+    solver's scratch of ``neural_work`` floats (:func:`neural_tick_work`)."""
     n = 6 + m + k
     return {"a": (6, 3), "b_prime": (6, 3), "offset": (3,), "L1": (6, 6), "L2": (6, 6),
             "W1": (6, 6), "W2": (6, 6), "B": (k, 6), "b0": (k,), "S": (k, 6),
@@ -339,15 +401,17 @@ def segment_shapes(k: int, m: int = 3, program: int = 0) -> dict[str, tuple[int,
             "c": (n,), "G": (6, n), "gram": (12, 12), "pose_rate": (6,), "tau_solver": (6,),
             "tau": (6,), "kkt": (7,), "out": (O_SIZE,), "M_limits": (n, n), "gram_limits": (6, 6),
             "pin": (PIN_SIZE,), "Rref": (3, 3), "pose_rate_ref": (6,), "traj": (TRAJ_SIZE,),
-            "work": (tick_work(n, 6 + m),), "act": (ACT_SIZE,), "tasks": (program,)}
+            "work": (tick_work(n, 6 + m),), "act": (ACT_SIZE,), "tasks": (program,),
+            "neural": (neural_state_size(m, k),), "neural_work": (neural_work,)}
 
 
-def controller_layout(k: int, m: int = 3, program: int = 0
+def controller_layout(k: int, m: int = 3, program: int = 0, neural_work: int = 0
                       ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-    """A zeroed packed controller buffer ``ws`` for ``k`` limit rows, ``m`` task rows and a
-    task program of ``program`` floats, its layout ``iw`` (the segments' offsets and end;
-    options zero, no speed rows) and :func:`segment_views` of the two."""
-    shapes = segment_shapes(k, m, program)
+    """A zeroed packed controller buffer ``ws`` for ``k`` limit rows, ``m`` task rows, a
+    task program of ``program`` floats and a neural solver's scratch of ``neural_work``
+    floats, its layout ``iw`` (the segments' offsets and end; options zero — the solver
+    SOLVER_DNN —, no speed rows) and :func:`segment_views` of the two."""
+    shapes = segment_shapes(k, m, program, neural_work)
     iw = np.zeros(IW_SIZE, dtype=np.int64)
     iw[IW_K] = k
     iw[IW_M] = m
@@ -361,7 +425,8 @@ def segment_views(ws: np.ndarray, iw: np.ndarray) -> dict[str, np.ndarray]:
     """Every segment of ``ws`` by name (shaped as :func:`segment_shapes`), and the integer
     options ``"iopt"`` (I_*) and ``"speed_rows"`` (6, 2) of ``iw``, as views."""
     program = int(iw[IW_SEG + SEG_TASKS + 1] - iw[IW_SEG + SEG_TASKS])
-    shapes = segment_shapes(int(iw[IW_K]), int(iw[IW_M]), program)
+    neural_work = int(iw[IW_SEG + SEG_NEURAL_WORK + 1] - iw[IW_SEG + SEG_NEURAL_WORK])
+    shapes = segment_shapes(int(iw[IW_K]), int(iw[IW_M]), program, neural_work)
     views = {name: ws[iw[IW_SEG + j]:iw[IW_SEG + j + 1]].reshape(shapes[name])
              for j, name in enumerate(SEGMENTS)}
     views["iopt"] = iw[IW_IOPT:IW_IOPT + I_SIZE]

@@ -22,8 +22,24 @@ from collections import namedtuple
 import numpy as np
 
 from .jit import _jit
+from .layout import (  # noqa: F401 (lvi_work, sdnn_work: the wrappers read them here)
+    O_ITER,
+    O_KKT,
+    O_STATUS,
+    PENALTY_STEP_WORK,
+    SOLVER_KENNEDY_CHUA,
+    SOLVER_LVI,
+    SOLVER_PENALTY,
+    TICK_APPROXIMATE,
+    TICK_FAILED,
+    TICK_MAX_ITER,
+    TICK_OPTIMAL,
+    lvi_work,
+    sdnn_matrices_size,
+    sdnn_work,
+)
 from .linalg import cho_solve_into, cholesky_into, max_eigenvalue
-from .qp import QPArrays, kkt_residuals_into  # noqa: F401 (QPArrays: every network reads it)
+from .qp import QPArrays, _kkt_at_state_into  # noqa: F401 (QPArrays: every network reads it)
 
 # Where a run writes its answer: π̇, τ, the multipliers [λ1, λ2, μ] (the paper's signs, eq
 # 24), the seven KKT residuals of eq (24).
@@ -35,10 +51,10 @@ SDNNMatrices = namedtuple("SDNNMatrices", ("PE", "s", "Ms", "qs", "Y", "ys"))
 
 @_jit
 def _kkt_into(qp, ans):
-    """The KKT residuals of eq (24) of ``ans`` into ``ans.kkt``; their max."""
-    m = qp.A2.shape[0]
-    return kkt_residuals_into(qp, ans.pose_rate, ans.tau, ans.lam[:6], ans.lam[6:6 + m],
-                              ans.lam[6 + m:], 0.0, ans.kkt)
+    """The KKT residuals of eq (24) of ``ans`` into ``ans.kkt``; their max
+    (:func:`~.qp.kkt_residuals_into` on the multipliers ``ans.lam = [λ1, λ2, μ]`` as one
+    state, with no copy: the compiled tick allocates nothing)."""
+    return _kkt_at_state_into(qp, ans.pose_rate, ans.tau, ans.lam, 0.0, ans.kkt)
 
 
 @_jit
@@ -309,12 +325,6 @@ def lvi_step_size(qp, work):
 
 
 @_jit
-def lvi_work(n):
-    """Floats of scratch :func:`lvi_step_size` needs for ``n = 18 + m + k`` states."""
-    return 3 * n * n + 7 * n
-
-
-@_jit
 def lvi_run_into(y, qp, s, tol, steps, check, ans, work):
     """At most ``steps`` Euler steps of the LVI network (step ``s`` in ``φ``), stopping
     when the eq (24) residual of ``y``'s outputs is ``≤ tol`` (checked every ``check``
@@ -454,13 +464,6 @@ def sdnn_matrices_into(qp, net, work):
 
 
 @_jit
-def sdnn_work(m):
-    """Floats of scratch :func:`sdnn_matrices_into` needs for a task of ``m`` rows."""
-    ne = 6 + m
-    return 36 + 36 + 144 + ne * 12 + 2 * ne * ne + 24 + 2 * ne
-
-
-@_jit
 def sdnn_derivative_into(u, net, b, eps, out):
     """``ε u̇ = g(v − u) − v``, ``v = Ms u + qs = E x``: Liu–Wang's network [23] for eq (23);
     ``g`` projects onto ``(−∞, b]`` (the rows of 23d have no lower bound)."""
@@ -528,3 +531,75 @@ def sdnn_run_into(u, net, qp, s, tol, steps, check, ans, d):
             u[i] += s * d[i]
         it += 1
     return it, res
+
+
+# ------------------------------------------------------- one tick of the controller
+@_jit
+def _sdnn_parts(work, m, k):
+    """The simplified dual network's matrices (:data:`SDNNMatrices`), its direction (k) and
+    its scratch, as views of the tick's ``neural_work`` segment
+    (:func:`~.layout.neural_tick_work`)."""
+    ne = 6 + m
+    o = 0
+    PE = work[o:o + 12 * k].reshape((12, k))
+    o += 12 * k
+    s = work[o:o + 12]
+    o += 12
+    Ms = work[o:o + k * k].reshape((k, k))
+    o += k * k
+    qs = work[o:o + k]
+    o += k
+    Y = work[o:o + ne * k].reshape((ne, k))
+    o += ne * k
+    ys = work[o:o + ne]
+    o = sdnn_matrices_size(m, k)
+    return SDNNMatrices(PE, s, Ms, qs, Y, ys), work[o:o + k], work[o + k:]
+
+
+@_jit
+def neural_solve(qp, kind, sigma, tol, budget, check, y, ans, out, work):
+    """One controller tick's solve of eq (23) by the neural solver ``kind`` (SOLVER_*, not
+    the dual network) from its warm state ``y`` (the ``neural`` segment, sized for the
+    largest state; its first entries are this network's), as the controller's Python path
+    runs it (:func:`stewart_dnn.solvers.neural.run_network`): the network's Euler step at
+    this QP, at most ``budget`` steps to its stopping rule checked every ``check`` steps, the
+    state left where the run stopped (the next tick's warm start). ``sigma``: the penalty
+    networks' σ (Kennedy–Chua's gain). ``ans`` (an :data:`NetAnswer`) receives π̇, τ, the
+    multipliers and their eq (24) residuals; ``out`` (O_* of the tick) the steps, the KKT
+    residual (eq 24) and the status: TICK_OPTIMAL when that residual is ``≤ tol``,
+    TICK_APPROXIMATE for a penalty network at its own rest point (``‖∇E_σ‖∞ ≤ tol``), else
+    TICK_MAX_ITER; TICK_FAILED when the simplified dual network's matrices do not exist (a
+    Cholesky factor failed). ``work``: the ``neural_work`` segment
+    (:func:`~.layout.neural_tick_work`). Allocates nothing."""
+    m = qp.A2.shape[0]
+    k = qp.B.shape[0]
+    exact = True
+    if kind == SOLVER_PENALTY or kind == SOLVER_KENNEDY_CHUA:
+        exact = False
+        s = penalty_step_size(qp, sigma, work[12:12 + PENALTY_STEP_WORK])
+        it, res = penalty_run_into(y[:12], qp, sigma, s, tol, budget, check, ans, work[:12])
+    elif kind == SOLVER_LVI:
+        s = lvi_step_size(qp, work)
+        it, res = lvi_run_into(y[:18 + m + k], qp, s, tol, budget, check, ans, work)
+    else:
+        net, d, scratch = _sdnn_parts(work, m, k)
+        if not sdnn_matrices_into(qp, net, scratch):
+            for i in range(ans.kkt.shape[0]):
+                ans.kkt[i] = np.inf
+            out[O_ITER] = 0.0
+            out[O_KKT] = np.inf
+            out[O_STATUS] = TICK_FAILED
+            return
+        s = sdnn_step_size(net, scratch)
+        it, res = sdnn_run_into(y[:k], net, qp, s, tol, budget, check, ans, d)
+    kkt = 0.0
+    for i in range(ans.kkt.shape[0]):
+        kkt = max(kkt, ans.kkt[i])
+    status = TICK_MAX_ITER
+    if kkt <= tol:
+        status = TICK_OPTIMAL
+    elif not exact and res <= tol:
+        status = TICK_APPROXIMATE  # the penalty network at its own rest point, O(1/σ) off
+    out[O_ITER] = it
+    out[O_KKT] = kkt
+    out[O_STATUS] = status

@@ -18,6 +18,7 @@ from .layout import (
     F_ORTHO_TOL,
     F_REACH,
     F_RHO,
+    F_SIGMA,
     F_TOL,
     GUARD_FAR,
     GUARD_NOT_ROTATION,
@@ -33,6 +34,7 @@ from .layout import (
     I_POLISH,
     I_PROBE,
     I_SIZE,
+    I_SOLVER,
     IW_IOPT,
     IW_K,
     IW_M,
@@ -67,6 +69,8 @@ from .layout import (
     SEG_L2,
     SEG_M,
     SEG_M_LIMITS,
+    SEG_NEURAL,
+    SEG_NEURAL_WORK,
     SEG_OFFSET,
     SEG_OUT,
     SEG_PIN,
@@ -86,6 +90,7 @@ from .layout import (
     SEG_WORK,
     SEG_X,
     SEG_X_REL,
+    SOLVER_DNN,
     TICK_FAILED,
     TICK_INVALID_INPUT,
     TICK_MAX_ITER,
@@ -98,7 +103,8 @@ from .layout import (
 )
 from .linalg import _condition_warm
 from .network import equilibrium_into, fresh_polish_memo, network_matrices_into, tick_step_size
-from .qp import Answer, NetworkConstants, TickQP, _task_residual, affine_limits_into
+from .neural import NetAnswer, neural_solve
+from .qp import Answer, NetworkConstants, QPArrays, TickQP, _task_residual, affine_limits_into
 from .relaxed import RELAXED_RTOL, RHO_RATIO, relaxed_equilibrium_into
 from .tasks import (
     position_task_into,
@@ -358,7 +364,8 @@ def safe_stop(ws, iw, status, iterations):
     (22) allows (a leg within its stroke, a locked leg) — and so are π̇, the solver's τ, the
     preferred rate and the KKT residuals; the warm state is discarded as by
     :meth:`Controller.reset` (``x``, ``x_rel``, ``tick_state``; a pending change of the
-    limits, D_LIMITS, is kept), so the next tick starts as a fresh controller's would.
+    limits, D_LIMITS, is kept; a neural solver's state), so the next tick starts as a fresh
+    controller's would.
     ``out``: the status, the steps spent, zeros."""
     _zero(segment(ws, iw, SEG_TAU))
     _zero(segment(ws, iw, SEG_TAU_SOLVER))
@@ -367,6 +374,7 @@ def safe_stop(ws, iw, status, iterations):
     _zero(segment(ws, iw, SEG_KKT))
     _zero(segment(ws, iw, SEG_X))
     _zero(segment(ws, iw, SEG_X_REL))
+    _zero(segment(ws, iw, SEG_NEURAL))
     tick_state = segment(ws, iw, SEG_TICK_STATE)
     limits = tick_state[D_LIMITS]
     for i in range(tick_state.shape[0]):
@@ -386,7 +394,9 @@ def controller_tick(ws, iw):
 
     Builds the QP of eq (23) (``A1`` by eq 19 — the actuator Jacobian ``J_a`` of the
     buffer's actuation, ``docs/rotary.md`` — the position task, the affine limits
-    ``b = b0 + S r``), solves it with :func:`network_solve` from the warm states, records
+    ``b = b0 + S r``), solves it from the warm states with the network ``iopt[I_SOLVER]``
+    names (SOLVER_*: the paper's, :func:`network_solve`; or a neural solver of
+    ``docs/neural-solvers.md``, :func:`~stewart_dnn._kernels.neural.neural_solve`), records
     ``cond(J)``, and writes the solver's ``τ`` and the command: ``τ`` clipped into every box
     limit (:func:`clip_to_rows`). ``out`` receives iterations, KKT residual, clip, status,
     task residual and condition number (``O_*``). With ``fopt[F_ORIENT] > 0`` the
@@ -447,19 +457,33 @@ def controller_tick(ws, iw):
     preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT], pose_rate_ref,
                         work)
     affine_limits_into(segment(ws, iw, SEG_B0), _mat(segment(ws, iw, SEG_S), k, 6), r, b)
-    qp = TickQP(M, c, G, J, A2, alpha, pose_rate_ref, B, b, rowleg,
-                _mat(segment(ws, iw, SEG_L1), 6, 6),
-                _mat(segment(ws, iw, SEG_L2), 6, 6))
-    network_matrices_into(qp, NetworkConstants(_mat(segment(ws, iw, SEG_W1), 6, 6),
-                                               _mat(segment(ws, iw, SEG_W2), 6, 6),
-                                               _mat(segment(ws, iw, SEG_M_LIMITS), n, n),
-                                               _mat(segment(ws, iw, SEG_GRAM_LIMITS), 6, 6)),
-                          gram, work)
-    s, lmax = tick_step_size(M, gram, tick_state, work)
-    network_solve(qp, x, x_rel, tick_state, s, lmax, fopt,
-                  np.ascontiguousarray(iw[IW_IOPT:IW_IOPT + I_SIZE]),
-                  Answer(pose_rate, tau_solver, segment(ws, iw, SEG_KKT)), out, work)
-    if not (_sane(x) & _sane(x_rel) & _sane(tau_solver) & _sane(pose_rate)):
+    L1 = _mat(segment(ws, iw, SEG_L1), 6, 6)
+    L2 = _mat(segment(ws, iw, SEG_L2), 6, 6)
+    iopt = np.ascontiguousarray(iw[IW_IOPT:IW_IOPT + I_SIZE])
+    neural = segment(ws, iw, SEG_NEURAL)
+    if iopt[I_SOLVER] == SOLVER_DNN:
+        qp = TickQP(M, c, G, J, A2, alpha, pose_rate_ref, B, b, rowleg, L1, L2)
+        network_matrices_into(qp, NetworkConstants(_mat(segment(ws, iw, SEG_W1), 6, 6),
+                                                   _mat(segment(ws, iw, SEG_W2), 6, 6),
+                                                   _mat(segment(ws, iw, SEG_M_LIMITS), n, n),
+                                                   _mat(segment(ws, iw, SEG_GRAM_LIMITS), 6,
+                                                        6)),
+                              gram, work)
+        s, lmax = tick_step_size(M, gram, tick_state, work)
+        network_solve(qp, x, x_rel, tick_state, s, lmax, fopt, iopt,
+                      Answer(pose_rate, tau_solver, segment(ws, iw, SEG_KKT)), out, work)
+    else:
+        # a neural solver of docs/neural-solvers.md, warm from its own state; its
+        # multipliers [λ1, λ2, μ] are written where the network's state is (x)
+        neural_solve(QPArrays(J, A2, alpha, pose_rate_ref, B, b, L1, L2), iopt[I_SOLVER],
+                     fopt[F_SIGMA], fopt[F_TOL], iopt[I_MAX_ITER], iopt[I_CHECK], neural,
+                     NetAnswer(pose_rate, tau_solver, x, segment(ws, iw, SEG_KKT)), out,
+                     segment(ws, iw, SEG_NEURAL_WORK))
+        out[O_TASK] = _task_residual(A2, alpha, pose_rate)
+        if out[O_STATUS] == TICK_FAILED:
+            safe_stop(ws, iw, runtime(TICK_FAILED), out[O_ITER])
+            return GUARD_STATE
+    if not (_sane(x) & _sane(x_rel) & _sane(tau_solver) & _sane(pose_rate) & _sane(neural)):
         safe_stop(ws, iw, runtime(TICK_FAILED), out[O_ITER])
         return GUARD_STATE
     out[O_CLIP] = clip_to_rows(tau_solver, B, b, rowleg, segment(ws, iw, SEG_TAU))
