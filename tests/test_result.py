@@ -83,6 +83,21 @@ def test_result_save(tmp_path):
     assert metrics["metrics"]["max_error_m"] == res.metrics["max_error_m"]
 
 
+def test_a_saved_run_says_which_solver_options_it_ran_with(tmp_path):
+    # the penalty network's σ, given or left to its default, is in the saved metrics.json
+    from stewart_dnn.scenario import Scenario
+    from stewart_dnn.solvers.neural import SIGMA
+
+    sc = Scenario.load("circle").with_overrides(duration=0.005, solver="penalty",
+                                                solver_options={"sigma": 100.0})
+    for options, saved in (({"sigma": 100.0}, {"sigma": 100.0}), ({}, {"sigma": SIGMA})):
+        res = simulate(sc.with_overrides(solver_options=options), mode="sampled")
+        d = res.save(tmp_path / f"run{len(options)}")
+        assert json.loads((d / "metrics.json").read_text())["solver_options"] == saved
+    dnn = simulate("circle", mode="sampled", duration=0.005)
+    assert dnn.summary()["solver_options"] == {}  # the dual network takes none
+
+
 def test_save_writes_every_series_column_and_the_geometry(tmp_path):
     res = simulate("circle", mode="sampled", solver="dnn", duration=0.02)
     d = res.save(tmp_path / "a" / "b")  # parents are made

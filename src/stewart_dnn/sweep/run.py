@@ -30,6 +30,7 @@ import numpy as np
 from ..outputs import lock_directory, staged, write_text
 from ..pose import Pose
 from ..scenario import MAX_WORKERS_PER_CORE, Scenario
+from ..solvers import NEURAL
 from .spec import Cell, SweepError, SweepSpec, load_spec
 from .summary import write_summary
 from .table import _parts_dir, _read_parts, _table, _write_part, require_extra
@@ -52,8 +53,9 @@ def _batch_engine() -> Callable | None:
 
 
 def _batchable(sc: Scenario, compare_exact: bool) -> bool:
-    """Cells the batch engine runs: sampled, network solver, kinematic plant, no exact check."""
-    return (sc.mode == "sampled" and sc.solver == "dnn" and not compare_exact
+    """Cells the batch engine runs: sampled, a network solver (eq 33's or a neural one of
+    ``docs/neural-solvers.md``: one compiled tick), kinematic plant, no exact check."""
+    return (sc.mode == "sampled" and sc.solver in ("dnn", *NEURAL) and not compare_exact
             and getattr(sc, "plant", "kinematic") == "kinematic")
 
 
