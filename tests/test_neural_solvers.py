@@ -182,6 +182,9 @@ def test_batch_runs_the_neural_solvers_beside_the_network():
     one = simulate(sc, mode="sampled", solver="sdnn")
     assert out[0].scenario.solver == "sdnn" and out[1].scenario.solver == "dnn"
     assert np.array_equal(out[0].series["tau"], one.series["tau"])
+    # the network's platform of the mixed batch ticks eq (33), as its own run does
+    dnn = simulate(sc, mode="sampled", solver="dnn", compare_exact=False)
+    assert np.array_equal(out[1].series["tau"], dnn.series["tau"])
 
 
 def _close(a, b, what):
@@ -238,7 +241,9 @@ def test_simulate_and_simulate_batch_run_the_neural_solvers_in_the_compiled_loop
                                                                                   monkeypatch):
     from stewart_dnn import _kernels as K
 
-    calls = {"sampled_loop": 0, "batch_loop": 0, "python_tick": 0}
+    # the neural solvers' loops (compiled apart from the network's), never the Python tick
+    names = ("neural_sampled_loop", "neural_batch_loop", "sampled_loop", "batch_loop")
+    calls = dict.fromkeys((*names, "python_tick"), 0)
 
     def counting(name, fn):
         def wrapped(*args, **kwargs):
@@ -246,15 +251,15 @@ def test_simulate_and_simulate_batch_run_the_neural_solvers_in_the_compiled_loop
             return fn(*args, **kwargs)
         return wrapped
 
-    monkeypatch.setattr(K, "sampled_loop", counting("sampled_loop", K.sampled_loop))
-    monkeypatch.setattr(K, "batch_loop", counting("batch_loop", K.batch_loop))
+    for name in names:
+        monkeypatch.setattr(K, name, counting(name, getattr(K, name)))
     monkeypatch.setattr(Controller, "_step_general",
                         counting("python_tick", Controller._step_general))
     sc = Scenario.load("circle").with_overrides(duration=0.02, eta=0.22, solver=method)
     res = simulate(sc, mode="sampled")
-    assert calls == {"sampled_loop": 1, "batch_loop": 0, "python_tick": 0}
+    assert list(calls.values()) == [1, 0, 0, 0, 0], calls
     out = simulate_batch([sc, sc.with_overrides(eta=0.25)])
-    assert calls == {"sampled_loop": 1, "batch_loop": 1, "python_tick": 0}
+    assert list(calls.values()) == [1, 1, 0, 0, 0], calls
     assert [r.scenario.solver for r in out] == [method, method]
     np.testing.assert_array_equal(out[0].series["tau"], res.series["tau"])
     # the loop's ticks are the controller's own, ticked one step_arrays at a time

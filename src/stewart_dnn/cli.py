@@ -616,6 +616,9 @@ _STAGES_OF = {
     "sweep": ("batch of runs",), "bench": ("controller tick (network)", "kinematic plant",
                                            "sampled run", "batch of runs"),
     "view": ("inverse kinematics",), "live": ("controller tick (network)", "kinematic plant"),
+    "compare": ("controller tick (network)", "controller tick (exact, pinv)", "kinematic plant",
+                "sampled run", "continuous run", "controller tick (neural solvers)",
+                "neural solvers' runs"),
 }
 
 

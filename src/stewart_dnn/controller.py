@@ -165,6 +165,7 @@ def warn_if_unit_dependent(geometry: Geometry, L1: np.ndarray | None,
 # The default weights Λ1 = Λ2 = I, validated once for every controller that uses them.
 _F64 = np.dtype(np.float64)  # the one native float64 dtype: `is` is the cheapest check
 _tick_packed = K.controller_tick_packed
+_neural_tick_packed = K.neural_tick_packed  # the neural solvers' tick, compiled apart
 _IDENTITY = RedundancyQP(np.eye(6), np.eye(3, 6), np.zeros(3), np.zeros((0, 6)), np.zeros(0))
 
 
@@ -671,7 +672,8 @@ class Controller:
         if not self._started and self._ref_pending and np.all(np.isfinite(rotation)):
             self._v["Rref"][:] = rotation  # hold the rotation the controller starts from
         if self._fast:
-            guard = _tick_packed(self._ws, self._iw, t, position, rotation)
+            guard = (_neural_tick_packed if self._neural_size else _tick_packed)(
+                self._ws, self._iw, t, position, rotation)
             self._tick = (t, None)
             if guard:
                 self._refused(guard, t, position, rotation)

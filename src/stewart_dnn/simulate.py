@@ -627,6 +627,10 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
     for i, c in enumerate(ctrls):
         ws[i, :c.ws.size] = c.ws
     iw = np.array([c.iw for c in ctrls])
+    # the neural solvers' loops are compiled apart from the network's (docs/neural-solvers.md)
+    neural = bool(np.any(iw[:, K.IW_IOPT + K.I_SOLVER] != K.SOLVER_DNN))
+    single = K.neural_sampled_loop if neural else K.sampled_loop
+    batch = K.neural_batch_loop if neural else K.batch_loop
     # the plant checks the stroke at the start
     plant = np.array([KinematicPlant(sc.geometry, sc.initial_pose).packed for sc in scs])
     schedules = [_fault_schedule(sc) for sc in scs]
@@ -653,11 +657,11 @@ def _run_compiled(scs: list[Scenario], record: str, progress: Progress | None,
                 if runs[i, K.BATCH_STATUS] == K.RUN_OK:
                     traj[i, :, :3], traj[i, :, 3:] = sc.trajectory(ts[i0:i1])
             if N == 1:  # no parallel loop to compile or start
-                status, done = K.sampled_loop(ws[0], iw[0], plant[0], faults[0], dt, traj[0],
-                                              i0, T, buf[0], acc[0], series)
+                status, done = single(ws[0], iw[0], plant[0], faults[0], dt, traj[0], i0, T,
+                                      buf[0], acc[0], series)
                 runs[0] = status, runs[0, K.BATCH_TICKS] + done
             else:
-                K.batch_loop(ws, iw, plant, faults, dt, traj, i0, T, buf, acc, runs, series)
+                batch(ws, iw, plant, faults, dt, traj, i0, T, buf, acc, runs, series)
             if series:
                 rows = buf[:, :i1 - i0]
                 for key, (col, shape) in K.REC_FIELDS.items():

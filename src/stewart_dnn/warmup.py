@@ -86,6 +86,16 @@ def _batch() -> None:
     simulate_batch([sc, sc.with_overrides(eta=0.2)], record="metrics")
 
 
+def _neural_runs() -> None:
+    """The neural solvers' compiled loops (docs/neural-solvers.md): one run and a batch."""
+    from .scenario import Scenario
+    from .simulate import simulate, simulate_batch
+
+    sc = Scenario.load("circle").with_overrides(duration=0.004, rate=1000.0, solver="lvi")
+    simulate(sc, "sampled")
+    simulate_batch([sc, sc.with_overrides(eta=0.2)], record="metrics")
+
+
 def _scenarios(*names: str) -> Callable[[], None]:
     """A few ticks of each shipped scenario named, as ``stewart-dnn simulate`` runs them:
     what a task stack or a rotary rig calls beyond the tick and the loop (its paths and
@@ -107,6 +117,9 @@ STAGES: tuple[Stage, ...] = (
     Stage("sampled run", ("sampled_loop",), _simulate("sampled")),
     Stage("continuous run", ("network_derivative_into",), _simulate("continuous")),
     Stage("batch of runs", ("batch_loop",), _batch),
+    # compiled apart from the network's tick and loops: a dnn run never compiles them
+    Stage("controller tick (neural solvers)", ("neural_tick_packed",), _controller("lvi")),
+    Stage("neural solvers' runs", ("neural_sampled_loop", "neural_batch_loop"), _neural_runs),
     Stage("task stacks", ("task_rows_into", "rotation_path_at_into", "position_path_at_into"),
           _scenarios("motion_seat", "pointing")),
     Stage("rotary rigs", ("rotary_angles_into", "rotary_jacobian_into"),

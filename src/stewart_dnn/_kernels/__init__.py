@@ -137,6 +137,7 @@ from .layout import (  # noqa: F401
     GUARD_TIME,
     I_SIZE,
     I_SOLVER,
+    IW_IOPT,
     IW_K,
     IW_M,
     IW_SIZE,
@@ -229,6 +230,8 @@ from .linalg import (  # noqa: F401
 )
 from .loops import (  # noqa: F401
     batch_loop,
+    neural_batch_loop,
+    neural_sampled_loop,
     sampled_loop,
 )
 from .network import (  # noqa: F401
@@ -284,6 +287,7 @@ from .tick import (  # noqa: F401
     clip_to_rows,
     controller_tick_packed,
     input_guard,
+    neural_tick_packed,
     safe_stop,
 )
 from .trajectories import (  # noqa: F401

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from .jit import _jit, _mat, _pjit
+from .jit import _jit, _jit_inline, _mat, _pjit
 from .layout import (
     ACC_AFTER_ANY,
     ACC_AXIS_AFTER,
@@ -96,7 +96,7 @@ from .layout import (
 )
 from .plant import plant_step_packed
 from .tasks import point_task_error_into, task_angle_errors_into
-from .tick import controller_tick
+from .tick import any_controller_tick, controller_tick
 
 
 @_jit
@@ -123,25 +123,11 @@ def _apply_faults(i, faults, speed_rows, b0, cap, p):
     return due
 
 
-@_jit
-def sampled_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, record_series):
-    """Run ticks ``i0 .. i0 + len(traj) − 1`` of a sampled run of one platform.
-
-    ``ctrl`` is the controller's packed buffer (layout ``iw``: the tick of
-    :meth:`Controller.step_arrays`, :func:`controller_tick`), ``plant`` the kinematic plant's
-    (PLANT_*); their states (network states, pose, lengths, limits and leg caps as faults
-    change them) carry from chunk to chunk in them. ``traj`` holds the trajectory's samples
-    ``[p_d, ṗ_d]`` for these ticks (computed beforehand, in chunks); a controller with a task
-    program (TP_*) evaluates its references itself at ``t = i dt`` (``traj`` is then
-    unused). Faults (rows of ``faults``, FAULT_*) take effect at their tick (a sensor
-    glitch is what the controller reads, not where the platform is: the errors are the
-    plant's). With ``record_series`` every tick is written to its row of ``rec`` (row =
-    tick within the chunk, REC_*); the running metrics are always accumulated in ``acc``
-    (``ACC_*``). The plant moves after every tick but the
-    run's last (``n_total`` ticks in all).
-
-    Returns ``(status, ticks_done)``: ``status`` a ``RUN_*`` code.
-    """
+@_jit_inline
+def _run_ticks(tick, ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, record_series):
+    """The body of :func:`sampled_loop` with the controller tick ``tick`` (a compiled tick
+    function of the buffers ``(ctrl, iw)``): inlined into each loop, so that the network's
+    loop and the neural solvers' are compiled apart (docs/neural-solvers.md)."""
     n = 6 + iw[IW_M] + iw[IW_K]
     prog = segment(ctrl, iw, SEG_TASKS)  # a task program evaluates its own references
     speed_rows = iw[IW_SPEED_ROWS:IW_SPEED_ROWS + 12]
@@ -182,7 +168,7 @@ def sampled_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, recor
             pin[PIN_PD + q] = traj[j, q]
         if prog.shape[0] > 0:
             prog[TP_T] = i * dt
-        controller_tick(ctrl, iw)
+        tick(ctrl, iw)
         obj = 0.0  # eq (23a), with the preferred rate of note 9 where there is one
         for q in range(6):
             for u in range(6):
@@ -217,6 +203,40 @@ def sampled_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, recor
             if status != RUN_OK:
                 return status, j + 1
     return RUN_OK, nt
+
+
+@_jit
+def sampled_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, record_series):
+    """Run ticks ``i0 .. i0 + len(traj) − 1`` of a sampled run of one platform.
+
+    ``ctrl`` is the controller's packed buffer (layout ``iw``: the tick of
+    :meth:`Controller.step_arrays`, :func:`controller_tick`), ``plant`` the kinematic plant's
+    (PLANT_*); their states (network states, pose, lengths, limits and leg caps as faults
+    change them) carry from chunk to chunk in them. ``traj`` holds the trajectory's samples
+    ``[p_d, ṗ_d]`` for these ticks (computed beforehand, in chunks); a controller with a task
+    program (TP_*) evaluates its references itself at ``t = i dt`` (``traj`` is then
+    unused). Faults (rows of ``faults``, FAULT_*) take effect at their tick (a sensor
+    glitch is what the controller reads, not where the platform is: the errors are the
+    plant's). With ``record_series`` every tick is written to its row of ``rec`` (row =
+    tick within the chunk, REC_*); the running metrics are always accumulated in ``acc``
+    (``ACC_*``). The plant moves after every tick but the
+    run's last (``n_total`` ticks in all).
+
+    Returns ``(status, ticks_done)``: ``status`` a ``RUN_*`` code.
+    """
+    return _run_ticks(controller_tick, ctrl, iw, plant, faults, dt, traj, i0, n_total, rec,
+                      acc, record_series)
+
+
+@_jit
+def neural_sampled_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc,
+                        record_series):
+    """:func:`sampled_loop` of a controller of any solver kind (``iopt[I_SOLVER]``: the
+    neural solvers of ``docs/neural-solvers.md`` or the dual network,
+    :func:`~stewart_dnn._kernels.tick.any_controller_tick`); compiled apart from
+    :func:`sampled_loop`, so that the network's first run does not compile the others."""
+    return _run_ticks(any_controller_tick, ctrl, iw, plant, faults, dt, traj, i0, n_total, rec,
+                      acc, record_series)
 
 
 @_jit
@@ -291,5 +311,20 @@ def batch_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, runs, r
             continue
         st, done = sampled_loop(ctrl[i], iw[i], plant[i], faults[i], dt, traj[i], i0, n_total,
                                 rec[i], acc[i], record_series)
+        runs[i, BATCH_TICKS] += done
+        runs[i, BATCH_STATUS] = st
+
+
+@_pjit
+def neural_batch_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, runs,
+                      record_series):
+    """:func:`batch_loop` of :func:`neural_sampled_loop`: a batch with a neural solver
+    among its controllers (any may be the dual network)."""
+    N = ctrl.shape[0]
+    for i in prange(N):
+        if runs[i, BATCH_STATUS] != RUN_OK:
+            continue
+        st, done = neural_sampled_loop(ctrl[i], iw[i], plant[i], faults[i], dt, traj[i], i0,
+                                       n_total, rec[i], acc[i], record_series)
         runs[i, BATCH_TICKS] += done
         runs[i, BATCH_STATUS] = st

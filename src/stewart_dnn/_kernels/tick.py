@@ -386,6 +386,55 @@ def safe_stop(ws, iw, status, iterations):
     out[O_ITER] = iterations
 
 
+@_jit_inline
+def _tick_inputs(ws, iw):
+    """The first part of every compiled tick: a task program's references at its time, then
+    :func:`input_guard` of the tick's inputs. Returns what was wrong (GUARD_*; GUARD_OK:
+    nothing); a refused tick is TICK_INVALID_INPUT (:func:`safe_stop`)."""
+    pin = segment(ws, iw, SEG_PIN)
+    pose = pin[PIN_POSE:PIN_POSE + POSE_SIZE]
+    fopt = segment(ws, iw, SEG_FOPT)
+    prog = segment(ws, iw, SEG_TASKS)
+    refs_ok = True
+    if prog.shape[0] > 0:  # a task program: its references at its time, first
+        refs_ok = task_references_into(prog, pin[PIN_PD:PIN_PD + 3], pin[PIN_VD:PIN_VD + 3],
+                                       segment(ws, iw, SEG_WORK))
+    guard = input_guard(pose[POSE_P:POSE_P + 3], _mat(pose[POSE_R:POSE_SIZE], 3, 3),
+                        pin[PIN_PD:PIN_PD + 3], pin[PIN_VD:PIN_VD + 3], fopt[F_REACH],
+                        fopt[F_ORTHO_TOL])
+    if guard == GUARD_OK and not refs_ok:
+        guard = GUARD_REFERENCE
+    if guard != GUARD_OK:
+        safe_stop(ws, iw, runtime(TICK_INVALID_INPUT), 0.0)
+    return guard
+
+
+@_jit_inline
+def _tick_outputs(ws, iw):
+    """The last part of every compiled tick, after its solve: a state or answer not finite,
+    or beyond ``STATE_BOUND``, is TICK_FAILED (:func:`safe_stop`, GUARD_STATE); else the
+    command (:func:`clip_to_rows`) and ``cond(J)``. Returns GUARD_OK or GUARD_STATE."""
+    k = iw[IW_K]
+    tau_solver = segment(ws, iw, SEG_TAU_SOLVER)
+    out = segment(ws, iw, SEG_OUT)
+    if not (_sane(segment(ws, iw, SEG_X)) & _sane(segment(ws, iw, SEG_X_REL))
+            & _sane(tau_solver) & _sane(segment(ws, iw, SEG_POSE_RATE))
+            & _sane(segment(ws, iw, SEG_NEURAL))):
+        safe_stop(ws, iw, runtime(TICK_FAILED), out[O_ITER])
+        return GUARD_STATE
+    out[O_CLIP] = clip_to_rows(tau_solver, _mat(segment(ws, iw, SEG_B), k, 6),
+                               segment(ws, iw, SEG_BOUND), segment(ws, iw, SEG_ROWLEG),
+                               segment(ws, iw, SEG_TAU))
+    cond = 0.0
+    if segment(ws, iw, SEG_FOPT)[F_COND] > 0.0:
+        tick_state = segment(ws, iw, SEG_TICK_STATE)
+        cond, tick_state[D_CMAX], tick_state[D_CMIN] = _condition_warm(
+            _mat(segment(ws, iw, SEG_J), 6, 6), tick_state[D_CMAX], tick_state[D_CMIN],
+            segment(ws, iw, SEG_WORK))
+    out[O_COND] = cond
+    return GUARD_OK
+
+
 @_jit
 def controller_tick(ws, iw):
     """One sampled tick of the network controller on its packed buffer ``ws`` (layout
@@ -394,13 +443,13 @@ def controller_tick(ws, iw):
 
     Builds the QP of eq (23) (``A1`` by eq 19 — the actuator Jacobian ``J_a`` of the
     buffer's actuation, ``docs/rotary.md`` — the position task, the affine limits
-    ``b = b0 + S r``), solves it from the warm states with the network ``iopt[I_SOLVER]``
-    names (SOLVER_*: the paper's, :func:`network_solve`; or a neural solver of
-    ``docs/neural-solvers.md``, :func:`~stewart_dnn._kernels.neural.neural_solve`), records
+    ``b = b0 + S r``), solves it with :func:`network_solve` from the warm states, records
     ``cond(J)``, and writes the solver's ``τ`` and the command: ``τ`` clipped into every box
     limit (:func:`clip_to_rows`). ``out`` receives iterations, KKT residual, clip, status,
     task residual and condition number (``O_*``). With ``fopt[F_ORIENT] > 0`` the
-    objective prefers turning back to ``Rref`` (note 9). No tick allocates.
+    objective prefers turning back to ``Rref`` (note 9). No tick allocates. (The neural
+    solvers of ``docs/neural-solvers.md`` tick in :func:`neural_controller_tick`, compiled
+    apart, so that this tick's first compile is the network's alone.)
 
     Returns what was wrong (GUARD_*; GUARD_OK: nothing). Inputs that are no pose
     (:func:`input_guard`) are not solved: the tick is TICK_INVALID_INPUT. A solve that leaves
@@ -408,6 +457,9 @@ def controller_tick(ws, iw):
     warm start the solve could not bring back), is TICK_FAILED. Either way the command is zero
     and the warm state is discarded (:func:`safe_stop`): a bad tick never poisons the next.
     """
+    guard = _tick_inputs(ws, iw)
+    if guard != GUARD_OK:
+        return guard
     k = iw[IW_K]
     m = iw[IW_M]
     n = 6 + m + k
@@ -418,17 +470,6 @@ def controller_tick(ws, iw):
     fopt = segment(ws, iw, SEG_FOPT)
     work = segment(ws, iw, SEG_WORK)
     prog = segment(ws, iw, SEG_TASKS)
-    refs_ok = True
-    if prog.shape[0] > 0:  # a task program: its references at its time, first
-        refs_ok = task_references_into(prog, pin[PIN_PD:PIN_PD + 3], pin[PIN_VD:PIN_VD + 3],
-                                       work)
-    guard = input_guard(p, R, pin[PIN_PD:PIN_PD + 3], pin[PIN_VD:PIN_VD + 3], fopt[F_REACH],
-                        fopt[F_ORTHO_TOL])
-    if guard == GUARD_OK and not refs_ok:
-        guard = GUARD_REFERENCE
-    if guard != GUARD_OK:
-        safe_stop(ws, iw, runtime(TICK_INVALID_INPUT), 0.0)
-        return guard
     tick_state = segment(ws, iw, SEG_TICK_STATE)
     J = _mat(segment(ws, iw, SEG_J), 6, 6)
     r = segment(ws, iw, SEG_R)
@@ -457,54 +498,79 @@ def controller_tick(ws, iw):
     preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT], pose_rate_ref,
                         work)
     affine_limits_into(segment(ws, iw, SEG_B0), _mat(segment(ws, iw, SEG_S), k, 6), r, b)
-    L1 = _mat(segment(ws, iw, SEG_L1), 6, 6)
-    L2 = _mat(segment(ws, iw, SEG_L2), 6, 6)
-    iopt = np.ascontiguousarray(iw[IW_IOPT:IW_IOPT + I_SIZE])
-    neural = segment(ws, iw, SEG_NEURAL)
-    if iopt[I_SOLVER] == SOLVER_DNN:
-        qp = TickQP(M, c, G, J, A2, alpha, pose_rate_ref, B, b, rowleg, L1, L2)
-        network_matrices_into(qp, NetworkConstants(_mat(segment(ws, iw, SEG_W1), 6, 6),
-                                                   _mat(segment(ws, iw, SEG_W2), 6, 6),
-                                                   _mat(segment(ws, iw, SEG_M_LIMITS), n, n),
-                                                   _mat(segment(ws, iw, SEG_GRAM_LIMITS), 6,
-                                                        6)),
-                              gram, work)
-        s, lmax = tick_step_size(M, gram, tick_state, work)
-        network_solve(qp, x, x_rel, tick_state, s, lmax, fopt, iopt,
-                      Answer(pose_rate, tau_solver, segment(ws, iw, SEG_KKT)), out, work)
-    else:
-        # a neural solver of docs/neural-solvers.md, warm from its own state; its
-        # multipliers [λ1, λ2, μ] are written where the network's state is (x)
-        neural_solve(QPArrays(J, A2, alpha, pose_rate_ref, B, b, L1, L2), iopt[I_SOLVER],
-                     fopt[F_SIGMA], fopt[F_TOL], iopt[I_MAX_ITER], iopt[I_CHECK], neural,
-                     NetAnswer(pose_rate, tau_solver, x, segment(ws, iw, SEG_KKT)), out,
-                     segment(ws, iw, SEG_NEURAL_WORK))
-        out[O_TASK] = _task_residual(A2, alpha, pose_rate)
-        if out[O_STATUS] == TICK_FAILED:
-            safe_stop(ws, iw, runtime(TICK_FAILED), out[O_ITER])
-            return GUARD_STATE
-    if not (_sane(x) & _sane(x_rel) & _sane(tau_solver) & _sane(pose_rate) & _sane(neural)):
-        safe_stop(ws, iw, runtime(TICK_FAILED), out[O_ITER])
-        return GUARD_STATE
-    out[O_CLIP] = clip_to_rows(tau_solver, B, b, rowleg, segment(ws, iw, SEG_TAU))
-    cond = 0.0
-    if fopt[F_COND] > 0.0:
-        cond, tick_state[D_CMAX], tick_state[D_CMIN] = _condition_warm(
-            J, tick_state[D_CMAX], tick_state[D_CMIN], work)
-    out[O_COND] = cond
-    return GUARD_OK
+    qp = TickQP(M, c, G, J, A2, alpha, pose_rate_ref, B, b, rowleg,
+                _mat(segment(ws, iw, SEG_L1), 6, 6),
+                _mat(segment(ws, iw, SEG_L2), 6, 6))
+    network_matrices_into(qp, NetworkConstants(_mat(segment(ws, iw, SEG_W1), 6, 6),
+                                               _mat(segment(ws, iw, SEG_W2), 6, 6),
+                                               _mat(segment(ws, iw, SEG_M_LIMITS), n, n),
+                                               _mat(segment(ws, iw, SEG_GRAM_LIMITS), 6, 6)),
+                          gram, work)
+    s, lmax = tick_step_size(M, gram, tick_state, work)
+    network_solve(qp, x, x_rel, tick_state, s, lmax, fopt,
+                  np.ascontiguousarray(iw[IW_IOPT:IW_IOPT + I_SIZE]),
+                  Answer(pose_rate, tau_solver, segment(ws, iw, SEG_KKT)), out, work)
+    return _tick_outputs(ws, iw)
 
 
 @_jit
-def controller_tick_packed(ws, iw, t, p, R):
-    """:func:`controller_tick` at time ``t`` and measured pose ``(p, R)`` on the packed
-    buffer (results in its ``out`` segment). The desired point ``p_d(t)``, ``ṗ_d(t)`` is the
-    ``traj`` segment's (:func:`trajectory_at_into`), or, when that is ``TRAJ_NONE``, what the
-    caller wrote into ``pin`` (PIN_PD, PIN_VD). Returns what was wrong (GUARD_*, as
-    :func:`controller_tick`; GUARD_TIME for a ``t`` that is not finite)."""
+def neural_controller_tick(ws, iw):
+    """:func:`controller_tick` with the neural solver ``iopt[I_SOLVER]`` (SOLVER_*, not the
+    dual network) of ``docs/neural-solvers.md`` in place of eq (33): the same inputs, the
+    QP of eq (23) assembled as :func:`assemble_packed` does, solved by
+    :func:`~stewart_dnn._kernels.neural.neural_solve` from its warm state (the ``neural``
+    segment; its multipliers ``[λ1, λ2, μ]`` are written where the network's state is,
+    ``x``), then the same command, checks and outputs. No tick allocates."""
+    guard = _tick_inputs(ws, iw)
+    if guard != GUARD_OK:
+        return guard
+    m = iw[IW_M]
+    pin = segment(ws, iw, SEG_PIN)
+    pose = pin[PIN_POSE:PIN_POSE + POSE_SIZE]
+    pd = pin[PIN_PD:PIN_PD + 3]
+    vd = pin[PIN_VD:PIN_VD + 3]
+    assemble_packed(ws, iw, pose[POSE_P:POSE_P + 3], _mat(pose[POSE_R:POSE_SIZE], 3, 3), pd,
+                    vd)
+    fopt = segment(ws, iw, SEG_FOPT)
+    iopt = iw[IW_IOPT:IW_IOPT + I_SIZE]
+    A2 = _mat(segment(ws, iw, SEG_A2), m, 6)
+    alpha = segment(ws, iw, SEG_ALPHA)
+    pose_rate = segment(ws, iw, SEG_POSE_RATE)
+    out = segment(ws, iw, SEG_OUT)
+    qp = QPArrays(_mat(segment(ws, iw, SEG_J), 6, 6), A2, alpha,
+                  segment(ws, iw, SEG_POSE_RATE_REF), _mat(segment(ws, iw, SEG_B), iw[IW_K], 6),
+                  segment(ws, iw, SEG_BOUND), _mat(segment(ws, iw, SEG_L1), 6, 6),
+                  _mat(segment(ws, iw, SEG_L2), 6, 6))
+    neural_solve(qp, iopt[I_SOLVER], fopt[F_SIGMA], fopt[F_TOL], iopt[I_MAX_ITER],
+                 iopt[I_CHECK], segment(ws, iw, SEG_NEURAL),
+                 NetAnswer(pose_rate, segment(ws, iw, SEG_TAU_SOLVER), segment(ws, iw, SEG_X),
+                           segment(ws, iw, SEG_KKT)),
+                 out, segment(ws, iw, SEG_NEURAL_WORK))
+    out[O_TASK] = _task_residual(A2, alpha, pose_rate)
+    if out[O_STATUS] == TICK_FAILED:  # the simplified dual network's matrices do not exist
+        safe_stop(ws, iw, runtime(TICK_FAILED), out[O_ITER])
+        return GUARD_STATE
+    return _tick_outputs(ws, iw)
+
+
+@_jit
+def any_controller_tick(ws, iw):
+    """The tick of the buffer's solver kind (``iopt[I_SOLVER]``): :func:`controller_tick`
+    for the dual network, :func:`neural_controller_tick` for the others; what the compiled
+    loops of the neural solvers run (a batch may mix the kinds)."""
+    if iw[IW_IOPT + I_SOLVER] == SOLVER_DNN:
+        return controller_tick(ws, iw)
+    return neural_controller_tick(ws, iw)
+
+
+@_jit_inline
+def _packed_inputs(ws, iw, t, p, R):
+    """The inputs of :func:`controller_tick_packed`: ``(p, R)`` copied into ``pin``, the
+    task program's time, ``p_d(t)``, ``ṗ_d(t)`` of the ``traj`` segment unless it is
+    ``TRAJ_NONE``. False (the tick refused, :func:`safe_stop`) for a ``t`` not finite."""
     if not np.isfinite(t):
         safe_stop(ws, iw, runtime(TICK_INVALID_INPUT), 0.0)
-        return GUARD_TIME
+        return False
     # Copies into the buffer: the compiled chain below then sees one array type whatever
     # the caller passes (read-only pose arrays, views), so it is compiled once.
     pin = segment(ws, iw, SEG_PIN)
@@ -520,7 +586,27 @@ def controller_tick_packed(ws, iw, t, p, R):
     traj = segment(ws, iw, SEG_TRAJ)
     if traj[0] != TRAJ_NONE:
         trajectory_at_into(traj, t, pin[PIN_PD:PIN_PD + 3], pin[PIN_VD:PIN_VD + 3])
+    return True
+
+
+@_jit
+def controller_tick_packed(ws, iw, t, p, R):
+    """:func:`controller_tick` at time ``t`` and measured pose ``(p, R)`` on the packed
+    buffer (results in its ``out`` segment). The desired point ``p_d(t)``, ``ṗ_d(t)`` is the
+    ``traj`` segment's (:func:`trajectory_at_into`), or, when that is ``TRAJ_NONE``, what the
+    caller wrote into ``pin`` (PIN_PD, PIN_VD). Returns what was wrong (GUARD_*, as
+    :func:`controller_tick`; GUARD_TIME for a ``t`` that is not finite)."""
+    if not _packed_inputs(ws, iw, t, p, R):
+        return GUARD_TIME
     return controller_tick(ws, iw)
+
+
+@_jit
+def neural_tick_packed(ws, iw, t, p, R):
+    """:func:`controller_tick_packed` for a neural solver: :func:`neural_controller_tick`."""
+    if not _packed_inputs(ws, iw, t, p, R):
+        return GUARD_TIME
+    return neural_controller_tick(ws, iw)
 
 
 @_jit
