@@ -280,3 +280,20 @@ def test_a_sweep_takes_the_neural_solvers_as_an_axis_in_both_modes(tmp_path):
     rows = run_chunk([(c.cell_id, c.scenario, False) for c in cells
                       if c.scenario.solver != "dnn"])
     assert [r["status"] for r in rows] == ["ok"] * 4
+
+
+def test_cli_simulate_takes_the_neural_solvers_and_saves_their_sigma(tmp_path):
+    import json
+
+    from stewart_dnn import cli
+    from stewart_dnn.solvers.neural import SIGMA
+
+    for method, options in (("penalty", {"sigma": SIGMA}), ("sdnn", {})):
+        d = tmp_path / method
+        assert cli.main(["simulate", "circle", "--mode", "sampled", "--solver", method,
+                         "--duration", "0.01", "--out", str(d)]) == 0
+        meta = json.loads((d / "metrics.json").read_text())
+        assert (meta["solver"], meta["solver_options"]) == (method, options)
+    for method in NEURAL:  # every one on the command line
+        assert cli.build_parser().parse_args(["simulate", "circle", "--solver",
+                                              method]).solver == method

@@ -670,8 +670,13 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--mode", choices=["continuous", "sampled"],
                      help="continuous: network ODE + plant (paper); sampled: fixed-rate "
                      "controller (default: the scenario's)")
-    sim.add_argument("--solver", choices=["dnn", "exact", "pinv"],
-                     help="QP solver (sampled mode; continuous is dnn only)")
+    # the neural solvers: stewart_dnn.solvers.NEURAL (docs/neural-solvers.md), not imported
+    # here so that the parser is built without the kernels
+    sim.add_argument("--solver", choices=["dnn", "exact", "pinv", "penalty", "kennedy_chua",
+                                          "lvi", "sdnn"],
+                     help="QP solver: the network (dnn), the exact QP, the pseudo-inverse, or "
+                     "a neural solver of docs/neural-solvers.md (continuous mode: dnn or a "
+                     "neural solver; a penalty network's σ: [solver] sigma of the scenario)")
     sim.add_argument("--gain", type=_nonneg, help="K (1/s) of α = ṗd + K(pd − p)")
     sim.add_argument("--rate", type=_positive, help="control / sample rate, Hz")
     sim.add_argument("--eps", type=_positive, help="network scaling factor ε, s")

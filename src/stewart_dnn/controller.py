@@ -609,7 +609,9 @@ class Controller:
 
     @property
     def state(self) -> np.ndarray | None:
-        """The network state ``[λ1, λ2, μ]`` kept between ticks (``None`` before the first)."""
+        """The network state ``[λ1, λ2, μ]`` kept between ticks (``None`` before the first);
+        a compiled neural solver's last multipliers (its own state, the warm start, is
+        ``last.solution.state``)."""
         return self._v["x"].copy() if self._started else None
 
     # ------------------------------------------------------------------ the QP of a tick

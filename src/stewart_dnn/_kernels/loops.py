@@ -44,6 +44,8 @@ from .layout import (
     FAULT_GLITCH,
     FAULT_LEG,
     FAULT_TICK,
+    I_SOLVER,
+    IW_IOPT,
     IW_K,
     IW_M,
     IW_SPEED_ROWS,
@@ -85,6 +87,7 @@ from .layout import (
     SEG_X,
     SEG_X_REL,
     SETTLE_S,
+    SOLVER_DNN,
     TICK_FAILED,
     TICK_INVALID_INPUT,
     TICK_MAX_ITER,
@@ -96,7 +99,7 @@ from .layout import (
 )
 from .plant import plant_step_packed
 from .tasks import point_task_error_into, task_angle_errors_into
-from .tick import any_controller_tick, controller_tick
+from .tick import controller_tick, neural_controller_tick
 
 
 @_jit
@@ -231,12 +234,12 @@ def sampled_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, recor
 @_jit
 def neural_sampled_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc,
                         record_series):
-    """:func:`sampled_loop` of a controller of any solver kind (``iopt[I_SOLVER]``: the
-    neural solvers of ``docs/neural-solvers.md`` or the dual network,
-    :func:`~stewart_dnn._kernels.tick.any_controller_tick`); compiled apart from
-    :func:`sampled_loop`, so that the network's first run does not compile the others."""
-    return _run_ticks(any_controller_tick, ctrl, iw, plant, faults, dt, traj, i0, n_total, rec,
-                      acc, record_series)
+    """:func:`sampled_loop` of a controller with a neural solver of
+    ``docs/neural-solvers.md`` (``iopt[I_SOLVER]``, not SOLVER_DNN;
+    :func:`~stewart_dnn._kernels.tick.neural_controller_tick`): compiled apart from
+    :func:`sampled_loop`, so that neither's first run compiles the other's tick."""
+    return _run_ticks(neural_controller_tick, ctrl, iw, plant, faults, dt, traj, i0, n_total,
+                      rec, acc, record_series)
 
 
 @_jit
@@ -318,13 +321,18 @@ def batch_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, runs, r
 @_pjit
 def neural_batch_loop(ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, runs,
                       record_series):
-    """:func:`batch_loop` of :func:`neural_sampled_loop`: a batch with a neural solver
-    among its controllers (any may be the dual network)."""
+    """:func:`batch_loop` of a batch with a neural solver among its controllers: each
+    platform's loop is its solver kind's (:func:`neural_sampled_loop`, or
+    :func:`sampled_loop` for the dual network: a batch may mix them)."""
     N = ctrl.shape[0]
     for i in prange(N):
         if runs[i, BATCH_STATUS] != RUN_OK:
             continue
-        st, done = neural_sampled_loop(ctrl[i], iw[i], plant[i], faults[i], dt, traj[i], i0,
-                                       n_total, rec[i], acc[i], record_series)
+        if iw[i, IW_IOPT + I_SOLVER] == SOLVER_DNN:
+            st, done = sampled_loop(ctrl[i], iw[i], plant[i], faults[i], dt, traj[i], i0,
+                                    n_total, rec[i], acc[i], record_series)
+        else:
+            st, done = neural_sampled_loop(ctrl[i], iw[i], plant[i], faults[i], dt, traj[i],
+                                           i0, n_total, rec[i], acc[i], record_series)
         runs[i, BATCH_TICKS] += done
         runs[i, BATCH_STATUS] = st

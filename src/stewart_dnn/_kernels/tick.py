@@ -90,7 +90,6 @@ from .layout import (
     SEG_WORK,
     SEG_X,
     SEG_X_REL,
-    SOLVER_DNN,
     TICK_FAILED,
     TICK_INVALID_INPUT,
     TICK_MAX_ITER,
@@ -551,16 +550,6 @@ def neural_controller_tick(ws, iw):
         safe_stop(ws, iw, runtime(TICK_FAILED), out[O_ITER])
         return GUARD_STATE
     return _tick_outputs(ws, iw)
-
-
-@_jit
-def any_controller_tick(ws, iw):
-    """The tick of the buffer's solver kind (``iopt[I_SOLVER]``): :func:`controller_tick`
-    for the dual network, :func:`neural_controller_tick` for the others; what the compiled
-    loops of the neural solvers run (a batch may mix the kinds)."""
-    if iw[IW_IOPT + I_SOLVER] == SOLVER_DNN:
-        return controller_tick(ws, iw)
-    return neural_controller_tick(ws, iw)
 
 
 @_jit_inline
