@@ -21,7 +21,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from .jit import _jit
+from .jit import _jit, _jit_inline
 from .layout import (  # noqa: F401 (lvi_work, sdnn_work: the wrappers read them here)
     O_ITER,
     O_KKT,
@@ -67,7 +67,12 @@ def _finite_residual(res, y):
     return res if np.isfinite(res) else np.inf
 
 
-@_jit
+# The per-step kernels of the penalty and LVI networks are inlined by numba (before LLVM
+# sees them) into their runs: left to LLVM, the compiled tick (which links the runs into
+# a larger function) called them once a step, 30 % slower a step than the same run called
+# alone; inlined, a penalty step takes half the time it did alone, an LVI step ~10 % less
+# (``stewart-dnn bench`` part (k), "kernel only").
+@_jit_inline
 def _residuals_into(z, qp, r):
     """``r = [A1π̇ − τ (6), A2π̇ − α (m), Bτ − b (k)]``: the constraint rows of eq (23)."""
     m = qp.A2.shape[0]
@@ -108,7 +113,7 @@ def penalty_energy(z, qp, sigma, r):
     return e + 0.5 * sigma * v
 
 
-@_jit
+@_jit_inline
 def penalty_gradient_into(z, qp, sigma, r, g):
     """``g = ∇E_σ(z)`` and the penalty's multipliers in ``r`` (the paper's signs of eq 24:
     ``λ1 = −σ(A1π̇ − τ)``, ``λ2 = −σ(A2π̇ − α)``, ``μ = σ(Bτ − b)⁺``)."""
@@ -205,7 +210,7 @@ def penalty_run_into(z, qp, sigma, s, tol, steps, check, ans, g):
 
 
 # ------------------------------------------------ the LVI-based primal-dual network
-@_jit
+@_jit_inline
 def lvi_map_into(y, qp, out):
     """``out = H y + p`` of the LVI of eq (23) over ``y = (π̇, τ, λ1, λ2, μ)``::
 
@@ -233,7 +238,7 @@ def lvi_map_into(y, qp, out):
         r[6 + m + i] = -r[6 + m + i]  # b − Bτ
 
 
-@_jit
+@_jit_inline
 def _lvi_transpose_into(e, qp, out):
     """``out = Hᵀ e`` (``H`` of :func:`lvi_map_into`)::
 
@@ -269,7 +274,7 @@ def _lvi_transpose_into(e, qp, out):
         out[18 + m + i] = s
 
 
-@_jit
+@_jit_inline
 def lvi_derivative_into(y, qp, eps, work, out):
     """``ẏ = (I + Hᵀ)(P_Ω(y − (Hy + p)) − y) / ε``; ``Ω = R^(12+6+m) × R^k_+`` (only ``μ``
     is projected). ``work``: ``2 n`` floats, ``n = 18 + m + k``."""
