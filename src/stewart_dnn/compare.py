@@ -535,7 +535,7 @@ def markdown(r: dict, figure: str | None = None) -> str:
              f"{TRANSIENT_EPS:g}ε on (the start-up excluded; max tracking error over the "
              "whole run). µs/tick is the loop's wall time per "
              "tick (controller and plant): the dual network and the neural solvers run in "
-             "the compiled loop (one compiled tick, dispatched on the solver), the exact QP "
+             "the compiled loop (each tick one compiled call), the exact QP "
              "and the pseudo-inverse tick through the Controller's Python path, so their µs "
              "include that path's overhead (QP assembly, the wrapper, the plant step); the "
              "kernel-only cost of one network step on one tick's QP is `stewart-dnn bench`'s "
