@@ -120,6 +120,7 @@ from .layout import (  # noqa: F401
     D_SIZE,
     F_ORTHO_TOL,
     F_REACH,
+    F_SIGMA,
     FAULT_ETA,
     FAULT_GLITCH,
     FAULT_LEG,
@@ -135,6 +136,8 @@ from .layout import (  # noqa: F401
     GUARD_STATE,
     GUARD_TIME,
     I_SIZE,
+    I_SOLVER,
+    IW_IOPT,
     IW_K,
     IW_M,
     IW_SIZE,
@@ -173,10 +176,17 @@ from .layout import (  # noqa: F401
     RUN_FK,
     RUN_OK,
     RUN_STROKE,
+    SEG_NEURAL,
+    SEG_NEURAL_WORK,
     SEG_POSE_RATE_REF,
     SEG_TASKS,
     SEGMENTS,
     SETTLE_S,
+    SOLVER_DNN,
+    SOLVER_KENNEDY_CHUA,
+    SOLVER_LVI,
+    SOLVER_PENALTY,
+    SOLVER_SDNN,
     TASK_HEIGHT,
     TASK_LINEAR,
     TASK_ORIENTATION,
@@ -184,6 +194,7 @@ from .layout import (  # noqa: F401
     TASK_POSE,
     TASK_POSITION,
     TASK_WORK,
+    TICK_APPROXIMATE,
     TICK_FAILED,
     TICK_INVALID_INPUT,
     TICK_MAX_ITER,
@@ -205,6 +216,8 @@ from .layout import (  # noqa: F401
     TP_T,
     TRANSIENT_S,
     controller_layout,
+    neural_state_size,
+    neural_tick_work,
     polish_memo_size,
     segment_shapes,
     segment_views,
@@ -217,6 +230,8 @@ from .linalg import (  # noqa: F401
 )
 from .loops import (  # noqa: F401
     batch_loop,
+    neural_batch_loop,
+    neural_sampled_loop,
     sampled_loop,
 )
 from .network import (  # noqa: F401
@@ -272,6 +287,7 @@ from .tick import (  # noqa: F401
     clip_to_rows,
     controller_tick_packed,
     input_guard,
+    neural_tick_packed,
     safe_stop,
 )
 from .trajectories import (  # noqa: F401
