@@ -89,3 +89,19 @@ def test_slow_ticks_statistics_are_of_one_kind():
         assert (v["ticks_over_1ms"] > 0) == (v["max_us"] > 1000.0)
     text = "\n".join(format_slow_ticks(g))
     assert "a tick's median of 3 runs" in text
+
+
+def test_bench_part_solvers_prints_every_solvers_tick_against_the_networks(capsys):
+    import json
+
+    from stewart_dnn.cli import main
+    from stewart_dnn.solvers import NEURAL
+
+    assert main(["bench", "--part", "solvers", "--ticks", "100", "--runs", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)["solvers"]
+    rows = out["solvers"]
+    assert set(rows) == {"dnn", *NEURAL, "exact", "pinv"}
+    assert rows["dnn"]["ratio_median"] == 1.0  # the ratios are to the network's own median
+    for row in rows.values():
+        assert np.isfinite(row["median_us"]) and row["median_us"] > 0
+        assert row["ratio_median"] == row["median_us"] / rows["dnn"]["median_us"]

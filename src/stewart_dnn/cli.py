@@ -483,6 +483,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         q = rotary_ticks(ticks=args.ticks, runs=min(args.runs, 3))
         print(main_json({"rotary": q}) if args.json else "\n".join(format_rotary(q)[1:]))
         return 0
+    if args.part == "solvers":
+        from .compare import format_neural_ticks, neural_ticks
+
+        q = neural_ticks(ticks=min(args.ticks, 300), runs=min(args.runs, 3))
+        print(main_json({"solvers": q}) if args.json else format_neural_ticks(q))
+        return 0
     r = run_bench(ticks=args.ticks, batch=tuple(args.batch), cold=not args.no_cold,
                   runs=args.runs, log=(lambda msg: None) if args.json else
                   (lambda msg: print(msg, file=sys.stderr, flush=True)))
@@ -850,9 +856,9 @@ def build_parser() -> argparse.ArgumentParser:
     ben.add_argument("--no-cold", action="store_true",
                      help="skip the cold-start (empty numba cache) measurement")
     ben.add_argument("--json", action="store_true", help="print one JSON object")
-    ben.add_argument("--part", choices=["all", "rotary"], default="all",
+    ben.add_argument("--part", choices=["all", "rotary", "solvers"], default="all",
                      help="all parts (default), or only (i): a rotary tick against a "
-                     "prismatic one")
+                     "prismatic one, or only (k): every solver's tick against the network's")
     ben.set_defaults(func=_cmd_bench)
 
     cmp_ = sub.add_parser("compare", help="every solver of eq (23) on the paper's experiments: "
