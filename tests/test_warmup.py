@@ -89,7 +89,18 @@ disp = {f"{m.name}.{k}": v for m in pkgutil.iter_modules(K.__path__)
 out = {}
 for scenario in sys.argv[2:]:
     before = {k: len(d.overloads) for k, d in disp.items()}
-    assert cli.main(["simulate", scenario, "--duration", "0.02", "--json"]) == 0
+    if scenario == "solve":  # every built-in solver from Python, as the library calls it
+        import numpy as np
+        from stewart_dnn import Circle, Controller, Geometry, LegSpeedLimit, Pose, solve
+        from stewart_dnn.solvers import NEURAL
+        for eta in (0.3, 0.02):
+            c = Controller(Geometry.paper(), Circle([-0.04, 0.06, 1.05], 0.06, 30, 1.0),
+                           [LegSpeedLimit(eta)], gain=20.0)
+            qp = c.build_qp(0.01, Pose(np.array([0.03, 0.05, 1.04]), np.eye(3)))
+            for method in ("dnn", "exact", "pinv", *NEURAL):
+                solve(qp, method)
+    else:
+        assert cli.main(["simulate", scenario, "--duration", "0.02", "--json"]) == 0
     out[scenario] = sorted(k for k, d in disp.items() if len(d.overloads) > before[k])
 print("NEW", json.dumps(out))
 """
@@ -107,8 +118,12 @@ def _new_after_compile(stages: str, *scenarios: str) -> dict:
 
 
 def test_simulate_of_task_stacks_and_rotary_rigs_compiles_nothing_after_compile():
-    names = ("motion_seat", "pointing", "rotary", "rotary_seat")
+    # "solve": every built-in solver called from Python on other QPs than the stage's
+    names = ("motion_seat", "pointing", "rotary", "rotary_seat", "solve")
     assert _new_after_compile("all", *names) == {n: [] for n in names}
     # the stages before "task stacks" leave the task stack's own kernels to the first run
     before = len([s for s in STAGES if s.name not in ("task stacks", "rotary rigs")])
     assert "tasks.task_rows_into" in _new_after_compile(str(before), "motion_seat")["motion_seat"]
+    # and the stages before "solvers from Python" leave solve()'s kernels to the first call
+    before = [s.name for s in STAGES].index("solvers from Python")
+    assert "neural.penalty_run_into" in _new_after_compile(str(before), "solve")["solve"]

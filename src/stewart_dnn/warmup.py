@@ -96,6 +96,32 @@ def _neural_runs() -> None:
     simulate_batch([sc, sc.with_overrides(eta=0.2)], record="metrics")
 
 
+def _solvers() -> None:
+    """Every built-in solver of eq (23) as ``solve(qp, method)`` calls it (the library's
+    entry and the controller's Python tick), on a feasible and an infeasible QP (the relaxed
+    problem, note 8), and each neural solver's continuous run: their kernels called from
+    Python, which the compiled ticks inline into themselves instead."""
+    from .controller import Controller
+    from .geometry import Geometry
+    from .limits import LegSpeedLimit
+    from .pose import Pose
+    from .scenario import Scenario
+    from .simulate import simulate
+    from .solvers import NEURAL, solve
+    from .trajectories import Circle
+
+    pose = Pose(np.array([0.04, 0.06, 1.05]), np.eye(3))
+    for eta in (0.25, 0.01):  # 0.01 m/s: the task asks more than the bound allows
+        c = Controller(Geometry.paper(), Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0),
+                       [LegSpeedLimit(eta)], gain=50.0)
+        qp = c.build_qp(0.0, pose)
+        for method in ("dnn", "exact", "pinv", *NEURAL):
+            solve(qp, method)
+    sc = Scenario.load("circle").with_overrides(duration=0.002, rate=1000.0)
+    for method in NEURAL:
+        simulate(sc.with_overrides(solver=method), "continuous")
+
+
 def _scenarios(*names: str) -> Callable[[], None]:
     """A few ticks of each shipped scenario named, as ``stewart-dnn simulate`` runs them:
     what a task stack or a rotary rig calls beyond the tick and the loop (its paths and
@@ -120,6 +146,7 @@ STAGES: tuple[Stage, ...] = (
     # compiled apart from the network's tick and loops: a dnn run never compiles them
     Stage("controller tick (neural solvers)", ("neural_tick_packed",), _controller("lvi")),
     Stage("neural solvers' runs", ("neural_sampled_loop", "neural_batch_loop"), _neural_runs),
+    Stage("solvers from Python", ("penalty_derivative_into",), _solvers),
     Stage("task stacks", ("task_rows_into", "rotation_path_at_into", "position_path_at_into"),
           _scenarios("motion_seat", "pointing")),
     Stage("rotary rigs", ("rotary_angles_into", "rotary_jacobian_into"),
