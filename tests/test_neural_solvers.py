@@ -195,17 +195,21 @@ def _close(a, b, what):
 
 
 # σ = 100 (not the default): the option must reach the compiled tick
-@pytest.mark.parametrize("method,options", [("penalty", {"sigma": 100.0}), ("kennedy_chua", {}),
-                                            ("lvi", {}), ("sdnn", {})])
-def test_compiled_tick_equals_the_python_path(method, options):
+@pytest.mark.parametrize("method,options,limited", [
+    ("penalty", {"sigma": 100.0}, True), ("kennedy_chua", {}, True), ("lvi", {}, True),
+    ("sdnn", {}, True),
+    ("sdnn", {}, False),  # no limit rows (k = 0): no neurons, still the sdnn tick
+])
+def test_compiled_tick_equals_the_python_path(method, options, limited):
     # the compiled tick (iopt[I_SOLVER]) against the controller's Python path of the same
     # solver (the QP assembled by assemble_packed, the network run from Python), both fed
     # the poses of one closed-loop run on the tight circle (the bound active from the start)
     sc = Scenario.load("circle")
 
     def make():
-        return Controller(sc.geometry, sc.trajectory, [LegSpeedLimit(0.22)], solver=method,
-                          gain=sc.sampled_gain, solver_options=options, cond_threshold=0.0)
+        return Controller(sc.geometry, sc.trajectory, [LegSpeedLimit(0.22)] if limited else [],
+                          solver=method, gain=sc.sampled_gain, solver_options=options,
+                          cond_threshold=0.0)
 
     fast, slow = make(), make()
     assert fast.packed.compiled

@@ -99,7 +99,9 @@ def _live(kind: str, scenario: str = "circle"):
     from stewart_dnn.view.live import LiveLoop
     from stewart_dnn.view.process import LiveProcess
 
-    return (LiveLoop if kind == "thread" else LiveProcess)(scenario).start()
+    # the process at normal priority: these tests are about the hand-overs, not the jitter
+    return (LiveLoop(scenario) if kind == "thread"
+            else LiveProcess(scenario, priority="normal")).start()
 
 
 @pytest.mark.parametrize("kind", ["thread", "process"])
@@ -168,8 +170,7 @@ def test_live_process_says_why_it_cannot_start_and_stops_with_the_page():
         assert isinstance(loop.error, StewartDnnError)  # not stopped by stop(): said
         assert "exited" in str(loop.error)
     finally:
-        loop._stopped = True
-        loop._process.join(timeout=5.0)
+        loop.stop()  # also after a failed assertion: no loop left running
     assert not loop._process.is_alive()
 
 
@@ -510,6 +511,14 @@ def test_view_draws_a_rotary_run(chromium, rotary_run):
         server.stop()
 
 
+def test_usable_cpus_are_the_affinity_not_the_machines():
+    import os
+
+    from stewart_dnn.view.process import usable_cpus
+
+    assert usable_cpus() == len(os.sched_getaffinity(0)) >= 1
+
+
 def test_raise_priority_takes_what_is_allowed_and_says_what_it_needs(monkeypatch):
     import os
 
@@ -528,11 +537,11 @@ def test_raise_priority_takes_what_is_allowed_and_says_what_it_needs(monkeypatch
     monkeypatch.setattr(os, "setpriority", refuse)
     with pytest.raises(StewartDnnError, match="nice -10"):
         process.raise_priority("high")
-    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(process, "usable_cpus", lambda: 2)
     calls.clear()
     assert process.raise_priority("auto") == "normal"  # both refused: the loop runs as is
     assert len(calls) == 2  # SCHED_FIFO asked first, then the nice value
-    monkeypatch.setattr(os, "cpu_count", lambda: 1)  # one CPU: never SCHED_FIFO
+    monkeypatch.setattr(process, "usable_cpus", lambda: 1)  # one usable CPU: never SCHED_FIFO
     calls.clear()
     assert process.raise_priority("auto") == "normal" and len(calls) == 1
     assert process.raise_priority("normal") == "normal" and len(calls) == 1

@@ -22,7 +22,7 @@ from typing import Any, cast
 import numpy as np
 
 from . import _kernels as K
-from ._kernels.layout import F_GAIN, F_ORIENT, I_SOLVER
+from ._kernels.layout import F_GAIN, F_ORIENT
 from .geometry import Geometry
 from .limits import LegSpeedLimit, Limit, LinearLimit, affine_rows, box_rows, check_limits
 from .paths import path_code
@@ -31,7 +31,7 @@ from .qp import KKT_KEYS, RHO, RedundancyQP, Solution
 from .solvers import METHODS, NEURAL, solve, solver_entry
 from .solvers.dnn import DETECT_ITER, PROBE_ITER, DualNeuralNetwork, inverse_factor
 from .solvers.exact import solve_exact
-from .solvers.neural import default_options
+from .solvers.neural import NETWORKS, default_options
 from .tasks import (
     LinearTask,
     PositionTask,
@@ -457,9 +457,9 @@ class Controller:
         self._ws, self._iw, self._v = ws, iw, views
         # the whole tick in one call: the network's or a neural solver's (iopt[I_SOLVER])
         self._fast = self._packed and self.solver in _COMPILED_SOLVERS
-        self._neural_size = {K.SOLVER_PENALTY: 12, K.SOLVER_KENNEDY_CHUA: 12,
-                             K.SOLVER_LVI: K.neural_state_size(m, k),
-                             K.SOLVER_SDNN: k}.get(int(views["iopt"][I_SOLVER]), 0)
+        # a neural solver's compiled tick (iopt[I_SOLVER]) and the size of its own state
+        self._neural = self._fast and kind != K.SOLVER_DNN
+        self._neural_size = NETWORKS[self.solver].size(m, k) if self._neural else 0
         self._tau = views["tau"]
         self._k = k
         self._m = m
@@ -676,7 +676,7 @@ class Controller:
         if not self._started and self._ref_pending and np.all(np.isfinite(rotation)):
             self._v["Rref"][:] = rotation  # hold the rotation the controller starts from
         if self._fast:
-            guard = (_neural_tick_packed if self._neural_size else _tick_packed)(
+            guard = (_neural_tick_packed if self._neural else _tick_packed)(
                 self._ws, self._iw, t, position, rotation)
             self._tick = (t, None)
             if guard:
@@ -794,7 +794,7 @@ class Controller:
             task = float(out[K.O_TASK])
             m = self._m
             # a neural solver's multipliers are in x, its own state in "neural"
-            state = v["neural"][:self._neural_size].copy() if self._neural_size else x
+            state = v["neural"][:self._neural_size].copy() if self._neural else x
             sol = Solution(v["tau_solver"].copy(), v["pose_rate"].copy(), x[:6].copy(),
                            x[6:6 + m].copy(),
                            x[6 + m:].copy(), status, int(out[K.O_ITER]), kkt["max"], self.solver,

@@ -373,7 +373,8 @@ def _continuous(sc: Scenario, progress: Progress | None) -> Result:
 # stepping on the spot for ever (ODEPACK only warns of it).
 STALL_STEPS = 50
 # How far past such a jump the integration starts again, in the network's time constant ε
-# (the ``max_step`` of every continuous run): a billionth of it, 1e-12 s on the paper's rig.
+# (the ``max_step`` of every continuous run): a billionth of it, 1e-12 s on the square
+# (ε = 1 ms), 1e-11 s on the circle and the infinity sign (ε = 10 ms).
 RESTART_SKIP = 1e-9
 
 
@@ -404,7 +405,9 @@ def _lsoda(fun: Callable, y0: np.ndarray, ts: np.ndarray, **options: Any
             t_last = solver.t
             if still >= STALL_STEPS:  # stopped at a jump: start again just past it
                 t_new = solver.t + skip
-                if t_new >= t_end:
+                if t_new >= t_end:  # within `skip` of the end: the last samples held there
+                    y_out.append(np.repeat(solver.y[:, None], len(ts) - i, axis=1))
+                    t_out.append(ts[i:])
                     break
                 nfev += solver.nfev
                 restarts += 1

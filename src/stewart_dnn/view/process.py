@@ -26,6 +26,7 @@ from __future__ import annotations
 import gc
 import multiprocessing
 import os
+import signal
 import time
 from pathlib import Path
 from typing import Any
@@ -44,7 +45,8 @@ from .live import (
     periods_since,
 )
 
-__all__ = ["LiveProcess", "raise_priority", "PRIORITIES", "RT_PRIORITY", "NICE_HIGH"]
+__all__ = ["LiveProcess", "raise_priority", "usable_cpus", "PRIORITIES", "RT_PRIORITY",
+           "NICE_HIGH"]
 
 PRIORITIES = ("auto", "realtime", "high", "normal")
 RT_PRIORITY = 50  # SCHED_FIFO priority of the loop (1..99; the kernel's own threads: 50, 99)
@@ -67,6 +69,15 @@ _FLOATS = _RING0 + _PERIODS
 del _n, _name, _size
 
 
+def usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity: a container or ``taskset`` may allow
+    fewer than the machine has)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def raise_priority(asked: str = "auto") -> str:
     """Raise this process's scheduling priority as ``asked`` (:data:`PRIORITIES`) and say
     what it got: ``"realtime (SCHED_FIFO 50)"``, ``"high (nice -10)"`` or ``"normal"``.
@@ -76,7 +87,7 @@ def raise_priority(asked: str = "auto") -> str:
     that the system does not allow is a :class:`StewartDnnError` naming what it needs."""
     if asked not in PRIORITIES:
         raise ValueError(f"priority: expected one of {', '.join(PRIORITIES)}, got {asked!r}")
-    if asked == "realtime" or (asked == "auto" and (os.cpu_count() or 1) >= 2):
+    if asked == "realtime" or (asked == "auto" and usable_cpus() >= 2):
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(RT_PRIORITY))
             return f"realtime (SCHED_FIFO {RT_PRIORITY})"
@@ -193,6 +204,9 @@ def _describe(exc: BaseException) -> str:
 def _main(source: str, plant: str, priority: str, conn: Any, ready: Any, floats: Any,
           text: Any, lock: Any) -> None:
     """The loop's process: build the loop, raise the priority, say ready, run."""
+    # Ctrl-C reaches every process of the terminal's group: the page's process stops this
+    # one through the pipe (stop()), in order, so the loop does not stop on its own.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     shared = _Shared(floats, text, lock)
     try:
         loop = _LoopInProcess(LiveSetup.of(source, plant), conn, shared)
@@ -252,8 +266,16 @@ class LiveProcess(LiveCommands):
         self._process.start()
         self._commands_in.close()  # the child's ends: closed here, so that either side's
         self._ready_out.close()  # death is an end of file to the other
+        try:
+            self.priority = self._wait_ready()
+        except BaseException:
+            self.stop()
+            raise
+        return self
+
+    def _wait_ready(self) -> str:
         while not self._ready.poll(0.1):
-            if not self._process.is_alive():
+            if not self._process.is_alive() and not self._ready.poll(0):
                 raise StewartDnnError("live: the control loop's process exited with code "
                                       f"{self._process.exitcode} before it started")
         try:
@@ -266,8 +288,7 @@ class LiveProcess(LiveCommands):
         if kind == "error":
             self._process.join(timeout=10.0)
             raise StewartDnnError(f"live: {what}")
-        self.priority = what
-        return self
+        return str(what)
 
     def _command(self, *command: Any) -> None:
         if self._stopped or not self._process.is_alive():
@@ -277,17 +298,21 @@ class LiveProcess(LiveCommands):
         except (BrokenPipeError, OSError):
             pass
 
-    @property
-    def latest(self) -> Snapshot:
-        """The loop's latest snapshot (the page waits at most 0.5 s for the lock, which the
+    def _read(self, what: Any) -> Any:
+        """``what(shared)`` under the lock (the page waits at most 0.5 s for it, which the
         loop holds for a few µs; a loop that died holding it is read as it is)."""
         sh = self._shared
         locked = sh.lock.acquire(timeout=0.5)
         try:
-            return sh.read()
+            return what(sh)
         finally:
             if locked:
                 sh.lock.release()
+
+    @property
+    def latest(self) -> Snapshot:
+        """The loop's latest snapshot."""
+        return self._read(_Shared.read)
 
     @property
     def eta(self) -> float:
@@ -300,7 +325,7 @@ class LiveProcess(LiveCommands):
     @property
     def error(self) -> StewartDnnError | None:
         """What stopped the loop (``None`` while it runs, or once stopped by :meth:`stop`)."""
-        text = self._shared.read_text(_ERROR)
+        text = self._read(lambda sh: sh.read_text(_ERROR))
         if text is not None:
             return StewartDnnError(text)
         if not self._stopped and self._process.exitcode is not None:
@@ -311,7 +336,7 @@ class LiveProcess(LiveCommands):
     @property
     def fault(self) -> str | None:
         """What the plant or a command refused last (until a reset)."""
-        return self._shared.read_text(_FAULT)
+        return self._read(lambda sh: sh.read_text(_FAULT))
 
     def periods(self, since: int = 0) -> np.ndarray:
         """The tick periods (s) from tick ``since`` on, at most the last 65536."""
