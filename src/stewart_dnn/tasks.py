@@ -241,6 +241,16 @@ class _RateOrPathTask(_PathTask):
     def _rate_rows(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
 
+    @staticmethod
+    def _point_path(value: object, kind: str, rows: int, gain: float,
+                    offset: np.ndarray) -> dict[str, object]:
+        """The fields of a point task on a position path: the path, its Python form when it
+        has no compiled one, and its compiled record."""
+        path = _position_path(value, "path")
+        code = path_code(path)
+        return {"path": path, "_python": None if code is not None else path,
+                "_record": _record(kind, rows, gain, 0.0, offset, _block(code))}
+
     def _rate_form(self) -> CompiledTask | None:
         """The compiled form of the rate form (none: a Python task)."""
         return None
@@ -276,11 +286,8 @@ class PositionTask(_RateOrPathTask):
         off = np.zeros(3) if offset is None else as_vector(offset, 3, "offset")
         gain = _gain(gain, "gain")
         if _is_path(velocity):
-            path = _position_path(velocity, "path")
-            code = path_code(path)
-            self._set(velocity=None, offset=off, path=path, gain=gain,
-                      _python=None if code is not None else path,
-                      _record=_record("position", 3, gain, 0.0, off, _block(code)))
+            self._set(velocity=None, offset=off, gain=gain,
+                      **self._point_path(velocity, "position", 3, gain, off))
         else:
             self._set(velocity=as_vector(velocity, 3, "velocity"), offset=off, path=None,
                       gain=gain, _python=None, _record=None)
@@ -323,11 +330,8 @@ class HeightTask(_RateOrPathTask):
         off = np.zeros(3) if offset is None else as_vector(offset, 3, "offset")
         gain = _gain(gain, "gain")
         if _is_path(rate):
-            path = _position_path(rate, "path")
-            code = path_code(path)
-            self._set(rate=None, path=path, gain=gain, offset=off,
-                      _python=None if code is not None else path,
-                      _record=_record("height", 1, gain, 0.0, off, _block(code)))
+            self._set(rate=None, gain=gain, offset=off,
+                      **self._point_path(rate, "height", 1, gain, off))
         else:
             self._set(rate=float(as_vector(rate, 1, "rate")[0]), path=None, gain=gain,
                       offset=off, _python=None, _record=None)
