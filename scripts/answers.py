@@ -97,6 +97,8 @@ def _arrays(prefix: str, res) -> dict[str, np.ndarray]:
 
 
 def write(path: Path, only: str | None) -> int:
+    from stewart_dnn.errors import StewartDnnError
+
     arrays: dict[str, np.ndarray] = {}
     for name, thunk in _runs():
         if only and only not in name:
@@ -104,7 +106,11 @@ def write(path: Path, only: str | None) -> int:
         print(name, file=sys.stderr, flush=True)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            res = thunk()
+            try:
+                res = thunk()
+            except StewartDnnError as exc:  # a refusal is an answer too: its text is kept
+                arrays[f"{name}/refused"] = np.asarray(f"{type(exc).__name__}: {exc}")
+                continue
         if isinstance(res, list):
             for j, r in enumerate(res):
                 arrays.update(_arrays(f"{name}{j}", r))
