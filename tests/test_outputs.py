@@ -4,6 +4,7 @@ in words."""
 import errno
 import json
 import os
+import stat
 import subprocess
 import sys
 import threading
@@ -14,8 +15,11 @@ import pytest
 from stewart_dnn import Result
 from stewart_dnn.errors import OutputError, StewartDnnError
 from stewart_dnn.outputs import (
+    INCOMPLETE_NAME,
     LOCK_NAME,
     atomic_path,
+    check_complete,
+    check_output_file,
     check_path,
     lock_directory,
     os_error_message,
@@ -371,3 +375,95 @@ def _animatable():
     from stewart_dnn import simulate
 
     return simulate("circle", mode="sampled", solver="pinv", duration=0.01)
+
+
+# ---------------------------------------------------------------------- written only where asked
+def test_a_symlinked_lock_file_is_refused_and_its_target_untouched(tmp_path):
+    target = tmp_path / "precious.txt"
+    target.write_text("precious\n")
+    d = tmp_path / "d"
+    d.mkdir()
+    (d / LOCK_NAME).symlink_to(target)
+    with pytest.raises(OutputError, match="symbolic link"), output_directory(d, "--out"):
+        pass
+    with pytest.raises(OutputError, match="symbolic link"), lock_directory(d):
+        pass
+    assert target.read_text() == "precious\n"
+
+
+def test_a_lock_file_that_is_another_name_of_a_file_is_refused(tmp_path):
+    target = tmp_path / "precious.txt"
+    target.write_text("precious\n")
+    d = tmp_path / "d"
+    d.mkdir()
+    os.link(target, d / LOCK_NAME)
+    with pytest.raises(OutputError, match="hard link"), lock_directory(d):
+        pass
+    assert target.read_text() == "precious\n"
+
+
+def test_staged_never_writes_through_a_link_or_over_a_special_file(tmp_path):
+    target = tmp_path / "precious.txt"
+    target.write_text("precious\n")
+    link = tmp_path / "x.gif"
+    link.symlink_to(target)
+    with pytest.raises(OutputError, match="symbolic link"), atomic_path(link) as tmp:
+        tmp.write_bytes(b"GIF")
+    assert target.read_text() == "precious\n" and link.is_symlink()
+    fifo = tmp_path / "fifo.png"
+    os.mkfifo(fifo)
+    with pytest.raises(OutputError, match="not a regular file"), atomic_path(fifo) as tmp:
+        tmp.write_bytes(b"PNG")
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    assert _partials(tmp_path) == []
+
+
+def test_an_output_file_option_follows_the_overwrite_rule(tmp_path):
+    f = tmp_path / "doc.md"
+    assert check_output_file(f, "--doc") == f  # a new file
+    f.write_text("mine\n")
+    with pytest.raises(OutputError, match="--doc .*exists; add --overwrite"):
+        check_output_file(f, "--doc")
+    assert check_output_file(f, "--doc", overwrite=True) == f
+    (tmp_path / "l.md").symlink_to(f)
+    with pytest.raises(OutputError, match="symbolic link"):
+        check_output_file(tmp_path / "l.md", "--doc", overwrite=True)
+    os.mkfifo(tmp_path / "p")
+    with pytest.raises(OutputError, match="not a regular file"):
+        check_output_file(tmp_path / "p", "-o", overwrite=True)
+    with pytest.raises(OutputError, match="no such directory"):
+        check_output_file(tmp_path / "none" / "x.md", "--doc")
+
+
+def test_a_symlinked_out_directory_is_refused(tmp_path):
+    real = tmp_path / "real"
+    real.mkdir()
+    (tmp_path / "link").symlink_to(real)
+    with pytest.raises(OutputError, match="symbolic link"), \
+            output_directory(tmp_path / "link", "--out"):
+        pass
+    assert list(real.iterdir()) == []
+
+
+def test_a_refused_run_leaves_no_directory_it_created(tmp_path):
+    deep = tmp_path / "a" / "b" / "c"
+    with pytest.raises(RuntimeError), output_directory(deep, "--out"):
+        raise RuntimeError("refused before writing")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_directory_whose_writer_died_is_marked_half_written(tmp_path):
+    d = tmp_path / "run"
+    code = ("import os, sys; from stewart_dnn.outputs import output_directory\n"
+            f"with output_directory({str(d)!r}, '--out') as d:\n"
+            "    (d / 'series.npz').write_bytes(b'new')\n"
+            "    os._exit(9)  # killed between two files\n")
+    subprocess.run([sys.executable, "-c", code], check=False)
+    assert (d / "series.npz").exists()
+    with pytest.raises(OutputError, match="half-written"):
+        check_complete(d)
+    with output_directory(d, "--out", overwrite=True):  # written again, to the end
+        assert (d / INCOMPLETE_NAME).exists()
+        check_complete(d)  # a live writer's marker is no leftover
+    check_complete(d)
+    assert not (d / INCOMPLETE_NAME).exists()

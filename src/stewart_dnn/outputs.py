@@ -13,8 +13,10 @@ final name, and OS errors in words.
 * :func:`staged` — files written to temporary names in their directory, flushed to disk,
   and renamed over their final names (``os.replace``) only when every one of them is
   complete; on an error (or Ctrl-C) the temporary files are removed and the old files, if
-  any, are untouched. :func:`atomic_path`, :func:`write_text`, :func:`write_bytes`: one
-  file.
+  any, are untouched. A final name that is a symbolic link or a special file (a device, a
+  FIFO) is refused, never written through or replaced; :func:`check_output_file` checks a
+  single output file's option the same way, before any work. :func:`atomic_path`,
+  :func:`write_text`, :func:`write_bytes`: one file.
 * :func:`os_error_message` — ``"PATH: the name is too long for the file system"``, not
   ``[Errno 36] File name too long``.
 """
@@ -25,6 +27,7 @@ import contextlib
 import errno
 import os
 import shlex
+import stat
 import sys
 import tempfile
 import threading
@@ -38,10 +41,13 @@ try:  # POSIX; where there is no fcntl (Windows) directories are not locked
 except ImportError:  # pragma: no cover
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["LOCK_NAME", "lock_directory", "output_directory", "staged", "atomic_path",
-           "write_text", "write_bytes", "os_error_message", "check_path", "is_partial"]
+__all__ = ["LOCK_NAME", "INCOMPLETE_NAME", "lock_directory", "output_directory", "staged",
+           "atomic_path", "write_text", "write_bytes", "os_error_message", "check_path",
+           "check_output_file", "check_complete", "is_partial"]
 
 LOCK_NAME = ".stewart-dnn.lock"
+# Present while a command writes a directory, removed when every file is complete.
+INCOMPLETE_NAME = ".stewart-dnn.incomplete"
 # Temporary names: ".<stem>.<random>.partial<suffix>" (the suffix kept last, so that writers
 # which choose the format by it, or append it — numpy's savez — write the right thing).
 _PARTIAL = ".partial"
@@ -80,7 +86,7 @@ def check_path(path: object, flag: str) -> Path:
 
 def is_partial(name: str) -> bool:
     """Whether a file name is one of :func:`staged`'s temporary names (or the lock)."""
-    return name == LOCK_NAME or (name.startswith(".") and _PARTIAL in name)
+    return name in (LOCK_NAME, INCOMPLETE_NAME) or (name.startswith(".") and _PARTIAL in name)
 
 
 # ---------------------------------------------------------------------- the lock
@@ -136,16 +142,39 @@ def lock_directory(directory: str | Path, flag: str = "output directory",
         _release(d / LOCK_NAME, fh)
 
 
+def _open_lock(path: Path, flag: str, d: Path):
+    """The lock file, opened for writing without following a link and only if it is this
+    module's own: a new file (``O_CREAT | O_EXCL``), or a regular file with one name that a
+    killed writer left. A symbolic link, a special file or a second name of another file at
+    the lock's name is refused: writing the holder's pid there would overwrite its target."""
+    flags = os.O_RDWR | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        try:
+            fd = os.open(path, flags | os.O_CREAT | os.O_EXCL, 0o644)
+        except FileExistsError:
+            fd = os.open(path, flags | getattr(os, "O_NONBLOCK", 0))  # a FIFO must not block
+    except OSError as exc:
+        if path.is_symlink():
+            raise OutputError(f"{flag} {d}: {path.name} is a symbolic link; refusing to "
+                              "write through it (remove it)") from None
+        raise OutputError(f"{flag} {d}: cannot write there "
+                          f"({os_error_message(exc, path)})") from None
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode) or st.st_nlink != 1:
+        os.close(fd)
+        what = "is not a regular file" if not stat.S_ISREG(st.st_mode) else (
+            "is another name of a file (a hard link)")
+        raise OutputError(f"{flag} {d}: {path.name} {what}; refusing to write into it "
+                          "(remove it)")
+    return os.fdopen(fd, "r+", encoding="utf-8")
+
+
 def _acquire(d: Path, flag: str, command: str):
     path = d / LOCK_NAME
     if fcntl is None:  # pragma: no cover
         return None
     while True:
-        try:
-            fh = open(path, "a+", encoding="utf-8")  # noqa: SIM115 (held until released)
-        except OSError as exc:
-            raise OutputError(f"{flag} {d}: cannot write there "
-                              f"({os_error_message(exc, path)})") from None
+        fh = _open_lock(path, flag, d)
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -160,7 +189,7 @@ def _acquire(d: Path, flag: str, command: str):
         # The previous holder unlinks the file as it releases it: a lock taken on the
         # unlinked file is no lock, so take it again on the file now at the path.
         try:
-            same = os.path.samestat(os.fstat(fh.fileno()), os.stat(path))
+            same = os.path.samestat(os.fstat(fh.fileno()), os.lstat(path))
         except FileNotFoundError:
             same = False
         if same:
@@ -192,18 +221,32 @@ def output_directory(path: str | Path, flag: str = "--out", *, overwrite: bool =
     An existing directory that holds anything but this module's own lock and temporary
     files is refused unless ``overwrite`` (files of the same name are replaced, nothing
     else is removed) or ``resume`` (the command continues what is there). A directory
-    created here is removed again if the block fails before writing anything into it.
+    created here, and the parents created for it, are removed again if the block fails
+    before writing anything into it. ``--out`` itself may not be a symbolic link. While the
+    block runs the directory holds :data:`INCOMPLETE_NAME`, removed when the block ends
+    normally: a directory that still has it after its writer died is half-written
+    (:func:`check_complete`).
     ``hint`` ends the message of a non-empty directory (what the command offers instead)."""
     d = check_path(path, flag)
+    created_dirs: list[Path] = []  # what this call creates, deepest last
     try:
+        if d.is_symlink():
+            raise OutputError(f"{flag} {d}: is a symbolic link; refusing to write through "
+                              f"it (give the directory it names, {os.path.realpath(d)})")
         if d.exists() and not d.is_dir():
             raise OutputError(f"{flag} {d}: exists and is not a directory")
-        created = not d.exists()
+        created_dirs = _missing_dirs(d)
         d.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=d):  # a probe: the directory takes files
             pass
     except OSError as exc:
+        _remove_empty(created_dirs)
         raise OutputError(f"{flag} {d}: cannot write there ({os_error_message(exc)})") from None
+    except OutputError:
+        _remove_empty(created_dirs)
+        raise
+    created = bool(created_dirs)
+    marker = d / INCOMPLETE_NAME
     try:
         with lock_directory(d, flag, command):
             _clean_partials(d)
@@ -211,12 +254,77 @@ def output_directory(path: str | Path, flag: str = "--out", *, overwrite: bool =
                     not is_partial(p.name) for p in d.iterdir()):
                 raise OutputError(f"{flag} {d}: exists and is not empty; {hint}, or choose "
                                   "another directory")
+            _write_marker(marker, flag, d)
             yield d
+            marker.unlink(missing_ok=True)  # every file of the command is complete
     except BaseException:
-        if created:
-            with contextlib.suppress(OSError):
-                d.rmdir()  # only an empty directory: nothing was written
+        # a directory made here that holds nothing of the command's goes again, with the
+        # directories made for it; one with files keeps its marker: it is half-written
+        if created and all(is_partial(q.name) for q in d.iterdir()):
+            marker.unlink(missing_ok=True)
+            _remove_empty(created_dirs)
         raise
+
+
+def _missing_dirs(d: Path) -> list[Path]:
+    """The directories ``d.mkdir(parents=True)`` would create, outermost first."""
+    out = []
+    for q in (d, *d.parents):
+        if q.exists() or q.is_symlink():
+            break
+        out.append(q)
+    return out[::-1]
+
+
+def _remove_empty(dirs: list[Path]) -> None:
+    """Remove the directories a refused command created (deepest first), if still empty."""
+    for q in reversed(dirs):
+        try:
+            q.rmdir()
+        except OSError:
+            return
+
+
+def _write_marker(marker: Path, flag: str, d: Path) -> None:
+    """Mark ``d`` as being written: removed when the command has written every file, so a
+    directory that still has it was left half-written (a killed writer; see
+    :func:`check_complete`)."""
+    try:
+        fd = os.open(marker, os.O_WRONLY | os.O_CREAT | os.O_TRUNC
+                     | getattr(os, "O_NOFOLLOW", 0), 0o644)
+    except OSError as exc:
+        raise OutputError(f"{flag} {d}: cannot write there "
+                          f"({os_error_message(exc, marker)})") from None
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        fh.write(f"being written by pid {os.getpid()} ({_command()}); if no process is, "
+                 "the writer was stopped before it finished\n")
+
+
+def check_complete(directory: str | Path) -> None:
+    """Raise :class:`OutputError` if ``directory`` was left half-written: its writer was
+    killed between two of its files (e.g. the series of a new run beside the figures of an
+    old one), so what it holds may not belong together."""
+    d = Path(directory)
+    if (d / INCOMPLETE_NAME).exists() and not _locked(d):
+        raise OutputError(f"{d}: half-written (its writer stopped before it finished, and "
+                          f"left {INCOMPLETE_NAME}); write the run again")
+
+
+def _locked(d: Path) -> bool:
+    """Whether a writer holds ``d``'s lock now (its marker is then no leftover)."""
+    if fcntl is None:  # pragma: no cover
+        return False
+    try:
+        fd = os.open(d / LOCK_NAME, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(fd)
+    return False
 
 
 def _clean_partials(d: Path) -> None:
@@ -242,8 +350,7 @@ class _Stage:
     def path(self, final: str | Path) -> Path:
         """A new temporary path in ``final``'s directory, renamed to ``final`` at the end."""
         final = Path(final)
-        if final.is_symlink():  # replace what the link points to, not the link
-            final = Path(os.path.realpath(final))
+        _check_replaceable(final)
         try:
             final.parent.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(dir=final.parent, prefix=f".{final.stem}.",
@@ -278,6 +385,48 @@ class _Stage:
         for tmp, _ in self.files:
             with contextlib.suppress(OSError):
                 tmp.unlink()
+
+
+def _check_replaceable(final: Path) -> None:
+    """Refuse to stage ``final`` when it is a symbolic link (the rename would replace the
+    link, a write through it its target) or exists as anything but a regular file (a
+    device, a FIFO, a socket, a directory)."""
+    try:
+        st = os.lstat(final)
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise OutputError(f"{final}: cannot write it ({os_error_message(exc)})") from None
+    if stat.S_ISLNK(st.st_mode):
+        raise OutputError(f"{final}: is a symbolic link; refusing to write through it")
+    if not stat.S_ISREG(st.st_mode):
+        raise OutputError(f"{final}: exists and is not a regular file; refusing to "
+                          "replace it")
+
+
+def check_output_file(path: str | Path, flag: str, *, overwrite: bool = False) -> Path:
+    """What an option naming one output file (``--doc``, ``-o``, ``--animate``) means,
+    checked before any work: not empty, not a symbolic link, not a special file or a
+    directory; an existing file only with ``overwrite``; its directory existing and
+    writable (a probe file)."""
+    p = check_path(path, flag)
+    try:
+        _check_replaceable(p)
+    except OutputError as exc:
+        raise OutputError(f"{flag} {exc}") from None
+    if p.exists() and not overwrite:
+        raise OutputError(f"{flag} {p}: exists; add --overwrite to replace it, or choose "
+                          "another name")
+    parent = p.parent
+    if not parent.is_dir():
+        raise OutputError(f"{flag} {p}: no such directory {str(parent)!r}")
+    try:
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as exc:
+        raise OutputError(f"{flag} {p}: cannot write there ({os_error_message(exc)})") \
+            from None
+    return p
 
 
 @contextlib.contextmanager
