@@ -18,6 +18,7 @@ from stewart_dnn.scenario import Scenario
 from stewart_dnn.simulate import check_series_size, simulate, simulate_batch
 from stewart_dnn.sweep import SweepError, load_spec
 from stewart_dnn.sweep import run as sweep_run
+from stewart_dnn.sweep import spec as spec_mod
 
 sim_mod = importlib.import_module("stewart_dnn.simulate")  # the module, not the function
 
@@ -175,9 +176,58 @@ def test_workers_bounded_by_cores(tmp_path, capsys, no_runs, monkeypatch):
 def test_sweep_cells_times_ticks_bounded(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text('base = "circle"\n[set]\nmode = "sampled"\nrate = 100000.0\n'
-                 'duration = 100.0\n[axes]\neta = {from = 0.1, to = 0.3, num = 70}\n')
-    with pytest.raises(SweepError, match=re.escape("70 cells of 7e+08 ticks")) as info:
+                 'duration = 100.0\n[axes]\neta = {from = 0.1, to = 0.3, num = 35}\n')
+    # 35 cells × (0.02 s + 10⁷ ticks × 21 µs) / 2 cores = 3675 s > 1 h
+    with pytest.raises(SweepError, match=re.escape("35 cells would take about 1.02 h")) as info:
         load_spec(f).cells()
-    assert "MAX_SWEEP_TICKS" in str(info.value)
-    f.write_text(f.read_text().replace("num = 70", "num = 60"))
-    assert len(load_spec(f).cells()) == 60  # 6·10⁸ ticks: within the budget
+    assert "--budget" in str(info.value)
+    assert len(load_spec(f, budget_s=4000).cells()) == 35  # a larger budget, asked for
+    f.write_text(f.read_text().replace("num = 35", "num = 30"))
+    assert len(load_spec(f).cells()) == 30  # 3150 s: within the budget
+
+
+def test_a_sweep_of_many_short_cells_is_costed_per_cell(tmp_path, monkeypatch):
+    # 1000 × 1000 cells of 0.01 s: few ticks, but a million cells of scheduling and rows
+    f = tmp_path / "s.toml"
+    f.write_text('base = "circle"\n[set]\nmode = "sampled"\nduration = 0.01\n[axes]\n'
+                 'eta = {from = 0.1, to = 0.3, num = 1000}\n'
+                 'sampled_gain = {from = 10, to = 60, num = 1000}\n')
+    built = []
+    monkeypatch.setattr(spec_mod, "_build", lambda *a: built.append(a))
+    with pytest.raises(SweepError, match="1000000 cells, above MAX_SWEEP_CELLS"):
+        load_spec(f)
+    f.write_text(f.read_text().replace("num = 1000}", "num = 300}"))  # 90 000 cells
+    # 90 000 × (0.02 s + 11 ticks × 21 µs) / 2 cores ≈ 910 s: the cells' cost, not their ticks
+    with pytest.raises(SweepError, match=r"90000 cells would take about .*910 s: 0.02 s a cell"):
+        load_spec(f, budget_s=600)
+    assert built == []  # refused before a single cell was built
+
+
+@pytest.mark.parametrize("axis, what", [
+    ("eta = {from = 0.1, to = 0.3, num = 1e11}", "num: 100000000000 values, above"),
+    ('"geometry.perturb" = {normal = 0.001, n = 1000000}', "n: 1000000 samples"),
+])
+def test_an_axis_too_long_is_refused_before_its_values_are_made(tmp_path, axis, what):
+    f = tmp_path / "s.toml"
+    f.write_text(f'base = "circle"\n[set]\nmode = "sampled"\n[axes]\n{axis}\n')
+    with pytest.raises(SweepError, match=re.escape(what)):
+        load_spec(f)
+
+
+@pytest.mark.parametrize("name", ["x/../../../../../escape", "..", "a b", "", "/abs"])
+def test_a_sweep_name_is_a_plain_name(tmp_path, name):
+    f = tmp_path / "s.toml"
+    f.write_text(f'name = {name!r}\nbase = "circle"\n[set]\nmode = "sampled"\n'
+                 '[axes]\neta = [0.2, 0.3]\n'.replace("'", '"'))
+    if name == "":  # an empty name is no name: the file's stem
+        assert load_spec(f).name == "s"
+        return
+    with pytest.raises(SweepError, match="name: expected a plain name"):
+        load_spec(f)
+
+
+def test_a_sweep_file_nested_too_deeply_is_a_clean_error(tmp_path):
+    f = tmp_path / "deep.toml"
+    f.write_text('base = "circle"\nx = ' + "[" * 50_000 + "]" * 50_000 + "\n")
+    with pytest.raises(SweepError, match="not valid TOML .*nested too deeply"):
+        load_spec(f)

@@ -356,6 +356,40 @@ def test_existing_results_need_resume(tmp_path, client):
     assert (rep["skipped"], rep["ran"], rep["done"]) == (2, 0, 2)
 
 
+def test_resume_refuses_another_sweeps_directory(tmp_path, client):
+    one = load_spec(write(tmp_path, GRID.replace("[2.0, 2.5, 3.0]", "[2.0]")))
+    run_sweep(one, tmp_path / "out", client=client, baseline=0)
+    before = load(tmp_path / "out")
+    other = tmp_path / "other"
+    other.mkdir()
+    two = load_spec(write(other, GRID.replace("[2.0, 2.5, 3.0]", "[3.0]")))
+    with pytest.raises(SweepError, match="--resume: .* holds another sweep"):
+        run_sweep(two, tmp_path / "out", client=client, baseline=0, resume=True)
+    pd.testing.assert_frame_equal(load(tmp_path / "out"), before)  # its results kept
+
+
+@pytest.mark.parametrize("damage", ["truncated", "garbage", "empty", "fifo", "no cell_id"])
+def test_resume_runs_the_cells_of_a_damaged_part_again(tmp_path, client, damage):
+    spec = load_spec(write(tmp_path, GRID.replace("[2.0, 2.5, 3.0]", "[2.0]")))
+    full = run_sweep(spec, tmp_path / "out", client=client, chunk=1, baseline=0)
+    parts = sorted((tmp_path / "out" / "parts").glob("*.parquet"))
+    victim = parts[0]
+    if damage == "truncated":
+        victim.write_bytes(victim.read_bytes()[:40])
+    elif damage == "garbage":
+        victim.write_bytes(b"\x00garbage" * 10)
+    elif damage == "empty":
+        victim.write_bytes(b"")
+    elif damage == "fifo":
+        victim.unlink()
+        os.mkfifo(victim)  # opened, it would block the resume for ever
+    else:
+        pd.DataFrame({"x": [1.0]}).to_parquet(victim, engine="pyarrow")
+    rep = run_sweep(spec, tmp_path / "out", client=client, chunk=1, baseline=0, resume=True)
+    assert rep["damaged_parts"] == [victim.name]
+    assert (rep["skipped"], rep["ran"], rep["done"]) == (full["done"] - 1, 1, full["done"])
+
+
 # ---------------------------------------------------------------------- CLI on a running cluster
 def test_cli_json_on_a_running_scheduler(tmp_path, client, capsys):
     spec = write(tmp_path, GRID.replace("[0.25, 0.3]", "[0.3]"))
@@ -474,7 +508,7 @@ def test_a_recomputed_chunk_is_read_and_a_given_up_one_is_lost_with_its_reason(
     rep = sweep._fan_out(cl, tmp_path / "out", cells, 1, None)
     assert (rep["ran"], rep["lost"]) == (len(cells) - 1, 1) and not cl.cancelled
     assert len(rep["lost_errors"]) == 1 and "KilledWorker" in rep["lost_errors"][0]
-    saved = {r["cell_id"] for r in sweep._read_parts(tmp_path / "out")}
+    saved = {r["cell_id"] for r in sweep.read_parts(tmp_path / "out")}
     lost = {cid for cid, _, _ in cl.futures[2].payload}
     assert saved == {c.cell_id for c in cells} - lost
 

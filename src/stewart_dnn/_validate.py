@@ -32,8 +32,14 @@ TOMLDecodeError = tomllib.TOMLDecodeError
 
 
 def toml_loads(text: str) -> dict[str, Any]:
-    """``tomllib.loads`` (``tomli`` before Python 3.11)."""
-    return tomllib.loads(text)
+    """``tomllib.loads`` (``tomli`` before Python 3.11); a document nested too deeply for
+    the parser's recursion (``a = [[[[…]]]]`` thousands deep) is a :data:`TOMLDecodeError`
+    like any other malformed TOML, not a ``RecursionError``."""
+    try:
+        return tomllib.loads(text)
+    except RecursionError:
+        raise TOMLDecodeError("nested too deeply (arrays or tables inside one another "
+                              "thousands of times)") from None
 
 __all__ = ["is_number", "is_integer", "describe", "as_str", "as_bool", "as_int", "as_number",
            "as_positive", "as_vec3", "check_value", "check_option", "Maximum", "KINDS", "as_array",

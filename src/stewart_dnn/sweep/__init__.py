@@ -42,9 +42,8 @@ from .spec import (
 )
 from .summary import frontier, path_bound, write_summary
 from .table import EXTRA as EXTRA
-from .table import _read_parts as _read_parts
-from .table import feasible, load, require_extra
+from .table import feasible, load, read_parts, require_extra
 
 __all__ = ["SweepError", "SweepSpec", "Cell", "Axis", "SHIPPED", "load_spec", "parse_spec",
            "run_sweep", "load", "run_chunk", "require_extra", "ProgressBar", "feasible",
-           "frontier", "path_bound", "path_speed", "lap_time", "write_summary"]
+           "frontier", "path_bound", "path_speed", "lap_time", "write_summary", "read_parts"]

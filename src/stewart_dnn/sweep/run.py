@@ -33,7 +33,7 @@ from ..scenario import MAX_WORKERS_PER_CORE, Scenario
 from ..solvers import NEURAL
 from .spec import Cell, SweepError, SweepSpec, load_spec
 from .summary import write_summary
-from .table import _parts_dir, _read_parts, _table, _write_part, require_extra
+from .table import parts_dir, read_parts, require_extra, results_table, write_part
 
 __all__ = ["run_sweep", "run_chunk", "check_workers", "ProgressBar", "SERIES_BUDGET",
            "LP_CHECKS"]
@@ -266,6 +266,7 @@ def _baseline(cells: Sequence[Cell], n: int) -> tuple[float | None, int]:
     sample = [cells[i] for i in idx]
     t0 = time.perf_counter()
     for c in sample:
+        assert c.scenario is not None, "a pending cell has its scenario"
         _run_single(c.cell_id, c.scenario, c.compare_exact)
     return len(sample) / (time.perf_counter() - t0), len(sample)
 
@@ -384,24 +385,27 @@ def _sweep_into(out: Path, spec: SweepSpec, cells: list[Cell], client, scheduler
                 workers: int | None, chunk: int | None, resume: bool, baseline: int,
                 progress: Callable[[int, int, float], None] | None, figures: bool,
                 t_start: float) -> dict:
-    have_parts = _parts_dir(out).is_dir() and any(_parts_dir(out).glob("*.parquet"))
+    have_parts = parts_dir(out).is_dir() and any(parts_dir(out).glob("*.parquet"))
     if have_parts and not resume:
         raise SweepError(f"{out}: holds results of an earlier run; pass --resume to continue "
                          "it, or choose another --out")
+    if have_parts:
+        _check_same_sweep(out, spec)
     write_text(out / "sweep.toml", spec.text or "")
-    done_ids = {r["cell_id"] for r in _read_parts(out)} if have_parts else set()
+    damaged: list[str] = []
+    done_ids = {r["cell_id"] for r in read_parts(out, damaged)} if have_parts else set()
     valid_ids = {c.cell_id for c in cells}
     skipped = len(done_ids & valid_ids)
     invalid = [c for c in cells if c.status == "invalid" and c.cell_id not in done_ids]
     if invalid:
-        _write_part(out, f"invalid-{_digest([c.cell_id for c in invalid])}",
+        write_part(out, f"invalid-{_digest([c.cell_id for c in invalid])}",
                     [_row(c.cell_id, None, "invalid", c.message) for c in invalid])
     pending = [c for c in cells if c.status == "pending" and c.cell_id not in done_ids]
     report: dict[str, Any] = {"sweep": spec.name, "cells": len(cells), "skipped": skipped,
                               "cells_per_s": None, "loop_cells_per_s": None,
                               "loop_cells": 0, "ran": 0, "lost": 0, "lost_errors": [],
                               "cluster": None,
-                              "chunk": None}
+                              "chunk": None, "damaged_parts": damaged}
     if pending:
         _warm()  # numba compiles (or loads its cache) here once, before workers do
         report["loop_cells_per_s"], report["loop_cells"] = _baseline(pending, baseline)
@@ -412,8 +416,8 @@ def _sweep_into(out: Path, spec: SweepSpec, cells: list[Cell], client, scheduler
             size = chunk or max(1, min(64, math.ceil(len(pending) / (8 * threads))))
             report["chunk"] = size
             report.update(_fan_out(cl, out, pending, size, progress))
-    rows = _read_parts(out)
-    df = _table(spec, rows)
+    rows = read_parts(out, damaged)
+    df = results_table(spec, rows)
     with staged() as stage:  # both tables or neither
         df.to_parquet(stage.path(out / "results.parquet"), engine="pyarrow", index=False)
         df.to_csv(stage.path(out / "results.csv"), index=False)
@@ -426,6 +430,24 @@ def _sweep_into(out: Path, spec: SweepSpec, cells: list[Cell], client, scheduler
     write_summary(spec, df, report, out, figures=figures)
     write_text(out / "report.json", json.dumps(report, indent=2) + "\n")
     return report
+
+
+def _check_same_sweep(out: Path, spec: SweepSpec) -> None:
+    """``--resume`` continues the sweep ``out`` holds, and no other: its stored
+    ``sweep.toml`` must be this spec's text (the cells' ids hash the base scenario, so a
+    changed base is a different sweep too, whose rows would otherwise replace these)."""
+    stored = out / "sweep.toml"
+    try:
+        text = stored.read_text(encoding="utf-8") if stored.is_file() else None
+    except (OSError, ValueError):
+        text = None
+    if text is None:
+        raise SweepError(f"--resume: {out} has parts but no readable sweep.toml, so which "
+                         "sweep they belong to is unknown; choose another --out")
+    if text != (spec.text or ""):
+        raise SweepError(f"--resume: {out} holds another sweep (its sweep.toml differs from "
+                         f"{spec.source}); resume it with its own file, or choose another "
+                         "--out")
 
 
 def _digest(ids: Sequence[str]) -> str:
@@ -463,7 +485,7 @@ def _fan_out(cl, out: Path, pending: list[Cell], size: int,
                 continue
             rows = [r for r in result if r["cell_id"] not in seen]
             seen.update(r["cell_id"] for r in rows)
-            _write_part(out, name, rows)
+            write_part(out, name, rows)
             done += len(ch)
             if progress is not None:
                 progress(done, total, time.perf_counter() - t0)

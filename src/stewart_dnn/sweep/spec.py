@@ -17,6 +17,7 @@ import itertools
 import json
 import math
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -37,10 +38,8 @@ from ..geometry import Geometry
 from ..pose import Pose
 from ..scenario import (
     BUDGET_CORES,
-    MAX_SWEEP_TICKS,
     SHIPPED_SCENARIOS,
     SOLVER_OPTION_KINDS,
-    TICK_COST_S,
     TIME_BUDGET_S,
     Scenario,
 )
@@ -49,7 +48,9 @@ from ..tasks import HeightTask, OrientationTask, PointingTask, PoseTask, Positio
 from ..trajectories import Circle, Infinity, Square, Trajectory
 
 __all__ = ["SweepError", "SweepSpec", "Cell", "Axis", "SHIPPED", "PERTURB", "SAMPLE_COLUMN",
-           "FEASIBLE_ERROR_M", "load_spec", "parse_spec", "lap_time", "path_speed"]
+           "FEASIBLE_ERROR_M", "load_spec", "parse_spec", "lap_time", "path_speed",
+           "estimate_cost", "MAX_AXIS_VALUES", "MAX_SWEEP_CELLS", "CELL_COST_S",
+           "TICK_COST_BY_SOLVER_S"]
 
 SHIPPED = ("feasibility", "gains", "tolerance")
 PERTURB = "geometry.perturb"
@@ -64,6 +65,26 @@ _TOP_KEYS = ("name", "description", "base", "combine", "metrics", "feasible_erro
              "axes")
 _LAP_SAMPLES = 2001
 FEASIBLE_ERROR_M = 1e-3  # m: default tracking-error bound of a feasible run (see feasible())
+#: Most values one axis may have (a range's ``num``, a Monte Carlo axis's ``n``), and most
+#: cells a sweep may have: both checked before any value or cell is made, so that a typo
+#: (``num = 1e11``) is refused at once instead of filling the memory.
+MAX_AXIS_VALUES = 100_000
+MAX_SWEEP_CELLS = 100_000
+#: What one cell costs besides its ticks (s of CPU): building its scenario and controller,
+#: scheduling it, writing its row; measured on the 2-core reference machine, rounded up
+#: (a sweep of 1000 cells of 0.01 s ran in 40 s on 2 workers, start-up included).
+CELL_COST_S = 0.02
+#: What one tick (or recorded sample) costs by how it runs (s of CPU), measured on the
+#: 2-core reference machine with other jobs running (``simulate circle`` for 0.5 s, each
+#: solver): the compiled loop for the networks; a Python tick for the exact QP and the
+#: pseudo-inverse; the MuJoCo plant per tick at its default timestep; LSODA per sample.
+TICK_COST_BY_SOLVER_S = {"dnn": 2.1e-5, "sdnn": 2.3e-5, "lvi": 5.3e-4, "penalty": 9.3e-4,
+                         "kennedy_chua": 9.0e-4, "exact": 2.2e-4, "pinv": 1.5e-4}
+MUJOCO_TICK_COST_S = 5.5e-4
+CONTINUOUS_SAMPLE_COST_S = {"dnn": 1.7e-4, "sdnn": 6.7e-5}
+CONTINUOUS_NEURAL_SAMPLE_COST_S = 1e-3  # the stiff penalty networks: many evaluations
+# A sweep's name names its default output directory (sweep-NAME): a plain file name.
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}\Z")
 
 
 class SweepError(StewartDnnError, ValueError):
@@ -208,6 +229,9 @@ def _perturb_axis(value: Any, where: str) -> tuple:
         raise SweepError(f"{where}.n: expected at least 1 sample, got {n}")
     if seed < 0:
         raise SweepError(f"{where}.seed: expected a non-negative integer, got {seed}")
+    if n * len(sigmas) > MAX_AXIS_VALUES:
+        raise SweepError(f"{where}.n: {n} samples × {len(sigmas)} σ = {n * len(sigmas)} "
+                         f"values, above MAX_AXIS_VALUES = {MAX_AXIS_VALUES}")
     return tuple((s, i, _sample_seed(seed, i)) for s in sigmas for i in range(n))
 
 
@@ -236,6 +260,9 @@ def _axis_values(value: Any, kind: str, where: str) -> tuple:
         num = _check(value["num"], "int", f"{where}.num")
         if num < 1:
             raise SweepError(f"{where}.num: expected at least 1, got {num}")
+        if num > MAX_AXIS_VALUES:
+            raise SweepError(f"{where}.num: {num} values, above MAX_AXIS_VALUES = "
+                             f"{MAX_AXIS_VALUES}")
         vals = np.linspace(lo, hi, num)
         if "logspace" in keys:
             vals = 10.0 ** vals
@@ -304,12 +331,54 @@ class SweepSpec:
             return len(self.axes[0])
         return math.prod(len(ax) for ax in self.axes)
 
-    def cells(self) -> list[Cell]:
+    def cells(self, budget_s: float = TIME_BUDGET_S) -> list[Cell]:
         """Every cell, checked; a :class:`SweepError` naming the key and the cell if one
-        makes a bad scenario (Monte Carlo samples that do become ``"invalid"`` cells)."""
+        makes a bad scenario (Monte Carlo samples that do become ``"invalid"`` cells), or
+        if the sweep would cost more than ``budget_s`` seconds on ``BUDGET_CORES`` cores
+        (:func:`estimate_cost`: estimated from the settings before any cell is built, then
+        from the built cells)."""
         if "cells" not in self._cache:
-            self._cache["cells"] = self._expand()
+            if self.size > MAX_SWEEP_CELLS:
+                raise SweepError(f"{self.source}: axes: {self.size} cells, above "
+                                 f"MAX_SWEEP_CELLS = {MAX_SWEEP_CELLS}; use fewer values")
+            self._check_budget(self._estimate_from_settings(), budget_s)
+            cells = self._expand()
+            self._check_budget(estimate_cost(
+                [c.scenario for c in cells if c.scenario is not None]), budget_s)
+            self._cache["cells"] = cells
         return self._cache["cells"]
+
+    def _estimate_from_settings(self) -> float:
+        """:func:`estimate_cost` of the cells without building them: each cell's duration,
+        rate, mode, solver and plant read from the settings it would get."""
+        base = self.base_scenario
+        swept = {"duration", "rate", "mode", "solver", "plant", "laps"}
+        combos: Iterable[tuple] = (
+            zip(*(ax.values for ax in self.axes), strict=True) if self.combine == "zip"
+            else itertools.product(*(ax.values for ax in self.axes)))
+        keys = [ax.key for ax in self.axes]
+        lap = lap_time(base.trajectory) if base.trajectory is not None else None
+        total = 0.0
+        n = 1
+        if not swept & {*keys}:  # every cell alike: one of them, times the count
+            n, combos = self.size, iter([tuple(ax.values[0] for ax in self.axes)])
+        for combo in combos:
+            s = {**self.set, **{k: v for k, v in zip(keys, combo, strict=True) if k in swept}}
+            duration = (float(s["laps"]) * lap if "laps" in s and lap
+                        else float(s.get("duration", base.duration)))
+            total += _cell_cost(duration * float(s.get("rate", base.rate)),
+                                str(s.get("mode", base.mode)),
+                                str(s.get("solver", base.solver)),
+                                str(s.get("plant", base.plant)))
+        return total * n / BUDGET_CORES
+
+    def _check_budget(self, seconds: float, budget_s: float) -> None:
+        if seconds > budget_s:
+            raise SweepError(
+                f"{self.source}: {self.size} cells would take about {seconds / 3600:.3g} h "
+                f"on {BUDGET_CORES} cores ({seconds:.3g} s: {CELL_COST_S:g} s a cell plus "
+                f"its ticks at their solver's cost), above the budget of {budget_s:g} s; "
+                "use fewer cells or shorter runs, or raise the budget (--budget SECONDS)")
 
     def _expand(self) -> list[Cell]:
         combos = (zip(*(ax.values for ax in self.axes), strict=True) if self.combine == "zip"
@@ -348,15 +417,6 @@ class SweepSpec:
         if len(set(ids)) != len(ids):
             raise SweepError(f"{self.source}: axes: two cells have the same parameters "
                              "(repeated values in an axis)")
-        ticks = sum(round(c.scenario.duration * c.scenario.rate) + 1 for c in cells
-                    if c.scenario is not None)
-        if ticks > MAX_SWEEP_TICKS:
-            raise SweepError(
-                f"{self.source}: axes × run.duration × run.rate: {len(cells)} cells of "
-                f"{ticks:.3g} ticks in all would take about "
-                f"{ticks * TICK_COST_S / BUDGET_CORES / 3600:.3g} h on {BUDGET_CORES} cores, "
-                f"above the budget of {TIME_BUDGET_S / 3600:g} h (at most {MAX_SWEEP_TICKS:.3g} "
-                "ticks, MAX_SWEEP_TICKS); use fewer cells or shorter runs")
         return cells
 
     def _valid_without_perturb(self, settings: dict) -> bool:
@@ -366,6 +426,26 @@ class SweepSpec:
         except (StewartDnnError, ValueError):
             return False
         return True
+
+
+def _cell_cost(ticks: float, mode: str, solver: str, plant: str) -> float:
+    """CPU seconds one cell of ``ticks`` ticks (or samples) costs (the measured costs
+    above; an unknown solver at the dearest network's)."""
+    if mode == "continuous":
+        per = CONTINUOUS_SAMPLE_COST_S.get(solver, CONTINUOUS_NEURAL_SAMPLE_COST_S)
+    elif plant == "mujoco":
+        per = MUJOCO_TICK_COST_S
+    else:
+        per = TICK_COST_BY_SOLVER_S.get(solver, max(TICK_COST_BY_SOLVER_S.values()))
+    return CELL_COST_S + (ticks + 1) * per
+
+
+def estimate_cost(scenarios: list[Scenario]) -> float:
+    """Seconds the runs of ``scenarios`` take on ``BUDGET_CORES`` cores, estimated from
+    what each cell costs (:data:`CELL_COST_S`) and what each of its ticks costs by its
+    solver, mode and plant (:data:`TICK_COST_BY_SOLVER_S`, ...)."""
+    return sum(_cell_cost(sc.duration * sc.rate, sc.mode, sc.solver, sc.plant)
+               for sc in scenarios) / BUDGET_CORES
 
 
 def _canonical(d: dict) -> dict:
@@ -498,17 +578,21 @@ def parse_spec(data: dict, source: str = "<sweep>", spec_dir: Path | None = None
     except SweepError as exc:
         raise SweepError(f"{source}: {exc}") from None
     name = data.get("name") or (Path(source).stem if source else "sweep")
+    if not _NAME.match(name) or name in (".", ".."):
+        raise SweepError(f"{source}: name: expected a plain name (letters, digits, '.', '_', "
+                         f"'-'; it names the output directory sweep-NAME), got {name!r}")
     return SweepSpec(name=name, base=base, base_scenario=base_sc, base_text=base_text,
                      combine=combine, set=fixed, axes=tuple(axes), metrics=tuple(metrics),
                      feasible_error_m=fe, description=data.get("description", ""),
                      source=source, text=text)
 
 
-def load_spec(name_or_path: str | Path) -> SweepSpec:
+def load_spec(name_or_path: str | Path, budget_s: float = TIME_BUDGET_S) -> SweepSpec:
     """A shipped sweep by name (``feasibility``, ``gains``, ``tolerance``) or a sweep file.
 
-    Parses and checks the file and every cell (:meth:`SweepSpec.cells`): a bad file is a
-    :class:`SweepError` naming the key before any work starts.
+    Parses and checks the file and every cell (:meth:`SweepSpec.cells`, within
+    ``budget_s`` seconds): a bad file is a :class:`SweepError` naming the key before any
+    work starts.
     """
     s = str(name_or_path)
     if s in SHIPPED:
@@ -528,7 +612,7 @@ def load_spec(name_or_path: str | Path) -> SweepSpec:
     except TOMLDecodeError as exc:
         raise SweepError(f"{source}: not valid TOML ({exc})") from None
     spec = parse_spec(data, source=source, spec_dir=spec_dir, text=text)
-    spec.cells()
+    spec.cells(budget_s)
     return spec
 
 

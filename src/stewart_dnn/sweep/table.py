@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import os
+import stat
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -16,7 +17,8 @@ from .spec import FEASIBLE_ERROR_M, SweepError, SweepSpec, path_speed
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-__all__ = ["EXTRA", "require_extra", "feasible", "load"]
+__all__ = ["EXTRA", "require_extra", "feasible", "load", "parts_dir", "write_part",
+           "read_parts", "results_table"]
 
 EXTRA = "pip install 'stewart-dnn[sweep]'"
 
@@ -34,26 +36,46 @@ def require_extra() -> None:
                          f"missing: {', '.join(missing)}")
 
 
-def _parts_dir(out: Path) -> Path:
+def parts_dir(out: Path) -> Path:
+    """Where a sweep directory keeps its parts (one parquet file per finished chunk)."""
     return out / "parts"
 
 
-def _write_part(out: Path, name: str, rows: list[dict]) -> None:
+def write_part(out: Path, name: str, rows: list[dict]) -> None:
+    """Save one chunk's rows as ``parts/NAME.parquet``, whole or not at all."""
     import pandas as pd
 
-    d = _parts_dir(out)
+    d = parts_dir(out)
     d.mkdir(parents=True, exist_ok=True)
     tmp = d / f".{name}.tmp"
     pd.DataFrame(rows).to_parquet(tmp, engine="pyarrow", index=False)
     os.replace(tmp, d / f"{name}.parquet")  # a part is either whole or absent
 
 
-def _read_parts(out: Path) -> list[dict]:
+def read_parts(out: Path, damaged: list[str] | None = None) -> list[dict]:
+    """The rows of every part in ``out/parts``. A part that is not a readable table of rows
+    (truncated, garbage, empty, no ``cell_id`` column) or not a regular file (a link, a
+    FIFO: never opened) is passed over: with ``damaged`` given, it is removed and its name
+    appended there, so that its cells count as not done and are run again; without, it is
+    an error naming it."""
     import pandas as pd
 
     rows = []
-    for p in sorted(_parts_dir(out).glob("*.parquet")):
-        rows += pd.read_parquet(p, engine="pyarrow").to_dict("records")
+    for p in sorted(parts_dir(out).glob("*.parquet")):
+        try:
+            if not stat.S_ISREG(os.lstat(p).st_mode):
+                raise ValueError("not a regular file")
+            part = pd.read_parquet(p, engine="pyarrow")
+            if "cell_id" not in part.columns:
+                raise ValueError("no cell_id column")
+        except Exception as exc:  # pyarrow's errors have no common base but Exception
+            if damaged is None:
+                raise SweepError(f"{p}: a damaged part ({type(exc).__name__}: {exc}); run "
+                                 "the sweep again with --resume to redo its cells") from None
+            damaged.append(p.name)
+            p.unlink(missing_ok=True)
+            continue
+        rows += part.to_dict("records")
     return rows
 
 
@@ -83,7 +105,7 @@ def feasible(row: dict, max_error_m: float = FEASIBLE_ERROR_M) -> bool:
 
 
 
-def _table(spec: SweepSpec, rows: list[dict]) -> pd.DataFrame:
+def results_table(spec: SweepSpec, rows: list[dict]) -> pd.DataFrame:
     """One row per cell of ``spec`` in cell order; rows de-duplicated by ``cell_id``."""
     import pandas as pd
 
@@ -145,8 +167,8 @@ def load(directory: str | Path) -> pd.DataFrame:
     d = Path(directory)
     if (d / "results.parquet").exists():
         return pd.read_parquet(d / "results.parquet", engine="pyarrow")
-    if _parts_dir(d).is_dir():
-        df = pd.DataFrame.from_records(_read_parts(d))
+    if parts_dir(d).is_dir():
+        df = pd.DataFrame.from_records(read_parts(d))
         return df.drop_duplicates("cell_id", ignore_index=True) if len(df) else df
     raise SweepError(f"{d}: no results.parquet and no parts/ (not a sweep directory)")
 
