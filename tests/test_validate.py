@@ -11,6 +11,7 @@ from stewart_dnn._validate import (
     MAX_FILE_BYTES,
     MAX_MAGNITUDE,
     Maximum,
+    as_array,
     as_bool,
     as_int,
     as_matrix,
@@ -247,3 +248,18 @@ def test_arrays_and_files(tmp_path):
     big.write_bytes(b"#" * (MAX_FILE_BYTES + 1))
     with pytest.raises(ValueError, match="larger than"):
         read_text_file(big, "file")
+
+
+@pytest.mark.parametrize("value, what", [
+    ([1 + 2j, 0.0], "complex"),
+    (["1.5", "2"], "expected numbers"),
+    ("1.5", "text"),
+    (np.ma.masked_array([1.0, 2.0], mask=[0, 1]), "masked array"),
+    (np.array([1.0, None], dtype=object), "expected numbers"),
+    ([10**400], "expected numbers"),
+])
+def test_arrays_that_are_not_real_numbers_are_refused_not_converted(value, what):
+    with pytest.raises(ValueError, match=f"x: .*{what}"):
+        as_array(value, "x")
+    with pytest.raises(ValueError, match="x: "):
+        as_vector(value, 2, "x")

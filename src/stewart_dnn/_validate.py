@@ -219,11 +219,36 @@ def check_value(value: object, kind: str, key: str, *, maximum: Maximum | None =
 
 
 def as_array(value: object, key: str) -> np.ndarray:
-    """A float64 copy of ``value``; a ``ValueError`` naming ``key`` if it is not numeric."""
+    """A float64 copy of ``value``; a ``ValueError`` naming ``key`` if it is not real
+    numbers. Refused rather than converted: complex numbers (their imaginary part would be
+    dropped), text (``"1.5"``), a masked array (its mask would be dropped) and objects that
+    are not numbers."""
+    if isinstance(value, np.ma.MaskedArray):
+        raise ValueError(f"{key}: expected numbers, got a masked array (its mask would be "
+                         "lost; fill the masked entries first)")
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"{key}: expected numbers, got text {value!r}")
     try:
-        return np.array(value, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError):  # OverflowError: an int beyond float
-        raise ValueError(f"{key}: expected numbers, got {value!r}") from None
+        raw = np.asarray(value)
+        if raw.dtype.kind == "O" and not all(is_number(v) for v in raw.flat):
+            raise TypeError
+        if raw.dtype.kind in "USVMm":  # text, bytes, records, dates
+            raise TypeError
+        if raw.dtype.kind == "c":
+            raise ValueError(f"{key}: expected real numbers, got complex ones")
+        return np.array(raw, dtype=np.float64)
+    except (TypeError, OverflowError):  # OverflowError: an int beyond float
+        raise ValueError(f"{key}: expected numbers, got {_short(value)}") from None
+    except ValueError as exc:
+        if str(exc).startswith(key):
+            raise
+        raise ValueError(f"{key}: expected numbers, got {_short(value)}") from None
+
+
+def _short(value: object) -> str:
+    """``repr(value)`` cut to a line: an error names the value, not a megabyte of it."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _finite_readonly(arr: np.ndarray, key: str) -> np.ndarray:
