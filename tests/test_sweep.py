@@ -360,12 +360,17 @@ def test_resume_refuses_another_sweeps_directory(tmp_path, client):
     one = load_spec(write(tmp_path, GRID.replace("[2.0, 2.5, 3.0]", "[2.0]")))
     run_sweep(one, tmp_path / "out", client=client, baseline=0)
     before = load(tmp_path / "out")
-    other = tmp_path / "other"
-    other.mkdir()
-    two = load_spec(write(other, GRID.replace("[2.0, 2.5, 3.0]", "[3.0]")))
-    with pytest.raises(SweepError, match="--resume: .* holds another sweep"):
-        run_sweep(two, tmp_path / "out", client=client, baseline=0, resume=True)
+    for other in (GRID.replace('"circle"', '"infinity"'),  # another base
+                  GRID.replace("duration = 0.05", "duration = 0.04"),  # other settings
+                  GRID.replace('"trajectory.period"', "sampled_gain")):  # another axis
+        two = load_spec(write(tmp_path, other.replace("[2.0, 2.5, 3.0]", "[3.0]"), "t.toml"))
+        with pytest.raises(SweepError, match="--resume: .* holds another sweep"):
+            run_sweep(two, tmp_path / "out", client=client, baseline=0, resume=True)
     pd.testing.assert_frame_equal(load(tmp_path / "out"), before)  # its results kept
+    # the same sweep with an axis extended is no other sweep: its new cells run
+    more = load_spec(write(tmp_path, GRID.replace("[2.0, 2.5, 3.0]", "[2.0, 3.0]")))
+    rep = run_sweep(more, tmp_path / "out", client=client, baseline=0, resume=True)
+    assert (rep["skipped"], rep["ran"]) == (2, 2)
 
 
 @pytest.mark.parametrize("damage", ["truncated", "garbage", "empty", "fifo", "no cell_id"])

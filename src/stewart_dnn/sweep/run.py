@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import toml_loads
 from ..outputs import lock_directory, staged, write_text
 from ..pose import Pose
 from ..scenario import MAX_WORKERS_PER_CORE, Scenario
@@ -434,20 +435,29 @@ def _sweep_into(out: Path, spec: SweepSpec, cells: list[Cell], client, scheduler
 
 def _check_same_sweep(out: Path, spec: SweepSpec) -> None:
     """``--resume`` continues the sweep ``out`` holds, and no other: its stored
-    ``sweep.toml`` must be this spec's text (the cells' ids hash the base scenario, so a
-    changed base is a different sweep too, whose rows would otherwise replace these)."""
+    ``sweep.toml`` must name the same base, fixed settings, combination and axes as this
+    spec (an axis may have gained values: its new cells are run); another sweep's rows
+    would otherwise be mixed with these."""
     stored = out / "sweep.toml"
     try:
-        text = stored.read_text(encoding="utf-8") if stored.is_file() else None
+        old = toml_loads(stored.read_text(encoding="utf-8")) if stored.is_file() else None
+        new = toml_loads(spec.text) if spec.text else None
     except (OSError, ValueError):
-        text = None
-    if text is None:
+        old = new = None
+    if old is None or new is None:
         raise SweepError(f"--resume: {out} has parts but no readable sweep.toml, so which "
                          "sweep they belong to is unknown; choose another --out")
-    if text != (spec.text or ""):
-        raise SweepError(f"--resume: {out} holds another sweep (its sweep.toml differs from "
-                         f"{spec.source}); resume it with its own file, or choose another "
-                         "--out")
+
+    def identity(d: dict) -> tuple:
+        axes = d.get("axes", {})
+        return (d.get("name"), d.get("base"), d.get("combine", "product"),
+                json.dumps(d.get("set", {}), sort_keys=True, default=str),
+                sorted(axes) if isinstance(axes, dict) else axes)
+
+    if identity(old) != identity(new):
+        raise SweepError(f"--resume: {out} holds another sweep (its sweep.toml names another "
+                         f"base, settings or axes than {spec.source}); resume it with its own "
+                         "file, or choose another --out")
 
 
 def _digest(ids: Sequence[str]) -> str:
