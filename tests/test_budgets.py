@@ -214,7 +214,8 @@ def test_an_axis_too_long_is_refused_before_its_values_are_made(tmp_path, axis, 
         load_spec(f)
 
 
-@pytest.mark.parametrize("name", ["x/../../../../../escape", "..", "a b", "", "/abs"])
+@pytest.mark.parametrize("name", ["x/../../../../../escape", "..", "a\\b", "", "/abs",
+                                  "tab\there"])
 def test_a_sweep_name_is_a_plain_name(tmp_path, name):
     f = tmp_path / "s.toml"
     f.write_text(f'name = {name!r}\nbase = "circle"\n[set]\nmode = "sampled"\n'

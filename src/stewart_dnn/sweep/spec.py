@@ -84,7 +84,7 @@ MUJOCO_TICK_COST_S = 5.5e-4
 CONTINUOUS_SAMPLE_COST_S = {"dnn": 1.7e-4, "sdnn": 6.7e-5}
 CONTINUOUS_NEURAL_SAMPLE_COST_S = 1e-3  # the stiff penalty networks: many evaluations
 # A sweep's name names its default output directory (sweep-NAME): a plain file name.
-_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}\Z")
+_NAME = re.compile(r"[^/\\\x00-\x1f]{1,100}\Z")
 
 
 class SweepError(StewartDnnError, ValueError):
@@ -579,8 +579,9 @@ def parse_spec(data: dict, source: str = "<sweep>", spec_dir: Path | None = None
         raise SweepError(f"{source}: {exc}") from None
     name = data.get("name") or (Path(source).stem if source else "sweep")
     if not _NAME.match(name) or name in (".", ".."):
-        raise SweepError(f"{source}: name: expected a plain name (letters, digits, '.', '_', "
-                         f"'-'; it names the output directory sweep-NAME), got {name!r}")
+        raise SweepError(f"{source}: name: expected a plain name (no '/', '\\', control "
+                         f"characters, '.' or '..'; it names the output directory "
+                         f"sweep-NAME), got {name!r}")
     return SweepSpec(name=name, base=base, base_scenario=base_sc, base_text=base_text,
                      combine=combine, set=fixed, axes=tuple(axes), metrics=tuple(metrics),
                      feasible_error_m=fe, description=data.get("description", ""),
