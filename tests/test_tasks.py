@@ -80,7 +80,7 @@ def test_a_task_must_define_its_rows():
 
 def test_a_task_declares_its_compiled_form():
     off = np.array([0.0, 0.0, 0.1])
-    form = PositionTask(np.zeros(3), off).compiled_form()
+    form = PositionTask(np.zeros(3), offset=off).compiled_form()
     assert form.kind == "position" and form.rows == COMPILED_KINDS["position"] == 3
     np.testing.assert_array_equal(form.params, off)
     # given a rate (one instant's velocity task), a built-in kind is a Python task
@@ -134,10 +134,10 @@ def test_position_task_with_offset_is_point_velocity():
 @pytest.mark.parametrize(
     "make, match",
     [
-        (lambda: PositionTask([1, 2]), "velocity: expected 3"),
-        (lambda: PositionTask([1, 2, np.nan]), "velocity: contains NaN"),
-        (lambda: HeightTask(np.nan), "rate"),
-        (lambda: PoseTask(np.zeros(5)), "twist"),
+        (lambda: PositionTask([1, 2]), r"path \(a constant velocity\): expected 3"),
+        (lambda: PositionTask([1, 2, np.nan]), r"path \(a constant velocity\): contains NaN"),
+        (lambda: HeightTask(np.nan), r"path \(a constant vertical speed\)"),
+        (lambda: PoseTask(np.zeros(5)), r"path \(a constant twist\)"),
         (lambda: LinearTask(np.ones((7, 6)), np.ones(7)), "A2"),
         (lambda: LinearTask(np.ones((2, 6)), np.ones(3)), "alpha"),
     ],
@@ -246,7 +246,7 @@ def _path_tasks():
     circle = Circle([-0.04, 0.06, 1.05], 0.08, 45.0, 2.0)
     rot = SineRotation([5.0, 4.0, 3.0], 1.0)
     return {
-        "position": PositionTask(circle, off, gain=5.0),
+        "position": PositionTask(circle, gain=5.0, offset=off),
         "orientation": OrientationTask(rot, gain=5.0),
         "pose": PoseTask(PosePath(circle, rot), gain=5.0, offset=off),
         "pointing": PointingTask([0.0, 0.3, 1.0], circle, target=[0.3, 0.2, 2.0], offset=off,
@@ -316,7 +316,7 @@ def test_each_kinds_feedback_converges_on_a_static_target(kind):
     off = np.array([0.0, 0.0, 0.1])
     target = Point(HOME.position + [0.01, -0.02, 0.03] + off)
     Rd = Rotation.from_rotvec([0.05, -0.04, 0.03]).as_matrix()
-    task = {"position": PositionTask(target, off, gain=10.0),
+    task = {"position": PositionTask(target, gain=10.0, offset=off),
             "orientation": OrientationTask(FixedRotation(Rd), gain=10.0),
             "pose": PoseTask(PosePath(target, FixedRotation(Rd)), gain=10.0, offset=off),
             "pointing": PointingTask([0.0, 0.0, 1.0], target, target=[0.1, -0.1, 3.0],

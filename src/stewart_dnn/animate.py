@@ -57,18 +57,12 @@ def tool_frame(tasks) -> tuple[np.ndarray, np.ndarray] | None:
     origin); ``axes`` (k, 3) the first pointing task's axis ``a'`` (k = 1), or the platform
     frame (I3: x, y, z) for a pose or orientation task, or none (k = 0). None for a stack
     with neither (or no stack: the position shorthand)."""
-    from .tasks import OrientationTask, PointingTask, PoseTask, PositionTask
-
     point = axes = None
-    for task in tasks or ():
-        if getattr(task, "path", None) is None:  # a rate task: no reference to draw
-            continue
-        if point is None and isinstance(task, (PositionTask, PoseTask, PointingTask)):
-            point = np.array(task.offset, dtype=float)
-        if axes is None and isinstance(task, PointingTask):
-            axes = np.array(task.axis, dtype=float)[None]
-        elif axes is None and isinstance(task, (PoseTask, OrientationTask)):
-            axes = np.eye(3)
+    for task in tasks or ():  # a rate task has no reference to draw: neither
+        if point is None and task.tool_point is not None:
+            point = np.array(task.tool_point, dtype=float)
+        if axes is None and task.tool_axes is not None:
+            axes = np.array(task.tool_axes, dtype=float)
     if point is None and axes is None:
         return None
     return (np.zeros(3) if point is None else point,

@@ -41,7 +41,7 @@ from .tasks import (
     compiled_stack,
     task_program,
 )
-from .trajectories import Trajectory, _Builtin
+from .trajectories import Trajectory, curve_code
 
 __all__ = ["Controller", "Tick", "PackedController", "RHO", "DETECT_ITER", "PROBE_ITER",
            "COND_THRESHOLD", "TICK_STATUS", "length_scaled_weight", "METRE_SCALE",
@@ -373,7 +373,7 @@ class Controller:
         with a zero velocity, then the extra tasks)."""
         if self._stack is not None:
             return list(self._stack)
-        return [PositionTask(np.zeros(3), self.offset), *self.tasks]
+        return [PositionTask(np.zeros(3), offset=self.offset), *self.tasks]
 
     # ------------------------------------------------------------------ set-up
     def _pack(self) -> None:
@@ -396,9 +396,9 @@ class Controller:
             if code is None:
                 forms = None
             else:
-                own = PositionTask(self._trajectory, self.offset, self.gain)
-                records = [own._record, *(f.record for f in forms[1:]
-                                          if f.record is not None)]
+                own = PositionTask(self._trajectory, gain=self.gain, offset=self.offset)
+                records = [own.record, *(f.record for f in forms[1:]
+                                         if f.record is not None)]
         elif forms is not None and forms[0].record is not None:
             records = [f.record for f in forms if f.record is not None]
         self._packed = aff is not None and forms is not None
@@ -432,12 +432,12 @@ class Controller:
                             self.orientation_gain, reach_bound(g), _ORTHO_TOL, sigma)
         views["Rref"][:] = self._ref0
         traj = self.trajectory
-        built_in = traj if isinstance(traj, _Builtin) and traj._compiled() else None
+        built_in = curve_code(traj)
         # a task stack evaluates its own references (a program), or is stacked in Python
         self._traj_compiled = built_in is not None or self._stack is not None
         if built_in is not None and self._stack is None:
             # a built-in path: the compiled tick evaluates it itself
-            views["traj"][:] = built_in._code
+            views["traj"][:] = built_in
         # the first LegSpeedLimit, for faults that change one leg's bound: its index, the
         # limit, its bounds in force (None: there is none), and its rows in the compiled
         # limits (a view of iw: -1 for none)
@@ -625,7 +625,7 @@ class Controller:
     def build_qp(self, t: float, pose: Pose) -> RedundancyQP:
         """The (validated) QP of eq (23) this controller solves at ``t`` and ``pose``."""
         if self._stack is None:
-            tasks: list[Task] = [PositionTask(self.task_velocity(t, pose), self.offset),
+            tasks: list[Task] = [PositionTask(self.task_velocity(t, pose), offset=self.offset),
                                  *(LinearTask(*task.rows_at(t, pose)) for task in self.tasks)]
         else:  # each task's rows at this time
             tasks = [LinearTask(*task.rows_at(t, pose)) for task in self._stack]

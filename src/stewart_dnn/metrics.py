@@ -173,15 +173,12 @@ def metrics_from_acc(sc, acc: np.ndarray, wall_s: float) -> dict[str, float | in
 def _angles_from_acc(sc, acc: np.ndarray) -> dict[str, float]:
     """A task stack's orientation and axis errors (degrees) from the running maxima, for
     the stacks whose series would have them (:func:`~stewart_dnn.tasks.task_errors`)."""
-    from .tasks import OrientationTask, PointingTask, PoseTask
-
-    tasks = [t for t in getattr(sc, "tasks", ()) if getattr(t, "path", None) is not None]
+    names = {n for t in getattr(sc, "tasks", ()) for n in t.error_names}
     after = bool(acc[K.ACC_AFTER_ANY])
     out = {}
-    for name, kinds, mx, af in (
-            ("orientation", (OrientationTask, PoseTask), K.ACC_ORIENT_MAX, K.ACC_ORIENT_AFTER),
-            ("axis", (PointingTask,), K.ACC_AXIS_MAX, K.ACC_AXIS_AFTER)):
-        if any(isinstance(t, kinds) for t in tasks):
+    for name, mx, af in (("orientation", K.ACC_ORIENT_MAX, K.ACC_ORIENT_AFTER),
+                         ("axis", K.ACC_AXIS_MAX, K.ACC_AXIS_AFTER)):
+        if f"{name}_error_deg" in names:
             out[f"max_{name}_error_deg"] = float(np.degrees(acc[mx]))
             out[f"max_{name}_error_after_transient_deg"] = float(np.degrees(acc[af])) \
                 if after else float("nan")

@@ -23,7 +23,6 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, RotationSpline
 
-from . import _kernels as K
 from ._kernels.paths import rotation_path_eval_into
 from ._kernels.trajectories import (
     PATH_POINT,
@@ -31,14 +30,15 @@ from ._kernels.trajectories import (
     ROT_CONST,
     ROT_SINE,
     ROT_SPLINE,
+    position_path_at_into,
     position_path_eval_into,
 )
 from ._validate import as_vector, read_text_file
-from .pose import _as_rotation_matrix
-from .trajectories import Trajectory, _times
+from .pose import as_rotation_matrix
+from .trajectories import Trajectory, as_times
 
 __all__ = ["RotationPath", "FixedRotation", "SineRotation", "RotationSamples", "Point",
-           "PosePath", "PoseSamples", "ROTATION_METHODS"]
+           "PosePath", "PoseSamples", "ROTATION_METHODS", "path_code", "rotation_code"]
 
 #: How :class:`RotationSamples` interpolates between its knots: ``"cubic"``, the C² spline in
 #: so(3) of scipy's ``RotationSpline`` (continuous angular velocity); ``"slerp"``, constant
@@ -67,12 +67,13 @@ def _sample_times(t: object, key: str = "t") -> np.ndarray:
 
 
 class RotationPath:
-    """Base class of the rotation references: its compiled code (ROT_*) in ``_code``."""
+    """Base class of the rotation references: its compiled code (ROT_*) in ``_code``
+    (:func:`rotation_code`)."""
 
     _code: np.ndarray
 
     def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        ts, scalar = _times(t)
+        ts, scalar = as_times(t)
         Rs = np.empty((len(ts), 3, 3))
         W = np.empty((len(ts), 3))
         rotation_path_eval_into(self._code, ts, Rs, W)
@@ -83,10 +84,6 @@ class RotationPath:
 
     def angular_velocity(self, t: float | np.ndarray) -> np.ndarray:
         return self(t)[1]
-
-    def _rotation_code(self) -> np.ndarray:
-        """The code the compiled tick evaluates (``_kernels.paths.rotation_path_at_into``)."""
-        return self._code
 
 
 class FixedRotation(RotationPath):
@@ -306,7 +303,7 @@ class _Spline(Trajectory):
         return _position_eval(self._code, t)
 
     def at_into(self, t: float, p: np.ndarray, v: np.ndarray) -> None:
-        K.position_path_at_into(self._code, float(t), p, v)
+        position_path_at_into(self._code, float(t), p, v)
 
     def _path_code(self) -> np.ndarray:
         return self._code
@@ -317,6 +314,12 @@ def path_code(path: Trajectory) -> np.ndarray | None:
     Python, e.g. :class:`~stewart_dnn.trajectories.FromFunction`)."""
     getter = getattr(path, "_path_code", None)
     return getter() if getter is not None else None
+
+
+def rotation_code(path: RotationPath) -> np.ndarray:
+    """The compiled code of the rotation path ``path`` (``ROT_*``: what
+    ``_kernels.paths.rotation_path_at_into`` evaluates; every rotation path has one)."""
+    return path._code
 
 
 def _three(value: object, key: str) -> np.ndarray:
@@ -338,7 +341,7 @@ def _rotation(value: object, key: str) -> np.ndarray:
             raise ValueError(f"{key}: a quaternion [x, y, z, w] of norm 1 expected, norm {nq:g}")
         return Rotation.from_quat(arr / nq).as_matrix()
     try:
-        return _as_rotation_matrix(arr)
+        return as_rotation_matrix(arr)
     except ValueError as exc:
         raise ValueError(f"{key}: {exc}") from None
 
@@ -359,7 +362,7 @@ def _rotations(value: object, n: int, key: str) -> Rotation:
     if arr.shape == (n, 3, 3):
         for i in range(n):
             try:
-                _as_rotation_matrix(arr[i])
+                as_rotation_matrix(arr[i])
             except ValueError as exc:
                 raise ValueError(f"{key}: sample {i}: {exc}") from None
         return Rotation.from_matrix(arr)

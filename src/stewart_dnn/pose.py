@@ -89,7 +89,9 @@ def paper_euler_angles(R: np.ndarray) -> np.ndarray:
     return -zyx[..., ::-1].copy()
 
 
-def _as_rotation_matrix(rotation: object) -> np.ndarray:
+def as_rotation_matrix(rotation: object) -> np.ndarray:
+    """``rotation`` (a 3×3 matrix or a single scipy ``Rotation``) as a checked rotation
+    matrix: orthonormal to :data:`_ORTHO_TOL`, determinant +1 (a ``ValueError`` otherwise)."""
     if isinstance(rotation, Rotation):
         if not rotation.single:
             raise ValueError("rotation: expected a single Rotation, got a stack")
@@ -118,7 +120,7 @@ class Pose:
     # written out (not the dataclass's): it takes any array-like and keeps read-only arrays
     def __init__(self, position: ArrayLike, rotation: ArrayLike | Rotation) -> None:
         p = as_vector(position, 3, "position")
-        R = np.array(_as_rotation_matrix(rotation), dtype=np.float64)
+        R = np.array(as_rotation_matrix(rotation), dtype=np.float64)
         R.setflags(write=False)
         object.__setattr__(self, "position", p)
         object.__setattr__(self, "rotation", R)

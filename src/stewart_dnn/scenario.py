@@ -387,24 +387,25 @@ def _tasks(value: Any, trajectory: Trajectory | None, base: Path | None,
 def _task(kind: str, vals: dict[str, Any]) -> Task:
     gain = vals.get("gain", 0.0)
     if kind == "position":
-        return PositionTask(vals["path"], vals.get("offset"), gain)
+        return PositionTask(vals["path"], gain=gain, offset=vals.get("offset"))
     if kind == "height":
-        return HeightTask(vals["path"], gain, vals.get("offset"))
+        return HeightTask(vals["path"], gain=gain, offset=vals.get("offset"))
     if kind == "orientation":
         if "rotation" not in vals:
             raise ScenarioError("rotation: missing (an orientation task needs a rotation path)")
-        return OrientationTask(vals["rotation"], gain)
+        return OrientationTask(vals["rotation"], gain=gain)
     if kind == "pose":
         path = vals["path"]
         if "rotation" in vals:
             path = PosePath(path, vals["rotation"])
         elif not isinstance(path, PosePath):
             path = PosePath(path)
-        return PoseTask(path, gain, vals.get("rotation_gain"), vals.get("offset"))
+        return PoseTask(path, gain=gain, rotation_gain=vals.get("rotation_gain"),
+                        offset=vals.get("offset"))
     if "axis" not in vals:
         raise ScenarioError("axis: missing (the tool axis in the platform frame)")
     return PointingTask(vals["axis"], vals["path"], target=vals.get("target"),
-                        offset=vals.get("offset"), gain=gain, axis_gain=vals.get("axis_gain"))
+                        gain=gain, axis_gain=vals.get("axis_gain"), offset=vals.get("offset"))
 
 
 def _faults(value: Any, key: str = "faults") -> tuple[Fault, ...]:

@@ -159,10 +159,7 @@ def _check_metrics_stack(sc: Scenario) -> None:
     """``record="metrics"`` of a task stack: the compiled loop keeps the running error of its
     first point task (``p_d − (p + R e')``, ``_kernels.point_task_error_into``); a stack
     without one (orientation, height or linear tasks only) records the series."""
-    from .tasks import PointingTask, PoseTask, PositionTask
-
-    if sc.tasks and not any(isinstance(t, (PositionTask, PoseTask, PointingTask))
-                            and getattr(t, "path", None) is not None for t in sc.tasks):
+    if sc.tasks and not any(t.tool_point is not None for t in sc.tasks):
         raise ScenarioError("record: 'metrics' keeps the running error of a task stack's "
                             "first point task (position, pose or pointing on a path); this "
                             "stack has none: record the series")

@@ -14,13 +14,23 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
-from . import _kernels as K
+from ._kernels import (
+    PATH_SPLINE,
+    TRAJ_CIRCLE,
+    TRAJ_INFINITY,
+    TRAJ_NONE,
+    TRAJ_SQUARE,
+    trajectory_at_into,
+    trajectory_eval_into,
+)
 from ._validate import as_positive, as_vector
 
 __all__ = ["Trajectory", "Circle", "Infinity", "Square", "FromFunction", "FromSamples"]
 
 
-def _times(t: float | np.ndarray) -> tuple[np.ndarray, bool]:
+def as_times(t: float | np.ndarray) -> tuple[np.ndarray, bool]:
+    """``t`` (a number or a 1-D array of finite times) as a 1-D array, and whether it was a
+    number: how every path is called."""
     arr = np.asarray(t, dtype=np.float64)
     if arr.ndim > 1:
         raise ValueError(f"t: expected a number or a 1-D array, got shape {arr.shape}")
@@ -33,7 +43,7 @@ class Trajectory:
     """Base class: subclasses implement ``_eval(t (n,)) -> ((n, 3), (n, 3))``."""
 
     def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        ts, scalar = _times(t)
+        ts, scalar = as_times(t)
         p, v = self._eval(ts)
         return (p[0], v[0]) if scalar else (p, v)
 
@@ -57,11 +67,11 @@ class Trajectory:
 
 
 class _Builtin(Trajectory):
-    """A built-in path, held as the plain numbers of :func:`_kernels.trajectory_at_into`
-    (one formula for the scalar, the vector and the compiled controller tick). Built once:
-    its attributes are read-only."""
+    """A built-in curve, held as the plain numbers of :func:`_kernels.trajectory_at_into`
+    (one formula for the scalar, the vector and the compiled controller tick;
+    :func:`curve_code`). Built once: its attributes are read-only."""
 
-    _kind = K.TRAJ_NONE
+    _kind = TRAJ_NONE
     _names = ("size", "time")  # the names of its size and of its period (or edge time)
     # set once by _build (and those of _names by each subclass)
     _code: np.ndarray
@@ -112,7 +122,7 @@ class _Builtin(Trajectory):
         return cls.at_into is _Builtin.at_into and cls._eval is _Builtin._eval
 
     def at_into(self, t: float, p: np.ndarray, v: np.ndarray) -> None:
-        K.trajectory_at_into(self._code, float(t), p, v)
+        trajectory_at_into(self._code, float(t), p, v)
 
     def _path_code(self) -> np.ndarray | None:
         """The code a task's compiled reference evaluates (None: evaluated in Python)."""
@@ -121,14 +131,14 @@ class _Builtin(Trajectory):
     def _eval(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p = np.empty((len(t), 3))
         v = np.empty((len(t), 3))
-        K.trajectory_eval_into(self._code, t, p, v)
+        trajectory_eval_into(self._code, t, p, v)
         return p, v
 
 
 class Circle(_Builtin):
     """``c + Rx(tilt)[ρ cos ωt, ρ sin ωt, 0]`` with ``ω = 2π/period`` (Sec. VII-B)."""
 
-    _kind = K.TRAJ_CIRCLE
+    _kind = TRAJ_CIRCLE
     _names = ("radius", "period")
     radius: float
     period: float
@@ -141,7 +151,7 @@ class Infinity(_Builtin):
     """The lemniscate of Gerono ``x⁴ = a²(x² − y²)`` as ``(a sin s, a sin s cos s)``,
     ``s = 2πt/period``, tilted about x and centred at ``c`` (Sec. VII-C)."""
 
-    _kind = K.TRAJ_INFINITY
+    _kind = TRAJ_INFINITY
     _names = ("a", "period")
     a: float
     period: float
@@ -155,13 +165,20 @@ class Square(_Builtin):
     constant speed, ``edge_time`` per edge; the velocity switches at the corners (Sec. VII-D).
     At a corner time the velocity of the edge that starts there is returned."""
 
-    _kind = K.TRAJ_SQUARE
+    _kind = TRAJ_SQUARE
     _names = ("side", "edge_time")
     side: float
     edge_time: float
 
     def __init__(self, center, side: float, tilt_deg: float = 0.0, edge_time: float = 0.3):
         self._build(center, side, tilt_deg, edge_time)
+
+
+def curve_code(traj: object) -> np.ndarray | None:
+    """The code of ``traj`` when it is a built-in curve (:class:`Circle`, :class:`Infinity`,
+    :class:`Square`) that the compiled controller tick evaluates itself (``TRAJ_*``), else
+    None (any other path, or a subclass that evaluates itself differently)."""
+    return traj._code if isinstance(traj, _Builtin) and traj._compiled() else None
 
 
 @dataclass
@@ -201,7 +218,7 @@ class FromSamples(Trajectory):
         self._dspline = self._spline.derivative()
         # the same spline as a task's compiled reference evaluates it (PATH_SPLINE)
         c = np.ascontiguousarray(self._spline.c, dtype=np.float64)
-        self._code = np.concatenate([[K.PATH_SPLINE, t.size], t, c.ravel()])
+        self._code = np.concatenate([[PATH_SPLINE, t.size], t, c.ravel()])
         self._code.setflags(write=False)
 
     def _path_code(self) -> np.ndarray:

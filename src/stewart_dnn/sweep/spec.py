@@ -45,7 +45,7 @@ from ..scenario import (
     Scenario,
 )
 from ..solvers import NEURAL
-from ..tasks import HeightTask, OrientationTask, PointingTask, PoseTask, PositionTask, Task
+from ..tasks import Task
 from ..trajectories import Circle, Infinity, Square, Trajectory
 
 __all__ = ["SweepError", "SweepSpec", "Cell", "Axis", "SHIPPED", "PERTURB", "SAMPLE_COLUMN",
@@ -105,26 +105,16 @@ def _traj_params(traj: Trajectory) -> dict[str, float]:
 
 # A task's gains, swept as ``tasks[i].<gain>`` (the built-in kinds on paths; docs/tasks.md).
 _TASK_KEY = re.compile(r"tasks\[(\d+)\]\.(\w+)\Z")
-_GAIN_NAMES = ("gain", "rotation_gain", "axis_gain")
-_GAIN_TASKS = (PositionTask, HeightTask, OrientationTask, PoseTask, PointingTask)
 
 
 def _task_gains(task: Task) -> tuple[str, ...]:
     """The gains of a built-in task that a sweep can set (none for other tasks)."""
-    if not isinstance(task, _GAIN_TASKS):
-        return ()
-    return tuple(g for g in _GAIN_NAMES if is_number(getattr(task, g, None)))
+    return tuple(task.gains)
 
 
 def _rebuild_task(task: Task, changes: dict[str, float]) -> Task:
-    """``task`` built again with its constructor's arguments read back from its attributes
-    (the path of a task on a path) and ``changes`` applied."""
-    params = list(inspect.signature(type(task).__init__).parameters)[1:]
-    kw = {p: getattr(task, p, None) for p in params}
-    if kw[params[0]] is None:  # a path-or-rate first argument: this task is on its path
-        kw[params[0]] = task.path  # type: ignore[attr-defined]
-    kw.update(changes)
-    return type(task)(**kw)
+    """``task`` built again with ``changes`` applied to its gains."""
+    return task.with_gains(**changes)
 
 
 def _rebuild_trajectory(traj: Trajectory, changes: dict[str, float]) -> Trajectory:

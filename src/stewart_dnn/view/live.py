@@ -89,25 +89,10 @@ def live_stack(tasks: Sequence[Task], pose: Pose) -> tuple[list[Task], list[int]
     ``p + R e'``, the rotation ``R``; a pointing task's direction ``u_d = R a'``), gains and
     offsets kept; and the indices of those tasks (what the live target steers, with
     :meth:`Controller.hold_reference`). Other tasks are kept as they are."""
-    from ..paths import FixedRotation, Point, PosePath
-    from ..tasks import OrientationTask, PointingTask, PoseTask, PositionTask
-
-    p, R = np.asarray(pose.position), np.asarray(pose.rotation)
     out: list[Task] = []
     steered: list[int] = []
     for i, task in enumerate(tasks):
-        new: Task | None = None
-        if isinstance(task, PoseTask) and task.path is not None:
-            new = PoseTask(PosePath(Point(p + R @ task.offset), FixedRotation(R)), task.gain,
-                           task.rotation_gain, task.offset)
-        elif isinstance(task, PointingTask):
-            new = PointingTask(task.axis, Point(p + R @ task.offset),
-                               direction=FixedRotation(R), offset=task.offset,
-                               gain=task.gain, axis_gain=task.axis_gain)
-        elif isinstance(task, PositionTask) and task.path is not None:
-            new = PositionTask(Point(p + R @ task.offset), task.offset, task.gain)
-        elif isinstance(task, OrientationTask) and task.path is not None:
-            new = OrientationTask(FixedRotation(R), task.gain)
+        new = task.held_at(pose)
         if new is not None:
             steered.append(i)
         out.append(task if new is None else new)
@@ -340,12 +325,9 @@ class LiveLoop(LiveCommands):
             self._lock(leg, False)
 
     def _hold(self, i: int, p: np.ndarray, R: np.ndarray | None) -> None:
-        from ..tasks import OrientationTask, PointingTask, PoseTask
-
         task = self.scenario.tasks[i]
-        self.controller.hold_reference(
-            i, None if isinstance(task, OrientationTask) else p,
-            R if isinstance(task, (PoseTask, PointingTask, OrientationTask)) else None)
+        self.controller.hold_reference(i, None if task.tool_point is None else p,
+                                       None if task.tool_axes is None else R)
 
     def _snapshot(self, tick: int, t: float, tau: np.ndarray, status: str,
                   lag: float = 0.0) -> Snapshot:

@@ -65,13 +65,11 @@ def tool_of(tasks: object) -> tuple[np.ndarray, np.ndarray | None] | None:
     """The tool of a task stack: ``(e', a')`` (platform frame) of its first pointing task,
     ``(e', None)`` of its first other point task on a path (pose, position), ``None``
     when it has none."""
-    from ..tasks import PointingTask, PoseTask, PositionTask
-
     for task in tasks if isinstance(tasks, (list, tuple)) else ():
-        if isinstance(task, PointingTask):
-            return np.array(task.offset), np.array(task.axis)
-        if isinstance(task, (PoseTask, PositionTask)) and task.path is not None:
-            return np.array(task.offset), None
+        if task.tool_point is not None:  # the first point task; a pointing task's one axis
+            axes = task.tool_axes
+            return (np.array(task.tool_point),
+                    np.array(axes[0]) if axes is not None and len(axes) == 1 else None)
     return None
 
 
