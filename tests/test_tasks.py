@@ -620,3 +620,149 @@ def test_compiled_extra_tasks_run_in_the_compiled_loop():
     assert fast.metrics["max_gap_to_exact"] < 1e-9
     free = simulate(sc, compare_exact=False)
     assert np.abs(fast.series["theta"]).max() < 1e-3 * np.abs(free.series["theta"]).max()
+
+
+# ---------------------------------------------------------------- what a run reads of a task
+def test_gains_and_offsets_are_keywords_in_one_order():
+    import inspect
+
+    circle = Circle([0, 0, 1.0], 0.05, 0.0, 2.0)
+    for kind in (PositionTask, HeightTask, OrientationTask, PoseTask, PointingTask):
+        params = inspect.signature(kind).parameters
+        keywords = [n for n, p in params.items() if p.kind is p.KEYWORD_ONLY]
+        firsts = [n for n, p in params.items() if p.kind is p.POSITIONAL_OR_KEYWORD]
+        assert firsts == (["axis", "path"] if kind is PointingTask else ["path"]), kind
+        order = [n for n in ("gain", "rotation_gain", "axis_gain", "offset") if n in keywords]
+        assert [n for n in keywords if n in order] == order, kind
+    with pytest.raises(TypeError):
+        PositionTask(circle, [0.0, 0.0, 0.1])  # the old (path, offset, gain)
+    with pytest.raises(TypeError):
+        HeightTask(circle, 5.0)  # the old (rate, gain, offset)
+
+
+def test_a_constant_rate_is_the_first_argument_as_numbers():
+    pose = _random_pose()
+    for task, rate in ((PositionTask([0.1, 0.2, 0.3]), [0.1, 0.2, 0.3]),
+                       (OrientationTask([0.0, 0.1, 0.0]), [0.0, 0.1, 0.0]),
+                       (PoseTask(np.arange(6.0)), np.arange(6.0)), (HeightTask(0.2), [0.2])):
+        assert task.path is None and task.rows == len(rate)
+        # a Python task, but for the shorthand's own position task (the compiled tick's α)
+        assert (task.compiled_form() is None) == (task.kind != "position")
+        np.testing.assert_array_equal(task.matrices(pose)[1], rate)
+        R = np.eye(3)
+        rotation, point = task.reference(0.0, R)
+        assert rotation is R and point is None
+        assert task.errors(np.zeros(1), np.zeros((1, 3)), np.eye(3)[None]) == {}
+        assert task.tool_point is None and task.tool_axes is None and task.held_at(pose) is None
+        with pytest.raises(ValueError, match="has no task record"):
+            task.record  # noqa: B018
+
+
+def test_each_kind_says_what_it_places_and_measures():
+    tasks = _path_tasks()
+    off = tasks["position"].offset
+    assert not np.array_equal(off, np.zeros(3))
+    expect = {"position": (off, None, ("p_d", "v_d", "error")),
+              "orientation": (None, np.eye(3), ("orientation_error_deg",)),
+              "pose": (off, np.eye(3), ("p_d", "v_d", "error", "orientation_error_deg")),
+              "pointing": (off, tasks["pointing"].axis[None], ("p_d", "v_d", "error",
+                                                               "axis_error_deg")),
+              "height": (None, None, ()), "linear": (None, None, ())}
+    t = np.linspace(0.0, 1.0, 7)
+    P = np.tile(HOME.position, (7, 1))
+    Rs = np.tile(np.eye(3), (7, 1, 1))
+    for kind, (point, axes, names) in expect.items():
+        task = tasks[kind]
+        for got, want in ((task.tool_point, point), (task.tool_axes, axes)):
+            assert (got is None) == (want is None), kind
+            if want is not None:
+                np.testing.assert_array_equal(got, want)
+        errors = task.errors(t, P, Rs)
+        assert tuple(errors) == task.error_names == names, kind
+        if "error" in errors:
+            pd, _ = task.path(t)
+            np.testing.assert_allclose(errors["error"], pd - (P + off), atol=1e-15)
+
+
+def test_a_stack_starts_where_its_tasks_have_no_error():
+    from stewart_dnn.tasks import reference_pose, task_errors
+
+    tasks = _path_tasks()
+    for kind in ("position", "orientation", "pose", "pointing"):
+        stack = [tasks[kind]]
+        t = 0.37
+        pose = reference_pose(stack, t, HOME)
+        errors = task_errors(stack, np.array([t]), pose.position[None], pose.rotation[None])
+        for name, value in errors.items():
+            if name in ("error", "orientation_error_deg", "axis_error_deg"):
+                np.testing.assert_allclose(value, 0.0, atol=1e-9, err_msg=f"{kind} {name}")
+        if kind == "orientation":  # sets only the rotation: the position is start's
+            np.testing.assert_array_equal(pose.position, HOME.position)
+    # the first point task sets the point; each, in turn, what it controls of the rotation
+    both = [tasks["orientation"], tasks["position"]]
+    pose = reference_pose(both, 0.2)
+    np.testing.assert_array_equal(pose.rotation, tasks["orientation"].path(0.2)[0])
+    np.testing.assert_allclose(pose.transform(tasks["position"].offset),
+                               tasks["position"].path(0.2)[0], atol=1e-15)
+    errors = task_errors(both, np.array([0.2]), pose.position[None], pose.rotation[None])
+    assert list(errors) == ["orientation_error_deg", "p_d", "v_d", "error"]
+
+
+def test_the_desired_direction_is_a_unit_vector_from_the_tool_point():
+    task = _path_tasks()["pointing"]
+    t = np.linspace(0.0, 2.0, 9)
+    u = task.desired_direction(t)
+    q = task.target(t)[0] - task.path(t)[0]
+    np.testing.assert_allclose(u, q / np.linalg.norm(q, axis=1)[:, None], atol=1e-15)
+    np.testing.assert_allclose(task.desired_direction(0.5), task.desired_direction(t)[2],
+                               atol=1e-15)
+    rot = SineRotation([5.0, 4.0, 3.0], 1.0)
+    turned = PointingTask([0.0, 0.0, 1.0], Circle([0, 0, 1.0], 0.05), direction=rot)
+    np.testing.assert_allclose(turned.desired_direction(t), rot(t)[0][:, :, 2], atol=1e-15)
+
+
+def test_a_task_held_at_a_pose_has_no_error_there_and_keeps_its_gains():
+    pose = _random_pose()
+    for kind, task in _path_tasks().items():
+        held = task.held_at(pose)
+        if kind in ("height", "linear"):
+            assert held is None
+            continue
+        assert type(held) is type(task) and held.gains == task.gains
+        errors = held.errors(np.array([0.0, 1.0]), np.tile(pose.position, (2, 1)),
+                             np.tile(pose.rotation, (2, 1, 1)))
+        for name in ("error", "orientation_error_deg", "axis_error_deg"):
+            if name in errors:
+                np.testing.assert_allclose(errors[name], 0.0, atol=1e-9, err_msg=kind)
+        A2, alpha = held.rows_at(1.0, pose)  # and no feedback there
+        np.testing.assert_allclose(alpha, 0.0, atol=1e-9, err_msg=kind)
+
+
+def test_with_gains_changes_only_the_gains_of_the_record():
+    for kind, task in _path_tasks().items():
+        if kind == "linear":
+            assert task.gains == {}
+            with pytest.raises(ValueError, match="gain: not a gain of LinearTask"):
+                task.with_gains(gain=1.0)
+            continue
+        changes = {name: value + 1.5 for name, value in task.gains.items()}
+        new = task.with_gains(**changes)
+        assert new.gains == changes and type(new) is type(task)
+        a, b = task.record, new.record
+        assert b[K.TK_GAIN] != a[K.TK_GAIN] or b[K.TK_GAIN_R] != a[K.TK_GAIN_R]
+        keep = np.ones(a.size, dtype=bool)
+        keep[[K.TK_GAIN, K.TK_GAIN_R]] = False
+        np.testing.assert_array_equal(a[keep], b[keep])
+        only = task.with_gains(gain=7.0)  # the other gains stay what they were
+        assert only.gains == {**task.gains, "gain": 7.0}
+    with pytest.raises(ValueError, match="axis_gain: not a gain of PoseTask"):
+        _path_tasks()["pose"].with_gains(axis_gain=1.0)
+
+
+def test_a_user_task_has_no_reference_by_default():
+    task = HoldYawTask(1.0)
+    R = np.eye(3)
+    rotation, point = task.reference(0.0, R)
+    assert rotation is R and point is None and task.held_at(HOME) is None
+    assert task.errors(np.zeros(1), np.zeros((1, 3)), np.eye(3)[None]) == {}
+    assert task.tool_point is None and task.tool_axes is None and task.gains == {}

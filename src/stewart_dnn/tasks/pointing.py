@@ -60,15 +60,16 @@ class PointingTask(BuiltinTask):
     gain: float
     axis_gain: float
     offset: np.ndarray
+    _given_axis: np.ndarray
 
     def __init__(self, axis: object, path: Trajectory, *, target: object = None,
                  direction: object = None, gain: float = 0.0, axis_gain: float | None = None,
                  offset: object = None) -> None:
-        a = as_vector(axis, 3, "axis")
-        na = float(np.linalg.norm(a))
+        given = as_vector(axis, 3, "axis")
+        na = float(np.linalg.norm(given))
         if not na > 0:
             raise ValueError("axis: expected a non-zero direction in the platform frame")
-        a = a / na
+        a = given / na
         path = position_path(path, "path")
         off = check_offset(offset)
         gain = check_gain(gain, "gain")
@@ -84,7 +85,7 @@ class PointingTask(BuiltinTask):
             rot = _direction(direction, path, a)
             dir_code = rotation_code(rot)
         self._point_path(path, (gain, gain_a), off, code_block(dir_code), tool_axis=a,
-                         axis=a, path=path, target=tgt, direction=rot, gain=gain,
+                         axis=a, _given_axis=given, path=path, target=tgt, direction=rot, gain=gain,
                          axis_gain=gain_a, offset=off)
 
     def desired_direction(self, t: float | np.ndarray,
@@ -145,7 +146,8 @@ class PointingTask(BuiltinTask):
                               "direction": None if self.target is not None else self.direction,
                               "gain": self.gain, "axis_gain": self.axis_gain,
                               "offset": self.offset, **changes}
-        return PointingTask(self.axis, kw.pop("path"), **kw)
+        # the axis as given: normalised again, a unit axis could move by a rounding
+        return PointingTask(self._given_axis, kw.pop("path"), **kw)
 
 
 def _target(target: object) -> Trajectory:
