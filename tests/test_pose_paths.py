@@ -103,6 +103,17 @@ def test_fixed_paths():
     np.testing.assert_array_equal(pose(0.3)[0], Circle([0, 0, 1], 0.1, 0.0, 2.0)(0.3)[0])
 
 
+def test_every_rotation_path_has_its_compiled_code():
+    from stewart_dnn._kernels import ROT_CONST, ROT_SINE, ROT_SPLINE
+    from stewart_dnn.paths import rotation_code
+
+    t, _, rot = _samples()
+    for path, kind in ((FixedRotation(), ROT_CONST), (SineRotation(2.0), ROT_SINE),
+                       (RotationSamples(t, rot), ROT_SPLINE)):
+        code = rotation_code(path)
+        assert code[0] == kind and not code.flags.writeable
+
+
 @pytest.mark.parametrize("make, match", [
     (lambda: PoseSamples([0, 1, 1], np.zeros((3, 3)), np.tile([0, 0, 0, 1.0], (3, 1))),
      r"t: sample times must be strictly increasing; entry 2"),

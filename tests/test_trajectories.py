@@ -158,3 +158,26 @@ def test_builtin_paths_survive_pickle_and_copies_read_only(traj):
             other.center[0] = 5.0
         with pytest.raises(AttributeError):
             del other.center
+
+
+def test_the_compiled_tick_evaluates_a_builtin_curve_itself_unless_overridden():
+    from stewart_dnn._kernels import TRAJ_CIRCLE
+    from stewart_dnn.paths import path_code
+    from stewart_dnn.trajectories import as_times, curve_code
+
+    c = Circle([0.0, 0.0, 1.0], 0.05, 0.0, 2.0)
+    code = curve_code(c)
+    assert code is not None and code[0] == TRAJ_CIRCLE and code is path_code(c)
+
+    class Slower(Circle):  # evaluates itself differently: a Python path
+        def _eval(self, t):
+            return super()._eval(t)
+
+    assert curve_code(Slower([0.0, 0.0, 1.0], 0.05)) is None
+    samples = FromSamples([0.0, 1.0], np.zeros((2, 3)))
+    assert curve_code(samples) is None and path_code(samples) is not None  # a task's path
+    assert curve_code(FromFunction(lambda t: (np.zeros(3), np.zeros(3)))) is None
+    ts, scalar = as_times(0.5)
+    assert scalar and ts.shape == (1,)
+    with pytest.raises(ValueError, match="t: expected a number or a 1-D array"):
+        as_times(np.zeros((2, 2)))
