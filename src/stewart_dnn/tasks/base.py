@@ -285,6 +285,7 @@ class BuiltinTask(Task):
 
     kind: ClassVar[str]
     path: Any
+    gain: float
     _record: np.ndarray | None
     _python: Trajectory | None
 
@@ -367,7 +368,7 @@ class BuiltinTask(Task):
 
     @property
     def gains(self) -> dict[str, float]:
-        return {"gain": self.gain}  # type: ignore[attr-defined]
+        return {"gain": self.gain}
 
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError(f"{type(self).__name__} is read-only (build a new one)")

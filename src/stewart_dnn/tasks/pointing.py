@@ -107,7 +107,7 @@ class PointingTask(BuiltinTask):
         point's reference."""
         pd = self.path(t)[0]
         u = self.desired_direction(t, pd)
-        return turn(rotation @ self.axis, u) @ rotation, (pd, self.offset)
+        return _turn(rotation @ self.axis, u) @ rotation, (pd, self.offset)
 
     def errors(self, t: np.ndarray, P: np.ndarray, Rs: np.ndarray) -> dict[str, np.ndarray]:
         """The tool point's errors, and ``axis_error_deg``: the angle between ``R a'`` and
@@ -171,10 +171,10 @@ def _direction(direction: object, path: object, axis: np.ndarray) -> RotationPat
     u = as_vector(direction, 3, "direction")
     if not np.linalg.norm(u) > 0:
         raise ValueError("direction: expected a non-zero direction")
-    return FixedRotation(turn(axis, u / np.linalg.norm(u)))
+    return FixedRotation(_turn(axis, u / np.linalg.norm(u)))
 
 
-def turn(a: np.ndarray, u: np.ndarray) -> np.ndarray:
+def _turn(a: np.ndarray, u: np.ndarray) -> np.ndarray:
     """The smallest rotation taking the unit ``a`` to the unit ``u``."""
     w = np.cross(a, u)
     s, c = float(np.linalg.norm(w)), float(a @ u)
@@ -197,6 +197,6 @@ def roll_held(task: PointingTask, t: np.ndarray) -> PoseTask:
     the times ``t`` (so(3) cubic between them)."""
     t = np.asarray(t, dtype=np.float64)
     pd = task.path(t)[0]
-    Rd = np.array([turn(task.axis, ui) for ui in task.desired_direction(t, pd)])
+    Rd = np.array([_turn(task.axis, ui) for ui in task.desired_direction(t, pd)])
     return PoseTask(PoseSamples(t, pd, Rd), gain=task.gain, rotation_gain=task.axis_gain,
                     offset=task.offset)
