@@ -19,7 +19,7 @@ from stewart_dnn.errors import StewartDnnError
 from stewart_dnn.metrics import AFTER_SETTLE
 from stewart_dnn.plants.mujoco import MujocoPlant
 from stewart_dnn.scenario import Scenario
-from stewart_dnn.simulate import simulate
+from stewart_dnn.run import simulate
 
 
 def _config(text: str) -> dict:

@@ -78,7 +78,7 @@ from stewart_dnn.tasks import PositionTask
 
 ROOT = Path(__file__).resolve().parents[1]
 # the module, not the function of the same name that the package re-exports
-sim_mod = importlib.import_module("stewart_dnn.simulate")
+sim_mod = importlib.import_module("stewart_dnn.run")
 
 LIMIT_S = 5.0  # the default --time-limit, seconds an input
 

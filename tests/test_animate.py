@@ -11,7 +11,7 @@ from PIL import Image
 
 from stewart_dnn import StewartDnnError, cli
 from stewart_dnn.animate import animate, frame_indices, load_run
-from stewart_dnn.simulate import simulate
+from stewart_dnn.run import simulate
 
 
 @pytest.fixture(scope="module")

@@ -70,7 +70,7 @@ def test_bad_scenario_file_rejected_before_computation(tmp_path, monkeypatch):
     import importlib
 
     # the module, not the function re-exported under the same name by the package
-    sim = importlib.import_module("stewart_dnn.simulate")
+    sim = importlib.import_module("stewart_dnn.run")
 
     monkeypatch.setattr(sim, "simulate", lambda *a, **k: called.append(1))
     assert cli.main(["simulate", str(bad)]) == 2
@@ -177,7 +177,7 @@ def test_existing_nonempty_out_needs_overwrite(tmp_path, capsys):
     called = []
     import importlib
 
-    sim = importlib.import_module("stewart_dnn.simulate")
+    sim = importlib.import_module("stewart_dnn.run")
     orig = sim.simulate
     try:
         sim.simulate = lambda *a, **k: called.append(1)

@@ -57,7 +57,7 @@ def test_doc_links_lead_somewhere():
 
 
 def test_example_scenario_runs():
-    from stewart_dnn.simulate import simulate
+    from stewart_dnn.run import simulate
 
     res = simulate(str(ROOT / "examples" / "my_hexapod.toml"), duration=0.3)
     m = res.metrics

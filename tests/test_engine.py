@@ -13,7 +13,7 @@ import pytest
 from stewart_dnn import Controller, Geometry, KinematicPlant, Scenario, simulate
 from stewart_dnn import _kernels as K
 from stewart_dnn.bench import allocations_per_tick
-from stewart_dnn.simulate import simulate_batch
+from stewart_dnn.run import simulate_batch
 from stewart_dnn.trajectories import Circle, FromFunction, Infinity, Square
 
 SERIES_KEYS = ("p", "tau", "tau_solver", "r", "lambda1", "lambda2", "mu", "objective",

@@ -12,7 +12,7 @@ from stewart_dnn import solvers as S
 from stewart_dnn.controller import Controller
 from stewart_dnn.limits import LegSpeedLimit
 from stewart_dnn.qp import RHO
-from stewart_dnn.simulate import simulate
+from stewart_dnn.run import simulate
 from stewart_dnn.tasks import PositionTask
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "extending.md"

@@ -12,7 +12,7 @@ from stewart_dnn import Controller, Geometry, KinematicPlant, Scenario, simulate
 from stewart_dnn import _kernels as K
 from stewart_dnn._kernels import layout
 from stewart_dnn.limits import LegSpeedLimit, LockedLeg, StrokeLimit
-from stewart_dnn.simulate import simulate_batch
+from stewart_dnn.run import simulate_batch
 
 KERNELS = pathlib.Path(K.__file__).parent
 # the one segment whose constant is not SEG_ + its name upper-cased ("B" is SEG_B)

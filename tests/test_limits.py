@@ -21,7 +21,7 @@ from stewart_dnn.limits import (
     stack_limits,
 )
 from stewart_dnn.plants import KinematicPlant
-from stewart_dnn.simulate import simulate, simulate_batch
+from stewart_dnn.run import simulate, simulate_batch
 
 
 # ---------------------------------------------------------------- limits a user writes

@@ -19,7 +19,7 @@ from stewart_dnn.controller import Controller
 from stewart_dnn.limits import LegSpeedLimit
 from stewart_dnn.plants import make_plant, plant_probes
 from stewart_dnn.plants.mujoco import MUJOCO_DEFAULTS, MujocoPlant, import_mujoco
-from stewart_dnn.simulate import simulate
+from stewart_dnn.run import simulate
 from stewart_dnn.trajectories import FromFunction
 
 mujoco = import_mujoco()

@@ -9,7 +9,7 @@ from stewart_dnn.controller import Controller
 from stewart_dnn.limits import LegSpeedLimit
 from stewart_dnn.plants import KinematicPlant
 from stewart_dnn.scenario import Scenario
-from stewart_dnn.simulate import simulate, simulate_batch
+from stewart_dnn.run import simulate, simulate_batch
 from stewart_dnn.solvers import NEURAL, solve
 from stewart_dnn.solvers import neural as N
 
@@ -291,7 +291,7 @@ def test_a_continuous_penalty_network_passes_the_squares_corners(method):
     # At the square's corners (t = 0.3, 0.6, ... s) the reference velocity jumps; LSODA on
     # a stiff penalty network then stepped on the spot one ulp before the corner, for ever
     # (ODEPACK's "t + h = t" is a warning). It is started again just past the jump.
-    from stewart_dnn.simulate import RESTART_SKIP
+    from stewart_dnn.run import RESTART_SKIP
 
     sc = Scenario.load("square").with_overrides(duration=1.25)
     res = simulate(sc, mode="continuous", solver=method)

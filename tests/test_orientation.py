@@ -9,7 +9,7 @@ from stewart_dnn import Controller, KinematicPlant, RedundancyQP, Scenario, simu
 from stewart_dnn import _kernels as K
 from stewart_dnn.errors import ScenarioError
 from stewart_dnn.pose import paper_euler_matrix
-from stewart_dnn.simulate import simulate_batch
+from stewart_dnn.run import simulate_batch
 
 
 def _final_angle_deg(res) -> float:

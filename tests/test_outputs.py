@@ -277,7 +277,7 @@ def test_a_late_ctrl_c_still_returns_the_run(monkeypatch):
 
     from stewart_dnn.errors import Interrupted
 
-    S = importlib.import_module("stewart_dnn.simulate")  # the module, not the function
+    S = importlib.import_module("stewart_dnn.run")  # the module, not the function
     real, pressed = S.compute_metrics, []
 
     def once(*args):
@@ -295,7 +295,7 @@ def test_a_late_ctrl_c_still_returns_the_run(monkeypatch):
 
 def test_compare_exact_modes():
     from stewart_dnn import ScenarioError, simulate
-    from stewart_dnn.simulate import COMPARE_TICKS
+    from stewart_dnn.run import COMPARE_TICKS
 
     n = COMPARE_TICKS * 3 // 2 + 1  # a run longer than COMPARE_TICKS: every 2nd tick
     sampled = simulate("circle", mode="sampled", duration=(n - 1) / 1000)

@@ -18,7 +18,6 @@ from stewart_dnn.controller import REACH_FACTOR, TICK_STATUS, reach_bound
 from stewart_dnn.limits import LegSpeedLimit
 from stewart_dnn.metrics import compute_metrics, metrics_from_acc
 from stewart_dnn.pose import _ORTHO_TOL
-from stewart_dnn.simulate import _controller
 from stewart_dnn.trajectories import Circle
 
 P0 = np.array([0.04, 0.06, 1.05])
@@ -234,7 +233,7 @@ def _loop(sc: Scenario, faults, T: int, corrupt_at: int | None = None):
     """The compiled loop of ``simulate`` on ``sc`` for ``T`` ticks, with fault rows
     ``faults`` (FAULT_*), recording every tick; with ``corrupt_at``, the network state is
     overwritten with NaN before that tick (the loop run in two chunks)."""
-    ctrl = _controller(sc).packed
+    ctrl = sc.controller().packed
     ws, iw = ctrl.ws.copy(), ctrl.iw.copy()
     plant = KinematicPlant(sc.geometry, sc.initial_pose).packed.copy()
     f = np.array(faults, dtype=float).reshape(-1, K.FAULT_SIZE) if faults else \
@@ -276,7 +275,7 @@ def test_the_compiled_loop_recovers_from_glitches_and_equals_the_python_ticks():
     assert (m["invalid_input_ticks"], m["failed_ticks"]) == (3, 0)
     assert m["max_error_m"] < 0.01  # the errors are the plant's, not the glitch's
     # the same ticks through step_arrays and the plant, the glitches injected alike
-    ctrl = _controller(sc)
+    ctrl = sc.controller()
     plant = KinematicPlant(sc.geometry, sc.initial_pose)
     pose = plant.pose
     taus = []

@@ -10,7 +10,7 @@ import pytest
 
 from stewart_dnn import Geometry
 from stewart_dnn.result import Result, dumps, json_safe
-from stewart_dnn.simulate import simulate
+from stewart_dnn.run import simulate
 
 
 def strict_json(text):

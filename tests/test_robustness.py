@@ -24,7 +24,7 @@ from stewart_dnn.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "robustness"
-sim_mod = importlib.import_module("stewart_dnn.simulate")  # the module, not the function
+sim_mod = importlib.import_module("stewart_dnn.run")  # the module, not the function
 
 
 class RunReached(AssertionError):

@@ -603,7 +603,7 @@ def test_animation_draws_cranks_and_rods(tmp_path):
 
 def test_batch_and_other_solvers_run_rotary_scenarios():
     from stewart_dnn import Scenario, simulate
-    from stewart_dnn.simulate import simulate_batch
+    from stewart_dnn.run import simulate_batch
 
     sc = Scenario.load("rotary").with_overrides(duration=0.2)
     single = simulate(sc)

@@ -7,7 +7,7 @@ import pytest
 from stewart_dnn import Geometry, Scenario, leg_lengths, simulate
 from stewart_dnn.faults import Fault
 from stewart_dnn.limits import box_rows
-from stewart_dnn.simulate import simulate_batch
+from stewart_dnn.run import simulate_batch
 from stewart_dnn.trajectories import FromFunction
 
 

@@ -169,7 +169,7 @@ def penalty_scenario(sigma: str, **extra: str) -> str:
 
 @pytest.mark.parametrize("mode", ["sampled", "continuous"])
 def test_a_solver_table_sets_the_penalty_networks_sigma(tmp_path, mode):
-    from stewart_dnn.simulate import simulate
+    from stewart_dnn.run import simulate
 
     extra = {} if mode == "sampled" else {'mode = "sampled"': 'mode = "continuous"'}
     runs = []
@@ -212,7 +212,7 @@ def test_an_unknown_solver_option_is_an_error_naming_it():
 
 
 def test_simulate_batch_passes_each_scenarios_sigma():
-    from stewart_dnn.simulate import simulate, simulate_batch
+    from stewart_dnn.run import simulate, simulate_batch
 
     sc = Scenario.from_toml(penalty_scenario("100.0"))
     scs = [sc, sc.with_overrides(solver_options={"sigma": 1e4})]

@@ -6,7 +6,7 @@ import pytest
 
 from stewart_dnn import leg_lengths
 from stewart_dnn.scenario import Scenario, ScenarioError
-from stewart_dnn.simulate import simulate
+from stewart_dnn.run import simulate
 
 PAPER = {"circle": 0.015, "infinity": 0.015, "square": 0.006}
 

@@ -15,7 +15,7 @@ import pytest
 
 from stewart_dnn import cli
 from stewart_dnn.scenario import Scenario
-from stewart_dnn.simulate import simulate
+from stewart_dnn.run import simulate
 from stewart_dnn.sweep import (
     SweepError,
     feasible,
@@ -481,7 +481,7 @@ def test_a_recomputed_chunk_is_read_and_a_given_up_one_is_lost_with_its_reason(
 
 # ---------------------------------------------------------------------- the batch engine
 def test_chunk_runner_uses_the_batch_engine_and_equals_simulate(monkeypatch):
-    sim = importlib.import_module("stewart_dnn.simulate")  # the module, not the function
+    sim = importlib.import_module("stewart_dnn.run")  # the module, not the function
 
     calls = []
     real = sim.simulate_batch

@@ -10,7 +10,7 @@ from stewart_dnn.controller import Controller
 from stewart_dnn.errors import ScenarioError
 from stewart_dnn.faults import Fault
 from stewart_dnn.plants import KinematicPlant
-from stewart_dnn.simulate import simulate, simulate_batch
+from stewart_dnn.run import simulate, simulate_batch
 from stewart_dnn.tasks import (
     COMPILED_KINDS,
     CompiledTask,

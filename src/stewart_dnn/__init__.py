@@ -29,8 +29,8 @@ from .plants import KinematicPlant
 from .pose import Pose
 from .qp import RedundancyQP, Solution
 from .result import Result
+from .run import simulate, simulate_batch
 from .scenario import Scenario
-from .simulate import simulate, simulate_batch
 from .solvers import DualNeuralNetwork, minimum_speed_bound, solve
 from .tasks import (
     HeightTask,

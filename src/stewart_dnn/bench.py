@@ -42,7 +42,7 @@ from .limits import Limit
 from .plants import KinematicPlant
 from .pose import Pose
 from .scenario import Scenario
-from .simulate import simulate, simulate_batch
+from .run import simulate, simulate_batch
 from .tasks import Task
 
 K_tick = K.controller_tick_packed  # the compiled tick, as step_arrays calls it
@@ -332,11 +332,9 @@ def scenario_ticks(sc: Scenario, dt: float = 1e-3) -> Iterator[float]:
     """``step_arrays`` + ``apply`` of the network controller exactly as a sampled run of
     ``sc`` builds it (its limits, weights, length scale, orientation gain), one tick per
     ``next``: yields the tick's seconds."""
-    from .simulate import _controller
-
     run = sc.with_overrides(mode="sampled", gain=sc.sampled_gain)
     plant = KinematicPlant(run.geometry, _start(run))
-    ctrl = _controller(run)
+    ctrl = run.controller()
     yield from _closed_loop_ticks(ctrl, plant, dt)
 
 
@@ -496,7 +494,6 @@ def allocations_per_tick(ticks: int = 200) -> dict:
     import numba
 
     from .faults import Fault
-    from .simulate import _controller
 
     def per_tick(make: Callable[[int], Callable[[], object]]) -> float | None:
         counts = []
@@ -528,7 +525,7 @@ def allocations_per_tick(ticks: int = 200) -> dict:
         out["simulate_batch"][name] = per_tick(batch)
 
         def loop(n, sc=sc, boxing_only=False):
-            ctrl = _controller(sc)
+            ctrl = sc.controller()
             pose0 = _start(sc)
             plant = KinematicPlant(sc.geometry, pose0)
             p, R = np.array(pose0.position), np.array(pose0.rotation)
@@ -558,7 +555,7 @@ def _cold_start_s() -> float:
         t0 = time.perf_counter()
         import numpy as np
         from stewart_dnn import Controller, KinematicPlant, Scenario
-        from stewart_dnn.simulate import simulate
+        from stewart_dnn.run import simulate
         sc = Scenario.load("circle")
         c = Controller(sc.geometry, sc.trajectory, sc.limits, gain=50.0)
         pl = KinematicPlant(sc.geometry, sc.initial_pose)

@@ -205,7 +205,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _simulate_into(args: argparse.Namespace, sc, out: Path | None) -> int:
     from . import plots  # noqa: F401 (imported before the run: see _save_run)
     from .errors import Interrupted
-    from .simulate import simulate
+    from .run import simulate
 
     show = args.progress or (not args.json and sys.stderr.isatty())
     try:

@@ -34,7 +34,7 @@ from .pose import Pose
 from .qp import RedundancyQP
 from .result import Result
 from .scenario import PAPER_SCENARIOS, Scenario
-from .simulate import _controller, simulate
+from .run import simulate
 from .solvers import NEURAL, solve
 from .solvers.dnn import DualNeuralNetwork
 from .solvers.neural import NETWORKS, SIGMA, default_options, penalty_step, run_network
@@ -166,7 +166,7 @@ def _against_exact(sc: Scenario, t: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
     samples, ``τ*`` daqp's optimum of the QP at the sample's pose (the scenario's task,
     feedback and limits; with ``alphas``, the task velocity the method itself asked
     for)."""
-    ctrl = _controller(sc.with_overrides(solver="exact"))
+    ctrl = sc.with_overrides(solver="exact").controller()
     idx = np.unique(np.linspace(0, len(t) - 1, min(len(t), _EXACT_SAMPLES)).astype(int))
     gap_tau, gap_obj = 0.0, 0.0
     for i in idx:
@@ -253,7 +253,7 @@ def study_qp(quick: bool) -> tuple[RedundancyQP, float]:
     """One tick's QP with the speed bound active: the tight circle's (η = TIGHT_ETA) at
     the tick where the exact solver's answer is most constrained."""
     sc = Scenario.load("circle").with_overrides(eta=TIGHT_ETA, duration=0.6)
-    ctrl = _controller(sc.with_overrides(solver="exact", gain=sc.sampled_gain))
+    ctrl = sc.with_overrides(solver="exact", gain=sc.sampled_gain).controller()
     plant = KinematicPlant(sc.geometry, _pose0(sc))
     dt = 1.0 / sc.rate
     pose = plant.pose
@@ -641,7 +641,7 @@ def network_steps(steps: int = 20_000, runs: int = 5) -> dict[str, Any]:
     others, their default σ) driven from rest with an unreachable tolerance, so that a run
     takes all ``steps`` steps (the residual checks, every 10 steps, included); best of
     ``runs``, divided by the steps the kernel reports it took."""
-    from .solvers.neural import _answer, qp_arrays
+    from .solvers.neural import answer_buffers, qp_arrays
 
     qp, eps = study_qp(quick=True)
     net = DualNeuralNetwork(qp, eps)
@@ -653,7 +653,7 @@ def network_steps(steps: int = 20_000, runs: int = 5) -> dict[str, Any]:
     for method in NEURAL:
         kind = NETWORKS[method]
         d = kind.prepare(qp_arrays(qp), default_options(method))
-        s, ans, n = kind.step(d), _answer(qp.m, qp.k), kind.size(qp.m, qp.k)
+        s, ans, n = kind.step(d), answer_buffers(qp.m, qp.k), kind.size(qp.m, qp.k)
 
         def run(kind=kind, d=d, s=s, ans=ans, n=n) -> int:
             return int(kind.run(np.zeros(n), d, s, 1e-300, steps, ans)[0])

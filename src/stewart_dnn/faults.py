@@ -13,17 +13,20 @@ A scenario lists them as an array of tables::
     kind = "slow"
     eta = 0.05       # m/s: the leg's speed bound from then on (required for "slow")
 
-This module only describes and checks a fault; the controller and the plants apply it.
+This module only describes and checks a fault (and schedules it on a run's ticks); the
+controller and the plants apply it.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from ._validate import as_int, as_number
 
-__all__ = ["Fault", "FAULT_KINDS", "FAULT_KEYS"]
+__all__ = ["Fault", "FAULT_KINDS", "FAULT_KEYS", "fault_schedule"]
 
 FAULT_KINDS = ("locked", "slow")
 FAULT_KEYS = ("leg", "at", "kind", "eta")
@@ -75,3 +78,15 @@ class Fault:
             if key not in data:
                 raise ValueError(f"{key}: missing (a fault needs leg, at and kind)")
         return cls(data["leg"], data["at"], data["kind"], data.get("eta"))
+
+
+def fault_schedule(faults: Sequence[Fault], rate: float) -> list[tuple[int, int, float]]:
+    """``(tick, leg, η)`` per fault of a run at ``rate`` Hz: from its first tick at or after
+    ``at``, the leg moves at most ``η`` (0 when locked), for the plant whatever it is sent,
+    and for the controller."""
+    out = []
+    for f in faults:
+        tick = int(math.ceil(f.at * rate - 1e-9))
+        eta = 0.0 if f.kind == "locked" else float(f.eta)  # type: ignore[arg-type]
+        out.append((tick, int(f.leg), eta))
+    return out

@@ -36,7 +36,7 @@ import dataclasses
 import functools
 import math
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -52,16 +52,17 @@ from ._validate import (
     toml_loads,
 )
 from .controller import COND_THRESHOLD as DEFAULT_COND_THRESHOLD
-from .controller import warn_if_unit_dependent
+from .controller import Controller, warn_if_unit_dependent
 from .errors import KinematicsError, ScenarioError
 from .faults import Fault
 from .geometry import _SINGULAR_COND, GEOMETRY_PRESETS, Geometry
 from .kinematics import actuator_coordinates, forward_kinematics, jacobian
-from .limits import LegSpeedLimit
+from .limits import LegSpeedLimit, Limit, StrokeLimit
 from .paths import FixedRotation, Point, PosePath, PoseSamples, RotationPath, SineRotation
 from .plants import PLANTS
 from .plants.mujoco import MUJOCO_OPTION_KINDS, mujoco_options
 from .pose import Pose
+from .qp import RHO
 from .solvers import METHODS, solver_entry
 from .tasks import (
     HeightTask,
@@ -729,6 +730,34 @@ class Scenario:
         # built (and validated) once per scenario: a batch asks for it per scenario
         return LegSpeedLimit(self.eta)
 
+    def controller(self, compare_exact: bool = False, tasks: Sequence[Task] = (),
+                   limits: Sequence[Limit] = (), *, exact: bool = False) -> Controller:
+        """The controller of this scenario's sampled run: its geometry, path or task stack
+        (with ``tasks`` below), its limits — ``|τ| ≤ η`` (Sec. VII-B), the leg stroke at
+        velocity level over one control period when ``stroke``, then ``limits`` — and its
+        solver and settings. ``compare_exact``: each tick's QP solved exactly too.
+        ``exact=True``: the reference the compiled loop's exact comparison is made with —
+        the same QP every tick, solved exactly (daqp), an infeasible one relaxed (note 8),
+        whatever ``polish`` says, and no condition monitoring."""
+        stack = list(self.tasks) or self.trajectory
+        own: list[Limit] = list(self.limits)
+        if self.stroke:
+            own.append(StrokeLimit(1.0 / self.rate, self.stroke_margin))
+        settings: dict[str, Any] = dict(
+            gain=self.gain, L1=self.L1, L2=self.L2, eps=self.eps, tol=self.tol,
+            max_iter=self.max_iter, orientation_gain=self.orientation_gain,
+            orientation_ref=self.initial_pose.rotation, length_scale=self.length_scale)
+        if exact:
+            return Controller(self.geometry, stack, [*own, *limits], solver="exact",
+                              tasks=tasks, cond_threshold=0.0, **settings)
+        return Controller(self.geometry, stack, [*own, *limits], solver=self.solver,
+                          tasks=tasks, solver_options=self.solver_options,
+                          compare_exact=compare_exact, polish=self.polish,
+                          cond_threshold=self.cond_threshold,
+                          # polish = false asks for the paper's network alone (note 7): no
+                          # polish, and no relaxation either (note 8)
+                          rho=RHO if self.polish else 0.0, **settings)
+
     def with_overrides(self, **overrides: Any) -> Scenario:
         """A copy with some fields replaced; ``None`` values are ignored; unknown names fail."""
         fields = {f.name for f in dataclasses.fields(self)}
@@ -781,7 +810,7 @@ class Scenario:
             else self.paper_max_error_m * s,
             length_scale=s * (self.length_scale or 1.0))
 
-    def _sampled_network(self) -> Scenario:
+    def sampled_network(self) -> Scenario:
         """``with_overrides(mode="sampled", solver="dnn", gain=sampled_gain)`` for a batch:
         only the checks that depend on those three fields run again (the rest passed when
         this scenario was built)."""

@@ -72,7 +72,7 @@ def _plant() -> None:
 
 def _simulate(mode: str) -> Callable[[], None]:
     def run() -> None:
-        from .simulate import simulate
+        from .run import simulate
 
         simulate("circle", mode, duration=0.004, rate=1000.0)
     return run
@@ -80,7 +80,7 @@ def _simulate(mode: str) -> Callable[[], None]:
 
 def _batch() -> None:
     from .scenario import Scenario
-    from .simulate import simulate_batch
+    from .run import simulate_batch
 
     sc = Scenario.load("circle").with_overrides(duration=0.004, rate=1000.0)
     simulate_batch([sc, sc.with_overrides(eta=0.2)], record="metrics")
@@ -89,7 +89,7 @@ def _batch() -> None:
 def _neural_runs() -> None:
     """The neural solvers' compiled loops (docs/neural-solvers.md): one run and a batch."""
     from .scenario import Scenario
-    from .simulate import simulate, simulate_batch
+    from .run import simulate, simulate_batch
 
     sc = Scenario.load("circle").with_overrides(duration=0.004, rate=1000.0, solver="lvi")
     simulate(sc, "sampled")
@@ -106,7 +106,7 @@ def _solvers() -> None:
     from .limits import LegSpeedLimit
     from .pose import Pose
     from .scenario import Scenario
-    from .simulate import simulate
+    from .run import simulate
     from .solvers import NEURAL, solve
     from .trajectories import Circle
 
@@ -127,7 +127,7 @@ def _scenarios(*names: str) -> Callable[[], None]:
     what a task stack or a rotary rig calls beyond the tick and the loop (its paths and
     rows evaluated from Python at construction and for the metrics, the servo IK)."""
     def run() -> None:
-        from .simulate import simulate
+        from .run import simulate
 
         for name in names:
             simulate(name, duration=0.004, rate=1000.0)

@@ -18,26 +18,26 @@ their sources, in ``docs/neural-solvers.md``:
 Each solver ``solve_*(qp, **options)`` runs its network to rest by forward Euler from
 ``state0`` (warm start; zero by default) within ``max_iter`` steps and returns a
 :class:`~stewart_dnn.qp.Solution` whose ``state`` is the network's state. :data:`NETWORKS`
-describes each network for the continuous runs (``solve_ivp``) of :func:`continuous_run`.
+describes each network for the continuous runs (LSODA) of :mod:`stewart_dnn.run.continuous`.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from .._kernels import kkt_residuals_into
 from .._kernels import neural as NK
 from ..qp import RedundancyQP, Solution
 
 __all__ = ["solve_penalty", "solve_kennedy_chua", "solve_lvi", "solve_sdnn", "NETWORKS",
            "NeuralNetworkKind", "qp_arrays", "penalty_energy_arrays",
            "penalty_gradient_arrays", "lvi_map_arrays", "lvi_derivative_arrays",
-           "sdnn_matrices", "sdnn_derivative_arrays", "penalty_step", "continuous_run",
-           "SIGMA", "KC_GAIN", "run_network"]
+           "sdnn_matrices", "sdnn_derivative_arrays", "penalty_step", "answer_buffers",
+           "kkt_residual", "SIGMA", "KC_GAIN", "run_network"]
 
 #: The penalty method's default σ (Λ ~ I): a rest point ~1e-4 of the answer away.
 SIGMA = 1e4
@@ -54,8 +54,17 @@ def qp_arrays(qp: RedundancyQP) -> NK.QPArrays:
                        c(qp.B).reshape(-1, 6), c(qp.b), c(qp.L1), c(qp.L2))
 
 
-def _answer(m: int, k: int) -> NK.NetAnswer:
+def answer_buffers(m: int, k: int) -> NK.NetAnswer:
+    """Room for a network's answer (pose rate, τ, multipliers, KKT residuals) on a QP of
+    ``m`` task and ``k`` limit rows."""
     return NK.NetAnswer(np.empty(6), np.empty(6), np.zeros(6 + m + k), np.zeros(7))
+
+
+def kkt_residual(q: NK.QPArrays, ans: NK.NetAnswer) -> float:
+    """The largest KKT residual of eq (24) of ``ans`` on ``q`` (each one into ``ans.kkt``)."""
+    m, lam = q.A2.shape[0], ans.lam
+    return float(kkt_residuals_into(q, ans.pose_rate, ans.tau, lam[:6], lam[6:6 + m],
+                                    lam[6 + m:], 0.0, ans.kkt))
 
 
 # ---------------------------------------------------------------- array wrappers (tests)
@@ -261,7 +270,7 @@ def run_network(qp: RedundancyQP, method: str, state0: np.ndarray | None = None,
             raise ValueError(f"state0: expected {n} finite numbers for {method!r}, got shape "
                              f"{np.shape(state0)}")
     s = kind.step(d)
-    ans = _answer(qp.m, qp.k)
+    ans = answer_buffers(qp.m, qp.k)
     it, res = kind.run(y, d, s, float(tol), int(max_iter), ans)
     return y, ans, int(it), float(res), s
 
@@ -310,107 +319,3 @@ def solve_sdnn(qp: RedundancyQP, state0: np.ndarray | None = None, tol: float = 
     """Liu–Wang's simplified dual network [23] run until its eq (24) residual is ``≤ tol``.
     ``state0``: ``u`` (one entry per row of 23d; ``μ = −u``)."""
     return _solve("sdnn", qp, state0, tol, max_iter)
-
-
-# ------------------------------------------------------------ the continuous loop
-def continuous_run(sc: Any, progress: Callable[[float], None] | None = None) -> Any:
-    """A continuous run (as ``simulate(..., mode="continuous")`` runs eq 33) of network
-    ``sc.solver``: the network ODE (time constant ``ε``) and the legs ``ṙ = τ`` one ODE
-    system integrated by LSODA, the QP of eq (23) rebuilt at the forward kinematics of the
-    legs at each evaluation. The penalty networks use ``sc.solver_options``' σ, or their
-    default."""
-    from .. import _kernels as K
-    from ..controller import length_scaled_weight
-    from ..errors import KinematicsError, ScenarioError
-    from ..kinematics import fk_tolerance
-    from ..limits import stack_limits
-    from ..metrics import compute_metrics
-    from ..plants import KinematicPlant
-    from ..result import Result
-    from ..simulate import _build, _lsoda, _record
-    from ..tasks import PositionTask, stack_tasks
-
-    kind = NETWORKS[sc.solver]
-    g = sc.geometry
-    a, bp = g.base_points, g.platform_points
-    fk_tol = fk_tolerance(g)
-    pose0 = sc.initial_pose
-    plant = KinematicPlant(g, pose0)
-    A2, _ = stack_tasks([PositionTask(np.zeros(3))], pose0)
-    A2 = np.ascontiguousarray(A2)
-    B, b = stack_limits(sc.limits, g, pose0)
-    B, b = np.ascontiguousarray(B, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
-    L1 = np.ascontiguousarray(length_scaled_weight(sc.L1, sc.length_scale))
-    L2 = np.eye(6) if sc.L2 is None else np.ascontiguousarray(sc.L2, dtype=np.float64)
-    m, k = A2.shape[0], B.shape[0]
-    n = kind.size(m, k)
-    A1, rr, alpha, pd, vd = np.empty((6, 6)), np.empty(6), np.empty(3), np.empty(3), np.empty(3)
-    pref = np.zeros(6)
-    Rref = np.ascontiguousarray(pose0.rotation)
-    q = NK.QPArrays(A1, A2, alpha, pref, B, b, L1, L2)
-    opts = {**default_options(sc.solver), **getattr(sc, "solver_options", {})}
-    last = [np.array(pose0.position), np.array(pose0.rotation)]
-    ans = _answer(m, k)
-    t_report = [0.0]
-
-    def at(t: float, r: np.ndarray):
-        p, R = last[0].copy(), last[1].copy()
-        res, _, status = K.forward_kinematics_into(a, bp, r, p, R, fk_tol, K.PLANT_FK_ITER)
-        if status != 0:
-            raise KinematicsError(f"t = {t:.4f} s: the legs reached lengths with no pose "
-                                  f"(residual {res:.3g} m)")
-        last[0], last[1] = p, R
-        K.jacobian_into(a, bp, p, R, A1, rr)
-        sc.trajectory.at_into(t, pd, vd)
-        K.position_task_into(p, R, np.zeros(3), pd, vd, sc.gain, A2, alpha)
-        K.preferred_rate_into(R, Rref, sc.orientation_gain, pref)
-        return p, R, kind.prepare(q, opts)
-
-    def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        x = np.ascontiguousarray(y[:n])
-        _, _, d = at(t, y[n:])
-        if progress is not None and t - t_report[0] > 0.05 * sc.duration:
-            t_report[0] = t
-            progress(t / sc.duration)
-        out = np.empty(n + 6)
-        kind.derivative(x, d, sc.eps, out[:n])
-        kind.output(x, d, ans)
-        out[n:] = ans.tau
-        return out
-
-    n_samples = int(round(sc.duration * sc.rate)) + 1
-    ts = np.linspace(0.0, sc.duration, n_samples)
-    y0 = np.concatenate([np.zeros(n), plant.lengths])
-    wall0 = time.perf_counter()
-    # the settings of simulate's continuous run of eq (33): max_step = ε, rtol 1e-8
-    sol_t, sol_y, nfev, failure, stopped, restarts = _lsoda(
-        rhs, y0, ts, rtol=1e-8, atol=1e-10 * g.length_unit, max_step=sc.eps)
-    wall = time.perf_counter() - wall0
-    if failure:
-        raise ScenarioError(f"the ODE solver failed: {failure}")
-    last[0], last[1] = np.array(pose0.position), np.array(pose0.rotation)
-    ps, Rs, taus, objs, lams, kkts = [], [], [], [], [], []
-    for t, y in zip(sol_t, sol_y.T, strict=True):
-        x = np.ascontiguousarray(y[:n])
-        p, R, d = at(t, y[n:])
-        kind.output(x, d, ans)
-        ps.append(p)
-        Rs.append(R)
-        taus.append(ans.tau.copy())
-        lams.append(ans.lam.copy())
-        kkts.append(float(NK._kkt_into(q, ans)))
-        e = ans.pose_rate - pref
-        objs.append(0.5 * e @ L1 @ e + 0.5 * ans.tau @ L2 @ ans.tau)
-    nk = len(ps)
-    sol_t, sol_y = sol_t[:nk], sol_y[:, :nk]
-
-    def build(stopped: bool) -> Any:
-        series = _record(sc, sol_t, np.array(ps), Rs, sol_y[n:].T, np.array(taus),
-                         np.array(lams), m, {"tau_solver": np.array(taus),
-                                             "objective": np.array(objs)})
-        extra = {"ode_evaluations": int(nfev), "ode_method": "LSODA",
-                 "ode_restarts": restarts, "max_kkt_residual": float(max(kkts))}
-        return Result(sc, series, compute_metrics(sc, series, wall, extra),
-                      "interrupted" if stopped else "ok", "")
-
-    return _build(build, stopped)

@@ -46,7 +46,7 @@ LP_CHECKS = 200  # clipped ticks checked by an LP per cell at most (largest clip
 
 def _batch_engine() -> Callable | None:
     try:
-        from ..simulate import simulate_batch
+        from ..run import simulate_batch
     except ImportError:  # an engine without the batch runner: cells run one by one
         return None
     return simulate_batch
@@ -135,7 +135,7 @@ def run_chunk(items: Sequence[tuple[str, Scenario, bool]]) -> list[dict]:
 
 
 def _run_chunk(items: Sequence[tuple[str, Scenario, bool]]) -> list[dict]:
-    from ..simulate import simulate
+    from ..run import simulate
 
     batch = _batch_engine()
     if batch is not None and items and all(_batchable(sc, ce) for _, sc, ce in items):
@@ -158,7 +158,7 @@ def _run_chunk(items: Sequence[tuple[str, Scenario, bool]]) -> list[dict]:
 
 def _run_single(cell_id: str, sc: Scenario, compare_exact: bool) -> dict:
     """One cell with :func:`simulate` (and the LP check of its clipped ticks): its row."""
-    from ..simulate import simulate
+    from ..run import simulate
 
     try:
         res = simulate(sc, compare_exact=compare_exact)
@@ -202,7 +202,7 @@ def _metric_names(plants: Iterable[str] = frozenset(),
                   stacks: Iterable[Scenario] = ()) -> set[str]:
     """Every metric key a run can report (one tiny run in each mode and on each plant, and
     of each kind of task stack among ``stacks``: its orientation or axis errors)."""
-    from ..simulate import simulate
+    from ..run import simulate
 
     sc = Scenario.load("circle").with_overrides(duration=0.01)
     names = set(simulate(sc, mode="sampled", compare_exact=True).metrics)

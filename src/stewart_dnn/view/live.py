@@ -239,8 +239,6 @@ class LiveLoop(LiveCommands):
     :mod:`stewart_dnn.view.process`)."""
 
     def __init__(self, scenario: str | Path | LiveSetup, plant: str = "kinematic") -> None:
-        from ..simulate import _controller
-
         setup = scenario if isinstance(scenario, LiveSetup) else LiveSetup.of(scenario, plant)
         sc = setup.scenario
         self.setup = setup
@@ -254,7 +252,7 @@ class LiveLoop(LiveCommands):
         self.offset = setup.offset
         self.target = Target(setup.target0)
         self.target0 = self.target.position_now
-        self.controller = _controller(sc.with_overrides(trajectory=self.target))
+        self.controller = sc.with_overrides(trajectory=self.target).controller()
         self.eta = float(sc.eta)
         self.locked: set[int] = set()
         self.plant = self._new_plant()
