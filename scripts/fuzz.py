@@ -636,8 +636,9 @@ def fuzz_cli(n_parse: int, n_main: int, seed0: int, tmp: Path) -> None:
         raise Reached()
 
     # Nothing that would start a run (or the report's runs) is ever reached.
-    for name in ("_continuous", "_sampled", "_run_compiled"):
-        setattr(sim_mod, name, reached)
+    for engine, name in ((sim_mod.continuous, "run_continuous"),
+                         (sim_mod.sampled, "run_sampled"), (sim_mod.compiled, "run_compiled")):
+        setattr(engine, name, reached)
     report_mod.reproduce = reached
     drive("cli-parse", argv(files), run_parse, n_parse, seed0)
     drive("cli-main", argv(files), run_main, n_main, seed0 + 1)

@@ -19,7 +19,7 @@ from stewart_dnn.run import check_series_size, simulate, simulate_batch
 from stewart_dnn.sweep import SweepError, load_spec
 from stewart_dnn.sweep import run as sweep_run
 
-sim_mod = importlib.import_module("stewart_dnn.run")  # the module, not the function
+sim_mod = importlib.import_module("stewart_dnn.run")  # the run package, its engines
 
 
 class RunReached(AssertionError):
@@ -32,8 +32,9 @@ def _reached(*a, **k):
 
 @pytest.fixture
 def no_runs(monkeypatch):
-    for name in ("_continuous", "_sampled", "_run_compiled"):
-        monkeypatch.setattr(sim_mod, name, _reached)
+    for engine, name in ((sim_mod.continuous, "run_continuous"),
+                         (sim_mod.sampled, "run_sampled"), (sim_mod.compiled, "run_compiled")):
+        monkeypatch.setattr(engine, name, _reached)
     for name in ("_client", "_warm", "require_extra"):
         monkeypatch.setattr(sweep_run, name, _reached)
 
@@ -87,11 +88,11 @@ def test_a_max_ticks_metrics_run_passes_the_checks(monkeypatch):
     no series (the loop itself is replaced: the suite does not run it)."""
     seen = {}
 
-    def fake(scs, record, progress, stride, limits, tasks=()):
+    def fake(scs, ctrls, record, progress, stride=0, tasks=(), limits=()):
         seen.update(ticks=round(scs[0].duration * scs[0].rate), record=record, stride=stride)
         raise RunReached
 
-    monkeypatch.setattr(sim_mod, "_run_compiled", fake)
+    monkeypatch.setattr(sim_mod.compiled, "run_compiled", fake)
     with pytest.raises(RunReached):
         simulate("circle", mode="sampled", rate=1e5, duration=100.0, record="metrics")
     assert seen == {"ticks": scenario_mod.MAX_TICKS, "record": "metrics", "stride": 0}

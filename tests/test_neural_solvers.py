@@ -291,7 +291,7 @@ def test_a_continuous_penalty_network_passes_the_squares_corners(method):
     # At the square's corners (t = 0.3, 0.6, ... s) the reference velocity jumps; LSODA on
     # a stiff penalty network then stepped on the spot one ulp before the corner, for ever
     # (ODEPACK's "t + h = t" is a warning). It is started again just past the jump.
-    from stewart_dnn.run import RESTART_SKIP
+    from stewart_dnn.run.continuous import RESTART_SKIP
 
     sc = Scenario.load("square").with_overrides(duration=1.25)
     res = simulate(sc, mode="continuous", solver=method)

@@ -275,9 +275,10 @@ def test_a_late_ctrl_c_still_returns_the_run(monkeypatch):
     """After the last tick, while the result is being made: it is made again."""
     import importlib
 
+    from stewart_dnn import simulate
     from stewart_dnn.errors import Interrupted
 
-    S = importlib.import_module("stewart_dnn.run")  # the module, not the function
+    S = importlib.import_module("stewart_dnn.run.compiled")  # the compiled loop's module
     real, pressed = S.compute_metrics, []
 
     def once(*args):
@@ -288,7 +289,7 @@ def test_a_late_ctrl_c_still_returns_the_run(monkeypatch):
 
     monkeypatch.setattr(S, "compute_metrics", once)
     with pytest.raises(Interrupted) as info:
-        S.simulate("circle", mode="sampled", duration=0.2)
+        simulate("circle", mode="sampled", duration=0.2)
     assert info.value.result.status == "interrupted"
     assert info.value.result.metrics["samples"] == 201
 

@@ -24,7 +24,7 @@ from stewart_dnn.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "robustness"
-sim_mod = importlib.import_module("stewart_dnn.run")  # the module, not the function
+sim_mod = importlib.import_module("stewart_dnn.run")  # the run package, its engines
 
 
 class RunReached(AssertionError):
@@ -37,8 +37,9 @@ def no_runs(monkeypatch):
     def reached(*a, **k):
         raise RunReached("a run was started")
 
-    for name in ("_continuous", "_sampled", "_run_compiled"):
-        monkeypatch.setattr(sim_mod, name, reached)
+    for engine, name in ((sim_mod.continuous, "run_continuous"),
+                         (sim_mod.sampled, "run_sampled"), (sim_mod.compiled, "run_compiled")):
+        monkeypatch.setattr(engine, name, reached)
     monkeypatch.setattr(report_mod, "reproduce", reached)
 
 
