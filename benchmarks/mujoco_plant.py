@@ -18,8 +18,8 @@ import time
 from stewart_dnn.errors import StewartDnnError
 from stewart_dnn.metrics import AFTER_SETTLE
 from stewart_dnn.plants.mujoco import MujocoPlant
-from stewart_dnn.scenario import Scenario
 from stewart_dnn.run import simulate
+from stewart_dnn.scenario import Scenario
 
 
 def _config(text: str) -> dict:

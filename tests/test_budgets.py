@@ -14,8 +14,8 @@ import pytest
 from stewart_dnn import cli
 from stewart_dnn import scenario as scenario_mod
 from stewart_dnn.errors import ScenarioError
-from stewart_dnn.scenario import Scenario
 from stewart_dnn.run import check_series_size, simulate, simulate_batch
+from stewart_dnn.scenario import Scenario
 from stewart_dnn.sweep import SweepError, load_spec
 from stewart_dnn.sweep import run as sweep_run
 

@@ -8,8 +8,8 @@ import pytest
 from stewart_dnn.controller import Controller
 from stewart_dnn.limits import LegSpeedLimit
 from stewart_dnn.plants import KinematicPlant
-from stewart_dnn.scenario import Scenario
 from stewart_dnn.run import simulate, simulate_batch
+from stewart_dnn.scenario import Scenario
 from stewart_dnn.solvers import NEURAL, solve
 from stewart_dnn.solvers import neural as N
 

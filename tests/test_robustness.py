@@ -21,6 +21,7 @@ from stewart_dnn.errors import ScenarioError
 from stewart_dnn.faults import Fault
 from stewart_dnn.geometry import Geometry
 from stewart_dnn.scenario import Scenario
+from stewart_dnn.scenario import tables as scenario_tables
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "robustness"
@@ -148,10 +149,11 @@ def test_trajectory_type_list_is_a_scenario_error():
 WRONG = {"str": "[1]", "bool": '"yes"', "count": "2.5", "pos": '"fast"', "nonneg": "[0]",
          "vec3": "[1, 2]", "num": '"north"', "time": "{a = 1}", "any": "{a = 1}"}
 SECTION_OF = {"": None}
-KEYS = [(section, key, kind) for section, keys in scenario_mod._SCHEMA.items()
+KEYS = [(section, key, kind) for section, keys in scenario_tables.SCHEMA.items()
         for key, kind in keys.items()
         if not (section == "geometry" and key not in ("base_points", "home_height"))]
-KEYS += [("trajectory", key, kind) for key, kind in scenario_mod._TRAJ_KEYS["circle"].items()]
+KEYS += [("trajectory", key, kind)
+         for key, kind in scenario_tables.TRAJECTORY_KEYS["circle"].items()]
 
 
 @pytest.mark.parametrize("section, key, kind", KEYS, ids=lambda v: str(v))
@@ -502,7 +504,7 @@ def test_doc_table(line, capsys, no_runs, monkeypatch):
 
 def test_every_scenario_key_is_documented():
     doc = (ROOT / "docs" / "scenarios.md").read_text()
-    keys = [k for keys in scenario_mod._SCHEMA.values() for k in keys]
-    keys += ["faults", *scenario_mod._TRAJ_KEYS["circle"], "leg", "at", "kind"]
+    keys = [k for keys in scenario_tables.SCHEMA.values() for k in keys]
+    keys += ["faults", *scenario_tables.TRAJECTORY_KEYS["circle"], "leg", "at", "kind"]
     missing = [k for k in keys if f"`{k}" not in doc and f"[[{k}]]" not in doc]
     assert not missing, missing

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from stewart_dnn import leg_lengths
-from stewart_dnn.scenario import Scenario, ScenarioError
 from stewart_dnn.run import simulate
+from stewart_dnn.scenario import Scenario, ScenarioError
 
 PAPER = {"circle": 0.015, "infinity": 0.015, "square": 0.006}
 

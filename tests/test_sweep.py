@@ -14,8 +14,8 @@ import pandas as pd
 import pytest
 
 from stewart_dnn import cli
-from stewart_dnn.scenario import Scenario
 from stewart_dnn.run import simulate
+from stewart_dnn.scenario import Scenario
 from stewart_dnn.sweep import (
     SweepError,
     feasible,

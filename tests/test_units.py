@@ -20,8 +20,8 @@ from stewart_dnn.geometry import Geometry
 from stewart_dnn.kinematics import FK_TOL, fk_tolerance, forward_kinematics, leg_lengths
 from stewart_dnn.limits import LegSpeedLimit
 from stewart_dnn.pose import Pose
-from stewart_dnn.scenario import Scenario
 from stewart_dnn.run import simulate
+from stewart_dnn.scenario import Scenario
 from stewart_dnn.trajectories import Circle, Infinity, Square
 
 SCALES = (1e-3, 1e-2, 1e3, 1e4)

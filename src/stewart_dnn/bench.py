@@ -41,8 +41,8 @@ from .kinematics import jacobian
 from .limits import Limit
 from .plants import KinematicPlant
 from .pose import Pose
-from .scenario import Scenario
 from .run import simulate, simulate_batch
+from .scenario import Scenario
 from .tasks import Task
 
 K_tick = K.controller_tick_packed  # the compiled tick, as step_arrays calls it

@@ -33,8 +33,8 @@ from .plants import KinematicPlant
 from .pose import Pose
 from .qp import RedundancyQP
 from .result import Result
-from .scenario import PAPER_SCENARIOS, Scenario
 from .run import simulate
+from .scenario import PAPER_SCENARIOS, Scenario
 from .solvers import NEURAL, solve
 from .solvers.dnn import DualNeuralNetwork
 from .solvers.neural import NETWORKS, SIGMA, default_options, penalty_step, run_network

@@ -25,8 +25,8 @@ from .metrics import AFTER_SETTLE
 from .outputs import lock_directory, staged, write_text
 from .plots import remove_figures, save_figures
 from .result import dumps
-from .scenario import PAPER_SCENARIOS, Scenario
 from .run import simulate
+from .scenario import PAPER_SCENARIOS, Scenario
 
 __all__ = ["RUNS", "Run", "reproduce", "markdown_table", "README_BEGIN", "README_END",
            "README_COLUMNS", "update_readme", "check_readme"]

@@ -79,8 +79,8 @@ def _simulate(mode: str) -> Callable[[], None]:
 
 
 def _batch() -> None:
-    from .scenario import Scenario
     from .run import simulate_batch
+    from .scenario import Scenario
 
     sc = Scenario.load("circle").with_overrides(duration=0.004, rate=1000.0)
     simulate_batch([sc, sc.with_overrides(eta=0.2)], record="metrics")
@@ -88,8 +88,8 @@ def _batch() -> None:
 
 def _neural_runs() -> None:
     """The neural solvers' compiled loops (docs/neural-solvers.md): one run and a batch."""
-    from .scenario import Scenario
     from .run import simulate, simulate_batch
+    from .scenario import Scenario
 
     sc = Scenario.load("circle").with_overrides(duration=0.004, rate=1000.0, solver="lvi")
     simulate(sc, "sampled")
@@ -105,8 +105,8 @@ def _solvers() -> None:
     from .geometry import Geometry
     from .limits import LegSpeedLimit
     from .pose import Pose
-    from .scenario import Scenario
     from .run import simulate
+    from .scenario import Scenario
     from .solvers import NEURAL, solve
     from .trajectories import Circle
 
