@@ -6,7 +6,7 @@ import dataclasses
 
 import pytest
 
-from stewart_dnn.faults import FAULT_KEYS, FAULT_KINDS, Fault
+from stewart_dnn.faults import FAULT_KEYS, FAULT_KINDS, Fault, fault_schedule
 
 
 def test_fault_validates_itself():
@@ -70,3 +70,12 @@ def test_the_declared_kinds_and_keys_are_the_ones_accepted():
     assert set(FAULT_KEYS) == {f.name for f in dataclasses.fields(Fault)}
     for kind in FAULT_KINDS:
         assert Fault(0, 0.0, kind, None if kind == "locked" else 0.1).kind == kind
+
+
+def test_the_schedule_puts_each_fault_on_its_first_tick_at_or_after_its_time():
+    faults = [Fault(2, 0.5, "locked"), Fault(4, 0.0012, "slow", 0.05), Fault(1, 0.0010000000001,
+                                                                          "slow", 0.1)]
+    # 0.5 s at 1 kHz is tick 500; 1.2 ms is tick 2 (the first at or after it); a time a
+    # round-off past a tick still counts as that tick
+    assert fault_schedule(faults, 1000.0) == [(500, 2, 0.0), (2, 4, 0.05), (1, 1, 0.1)]
+    assert fault_schedule((), 1000.0) == []

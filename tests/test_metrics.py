@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from stewart_dnn.geometry import Geometry
 from stewart_dnn.metrics import (
     AFTER_SETTLE,
     CLIP_ROUNDOFF,
@@ -19,7 +20,8 @@ from stewart_dnn.metrics import (
 
 
 def _scenario(**kw):
-    return SimpleNamespace(**{"eta": 0.25, "tol": 1e-9, "cond_threshold": 1e6, **kw})
+    return SimpleNamespace(**{"eta": 0.25, "tol": 1e-9, "cond_threshold": 1e6,
+                              "geometry": Geometry.paper(), "tasks": (), **kw})
 
 
 def _series(n=11, duration=1.0):
@@ -81,8 +83,8 @@ def test_clips_at_or_below_the_tolerance_are_not_counted():
 def test_clip_floor():
     assert clip_floor(_scenario(tol=1e-9)) == 1e-9
     assert clip_floor(_scenario(tol=1e-15)) == CLIP_ROUNDOFF
-    assert clip_floor(SimpleNamespace()) == CLIP_ROUNDOFF
-    assert clip_floor(_scenario(tol=None)) == CLIP_ROUNDOFF
+    mm = SimpleNamespace(length_unit=1000.0)  # a rig in millimetres: tol in its unit
+    assert clip_floor(_scenario(tol=1e-9, geometry=mm)) == 1e-9 * 1000.0
 
 
 def test_the_safety_record():

@@ -48,7 +48,9 @@ def test_json_safe_types():
 def _scenario(**kw):
     return SimpleNamespace(**{"name": "circle", "mode": "sampled", "solver": "dnn",
                               "gain": 50.0, "eta": 0.25, "eps": 0.01, "rate": 1000.0,
-                              "duration": 0.002, "paper_max_error_m": 0.015, **kw})
+                              "duration": 0.002, "paper_max_error_m": 0.015,
+                              "plant": "kinematic", "plant_options": {}, "orientation_gain": 0.0,
+                              "solver_options": {}, "tasks": (), "geometry": None, **kw})
 
 
 def test_series_as_attributes_label_and_summary():

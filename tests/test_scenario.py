@@ -1,5 +1,6 @@
 import re
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -221,3 +222,27 @@ def test_simulate_batch_passes_each_scenarios_sigma():
     errors = [r.metrics["max_error_m"] for r in batch]
     assert errors == [r.metrics["max_error_m"] for r in alone]
     assert errors[0] > 10 * errors[1]  # σ = 100 tracks far worse than σ = 1e4
+
+
+def test_the_controller_of_a_scenario_is_its_sampled_run_s():
+    from stewart_dnn.limits import LegSpeedLimit, StrokeLimit
+    from stewart_dnn.qp import RHO
+
+    sc = Scenario.load("circle").with_overrides(mode="sampled", gain=50.0, cond_threshold=1e5)
+    ctrl = sc.controller()
+    assert ctrl.solver == "dnn" and ctrl.gain == 50.0 and ctrl.compiled
+    assert [type(lim) for lim in ctrl.limits] == [LegSpeedLimit]
+    assert (ctrl.rho, ctrl.cond_threshold, ctrl.compare_exact) == (RHO, 1e5, False)
+    assert sc.controller(compare_exact=True).compare_exact
+    # the stroke at velocity level over one period, then the extra limits
+    root = Path(__file__).resolve().parent
+    stroked = Scenario.load(root / "data" / "runtime" / "stroke.toml")
+    assert stroked.stroke
+    extra = LegSpeedLimit(0.2)
+    assert [type(lim) for lim in stroked.controller(limits=[extra]).limits] == \
+        [LegSpeedLimit, StrokeLimit, LegSpeedLimit]
+    # polish = false: the paper's network alone, no relaxation either
+    assert sc.with_overrides(polish=False).controller().rho == 0.0
+    # the exact comparison's reference: daqp, relaxed whatever polish says, no cond monitor
+    ref = sc.with_overrides(polish=False).controller(exact=True)
+    assert (ref.solver, ref.rho, ref.cond_threshold) == ("exact", RHO, 0.0)

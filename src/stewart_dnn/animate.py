@@ -41,40 +41,13 @@ from .errors import Interrupted, StewartDnnError
 from .geometry import Geometry
 from .outputs import atomic_path, write_bytes
 from .pose import paper_euler_matrix
+from .result import TOOL_FILE, tool_frame
 
 __all__ = ["RunData", "load_run", "frame_indices", "animate", "check_output", "RENDERERS",
            "tool_frame", "TOOL_FILE"]
 
 RENDERERS = ("matplotlib", "mujoco")
 _NEEDED = ("t", "p", "p_d", "theta", "r", "tau")
-TOOL_FILE = "tool.json"  # a saved run's tool frame (Result.save), when it has one
-
-
-def tool_frame(tasks) -> tuple[np.ndarray, np.ndarray] | None:
-    """What to draw of a task stack: ``(point, axes)`` in the platform frame. ``point`` is
-    the first point task's point ``e'`` (position, pose or pointing: the point whose error
-    the run's ``p_d`` and metrics are, :func:`~stewart_dnn.tasks.task_errors`; else the
-    origin); ``axes`` (k, 3) the first pointing task's axis ``a'`` (k = 1), or the platform
-    frame (I3: x, y, z) for a pose or orientation task, or none (k = 0). None for a stack
-    with neither (or no stack: the position shorthand)."""
-    from .tasks import OrientationTask, PointingTask, PoseTask, PositionTask
-
-    point = axes = None
-    for task in tasks or ():
-        if getattr(task, "path", None) is None:  # a rate task: no reference to draw
-            continue
-        if point is None and isinstance(task, (PositionTask, PoseTask, PointingTask)):
-            point = np.array(task.offset, dtype=float)
-        if axes is None and isinstance(task, PointingTask):
-            axes = np.array(task.axis, dtype=float)[None]
-        elif axes is None and isinstance(task, (PoseTask, OrientationTask)):
-            axes = np.eye(3)
-    if point is None and axes is None:
-        return None
-    return (np.zeros(3) if point is None else point,
-            np.zeros((0, 3)) if axes is None else axes)
-
-
 @dataclass(frozen=True)
 class RunData:
     """What an animation needs from a run."""

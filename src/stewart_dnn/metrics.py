@@ -34,6 +34,8 @@ records none (the same keys; the two agree to round-off, tests/test_engine.py).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from scipy.integrate import trapezoid
 
@@ -46,7 +48,9 @@ from ._kernels.layout import (
     TICK_OPTIMAL,
     TICK_RELAXED,
 )
-from .controller import COND_THRESHOLD
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
 
 __all__ = ["compute_metrics", "metrics_from_acc", "clip_floor", "TRANSIENT_S", "SETTLE_S",
            "AFTER_SETTLE"]
@@ -57,15 +61,14 @@ __all__ = ["compute_metrics", "metrics_from_acc", "clip_floor", "TRANSIENT_S", "
 AFTER_SETTLE = f"max_error_after_{SETTLE_S:g}s_m"
 
 
-def clip_floor(scenario) -> float:
+def clip_floor(scenario: Scenario) -> float:
     """Clips at or below this (m/s) are not counted: round-off, or a solver answer within its
     own KKT tolerance of a bound (which it may overshoot by that much): ``tol`` of the
     geometry's ``length_unit``, as the controller meets it."""
-    unit = getattr(getattr(scenario, "geometry", None), "length_unit", 1.0)
-    return max(CLIP_ROUNDOFF, float(getattr(scenario, "tol", 0.0) or 0.0) * unit)
+    return max(CLIP_ROUNDOFF, float(scenario.tol) * scenario.geometry.length_unit)
 
 
-def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,
+def compute_metrics(scenario: Scenario, series: dict[str, np.ndarray], wall_s: float,
                     extra: dict) -> dict[str, float | int | str]:
     t = series["t"]
     err = np.linalg.norm(series["error"], axis=1)
@@ -106,7 +109,7 @@ def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,
             else 0.0
         cond = series["cond"]
         out["max_cond"] = float(np.nanmax(cond)) if np.any(np.isfinite(cond)) else float("nan")
-        thr = getattr(scenario, "cond_threshold", COND_THRESHOLD)
+        thr = scenario.cond_threshold
         out["singular_ticks"] = int(np.sum(cond > thr)) if thr > 0 else 0
     if "kkt_residual" in series:
         out["max_kkt_residual"] = float(np.max(series["kkt_residual"]))
@@ -132,7 +135,7 @@ def compute_metrics(scenario, series: dict[str, np.ndarray], wall_s: float,
     return out
 
 
-def metrics_from_acc(sc, acc: np.ndarray, wall_s: float) -> dict[str, float | int | str]:
+def metrics_from_acc(sc: Scenario, acc: np.ndarray, wall_s: float) -> dict[str, float | int | str]:
     """The metrics of :func:`compute_metrics` from the running sums that the compiled loop
     keeps when no series is recorded (``record="metrics"``: ``_kernels.loops._accumulate``,
     layout ``ACC_*``); the same keys, equal to round-off (tests/test_engine.py)."""
@@ -170,12 +173,12 @@ def metrics_from_acc(sc, acc: np.ndarray, wall_s: float) -> dict[str, float | in
     }
 
 
-def _angles_from_acc(sc, acc: np.ndarray) -> dict[str, float]:
+def _angles_from_acc(sc: Scenario, acc: np.ndarray) -> dict[str, float]:
     """A task stack's orientation and axis errors (degrees) from the running maxima, for
     the stacks whose series would have them (:func:`~stewart_dnn.tasks.task_errors`)."""
     from .tasks import OrientationTask, PointingTask, PoseTask
 
-    tasks = [t for t in getattr(sc, "tasks", ()) if getattr(t, "path", None) is not None]
+    tasks = [t for t in sc.tasks if getattr(t, "path", None) is not None]
     after = bool(acc[K.ACC_AFTER_ANY])
     out = {}
     for name, kinds, mx, af in (

@@ -14,7 +14,12 @@ import numpy as np
 if TYPE_CHECKING:
     from .scenario import Scenario
 
-__all__ = ["Result", "json_safe", "dumps", "solver_options_in_force"]
+__all__ = ["Result", "json_safe", "dumps", "solver_options_in_force", "tool_frame",
+           "TOOL_FILE"]
+
+#: A saved run's tool frame (:meth:`Result.save`, read by :mod:`stewart_dnn.animate`), when
+#: its task stack has one (:func:`tool_frame`).
+TOOL_FILE = "tool.json"
 
 # zipfile: numpy's savez imports it when first called; imported with this module, so that a
 # Ctrl-C during a save never cuts that import short (a half-imported module would break the
@@ -47,6 +52,31 @@ def dumps(value: Any, **kwargs: Any) -> str:
     return json.dumps(json_safe(value), allow_nan=False, **kwargs)
 
 
+def tool_frame(tasks) -> tuple[np.ndarray, np.ndarray] | None:
+    """What to draw of a task stack: ``(point, axes)`` in the platform frame. ``point`` is
+    the first point task's point ``e'`` (position, pose or pointing: the point whose error
+    the run's ``p_d`` and metrics are, :func:`~stewart_dnn.tasks.task_errors`; else the
+    origin); ``axes`` (k, 3) the first pointing task's axis ``a'`` (k = 1), or the platform
+    frame (I3: x, y, z) for a pose or orientation task, or none (k = 0). None for a stack
+    with neither (or no stack: the position shorthand)."""
+    from .tasks import OrientationTask, PointingTask, PoseTask, PositionTask
+
+    point = axes = None
+    for task in tasks or ():
+        if getattr(task, "path", None) is None:  # a rate task: no reference to draw
+            continue
+        if point is None and isinstance(task, (PositionTask, PoseTask, PointingTask)):
+            point = np.array(task.offset, dtype=float)
+        if axes is None and isinstance(task, PointingTask):
+            axes = np.array(task.axis, dtype=float)[None]
+        elif axes is None and isinstance(task, (PoseTask, OrientationTask)):
+            axes = np.eye(3)
+    if point is None and axes is None:
+        return None
+    return (np.zeros(3) if point is None else point,
+            np.zeros((0, 3)) if axes is None else axes)
+
+
 @dataclass(frozen=True, eq=False)
 class Result:
     """``series``: arrays keyed ``t, p, p_d, v_d, error, theta, tau, tau_solver, r, lambda1,
@@ -70,18 +100,17 @@ class Result:
     @property
     def label(self) -> str:
         sc = self.scenario
-        plant = getattr(sc, "plant", "kinematic")
         return (f"{sc.name}-{sc.mode}-{sc.solver}-K{sc.gain:g}-eta{sc.eta:g}"
-                + ("" if plant == "kinematic" else f"-{plant}"))
+                + ("" if sc.plant == "kinematic" else f"-{sc.plant}"))
 
     def summary(self) -> dict:
         sc = self.scenario
         return {
             "scenario": sc.name, "mode": sc.mode, "solver": sc.solver, "gain": sc.gain,
             "eta": sc.eta, "eps": sc.eps, "rate": sc.rate, "duration": sc.duration,
-            "orientation_gain": getattr(sc, "orientation_gain", 0.0),
-            "plant": getattr(sc, "plant", "kinematic"),
-            "plant_options": dict(getattr(sc, "plant_options", {})),
+            "orientation_gain": sc.orientation_gain,
+            "plant": sc.plant,
+            "plant_options": dict(sc.plant_options),
             "solver_options": solver_options_in_force(sc),
             "status": self.status, "message": self.message,
             "metrics": json_safe(self.metrics),
@@ -92,7 +121,7 @@ class Result:
         """Write ``series.npz``, ``series.csv`` (one row per sample; neither without a
         series), ``metrics.json``, ``geometry.json`` (the platform, so that a saved run can
         be animated) and, for a task stack with a tool axis or an orientation, ``tool.json``
-        (:func:`stewart_dnn.animate.tool_frame`).
+        (:func:`tool_frame`).
 
         The directory is locked while it is written (a second writer is refused, see
         :mod:`stewart_dnn.outputs`) and the files appear together, each complete: all are
@@ -102,12 +131,10 @@ class Result:
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
         with lock_directory(d), staged() as stage:
-            geometry = getattr(self.scenario, "geometry", None)
-            if geometry is not None:
+            geometry = self.scenario.geometry
+            if geometry is not None:  # a scenario of your own may have none
                 geometry.save(stage.path(d / "geometry.json"))
-            from .animate import TOOL_FILE, tool_frame
-
-            tool = tool_frame(getattr(self.scenario, "tasks", ()))
+            tool = tool_frame(self.scenario.tasks)
             if tool is not None:  # the tool axis or platform frame animate draws
                 stage.path(d / TOOL_FILE).write_text(dumps(
                     {"point": tool[0].tolist(), "axes": tool[1].tolist()}) + "\n")
@@ -129,11 +156,10 @@ class Result:
         return d
 
 
-def solver_options_in_force(sc: Any) -> dict:
+def solver_options_in_force(sc: Scenario) -> dict:
     """The options ``sc.solver`` ran with: the scenario's ``solver_options`` over the
     solver's defaults (a penalty network's σ even when the scenario left it to the default,
     ``docs/neural-solvers.md``), so that a saved run says which σ it used."""
     from .solvers.neural import default_options
 
-    return {**default_options(getattr(sc, "solver", "")),
-            **dict(getattr(sc, "solver_options", {}) or {})}
+    return {**default_options(sc.solver), **sc.solver_options}

@@ -56,7 +56,7 @@ def _batchable(sc: Scenario, compare_exact: bool) -> bool:
     """Cells the batch engine runs: sampled, a network solver (eq 33's or a neural one of
     ``docs/neural-solvers.md``: one compiled tick), kinematic plant, no exact check."""
     return (sc.mode == "sampled" and sc.solver in ("dnn", *NEURAL) and not compare_exact
-            and getattr(sc, "plant", "kinematic") == "kinematic")
+            and sc.plant == "kinematic")
 
 
 def _batch_key(cell: Cell) -> tuple:
