@@ -16,7 +16,7 @@ from stewart_dnn import simulate
 
 
 def test_the_package_and_the_other_commands_do_not_import_viser():
-    code = ("import sys, stewart_dnn, stewart_dnn.cli, stewart_dnn.simulate, "
+    code = ("import sys, stewart_dnn, stewart_dnn.cli, stewart_dnn.run, "
             "stewart_dnn.animate; stewart_dnn.cli.build_parser(); "
             "print('viser' in sys.modules, 'playwright' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

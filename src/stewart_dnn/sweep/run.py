@@ -263,10 +263,14 @@ def _baseline(cells: Sequence[Cell], n: int) -> tuple[float | None, int]:
     if n <= 0 or not cells:
         return None, 0
     idx = np.unique(np.linspace(0, len(cells) - 1, min(n, len(cells))).round().astype(int))
-    sample = [cells[i] for i in idx]
+    # a cell whose sample made no scenario runs nothing: it would not time a run
+    sample = [(c.cell_id, c.scenario, c.compare_exact) for c in (cells[i] for i in idx)
+              if c.scenario is not None]
+    if not sample:
+        return None, 0
     t0 = time.perf_counter()
-    for c in sample:
-        _run_single(c.cell_id, c.scenario, c.compare_exact)
+    for cell_id, sc, compare_exact in sample:
+        _run_single(cell_id, sc, compare_exact)
     return len(sample) / (time.perf_counter() - t0), len(sample)
 
 
