@@ -176,6 +176,16 @@ def test_sampled_and_continuous_runs_on_a_short_circle(method):
     assert cont.metrics["max_error_m"] < 1e-2
 
 
+def test_a_continuous_neural_run_of_a_rotary_rig_integrates_its_servo_angles():
+    # one continuous engine for every network: the neural solvers' ODEs drive a rotary rig
+    # through its actuation (r are servo angles), as the dual network's does
+    sc = Scenario.load("rotary").with_overrides(duration=0.02)
+    res = simulate(sc, mode="continuous", solver="sdnn")
+    ref = simulate(sc, mode="continuous", solver="dnn")
+    assert res.status == "ok" and res.metrics["max_error_m"] < 2 * ref.metrics["max_error_m"]
+    np.testing.assert_allclose(res.series["r"][0], ref.series["r"][0])
+
+
 def test_batch_runs_the_neural_solvers_beside_the_network():
     sc = Scenario.load("circle").with_overrides(duration=0.02)
     out = simulate_batch([sc.with_overrides(solver="sdnn"), sc.with_overrides(solver="dnn")])

@@ -65,8 +65,9 @@ class ODEQP:
 class ContinuousNetwork(Protocol):
     """A network as the engine runs it: ``size`` state entries; ``refresh()`` after the QP
     arrays changed; ``derivative(x, eps, out)``, its ODE with time constant ``eps``;
-    ``output(x, tau)``, its command into ``tau``, returning its pose rate; ``multipliers(x)``
-    the ``[λ1, λ2, μ]`` recorded; ``metrics()`` its own metrics over the samples output."""
+    ``output(x, tau)``, its command into ``tau``, returning its pose rate; ``sample(x)``,
+    after the output at ``x``, what a recorded sample keeps of it (the multipliers
+    ``[λ1, λ2, μ]``); ``metrics()`` its own metrics over the samples recorded."""
 
     size: int
 
@@ -76,7 +77,7 @@ class ContinuousNetwork(Protocol):
 
     def output(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray: ...
 
-    def multipliers(self, x: np.ndarray) -> np.ndarray: ...
+    def sample(self, x: np.ndarray) -> np.ndarray: ...
 
     def metrics(self) -> dict: ...
 
@@ -109,7 +110,7 @@ class DualNetworkODE:
         K.network_output_into(x, self._G, self._A1, self._pref, self._pr, tau)
         return self._pr
 
-    def multipliers(self, x: np.ndarray) -> np.ndarray:
+    def sample(self, x: np.ndarray) -> np.ndarray:
         return x  # its state is the multipliers
 
     def metrics(self) -> dict:
@@ -142,8 +143,8 @@ class NeuralNetworkODE:
         tau[:] = self._ans.tau
         return self._ans.pose_rate
 
-    def multipliers(self, x: np.ndarray) -> np.ndarray:
-        """The multipliers of the last output (its KKT residual of eq 24 kept)."""
+    def sample(self, x: np.ndarray) -> np.ndarray:
+        """The multipliers of the last output; its KKT residual of eq (24) is kept too."""
         self._kkt.append(kkt_residual(self._q, self._ans))
         return self._ans.lam.copy()
 
@@ -246,7 +247,7 @@ def integrate(sc: Scenario, network: Callable[[ODEQP], ContinuousNetwork],
             pr = net.output(x, tau)
             e = pr - q.pref
             obj = 0.5 * e @ q.L1 @ e + 0.5 * tau @ q.L2 @ tau
-            xs.append(net.multipliers(x))
+            xs.append(net.sample(x))
             ps.append(p)
             Rs.append(R)
             taus.append(tau.copy())
