@@ -116,7 +116,8 @@ def _check_pose(g: Geometry, pose: Pose) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Scenario:
-    """One run's full description. Build with :meth:`load` or directly; see the module doc.
+    """One run's full description. Build with :meth:`load` or directly; see the package doc
+    (:mod:`stewart_dnn.scenario`).
 
     Every field is checked here, whatever built the scenario (a file, :meth:`with_overrides`,
     the command line), before any computation; a wrong value is a :class:`ScenarioError`

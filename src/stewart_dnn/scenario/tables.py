@@ -32,11 +32,15 @@ from .values import fault_tuple, scenario_value, weight_matrix
 __all__ = ["SCHEMA", "TRAJECTORY_KEYS", "SOLVER_OPTION_KINDS", "scenario_kwargs",
            "task_stack", "trajectory_of", "geometry_of"]
 
+#: Each ``[trajectory]`` type's keys and their kinds (``time``: a period or edge time).
 TRAJECTORY_KEYS = {
     "circle": {"center": "vec3", "radius": "pos", "tilt_deg": "num", "period": "time"},
     "infinity": {"center": "vec3", "a": "pos", "tilt_deg": "num", "period": "time"},
     "square": {"center": "vec3", "side": "pos", "tilt_deg": "num", "edge_time": "time"},
 }
+#: Each table of a scenario file (``""``: the top level), its keys and their kinds
+#: (:func:`~stewart_dnn._validate.check_value`'s); ``[trajectory]``, ``[[faults]]`` and
+#: ``[[tasks]]`` have tables of their own.
 SCHEMA: dict[str, dict[str, str]] = {
     "": {"name": "str", "description": "str"},
     "geometry": {"preset": "str", "file": "str", "name": "str", "base_points": "any",
@@ -56,6 +60,7 @@ SOLVER_OPTION_KINDS = SCHEMA["solver"]
 
 
 def trajectory_of(spec: dict, key: str) -> Trajectory:
+    """A ``[trajectory]`` table (or a path table of a built-in type) as its trajectory."""
     kind = spec.get("type")
     if not isinstance(kind, str) or kind not in TRAJECTORY_KEYS:
         raise ScenarioError(
@@ -169,7 +174,7 @@ def _rotation_table(spec: Any, key: str) -> RotationPath:
 
 
 def task_stack(value: Any, trajectory: Trajectory | None, base: Path | None,
-           key: str = "tasks") -> tuple[Task, ...]:
+               key: str = "tasks") -> tuple[Task, ...]:
     """The [[tasks]] tables as a stack; a task's ``path`` defaults to [trajectory]."""
     if not isinstance(value, list):
         raise ScenarioError(f"{key}: expected an array of tables ([[tasks]]), got "
@@ -322,6 +327,8 @@ def scenario_kwargs(data: dict, source: str = "", base: Path | None = None) -> d
 
 
 def geometry_of(spec: dict, base: Path | None) -> Geometry:
+    """The ``[geometry]`` table as a geometry: a preset, a file (relative to ``base``) or
+    the attachment points themselves."""
     if not spec or spec.get("preset") in GEOMETRY_PRESETS:
         extra = set(spec) - {"preset"}
         if extra:
