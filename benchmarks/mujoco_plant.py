@@ -15,10 +15,10 @@ time). A run that diverges prints the plant's error instead.
 import sys
 import time
 
+from stewart_dnn import simulate
 from stewart_dnn.errors import StewartDnnError
 from stewart_dnn.metrics import AFTER_SETTLE
 from stewart_dnn.plants.mujoco import MujocoPlant
-from stewart_dnn.run import simulate
 from stewart_dnn.scenario import Scenario
 
 

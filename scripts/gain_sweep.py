@@ -3,7 +3,7 @@
 Run: python scripts/gain_sweep.py   (about 30 s). Prints one line per (scenario, K).
 """
 
-from stewart_dnn.run import simulate
+from stewart_dnn import simulate
 
 GAINS = (0.0, 5.0, 20.0, 50.0, 200.0, 1000.0)
 
