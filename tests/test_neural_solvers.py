@@ -8,8 +8,8 @@ import pytest
 from stewart_dnn.controller import Controller
 from stewart_dnn.limits import LegSpeedLimit
 from stewart_dnn.plants import KinematicPlant
+from stewart_dnn.run import simulate, simulate_batch
 from stewart_dnn.scenario import Scenario
-from stewart_dnn.simulate import simulate, simulate_batch
 from stewart_dnn.solvers import NEURAL, solve
 from stewart_dnn.solvers import neural as N
 
@@ -176,6 +176,16 @@ def test_sampled_and_continuous_runs_on_a_short_circle(method):
     assert cont.metrics["max_error_m"] < 1e-2
 
 
+def test_a_continuous_neural_run_of_a_rotary_rig_integrates_its_servo_angles():
+    # one continuous engine for every network: the neural solvers' ODEs drive a rotary rig
+    # through its actuation (r are servo angles), as the dual network's does
+    sc = Scenario.load("rotary").with_overrides(duration=0.02)
+    res = simulate(sc, mode="continuous", solver="sdnn")
+    ref = simulate(sc, mode="continuous", solver="dnn")
+    assert res.status == "ok" and res.metrics["max_error_m"] < 2 * ref.metrics["max_error_m"]
+    np.testing.assert_allclose(res.series["r"][0], ref.series["r"][0])
+
+
 def test_batch_runs_the_neural_solvers_beside_the_network():
     sc = Scenario.load("circle").with_overrides(duration=0.02)
     out = simulate_batch([sc.with_overrides(solver="sdnn"), sc.with_overrides(solver="dnn")])
@@ -291,7 +301,7 @@ def test_a_continuous_penalty_network_passes_the_squares_corners(method):
     # At the square's corners (t = 0.3, 0.6, ... s) the reference velocity jumps; LSODA on
     # a stiff penalty network then stepped on the spot one ulp before the corner, for ever
     # (ODEPACK's "t + h = t" is a warning). It is started again just past the jump.
-    from stewart_dnn.simulate import RESTART_SKIP
+    from stewart_dnn.run.continuous import RESTART_SKIP
 
     sc = Scenario.load("square").with_overrides(duration=1.25)
     res = simulate(sc, mode="continuous", solver=method)

@@ -21,10 +21,11 @@ from stewart_dnn.errors import ScenarioError
 from stewart_dnn.faults import Fault
 from stewart_dnn.geometry import Geometry
 from stewart_dnn.scenario import Scenario
+from stewart_dnn.scenario import tables as scenario_tables
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "robustness"
-sim_mod = importlib.import_module("stewart_dnn.simulate")  # the module, not the function
+sim_mod = importlib.import_module("stewart_dnn.run")  # the run package, its engines
 
 
 class RunReached(AssertionError):
@@ -37,8 +38,9 @@ def no_runs(monkeypatch):
     def reached(*a, **k):
         raise RunReached("a run was started")
 
-    for name in ("_continuous", "_sampled", "_run_compiled"):
-        monkeypatch.setattr(sim_mod, name, reached)
+    for engine, name in ((sim_mod.continuous, "run_continuous"),
+                         (sim_mod.sampled, "run_sampled"), (sim_mod.compiled, "run_compiled")):
+        monkeypatch.setattr(engine, name, reached)
     monkeypatch.setattr(report_mod, "reproduce", reached)
 
 
@@ -147,10 +149,11 @@ def test_trajectory_type_list_is_a_scenario_error():
 WRONG = {"str": "[1]", "bool": '"yes"', "count": "2.5", "pos": '"fast"', "nonneg": "[0]",
          "vec3": "[1, 2]", "num": '"north"', "time": "{a = 1}", "any": "{a = 1}"}
 SECTION_OF = {"": None}
-KEYS = [(section, key, kind) for section, keys in scenario_mod._SCHEMA.items()
+KEYS = [(section, key, kind) for section, keys in scenario_tables.SCHEMA.items()
         for key, kind in keys.items()
         if not (section == "geometry" and key not in ("base_points", "home_height"))]
-KEYS += [("trajectory", key, kind) for key, kind in scenario_mod._TRAJ_KEYS["circle"].items()]
+KEYS += [("trajectory", key, kind)
+         for key, kind in scenario_tables.TRAJECTORY_KEYS["circle"].items()]
 
 
 @pytest.mark.parametrize("section, key, kind", KEYS, ids=lambda v: str(v))
@@ -501,7 +504,7 @@ def test_doc_table(line, capsys, no_runs, monkeypatch):
 
 def test_every_scenario_key_is_documented():
     doc = (ROOT / "docs" / "scenarios.md").read_text()
-    keys = [k for keys in scenario_mod._SCHEMA.values() for k in keys]
-    keys += ["faults", *scenario_mod._TRAJ_KEYS["circle"], "leg", "at", "kind"]
+    keys = [k for keys in scenario_tables.SCHEMA.values() for k in keys]
+    keys += ["faults", *scenario_tables.TRAJECTORY_KEYS["circle"], "leg", "at", "kind"]
     missing = [k for k in keys if f"`{k}" not in doc and f"[[{k}]]" not in doc]
     assert not missing, missing

@@ -72,15 +72,15 @@ def _plant() -> None:
 
 def _simulate(mode: str) -> Callable[[], None]:
     def run() -> None:
-        from .simulate import simulate
+        from .run import simulate
 
         simulate("circle", mode, duration=0.004, rate=1000.0)
     return run
 
 
 def _batch() -> None:
+    from .run import simulate_batch
     from .scenario import Scenario
-    from .simulate import simulate_batch
 
     sc = Scenario.load("circle").with_overrides(duration=0.004, rate=1000.0)
     simulate_batch([sc, sc.with_overrides(eta=0.2)], record="metrics")
@@ -88,8 +88,8 @@ def _batch() -> None:
 
 def _neural_runs() -> None:
     """The neural solvers' compiled loops (docs/neural-solvers.md): one run and a batch."""
+    from .run import simulate, simulate_batch
     from .scenario import Scenario
-    from .simulate import simulate, simulate_batch
 
     sc = Scenario.load("circle").with_overrides(duration=0.004, rate=1000.0, solver="lvi")
     simulate(sc, "sampled")
@@ -105,8 +105,8 @@ def _solvers() -> None:
     from .geometry import Geometry
     from .limits import LegSpeedLimit
     from .pose import Pose
+    from .run import simulate
     from .scenario import Scenario
-    from .simulate import simulate
     from .solvers import NEURAL, solve
     from .trajectories import Circle
 
@@ -127,7 +127,7 @@ def _scenarios(*names: str) -> Callable[[], None]:
     what a task stack or a rotary rig calls beyond the tick and the loop (its paths and
     rows evaluated from Python at construction and for the metrics, the servo IK)."""
     def run() -> None:
-        from .simulate import simulate
+        from .run import simulate
 
         for name in names:
             simulate(name, duration=0.004, rate=1000.0)

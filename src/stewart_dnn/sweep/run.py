@@ -47,7 +47,7 @@ LP_CHECKS = 200  # clipped ticks checked by an LP per cell at most (largest clip
 
 def _batch_engine() -> Callable | None:
     try:
-        from ..simulate import simulate_batch
+        from ..run import simulate_batch
     except ImportError:  # an engine without the batch runner: cells run one by one
         return None
     return simulate_batch
@@ -57,7 +57,7 @@ def _batchable(sc: Scenario, compare_exact: bool) -> bool:
     """Cells the batch engine runs: sampled, a network solver (eq 33's or a neural one of
     ``docs/neural-solvers.md``: one compiled tick), kinematic plant, no exact check."""
     return (sc.mode == "sampled" and sc.solver in ("dnn", *NEURAL) and not compare_exact
-            and getattr(sc, "plant", "kinematic") == "kinematic")
+            and sc.plant == "kinematic")
 
 
 def _batch_key(cell: Cell) -> tuple:
@@ -136,7 +136,7 @@ def run_chunk(items: Sequence[tuple[str, Scenario, bool]]) -> list[dict]:
 
 
 def _run_chunk(items: Sequence[tuple[str, Scenario, bool]]) -> list[dict]:
-    from ..simulate import simulate
+    from ..run import simulate
 
     batch = _batch_engine()
     if batch is not None and items and all(_batchable(sc, ce) for _, sc, ce in items):
@@ -159,7 +159,7 @@ def _run_chunk(items: Sequence[tuple[str, Scenario, bool]]) -> list[dict]:
 
 def _run_single(cell_id: str, sc: Scenario, compare_exact: bool) -> dict:
     """One cell with :func:`simulate` (and the LP check of its clipped ticks): its row."""
-    from ..simulate import simulate
+    from ..run import simulate
 
     try:
         res = simulate(sc, compare_exact=compare_exact)
@@ -203,7 +203,7 @@ def _metric_names(plants: Iterable[str] = frozenset(),
                   stacks: Iterable[Scenario] = ()) -> set[str]:
     """Every metric key a run can report (one tiny run in each mode and on each plant, and
     of each kind of task stack among ``stacks``: its orientation or axis errors)."""
-    from ..simulate import simulate
+    from ..run import simulate
 
     sc = Scenario.load("circle").with_overrides(duration=0.01)
     names = set(simulate(sc, mode="sampled", compare_exact=True).metrics)
@@ -264,11 +264,14 @@ def _baseline(cells: Sequence[Cell], n: int) -> tuple[float | None, int]:
     if n <= 0 or not cells:
         return None, 0
     idx = np.unique(np.linspace(0, len(cells) - 1, min(n, len(cells))).round().astype(int))
-    sample = [cells[i] for i in idx]
+    # a cell whose sample made no scenario runs nothing: it would not time a run
+    sample = [(c.cell_id, c.scenario, c.compare_exact) for c in (cells[i] for i in idx)
+              if c.scenario is not None]
+    if not sample:
+        return None, 0
     t0 = time.perf_counter()
-    for c in sample:
-        assert c.scenario is not None, "a pending cell has its scenario"
-        _run_single(c.cell_id, c.scenario, c.compare_exact)
+    for cell_id, sc, compare_exact in sample:
+        _run_single(cell_id, sc, compare_exact)
     return len(sample) / (time.perf_counter() - t0), len(sample)
 
 
