@@ -73,8 +73,8 @@ class VehicleMotion:
             if a.shape != (t.size, 3):
                 raise MotionError(f"{where}: {key}: expected shape ({t.size}, 3), got {a.shape}")
             if not np.all(np.isfinite(a)):
-                bad = int(np.flatnonzero(~np.all(np.isfinite(a), axis=1))[0])
-                raise MotionError(f"{where}: {key}: sample {bad} is NaN or infinite")
+                row = int(np.flatnonzero(~np.all(np.isfinite(a), axis=1))[0])
+                raise MotionError(f"{where}: {key}: sample {row} is NaN or infinite")
             object.__setattr__(self, key, _readonly(a))
         if not np.all(np.isfinite(t)):
             raise MotionError(f"{where}: t: sample {int(np.argmin(np.isfinite(t)))} is NaN or "

@@ -81,8 +81,8 @@ class ClassicalWashout:
     :class:`~stewart_dnn.cueing.WashoutParameters`; default: its defaults), the neutral head
     point ``neutral`` (base frame, m; default the origin), the head ``head`` in the platform
     frame (default its origin) and the filters' sample interval ``dt`` (s). Presets by rig:
-    :meth:`for_geometry` (``docs/cueing.md``). :meth:`path` keeps every ``knot_every``-th
-    sample as a knot of the pose path (default 10: 100 Hz at 1 ms)."""
+    :func:`~stewart_dnn.cueing.washout_for` (``docs/cueing.md``). :meth:`path` keeps every
+    ``knot_every``-th sample as a knot of the pose path (default 10: 100 Hz at 1 ms)."""
 
     def __init__(self, parameters: WashoutParameters | None = None, *, neutral: object = None,
                  head: object = None, dt: float = 1e-3, knot_every: int = 10) -> None:
@@ -107,14 +107,6 @@ class ClassicalWashout:
         self._sin_max = math.sin(math.radians(p.tilt.max_deg))
         self._tilt = np.zeros(2)
         self.reset()
-
-    @classmethod
-    def for_geometry(cls, geometry: object, **kwargs: object) -> ClassicalWashout:
-        """The preset of a shipped rig (``Geometry.paper()``, ``Geometry.hobby()``; by its
-        name), neutral at its home pose (:mod:`stewart_dnn.cueing.presets`)."""
-        from .presets import washout_for
-
-        return washout_for(geometry, **kwargs)  # type: ignore[arg-type]
 
     @property
     def filters(self) -> dict[str, LinearFilter]:
