@@ -47,7 +47,7 @@ class CueRun:
     """One method on one log and rig: ``max_speed_ratio`` (largest ``|τ_i|``/bound over the
     run), ``relaxed_ticks`` of ``ticks`` (``clipped`` ticks for a clipping method), the
     ``inside`` fraction of ticks with every actuator within the rig's excursion from home,
-    and the cue ``measures``."""
+    the cue ``measures``, and the ``platform``'s motion at the head (100 Hz) they measured."""
 
     log: str
     rig: str
@@ -58,6 +58,7 @@ class CueRun:
     clipped_ticks: int
     inside: float
     measures: CueMeasures
+    platform: VehicleMotion
 
 
 def _measure(geometry: Geometry, log: VehicleMotion, method: str, t: np.ndarray,
@@ -72,7 +73,8 @@ def _measure(geometry: Geometry, log: VehicleMotion, method: str, t: np.ndarray,
     q0 = actuator_coordinates(geometry, home)
     inside = float(np.mean(np.all(np.abs(Q - q0) <= EXCURSION[geometry.name], axis=1)))
     ratio = float(np.max(np.abs(tau)) / actuator_bound(geometry))
-    return CueRun(log.name, geometry.name, method, t.size, ratio, relaxed, clipped, inside, m)
+    return CueRun(log.name, geometry.name, method, t.size, ratio, relaxed, clipped, inside, m,
+                  platform)
 
 
 def run_qp(geometry: Geometry, motion: VehicleMotion, path: PoseSamples | None = None, *,

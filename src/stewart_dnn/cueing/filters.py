@@ -31,7 +31,7 @@ from scipy import signal
 
 from .._validate import as_number
 
-__all__ = ["LinearFilter", "translation_filter", "tilt_filter", "rotation_filter"]
+__all__ = ["LinearFilter", "FilterBank", "translation_filter", "tilt_filter", "rotation_filter"]
 
 
 class LinearFilter:
@@ -112,3 +112,35 @@ def rotation_filter(gain: float, frequency: float, damping: float, dt: float) ->
     """``β/ω = K s/(s² + 2ζω_n s + ω_n²)``: the rotation angle (rad) for the angular
     velocity (rad/s), the high-pass ``s²/(…)`` integrated once."""
     return LinearFilter([gain, 0.0], [1.0, 2 * damping * frequency, frequency ** 2], dt)
+
+
+class FilterBank:
+    """Several :class:`LinearFilter` stepped together, one input each: the DF2T recursion
+    of the module docstring on stacked coefficients (each filter's padded with zeros to the
+    highest order, which adds exact zeros: the same numbers as each filter's own
+    :meth:`LinearFilter.step` and :meth:`LinearFilter.run`), a few array operations a
+    sample, for a live stream."""
+
+    def __init__(self, filters: list[LinearFilter]) -> None:
+        self.filters = list(filters)
+        n = max(f.a.size for f in self.filters)
+        self._b = np.zeros((len(self.filters), n))
+        self._a = np.zeros((len(self.filters), n))
+        for i, f in enumerate(self.filters):
+            self._b[i, :f.b.size] = f.b
+            self._a[i, :f.a.size] = f.a
+        self._z = np.zeros((len(self.filters), n))  # a last column of zeros: z_n = 0
+
+    def reset(self, u0: np.ndarray) -> None:
+        """Every filter at rest for its constant input ``u0[i]``."""
+        self._z[:] = 0.0
+        for i, (f, u) in enumerate(zip(self.filters, u0, strict=True)):
+            f.reset(float(u))
+            self._z[i, :f.state.size] = f.state
+
+    def step(self, u: np.ndarray) -> np.ndarray:
+        """The outputs (m,) for the inputs ``u`` (m,)."""
+        z, b, a = self._z, self._b, self._a
+        y = b[:, 0] * u + z[:, 0]
+        z[:, :-1] = z[:, 1:] + b[:, 1:] * u[:, None] - a[:, 1:] * y[:, None]
+        return y

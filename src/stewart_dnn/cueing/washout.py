@@ -43,7 +43,7 @@ from scipy.spatial.transform import Rotation
 
 from .._validate import as_number, as_vector
 from ..paths import PoseSamples
-from .filters import LinearFilter, rotation_filter, tilt_filter, translation_filter
+from .filters import FilterBank, LinearFilter, rotation_filter, tilt_filter, translation_filter
 from .motion import GRAVITY, VehicleMotion
 from .parameters import WashoutParameters
 
@@ -105,6 +105,7 @@ class ClassicalWashout:
         self._tilt_lp = [tilt_filter(p.tilt.frequency, p.tilt.damping, dt) for _ in range(2)]
         self._max_step = math.radians(p.tilt.rate_limit_deg) * self.dt
         self._sin_max = math.sin(math.radians(p.tilt.max_deg))
+        self._bank = FilterBank([*self._translation, *self._rotation, *self._tilt_lp])
         self._tilt = np.zeros(2)
         self.reset()
 
@@ -122,26 +123,33 @@ class ClassicalWashout:
         f = _G0 if f0 is None else as_vector(f0, 3, "f")
         w = np.zeros(3) if omega0 is None else as_vector(omega0, 3, "omega")
         u = self._inputs(f[None, :])[0]
-        for filt, ui in zip(self._translation, u[:3], strict=True):
-            filt.reset(ui)
-        for filt, wi in zip(self._rotation, w, strict=True):
-            filt.reset(wi)
-        for filt, ui in zip(self._tilt_lp, u[3:], strict=True):
-            filt.reset(ui)
-        self._tilt = self._tilt_target(np.array([[self._tilt_lp[0].dc_gain * u[3],
-                                                  self._tilt_lp[1].dc_gain * u[4]]]))[0]
+        self._bank.reset(np.concatenate([u[:3], w, u[3:]]))
+        lp0 = np.array([[self._tilt_lp[0].dc_gain * u[3], self._tilt_lp[1].dc_gain * u[4]]])
+        self._tilt = self._tilt_target(lp0)[0]
 
-    def step(self, f: object, omega: object) -> tuple[np.ndarray, np.ndarray]:
+    def step(self, f: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One sample ``dt`` on: the specific force ``f`` (3,) and angular velocity ``omega``
-        (3,) in, the translation (3,) (m) and the angles (3,) (rad, roll-pitch-yaw) out."""
-        fv = as_vector(f, 3, "f")
-        wv = as_vector(omega, 3, "omega")
-        u = self._inputs(fv[None, :])[0]
-        x = np.array([filt.step(ui) for filt, ui in zip(self._translation, u[:3], strict=True)])
-        beta = np.array([filt.step(wi) for filt, wi in zip(self._rotation, wv, strict=True)])
-        lp = np.array([[filt.step(ui) for filt, ui in zip(self._tilt_lp, u[3:], strict=True)]])
-        self._tilt = _rate_limit(self._tilt, self._tilt_target(lp)[0], self._max_step)
-        return x, beta + np.array([self._tilt[0], self._tilt[1], 0.0])
+        (3,) in (finite: a live stream's parser checks them), the translation (3,) (m) and
+        the angles (3,) (rad, roll-pitch-yaw) out. One :class:`FilterBank` step of the
+        eight filters, then the tilt's rate limit."""
+        u = np.empty(8)
+        u[:3] = f
+        u[2] -= GRAVITY
+        u[3:6] = omega
+        u[6:] = self.parameters.tilt.gain * u[:2]
+        if not np.all(np.isfinite(u)):
+            raise ValueError(f"f, omega: expected finite numbers, got {f!r}, {omega!r}")
+        y = self._bank.step(u)
+        # the tilt of _tilt_target and _rate_limit, on two scalars
+        s, g, h = self._sin_max, GRAVITY, self._max_step
+        theta = -math.asin(min(max(y[6] / g, -s), s))
+        phi = math.asin(min(max(y[7] / (g * math.cos(theta)), -s), s))
+        tilt = self._tilt
+        tilt[0] += min(max(phi - tilt[0], -h), h)
+        tilt[1] += min(max(theta - tilt[1], -h), h)
+        y[3] += tilt[0]
+        y[4] += tilt[1]
+        return y[:3], y[3:6]
 
     # ------------------------------------------------------------------ a whole log
     def run(self, motion: VehicleMotion) -> WashoutRun:
