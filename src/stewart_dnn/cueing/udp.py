@@ -144,7 +144,7 @@ class MotionReceiver:
             self._sock.settimeout(left)
             try:
                 data, peer = self._sock.recvfrom(DATAGRAM.size + 1)
-            except socket.timeout:
+            except TimeoutError:
                 continue
             source = f"datagram from {peer[0]}:{peer[1]}"
             try:
