@@ -1,14 +1,17 @@
 """The cue measures of every shipped log on both shipped rigs: the table of docs/cueing.md.
 
     PYTHONPATH=src python scripts/cue_measures.py [--rate 1000] [--log cue_car.csv]
+                                                  [--doc docs/cueing.md]
 
 For each log (``src/stewart_dnn/scenarios/cue_*.csv``) and rig (``Geometry.paper()``,
-``Geometry.hobby()``), three methods (:func:`stewart_dnn.cueing.evaluate.compare_rig`): the
+``Geometry.hobby()``), five methods (:func:`stewart_dnn.cueing.evaluate.compare_rig`): the
 rig's washout preset tracked by the controller (``PoseTask`` under every actuator limit, on
-the kinematic plant at 1 kHz), the same washout path played with clipped targets and
-saturated rates, and the "scale and clip" axes played the same way. Prints one markdown
-table (columns explained in docs/cueing.md) and exits 1 if any run's actuator speed left
-its bound.
+the kinematic plant at 1 kHz) and the same washout path played with clipped targets and
+saturated rates; the washout with twice the gains, both ways; the "scale and clip" axes
+played with clipping. Prints one markdown
+table (columns explained in docs/cueing.md; ``--doc``: also written between the page's
+``<!-- cue_measures:begin -->`` and ``<!-- cue_measures:end -->`` lines) and exits 1 if any
+QP run's actuator speed left its bound.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from __future__ import annotations
 import argparse
 import sys
 from importlib import resources
+from pathlib import Path
 
 from stewart_dnn import Geometry
 from stewart_dnn.cueing import VehicleMotion
@@ -26,6 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rate", type=float, default=1000.0, help="control rate (Hz)")
     ap.add_argument("--log", action="append", help="a shipped log's file name (repeatable)")
+    ap.add_argument("--doc", help="a page to write the table into, between its markers")
     args = ap.parse_args(argv)
     folder = resources.files("stewart_dnn") / "scenarios"
     logs = args.log or sorted(p.name for p in folder.iterdir()  # type: ignore[attr-defined]
@@ -35,12 +40,24 @@ def main(argv: list[str] | None = None) -> int:
         motion = VehicleMotion.from_csv(str(folder / name))
         for geometry in (Geometry.paper(), Geometry.hobby()):
             runs.extend(compare_rig(geometry, motion, args.rate))
-    print(cue_table(runs))
-    qp = [r for r in runs if r.method == "washout + QP"]
+    qp = [r for r in runs if r.method.endswith("+ QP")]
     worst = max(r.max_speed_ratio for r in qp)
-    print(f"\nwashout + QP: largest |τ|/bound {worst:.6f}; relaxed ticks "
-          f"{sum(r.relaxed_ticks for r in qp)} of {sum(r.ticks for r in qp)}")
+    text = (cue_table(runs) + f"\n\nThe QP runs: largest |τ|/bound {worst:.6f}; relaxed "
+            f"ticks {sum(r.relaxed_ticks for r in qp)} of {sum(r.ticks for r in qp)}.")
+    print(text)
+    if args.doc:
+        _write_between(Path(args.doc), text)
     return 0 if worst <= 1.0 + 1e-9 else 1
+
+
+def _write_between(page: Path, text: str) -> None:
+    begin, end = "<!-- cue_measures:begin -->", "<!-- cue_measures:end -->"
+    doc = page.read_text()
+    if begin not in doc or end not in doc:
+        raise SystemExit(f"{page}: no {begin} ... {end} lines to write between")
+    head, rest = doc.split(begin, 1)
+    tail = rest.split(end, 1)[1]
+    page.write_text(f"{head}{begin}\n{text}\n{end}{tail}")
 
 
 if __name__ == "__main__":

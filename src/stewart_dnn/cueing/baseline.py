@@ -83,7 +83,8 @@ def scale_and_clip(motion: VehicleMotion, axes: ScaleAndClip, neutral: object
 class Played:
     """A path played on the rig at the ticks ``t`` (n,): the platform's ``positions``
     (n, 3), ``rotations`` (n, 3, 3), actuator coordinates ``q`` (n, 6) and commands ``tau``
-    (n, 6); ``clipped`` ticks whose target was clipped to the range or unreachable."""
+    (n, 6); ``clipped``: the ticks whose target was clipped to the range (or unreachable)
+    or whose command was saturated at the bound."""
 
     t: np.ndarray
     positions: np.ndarray
@@ -114,7 +115,8 @@ def play_clipped(geometry: Geometry, path: PoseSamples, bound: float, duration: 
         if k + 1 < n:
             Tau[k] = np.clip((q_star[k] - Q[k]) / dt, -bound, bound)
             pose = plant.apply(Tau[k], dt)
-    clipped = int(np.count_nonzero(np.interp(t, knots, hits) > 0))
+    saturated = np.any(np.abs(Tau) >= bound * (1.0 - 1e-12), axis=1)
+    clipped = int(np.count_nonzero((np.interp(t, knots, hits) > 0) | saturated))
     return Played(t, P, Rs, Q, Tau, clipped)
 
 

@@ -27,7 +27,9 @@ from ..tasks import PoseTask
 from .baseline import ScaleAndClip, play_clipped, scale_and_clip
 from .measures import CueMeasures, cue_measures, head_motion
 from .motion import VehicleMotion
+from .parameters import scaled
 from .presets import EXCURSION, actuator_bound, rig_limits, washout_for
+from .washout import ClassicalWashout
 
 __all__ = ["CueRun", "run_qp", "run_clipped", "compare_rig", "cue_table", "CLIP_AXES"]
 
@@ -78,7 +80,8 @@ def _measure(geometry: Geometry, log: VehicleMotion, method: str, t: np.ndarray,
 
 
 def run_qp(geometry: Geometry, motion: VehicleMotion, path: PoseSamples | None = None, *,
-           gain: float = 20.0, rate: float = 1000.0, head: object = None) -> CueRun:
+           gain: float = 20.0, rate: float = 1000.0, head: object = None,
+           method: str = "washout + QP") -> CueRun:
     """Track ``path`` (default: the rig's washout of ``motion``) with
     ``PoseTask(path, gain=gain, offset=head)`` and :func:`rig_limits`, the ``"dnn"`` solver,
     on the kinematic plant at ``rate`` Hz for the log's duration."""
@@ -103,7 +106,7 @@ def run_qp(geometry: Geometry, motion: VehicleMotion, path: PoseSamples | None =
             Tau[k] = ctrl.step_arrays(motion.t[0] + t[k], pose.position, pose.rotation)
             relaxed += ctrl.last_status != "optimal"
             pose = robot.apply(Tau[k], dt)
-    return _measure(geometry, motion, "washout + QP", t, P, Rs, Q, Tau, h, relaxed, 0)
+    return _measure(geometry, motion, method, t, P, Rs, Q, Tau, h, relaxed, 0)
 
 
 def run_clipped(geometry: Geometry, motion: VehicleMotion, path: PoseSamples, method: str, *,
@@ -118,17 +121,26 @@ def run_clipped(geometry: Geometry, motion: VehicleMotion, path: PoseSamples, me
                     played.q, played.tau, h, 0, played.clipped)
 
 
-def compare_rig(geometry: Geometry, motion: VehicleMotion, rate: float = 1000.0
-                ) -> list[CueRun]:
-    """Three methods on one log and rig: the washout tracked by the QP; the same washout
-    path played with clipping; the scale-and-clip axes (:data:`CLIP_AXES`) played with
-    clipping (what the hobby tools do)."""
+def compare_rig(geometry: Geometry, motion: VehicleMotion, rate: float = 1000.0,
+                overdrive: float = 2.0) -> list[CueRun]:
+    """The methods of ``docs/cueing.md`` on one log and rig: the rig's washout tracked by the
+    QP, and the same path played with clipping; the washout with every gain times
+    ``overdrive`` (asking more than the rig can give) by the QP and by clipping; the
+    scale-and-clip axes (:data:`CLIP_AXES`) played with clipping (what the hobby tools
+    do)."""
     washout = washout_for(geometry, dt=1.0 / rate)
     path = washout.path(motion)
+    runs = [run_qp(geometry, motion, path, rate=rate),
+            run_clipped(geometry, motion, path, "washout + clip", rate=rate)]
+    if overdrive != 1.0:
+        loud = ClassicalWashout(scaled(washout.parameters, overdrive), neutral=washout.neutral,
+                                dt=washout.dt)
+        path2 = loud.path(motion)
+        tag = f"washout ×{overdrive:g}"
+        runs += [run_qp(geometry, motion, path2, rate=rate, method=f"{tag} + QP"),
+                 run_clipped(geometry, motion, path2, f"{tag} + clip", rate=rate)]
     axes = scale_and_clip(motion, CLIP_AXES[geometry.name], washout.neutral)
-    return [run_qp(geometry, motion, path, rate=rate),
-            run_clipped(geometry, motion, path, "washout + clip", rate=rate),
-            run_clipped(geometry, motion, axes, "scale and clip", rate=rate)]
+    return [*runs, run_clipped(geometry, motion, axes, "scale and clip", rate=rate)]
 
 
 def cue_table(runs: list[CueRun]) -> str:

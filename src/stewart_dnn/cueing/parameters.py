@@ -11,11 +11,12 @@ dimensionless (the scale of the vehicle's cue the platform reproduces). The equa
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 from .._validate import as_number
 
-__all__ = ["TranslationChannel", "RotationChannel", "TiltCoordination", "WashoutParameters"]
+__all__ = ["TranslationChannel", "RotationChannel", "TiltCoordination", "WashoutParameters",
+           "scaled"]
 
 # kind of each number field (as_number's): gains and the third-order break may be 0
 _KINDS = {"gain": "nonneg", "frequency": "pos", "damping": "pos", "third": "nonneg",
@@ -107,3 +108,14 @@ class WashoutParameters:
     @property
     def rotation(self) -> tuple[RotationChannel, RotationChannel, RotationChannel]:
         return self.roll, self.pitch, self.yaw
+
+
+def scaled(parameters: WashoutParameters, factor: float) -> WashoutParameters:
+    """``parameters`` with every channel's gain (translations, rotations, tilt) times
+    ``factor``; frequencies and the tilt's rate and angle limits unchanged: the same washout
+    asking ``factor`` times the motion."""
+    k = as_number(factor, "factor", "nonneg")
+    return replace(parameters, **{name: replace(getattr(parameters, name),
+                                                gain=k * getattr(parameters, name).gain)
+                                  for name in ("surge", "sway", "heave", "roll", "pitch", "yaw",
+                                               "tilt")})
