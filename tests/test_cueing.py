@@ -370,3 +370,60 @@ def test_sustained_force_through_the_controller():
     late = run.platform.t > 25.0
     assert run.platform.f[late, 0] == pytest.approx(1.0, rel=0.01)
     assert np.abs(run.platform.f[late, 1]).max() < 1e-3
+
+
+# ---------------------------------------------------------------- the baseline, the page
+def test_scale_and_clip_axes_are_clipped():
+    from stewart_dnn.cueing import ScaleAndClip, scale_and_clip
+
+    car = VehicleMotion.from_csv(SCENARIOS / "cue_car.csv")
+    axes = ScaleAndClip((0.05, 0.05, 0.05), (0.1, 0.3, 0.02), 1.0, 0.0, 0.5, 6.0)
+    path = scale_and_clip(car, axes, [0.0, 0.0, 1.0])
+    x = path.positions - [0.0, 0.0, 1.0]
+    assert np.abs(x[:, 0]).max() == pytest.approx(0.1)  # braking 6 m/s² × 0.05: clipped
+    assert np.abs(x[:, 1]).max() == pytest.approx(0.05 * np.abs(car.f[:, 1]).max())  # not
+    pitch = np.array([-math.asin(min(max(fx / GRAVITY, -math.sin(math.radians(6))),
+                                     math.sin(math.radians(6)))) for fx in car.f[:, 0]])
+    R = path.rotation_path(car.t)[0]
+    got = -np.arcsin(R[:, 2, 0])  # R_z R_y(θ) R_x: R[2, 0] = −sin θ
+    assert np.abs(got - pitch).max() < 1e-9  # the instant tilt, clipped at 6°
+    assert np.abs(pitch).max() == pytest.approx(math.radians(6.0))
+    with pytest.raises(ValueError, match="angle_limit_deg"):
+        ScaleAndClip(angle_limit_deg=100.0)
+
+
+def test_play_clipped_holds_the_range_and_the_speed():
+    from stewart_dnn import actuator_coordinates
+    from stewart_dnn.cueing import play_clipped
+
+    g = Geometry.hobby()
+    home = g.home()
+    t = np.arange(0.0, 1.0 + 1e-9, 0.01)
+    lift = 0.05 * np.minimum(t / 0.2, 1.0)  # 50 mm up: beyond the servos' ±60°
+    path = PoseSamples(t, home.position + np.outer(lift, [0, 0, 1]),
+                       np.tile(np.eye(3), (t.size, 1, 1)))
+    bound = 2.0
+    played = play_clipped(g, path, bound, 1.0)
+    lo, hi = g.actuator_range
+    assert played.q.min() >= lo and played.q.max() <= hi
+    assert np.abs(played.tau).max() <= bound
+    assert played.q.max() == pytest.approx(hi, abs=1e-6)  # run into the range's end
+    assert played.clipped > 500
+    assert np.abs(played.q[0] - actuator_coordinates(g, home)).max() < 1e-12
+
+
+def test_the_pages_example_runs():
+    import re
+    from pathlib import Path
+
+    page = Path(__file__).resolve().parents[1] / "docs" / "cueing.md"
+    blocks = re.findall(r"```python\n(.*?)```", page.read_text(), re.S)
+    assert len(blocks) == 1
+    import os
+
+    cwd = os.getcwd()
+    os.chdir(page.parents[1])
+    try:
+        exec(compile(blocks[0], str(page), "exec"), {})
+    finally:
+        os.chdir(cwd)
