@@ -3,8 +3,9 @@
 A :class:`LinearFilter` holds ``H(s) = num(s)/den(s)`` (SISO, proper) and its discretisation
 at the sample interval ``dt`` by the bilinear (Tustin) map ``s = (2/dt)(z − 1)/(z + 1)``
 (scipy's ``signal.cont2discrete(..., method="bilinear")``): stable filters stay stable, and
-the frequency response is ``H(jω_a)`` at the pre-warped ``ω_a = (2/dt) tan(ω dt/2)``,
-within 0.3 % of ``H(jω)`` up to 20 Hz at the controller's 1 kHz. :meth:`run` filters a
+the frequency response is ``H(jω_a)`` at the warped ``ω_a = (2/dt) tan(ω dt/2)``, close
+to ``H(jω)`` while ``ω dt`` is small (at the controller's 1 kHz, within the 0.5 % and 0.5°
+``tests/test_cueing.py`` asks from 0.01 to 20 Hz). :meth:`run` filters a
 whole record (``scipy.signal.lfilter``, direct form II transposed); :meth:`step` runs the
 same recursion one sample at a time, so the two give the same numbers:
 
