@@ -427,3 +427,20 @@ def test_the_pages_example_runs():
         exec(compile(blocks[0], str(page), "exec"), {})
     finally:
         os.chdir(cwd)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rig", ["paper", "hobby"])
+def test_the_comparison_on_the_car(rig):
+    """docs/cueing.md's table on the car log: no QP run beyond its bound; against scale and
+    clip, the washout by the QP has fewer false cues and smaller angular-velocity errors."""
+    from stewart_dnn.cueing.evaluate import compare_rig
+
+    runs = {r.method: r for r in compare_rig(Geometry.preset(rig),
+                                             VehicleMotion.from_csv(SCENARIOS / "cue_car.csv"))}
+    for name, r in runs.items():
+        assert r.max_speed_ratio <= 1.0 + 1e-12, name
+    qp, clip = runs["washout + QP"].measures, runs["scale and clip"].measures
+    assert qp.false_cues.sum() < clip.false_cues.sum()
+    assert qp.summary()["perceived_omega_rms_deg"] < clip.summary()["perceived_omega_rms_deg"]
+    assert runs["washout + QP"].relaxed_ticks == 0
