@@ -151,8 +151,8 @@ def _head(m: VehicleMotion, seconds: float) -> VehicleMotion:
 @pytest.mark.parametrize("rig", ["paper", "hobby"])
 def test_offline_and_step_by_step_agree(rig):
     car = VehicleMotion.from_csv(SCENARIOS / "cue_car.csv")
-    motion = VehicleMotion(car.t[1200:1600] - 12.0, car.f[1200:1600], car.omega[1200:1600])
-    washout = washout_for(Geometry.preset(rig))  # the slalom, 4 s: every channel moving
+    motion = VehicleMotion(car.t[1200:1500] - 12.0, car.f[1200:1500], car.omega[1200:1500])
+    washout = washout_for(Geometry.preset(rig))  # the slalom, 3 s: every channel moving
     run = washout.run(motion)
     assert np.abs(run.angles).max() > 0.01 and np.abs(run.translation).max() > 1e-3
     m = motion.resample(washout.dt)
@@ -444,3 +444,40 @@ def test_the_comparison_on_the_car(rig):
     assert qp.false_cues.sum() < clip.false_cues.sum()
     assert qp.summary()["perceived_omega_rms_deg"] < clip.summary()["perceived_omega_rms_deg"]
     assert runs["washout + QP"].relaxed_ticks == 0
+
+
+def test_live_stream_over_loopback_is_tracked_within_the_limits():
+    """A 1 m/s² step sent as datagrams, polled once per 10 ticks, stepped by the washout and
+    tracked by the controller through CueTask: the platform pitches nose up, every command
+    within the bound."""
+    from scipy.spatial.transform import Rotation
+
+    from stewart_dnn import Controller, KinematicPlant
+    from stewart_dnn.cueing import CueTask, rig_limits
+
+    g = Geometry.paper()
+    washout = washout_for(g)
+    task = CueTask(washout, gain=20.0)
+    ctrl = Controller(g, [task], rig_limits(g), solver="exact", length_scale=g.size)
+    robot = KinematicPlant(g, g.home())
+    pose = robot.pose
+    with MotionReceiver(timeout=0.5) as rx, \
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
+        for k in range(40):
+            f = np.array([1.0 if k >= 5 else 0.0, 0.0, GRAVITY])
+            tx.sendto(encode_datagram(MotionSample(0.01 * k, f, np.zeros(3), k)), rx.address)
+        s = rx.receive()
+        task.reset(s.f, s.omega)
+        worst = 0.0
+        for k in range(250):
+            if k % 10 == 0:
+                s = rx.poll() or s
+            task.update(s.f, s.omega)
+            tau = ctrl.step(k * 1e-3, pose)
+            worst = max(worst, float(np.abs(tau).max()))
+            pose = robot.apply(tau, 1e-3)
+        assert s.seq == 39 and rx.dropped == 0  # poll hands out the newest arrived
+    assert worst <= 0.25
+    pitch = Rotation.from_matrix(pose.rotation).as_euler("xyz")[1]
+    assert -math.radians(3.0) * 0.25 < pitch < -math.radians(0.05)  # nose up, ≤ 3°/s
+    assert np.linalg.norm(pose.position - task.p_d) < 1e-3

@@ -10,6 +10,7 @@ module docstrings and ``docs/cueing.md``.
 
 from .baseline import ScaleAndClip, play_clipped, scale_and_clip
 from .filters import LinearFilter
+from .live import CueTask
 from .measures import CueMeasures, cue_measures, head_motion
 from .motion import GRAVITY, MotionError, VehicleMotion
 from .parameters import RotationChannel, TiltCoordination, TranslationChannel, WashoutParameters
@@ -18,7 +19,7 @@ from .udp import MotionReceiver, MotionSample, encode_datagram, parse_datagram
 from .vestibular import THRESHOLDS, Thresholds, perceived
 from .washout import ClassicalWashout, WashoutRun
 
-__all__ = ["GRAVITY", "PRESETS", "THRESHOLDS", "ClassicalWashout", "CueMeasures",
+__all__ = ["GRAVITY", "PRESETS", "THRESHOLDS", "ClassicalWashout", "CueMeasures", "CueTask",
            "LinearFilter", "MotionError", "MotionReceiver", "MotionSample", "RotationChannel",
            "ScaleAndClip", "Thresholds", "TiltCoordination", "TranslationChannel",
            "VehicleMotion", "WashoutParameters", "WashoutRun", "cue_measures",

@@ -108,7 +108,7 @@ class MotionReceiver:
     sequence number, modulo 2³², and a later ``t``); older ones (reordered, duplicated) and
     malformed ones are dropped and counted (:attr:`dropped`, :attr:`rejected` with
     :attr:`last_error`), or with ``strict=True`` a malformed one raises. Use it as a context
-    manager, or call :meth:`close`."""
+    manager, or call :meth:`close`. :meth:`poll` reads without waiting."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 0, timeout: float = 1.0,
                  strict: bool = False) -> None:
@@ -146,20 +146,42 @@ class MotionReceiver:
                 data, peer = self._sock.recvfrom(DATAGRAM.size + 1)
             except TimeoutError:
                 continue
-            source = f"datagram from {peer[0]}:{peer[1]}"
-            try:
-                sample = parse_datagram(data, source)
-            except MotionError as exc:
-                if self.strict:
-                    raise
-                self.rejected += 1
-                self.last_error = str(exc)
-                continue
-            if self._last is not None and not _newer(sample, self._last):
-                self.dropped += 1
-                continue
-            self._last = sample
-            return sample
+            sample = self._accept(data, f"datagram from {peer[0]}:{peer[1]}")
+            if sample is not None:
+                return sample
+
+    def poll(self) -> MotionSample | None:
+        """The newest new sample already arrived, without waiting (``None`` if none): what
+        a control loop reads once a tick, holding the last sample between datagrams."""
+        newest = None
+        self._sock.setblocking(False)
+        try:
+            while True:
+                try:
+                    data, peer = self._sock.recvfrom(DATAGRAM.size + 1)
+                except (BlockingIOError, InterruptedError):
+                    return newest
+                sample = self._accept(data, f"datagram from {peer[0]}:{peer[1]}")
+                if sample is not None:
+                    newest = sample
+        finally:
+            self._sock.setblocking(True)
+
+    def _accept(self, data: bytes, source: str) -> MotionSample | None:
+        """The sample of ``data`` if it is well formed and new (then the last one)."""
+        try:
+            sample = parse_datagram(data, source)
+        except MotionError as exc:
+            if self.strict:
+                raise
+            self.rejected += 1
+            self.last_error = str(exc)
+            return None
+        if self._last is not None and not _newer(sample, self._last):
+            self.dropped += 1
+            return None
+        self._last = sample
+        return sample
 
     def close(self) -> None:
         self._sock.close()

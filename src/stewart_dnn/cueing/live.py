@@ -1,0 +1,101 @@
+"""Live cueing: the washout stepped on a stream, tracked by the controller as a Python task.
+
+A live stream has no pose path to precompute, so :class:`CueTask` holds the washout's latest
+output as the reference of a full pose task (``docs/extending.md``: a :class:`Task` that
+answers its rows in Python, stacked once a tick). Every tick, :meth:`CueTask.update` steps the
+washout on the latest sample (``f``, ``ω``) and the controller asks :meth:`CueTask.matrices`:
+
+    A2 = [[I, −[R h]×], [0, I]],   α = [ṗ_d + K (p_d − (p + R h)), ω_d + K_R log(R_d Rᵀ)]
+
+— the rows of ``PoseTask`` for the head point ``h`` (the washout's :attr:`head`), with
+``ṗ_d = (p_d,k − p_d,k−1)/dt`` and ``ω_d = log(R_d,k R_d,k−1ᵀ)/dt`` (base frame) from the
+washout's last two outputs. The limits stay the controller's: every command within every
+bound, a cue they cannot meet reported as relaxed ticks.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._kernels import so3_log_into
+from ..pose import Pose
+from ..tasks import Task
+from .washout import ClassicalWashout
+
+__all__ = ["CueTask"]
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _rpy(angles: np.ndarray) -> np.ndarray:
+    """``R_z(ψ) R_y(θ) R_x(φ)`` of ``angles = (φ, θ, ψ)``, written out (one sample)."""
+    cf, sf = math.cos(angles[0]), math.sin(angles[0])
+    ct, st = math.cos(angles[1]), math.sin(angles[1])
+    cp, sp = math.cos(angles[2]), math.sin(angles[2])
+    return np.array([[cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
+                     [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
+                     [-st, ct * sf, ct * cf]])
+
+
+def _log(R: np.ndarray) -> np.ndarray:
+    """The rotation vector of ``R`` (the package's compiled so(3) log)."""
+    w = np.empty(3)
+    so3_log_into(np.ascontiguousarray(R), w)
+    return w
+
+
+class CueTask(Task):
+    """The pose task of the washout's live output (module docstring): ``gain`` ``K`` and
+    ``rotation_gain`` ``K_R`` (1/s; default ``K``). Call :meth:`reset` with the stream's
+    first sample, then :meth:`update` once a tick, before the controller's step."""
+
+    __slots__ = ("washout", "gain", "rotation_gain", "p_d", "R_d", "v_d", "w_d")
+
+    def __init__(self, washout: ClassicalWashout, gain: float = 20.0,
+                 rotation_gain: float | None = None) -> None:
+        if not isinstance(washout, ClassicalWashout):
+            raise ValueError(f"washout: expected a ClassicalWashout, got "
+                             f"{type(washout).__name__}")
+        for key, val in (("gain", gain), ("rotation_gain", rotation_gain)):
+            if val is not None and not (np.isfinite(val) and val >= 0):
+                raise ValueError(f"{key}: expected a non-negative gain (1/s), got {val!r}")
+        self.washout = washout
+        self.gain = float(gain)
+        self.rotation_gain = self.gain if rotation_gain is None else float(rotation_gain)
+        self.reset()
+
+    def reset(self, f: object = None, omega: object = None) -> None:
+        """The washout at rest for the stream's first sample; the reference at neutral."""
+        self.washout.reset(f, omega)
+        self.p_d = np.array(self.washout.neutral)
+        self.R_d = np.eye(3)
+        self.v_d = np.zeros(3)
+        self.w_d = np.zeros(3)
+
+    def update(self, f: np.ndarray, omega: np.ndarray) -> None:
+        """One washout step on the latest sample: the new reference and its rates."""
+        x, angles = self.washout.step(f, omega)
+        p = self.washout.neutral + x
+        R = _rpy(angles)
+        dt = self.washout.dt
+        self.v_d = (p - self.p_d) / dt
+        self.w_d = _log(R @ self.R_d.T) / dt
+        self.p_d, self.R_d = p, R
+
+    @property
+    def rows(self) -> int:
+        return 6
+
+    def matrices(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+        Rh = pose.rotation @ self.washout.head
+        A2 = np.eye(6)
+        A2[:3, 3:] = -_skew(Rh)
+        err_p = self.p_d - (pose.position + Rh)
+        err_R = _log(self.R_d @ pose.rotation.T)
+        alpha = np.concatenate([self.v_d + self.gain * err_p,
+                                self.w_d + self.rotation_gain * err_R])
+        return A2, alpha
