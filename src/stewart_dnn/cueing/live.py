@@ -20,19 +20,16 @@ import math
 import numpy as np
 
 from .._kernels import so3_log_into
-from ..pose import Pose
+from ..pose import Pose, skew
 from ..tasks import Task
 from .washout import ClassicalWashout
 
 __all__ = ["CueTask"]
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 def _rpy(angles: np.ndarray) -> np.ndarray:
-    """``R_z(ψ) R_y(θ) R_x(φ)`` of ``angles = (φ, θ, ψ)``, written out (one sample)."""
+    """``R_z(ψ) R_y(θ) R_x(φ)`` of ``angles = (φ, θ, ψ)`` written out: one sample of
+    :func:`~stewart_dnn.cueing.washout.rotation_matrices`, without scipy's per-call cost."""
     cf, sf = math.cos(angles[0]), math.sin(angles[0])
     ct, st = math.cos(angles[1]), math.sin(angles[1])
     cp, sp = math.cos(angles[2]), math.sin(angles[2])
@@ -93,7 +90,7 @@ class CueTask(Task):
     def matrices(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         Rh = pose.rotation @ self.washout.head
         A2 = np.eye(6)
-        A2[:3, 3:] = -_skew(Rh)
+        A2[:3, 3:] = -skew(Rh)
         err_p = self.p_d - (pose.position + Rh)
         err_R = _log(self.R_d @ pose.rotation.T)
         alpha = np.concatenate([self.v_d + self.gain * err_p,
