@@ -38,7 +38,8 @@ _SAME_POINT = 1e-9
 # The lowest home height the stroke's bisection tries (above the base plane).
 _LOWEST_HOME = 1e-6
 # A home-pose Jacobian with a condition number above this is treated as singular.
-_SINGULAR_COND = 1e8
+SINGULAR_COND = 1e8
+_SINGULAR_COND = SINGULAR_COND  # the former name, for the modules not yet moved to the public one
 # A rotary leg whose singularity margin |n̂ᵀw'| at home is below this is singular there
 # (crank and rod nearly in one plane with the shaft axis: docs/rotary.md).
 CRANK_SINGULAR_MARGIN = 1e-6

@@ -29,7 +29,8 @@ __all__ = [
 
 # Orthonormality tolerance for user-supplied rotation matrices: loose enough for
 # matrices read from files with ~1e-9 precision, tight enough to reject real errors.
-_ORTHO_TOL = 1e-6
+ORTHO_TOL = 1e-6
+_ORTHO_TOL = ORTHO_TOL  # the former name, for the modules not yet moved to the public one
 
 
 def skew(w: np.ndarray) -> np.ndarray:

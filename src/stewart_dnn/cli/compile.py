@@ -1,0 +1,88 @@
+"""``stewart-dnn compile``: the kernels into numba's cache (:mod:`stewart_dnn.warmup`), and
+the notice a command prints before it compiles them on first use."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from .common import LazyChoices, count
+
+
+def add_parsers(sub: Any) -> None:
+    com = sub.add_parser("compile", help="compile the kernels into numba's cache now, with "
+                         "progress (a fresh machine's first run does it otherwise)")
+    stage = com.add_argument("--stage", action="append",
+                             help="only this stage (repeatable; default: all)")
+    stage.choices = LazyChoices(_stage_names)  # warmup imports numpy: read when used
+    com.add_argument("--profile", type=count(1, 1000), nargs="?", const=25, default=0,
+                     metavar="N", help="print the N kernels that took longest to compile "
+                     "(default 25; meaningful with an empty cache, e.g. a fresh "
+                     "NUMBA_CACHE_DIR)")
+    com.set_defaults(func=_compile)
+
+
+def _stage_names() -> list[str]:
+    from ..warmup import STAGES
+
+    return [s.name for s in STAGES]
+
+
+def _compile(args: argparse.Namespace) -> int:
+    from ..warmup import STAGES, warm
+
+    names = None if args.stage is None else args.stage
+    print(f"compiling kernels for this machine into numba's cache ({len(names or STAGES)} "
+          "stages; each is compiled once per machine and loaded afterwards)", file=sys.stderr)
+
+    def report(i: int, n: int, name: str, seconds: float, cold: bool) -> None:
+        what = "compiled" if cold else "cached"
+        print(f"[{i}/{n}] {name}: {what} in {seconds:.1f} s", file=sys.stderr, flush=True)
+
+    if args.profile:
+        from ..warmup import CompileProfile
+
+        with CompileProfile() as prof:
+            done = warm(names, report)
+        print(f"{'exclusive s':>11} {'inclusive s':>11} {'count':>5}  kernel "
+              "(process CPU time; exclusive includes re-optimising linked callees)")
+        for name, excl, incl, n in prof.rows()[:args.profile]:
+            print(f"{excl:11.2f} {incl:11.2f} {n:5d}  {name}")
+    else:
+        done = warm(names, report)
+    total = sum(s for _, s, _ in done)
+    print(f"done: {sum(c for *_, c in done)} of {len(done)} stages compiled, {total:.1f} s",
+          file=sys.stderr)
+    return 0
+
+
+# The stages of stewart_dnn.warmup that each command compiles on first use, for the notice.
+STAGES_OF = {
+    "ik": ("inverse kinematics",), "fk": ("forward kinematics",),
+    "analyze": ("inverse kinematics",), "workspace": ("inverse kinematics",),
+    "simulate": ("controller tick (network)", "kinematic plant", "sampled run"),
+    "reproduce": ("controller tick (network)", "controller tick (exact, pinv)",
+                  "kinematic plant", "sampled run", "continuous run"),
+    "sweep": ("batch of runs",), "bench": ("controller tick (network)", "kinematic plant",
+                                           "sampled run", "batch of runs"),
+    "view": ("inverse kinematics",), "live": ("controller tick (network)", "kinematic plant"),
+    "compare": ("controller tick (network)", "controller tick (exact, pinv)", "kinematic plant",
+                "sampled run", "continuous run", "controller tick (neural solvers)",
+                "neural solvers' runs"),
+}
+
+
+def notice_if_cold(command: str) -> None:
+    """One stderr line when the command is about to compile kernels (an empty numba cache:
+    a new machine or a new version), so that a first run never sits silent."""
+    stages = STAGES_OF.get(command)
+    if not stages:
+        return
+    from ..warmup import cold_stages
+
+    cold = cold_stages(stages)
+    if cold:
+        print("stewart-dnn: compiling kernels for this machine, once: "
+              f"{', '.join(s.name for s in cold)} (later runs load them from numba's cache; "
+              "`stewart-dnn compile` does this ahead)", file=sys.stderr, flush=True)

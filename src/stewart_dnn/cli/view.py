@@ -1,0 +1,52 @@
+"""``stewart-dnn view`` and ``live``: the browser pages (:mod:`stewart_dnn.view`; the 'view'
+extra, imported by these commands only)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from .common import count, path_arg
+
+
+def add_parsers(sub: Any) -> None:
+    viw = sub.add_parser("view", help="a saved run (simulate --out DIR) in the browser: 3-D, "
+                         "time slider, error / leg speed / status plots (the 'view' extra)")
+    viw.add_argument("run_dir", type=path_arg, metavar="RUN_DIR",
+                     help="a directory written by --out")
+    viw.add_argument("--port", type=count(0, 65535), default=8080,
+                     help="port of the page (default 8080; 0: a free one)")
+    viw.add_argument("--host", default="127.0.0.1",
+                     help="address to serve on (default 127.0.0.1; 0.0.0.0 for every one)")
+    viw.set_defaults(func=_view)
+
+    liv = sub.add_parser("live", help="the controller running live, steered from the browser: "
+                         "drag the target, tune η, K, the orientation gain (the 'view' extra)")
+    liv.add_argument("scenario", help="circle | infinity | square | path/to/scenario.toml")
+    liv.add_argument("--plant", choices=["kinematic", "mujoco"], default="kinematic",
+                     help="what the commands drive (default kinematic: ideal legs)")
+    liv.add_argument("--port", type=count(0, 65535), default=8080,
+                     help="port of the page (default 8080; 0: a free one)")
+    liv.add_argument("--host", default="127.0.0.1",
+                     help="address to serve on (default 127.0.0.1; 0.0.0.0 for every one)")
+    liv.add_argument("--priority", choices=["auto", "realtime", "high", "normal"],
+                     default="auto",
+                     help="scheduling priority of the loop's own process (default auto: "
+                          "SCHED_FIFO where allowed, else nice -10 where allowed, else "
+                          "normal; realtime or high that is not allowed: an error)")
+    liv.set_defaults(func=_live)
+
+
+def _view(args: argparse.Namespace) -> int:
+    from ..view.run import serve_run  # viser: imported by this command only
+
+    serve_run(args.run_dir, port=args.port, host=args.host)
+    return 0
+
+
+def _live(args: argparse.Namespace) -> int:
+    from ..view.live import serve_live  # viser: imported by this command only
+
+    serve_live(args.scenario, plant=args.plant, port=args.port, host=args.host,
+               priority=args.priority)
+    return 0
