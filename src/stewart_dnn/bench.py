@@ -21,7 +21,6 @@ Absolute times on a shared machine are noisy; ratios measured in one run are wha
 from __future__ import annotations
 
 import functools
-import gc
 import itertools
 import os
 import subprocess
@@ -29,13 +28,12 @@ import sys
 import tempfile
 import textwrap
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
 from . import _kernels as K
 from .controller import Controller
-from .errors import SolverError
 from .geometry import Geometry
 from .kinematics import jacobian
 from .limits import Limit
@@ -44,111 +42,13 @@ from .pose import Pose
 from .scenario import Scenario
 from .simulate import simulate, simulate_batch
 from .tasks import Task
+from .timing import interleaved, our_ticks, plain_tick_loop, plain_ticks, start_pose, tick_stats
 
 K_tick = K.controller_tick_packed  # the compiled tick, as step_arrays calls it
 
 __all__ = ["run_bench", "plain_tick_loop", "plain_ticks", "our_ticks", "nrt_allocations",
            "allocations_per_tick", "slow_ticks", "format_slow_ticks", "extension_ticks",
            "scenario_ticks", "rotary_ticks", "format_rotary", "task_kind_ticks"]
-
-
-def _start(sc: Scenario) -> Pose:
-    """The run's first pose: ``Scenario`` fills ``initial_pose`` (the home pose) when it is
-    not given, so it is never None here."""
-    assert sc.initial_pose is not None, "Scenario.__post_init__ sets initial_pose"
-    return sc.initial_pose
-
-
-# ---------------------------------------------------------------------- (a) baseline
-def plain_ticks(sc: Scenario, dt: float = 1e-3) -> Iterator[tuple[float, np.ndarray]]:
-    """The closed loop as a user would write it with numpy and qpsolvers, one tick per
-    ``next``: yields the tick's seconds and its command (for the accuracy check)."""
-    from qpsolvers import solve_qp
-
-    a, bp = sc.geometry.base_points, sc.geometry.platform_points
-    eta, gain = sc.eta, sc.sampled_gain
-    pose0 = _start(sc)
-    p = np.array(pose0.position)
-    R = np.array(pose0.rotation)
-    r = np.linalg.norm(p + bp @ R.T - a, axis=1)
-    P = np.eye(12)
-    q = np.zeros(12)
-    G = np.hstack([np.zeros((12, 6)), np.vstack([np.eye(6), -np.eye(6)])])
-    h = np.full(12, eta)
-    A2 = np.hstack([np.eye(3), np.zeros((3, 3))])
-
-    def jac(p, R):
-        Rb = bp @ R.T
-        d = p + Rb - a
-        n = np.linalg.norm(d, axis=1)
-        return np.hstack([d, np.cross(Rb, d)]) / n[:, None]
-
-    def rodrigues(w):
-        th = np.linalg.norm(w)
-        Kx = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
-        if th < 1e-12:
-            return np.eye(3) + Kx
-        return np.eye(3) + np.sin(th) / th * Kx + (1 - np.cos(th)) / th**2 * Kx @ Kx
-
-    i = 0
-    while True:
-        t0 = time.perf_counter()
-        pd, vd = sc.trajectory(i * dt)
-        J = jac(p, R)
-        alpha = vd + gain * (pd - p)
-        A = np.block([[J, -np.eye(6)], [A2, np.zeros((3, 6))]])
-        b = np.concatenate([np.zeros(6), alpha])
-        z = solve_qp(P, q, G, h, A, b, solver="daqp")
-        if z is None:  # infeasible (or daqp failed): the baseline has no relaxation
-            raise SolverError(f"plain_ticks: daqp found no solution at tick {i} "
-                              f"(t = {i * dt:g} s, eta = {eta:g})")
-        tau = np.clip(z[6:], -eta, eta)
-        r = r + tau * dt
-        for _ in range(20):  # Newton on the twist for the new pose
-            f = r - np.linalg.norm(p + bp @ R.T - a, axis=1)
-            if np.max(np.abs(f)) < 1e-12:
-                break
-            delta = np.linalg.solve(jac(p, R), f)
-            p = p + delta[:3]
-            R = rodrigues(delta[3:]) @ R
-        yield time.perf_counter() - t0, tau
-        i += 1
-
-
-def plain_tick_loop(sc: Scenario, ticks: int, dt: float = 1e-3) -> tuple[np.ndarray, list]:
-    """:func:`plain_ticks` for ``ticks`` ticks: the per-tick seconds and the commands."""
-    out = list(itertools.islice(plain_ticks(sc, dt), ticks))
-    return np.array([o[0] for o in out]), [o[1] for o in out]
-
-
-# ---------------------------------------------------------------------- (b) our ticks
-def our_ticks(sc: Scenario, solver: str, arrays: bool, dt: float = 1e-3,
-              slow_at: int | None = None, slow_eta: float = 0.01, legs: tuple = tuple(range(6)),
-              tol: float = 1e-9, tasks: tuple = (), limits: tuple = ()) -> Iterator[float]:
-    """Our controller + plant, one tick per ``next``: yields the tick's seconds. With
-    ``slow_at``, the speed bound of each leg in ``legs`` (all by default) drops to
-    ``slow_eta`` from that tick on, in the controller and in the plant (0: locked).
-    ``tasks``, ``limits``: extra ones, as :func:`simulate` takes them."""
-    plant = KinematicPlant(sc.geometry, _start(sc))
-    ctrl = Controller(sc.geometry, sc.trajectory, [*sc.limits, *limits], solver=solver,
-                      gain=sc.sampled_gain, eps=sc.eps, tol=tol, tasks=tasks)
-    pose = plant.pose
-    i = 0
-    while True:
-        t = i * dt
-        if i == slow_at:
-            for leg in legs:
-                ctrl.set_leg_speed(leg, slow_eta)
-                plant.set_leg_cap(leg, slow_eta)
-        if arrays:
-            p, R = pose.position, pose.rotation
-            t0 = time.perf_counter()
-            pose = plant.apply(ctrl.step_arrays(t, p, R), dt)
-        else:
-            t0 = time.perf_counter()
-            pose = plant.apply(ctrl.step(t, pose), dt)
-        yield time.perf_counter() - t0
-        i += 1
 
 
 def _gap(sc: Scenario, solver: str, ticks: int, dt: float = 1e-3) -> float:
@@ -158,48 +58,6 @@ def _gap(sc: Scenario, solver: str, ticks: int, dt: float = 1e-3) -> float:
     res = simulate(sc.with_overrides(duration=ticks * dt), mode="sampled", solver=solver,
                    compare_exact=True, loop="python")
     return float(res.metrics["max_gap_to_exact"])
-
-
-def _interleaved(factories: Mapping[str, Callable[[], Iterator]], ticks: int, runs: int = 5,
-                 turns: int = 4, skip: int = 50) -> dict[str, np.ndarray]:
-    """Time ``runs`` runs of ``ticks`` ticks of every loop; returns each loop's per-tick
-    seconds, shape ``(runs, ticks)``.
-
-    Each run starts each loop afresh (``factories``), so tick ``i`` does the same work in
-    every run; its first ``skip`` ticks (first-call transients) are not timed. The loops
-    go by turns, ``ticks / turns`` ticks each turn, so that a shared machine's slow spells
-    fall on all of them alike, and the garbage collector is off meanwhile, as in
-    :mod:`timeit`.
-    """
-    out = {name: np.empty((runs, ticks)) for name in factories}
-    per = -(-ticks // turns)
-    enabled = gc.isenabled()
-    gc.disable()  # as timeit does: a collection would land on whichever tick triggers it
-    try:
-        for run in range(runs):
-            loops = {name: make() for name, make in factories.items()}
-            for loop in loops.values():
-                for _ in range(skip):
-                    next(loop)
-            for i0 in range(0, ticks, per):
-                for name, loop in loops.items():
-                    row = out[name][run]
-                    for i in range(i0, min(ticks, i0 + per)):
-                        step = next(loop)
-                        row[i] = step[0] if isinstance(step, tuple) else step
-    finally:
-        if enabled:
-            gc.enable()
-    return out
-
-
-def _stats(times: np.ndarray) -> dict:
-    """Median and 99th percentile over every timed tick of ``times`` (runs, ticks); and
-    ``p99_work_us``, the 99th percentile over ticks of each tick's fastest run: the tail of
-    the work itself, without the slow spells a shared machine adds to single runs."""
-    return {"median_us": float(np.median(times) * 1e6),
-            "p99_us": float(np.percentile(times, 99) * 1e6),
-            "p99_work_us": float(np.percentile(times.min(axis=0), 99) * 1e6)}
 
 
 # ---------------------------------------------------------------------- (g) the slowest ticks
@@ -221,7 +79,7 @@ def slow_ticks(runs: int = 3, lock_at: int = 500, ticks: int = 2001) -> dict:
 
     base = Scenario.load("circle")
     max_iter = base.max_iter
-    budget = _interleaved({"budget": functools.partial(our_ticks, base, "dnn", True,
+    budget = interleaved({"budget": functools.partial(our_ticks, base, "dnn", True,
                                                        tol=1e-300)},
                           20, runs=runs, skip=2)["budget"]
     med = float(np.median(budget) * 1e6)
@@ -232,7 +90,7 @@ def slow_ticks(runs: int = 3, lock_at: int = 500, ticks: int = 2001) -> dict:
     factories = {f"leg{leg}": functools.partial(our_ticks, base, "dnn", True, slow_at=lock_at,
                                                 slow_eta=0.0, legs=(leg,))
                  for leg in (0, 2)}
-    times = _interleaved(factories, ticks, runs=runs, skip=0)
+    times = interleaved(factories, ticks, runs=runs, skip=0)
     for leg in (0, 2):
         t = np.median(times[f"leg{leg}"], axis=0) * 1e6  # each tick's median over the runs
         fault = Fault(leg, lock_at * 1e-3, "locked")
@@ -296,7 +154,7 @@ def extension_ticks(sc: Scenario, ticks: int = 200, runs: int = 3) -> dict:
     cases = {"compiled_position": ((), ()), "user_task_python": ((HoldYawTask(),), ()),
              "user_limit_python": ((), (YawRateLimit(),)),
              "user_limit_affine": ((), (PairSpeedLimit(),))}
-    times = _interleaved({name: functools.partial(our_ticks, sc, "dnn", True, tasks=t,
+    times = interleaved({name: functools.partial(our_ticks, sc, "dnn", True, tasks=t,
                                                   limits=lim)
                           for name, (t, lim) in cases.items()}, ticks, runs=runs, skip=20)
     ref = float(np.median(times["compiled_position"]))
@@ -305,7 +163,7 @@ def extension_ticks(sc: Scenario, ticks: int = 200, runs: int = 3) -> dict:
         ctrl = Controller(sc.geometry, sc.trajectory, [*sc.limits, *lim], tasks=t)
         res = simulate(sc.with_overrides(duration=ticks * 1e-3), mode="sampled", solver="dnn",
                        compare_exact=True, loop="python", tasks=t, limits=lim)
-        st = _stats(times[name])
+        st = tick_stats(times[name])
         out[name] = {"median_us": st["median_us"], "p99_us": st["p99_us"],
                      "ratio_median": float(np.median(times[name]) / ref),
                      "ratio_p99": float(np.percentile(times[name], 99) / ref),
@@ -335,7 +193,7 @@ def scenario_ticks(sc: Scenario, dt: float = 1e-3) -> Iterator[float]:
     from .simulate import _controller
 
     run = sc.with_overrides(mode="sampled", gain=sc.sampled_gain)
-    plant = KinematicPlant(run.geometry, _start(run))
+    plant = KinematicPlant(run.geometry, start_pose(run))
     ctrl = _controller(run)
     yield from _closed_loop_ticks(ctrl, plant, dt)
 
@@ -350,11 +208,11 @@ def rotary_ticks(ticks: int = 2000, runs: int = 3) -> dict:
     cases = {"rotary": rot, "rotary_like": rot.with_overrides(stroke=False,
                                                              orientation_gain=0.0),
              "prismatic": pri}
-    times = _interleaved({name: functools.partial(scenario_ticks, sc)
+    times = interleaved({name: functools.partial(scenario_ticks, sc)
                           for name, sc in cases.items()}, ticks, runs=runs, skip=20)
     out: dict = {"ticks": ticks, "runs": runs}
     for name in cases:
-        out[name] = _stats(times[name])
+        out[name] = tick_stats(times[name])
     ref = out["prismatic"]
     for name in ("rotary", "rotary_like"):
         out[name]["ratio_median"] = out[name]["median_us"] / ref["median_us"]
@@ -378,7 +236,7 @@ def _task_stacks(sc: Scenario) -> dict[str, list]:
     K = sc.sampled_gain
     circle = sc.trajectory
     pos = PositionTask(circle, gain=K)
-    R0 = _start(sc).rotation
+    R0 = start_pose(sc).rotation
     return {"position (stack)": [pos],
             "orientation": [pos, OrientationTask(FixedRotation(R0), gain=K)],
             "pose": [PoseTask(PosePath(circle, SineRotation([2.0, 2.0, 0.0], 0.5)), gain=K)],
@@ -397,10 +255,10 @@ def _stack_ticks(sc: Scenario, stack: list | None, dt: float = 1e-3) -> Iterator
     if stack is None:
         ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, gain=sc.sampled_gain,
                           eps=sc.eps)
-        pose = _start(sc)
+        pose = start_pose(sc)
     else:
         ctrl = Controller(sc.geometry, stack, sc.limits, eps=sc.eps)
-        pose = reference_pose(stack, 0.0, _start(sc))
+        pose = reference_pose(stack, 0.0, start_pose(sc))
     plant = KinematicPlant(sc.geometry, pose)
     yield from _closed_loop_ticks(ctrl, plant, dt)
 
@@ -418,11 +276,11 @@ def task_kind_ticks(ticks: int = 1000, runs: int = 3) -> dict:
         "position (shorthand)": functools.partial(_stack_ticks, sc, None)}
     for name, stack in stacks.items():
         factories[name] = functools.partial(_stack_ticks, sc, stack)
-    times = _interleaved(factories, ticks, runs=runs, skip=20)
+    times = interleaved(factories, ticks, runs=runs, skip=20)
     ref = float(np.median(times["position (shorthand)"]))
     noop = numba.njit(lambda *args: None)
     out: dict = {"ticks": ticks, "runs": runs, "eta": 0.5}
-    p, R = np.array(_start(sc).position), np.array(_start(sc).rotation)
+    p, R = np.array(start_pose(sc).position), np.array(start_pose(sc).rotation)
     for name in factories:
         chosen = stacks.get(name)
         ctrl = Controller(sc.geometry, chosen if chosen is not None else sc.trajectory,
@@ -440,7 +298,7 @@ def task_kind_ticks(ticks: int = 1000, runs: int = 3) -> dict:
             a1, a2 = nrt_allocations(loop(50, fn)), nrt_allocations(loop(100, fn))
             if a1 is not None and a2 is not None:
                 counts.append((a2 - a1) / 50)
-        st = _stats(times[name])
+        st = tick_stats(times[name])
         out[name] = {"median_us": st["median_us"], "p99_us": st["p99_us"],
                      "ratio_median": float(np.median(times[name]) / ref),
                      "compiled": ctrl.packed.compiled, "rows": ctrl.packed.m,
@@ -529,7 +387,7 @@ def allocations_per_tick(ticks: int = 200) -> dict:
 
         def loop(n, sc=sc, boxing_only=False):
             ctrl = _controller(sc)
-            pose0 = _start(sc)
+            pose0 = start_pose(sc)
             plant = KinematicPlant(sc.geometry, pose0)
             p, R = np.array(pose0.position), np.array(pose0.rotation)
 
@@ -587,12 +445,12 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
     factories: dict[str, Callable[[], Iterator]] = {"(a)": lambda: plain_ticks(sc)}
     for label, solver, arrays in variants:
         factories[label] = functools.partial(our_ticks, sc, solver, arrays)
-    times = _interleaved(factories, ticks, runs=runs)
-    base = _stats(times["(a)"])
+    times = interleaved(factories, ticks, runs=runs)
+    base = tick_stats(times["(a)"])
     out["baseline"] = base
     out["ticks_ours"] = {}
     for label, solver, _ in variants:
-        st = _stats(times[label])
+        st = tick_stats(times[label])
         st["ratio_median"] = st["median_us"] / base["median_us"]
         st["ratio_p99"] = st["p99_us"] / base["median_us"]
         st["ratio_p99_work"] = st["p99_work_us"] / base["median_us"]
@@ -609,7 +467,7 @@ def run_bench(ticks: int = 2000, batch: tuple[int, ...] = (1, 64, 1024, 8192),
         list(itertools.islice(our_ticks(feasible, "dnn", True, slow_at=100), 101))[-1]
         for _ in range(5)]))
     # the first, detecting, tick is measured on its own above
-    te = _interleaved({"relaxed": functools.partial(our_ticks, infeasible, "dnn", True),
+    te = interleaved({"relaxed": functools.partial(our_ticks, infeasible, "dnn", True),
                        "feasible": functools.partial(our_ticks, feasible, "dnn", True)},
                       300, runs=runs, skip=1)
     tf, tr = te["feasible"], te["relaxed"]

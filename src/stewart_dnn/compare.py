@@ -38,6 +38,7 @@ from .simulate import _controller, simulate
 from .solvers import NEURAL, solve
 from .solvers.dnn import DualNeuralNetwork
 from .solvers.neural import NETWORKS, SIGMA, default_options, penalty_step, run_network
+from .timing import interleaved, our_ticks, start_pose, tick_stats
 
 __all__ = ["run_compare", "markdown", "verdicts", "sliding_mode_run", "sigma_study",
            "convergence", "neural_ticks", "network_steps", "SAMPLED", "CONTINUOUS", "LEARNED",
@@ -96,12 +97,6 @@ _LABELS = {"dnn": "dual network, eq (33) (this paper)", "exact": "exact QP (daqp
            "sliding_mode": "sliding mode, after [37]"}
 
 
-def _pose0(sc: Scenario) -> Pose:
-    """The run's first pose (``Scenario`` fills ``initial_pose``: never None here)."""
-    assert sc.initial_pose is not None, "Scenario.__post_init__ sets initial_pose"
-    return sc.initial_pose
-
-
 # ------------------------------------------------------------------ the sliding mode
 def sliding_mode_run(sc: Scenario, gain: float = SLIDING_GAIN,
                      layer: float = SLIDING_LAYER) -> dict[str, np.ndarray]:
@@ -112,7 +107,7 @@ def sliding_mode_run(sc: Scenario, gain: float = SLIDING_GAIN,
     Table I says of [37]. Returns the run's series (``t``, ``p``, ``R``, ``error``, ``tau``,
     ``pose_rate``, its task velocity ``alpha``, ``wall_s``)."""
     g = sc.geometry
-    plant = KinematicPlant(g, _pose0(sc))
+    plant = KinematicPlant(g, start_pose(sc))
     a, bp = g.base_points, g.platform_points
     dt = 1.0 / sc.rate
     n = int(round(sc.duration * sc.rate)) + 1
@@ -148,7 +143,7 @@ def _rotations(sc: Scenario, series: dict) -> np.ndarray:
     """The rotation at each sample: the forward kinematics of the recorded leg lengths,
     from the recorded position (the series keep Euler angles, not matrices)."""
     g = sc.geometry
-    R = np.array(_pose0(sc).rotation)
+    R = np.array(start_pose(sc).rotation)
     tol = fk_tolerance(g)
     out = np.empty((len(series["t"]), 3, 3))
     for i, (p, r) in enumerate(zip(series["p"], series["r"], strict=True)):
@@ -254,7 +249,7 @@ def study_qp(quick: bool) -> tuple[RedundancyQP, float]:
     the tick where the exact solver's answer is most constrained."""
     sc = Scenario.load("circle").with_overrides(eta=TIGHT_ETA, duration=0.6)
     ctrl = _controller(sc.with_overrides(solver="exact", gain=sc.sampled_gain))
-    plant = KinematicPlant(sc.geometry, _pose0(sc))
+    plant = KinematicPlant(sc.geometry, start_pose(sc))
     dt = 1.0 / sc.rate
     pose = plant.pose
     best: RedundancyQP | None = None
@@ -330,7 +325,9 @@ def convergence(qp: RedundancyQP, eps: float, max_steps: int) -> dict[str, Any]:
     return {"curves": curves, "state_sizes": sizes, "m": qp.m, "k": qp.k}
 
 
-def _plot_convergence(conv: dict, path: Path) -> None:
+def plot_convergence(conv: dict, path: Path) -> None:
+    """The KKT residual of each network against its Euler steps (:func:`convergence`), as a
+    PNG at ``path``."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(6.4, 4.2))
@@ -618,16 +615,14 @@ def neural_ticks(ticks: int = 300, runs: int = 3) -> dict[str, Any]:
     circle, by turns in one run, as ratios to the dual network's tick."""
     import functools
 
-    from .bench import _interleaved, _stats, our_ticks
-
     sc = Scenario.load("circle").with_overrides(eta=TIGHT_ETA)
     solvers = ("dnn", *NEURAL, "exact", "pinv")
-    times = _interleaved({s: functools.partial(our_ticks, sc, s, True) for s in solvers},
+    times = interleaved({s: functools.partial(our_ticks, sc, s, True) for s in solvers},
                          ticks, runs=runs)
-    base = _stats(times["dnn"])
+    base = tick_stats(times["dnn"])
     out = {}
     for s in solvers:
-        st = _stats(times[s])
+        st = tick_stats(times[s])
         st["ratio_median"] = st["median_us"] / base["median_us"]
         out[s] = st
     return {"scenario": f"circle, η = {TIGHT_ETA} m/s, 1 kHz", "ticks": ticks, "runs": runs,
