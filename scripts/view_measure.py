@@ -116,7 +116,8 @@ def live_jitter(b, seconds: float, rounds: int = 3, picture_path: Path | None = 
     the page (which also takes this machine's CPUs). ``loop_in``: ``"thread"`` (a thread of
     the page's process) or ``"process"`` / ``"process:PRIORITY"`` (its own process, at
     ``PRIORITY`` of stewart_dnn.view.process.PRIORITIES, ``auto`` by default)."""
-    from stewart_dnn.view.live import period_stats, serve_live
+    from stewart_dnn.view.live import period_stats
+    from stewart_dnn.view.serve import serve_live
 
     kind, _, priority = loop_in.partition(":")
     server, live = serve_live("circle", port=0, block=False, process=kind == "process",

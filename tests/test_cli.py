@@ -25,6 +25,53 @@ def test_help_and_version():
     assert p.returncode == 0 and p.stdout.startswith("stewart-dnn ")
 
 
+HEAVY = ("numpy", "scipy", "numba", "matplotlib")
+
+
+def imported_by(*argv):
+    """The heavy packages that ``stewart-dnn ARGV`` imports, run in a fresh interpreter
+    (the entry point as ``python -m stewart_dnn`` runs it), and its exit code."""
+    code = ("import contextlib, io, runpy, sys\n"
+            f"sys.argv = ['stewart-dnn', *{list(argv)!r}]\n"
+            "try:\n"
+            "    with contextlib.redirect_stdout(io.StringIO()):\n"
+            "        runpy.run_module('stewart_dnn', run_name='__main__')\n"
+            "except SystemExit as exc:\n"
+            "    rc = exc.code\n"
+            f"print(rc, *sorted({{m.split('.')[0] for m in sys.modules}} & {set(HEAVY)!r}))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=120).stdout.split()
+    return int(out[0]), out[1:]
+
+
+@pytest.mark.parametrize("argv", [["--version"], ["--help"], [], ["simulate", "--help"],
+                                  ["workspace", "--help"], ["ik", "--help"],
+                                  ["bench", "--help"], ["live", "--help"]])
+def test_version_and_help_import_no_numpy_scipy_numba_matplotlib(argv):
+    # counted, not timed: what start-up costs is what it imports
+    assert imported_by(*argv) == (0, [])
+
+
+def test_a_command_imports_its_heavy_dependencies_when_it_runs():
+    rc, heavy = imported_by("ik")
+    assert rc == 0 and "numpy" in heavy and "numba" in heavy
+    assert "matplotlib" not in heavy  # ik draws nothing
+
+
+def test_compile_stage_choices_are_the_warmup_stages(capsys):
+    from stewart_dnn.warmup import STAGES
+
+    with pytest.raises(SystemExit):
+        cli.main(["compile", "--help"])
+    assert STAGES[0].name in capsys.readouterr().out  # read when the help is printed
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["compile", "--stage", "no such stage"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'no such stage'" in err
+    assert all(repr(s.name) in err for s in STAGES)
+
+
 @pytest.mark.slow
 def test_simulate_json_prints_one_object():
     p = run("simulate", "circle", "--mode", "sampled", "--duration", "0.05", "--json")

@@ -23,13 +23,14 @@ SERIES_KEYS = ("p", "tau", "tau_solver", "r", "lambda1", "lambda2", "mu", "objec
 def test_each_constant_is_defined_once():
     # the Python side imports the kernels' values (their running metrics use them too)
     from stewart_dnn import analysis, controller, geometry, kinematics, metrics, pose, scenario
+    from stewart_dnn.analysis import batch
 
     assert metrics.TRANSIENT_S is K.TRANSIENT_S and metrics.SETTLE_S is K.SETTLE_S
     assert metrics.CLIP_ROUNDOFF is K.CLIP_ROUNDOFF
-    assert kinematics._MIN_LENGTH is analysis._MIN_LENGTH is K.MIN_LEG_LENGTH
+    assert kinematics._MIN_LENGTH is batch.MIN_LEG_LENGTH is K.MIN_LEG_LENGTH
     assert scenario.DEFAULT_COND_THRESHOLD is controller.COND_THRESHOLD
-    assert analysis.MAX_CONDITION is geometry._SINGULAR_COND
-    assert analysis._ORTHO_TOL is pose._ORTHO_TOL
+    assert analysis.MAX_CONDITION is geometry._SINGULAR_COND is geometry.SINGULAR_COND
+    assert batch.ORTHO_TOL is pose._ORTHO_TOL is pose.ORTHO_TOL
 
 
 @pytest.mark.parametrize("name,eta", [("circle", 0.22), ("infinity", 0.25), ("square", 0.6)])

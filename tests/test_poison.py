@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 from stewart_dnn import Controller, Geometry, KinematicPlant, Scenario
 from stewart_dnn import _kernels as K
 from stewart_dnn.bench import nrt_allocations
-from stewart_dnn.cli import _run_verdict
+from stewart_dnn.cli.simulate import run_verdict
 from stewart_dnn.controller import REACH_FACTOR, TICK_STATUS, reach_bound
 from stewart_dnn.limits import LegSpeedLimit
 from stewart_dnn.metrics import compute_metrics, metrics_from_acc
@@ -331,7 +331,7 @@ def test_metrics_and_the_run_verdict_count_refused_and_failed_ticks(capsys):
     assert (m["invalid_input_ticks"], m["failed_ticks"], m["relaxed_ticks"]) == (2, 1, 1)
     res = types.SimpleNamespace(status="ok", metrics={"invalid_input_ticks": 2,
                                                       "failed_ticks": 1})
-    assert _run_verdict(res, strict=True) == 3
+    assert run_verdict(res, strict=True) == 3
     err = capsys.readouterr().err
     assert "2 ticks refused" in err and "1 ticks failed" in err
 

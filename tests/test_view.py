@@ -243,7 +243,7 @@ def test_view_draws_the_platform_and_its_time_slider_moves_it(chromium, view_ser
 
 @pytest.fixture
 def live_server():
-    from stewart_dnn.view.live import serve_live
+    from stewart_dnn.view.serve import serve_live
 
     server, page = serve_live("circle", port=0, block=False)
     try:
@@ -339,7 +339,7 @@ def pointing_run(tmp_path_factory):
 
 
 def test_a_rotary_run_is_drawn_as_cranks_and_rods_of_their_lengths(viser_server, rotary_run):
-    from stewart_dnn.animate import _speed_colours, load_run
+    from stewart_dnn.animate import speed_colours, load_run
     from stewart_dnn.kinematics import fk_tolerance
     from stewart_dnn.view.run import RunView
 
@@ -365,7 +365,7 @@ def test_a_rotary_run_is_drawn_as_cranks_and_rods_of_their_lengths(viser_server,
             np.testing.assert_allclose(np.linalg.norm(rods[:, 1] - rods[:, 0], axis=1),
                                        act.rod_length, atol=fk_tolerance(g))
             # a crank and its rod in the leg's colour, |θ̇_i| / ω_max (η is ω_max here)
-            rgb = (np.asarray(_speed_colours(s["tau"][i], run.eta))[:, :3] * 255).astype(
+            rgb = (np.asarray(speed_colours(s["tau"][i], run.eta))[:, :3] * 255).astype(
                 np.uint8)
             cols = np.asarray(view.scene.legs.colors)
             assert np.array_equal(cols[:6, 0], rgb) and np.array_equal(cols[6:, 1], rgb)

@@ -184,7 +184,7 @@ def _default_every(t: np.ndarray, fps: float) -> int:
     return max(1, int(round(rate / fps)))
 
 
-def _speed_colours(tau: np.ndarray, eta: float) -> np.ndarray:
+def speed_colours(tau: np.ndarray, eta: float) -> np.ndarray:
     """RGBA per leg: |τ|/η on a green (idle) → yellow → red (at the bound) scale."""
     from matplotlib import colormaps
 
@@ -212,7 +212,7 @@ def _crank_tips(run: RunData) -> np.ndarray | None:
     return act.shaft_points + act.crank_length[:, None] * w
 
 
-def _ring(points: np.ndarray) -> np.ndarray:
+def closed_outline(points: np.ndarray) -> np.ndarray:
     """The distinct points ordered by angle about their centroid, closed."""
     uniq = [p for i, p in enumerate(points)
             if all(np.linalg.norm(p - q) > 1e-9 for q in points[:i])]
@@ -279,7 +279,7 @@ def _matplotlib_frames(run: RunData, idx: np.ndarray, dpi: float) -> Iterator[np
     ax.set_ylabel("y (m)", fontsize=7)
     ax.set_zlabel("z (m)", fontsize=7)
     ax.tick_params(labelsize=6)
-    base = _ring(a)
+    base = closed_outline(a)
     ax.plot(*base.T, color="0.3", lw=2.0)
     ax.plot(*s["p_d"].T, "r--", lw=0.8, label="desired")
     (trail,) = ax.plot([], [], [], "b-", lw=1.2, label="followed")
@@ -322,12 +322,12 @@ def _matplotlib_frames(run: RunData, idx: np.ndarray, dpi: float) -> Iterator[np
     fig.subplots_adjust(left=0.0, right=0.97, top=0.9, bottom=0.08, wspace=0.25, hspace=0.45)
     tips = _crank_tips(run)  # a rotary rig: each leg is a crank, then a rod
     for i in idx:
-        cols = _speed_colours(s["tau"][i], run.eta)
+        cols = speed_colours(s["tau"][i], run.eta)
         for k, line in enumerate(legs):
             seg = np.stack([a[k], b[i, k]] if tips is None else [a[k], tips[i, k], b[i, k]])
             line.set_data_3d(seg[:, 0], seg[:, 1], seg[:, 2])
             line.set_color(cols[k])
-        ring = _ring(b[i])
+        ring = closed_outline(b[i])
         plat.set_data_3d(ring[:, 0], ring[:, 1], ring[:, 2])
         for line, seg in zip(tools, _tool_segments(run, Rs, i), strict=True):
             line.set_data_3d(seg[:, 0], seg[:, 1], seg[:, 2])
@@ -427,7 +427,7 @@ def _mujoco_frames(run: RunData, idx: np.ndarray, width: int,
             mujoco.mju_mat2Quat(q, Rs[i].reshape(9))
             data.qpos[free:free + 3] = s["p"][i]
             data.qpos[free + 3:free + 7] = q
-            cols = _speed_colours(s["tau"][i], run.eta)
+            cols = speed_colours(s["tau"][i], run.eta)
             if tips is not None:  # the hinges first: the rods hang from the cranks' frames
                 data.qpos[slides] = s["r"][i]
                 mujoco.mj_kinematics(model, data)

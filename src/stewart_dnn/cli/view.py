@@ -45,7 +45,7 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _live(args: argparse.Namespace) -> int:
-    from ..view.live import serve_live  # viser: imported by this command only
+    from ..view.serve import serve_live  # viser: imported by this command only
 
     serve_live(args.scenario, plant=args.plant, port=args.port, host=args.host,
                priority=args.priority)

@@ -46,15 +46,16 @@ from ..tasks import Task
 from ..trajectories import Trajectory
 from .scene import SCALE_NOTE, PlatformScene, quaternion_wxyz
 
-__all__ = ["Target", "Snapshot", "LiveSetup", "LiveCommands", "LiveLoop", "LivePage", "serve_live",
-           "period_stats", "periods_since", "live_stack", "PAGE_HZ", "PUBLISH_HZ", "STATUSES"]
+__all__ = ["Target", "Snapshot", "LiveSetup", "LiveCommands", "LiveLoop", "LivePage",
+           "period_stats", "periods_since", "live_stack", "PAGE_HZ", "PUBLISH_HZ", "STATUSES",
+           "PERIODS"]
 
 PAGE_HZ = 30.0  # how often the page redraws
 PUBLISH_HZ = 60.0  # how often the loop hands its state over
 TRAIL_EVERY = 6  # redraws per redraw of the trail (the biggest message: 5 Hz)
 SWITCH_INTERVAL = 2e-4  # s, the interpreter's thread switch interval while the loop runs
 STATUSES = ("optimal", "relaxed", "max_iter", "invalid_input", "failed")
-_PERIODS = 1 << 16  # tick periods kept for the jitter statistics (a ring)
+PERIODS = 1 << 16  # tick periods kept for the jitter statistics (a ring)
 _TRAIL = 600  # redraws kept for the trail and the plots (20 s at PAGE_HZ)
 
 
@@ -259,7 +260,7 @@ class LiveLoop(LiveCommands):
         self.locked: set[int] = set()
         self.plant = self._new_plant()
         self.commands: collections.deque[tuple[Any, ...]] = collections.deque()
-        self.periods_ring = np.zeros(_PERIODS)  # seconds between tick starts
+        self.periods_ring = np.zeros(PERIODS)  # seconds between tick starts
         self.ticks = 0
         self._publish_every = max(1, int(round(sc.rate / PUBLISH_HZ)))
         self._worst = 0
@@ -440,7 +441,7 @@ class LiveLoop(LiveCommands):
             sys.setswitchinterval(self._interval)
 
     def periods(self, since: int = 0) -> np.ndarray:
-        """The tick periods (s) from tick ``since`` on, at most the last ``_PERIODS``."""
+        """The tick periods (s) from tick ``since`` on, at most the last ``PERIODS``."""
         return periods_since(self.periods_ring, self.ticks, since)
 
     def period_stats(self, since: int = 0) -> dict[str, float]:
@@ -600,40 +601,3 @@ class LivePage:
         self._stop.set()
         self._thread.join(timeout=2.0)
         self.loop.stop()
-
-
-def serve_live(scenario: str | Path, plant: str = "kinematic", port: int = 8080,
-               host: str = "127.0.0.1", block: bool = True, process: bool = True,
-               priority: str = "auto") -> tuple[Any, LivePage]:
-    """Run ``scenario``'s controller live and serve its page on ``http://host:port``;
-    with ``block``, until Ctrl-C. The loop runs in a process of its own at ``priority``
-    (:class:`~stewart_dnn.view.process.LiveProcess`), or with ``process=False`` in a thread
-    of this one (:meth:`LiveLoop.start`). Returns the server and the page (``block=False``:
-    the caller stops them, ``page.close()`` then ``server.stop()``)."""
-    from ._server import start_server
-
-    if process:
-        from .process import LiveProcess
-
-        loop: Any = LiveProcess(scenario, plant, priority)
-    else:
-        loop = LiveLoop(scenario, plant)
-    loop.start()
-    try:
-        server = start_server(host, port)
-    except BaseException:
-        loop.stop()
-        raise
-    try:
-        page = LivePage(server, loop)
-        page.start()
-    except BaseException:
-        loop.stop()
-        server.stop()
-        raise
-    if block:
-        from ._server import serve_forever
-
-        where = f"loop priority {loop.priority}" if process else "loop in a thread"
-        serve_forever(server, f"live {scenario} ({where})", page.close)
-    return server, page

@@ -35,7 +35,7 @@ import numpy as np
 
 from ..errors import StewartDnnError
 from .live import (
-    _PERIODS,
+    PERIODS,
     STATUSES,
     LiveCommands,
     LiveLoop,
@@ -65,7 +65,7 @@ for _name, _size in _SNAPSHOT:
     _AT[_name] = slice(_n, _n + _size)
     _n += _size
 _RING0 = _n  # where the ring of tick periods starts
-_FLOATS = _RING0 + _PERIODS
+_FLOATS = _RING0 + PERIODS
 del _n, _name, _size
 
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..animate import _ring, _speed_colours
+from ..animate import closed_outline, speed_colours
 from ..geometry import Geometry
 from ..kinematics import actuator_coordinates, leg_vectors
 from ..pose import Pose
@@ -85,7 +85,7 @@ def quaternion_wxyz(rotation: np.ndarray) -> np.ndarray:
 
 def _plate(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """A flat triangle fan over the distinct points ordered round their centroid."""
-    ring = _ring(points)[:-1]
+    ring = closed_outline(points)[:-1]
     verts = np.vstack([ring.mean(axis=0), ring])
     n = len(ring)
     faces = np.array([[0, 1 + i, 1 + (i + 1) % n] for i in range(n)], dtype=np.uint32)
@@ -106,7 +106,7 @@ def _polyline(points: np.ndarray) -> np.ndarray:
 def _colours(tau: np.ndarray, eta: float, segments: int = 6) -> np.ndarray:
     """Per-leg RGB (0..255) for ``segments`` segments (segments, 2, 3): leg ``i``'s colour
     on segments ``i``, ``i + 6``, … (a crank and its rod)."""
-    rgb = (np.asarray(_speed_colours(np.asarray(tau), eta))[:, :3] * 255).astype(np.uint8)
+    rgb = (np.asarray(speed_colours(np.asarray(tau), eta))[:, :3] * 255).astype(np.uint8)
     return np.repeat(np.tile(rgb, (segments // 6, 1))[:, None, :], 2, axis=1)
 
 
@@ -130,7 +130,7 @@ class PlatformScene:
         verts, faces = _plate(a)
         scene.add_mesh_simple("/base/plate", verts, faces, color=(150, 150, 160), opacity=0.6,
                               side="double")
-        scene.add_line_segments("/base/ring", _polyline(_ring(a)), (70, 70, 80),
+        scene.add_line_segments("/base/ring", _polyline(closed_outline(a)), (70, 70, 80),
                                 thickness=self._thick)
         home = geometry.home()
         segs = leg_segments(geometry, home.position, home.rotation)
