@@ -380,7 +380,7 @@ def _gl_context(mujoco, model, width: int, height: int):
 
 def _mujoco_frames(run: RunData, idx: np.ndarray, width: int,
                    height: int) -> Iterator[np.ndarray]:
-    from .plants.mujoco import _quat_z_to, import_mujoco, mjcf
+    from .plants.mujoco import import_mujoco, mjcf, quat_z_to
 
     try:
         mujoco = import_mujoco()
@@ -436,12 +436,12 @@ def _mujoco_frames(run: RunData, idx: np.ndarray, width: int,
                 mujoco.mju_quat2Mat(Rc, cyl_R[k])
                 if tips is None:
                     u = (b[i, k] - a[k]) / np.linalg.norm(b[i, k] - a[k])
-                    data.qpos[balls[k]:balls[k] + 4] = _quat_z_to(Rc.reshape(3, 3).T @ u)
+                    data.qpos[balls[k]:balls[k] + 4] = quat_z_to(Rc.reshape(3, 3).T @ u)
                     data.qpos[slides[k]] = s["r"][i, k]
                 else:  # the rod (z along it) from its crank tip to b_i
                     n = (b[i, k] - tips[i, k]) / np.linalg.norm(b[i, k] - tips[i, k])
                     Rw = data.xmat[cranks[k]].reshape(3, 3)
-                    data.qpos[balls[k]:balls[k] + 4] = _quat_z_to(
+                    data.qpos[balls[k]:balls[k] + 4] = quat_z_to(
                         Rc.reshape(3, 3).T @ (Rw.T @ n))
                 for gid in leg_geoms[k]:
                     model.geom_rgba[gid] = cols[k]

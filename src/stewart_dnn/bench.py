@@ -32,7 +32,7 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 
-from . import _kernels as K
+from ._kernels import controller_tick_packed
 from .controller import Controller
 from .geometry import Geometry
 from .kinematics import jacobian
@@ -43,8 +43,6 @@ from .scenario import Scenario
 from .simulate import simulate, simulate_batch
 from .tasks import Task
 from .timing import interleaved, our_ticks, plain_tick_loop, plain_ticks, start_pose, tick_stats
-
-K_tick = K.controller_tick_packed  # the compiled tick, as step_arrays calls it
 
 __all__ = ["run_bench", "plain_tick_loop", "plain_ticks", "our_ticks", "nrt_allocations",
            "allocations_per_tick", "slow_ticks", "format_slow_ticks", "extension_ticks",
@@ -293,7 +291,7 @@ def task_kind_ticks(ticks: int = 1000, runs: int = 3) -> dict:
             return run
 
         counts: list[float] = []
-        for fn in (K_tick, noop):
+        for fn in (controller_tick_packed, noop):  # the compiled tick, as step_arrays calls it
             loop(5, fn)()
             a1, a2 = nrt_allocations(loop(50, fn)), nrt_allocations(loop(100, fn))
             if a1 is not None and a2 is not None:

@@ -26,7 +26,13 @@ from typing import Any
 
 import numpy as np
 
-from . import _kernels as K
+from ._kernels import (
+    PLANT_FK_ITER,
+    forward_kinematics_into,
+    jacobian_into,
+    pinv_into,
+    position_task_into,
+)
 from .errors import Interrupted, StewartDnnError
 from .kinematics import fk_tolerance
 from .plants import KinematicPlant
@@ -121,12 +127,12 @@ def sliding_mode_run(sc: Scenario, gain: float = SLIDING_GAIN,
     for i in range(n):
         t = i * dt
         p, R = np.ascontiguousarray(pose.position), np.ascontiguousarray(pose.rotation)
-        K.jacobian_into(a, bp, p, R, J, r)
+        jacobian_into(a, bp, p, R, J, r)
         sc.trajectory.at_into(t, pd, vd)
-        K.position_task_into(p, R, zero[:3], pd, vd, 0.0, A2, alpha)  # α = ṗ_d
+        position_task_into(p, R, zero[:3], pd, vd, 0.0, A2, alpha)  # α = ṗ_d
         e = pd - p
         alpha += gain * np.clip(e / layer, -1.0, 1.0)
-        K.pinv_into(J, A2, alpha, zero, eye, eye, pr, tau, l1, l2)
+        pinv_into(J, A2, alpha, zero, eye, eye, pr, tau, l1, l2)
         for key, v in (("t", t), ("p", p), ("R", R), ("error", e), ("tau", tau.copy()),
                        ("pose_rate", pr.copy()), ("alpha", alpha.copy())):
             out[key].append(v)
@@ -148,8 +154,8 @@ def _rotations(sc: Scenario, series: dict) -> np.ndarray:
     out = np.empty((len(series["t"]), 3, 3))
     for i, (p, r) in enumerate(zip(series["p"], series["r"], strict=True)):
         p = np.array(p)
-        K.forward_kinematics_into(g.base_points, g.platform_points, np.ascontiguousarray(r),
-                                  p, R, tol, K.PLANT_FK_ITER)
+        forward_kinematics_into(g.base_points, g.platform_points, np.ascontiguousarray(r),
+                                  p, R, tol, PLANT_FK_ITER)
         out[i] = R
     return out
 

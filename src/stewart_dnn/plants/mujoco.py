@@ -109,7 +109,7 @@ def _vec(v: np.ndarray) -> str:
     return " ".join(_fmt(x) for x in v)
 
 
-def _quat_z_to(u: np.ndarray) -> np.ndarray:
+def quat_z_to(u: np.ndarray) -> np.ndarray:
     """The unit quaternion (w, x, y, z) of the smallest rotation taking +z to the unit ``u``."""
     z = np.array([0.0, 0.0, 1.0])
     c = float(z @ u)
@@ -224,7 +224,7 @@ def mjcf(geometry: Geometry, pose0: Pose, **options: Any) -> str:
         u = (b[i] - a[i]) / r0[i]
         lc = 0.55 * r0[i]  # cylinder and piston overlap around mid-stroke
         legs.append(f"""
-    <body name="cylinder{i}" pos="{_vec(a[i])}" quat="{_vec(_quat_z_to(u))}">
+    <body name="cylinder{i}" pos="{_vec(a[i])}" quat="{_vec(quat_z_to(u))}">
       <joint name="ball{i}" type="ball" damping="{damp}"/>
       <geom name="cylinder{i}" type="cylinder" fromto="0 0 0 0 0 {_fmt(lc)}"
             size="{_fmt(leg_radius)}" mass="{_fmt(mc)}" rgba="0.55 0.55 0.6 1"/>
