@@ -1,4 +1,5 @@
-"""Design analyses (analysis.py): indices, statics, workspace, singularities, speed capability."""
+"""Design analyses (the analysis package): indices, statics, workspace, singularities, speed
+capability."""
 
 import json
 import subprocess
