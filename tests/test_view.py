@@ -339,7 +339,7 @@ def pointing_run(tmp_path_factory):
 
 
 def test_a_rotary_run_is_drawn_as_cranks_and_rods_of_their_lengths(viser_server, rotary_run):
-    from stewart_dnn.animate import speed_colours, load_run
+    from stewart_dnn.animate import load_run, speed_colours
     from stewart_dnn.kinematics import fk_tolerance
     from stewart_dnn.view.run import RunView
 
