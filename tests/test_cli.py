@@ -52,6 +52,21 @@ def test_version_and_help_import_no_numpy_scipy_numba_matplotlib(argv):
     assert imported_by(*argv) == (0, [])
 
 
+def test_the_lazy_package_keeps_simulate_the_function():
+    # the re-exports load on first use; importing the submodule first must not rebind the name
+    code = ("import importlib, inspect, sys, stewart_dnn\n"
+            "assert 'numpy' not in sys.modules\n"
+            "mod = importlib.import_module('stewart_dnn.simulate')\n"
+            "from stewart_dnn import simulate\n"
+            "assert inspect.isfunction(simulate) and simulate is mod.simulate\n"
+            "assert stewart_dnn.simulate is simulate and stewart_dnn.Controller.__name__\n"
+            "print(sorted(set(stewart_dnn.__all__) - set(dir(stewart_dnn))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["[]"]
+
+
 def test_a_command_imports_its_heavy_dependencies_when_it_runs():
     rc, heavy = imported_by("ik")
     assert rc == 0 and "numpy" in heavy and "numba" in heavy

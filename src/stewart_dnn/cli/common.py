@@ -14,7 +14,10 @@ import sys
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
+
+if TYPE_CHECKING:
+    from ..geometry import Geometry
 
 
 class Parser(argparse.ArgumentParser):
@@ -28,7 +31,7 @@ def print_json(obj: object, **kwargs: Any) -> None:
     print(dumps(obj, **kwargs))  # strict JSON: NaN/Infinity become null, never printed
 
 
-def geometry_arg(text: str | None, scenario_files: bool = False) -> Any:
+def geometry_arg(text: str | None, scenario_files: bool = False) -> Geometry:
     """``--geometry``: a shipped preset by name (``paper``, ``hobby``: GEOMETRY_PRESETS), a
     geometry file of either actuation, or (``scenario_files``) a scenario file's
     ``[geometry]``; the paper's when not given."""
