@@ -1,0 +1,59 @@
+"""What `stewart-dnn` costs before it does anything: CPU seconds (user + system, the median of
+`--runs` fresh processes) of the bare interpreter, `--version`, `--help`, a command's
+`--help`, and commands whose own work is tiny (`ik`, `analyze`), with the heavy packages
+each one imported. CPU seconds, not wall seconds: they hold on a shared machine.
+
+Run: python scripts/startup.py [--runs 7]   (PYTHONPATH=src for a worktree)
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+
+HEAVY = ("numpy", "scipy", "numba", "matplotlib")
+CASES = ([], ["--version"], ["--help"], ["simulate", "--help"], ["workspace", "--help"],
+         ["ik"], ["analyze", "--position", "0", "0", "1"])
+# the package's entry point as `python -m stewart_dnn` runs it; prints the heavy packages
+PROBE = ("import contextlib, io, runpy, sys\n"
+         "sys.argv = ['stewart-dnn', *sys.argv[1:]]\n"
+         "try:\n"
+         "    with contextlib.redirect_stdout(io.StringIO()):\n"
+         "        runpy.run_module('stewart_dnn', run_name='__main__')\n"
+         "except SystemExit:\n"
+         "    pass\n"
+         f"print(*sorted({{m.split('.')[0] for m in sys.modules}} & {set(HEAVY)!r}), "
+         "file=sys.stderr)\n")
+
+
+def cpu_seconds(cmd: list[str]) -> float:
+    """User + system CPU seconds of one run of ``cmd`` (its output discarded)."""
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _, status, usage = os.wait4(p.pid, 0)
+    p.returncode = os.waitstatus_to_exitcode(status)
+    return usage.ru_utime + usage.ru_stime
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=7, help="fresh processes per case (7)")
+    args = ap.parse_args()
+    print(f"{'stewart-dnn ...':32s} {'CPU s':>6}  heavy packages imported")
+    for argv in CASES:
+        if argv:
+            cmd = [sys.executable, "-m", "stewart_dnn", *argv]
+            heavy = subprocess.run([sys.executable, "-c", PROBE, *argv], capture_output=True,
+                                   text=True, timeout=300).stderr.split()
+        else:
+            cmd, heavy = [sys.executable, "-c", "pass"], []
+        s = statistics.median(cpu_seconds(cmd) for _ in range(args.runs))
+        label = " ".join(argv) if argv else "(python -c pass)"
+        print(f"{label:32s} {s:6.2f}  {' '.join(heavy) or '-'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
