@@ -31,7 +31,8 @@ The package re-exports, by name, what the rest of the package uses. Modules, by 
 * ``neural``: the neural solvers the paper argues against (Sec. IV, VI): the penalty
   network, the LVI-based primal-dual network, Liu-Wang's simplified dual network.
 * ``certificate``: the zonotope certificate of a per-leg box against the task.
-* ``tick``: one sampled controller tick (build, solve degrading gracefully, clip), packed.
+* ``tick``: one sampled controller tick, packed: the QP assembled (:func:`assemble_packed`),
+  then solved (:func:`solve_packed`: the network degrading gracefully, the clip, the checks).
 * ``plant``: the kinematic plant's step (legs move by ``τ dt``, the pose by FK).
 * ``loops``: whole sampled loops (controller + kinematic plant), one platform or a batch in
   parallel (``prange``).
@@ -287,8 +288,11 @@ from .tick import (  # noqa: F401
     clip_to_rows,
     controller_tick_packed,
     input_guard,
+    neural_solve_packed,
     neural_tick_packed,
+    prepare_packed,
     safe_stop,
+    solve_packed,
 )
 from .trajectories import (  # noqa: F401
     PATH_NONE,

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
@@ -306,67 +308,89 @@ POSE_SIZE = POSE_R + 9
 # The controller's constants, warm states and scratch live in one float64 buffer ``ws`` whose
 # layout is in the int64 array ``iw`` (built by :func:`controller_layout`): one call per
 # tick then unboxes two arrays instead of thirty-odd, which is most of a tick's Python
-# overhead, and a compiled loop runs the same tick on the same buffer. The segments, in
-# buffer order (shapes in :func:`segment_shapes`):
-SEGMENTS = ("a", "b_prime", "offset", "L1", "L2", "W1", "W2", "B", "b0", "S", "rowleg", "fopt",
-            "x", "x_rel", "tick_state", "J", "r", "A2", "alpha", "b", "M", "c", "G", "gram",
-            "pose_rate",
-            "tau_solver", "tau", "kkt", "out", "M_limits", "gram_limits", "pin", "Rref",
-            "pose_rate_ref", "traj",
-            "work", "act", "tasks", "neural", "neural_work")
-# Their indices (``tests/test_layout.py`` checks them against SEGMENTS). Constants: base and
-# platform points, the end-effector offset, Λ1, Λ2, their inverse factors, the limits
-# B τ ≤ b0 + S r (eq 22) and each row's box leg, the float options. Warm states: the
-# network's state and relaxed state, ``tick_state`` (D_*). Per tick: A1 = J (eq 19), the leg
-# lengths at the measured pose, the task A2, α (eq 20), the bounds b, the network's M, c,
-# G, gram (eq 33), the outputs π̇, τ of the solver and the command τ, the KKT residuals, the
-# ``out`` values (O_*), the network's constants M_limits, gram_limits, the tick's inputs ``pin``
+# overhead, and a compiled loop runs the same tick on the same buffer. Each segment is
+# declared once, below, in buffer order: its constant (its index, SEG_*), its name and its
+# shape as a function of the buffer's sizes (:class:`SegmentSizes`); SEGMENTS, the offsets
+# in ``iw`` and :func:`segment_shapes` are generated from these declarations.
+class SegmentSizes(NamedTuple):
+    """What a segment's shape depends on: ``k`` limit rows, ``m`` task rows, the network
+    state's ``n = 6 + m + k``, a task program of ``program`` floats, a neural solver's
+    scratch of ``neural_work`` floats."""
+
+    k: int
+    m: int
+    n: int
+    program: int
+    neural_work: int
+
+
+_SHAPES: list[Callable[[SegmentSizes], tuple[int, ...]]] = []
+_NAMES: list[str] = []
+
+
+def _segment(name: str, shape: Callable[[SegmentSizes], tuple[int, ...]]) -> int:
+    """Declare the next segment of the buffer: its index."""
+    _NAMES.append(name)
+    _SHAPES.append(shape)
+    return len(_NAMES) - 1
+
+
+# Constants: base and platform points, the end-effector offset, Λ1, Λ2, their inverse
+# factors, the limits B τ ≤ b0 + S r (eq 22) and each row's box leg, the float options.
+SEG_A = _segment("a", lambda d: (6, 3))
+SEG_B_PRIME = _segment("b_prime", lambda d: (6, 3))
+SEG_OFFSET = _segment("offset", lambda d: (3,))
+SEG_L1 = _segment("L1", lambda d: (6, 6))
+SEG_L2 = _segment("L2", lambda d: (6, 6))
+SEG_W1 = _segment("W1", lambda d: (6, 6))
+SEG_W2 = _segment("W2", lambda d: (6, 6))
+SEG_B = _segment("B", lambda d: (d.k, 6))
+SEG_B0 = _segment("b0", lambda d: (d.k,))
+SEG_S = _segment("S", lambda d: (d.k, 6))
+SEG_ROWLEG = _segment("rowleg", lambda d: (d.k,))
+SEG_FOPT = _segment("fopt", lambda d: (F_SIZE,))
+# Warm states: the network's state and relaxed state, ``tick_state`` (D_*).
+SEG_X = _segment("x", lambda d: (d.n,))
+SEG_X_REL = _segment("x_rel", lambda d: (d.n,))
+SEG_TICK_STATE = _segment("tick_state", lambda d: (D_SIZE,))
+# Per tick: A1 = J (eq 19), the leg lengths at the measured pose, the task A2, α (eq 20),
+# the bounds b (SEG_BOUND: SEG_B is the matrix B), the network's M, c, G, gram (eq 33), the
+# outputs π̇, τ of the solver and the command τ, the KKT residuals, the ``out`` values (O_*).
+SEG_J = _segment("J", lambda d: (6, 6))
+SEG_R = _segment("r", lambda d: (6,))
+SEG_A2 = _segment("A2", lambda d: (d.m, 6))
+SEG_ALPHA = _segment("alpha", lambda d: (d.m,))
+SEG_BOUND = _segment("b", lambda d: (d.k,))
+SEG_M = _segment("M", lambda d: (d.n, d.n))
+SEG_C = _segment("c", lambda d: (d.n,))
+SEG_G = _segment("G", lambda d: (6, d.n))
+SEG_GRAM = _segment("gram", lambda d: (12, 12))
+SEG_POSE_RATE = _segment("pose_rate", lambda d: (6,))
+SEG_TAU_SOLVER = _segment("tau_solver", lambda d: (6,))
+SEG_TAU = _segment("tau", lambda d: (6,))
+SEG_KKT = _segment("kkt", lambda d: (7,))
+SEG_OUT = _segment("out", lambda d: (O_SIZE,))
+# The network's constants of the limits (M_limits, gram_limits), the tick's inputs ``pin``
 # (PIN_*), the reference rotation and preferred rate of note 9, the trajectory (TRAJ_*),
-# the scratch of :func:`tick_work`, the actuation (ACT_*: prismatic, or a rotary one whose
-# J_a and servo angles take the place of A1 and r); the task program (TP_*: empty for the
-# position task on ``traj``, the controller's shorthand); the state of a neural solver
-# (SOLVER_*, sized for the largest: :func:`neural_state_size`) and its scratch
+# the scratch of :func:`tick_work`.
+SEG_M_LIMITS = _segment("M_limits", lambda d: (d.n, d.n))
+SEG_GRAM_LIMITS = _segment("gram_limits", lambda d: (6, 6))
+SEG_PIN = _segment("pin", lambda d: (PIN_SIZE,))
+SEG_RREF = _segment("Rref", lambda d: (3, 3))
+SEG_POSE_RATE_REF = _segment("pose_rate_ref", lambda d: (6,))
+SEG_TRAJ = _segment("traj", lambda d: (TRAJ_SIZE,))
+SEG_WORK = _segment("work", lambda d: (int(tick_work(d.n, 6 + d.m)),))
+# The actuation (ACT_*: prismatic, or a rotary one whose J_a and servo angles take the
+# place of A1 and r); the task program (TP_*: empty for the position task on ``traj``, the
+# controller's shorthand); the state of a neural solver (SOLVER_*, sized for the largest,
+# :func:`neural_state_size`; its first entries: the state's size) and its scratch
 # (:func:`neural_tick_work`; empty for the dual network).
-SEG_A = 0
-SEG_B_PRIME = 1
-SEG_OFFSET = 2
-SEG_L1 = 3
-SEG_L2 = 4
-SEG_W1 = 5
-SEG_W2 = 6
-SEG_B = 7
-SEG_B0 = 8
-SEG_S = 9
-SEG_ROWLEG = 10
-SEG_FOPT = 11
-SEG_X = 12
-SEG_X_REL = 13
-SEG_TICK_STATE = 14
-SEG_J = 15
-SEG_R = 16
-SEG_A2 = 17
-SEG_ALPHA = 18
-SEG_BOUND = 19  # "b": the bounds b0 + S r of this tick (SEG_B is the matrix B)
-SEG_M = 20
-SEG_C = 21
-SEG_G = 22
-SEG_GRAM = 23
-SEG_POSE_RATE = 24
-SEG_TAU_SOLVER = 25
-SEG_TAU = 26
-SEG_KKT = 27
-SEG_OUT = 28
-SEG_M_LIMITS = 29
-SEG_GRAM_LIMITS = 30
-SEG_PIN = 31
-SEG_RREF = 32
-SEG_POSE_RATE_REF = 33
-SEG_TRAJ = 34
-SEG_WORK = 35
-SEG_ACT = 36  # the actuation (ACT_*): how the tick turns a pose into J_a and q
-SEG_TASKS = 37
-SEG_NEURAL = 38  # a neural solver's warm state (its first entries: the state's size)
-SEG_NEURAL_WORK = 39
+SEG_ACT = _segment("act", lambda d: (ACT_SIZE,))
+SEG_TASKS = _segment("tasks", lambda d: (d.program,))
+SEG_NEURAL = _segment("neural", lambda d: (neural_state_size(d.m, d.k),))
+SEG_NEURAL_WORK = _segment("neural_work", lambda d: (d.neural_work,))
+#: The segments' names, in buffer order (segment ``j`` is the one SEG_* = j declares).
+SEGMENTS = tuple(_NAMES)
 
 # pin: the measured pose (POSE_*), then p_d and ṗ_d of the tick.
 PIN_POSE = 0
@@ -393,16 +417,8 @@ def segment_shapes(k: int, m: int = 3, program: int = 0, neural_work: int = 0
     """Shape of each segment of the packed buffer for ``k`` limit rows, ``m`` task rows, a
     task program of ``program`` floats (0: the position task on ``traj``) and a neural
     solver's scratch of ``neural_work`` floats (:func:`neural_tick_work`)."""
-    n = 6 + m + k
-    return {"a": (6, 3), "b_prime": (6, 3), "offset": (3,), "L1": (6, 6), "L2": (6, 6),
-            "W1": (6, 6), "W2": (6, 6), "B": (k, 6), "b0": (k,), "S": (k, 6),
-            "rowleg": (k,), "fopt": (F_SIZE,), "x": (n,), "x_rel": (n,), "tick_state": (D_SIZE,),
-            "J": (6, 6), "r": (6,), "A2": (m, 6), "alpha": (m,), "b": (k,), "M": (n, n),
-            "c": (n,), "G": (6, n), "gram": (12, 12), "pose_rate": (6,), "tau_solver": (6,),
-            "tau": (6,), "kkt": (7,), "out": (O_SIZE,), "M_limits": (n, n), "gram_limits": (6, 6),
-            "pin": (PIN_SIZE,), "Rref": (3, 3), "pose_rate_ref": (6,), "traj": (TRAJ_SIZE,),
-            "work": (tick_work(n, 6 + m),), "act": (ACT_SIZE,), "tasks": (program,),
-            "neural": (neural_state_size(m, k),), "neural_work": (neural_work,)}
+    sizes = SegmentSizes(k, m, 6 + m + k, program, neural_work)
+    return {name: shape(sizes) for name, shape in zip(SEGMENTS, _SHAPES, strict=True)}
 
 
 def controller_layout(k: int, m: int = 3, program: int = 0, neural_work: int = 0

@@ -135,6 +135,47 @@ def _certificate(qp, work):
 
 
 @_jit
+def _detect(qp, x, x_rel, xt, tick_state, s, tol, iopt, ans, memo, ew):
+    """The first part of :func:`network_solve` with the relaxation on: the warm state into
+    ``xt`` (``x``, or ``x_rel`` after a relaxed tick), the certificate when it is due (after a
+    relaxed tick or a change of the limits), then the detection (or probe) steps of eq (33).
+    Returns the steps spent, the KKT residual, the certificate (CERT_*) and whether the last
+    tick's relaxed verdict still stands."""
+    budget = iopt[I_MAX_ITER]
+    check = iopt[I_CHECK]
+    polish = iopt[I_POLISH] != 0
+    relaxed_before = tick_state[D_RELAXED] != 0.0
+    _copy1(xt, x_rel if relaxed_before else x)
+    cert = CERT_UNKNOWN
+    if relaxed_before or tick_state[D_LIMITS] != 0.0:
+        # after a relaxed tick, or when a fault has just changed the limits
+        cert = _certificate(qp, ew)
+    tick_state[D_LIMITS] = 0.0
+    if relaxed_before and cert == CERT_FEASIBLE:
+        # back within reach: the full detection budget, from the last eq-(23) state
+        # (the relaxed one carries multipliers of ρ × the residual it had)
+        relaxed_before = False
+        _copy1(xt, x)
+    it = 0
+    res = np.inf
+    memo[:] = False
+    if cert != CERT_INFEASIBLE:
+        first = min(iopt[I_PROBE] if relaxed_before else iopt[I_DETECT], budget)
+        # On a tick not yet known to be infeasible the certificate is taken once the
+        # probe's steps have not sufficed: an infeasible task then costs the probe, not
+        # the detection budget. The run then resumes exactly where it stopped (memo).
+        split = max(check, (iopt[I_PROBE] // check) * check)
+        if not relaxed_before and cert == CERT_UNKNOWN and split < first:
+            it, res = _feasible_steps(xt, qp, s, tol, split, check, polish, ans, memo, ew)
+            if res > tol:
+                cert = _certificate(qp, ew)
+        if res > tol and cert != CERT_INFEASIBLE:
+            it2, res = _feasible_steps(xt, qp, s, tol, first - it, check, polish, ans, memo, ew)
+            it += it2
+    return it, res, cert, relaxed_before
+
+
+@_jit
 def network_solve(qp, x, x_rel, tick_state, s, lmax, fopt, iopt, ans, out, work):
     """Solve one instant's QP with the network, degrading gracefully when it is infeasible.
 
@@ -175,37 +216,10 @@ def network_solve(qp, x, x_rel, tick_state, s, lmax, fopt, iopt, ans, out, work)
         if res <= tol:
             status = TICK_OPTIMAL
     else:
-        relaxed_before = tick_state[D_RELAXED] != 0.0
         xt = work[:n]
-        _copy1(xt, x_rel if relaxed_before else x)
-        cert = CERT_UNKNOWN
-        if relaxed_before or tick_state[D_LIMITS] != 0.0:
-            # after a relaxed tick, or when a fault has just changed the limits
-            cert = _certificate(qp, ew)
-        tick_state[D_LIMITS] = 0.0
-        if relaxed_before and cert == CERT_FEASIBLE:
-            # back within reach: the full detection budget, from the last eq-(23) state
-            # (the relaxed one carries multipliers of ρ × the residual it had)
-            relaxed_before = False
-            _copy1(xt, x)
-        it = 0
-        res = np.inf
         memo = work[2 * n:2 * n + nb].view(np.bool_)[:polish_memo_size(n, n_free)]
-        memo[:] = False
-        if cert != CERT_INFEASIBLE:
-            first = min(iopt[I_PROBE] if relaxed_before else iopt[I_DETECT], budget)
-            # On a tick not yet known to be infeasible the certificate is taken once the
-            # probe's steps have not sufficed: an infeasible task then costs the probe, not
-            # the detection budget. The run then resumes exactly where it stopped (memo).
-            split = max(check, (iopt[I_PROBE] // check) * check)
-            if not relaxed_before and cert == CERT_UNKNOWN and split < first:
-                it, res = _feasible_steps(xt, qp, s, tol, split, check, polish, ans, memo, ew)
-                if res > tol:
-                    cert = _certificate(qp, ew)
-            if res > tol and cert != CERT_INFEASIBLE:
-                it2, res = _feasible_steps(xt, qp, s, tol, first - it, check, polish, ans, memo,
-                                           ew)
-                it += it2
+        it, res, cert, relaxed_before = _detect(qp, x, x_rel, xt, tick_state, s, tol, iopt,
+                                                ans, memo, ew)
         if res <= tol:
             status = TICK_OPTIMAL
         elif cert == CERT_INFEASIBLE and it < budget:
@@ -438,17 +452,11 @@ def _tick_outputs(ws, iw):
 def controller_tick(ws, iw):
     """One sampled tick of the network controller on its packed buffer ``ws`` (layout
     ``iw``, :func:`~stewart_dnn._kernels.layout.controller_layout`), at the measured pose
-    and the desired point ``p_d``, ``ṗ_d`` in its ``pin`` segment (PIN_*).
-
-    Builds the QP of eq (23) (``A1`` by eq 19 — the actuator Jacobian ``J_a`` of the
-    buffer's actuation, ``docs/rotary.md`` — the position task, the affine limits
-    ``b = b0 + S r``), solves it with :func:`network_solve` from the warm states, records
-    ``cond(J)``, and writes the solver's ``τ`` and the command: ``τ`` clipped into every box
-    limit (:func:`clip_to_rows`). ``out`` receives iterations, KKT residual, clip, status,
-    task residual and condition number (``O_*``). With ``fopt[F_ORIENT] > 0`` the
-    objective prefers turning back to ``Rref`` (note 9). No tick allocates. (The neural
-    solvers of ``docs/neural-solvers.md`` tick in :func:`neural_controller_tick`, compiled
-    apart, so that this tick's first compile is the network's alone.)
+    and the desired point ``p_d``, ``ṗ_d`` in its ``pin`` segment (PIN_*): the QP of eq (23)
+    assembled (:func:`assemble_packed`), then solved (:func:`solve_packed`). No tick
+    allocates. (The neural solvers of ``docs/neural-solvers.md`` tick in
+    :func:`neural_controller_tick`, compiled apart, so that this tick's first compile is the
+    network's alone.)
 
     Returns what was wrong (GUARD_*; GUARD_OK: nothing). Inputs that are no pose
     (:func:`input_guard`) are not solved: the tick is TICK_INVALID_INPUT. A solve that leaves
@@ -459,46 +467,34 @@ def controller_tick(ws, iw):
     guard = _tick_inputs(ws, iw)
     if guard != GUARD_OK:
         return guard
+    _assemble_pin(ws, iw)
+    return solve_packed(ws, iw)
+
+
+@_jit
+def solve_packed(ws, iw):
+    """Solve the QP of eq (23) assembled in the packed buffer (``J``, ``r``, ``A2``, ``α``,
+    ``B``, ``b``, the preferred rate; by :func:`assemble_packed`, or by the controller's
+    Python path for tasks and limits without a compiled form) with the network: its matrices
+    (eq 33), :func:`network_solve` from the warm states (relaxation, certificate, note 8),
+    then the command ``τ`` clipped into every box limit (:func:`clip_to_rows`), ``cond(J)``
+    and the checks of :func:`_tick_outputs`. ``out`` receives iterations, KKT residual,
+    clip, status, task residual and condition number (``O_*``). With ``fopt[F_ORIENT] > 0``
+    the objective prefers turning back to ``Rref`` (note 9). Returns GUARD_OK or
+    GUARD_STATE (TICK_FAILED: the command zero, the warm state discarded)."""
     k = iw[IW_K]
     m = iw[IW_M]
     n = 6 + m + k
-    pin = segment(ws, iw, SEG_PIN)
-    pose = pin[PIN_POSE:PIN_POSE + POSE_SIZE]
-    p = pose[POSE_P:POSE_P + 3]
-    R = _mat(pose[POSE_R:POSE_SIZE], 3, 3)
     fopt = segment(ws, iw, SEG_FOPT)
     work = segment(ws, iw, SEG_WORK)
-    prog = segment(ws, iw, SEG_TASKS)
     tick_state = segment(ws, iw, SEG_TICK_STATE)
-    J = _mat(segment(ws, iw, SEG_J), 6, 6)
-    r = segment(ws, iw, SEG_R)
-    A2 = _mat(segment(ws, iw, SEG_A2), m, 6)
-    alpha = segment(ws, iw, SEG_ALPHA)
-    pose_rate_ref = segment(ws, iw, SEG_POSE_RATE_REF)
-    B = _mat(segment(ws, iw, SEG_B), k, 6)
-    b = segment(ws, iw, SEG_BOUND)
-    rowleg = segment(ws, iw, SEG_ROWLEG)
     M = _mat(segment(ws, iw, SEG_M), n, n)
-    c = segment(ws, iw, SEG_C)
-    G = _mat(segment(ws, iw, SEG_G), 6, n)
     gram = _mat(segment(ws, iw, SEG_GRAM), 12, 12)
-    tau_solver = segment(ws, iw, SEG_TAU_SOLVER)
-    pose_rate = segment(ws, iw, SEG_POSE_RATE)
-    x = segment(ws, iw, SEG_X)
-    x_rel = segment(ws, iw, SEG_X_REL)
-    out = segment(ws, iw, SEG_OUT)
-    actuator_jacobian_into(segment(ws, iw, SEG_ACT), _mat(segment(ws, iw, SEG_A), 6, 3),
-                           _mat(segment(ws, iw, SEG_B_PRIME), 6, 3), p, R, J, r)
-    if prog.shape[0] > 0:
-        task_stack_into(prog, p, R, A2, alpha, work)
-    else:
-        position_task_into(p, R, segment(ws, iw, SEG_OFFSET), pin[PIN_PD:PIN_PD + 3],
-                           pin[PIN_VD:PIN_VD + 3], fopt[F_GAIN], A2, alpha)
-    preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT], pose_rate_ref,
-                        work)
-    affine_limits_into(segment(ws, iw, SEG_B0), _mat(segment(ws, iw, SEG_S), k, 6), r, b)
-    qp = TickQP(M, c, G, J, A2, alpha, pose_rate_ref, B, b, rowleg,
-                _mat(segment(ws, iw, SEG_L1), 6, 6),
+    qp = TickQP(M, segment(ws, iw, SEG_C), _mat(segment(ws, iw, SEG_G), 6, n),
+                _mat(segment(ws, iw, SEG_J), 6, 6), _mat(segment(ws, iw, SEG_A2), m, 6),
+                segment(ws, iw, SEG_ALPHA), segment(ws, iw, SEG_POSE_RATE_REF),
+                _mat(segment(ws, iw, SEG_B), k, 6), segment(ws, iw, SEG_BOUND),
+                segment(ws, iw, SEG_ROWLEG), _mat(segment(ws, iw, SEG_L1), 6, 6),
                 _mat(segment(ws, iw, SEG_L2), 6, 6))
     network_matrices_into(qp, NetworkConstants(_mat(segment(ws, iw, SEG_W1), 6, 6),
                                                _mat(segment(ws, iw, SEG_W2), 6, 6),
@@ -506,30 +502,33 @@ def controller_tick(ws, iw):
                                                _mat(segment(ws, iw, SEG_GRAM_LIMITS), 6, 6)),
                           gram, work)
     s, lmax = tick_step_size(M, gram, tick_state, work)
-    network_solve(qp, x, x_rel, tick_state, s, lmax, fopt,
-                  np.ascontiguousarray(iw[IW_IOPT:IW_IOPT + I_SIZE]),
-                  Answer(pose_rate, tau_solver, segment(ws, iw, SEG_KKT)), out, work)
+    network_solve(qp, segment(ws, iw, SEG_X), segment(ws, iw, SEG_X_REL), tick_state, s, lmax,
+                  fopt, np.ascontiguousarray(iw[IW_IOPT:IW_IOPT + I_SIZE]),
+                  Answer(segment(ws, iw, SEG_POSE_RATE), segment(ws, iw, SEG_TAU_SOLVER),
+                         segment(ws, iw, SEG_KKT)), segment(ws, iw, SEG_OUT), work)
     return _tick_outputs(ws, iw)
 
 
 @_jit
 def neural_controller_tick(ws, iw):
     """:func:`controller_tick` with the neural solver ``iopt[I_SOLVER]`` (SOLVER_*, not the
-    dual network) of ``docs/neural-solvers.md`` in place of eq (33): the same inputs, the
-    QP of eq (23) assembled as :func:`assemble_packed` does, solved by
-    :func:`~stewart_dnn._kernels.neural.neural_solve` from its warm state (the ``neural``
-    segment; its multipliers ``[λ1, λ2, μ]`` are written where the network's state is,
-    ``x``), then the same command, checks and outputs. No tick allocates."""
+    dual network) of ``docs/neural-solvers.md`` in place of eq (33): the same inputs and the
+    same QP (:func:`assemble_packed`), solved by :func:`neural_solve_packed`. No tick
+    allocates."""
     guard = _tick_inputs(ws, iw)
     if guard != GUARD_OK:
         return guard
+    _assemble_pin(ws, iw)
+    return neural_solve_packed(ws, iw)
+
+
+@_jit
+def neural_solve_packed(ws, iw):
+    """:func:`solve_packed` with the neural solver ``iopt[I_SOLVER]``:
+    :func:`~stewart_dnn._kernels.neural.neural_solve` from its warm state (the ``neural``
+    segment; its multipliers ``[λ1, λ2, μ]`` are written where the network's state is,
+    ``x``), then the same command, checks and outputs."""
     m = iw[IW_M]
-    pin = segment(ws, iw, SEG_PIN)
-    pose = pin[PIN_POSE:PIN_POSE + POSE_SIZE]
-    pd = pin[PIN_PD:PIN_PD + 3]
-    vd = pin[PIN_VD:PIN_VD + 3]
-    assemble_packed(ws, iw, pose[POSE_P:POSE_P + 3], _mat(pose[POSE_R:POSE_SIZE], 3, 3), pd,
-                    vd)
     fopt = segment(ws, iw, SEG_FOPT)
     iopt = iw[IW_IOPT:IW_IOPT + I_SIZE]
     A2 = _mat(segment(ws, iw, SEG_A2), m, 6)
@@ -550,6 +549,15 @@ def neural_controller_tick(ws, iw):
         safe_stop(ws, iw, runtime(TICK_FAILED), out[O_ITER])
         return GUARD_STATE
     return _tick_outputs(ws, iw)
+
+
+@_jit_inline
+def _assemble_pin(ws, iw):
+    """:func:`assemble_packed` at the pose and desired point of the ``pin`` segment."""
+    pin = segment(ws, iw, SEG_PIN)
+    pose = pin[PIN_POSE:PIN_POSE + POSE_SIZE]
+    assemble_packed(ws, iw, pose[POSE_P:POSE_P + 3], _mat(pose[POSE_R:POSE_SIZE], 3, 3),
+                    pin[PIN_PD:PIN_PD + 3], pin[PIN_VD:PIN_VD + 3])
 
 
 @_jit_inline
@@ -599,10 +607,27 @@ def neural_tick_packed(ws, iw, t, p, R):
 
 
 @_jit
+def prepare_packed(ws, iw, t, p, R):
+    """The first half of :func:`controller_tick_packed`, for a controller whose QP is solved
+    from Python or whose rows Python completes: the inputs (:func:`_packed_inputs`), their
+    guard, then :func:`assemble_packed`. Returns what was wrong (GUARD_*; the tick then
+    refused, :func:`safe_stop`); after GUARD_OK the caller solves the assembled QP
+    (:func:`solve_packed`, :func:`neural_solve_packed`, or a solver of its own)."""
+    if not _packed_inputs(ws, iw, t, p, R):
+        return GUARD_TIME
+    guard = _tick_inputs(ws, iw)
+    if guard != GUARD_OK:
+        return guard
+    _assemble_pin(ws, iw)
+    return GUARD_OK
+
+
+@_jit
 def assemble_packed(ws, iw, p, R, pd, vd):
     """Fill ``J`` (``A1``, eq 19), ``r``, ``A2``, ``α`` (eq 20), ``b`` (eq 22) and the
-    preferred rate (note 9) of the packed buffer at the measured pose, for the solvers that
-    are not the network."""
+    preferred rate (note 9) of the packed buffer at the measured pose: the QP of eq (23) that
+    :func:`solve_packed` (or another solver) then solves. A task program of no tasks
+    (``TP_COUNT`` 0) leaves ``A2`` and ``α`` to the caller (tasks stacked in Python)."""
     k = iw[IW_K]
     m = iw[IW_M]
     fopt = segment(ws, iw, SEG_FOPT)
