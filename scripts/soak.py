@@ -57,7 +57,14 @@ from pathlib import Path
 
 import numpy as np
 
-from stewart_dnn import Controller, KinematicPlant, KinematicsError, Scenario, leg_lengths
+from stewart_dnn import (
+    Controller,
+    ControllerOptions,
+    KinematicPlant,
+    KinematicsError,
+    Scenario,
+    leg_lengths,
+)
 from stewart_dnn import _kernels as K
 
 # name: (what the controller is given in place of t, p, R; the status that tick must have)
@@ -84,8 +91,9 @@ def soak(ticks: int, noise: float = 1e-6, blocks: int = 10, seed: int = 0,
 
     def controller() -> Controller:
         return Controller(sc.geometry, sc.trajectory, sc.limits, gain=sc.sampled_gain,
-                          tol=sc.tol, max_iter=sc.max_iter, orientation_gain=orientation_gain,
-                          orientation_ref=R0)
+                          options=ControllerOptions.of(
+                              tol=sc.tol, max_iter=sc.max_iter,
+                              orientation_gain=orientation_gain, orientation_ref=R0))
 
     ctrl = controller()
     out = ctrl.packed.segment("out")  # the live tick results (read-only)

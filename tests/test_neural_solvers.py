@@ -5,7 +5,8 @@ random instances (active bounds included), the penalty's σ-law, runs in the loo
 import numpy as np
 import pytest
 
-from stewart_dnn.controller import Controller
+from stewart_dnn.controller import Controller, ControllerOptions
+from stewart_dnn.qp import RedundancyQP
 from stewart_dnn.limits import LegSpeedLimit
 from stewart_dnn.plants import KinematicPlant
 from stewart_dnn.scenario import Scenario
@@ -147,7 +148,7 @@ def test_options_are_checked_and_a_wrong_warm_state_refused():
 def test_warm_start_makes_the_next_tick_cheaper():
     sc = Scenario.load("circle")
     ctrl = Controller(sc.geometry, sc.trajectory, [LegSpeedLimit(sc.eta)], solver="lvi",
-                      gain=sc.sampled_gain, max_iter=200_000)
+                      gain=sc.sampled_gain, options=ControllerOptions.of(max_iter=200_000))
     pose = sc.initial_pose
     ctrl.step(0.0, pose)
     first = ctrl.last.solution.iterations
@@ -201,36 +202,45 @@ def _close(a, b, what):
     ("sdnn", {}, False),  # no limit rows (k = 0): no neurons, still the sdnn tick
 ])
 def test_compiled_tick_equals_the_python_path(method, options, limited):
-    # the compiled tick (iopt[I_SOLVER]) against the controller's Python path of the same
-    # solver (the QP assembled by assemble_packed, the network run from Python), both fed
-    # the poses of one closed-loop run on the tight circle (the bound active from the start)
+    # the compiled tick (iopt[I_SOLVER]) against the registry's solver of the same QP run
+    # from Python (warm from its last state), and against the tick in two calls (the QP
+    # assembled, then solved: the controller's Python path), all fed the poses of one
+    # closed-loop run on the tight circle (the bound active from the start)
     sc = Scenario.load("circle")
 
     def make():
         return Controller(sc.geometry, sc.trajectory, [LegSpeedLimit(0.22)] if limited else [],
                           solver=method, gain=sc.sampled_gain, solver_options=options,
-                          cond_threshold=0.0)
+                          options=ControllerOptions.of(cond_threshold=0.0))
 
-    fast, slow = make(), make()
+    fast, split = make(), make()
     assert fast.packed.compiled
-    slow._fast = False  # the Python path (what every neural solver ticked through before)
+    split._fast = False  # the Python path: prepare_packed, then the solve kernel
     plant = KinematicPlant(sc.geometry, sc.initial_pose)
     statuses = set()
+    state = None
     for i in range(40):
         p, R = np.array(plant.pose.position), np.array(plant.pose.rotation)
         tau = fast.step_arrays(i * 1e-3, p, R).copy()
-        _close(tau, slow.step_arrays(i * 1e-3, p, R), "tau")
-        a, b = fast.last, slow.last
-        assert fast._tick[1] is None and slow._tick[1] is not None  # the two paths
-        sa, sb = a.solution, b.solution
+        np.testing.assert_array_equal(tau, split.step_arrays(i * 1e-3, p, R))
+        a, c = fast.last, split.last
+        pk = fast.packed
+        qp = RedundancyQP.assembled(*(pk.segment(n).copy() for n in (
+            "J", "A2", "alpha", "B", "b", "L1", "L2", "pose_rate_ref")))
+        sb = solve(qp, method, state0=state, tol=fast.tol,
+                   max_iter=fast.options.network.max_iter, **options)
+        if sb.state is not None and np.all(np.isfinite(sb.state)):
+            state = sb.state
+        sa = a.solution
         assert (sa.status, sa.iterations, sa.method) == (sb.status, sb.iterations, sb.method)
         for key in ("tau", "pose_rate", "lambda1", "lambda2", "mu", "state"):
             _close(getattr(sa, key), getattr(sb, key), f"tick {i}: {key}")
+            np.testing.assert_array_equal(getattr(sa, key), getattr(c.solution, key))
         for key in sb.kkt:
             _close(sa.kkt[key], sb.kkt[key], f"tick {i}: kkt {key}")
         _close(sa.kkt_residual, sb.kkt_residual, "kkt_residual")
-        _close(a.task_residual, b.task_residual, "task_residual")
-        _close(a.clip, b.clip, "clip")
+        _close(a.task_residual, sb.task_residual, "task_residual")
+        assert (a.clip, a.status, a.task_residual) == (c.clip, c.status, c.task_residual)
         statuses.add(a.status)
         plant.apply(tau, 1e-3)
     # the penalty networks stop at their own rest point ("approximate") or out of steps
@@ -257,8 +267,8 @@ def test_simulate_and_simulate_batch_run_the_neural_solvers_in_the_compiled_loop
 
     for name in names:
         monkeypatch.setattr(K, name, counting(name, getattr(K, name)))
-    monkeypatch.setattr(Controller, "_step_general",
-                        counting("python_tick", Controller._step_general))
+    monkeypatch.setattr(Controller, "_python_tick",
+                        counting("python_tick", Controller._python_tick))
     sc = Scenario.load("circle").with_overrides(duration=0.02, eta=0.22, solver=method)
     res = simulate(sc, mode="sampled")
     assert list(calls.values()) == [1, 0, 0, 0, 0], calls

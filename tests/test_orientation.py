@@ -5,7 +5,15 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from stewart_dnn import Controller, KinematicPlant, RedundancyQP, Scenario, simulate, solve
+from stewart_dnn import (
+    Controller,
+    ControllerOptions,
+    KinematicPlant,
+    RedundancyQP,
+    Scenario,
+    simulate,
+    solve,
+)
 from stewart_dnn import _kernels as K
 from stewart_dnn.errors import ScenarioError
 from stewart_dnn.pose import paper_euler_matrix
@@ -86,7 +94,8 @@ def test_so3_log_inverts_exp():
 def test_first_tick_sets_the_reference_by_default():
     sc = Scenario.load("circle")
     R0 = Rotation.from_rotvec([0.0, 0.0, 0.05]).as_matrix()
-    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, gain=50.0, orientation_gain=2.0)
+    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, gain=50.0,
+                      options=ControllerOptions.of(orientation_gain=2.0))
     plant = KinematicPlant(sc.geometry, sc.initial_pose)
     p = plant.pose.position
     ctrl.step_arrays(0.0, p, R0)
@@ -94,7 +103,8 @@ def test_first_tick_sets_the_reference_by_default():
     # the rotation it starts from is preferred: no turning back from it
     np.testing.assert_allclose(ctrl._v["pose_rate_ref"], 0.0, atol=1e-15)
     fixed = Controller(sc.geometry, sc.trajectory, sc.limits, gain=50.0,
-                       orientation_gain=2.0, orientation_ref=np.eye(3))
+                       options=ControllerOptions.of(
+                           orientation_gain=2.0, orientation_ref=np.eye(3)))
     fixed.step_arrays(0.0, p, R0)
     np.testing.assert_allclose(fixed._v["pose_rate_ref"][3:], [0.0, 0.0, -0.1], atol=1e-12)
 

@@ -291,11 +291,12 @@ def _run(g: Geometry, traj, limits, ticks: int, dt: float = 1e-3, faults=(),
          compare_exact: bool = True):
     """Controller ⇄ KinematicPlant at 1/dt; per tick: the error to p_d after the step,
     the command, the gap to daqp, the servo angles, the status."""
-    from stewart_dnn import Controller, KinematicPlant
+    from stewart_dnn import Controller, ControllerOptions, KinematicPlant
 
     pose = Pose(traj(0.0)[0], np.eye(3))
-    ctrl = Controller(g, traj, limits=limits, gain=50.0, compare_exact=compare_exact,
-                      length_scale=g.size, orientation_gain=5.0)
+    ctrl = Controller(g, traj, limits=limits, gain=50.0,
+                      options=ControllerOptions.of(
+                          compare_exact=compare_exact, length_scale=g.size, orientation_gain=5.0))
     plant = KinematicPlant(g, pose)
     out = {k: [] for k in ("err", "tau", "gap", "theta", "status")}
     for i in range(ticks):
@@ -505,13 +506,14 @@ def test_cli_takes_rotary_geometries(tmp_path, capsys):
 
 
 def test_each_tick_reports_the_crank_margin():
-    from stewart_dnn import Controller
+    from stewart_dnn import Controller, ControllerOptions
     from stewart_dnn.limits import ActuatorSpeedLimit
     from stewart_dnn.trajectories import Circle
 
     g = Geometry.hobby()
     traj = Circle(center=[0.0, 0.0, 0.115], radius=0.01, period=1.0)
-    ctrl = Controller(g, traj, [ActuatorSpeedLimit(OMEGA_MAX)], gain=50.0, length_scale=g.size)
+    ctrl = Controller(g, traj, [ActuatorSpeedLimit(OMEGA_MAX)], gain=50.0,
+                      options=ControllerOptions.of(length_scale=g.size))
     pose = random_pose(g, np.random.default_rng(9))
     ctrl.step(0.0, pose)
     np.testing.assert_allclose(ctrl.crank_margins, crank_margins(g, pose), rtol=1e-14)

@@ -6,7 +6,7 @@ import pytest
 
 from stewart_dnn import Geometry, Pose, RedundancyQP, Scenario
 from stewart_dnn import _kernels as K
-from stewart_dnn.controller import Controller
+from stewart_dnn.controller import Controller, ControllerOptions
 from stewart_dnn.errors import ScenarioError
 from stewart_dnn.faults import Fault
 from stewart_dnn.plants import KinematicPlant
@@ -347,7 +347,8 @@ def test_each_kind_in_the_compiled_tick_agrees_with_daqp(kind):
     stack = {"orientation": [PositionTask(sc.trajectory, gain=20.0), tasks["orientation"]],
              "pose": [tasks["pose"]], "pointing": [tasks["pointing"]],
              "linear": [PositionTask(sc.trajectory, gain=20.0), tasks["linear"]]}[kind]
-    ctrl = Controller(sc.geometry, stack, [LegSpeedLimit(2.0)], compare_exact=True)
+    ctrl = Controller(sc.geometry, stack, [LegSpeedLimit(2.0)],
+                      options=ControllerOptions.of(compare_exact=True))
     assert ctrl.compiled and ctrl.packed.compiled
     ticks = _ticks(ctrl, sc, 100)
     assert all(t.status == "optimal" for t, _ in ticks)

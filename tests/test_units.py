@@ -14,7 +14,7 @@ import warnings
 import numpy as np
 import pytest
 
-from stewart_dnn.controller import Controller, length_scaled_weight
+from stewart_dnn.controller import Controller, ControllerOptions, length_scaled_weight
 from stewart_dnn.faults import Fault
 from stewart_dnn.geometry import Geometry
 from stewart_dnn.kinematics import FK_TOL, fk_tolerance, forward_kinematics, leg_lengths
@@ -157,8 +157,10 @@ def test_length_scale_weighs_the_rotation_as_a_speed_at_that_distance():
     np.testing.assert_array_equal(length_scaled_weight(None, None), np.eye(6))
     # the controller's QP weight is exactly that, and the same as writing it out
     g, path = Geometry.paper(), Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0)
-    a = Controller(g, path, [LegSpeedLimit(0.25)], gain=50.0, length_scale=L)
-    b = Controller(g, path, [LegSpeedLimit(0.25)], gain=50.0, L1=np.diag([1, 1, 1] + [L * L] * 3))
+    a = Controller(g, path, [LegSpeedLimit(0.25)], gain=50.0,
+                   options=ControllerOptions.of(length_scale=L))
+    b = Controller(g, path, [LegSpeedLimit(0.25)], gain=50.0,
+                   options=ControllerOptions.of(L1=np.diag([1, 1, 1] + [L * L] * 3)))
     pose = Pose([0.04, 0.06, 1.05], np.eye(3))
     np.testing.assert_array_equal(a.step(0.0, pose), b.step(0.0, pose))
     np.testing.assert_array_equal(a.build_qp(0.0, pose).L1, length_scaled_weight(None, L))
@@ -168,7 +170,7 @@ def test_length_scale_weighs_the_rotation_as_a_speed_at_that_distance():
 def test_length_scale_must_be_a_positive_length(bad):
     with pytest.raises(ValueError, match="length_scale"):
         Controller(Geometry.paper(), Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0),
-                   length_scale=bad)
+                   options=ControllerOptions.of(length_scale=bad))
 
 
 def test_identity_weights_warn_only_far_from_metre_scale():
@@ -176,8 +178,8 @@ def test_identity_weights_warn_only_far_from_metre_scale():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         Controller(Geometry.paper(), path)  # 0.75 m: no warning
-        Controller(scaled_geometry(Geometry.paper(), 1e3),
-                   Circle([-40, 60, 1050], 80, 45, 2.0), length_scale=1e3)
+        Controller(scaled_geometry(Geometry.paper(), 1e3), Circle([-40, 60, 1050], 80, 45, 2.0),
+                   options=ControllerOptions.of(length_scale=1e3))
         Controller(scaled_geometry(Geometry.paper(), 10.0),
                    Circle([-0.4, 0.6, 10.5], 0.8, 45, 2.0))  # 7.5: within 0.1..10
     for s in (0.1, 20.0):  # sizes 0.075 and 15

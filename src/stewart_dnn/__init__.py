@@ -6,7 +6,7 @@ The core is re-exported here; ``plots``, ``report`` and ``cli`` are imported on 
 """
 
 from .actuation import Prismatic, Rotary
-from .controller import Controller, Tick
+from .controller import Controller, ControllerOptions, Tick
 from .errors import KinematicsError, ScenarioError, SolverError, StewartDnnError
 from .geometry import Geometry
 from .kinematics import (
@@ -47,8 +47,8 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ActuatorRangeLimit", "ActuatorSpeedLimit", "Prismatic", "Rotary", "actuator_coordinates",
-    "crank_margins", "Circle", "Controller", "DualNeuralNetwork", "FromFunction", "FromSamples",
-    "Geometry",
+    "crank_margins", "Circle", "Controller", "ControllerOptions", "DualNeuralNetwork",
+    "FromFunction", "FromSamples", "Geometry",
     "HeightTask", "Infinity", "KinematicPlant", "KinematicsError", "LegSpeedLimit", "Limit",
     "LinearLimit", "LinearTask", "OrientationTask", "Pose", "PoseTask", "PositionTask",
     "RedundancyQP", "Result", "Scenario", "ScenarioError", "Solution", "SolverError",

@@ -34,7 +34,7 @@ from collections.abc import Callable, Iterator, Mapping
 import numpy as np
 
 from . import _kernels as K
-from .controller import Controller
+from .controller import Controller, ControllerOptions
 from .errors import SolverError
 from .geometry import Geometry
 from .kinematics import jacobian
@@ -43,7 +43,7 @@ from .plants import KinematicPlant
 from .pose import Pose
 from .scenario import Scenario
 from .simulate import simulate, simulate_batch
-from .tasks import Task
+from .tasks import PositionTask, Task
 
 K_tick = K.controller_tick_packed  # the compiled tick, as step_arrays calls it
 
@@ -130,8 +130,10 @@ def our_ticks(sc: Scenario, solver: str, arrays: bool, dt: float = 1e-3,
     ``slow_eta`` from that tick on, in the controller and in the plant (0: locked).
     ``tasks``, ``limits``: extra ones, as :func:`simulate` takes them."""
     plant = KinematicPlant(sc.geometry, _start(sc))
-    ctrl = Controller(sc.geometry, sc.trajectory, [*sc.limits, *limits], solver=solver,
-                      gain=sc.sampled_gain, eps=sc.eps, tol=tol, tasks=tasks)
+    stack = [PositionTask(sc.trajectory, gain=sc.sampled_gain), *tasks] if tasks else \
+        sc.trajectory
+    ctrl = Controller(sc.geometry, stack, [*sc.limits, *limits], solver, gain=sc.sampled_gain,
+                      options=ControllerOptions.of(eps=sc.eps, tol=tol))
     pose = plant.pose
     i = 0
     while True:
@@ -302,7 +304,8 @@ def extension_ticks(sc: Scenario, ticks: int = 200, runs: int = 3) -> dict:
     ref = float(np.median(times["compiled_position"]))
     out: dict = {"ticks": ticks, "runs": runs}
     for name, (t, lim) in cases.items():
-        ctrl = Controller(sc.geometry, sc.trajectory, [*sc.limits, *lim], tasks=t)
+        ctrl = Controller(sc.geometry, [PositionTask(sc.trajectory), *t] if t else
+                          sc.trajectory, [*sc.limits, *lim])
         res = simulate(sc.with_overrides(duration=ticks * 1e-3), mode="sampled", solver="dnn",
                        compare_exact=True, loop="python", tasks=t, limits=lim)
         st = _stats(times[name])
@@ -396,10 +399,10 @@ def _stack_ticks(sc: Scenario, stack: list | None, dt: float = 1e-3) -> Iterator
 
     if stack is None:
         ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, gain=sc.sampled_gain,
-                          eps=sc.eps)
+                          options=ControllerOptions.of(eps=sc.eps))
         pose = _start(sc)
     else:
-        ctrl = Controller(sc.geometry, stack, sc.limits, eps=sc.eps)
+        ctrl = Controller(sc.geometry, stack, sc.limits, options=ControllerOptions.of(eps=sc.eps))
         pose = reference_pose(stack, 0.0, _start(sc))
     plant = KinematicPlant(sc.geometry, pose)
     yield from _closed_loop_ticks(ctrl, plant, dt)

@@ -29,7 +29,8 @@ __all__ = [
 
 # Orthonormality tolerance for user-supplied rotation matrices: loose enough for
 # matrices read from files with ~1e-9 precision, tight enough to reject real errors.
-_ORTHO_TOL = 1e-6
+ORTHO_TOL = 1e-6
+_ORTHO_TOL = ORTHO_TOL  # (its former name)
 
 
 def skew(w: np.ndarray) -> np.ndarray:

@@ -18,6 +18,7 @@ with the KKT conditions of eq (24)::
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -32,12 +33,24 @@ from .limits import Limit, stack_limits
 from .pose import Pose
 from .tasks import Task, stack_tasks
 
-__all__ = ["RedundancyQP", "Solution", "KKT_KEYS", "kkt_residuals_arrays", "RHO"]
+__all__ = ["RedundancyQP", "Solution", "KKT_KEYS", "kkt_residuals_arrays", "RHO",
+           "COND_THRESHOLD", "METRE_SCALE", "length_scaled_weight", "warn_if_unit_dependent",
+           "spd_weight"]
 
 # ρ of the relaxed QP (note 8 of docs/paper-notes.md): eq (23a) + ½ρ‖A2π̇ − α‖² subject to
 # the limits only. With Λ ~ I a task residual of 1 mm/s costs as much as a leg rate of
 # 1 m/s, so the relaxed answer keeps every limit and meets the task as far as they allow.
 RHO = 1e6
+# Jacobian condition number above which a tick is marked near-singular: past it a leg-rate
+# error of 1e-9 m/s (the KKT tolerance) can mean a pose-rate error of 1e-3.
+COND_THRESHOLD = 1e6
+
+#: Sizes (``Geometry.size``, the largest attachment radius, m) within which the paper's
+#: identity weight Λ1 = I is used without a warning. Λ1 = I weighs a rotation rate ω as the
+#: linear speed it gives 1 m from the axis; on a rig of size s the weight that means the same
+#: is s² (``length_scale = s``), so outside this range the default misweighs the rotation
+#: more than 100-fold, one way or the other (docs/library.md, "Units").
+METRE_SCALE = (0.1, 10.0)
 
 KKT_KEYS = (
     "stationarity_pose",  # (24a)
@@ -65,6 +78,46 @@ def kkt_residuals_arrays(
     K.kkt_residuals_into(K.QPArrays(A1, A2, alpha, pref, B, b, L1, L2), pose_rate, tau, lam1,
                          lam2, mu, float(inv_rho), out)
     return out
+
+
+def length_scaled_weight(L1: np.ndarray | None, length_scale: float | None) -> np.ndarray:
+    """The weight Λ1 of eq (23a) with the characteristic length ``L = length_scale``:
+    ``S Λ1 S`` with ``S = diag(1, 1, 1, L, L, L)`` (``Λ1 = I`` when ``L1`` is None), i.e.
+    the rotational block times ``L²`` and the coupling blocks times ``L``.
+
+    ``½ π̇ᵀ (S Λ1 S) π̇ = ½ (v, Lω)ᵀ Λ1 (v, Lω)``: the objective weighs a rotation rate ``ω``
+    as the linear speed ``L ω`` it gives at distance ``L``, so ``L1`` is a weight on two
+    speeds of one unit and the problem is the same in any unit of length (the rig in mm
+    with ``L`` in mm is the rig in m with ``L`` in m). ``length_scale`` None: ``L1`` as
+    given (``I`` if None), the paper's weights (``docs/library.md``, "Units").
+    """
+    W = np.eye(6) if L1 is None else np.array(L1, dtype=np.float64)
+    if length_scale is not None:
+        S = np.array([1.0, 1.0, 1.0, length_scale, length_scale, length_scale])
+        W = S[:, None] * W * S[None, :]
+    return W
+
+
+def warn_if_unit_dependent(geometry: Geometry, L1: np.ndarray | None,
+                           length_scale: float | None) -> None:
+    """Warn when the paper's identity weights meet a rig whose size is outside
+    :data:`METRE_SCALE`: the objective then depends on the unit of length. Issued from this
+    one line, so Python shows it once per geometry however many controllers and scenarios
+    ask."""
+    lo, hi = METRE_SCALE
+    if L1 is None and length_scale is None and not lo <= geometry.size <= hi:
+        warnings.warn(
+            f"Λ1 = I on a platform of size {geometry.size:.3g} (its largest attachment radius, "
+            f"outside METRE_SCALE = {lo:g}..{hi:g}): Λ1 = I weighs a rotation rate as the speed "
+            "it gives one unit of length from the axis, so the problem changes with the unit "
+            f"and the network may run out of steps; set length_scale (e.g. {geometry.size:.3g};"
+            " [controller] length_scale in a scenario) or L1", UserWarning, stacklevel=1)
+
+
+def spd_weight(value: object, key: str) -> np.ndarray:
+    """A weight of eq (23a) checked: 6×6, symmetric and positive definite (read-only; the
+    identity when ``value`` is None)."""
+    return _spd(value, key)
 
 
 def _spd(value: object, key: str) -> np.ndarray:
@@ -125,6 +178,19 @@ class RedundancyQP:
             as_vector(pose_rate_ref, 6, "pose_rate_ref")
         pref.setflags(write=False)
         object.__setattr__(self, "pose_rate_ref", pref)
+
+    @classmethod
+    def assembled(cls, A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray,
+                  b: np.ndarray, L1: np.ndarray, L2: np.ndarray,
+                  pose_rate_ref: np.ndarray) -> RedundancyQP:
+        """The QP of arrays a controller assembled itself at sizes and weights it validated
+        at construction (its buffer's segments): no rank or SPD check and no copy, for the
+        per-tick path."""
+        qp = object.__new__(cls)
+        for name, val in (("A1", A1), ("A2", A2), ("alpha", alpha), ("B", B), ("b", b),
+                          ("L1", L1), ("L2", L2), ("pose_rate_ref", pose_rate_ref)):
+            object.__setattr__(qp, name, val)
+        return qp
 
     @property
     def m(self) -> int:

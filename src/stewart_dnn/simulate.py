@@ -30,7 +30,13 @@ import numpy as np
 from scipy.integrate import LSODA
 
 from . import _kernels as K
-from .controller import COND_THRESHOLD, TICK_STATUS, Controller, length_scaled_weight
+from .controller import (
+    COND_THRESHOLD,
+    Controller,
+    ControllerOptions,
+    length_scaled_weight,
+    status_code,
+)
 from .errors import Interrupted, KinematicsError, ScenarioError
 from .kinematics import fk_tolerance
 from .limits import Limit, StrokeLimit, box_rows, check_limits, has_affine_form, stack_limits
@@ -478,7 +484,7 @@ def _sampled(sc: Scenario, progress: Progress | None, compare_exact: int,
             cols["iterations"].append(s.iterations)
             cols["clip"].append(tick.clip)
             cols["gap"].append(tick.gap_to_exact)
-            cols["status"].append(TICK_STATUS.index(s.status) if s.status in TICK_STATUS else 2)
+            cols["status"].append(status_code(s.status))
             cols["task"].append(tick.task_residual)
             cols["cond"].append(tick.cond)
             for name, probe in probes.items():
@@ -770,18 +776,20 @@ def scenario_limits(sc: Scenario) -> list:
 
 def _controller(sc: Scenario, compare_exact: bool = False, tasks: Sequence[Task] = (),
                 limits: Sequence[Limit] = ()) -> Controller:
-    return Controller(sc.geometry, list(sc.tasks) or sc.trajectory,
-                      [*scenario_limits(sc), *limits],
-                      solver=sc.solver, tasks=tasks,
-                      solver_options=getattr(sc, "solver_options", None),
-                      gain=sc.gain, L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol,
-                      max_iter=sc.max_iter, compare_exact=compare_exact, polish=sc.polish,
-                      cond_threshold=getattr(sc, "cond_threshold", COND_THRESHOLD),
-                      orientation_gain=sc.orientation_gain,
-                      orientation_ref=sc.initial_pose.rotation, length_scale=sc.length_scale,
-                      # polish = false asks for the paper's network alone (note 7): no
-                      # polish, and no relaxation either (note 8)
-                      rho=RHO if sc.polish else 0.0)
+    stack = [*sc.tasks, *tasks] if sc.tasks else \
+        [PositionTask(sc.trajectory, gain=sc.gain), *tasks] if tasks else sc.trajectory
+    return Controller(sc.geometry, stack, [*scenario_limits(sc), *limits], sc.solver,
+                      gain=sc.gain, solver_options=getattr(sc, "solver_options", None),
+                      options=ControllerOptions.of(
+                          L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol, max_iter=sc.max_iter,
+                          compare_exact=compare_exact, polish=sc.polish,
+                          cond_threshold=getattr(sc, "cond_threshold", COND_THRESHOLD),
+                          orientation_gain=sc.orientation_gain,
+                          orientation_ref=sc.initial_pose.rotation,
+                          length_scale=sc.length_scale,
+                          # polish = false asks for the paper's network alone (note 7): no
+                          # polish, and no relaxation either (note 8)
+                          rho=RHO if sc.polish else 0.0))
 
 
 def _fault_schedule(sc: Scenario) -> list[tuple[int, int, float]]:
@@ -805,12 +813,14 @@ def _gap_to_exact(sc: Scenario, ts: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
     The QP of a tick is a function of its time and measured pose, so it is rebuilt after the
     compiled loop, exactly as a :class:`Controller` with ``compare_exact`` builds it.
     """
-    ctrl = Controller(sc.geometry, list(sc.tasks) or sc.trajectory,
-                      [*scenario_limits(sc), *limits], solver="exact", tasks=tasks,
-                      gain=sc.gain, L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol,
-                      max_iter=sc.max_iter, cond_threshold=0.0,
-                      orientation_gain=sc.orientation_gain,
-                      orientation_ref=sc.initial_pose.rotation, length_scale=sc.length_scale)
+    stack = [*sc.tasks, *tasks] if sc.tasks else \
+        [PositionTask(sc.trajectory, gain=sc.gain), *tasks] if tasks else sc.trajectory
+    ctrl = Controller(sc.geometry, stack, [*scenario_limits(sc), *limits], "exact",
+                      gain=sc.gain, options=ControllerOptions.of(
+                          L1=sc.L1, L2=sc.L2, eps=sc.eps, tol=sc.tol, max_iter=sc.max_iter,
+                          cond_threshold=0.0, orientation_gain=sc.orientation_gain,
+                          orientation_ref=sc.initial_pose.rotation,
+                          length_scale=sc.length_scale))
     faults = sorted(_fault_schedule(sc), key=lambda f: f[0])  # stable: ties keep their order
     try:
         for i in range(0, len(ts), every):

@@ -138,7 +138,7 @@ STAGES: tuple[Stage, ...] = (
     Stage("inverse kinematics", ("jacobian_lengths", "leg_vectors"), _kinematics(False)),
     Stage("forward kinematics", ("forward_kinematics_into",), _kinematics(True)),
     Stage("controller tick (network)", ("controller_tick_packed",), _controller("dnn")),
-    Stage("controller tick (exact, pinv)", ("assemble_packed", "pinv_into"), _controller("pinv")),
+    Stage("controller tick (exact, pinv)", ("prepare_packed", "pinv_into"), _controller("pinv")),
     Stage("kinematic plant", ("plant_step_packed",), _plant),
     Stage("sampled run", ("sampled_loop",), _simulate("sampled")),
     Stage("continuous run", ("network_derivative_into",), _simulate("continuous")),

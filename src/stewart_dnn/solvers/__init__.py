@@ -10,13 +10,22 @@ residuals are computed against the QP. A new solver is one :func:`register_solve
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
+from typing import Any
 
+from .. import _kernels as K
 from .._validate import as_int, check_option
 from ..qp import RedundancyQP, Solution
 from .dnn import DualNeuralNetwork, solve_dnn
 from .exact import is_feasible, minimum_speed_bound, solve_exact
-from .neural import solve_kennedy_chua, solve_lvi, solve_penalty, solve_sdnn
+from .neural import (
+    NETWORKS,
+    default_options,
+    solve_kennedy_chua,
+    solve_lvi,
+    solve_penalty,
+    solve_sdnn,
+)
 from .pinv import solve_pinv
 
 __all__ = ["solve", "METHODS", "OPTION_KINDS", "SolverEntry", "register_solver", "solver_entry",
@@ -59,14 +68,30 @@ OPTION_KINDS = ("pos", "nonneg", "steps", "bool", "str", "state")
 Schema = Mapping[str, str] | Callable[[dict], Mapping[str, str] | None]
 
 
+def _no_options(settings: Any) -> dict:
+    return {}
+
+
 @dataclass(frozen=True)
 class SolverEntry:
     """One solver of the registry: ``fn(qp, **options) -> Solution`` and its ``options``
-    schema (see :func:`register_solver`)."""
+    schema (see :func:`register_solver`).
+
+    How a :class:`~stewart_dnn.controller.Controller` ticks it: ``kernel``, the compiled
+    tick's network (``_kernels.SOLVER_*``; None: ``fn`` is called from Python every tick),
+    warm-started from a state of ``state_size(m, k)`` entries, its ``defaults`` (options
+    the kernel reads when not given, e.g. a penalty network's σ); ``controller_options``,
+    the options ``fn`` takes from the controller's settings (a
+    :class:`~stewart_dnn.controller.ControllerOptions`), e.g. the exact solver's backend.
+    """
 
     name: str
     fn: Callable[..., Solution]
     options: Schema
+    kernel: int | None = None
+    state_size: Callable[[int, int], int] | None = None
+    defaults: Mapping[str, Any] = field(default_factory=dict)
+    controller_options: Callable[[Any], dict] = _no_options
 
     def check(self, options: dict) -> None:
         """Check ``options`` against the schema (``ValueError`` naming the first bad one)."""
@@ -180,3 +205,13 @@ register_solver("lvi", solve_lvi, _NEURAL)
 register_solver("sdnn", solve_sdnn, _NEURAL)
 #: The registered networks other than eq (33): each takes ``state0``, ``tol``, ``max_iter``.
 NEURAL = ("penalty", "kennedy_chua", "lvi", "sdnn")
+
+# How the controller ticks the built-in solvers: the networks in its compiled tick, warm
+# from their last state; the exact QP with the controller's backend and ρ.
+_SOLVERS["dnn"] = replace(_SOLVERS["dnn"], kernel=K.SOLVER_DNN)
+for _name, _kind in zip(NEURAL, (K.SOLVER_PENALTY, K.SOLVER_KENNEDY_CHUA, K.SOLVER_LVI,
+                                 K.SOLVER_SDNN), strict=True):
+    _SOLVERS[_name] = replace(_SOLVERS[_name], kernel=_kind, state_size=NETWORKS[_name].size,
+                              defaults=default_options(_name))
+_SOLVERS["exact"] = replace(_SOLVERS["exact"], controller_options=lambda o: {
+    "solver": o.exact_solver, "rho": o.safety.rho})

@@ -79,7 +79,7 @@ def _lp_check(res, limit: int = LP_CHECKS) -> dict:
     :func:`~stewart_dnn.solvers.is_feasible` decides; the first infeasible one ends the
     check. Adds ``lp_checked_ticks`` and ``first_infeasible_t`` (s; nan if none found).
     """
-    from ..controller import Controller
+    from ..controller import Controller, ControllerOptions
     from ..metrics import clip_floor
     from ..solvers import is_feasible
 
@@ -87,8 +87,8 @@ def _lp_check(res, limit: int = LP_CHECKS) -> dict:
     clip = np.asarray(s["clip"])
     idx = np.flatnonzero(clip > clip_floor(sc))
     order = idx[np.argsort(-clip[idx], kind="stable")][:limit]
-    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, solver="pinv", gain=sc.gain,
-                      L1=sc.L1, L2=sc.L2)
+    ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, "pinv", gain=sc.gain,
+                      options=ControllerOptions.of(L1=sc.L1, L2=sc.L2))
     first, checked = float("nan"), 0
     for i in order:
         checked += 1
