@@ -5,9 +5,10 @@ import pytest
 
 from stewart_dnn import Geometry, Pose
 from stewart_dnn.controller import Controller, ControllerOptions, NetworkOptions, SafetyOptions
-from stewart_dnn.limits import LegSpeedLimit
+from stewart_dnn.limits import LegSpeedLimit, Limit
 from stewart_dnn.plants import KinematicPlant
 from stewart_dnn.solvers import solve
+from stewart_dnn.tasks import PositionTask, Task
 from stewart_dnn.trajectories import Circle
 
 
@@ -102,3 +103,79 @@ def test_options_are_records_of_records():
     assert opts.with_(tol=1e-8).network == NetworkOptions(eps=0.02, tol=1e-8)
     with pytest.raises(dataclasses.FrozenInstanceError):
         opts.network.eps = 1.0  # type: ignore[misc]
+
+
+class _PythonRows(Task):
+    """A task of our own with a built-in task's rows: no compiled form, so its rows are
+    stacked in Python every tick."""
+
+    def __init__(self, task: Task) -> None:
+        self._task = task
+
+    def matrices(self, pose):
+        return self._task.matrices(pose)
+
+    def rows_at(self, t, pose):
+        return self._task.rows_at(t, pose)
+
+
+class _PythonLimit(LegSpeedLimit):
+    """A leg-speed limit without its affine form: its rows are stacked in Python."""
+
+    affine = Limit.affine
+
+
+def _closed_loop(ctrl, g, n=60, fault_at=30):
+    plant = KinematicPlant(g, Pose([0.04, 0.06, 1.05], np.eye(3)))
+    ticks = []
+    for i in range(n):
+        if i == fault_at:  # a leg locked: the certificate first, then the relaxed QP
+            ctrl.set_leg_speed(2, 0.0)
+            plant.set_leg_cap(2, 0.0)
+        tau = ctrl.step(i * 1e-3, plant.pose)
+        ticks.append(ctrl.last)
+        plant.apply(tau, 1e-3)
+    return ticks
+
+
+@pytest.mark.parametrize("python_limit", [False, True])
+def test_the_python_path_shares_warm_start_relaxation_and_faults(python_limit):
+    # the circle asked far faster than the legs may move (infeasible: relaxed, note 8), a leg
+    # locked half-way: a Python task (and limit) equal to the built-in ones ticks as the
+    # compiled tick does (slower, never different)
+    g = Geometry.paper()
+    task = PositionTask(Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0), gain=50.0)
+    compiled = Controller(g, [task], [LegSpeedLimit(0.02)])
+    python = Controller(g, [_PythonRows(task)],
+                        [_PythonLimit(0.02) if python_limit else LegSpeedLimit(0.02)])
+    assert compiled.compiled and compiled.packed.compiled and compiled.reason == ""
+    assert not python.compiled and not python.packed.compiled
+    assert python.reason.startswith("task 0 (_PythonRows) has no compiled form")
+    a, b = _closed_loop(compiled, g), _closed_loop(python, g)
+    assert {t.status for t in a} == {"relaxed"}  # the relaxation, warm from tick to tick
+    assert sum(t.solution.iterations for t in a[1:30]) < 29 * a[0].solution.iterations
+    for i, (x, y) in enumerate(zip(a, b, strict=True)):
+        assert (x.status, x.solution.iterations) == (y.status, y.solution.iterations), i
+        np.testing.assert_allclose(y.tau, x.tau, rtol=0, atol=1e-15, err_msg=f"tick {i}")
+        np.testing.assert_allclose(y.solution.state, x.solution.state, rtol=1e-12,
+                                   atol=1e-12, err_msg=f"tick {i}")
+        assert y.clip == pytest.approx(x.clip, abs=1e-15) and y.cond == pytest.approx(x.cond)
+    assert np.all(np.abs(np.array([t.tau for t in b[30:]])[:, 2]) == 0.0)  # locked
+
+
+def test_every_solver_is_called_through_its_registry_entry(monkeypatch):
+    from stewart_dnn import solvers as S
+
+    calls = []
+    entry = S.solver_entry("pinv")
+
+    def counted(qp, **options):
+        calls.append(options)
+        return entry.fn(qp, **options)
+
+    monkeypatch.setitem(S._SOLVERS, "pinv", dataclasses.replace(entry, fn=counted))
+    g = Geometry.paper()
+    ctrl = Controller(g, Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0), [LegSpeedLimit(0.25)],
+                      "pinv")
+    ctrl.step(0.0, g.home())
+    assert calls == [{}] and ctrl.reason.startswith("solver 'pinv' is called from Python")

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from stewart_dnn import Geometry, Pose, Scenario
-from stewart_dnn.controller import Controller
+from stewart_dnn.controller import Controller, ControllerOptions
 from stewart_dnn.errors import ScenarioError
 from stewart_dnn.faults import Fault
 from stewart_dnn.kinematics import jacobian
@@ -73,7 +73,8 @@ def _ticks(ctrl, sc, n, fault_at=None, leg=0):
 
 
 def _controller(sc, limits, **kw):
-    return Controller(sc.geometry, sc.trajectory, limits, gain=sc.sampled_gain, **kw)
+    return Controller(sc.geometry, sc.trajectory, limits, gain=sc.sampled_gain,
+                      options=ControllerOptions.of(**kw))
 
 
 # ---------------------------------------------------------------- the protocol

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from stewart_dnn.controller import Controller, ControllerOptions
-from stewart_dnn.qp import RedundancyQP
 from stewart_dnn.limits import LegSpeedLimit
 from stewart_dnn.plants import KinematicPlant
+from stewart_dnn.qp import RedundancyQP
 from stewart_dnn.scenario import Scenario
 from stewart_dnn.simulate import simulate, simulate_batch
 from stewart_dnn.solvers import NEURAL, solve

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from stewart_dnn import Controller, Geometry, KinematicPlant, Scenario
+from stewart_dnn import Controller, ControllerOptions, Geometry, KinematicPlant, Scenario
 from stewart_dnn import _kernels as K
 from stewart_dnn.bench import nrt_allocations
 from stewart_dnn.cli import _run_verdict
@@ -27,7 +27,8 @@ P0 = np.array([0.04, 0.06, 1.05])
 def _ctrl(**kw) -> Controller:
     # the reproducer of issue 17
     return Controller(Geometry.paper(), Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0),
-                      [LegSpeedLimit(0.25)], solver="dnn", gain=50.0, **kw)
+                      [LegSpeedLimit(0.25)], solver="dnn", gain=50.0,
+                      options=ControllerOptions.of(**kw))
 
 
 def _fresh_tau(t: float, p=P0, R=None, **kw) -> np.ndarray:

@@ -47,8 +47,11 @@ def _circle(duration=0.06):
 
 
 def _controller(sc, tasks=(), **kw):
-    return Controller(sc.geometry, sc.trajectory, sc.limits, gain=sc.sampled_gain, tasks=tasks,
-                      **kw)
+    # the circle's position task, and the extra tasks below it
+    stack = [PositionTask(sc.trajectory, gain=sc.sampled_gain), *tasks] if tasks else \
+        sc.trajectory
+    return Controller(sc.geometry, stack, sc.limits, gain=sc.sampled_gain,
+                      options=ControllerOptions.of(**kw))
 
 
 def _ticks(ctrl, sc, n, fault_at=None, leg=0):
@@ -112,7 +115,7 @@ def test_objects_that_are_not_tasks_are_refused_clearly():
     with pytest.raises(ValueError, match=r"tasks\[1\]: expected a Task .*got Duck"):
         stack_tasks([HeightTask(0.0), Duck()], g.home())
     sc = _circle()
-    with pytest.raises(ValueError, match=r"tasks\[0\]: expected a Task"):
+    with pytest.raises(ValueError, match=r"tasks\[1\]: expected a Task"):
         _controller(sc, [Duck()])
     with pytest.raises(ScenarioError, match=r"tasks\[0\]: expected a Task"):
         simulate(sc, tasks=[Duck()])

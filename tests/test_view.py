@@ -49,12 +49,12 @@ def test_view_and_live_refuse_bad_input_before_serving(tmp_path, capsys):
 
 
 # ---------------------------------------------------------------------- what live sets
-def _controllers(**kw):
-    from stewart_dnn import Circle, Controller, Geometry, LegSpeedLimit
+def _controllers(gain=0.0, **kw):
+    from stewart_dnn import Circle, Controller, ControllerOptions, Geometry, LegSpeedLimit
 
     g = Geometry.paper()
     return [Controller(g, Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0), [LegSpeedLimit(0.25)],
-                       **kw) for _ in range(2)]
+                       gain=gain, options=ControllerOptions.of(**kw)) for _ in range(2)]
 
 
 def _run(ctrl, n: int = 300):

@@ -295,7 +295,7 @@ class Controller:
         self._v["tick_state"][K.D_LIMITS] = 1.0  # the next tick checks feasibility first
         # Python's limit rows (and build_qp's): the same box rows with the bounds in force (a
         # LegSpeedLimit's are positive; a locked leg's is 0).
-        B = self.limits[index].affine(self.geometry)[0]  # type: ignore[index]
+        B = self.limits[index].matrices(self.geometry, self.geometry.home())[0]
         self._qp_limits[index] = LinearLimit(B, np.concatenate([speed_eta, speed_eta]))
         # the clipping box: the bounds in force of every LegSpeedLimit (a raised bound too:
         # a leg unlocked or sped up again)
