@@ -46,7 +46,7 @@ from ._kernels.layout import (
     TICK_OPTIMAL,
     TICK_RELAXED,
 )
-from .controller import COND_THRESHOLD
+from .qp import COND_THRESHOLD
 
 __all__ = ["compute_metrics", "metrics_from_acc", "clip_floor", "TRANSIENT_S", "SETTLE_S",
            "AFTER_SETTLE"]

@@ -33,7 +33,7 @@ from .limits import Limit, stack_limits
 from .pose import Pose
 from .tasks import Task, stack_tasks
 
-__all__ = ["RedundancyQP", "Solution", "KKT_KEYS", "kkt_residuals_arrays", "RHO",
+__all__ = ["RedundancyQP", "Solution", "KKT_KEYS", "kkt_residuals", "RHO",
            "COND_THRESHOLD", "METRE_SCALE", "length_scaled_weight", "warn_if_unit_dependent",
            "spd_weight"]
 
@@ -63,20 +63,17 @@ KKT_KEYS = (
 )
 
 
-def kkt_residuals_arrays(
-    A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray, b: np.ndarray,
-    L1: np.ndarray, L2: np.ndarray,
-    pose_rate: np.ndarray, tau: np.ndarray, lam1: np.ndarray, lam2: np.ndarray, mu: np.ndarray,
-    inv_rho: float = 0.0, pose_rate_ref: np.ndarray | None = None,
-) -> np.ndarray:
-    """The seven KKT residuals of eq (24) as max-norms, in the order of :data:`KKT_KEYS`
-    (the compiled :func:`~stewart_dnn._kernels.kkt_residuals_into`); ``inv_rho = 1/ρ``
-    checks the relaxed problem (task condition ``α − A2 π̇ = λ2/ρ``); ``pose_rate_ref``
-    is the preferred rate ``π̇_r`` of note 9 (default zero)."""
+def kkt_residuals(qp: RedundancyQP, pose_rate: np.ndarray, tau: np.ndarray,
+                  lambda1: np.ndarray, lambda2: np.ndarray, mu: np.ndarray,
+                  inv_rho: float = 0.0) -> np.ndarray:
+    """The seven KKT residuals of eq (24) of ``qp`` at an answer, as max-norms, in the order
+    of :data:`KKT_KEYS` (the compiled :func:`~stewart_dnn._kernels.kkt_residuals_into`, with
+    the preferred rate ``π̇_r`` of note 9); ``inv_rho = 1/ρ`` checks the relaxed problem
+    (task condition ``α − A2 π̇ = λ2/ρ``)."""
     out = np.zeros(7)
-    pref = np.zeros(6) if pose_rate_ref is None else pose_rate_ref
-    K.kkt_residuals_into(K.QPArrays(A1, A2, alpha, pref, B, b, L1, L2), pose_rate, tau, lam1,
-                         lam2, mu, float(inv_rho), out)
+    K.kkt_residuals_into(K.QPArrays(qp.A1, qp.A2, qp.alpha, qp.pose_rate_ref, qp.B, qp.b,
+                                    qp.L1, qp.L2), pose_rate, tau, lambda1, lambda2, mu,
+                         float(inv_rho), out)
     return out
 
 
@@ -224,11 +221,8 @@ class RedundancyQP:
 
     def kkt_residual(self, solution: Solution) -> dict[str, float]:
         """The KKT residuals of eq (24) for ``solution`` (max-norms), plus ``"max"``."""
-        vals = kkt_residuals_arrays(
-            self.A1, self.A2, self.alpha, self.B, self.b, self.L1, self.L2,
-            solution.pose_rate, solution.tau, solution.lambda1, solution.lambda2, solution.mu,
-            pose_rate_ref=self.pose_rate_ref,
-        )
+        vals = kkt_residuals(self, solution.pose_rate, solution.tau, solution.lambda1,
+                             solution.lambda2, solution.mu)
         out = dict(zip(KKT_KEYS, (float(v) for v in vals), strict=True))
         out["max"] = float(np.max(vals))
         return out
@@ -299,9 +293,8 @@ class Solution:
         tau, pose_rate, lambda1, lambda2, mu = (np.ascontiguousarray(v, dtype=np.float64)
                                                 for v in (tau, pose_rate, lambda1, lambda2, mu))
         arrays = (tau, pose_rate, lambda1, lambda2, mu)
-        vals = kkt_residuals_arrays(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2,
-                                    pose_rate, tau, lambda1, lambda2, mu,
-                                    1.0 / rho if rho > 0 else 0.0, qp.pose_rate_ref)
+        vals = kkt_residuals(qp, pose_rate, tau, lambda1, lambda2, mu,
+                             1.0 / rho if rho > 0 else 0.0)
         kkt = dict(zip(KKT_KEYS, (float(v) for v in vals), strict=True))
         kkt["max"] = float(np.max(vals))
         task = float(np.linalg.norm(qp.A2 @ pose_rate - qp.alpha))

@@ -51,8 +51,6 @@ from ._validate import (
     read_text_file,
     toml_loads,
 )
-from .controller import COND_THRESHOLD as DEFAULT_COND_THRESHOLD
-from .controller import warn_if_unit_dependent
 from .errors import KinematicsError, ScenarioError
 from .faults import Fault
 from .geometry import _SINGULAR_COND, GEOMETRY_PRESETS, Geometry
@@ -62,6 +60,8 @@ from .paths import FixedRotation, Point, PosePath, PoseSamples, RotationPath, Si
 from .plants import PLANTS
 from .plants.mujoco import MUJOCO_OPTION_KINDS, mujoco_options
 from .pose import Pose
+from .qp import COND_THRESHOLD as DEFAULT_COND_THRESHOLD
+from .qp import warn_if_unit_dependent
 from .solvers import METHODS, solver_entry
 from .tasks import (
     HeightTask,
