@@ -123,6 +123,8 @@ class Controller:
             raise ValueError(f"geometry: expected a Geometry, got {type(geometry).__name__}")
         self._options = options
         shorthand: Trajectory | None = None
+        self._trajectory: Trajectory | None
+        self._stack: list[Task] | None
         if isinstance(tasks, Trajectory):
             shorthand, self._trajectory = tasks, tasks
             self._stack = None
@@ -153,8 +155,9 @@ class Controller:
         self._ref_pending = options.orientation.reference is None  # the first rotation
         # the first LegSpeedLimit's bounds in force (faults change them), and the limits
         # the Python path (and build_qp) stacks
-        self._speed_eta = None if prog.speed is None else \
-            np.array(self.limits[prog.speed].eta, dtype=np.float64)
+        speed = None if prog.speed is None else self.limits[prog.speed]
+        self._speed_eta = np.array(speed.eta, dtype=np.float64) \
+            if isinstance(speed, LegSpeedLimit) else None
         self._qp_limits = list(self.limits)
         etas = [np.asarray(lim.eta) for lim in self.limits if isinstance(lim, LegSpeedLimit)]
         self.box = np.min(etas, axis=0) if etas else None
