@@ -8,7 +8,7 @@ from stewart_dnn.controller import Controller, ControllerOptions, NetworkOptions
 from stewart_dnn.limits import LegSpeedLimit, Limit
 from stewart_dnn.plants import KinematicPlant
 from stewart_dnn.solvers import solve
-from stewart_dnn.tasks import PositionTask, Task
+from stewart_dnn.tasks import OrientationTask, PositionTask, Task
 from stewart_dnn.trajectories import Circle
 
 
@@ -179,3 +179,24 @@ def test_every_solver_is_called_through_its_registry_entry(monkeypatch):
                       "pinv")
     ctrl.step(0.0, g.home())
     assert calls == [{}] and ctrl.reason.startswith("solver 'pinv' is called from Python")
+
+
+def test_compiled_reason_names_what_keeps_a_tick_from_one_compiled_call():
+    from stewart_dnn.controller import compiled_reason
+    from stewart_dnn.solvers import solver_entry
+
+    g = Geometry.paper()
+    path = Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0)
+    dnn = solver_entry("dnn")
+    assert compiled_reason(g, path, [LegSpeedLimit(0.25)], dnn) == ""
+    assert compiled_reason(g, [PositionTask(path)], [], solver_entry("lvi")) == ""
+    cases = [((path, [_PythonLimit(0.25)], dnn), "limit 0 (_PythonLimit) has no affine form"),
+             (([PositionTask([0.1, 0.0, 0.0])], [], dnn), "task 0 (PositionTask) is given one "
+                                                         "instant's rate"),
+             (([PositionTask(path), _PythonRows(OrientationTask(np.zeros(3)))], [], dnn),
+              "task 1 (_PythonRows) has no compiled form"),
+             ((path, [], solver_entry("exact")), "solver 'exact' is called from Python")]
+    for (tasks, limits, entry), reason in cases:
+        assert compiled_reason(g, tasks, limits, entry).startswith(reason)
+        ctrl = Controller(g, tasks, limits, entry.name)
+        assert ctrl.reason.startswith(reason) and not ctrl.packed.compiled

@@ -27,6 +27,30 @@ def test_segment_constants_name_every_segment_once():
     assert set(layout.segment_shapes(4)) == set(layout.SEGMENTS)
 
 
+def test_each_segment_is_declared_once():
+    # one line per segment (its constant, name and shape); SEGMENTS, the offsets and the
+    # shapes are generated from those lines
+    tree = ast.parse((KERNELS / "layout.py").read_text())
+    decls = [(node.targets[0].id, node.value.args[0].value) for node in tree.body
+             if isinstance(node, ast.Assign) and isinstance(node.value, ast.Call)
+             and getattr(node.value.func, "id", None) == "_segment"]
+    assert [name for _, name in decls] == list(layout.SEGMENTS)
+    assert [getattr(layout, const) for const, _ in decls] == list(range(len(decls)))
+    literal = [node for node in ast.walk(tree) if isinstance(node, ast.Constant)
+               and node.value == "pose_rate_ref"]
+    assert len(literal) == 1  # written nowhere else
+
+
+def test_options_are_written_by_name():
+    # the controller fills iopt and fopt slot by slot (I_*, F_*), never by position
+    src = (KERNELS.parent / "controller" / "program.py").read_text()
+    for node in ast.walk(ast.parse(src)):
+        if isinstance(node, ast.Assign) and isinstance(node.targets[0], ast.Subscript):
+            target = node.targets[0]
+            if ast.unparse(target.value) in ("iopt", "fopt", 'views["iopt"]', 'views["fopt"]'):
+                assert isinstance(target.slice, ast.Attribute), ast.unparse(node)
+
+
 @pytest.mark.parametrize("k", [0, 2, 12, 26])
 def test_controller_layout_tiles_the_buffer(k):
     ws, iw, views = layout.controller_layout(k)

@@ -18,6 +18,7 @@ with the KKT conditions of eq (24)::
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -286,10 +287,11 @@ class Solution:
     @classmethod
     def make(
         cls, qp: RedundancyQP, tau, pose_rate, lambda1, lambda2, mu, status: str,
-        iterations: int, method: str, state: np.ndarray | None = None, rho: float = 0.0,
+        iterations: int, method: str, rho: float = 0.0,
     ) -> Solution:
         """A solution whose residuals are computed against ``qp`` (so they are never claimed);
-        for a ``"relaxed"`` one (``rho > 0``) against the relaxed problem."""
+        for a ``"relaxed"`` one (``rho > 0``) against the relaxed problem. A network's own
+        state is given by :meth:`with_state`."""
         tau, pose_rate, lambda1, lambda2, mu = (np.ascontiguousarray(v, dtype=np.float64)
                                                 for v in (tau, pose_rate, lambda1, lambda2, mu))
         arrays = (tau, pose_rate, lambda1, lambda2, mu)
@@ -302,4 +304,8 @@ class Solution:
             # an overflow somewhere (extreme data): never a NaN answer claimed as solved
             status, kkt["max"], task = "failed", float("inf"), float("inf")
         return cls(tau, pose_rate, lambda1, lambda2, mu, status, int(iterations), kkt["max"],
-                   method, kkt, state, task)
+                   method, kkt, None, task)
+
+    def with_state(self, state: np.ndarray | None) -> Solution:
+        """This solution with the network state ``state`` (its warm start for the next)."""
+        return dataclasses.replace(self, state=state)

@@ -63,18 +63,17 @@ def _inverse_factor(weight: bytes) -> np.ndarray:
 
 
 def _task_reason(tasks: Sequence[Task]) -> str:
-    """Why the compiled tick does not evaluate the stack ``tasks`` ("" when it does)."""
-    if compiled_stack(tasks) is not None:
-        return ""
+    """Why the compiled tick does not evaluate the stack ``tasks`` ("" when it does: each
+    task has its record in the task program)."""
     for i, task in enumerate(tasks):
         form = task.compiled_form()
         if form is None:
             return (f"task {i} ({type(task).__name__}) has no compiled form "
                     "(its compiled_form() is None)")
-        if form.record is None and i > 0:
+        if form.record is None:
             return (f"task {i} ({type(task).__name__}) is given one instant's rate, not a path "
                     "with a compiled code")
-    return "the stack has no compiled form"
+    return "" if compiled_stack(tasks) is not None else "the stack has no compiled form"
 
 
 def _limit_reason(limits: Sequence[Limit], geometry: Geometry) -> str:

@@ -279,8 +279,8 @@ class DualNeuralNetwork:
         pr, tau = network_output_arrays(x, self.G, self.qp.A1, self.qp.pose_rate_ref)
         kkt = self.kkt(x)
         status = "optimal" if float(np.max(kkt)) <= tol else "max_iter"
-        return Solution.make(self.qp, tau, pr, lam1, lam2, mu, status, iterations, "dnn",
-                             state=x.copy())
+        return Solution.make(self.qp, tau, pr, lam1, lam2, mu, status, iterations,
+                             "dnn").with_state(x.copy())
 
 
 def solve_dnn(qp: RedundancyQP, eps: float = 0.01, state0: np.ndarray | None = None,
@@ -318,4 +318,4 @@ def solve_dnn(qp: RedundancyQP, eps: float = 0.01, state0: np.ndarray | None = N
     status = "relaxed" if res <= rtol else "max_iter"
     lam1, lam2, mu = net.split(x_rel)
     return Solution.make(qp, tau, pr, lam1, lam2, mu, status, it + it2, "dnn",
-                         state=x_rel, rho=rho)
+                         rho=rho).with_state(x_rel)

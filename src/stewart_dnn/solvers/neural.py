@@ -270,7 +270,7 @@ def _solve(method: str, qp: RedundancyQP, state0, tol, max_iter, **opts) -> Solu
     y, ans, it, res, _ = run_network(qp, method, state0, tol, max_iter, **opts)
     m = qp.m
     sol = Solution.make(qp, ans.tau, ans.pose_rate, ans.lam[:6], ans.lam[6:6 + m],
-                        ans.lam[6 + m:], "max_iter", it, method, state=y)
+                        ans.lam[6 + m:], "max_iter", it, method).with_state(y)
     if sol.status == "failed":
         return sol
     if sol.kkt_residual <= tol:
