@@ -81,7 +81,7 @@ class Geometry:
     Lengths may be given in any unit (metres by convention, or millimetres for a machine
     drawing) as long as every length of a run (η, the path, strokes) uses the same one:
     every length tolerance of the package is a multiple of :attr:`length_unit`, and
-    ``Controller(..., length_scale=...)`` makes the objective's weights unit-free
+    ``ControllerOptions.of(length_scale=...)`` makes the objective's weights unit-free
     (``docs/library.md``, "Units").
     """
 
