@@ -95,9 +95,11 @@ def compiled_reason(geometry: Geometry, tasks: Trajectory | Sequence[Task],
         reason = _task_reason(list(tasks))
         if reason:
             return reason
-    reason = _limit_reason(limits, geometry)
-    if reason:
-        return reason
+    return _limit_reason(limits, geometry) or _solver_reason(entry)
+
+
+def _solver_reason(entry: SolverEntry) -> str:
+    """Why the compiled tick does not run the solver of ``entry`` ("" when it does)."""
     if entry.kernel is None:
         return f"solver {entry.name!r} is called from Python (it has no compiled tick)"
     return ""
@@ -251,8 +253,10 @@ def build_program(geometry: Geometry, stack: list[Task], shorthand: Trajectory |
             views["traj"][:] = code  # a built-in path: the compiled tick evaluates it itself
         else:
             path = shorthand
-    reason = compiled_reason(geometry, shorthand if shorthand is not None else stack, limits,
-                             entry)
+    # what compiled_reason says, from what is known by now
+    reason = _task_reason(stack) if records is None else \
+        _limit_reason(limits, geometry) if python_limits is not None else \
+        _solver_reason(entry)
     speed = next((i for i, lim in enumerate(limits) if isinstance(lim, LegSpeedLimit)), None)
     return Program(ws, iw, views, m, k, L1, L2, records is not None and python_limits is None,
                    entry.kernel, reason, None if records is not None else tuple(stack),
