@@ -11,7 +11,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from stewart_dnn import Geometry, PoseTask
+from stewart_dnn import ControllerOptions, Geometry, PoseTask
 from stewart_dnn.cueing import (
     GRAVITY,
     ClassicalWashout,
@@ -458,7 +458,8 @@ def test_live_stream_over_loopback_is_tracked_within_the_limits():
     g = Geometry.paper()
     washout = washout_for(g)
     task = CueTask(washout, gain=20.0)
-    ctrl = Controller(g, [task], rig_limits(g), solver="exact", length_scale=g.size)
+    ctrl = Controller(g, [task], rig_limits(g), "exact",
+                      options=ControllerOptions.of(length_scale=g.size))
     robot = KinematicPlant(g, g.home())
     pose = robot.pose
     with MotionReceiver(timeout=0.5) as rx, \

@@ -6,7 +6,7 @@ import pytest
 
 from stewart_dnn import Geometry, Pose, RedundancyQP, Scenario
 from stewart_dnn import _kernels as K
-from stewart_dnn.controller import Controller
+from stewart_dnn.controller import Controller, ControllerOptions
 from stewart_dnn.errors import ScenarioError
 from stewart_dnn.faults import Fault
 from stewart_dnn.plants import KinematicPlant
@@ -47,8 +47,11 @@ def _circle(duration=0.06):
 
 
 def _controller(sc, tasks=(), **kw):
-    return Controller(sc.geometry, sc.trajectory, sc.limits, gain=sc.sampled_gain, tasks=tasks,
-                      **kw)
+    # the circle's position task, and the extra tasks below it
+    stack = [PositionTask(sc.trajectory, gain=sc.sampled_gain), *tasks] if tasks else \
+        sc.trajectory
+    return Controller(sc.geometry, stack, sc.limits, gain=sc.sampled_gain,
+                      options=ControllerOptions.of(**kw))
 
 
 def _ticks(ctrl, sc, n, fault_at=None, leg=0):
@@ -112,7 +115,7 @@ def test_objects_that_are_not_tasks_are_refused_clearly():
     with pytest.raises(ValueError, match=r"tasks\[1\]: expected a Task .*got Duck"):
         stack_tasks([HeightTask(0.0), Duck()], g.home())
     sc = _circle()
-    with pytest.raises(ValueError, match=r"tasks\[0\]: expected a Task"):
+    with pytest.raises(ValueError, match=r"tasks\[1\]: expected a Task"):
         _controller(sc, [Duck()])
     with pytest.raises(ScenarioError, match=r"tasks\[0\]: expected a Task"):
         simulate(sc, tasks=[Duck()])
@@ -347,7 +350,8 @@ def test_each_kind_in_the_compiled_tick_agrees_with_daqp(kind):
     stack = {"orientation": [PositionTask(sc.trajectory, gain=20.0), tasks["orientation"]],
              "pose": [tasks["pose"]], "pointing": [tasks["pointing"]],
              "linear": [PositionTask(sc.trajectory, gain=20.0), tasks["linear"]]}[kind]
-    ctrl = Controller(sc.geometry, stack, [LegSpeedLimit(2.0)], compare_exact=True)
+    ctrl = Controller(sc.geometry, stack, [LegSpeedLimit(2.0)],
+                      options=ControllerOptions.of(compare_exact=True))
     assert ctrl.compiled and ctrl.packed.compiled
     ticks = _ticks(ctrl, sc, 100)
     assert all(t.status == "optimal" for t, _ in ticks)

@@ -18,7 +18,7 @@ __version__ = "0.1.0"
 # name -> the submodule that defines it
 _EXPORTS = {
     **dict.fromkeys(("Prismatic", "Rotary"), "actuation"),
-    **dict.fromkeys(("Controller", "Tick"), "controller"),
+    **dict.fromkeys(("Controller", "ControllerOptions", "Tick"), "controller"),
     **dict.fromkeys(("KinematicsError", "ScenarioError", "SolverError", "StewartDnnError"),
                     "errors"),
     "Geometry": "geometry",
@@ -41,7 +41,7 @@ _EXPORTS = {
 
 if TYPE_CHECKING:
     from .actuation import Prismatic, Rotary
-    from .controller import Controller, Tick
+    from .controller import Controller, ControllerOptions, Tick
     from .errors import KinematicsError, ScenarioError, SolverError, StewartDnnError
     from .geometry import Geometry
     from .kinematics import (
@@ -80,8 +80,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ActuatorRangeLimit", "ActuatorSpeedLimit", "Prismatic", "Rotary", "actuator_coordinates",
-    "crank_margins", "Circle", "Controller", "DualNeuralNetwork", "FromFunction", "FromSamples",
-    "Geometry",
+    "crank_margins", "Circle", "Controller", "ControllerOptions", "DualNeuralNetwork",
+    "FromFunction", "FromSamples", "Geometry",
     "HeightTask", "Infinity", "KinematicPlant", "KinematicsError", "LegSpeedLimit", "Limit",
     "LinearLimit", "LinearTask", "OrientationTask", "Pose", "PoseTask", "PositionTask",
     "RedundancyQP", "Result", "Scenario", "ScenarioError", "Solution", "SolverError",

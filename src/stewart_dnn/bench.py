@@ -33,7 +33,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from ._kernels import controller_tick_packed
-from .controller import Controller
+from .controller import Controller, ControllerOptions
 from .geometry import Geometry
 from .kinematics import jacobian
 from .limits import Limit
@@ -41,7 +41,7 @@ from .plants import KinematicPlant
 from .pose import Pose
 from .run import simulate, simulate_batch
 from .scenario import Scenario
-from .tasks import Task
+from .tasks import PositionTask, Task
 from .timing import interleaved, our_ticks, plain_tick_loop, plain_ticks, start_pose, tick_stats
 
 __all__ = ["run_bench", "plain_tick_loop", "plain_ticks", "our_ticks", "nrt_allocations",
@@ -158,7 +158,8 @@ def extension_ticks(sc: Scenario, ticks: int = 200, runs: int = 3) -> dict:
     ref = float(np.median(times["compiled_position"]))
     out: dict = {"ticks": ticks, "runs": runs}
     for name, (t, lim) in cases.items():
-        ctrl = Controller(sc.geometry, sc.trajectory, [*sc.limits, *lim], tasks=t)
+        ctrl = Controller(sc.geometry, [PositionTask(sc.trajectory), *t] if t else
+                          sc.trajectory, [*sc.limits, *lim])
         res = simulate(sc.with_overrides(duration=ticks * 1e-3), mode="sampled", solver="dnn",
                        compare_exact=True, loop="python", tasks=t, limits=lim)
         st = tick_stats(times[name])
@@ -250,10 +251,11 @@ def _stack_ticks(sc: Scenario, stack: list | None, dt: float = 1e-3) -> Iterator
 
     if stack is None:
         ctrl = Controller(sc.geometry, sc.trajectory, sc.limits, gain=sc.sampled_gain,
-                          eps=sc.eps)
+                          options=ControllerOptions.of(eps=sc.eps))
         pose = start_pose(sc)
     else:
-        ctrl = Controller(sc.geometry, stack, sc.limits, eps=sc.eps)
+        ctrl = Controller(sc.geometry, stack, sc.limits,
+                          options=ControllerOptions.of(eps=sc.eps))
         pose = reference_pose(stack, 0.0, start_pose(sc))
     plant = KinematicPlant(sc.geometry, pose)
     yield from _closed_loop_ticks(ctrl, plant, dt)

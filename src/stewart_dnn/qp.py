@@ -18,6 +18,8 @@ with the KKT conditions of eq (24)::
 
 from __future__ import annotations
 
+import dataclasses
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -32,12 +34,24 @@ from .limits import Limit, stack_limits
 from .pose import Pose
 from .tasks import Task, stack_tasks
 
-__all__ = ["RedundancyQP", "Solution", "KKT_KEYS", "kkt_residuals_arrays", "RHO"]
+__all__ = ["RedundancyQP", "Solution", "KKT_KEYS", "kkt_residuals", "RHO",
+           "COND_THRESHOLD", "METRE_SCALE", "length_scaled_weight", "warn_if_unit_dependent",
+           "spd_weight"]
 
 # ρ of the relaxed QP (note 8 of docs/paper-notes.md): eq (23a) + ½ρ‖A2π̇ − α‖² subject to
 # the limits only. With Λ ~ I a task residual of 1 mm/s costs as much as a leg rate of
 # 1 m/s, so the relaxed answer keeps every limit and meets the task as far as they allow.
 RHO = 1e6
+# Jacobian condition number above which a tick is marked near-singular: past it a leg-rate
+# error of 1e-9 m/s (the KKT tolerance) can mean a pose-rate error of 1e-3.
+COND_THRESHOLD = 1e6
+
+#: Sizes (``Geometry.size``, the largest attachment radius, m) within which the paper's
+#: identity weight Λ1 = I is used without a warning. Λ1 = I weighs a rotation rate ω as the
+#: linear speed it gives 1 m from the axis; on a rig of size s the weight that means the same
+#: is s² (``length_scale = s``), so outside this range the default misweighs the rotation
+#: more than 100-fold, one way or the other (docs/library.md, "Units").
+METRE_SCALE = (0.1, 10.0)
 
 KKT_KEYS = (
     "stationarity_pose",  # (24a)
@@ -50,21 +64,58 @@ KKT_KEYS = (
 )
 
 
-def kkt_residuals_arrays(
-    A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray, b: np.ndarray,
-    L1: np.ndarray, L2: np.ndarray,
-    pose_rate: np.ndarray, tau: np.ndarray, lam1: np.ndarray, lam2: np.ndarray, mu: np.ndarray,
-    inv_rho: float = 0.0, pose_rate_ref: np.ndarray | None = None,
-) -> np.ndarray:
-    """The seven KKT residuals of eq (24) as max-norms, in the order of :data:`KKT_KEYS`
-    (the compiled :func:`~stewart_dnn._kernels.kkt_residuals_into`); ``inv_rho = 1/ρ``
-    checks the relaxed problem (task condition ``α − A2 π̇ = λ2/ρ``); ``pose_rate_ref``
-    is the preferred rate ``π̇_r`` of note 9 (default zero)."""
+def kkt_residuals(qp: RedundancyQP, pose_rate: np.ndarray, tau: np.ndarray,
+                  lambda1: np.ndarray, lambda2: np.ndarray, mu: np.ndarray,
+                  inv_rho: float = 0.0) -> np.ndarray:
+    """The seven KKT residuals of eq (24) of ``qp`` at an answer, as max-norms, in the order
+    of :data:`KKT_KEYS` (the compiled :func:`~stewart_dnn._kernels.kkt_residuals_into`, with
+    the preferred rate ``π̇_r`` of note 9); ``inv_rho = 1/ρ`` checks the relaxed problem
+    (task condition ``α − A2 π̇ = λ2/ρ``)."""
     out = np.zeros(7)
-    pref = np.zeros(6) if pose_rate_ref is None else pose_rate_ref
-    K.kkt_residuals_into(K.QPArrays(A1, A2, alpha, pref, B, b, L1, L2), pose_rate, tau, lam1,
-                         lam2, mu, float(inv_rho), out)
+    K.kkt_residuals_into(K.QPArrays(qp.A1, qp.A2, qp.alpha, qp.pose_rate_ref, qp.B, qp.b,
+                                    qp.L1, qp.L2), pose_rate, tau, lambda1, lambda2, mu,
+                         float(inv_rho), out)
     return out
+
+
+def length_scaled_weight(L1: np.ndarray | None, length_scale: float | None) -> np.ndarray:
+    """The weight Λ1 of eq (23a) with the characteristic length ``L = length_scale``:
+    ``S Λ1 S`` with ``S = diag(1, 1, 1, L, L, L)`` (``Λ1 = I`` when ``L1`` is None), i.e.
+    the rotational block times ``L²`` and the coupling blocks times ``L``.
+
+    ``½ π̇ᵀ (S Λ1 S) π̇ = ½ (v, Lω)ᵀ Λ1 (v, Lω)``: the objective weighs a rotation rate ``ω``
+    as the linear speed ``L ω`` it gives at distance ``L``, so ``L1`` is a weight on two
+    speeds of one unit and the problem is the same in any unit of length (the rig in mm
+    with ``L`` in mm is the rig in m with ``L`` in m). ``length_scale`` None: ``L1`` as
+    given (``I`` if None), the paper's weights (``docs/library.md``, "Units").
+    """
+    W = np.eye(6) if L1 is None else np.array(L1, dtype=np.float64)
+    if length_scale is not None:
+        S = np.array([1.0, 1.0, 1.0, length_scale, length_scale, length_scale])
+        W = S[:, None] * W * S[None, :]
+    return W
+
+
+def warn_if_unit_dependent(geometry: Geometry, L1: np.ndarray | None,
+                           length_scale: float | None) -> None:
+    """Warn when the paper's identity weights meet a rig whose size is outside
+    :data:`METRE_SCALE`: the objective then depends on the unit of length. Issued from this
+    one line, so Python shows it once per geometry however many controllers and scenarios
+    ask."""
+    lo, hi = METRE_SCALE
+    if L1 is None and length_scale is None and not lo <= geometry.size <= hi:
+        warnings.warn(
+            f"Λ1 = I on a platform of size {geometry.size:.3g} (its largest attachment radius, "
+            f"outside METRE_SCALE = {lo:g}..{hi:g}): Λ1 = I weighs a rotation rate as the speed "
+            "it gives one unit of length from the axis, so the problem changes with the unit "
+            f"and the network may run out of steps; set length_scale (e.g. {geometry.size:.3g};"
+            " [controller] length_scale in a scenario) or L1", UserWarning, stacklevel=1)
+
+
+def spd_weight(value: object, key: str) -> np.ndarray:
+    """A weight of eq (23a) checked: 6×6, symmetric and positive definite (read-only; the
+    identity when ``value`` is None)."""
+    return _spd(value, key)
 
 
 def _spd(value: object, key: str) -> np.ndarray:
@@ -126,6 +177,19 @@ class RedundancyQP:
         pref.setflags(write=False)
         object.__setattr__(self, "pose_rate_ref", pref)
 
+    @classmethod
+    def assembled(cls, A1: np.ndarray, A2: np.ndarray, alpha: np.ndarray, B: np.ndarray,
+                  b: np.ndarray, L1: np.ndarray, L2: np.ndarray,
+                  pose_rate_ref: np.ndarray) -> RedundancyQP:
+        """The QP of arrays a controller assembled itself at sizes and weights it validated
+        at construction (its buffer's segments): no rank or SPD check and no copy, for the
+        per-tick path."""
+        qp = object.__new__(cls)
+        for name, val in (("A1", A1), ("A2", A2), ("alpha", alpha), ("B", B), ("b", b),
+                          ("L1", L1), ("L2", L2), ("pose_rate_ref", pose_rate_ref)):
+            object.__setattr__(qp, name, val)
+        return qp
+
     @property
     def m(self) -> int:
         """Task dimension."""
@@ -158,11 +222,8 @@ class RedundancyQP:
 
     def kkt_residual(self, solution: Solution) -> dict[str, float]:
         """The KKT residuals of eq (24) for ``solution`` (max-norms), plus ``"max"``."""
-        vals = kkt_residuals_arrays(
-            self.A1, self.A2, self.alpha, self.B, self.b, self.L1, self.L2,
-            solution.pose_rate, solution.tau, solution.lambda1, solution.lambda2, solution.mu,
-            pose_rate_ref=self.pose_rate_ref,
-        )
+        vals = kkt_residuals(self, solution.pose_rate, solution.tau, solution.lambda1,
+                             solution.lambda2, solution.mu)
         out = dict(zip(KKT_KEYS, (float(v) for v in vals), strict=True))
         out["max"] = float(np.max(vals))
         return out
@@ -226,16 +287,16 @@ class Solution:
     @classmethod
     def make(
         cls, qp: RedundancyQP, tau, pose_rate, lambda1, lambda2, mu, status: str,
-        iterations: int, method: str, state: np.ndarray | None = None, rho: float = 0.0,
+        iterations: int, method: str, rho: float = 0.0,
     ) -> Solution:
         """A solution whose residuals are computed against ``qp`` (so they are never claimed);
-        for a ``"relaxed"`` one (``rho > 0``) against the relaxed problem."""
+        for a ``"relaxed"`` one (``rho > 0``) against the relaxed problem. A network's own
+        state is given by :meth:`with_state`."""
         tau, pose_rate, lambda1, lambda2, mu = (np.ascontiguousarray(v, dtype=np.float64)
                                                 for v in (tau, pose_rate, lambda1, lambda2, mu))
         arrays = (tau, pose_rate, lambda1, lambda2, mu)
-        vals = kkt_residuals_arrays(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2,
-                                    pose_rate, tau, lambda1, lambda2, mu,
-                                    1.0 / rho if rho > 0 else 0.0, qp.pose_rate_ref)
+        vals = kkt_residuals(qp, pose_rate, tau, lambda1, lambda2, mu,
+                             1.0 / rho if rho > 0 else 0.0)
         kkt = dict(zip(KKT_KEYS, (float(v) for v in vals), strict=True))
         kkt["max"] = float(np.max(vals))
         task = float(np.linalg.norm(qp.A2 @ pose_rate - qp.alpha))
@@ -243,4 +304,8 @@ class Solution:
             # an overflow somewhere (extreme data): never a NaN answer claimed as solved
             status, kkt["max"], task = "failed", float("inf"), float("inf")
         return cls(tau, pose_rate, lambda1, lambda2, mu, status, int(iterations), kkt["max"],
-                   method, kkt, state, task)
+                   method, kkt, None, task)
+
+    def with_state(self, state: np.ndarray | None) -> Solution:
+        """This solution with the network state ``state`` (its warm start for the next)."""
+        return dataclasses.replace(self, state=state)

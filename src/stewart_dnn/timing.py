@@ -12,11 +12,12 @@ from collections.abc import Callable, Iterator, Mapping
 
 import numpy as np
 
-from .controller import Controller
+from .controller import Controller, ControllerOptions
 from .errors import SolverError
 from .plants import KinematicPlant
 from .pose import Pose
 from .scenario import Scenario
+from .tasks import PositionTask
 
 __all__ = ["interleaved", "tick_stats", "plain_ticks", "plain_tick_loop", "our_ticks",
            "start_pose"]
@@ -100,8 +101,10 @@ def our_ticks(sc: Scenario, solver: str, arrays: bool, dt: float = 1e-3,
     ``slow_eta`` from that tick on, in the controller and in the plant (0: locked).
     ``tasks``, ``limits``: extra ones, as :func:`simulate` takes them."""
     plant = KinematicPlant(sc.geometry, start_pose(sc))
-    ctrl = Controller(sc.geometry, sc.trajectory, [*sc.limits, *limits], solver=solver,
-                      gain=sc.sampled_gain, eps=sc.eps, tol=tol, tasks=tasks)
+    stack = [PositionTask(sc.trajectory, gain=sc.sampled_gain), *tasks] if tasks else \
+        sc.trajectory
+    ctrl = Controller(sc.geometry, stack, [*sc.limits, *limits], solver, gain=sc.sampled_gain,
+                      options=ControllerOptions.of(eps=sc.eps, tol=tol))
     pose = plant.pose
     i = 0
     while True:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..controller import Controller
+from ..controller import Controller, ControllerOptions
 from ..geometry import Geometry
 from ..kinematics import actuator_coordinates
 from ..paths import PoseSamples
@@ -90,7 +90,8 @@ def run_qp(geometry: Geometry, motion: VehicleMotion, path: PoseSamples | None =
         path = washout.path(motion)
     h = washout.head
     ctrl = Controller(geometry, [PoseTask(path, gain=gain, offset=h)],
-                      rig_limits(geometry, rate), length_scale=geometry.size)
+                      rig_limits(geometry, rate),
+                      options=ControllerOptions.of(length_scale=geometry.size))
     dt = 1.0 / rate
     n = int(round(motion.duration * rate)) + 1
     t = np.arange(n) * dt

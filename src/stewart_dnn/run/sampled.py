@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from ..controller import TICK_STATUS, Controller, length_scaled_weight
+from ..controller import Controller, length_scaled_weight, status_code
 from ..errors import Interrupted, KinematicsError, ScenarioError
 from ..faults import fault_schedule
 from ..metrics import compute_metrics
@@ -68,9 +68,7 @@ def run_sampled(sc: Scenario, ctrl: Controller, progress: Progress | None,
             cols["iterations"].append(s.iterations)
             cols["clip"].append(tick.clip)
             cols["gap"].append(tick.gap_to_exact)
-            # a registered solver's own status counts as out of steps
-            cols["status"].append(TICK_STATUS.index(s.status if s.status in TICK_STATUS
-                                                    else "max_iter"))
+            cols["status"].append(status_code(s.status))
             cols["task"].append(tick.task_residual)
             cols["cond"].append(tick.cond)
             for name, probe in probes.items():

@@ -17,19 +17,19 @@ from typing import Any
 import numpy as np
 
 from .._validate import read_text_file, toml_loads
-from ..controller import COND_THRESHOLD as DEFAULT_COND_THRESHOLD
-from ..controller import Controller, warn_if_unit_dependent
+from ..controller import Controller, ControllerOptions
 from ..errors import KinematicsError, ScenarioError
 from ..faults import Fault
-from ..geometry import _SINGULAR_COND, Geometry
+from ..geometry import SINGULAR_COND, Geometry
 from ..kinematics import actuator_coordinates, forward_kinematics, jacobian
 from ..limits import LegSpeedLimit, Limit, StrokeLimit
 from ..plants import PLANTS
 from ..plants.mujoco import mujoco_options
 from ..pose import Pose
-from ..qp import RHO
+from ..qp import COND_THRESHOLD as DEFAULT_COND_THRESHOLD
+from ..qp import RHO, warn_if_unit_dependent
 from ..solvers import METHODS, solver_entry
-from ..tasks import Task, check_stack, reference_pose
+from ..tasks import PositionTask, Task, check_stack, reference_pose
 from ..trajectories import Circle, Infinity, Square, Trajectory
 from .budgets import (
     MAX_PHYSICS_STEPS,
@@ -100,9 +100,9 @@ def _check_pose(g: Geometry, pose: Pose) -> np.ndarray:
             f"initial: the initial pose puts leg lengths {np.round(r0, 4).tolist()} "
             f"outside the stroke {g.stroke}")
     cond = g.condition(J)
-    if not (math.isfinite(cond) and cond <= _SINGULAR_COND):
+    if not (math.isfinite(cond) and cond <= SINGULAR_COND):
         raise ScenarioError(f"initial: the pose is singular (Jacobian condition "
-                            f"{cond:.3g} > {_SINGULAR_COND:g})")
+                            f"{cond:.3g} > {SINGULAR_COND:g})")
     try:
         back = forward_kinematics(g, r0, guess=pose)
     except KinematicsError as exc:
@@ -383,24 +383,28 @@ class Scenario:
         ``exact=True``: the reference the compiled loop's exact comparison is made with —
         the same QP every tick, solved exactly (daqp), an infeasible one relaxed (note 8),
         whatever ``polish`` says, and no condition monitoring."""
-        stack = list(self.tasks) or self.trajectory
+        stack: Trajectory | list[Task] = (
+            [*self.tasks, *tasks] if self.tasks
+            else [PositionTask(self.trajectory, gain=self.gain), *tasks] if tasks
+            else self.trajectory)
         own: list[Limit] = list(self.limits)
         if self.stroke:
             own.append(StrokeLimit(1.0 / self.rate, self.stroke_margin))
         settings: dict[str, Any] = dict(
-            gain=self.gain, L1=self.L1, L2=self.L2, eps=self.eps, tol=self.tol,
-            max_iter=self.max_iter, orientation_gain=self.orientation_gain,
+            L1=self.L1, L2=self.L2, eps=self.eps, tol=self.tol, max_iter=self.max_iter,
+            orientation_gain=self.orientation_gain,
             orientation_ref=self.initial_pose.rotation, length_scale=self.length_scale)
         if exact:
-            return Controller(self.geometry, stack, [*own, *limits], solver="exact",
-                              tasks=tasks, cond_threshold=0.0, **settings)
-        return Controller(self.geometry, stack, [*own, *limits], solver=self.solver,
-                          tasks=tasks, solver_options=self.solver_options,
-                          compare_exact=compare_exact, polish=self.polish,
-                          cond_threshold=self.cond_threshold,
-                          # polish = false asks for the paper's network alone (note 7): no
-                          # polish, and no relaxation either (note 8)
-                          rho=RHO if self.polish else 0.0, **settings)
+            return Controller(self.geometry, stack, [*own, *limits], "exact", gain=self.gain,
+                              options=ControllerOptions.of(cond_threshold=0.0, **settings))
+        return Controller(self.geometry, stack, [*own, *limits], self.solver, gain=self.gain,
+                          solver_options=self.solver_options,
+                          options=ControllerOptions.of(
+                              compare_exact=compare_exact, polish=self.polish,
+                              cond_threshold=self.cond_threshold,
+                              # polish = false asks for the paper's network alone (note 7):
+                              # no polish, and no relaxation either (note 8)
+                              rho=RHO if self.polish else 0.0, **settings))
 
     def with_overrides(self, **overrides: Any) -> Scenario:
         """A copy with some fields replaced; ``None`` values are ignored; unknown names fail."""
