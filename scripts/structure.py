@@ -7,7 +7,7 @@ the largest files, the longest functions and the widest signatures.
 Limits it checks (docs/architecture.md): no file over 700 lines, no function over 120 lines,
 no public signature over 10 parameters, no kernel (``_kernels/``) over 12; 0 import cycles
 (imports inside functions count); no module importing another module's private name
-(``_kernels/`` importing among itself aside).
+(the package's kernel layer ``_kernels``, which every module may import, aside).
 """
 
 from __future__ import annotations
@@ -74,6 +74,7 @@ def analyse(pkg: Path = PKG) -> dict:
                         edges[m].add(target)
                     if (a.name.startswith("_") and not a.name.startswith("__")
                             and mod.startswith(root) and target != m
+                            and full != f"{root}._kernels"  # the kernel layer itself
                             and not (kernel and target.startswith(f"{root}._kernels"))):
                         private.append(f"{m} imports {mod}.{a.name}")
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):

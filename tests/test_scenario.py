@@ -232,8 +232,9 @@ def test_the_controller_of_a_scenario_is_its_sampled_run_s():
     ctrl = sc.controller()
     assert ctrl.solver == "dnn" and ctrl.gain == 50.0 and ctrl.compiled
     assert [type(lim) for lim in ctrl.limits] == [LegSpeedLimit]
-    assert (ctrl.rho, ctrl.cond_threshold, ctrl.compare_exact) == (RHO, 1e5, False)
-    assert sc.controller(compare_exact=True).compare_exact
+    opts = ctrl.options
+    assert (opts.safety.rho, opts.safety.cond_threshold, opts.compare_exact) == (RHO, 1e5, False)
+    assert sc.controller(compare_exact=True).options.compare_exact
     # the stroke at velocity level over one period, then the extra limits
     root = Path(__file__).resolve().parent
     stroked = Scenario.load(root / "data" / "runtime" / "stroke.toml")
@@ -242,7 +243,8 @@ def test_the_controller_of_a_scenario_is_its_sampled_run_s():
     assert [type(lim) for lim in stroked.controller(limits=[extra]).limits] == \
         [LegSpeedLimit, StrokeLimit, LegSpeedLimit]
     # polish = false: the paper's network alone, no relaxation either
-    assert sc.with_overrides(polish=False).controller().rho == 0.0
+    assert sc.with_overrides(polish=False).controller().options.safety.rho == 0.0
     # the exact comparison's reference: daqp, relaxed whatever polish says, no cond monitor
     ref = sc.with_overrides(polish=False).controller(exact=True)
-    assert (ref.solver, ref.rho, ref.cond_threshold) == ("exact", RHO, 0.0)
+    assert (ref.solver, ref.options.safety.rho, ref.options.safety.cond_threshold) == (
+        "exact", RHO, 0.0)

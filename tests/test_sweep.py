@@ -24,6 +24,7 @@ from stewart_dnn.sweep import (
     run_chunk,
     run_sweep,
 )
+from stewart_dnn.sweep import run as sweep_run
 from stewart_dnn.trajectories import Circle
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -510,7 +511,7 @@ def test_a_recomputed_chunk_is_read_and_a_given_up_one_is_lost_with_its_reason(
 
     monkeypatch.setattr(distributed, "as_completed", iter)
     cl = Client()
-    rep = sweep._fan_out(cl, tmp_path / "out", cells, 1, None)
+    rep = sweep_run.fan_out(cl, tmp_path / "out", cells, 1, None)
     assert (rep["ran"], rep["lost"]) == (len(cells) - 1, 1) and not cl.cancelled
     assert len(rep["lost_errors"]) == 1 and "KilledWorker" in rep["lost_errors"][0]
     saved = {r["cell_id"] for r in sweep.read_parts(tmp_path / "out")}

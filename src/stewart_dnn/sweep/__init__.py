@@ -25,7 +25,6 @@ validating sweep files does not (the extra's packages are imported where they ar
 from .run import LP_CHECKS as LP_CHECKS
 from .run import SERIES_BUDGET as SERIES_BUDGET
 from .run import ProgressBar, run_chunk, run_sweep
-from .run import _fan_out as _fan_out
 from .spec import FEASIBLE_ERROR_M as FEASIBLE_ERROR_M
 from .spec import PERTURB as PERTURB
 from .spec import SAMPLE_COLUMN as SAMPLE_COLUMN

@@ -419,7 +419,7 @@ def _sweep_into(out: Path, spec: SweepSpec, cells: list[Cell], client, scheduler
             threads = max(1, sum(cl.nthreads().values()))
             size = chunk or max(1, min(64, math.ceil(len(pending) / (8 * threads))))
             report["chunk"] = size
-            report.update(_fan_out(cl, out, pending, size, progress))
+            report.update(fan_out(cl, out, pending, size, progress))
     rows = read_parts(out, damaged)
     df = results_table(spec, rows)
     with staged() as stage:  # both tables or neither
@@ -467,8 +467,10 @@ def _digest(ids: Sequence[str]) -> str:
     return hashlib.sha256(",".join(ids).encode()).hexdigest()[:16]
 
 
-def _fan_out(cl, out: Path, pending: list[Cell], size: int,
-             progress: Callable[[int, int, float], None] | None) -> dict:
+def fan_out(cl, out: Path, pending: list[Cell], size: int,
+            progress: Callable[[int, int, float], None] | None) -> dict:
+    """Submit ``pending`` in chunks of ``size`` cells to the cluster ``cl`` and save each
+    chunk's rows as a part as it finishes; a chunk whose task failed is counted lost."""
     from distributed import as_completed
 
     chunks = _chunks(pending, size)
