@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import socket
 import struct
@@ -482,3 +483,45 @@ def test_live_stream_over_loopback_is_tracked_within_the_limits():
     pitch = Rotation.from_matrix(pose.rotation).as_euler("xyz")[1]
     assert -math.radians(3.0) * 0.25 < pitch < -math.radians(0.05)  # nose up, ≤ 3°/s
     assert np.linalg.norm(pose.position - task.p_d) < 1e-3
+
+
+# ---------------------------------------------------------------------- stewart-dnn cue
+def _short_log(path):
+    t = np.arange(201) * 0.01  # 2 s: a 1 m/s² surge from 0.5 s, a yaw rate from 1 s
+    ax = np.where(t >= 0.5, 1.0, 0.0)
+    r = np.where(t >= 1.0, 0.1, 0.0)
+    rows = np.column_stack([t, ax, 0 * t, 0 * t, 0 * t, 0 * t, r])
+    np.savetxt(path, rows, delimiter=",", header="t,ax,ay,az,p,q,r", comments="")
+    return path
+
+
+@pytest.mark.parametrize("rig", ["paper", "hobby"])
+def test_the_cue_command_keeps_every_actuator_within_its_bound(tmp_path, capsys, rig):
+    from stewart_dnn import cli
+
+    log = _short_log(tmp_path / "surge.csv")
+    out = tmp_path / "out"
+    code = cli.main(["cue", str(log), "--geometry", rig, "--out", str(out), "--json"])
+    rep = json.loads(capsys.readouterr().out)
+    assert code == 0 and rep["rig"] == rig and rep["ticks"] == 2001
+    assert rep["max_bound_violation"] <= 0.0 < rep["max_speed_ratio"]
+    assert rep["cue"]["f_rms"] > 0 and {"false_cues", "back_to_neutral_s"} <= set(rep["cue"])
+    assert sorted(p.name for p in out.iterdir()) == ["cue.csv", "cue.npz", "cue.png"]
+    saved = np.load(out / "cue.npz")
+    assert saved["f"].shape == (saved["t"].size, 3)
+
+
+def test_the_cue_command_refuses_what_it_cannot_run(tmp_path, capsys):
+    from stewart_dnn import cli
+
+    assert cli.main(["cue", str(tmp_path / "none.csv")]) == 2
+    assert "none.csv" in capsys.readouterr().err
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,ax,ay,az,p,q,r\n0,0,0,0,0,0,0\n0.01,nan,0,0,0,0,0\n")
+    assert cli.main(["cue", str(bad)]) == 2
+    assert "line 3" in capsys.readouterr().err
+    g = tmp_path / "g.json"
+    paper = Geometry.paper()
+    Geometry(paper.base_points, paper.platform_points, name="mine").save(g)  # no preset
+    assert cli.main(["cue", str(_short_log(tmp_path / "s.csv")), "--geometry", str(g)]) == 2
+    assert "--geometry" in capsys.readouterr().err
