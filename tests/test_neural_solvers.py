@@ -121,12 +121,98 @@ def test_penalty_gap_shrinks_as_one_over_sigma(seed):
     assert -1.1 <= slope <= -0.9
 
 
-def test_kennedy_chua_has_the_penalty_energy():
-    qp, _ = random_instance(3)
-    z = np.random.default_rng(0).normal(size=12)
-    a = solve(qp, "kennedy_chua", sigma=100.0, state0=z, max_iter=50)
-    b = solve(qp, "penalty", sigma=100.0, state0=z, max_iter=50)
-    assert np.array_equal(a.state, b.state) and a.method == "kennedy_chua"
+def _published(qp):
+    """Eq (23) as a QP over ``z = (π̇, τ)``, written out from the paper: ``½(π̇ − π̇_r)ᵀΛ1
+    (π̇ − π̇_r) + ½τᵀΛ2τ`` (23a, note 9) subject to ``A1π̇ − τ = 0`` (23b), ``A2π̇ = α``
+    (23c), ``Bτ ≤ b`` (23d): ``Q``, the linear term ``c``, ``A z = d``, ``E z ≤ b``."""
+    Q = np.zeros((12, 12))
+    Q[:6, :6], Q[6:, 6:] = qp.L1, qp.L2
+    c = np.r_[-qp.L1 @ qp.pose_rate_ref, np.zeros(6)]
+    A = np.block([[qp.A1, -np.eye(6)], [qp.A2, np.zeros((qp.m, 6))]])
+    d = np.r_[np.zeros(6), qp.alpha]
+    E = np.hstack([np.zeros((qp.k, 6)), qp.B])
+    return Q, c, A, d, E
+
+
+def _with_reference(qp, seed):
+    """``qp`` with a preferred pose rate ``π̇_r ≠ 0`` (note 9), its weights general SPD."""
+    ref = 0.05 * np.random.default_rng(100 + seed).normal(size=6)
+    return RedundancyQP(qp.A1, qp.A2, qp.alpha, qp.B, qp.b, qp.L1, qp.L2, pose_rate_ref=ref)
+
+
+def _kc_minimiser(qp, s):
+    """The minimiser of Kennedy–Chua's energy [32] for eq (23), ``f(z) + s/2 Σ g_j(z)⁺²``
+    with each equality two inequalities (so ``s/2 ‖Az − d‖²``), by Newton on its active
+    set (the energy is piecewise quadratic and strictly convex)."""
+    Q, c, A, d, E = _published(qp)
+    act = np.zeros(qp.k, dtype=bool)
+    for _ in range(100):
+        Ea = E[act]
+        z = np.linalg.solve(Q + s * A.T @ A + s * Ea.T @ Ea,
+                            -c + s * A.T @ d + s * Ea.T @ qp.b[act])
+        new = E @ z - qp.b > 0
+        if np.array_equal(new, act):
+            grad = Q @ z + c + s * A.T @ (A @ z - d) + s * E.T @ np.maximum(E @ z - qp.b, 0)
+            return z, grad
+        act = new
+    raise AssertionError("the active set did not settle")
+
+
+@pytest.mark.parametrize("seed", SEEDS[:3])
+def test_kennedy_chua_rests_at_the_minimiser_of_its_published_energy(seed):
+    qp = _with_reference(random_instance(seed, extra_limit=True)[0], seed)
+    s = 300.0
+    z, grad = _kc_minimiser(qp, s)
+    assert np.max(np.abs(grad)) <= 1e-9 * s
+    sol = solve(qp, "kennedy_chua", sigma=s, tol=1e-11, max_iter=5_000_000)
+    assert sol.status == "approximate" and sol.method == "kennedy_chua"
+    assert np.max(np.abs(sol.state - z)) <= 1e-8 * np.max(np.abs(z))
+    # and it is not the optimum: the penalty's O(1/s) offset
+    ex = solve(qp, "exact")
+    assert np.max(np.abs(sol.tau - ex.tau)) > 1e-6 * np.max(np.abs(ex.tau))
+
+
+@pytest.mark.parametrize("seed", SEEDS[:3])
+def test_sdnn_rest_point_meets_liu_wangs_state_equation_and_its_output_is_the_optimum(seed):
+    qp = _with_reference(random_instance(seed, extra_limit=True)[0], seed)
+    Q, c, A, d, E = _published(qp)
+    # Liu–Wang [23]: x = P Eᵀ u + s with P = Q⁻¹ − Q⁻¹Aᵀ(AQ⁻¹Aᵀ)⁻¹AQ⁻¹,
+    # s = Q⁻¹Aᵀ(AQ⁻¹Aᵀ)⁻¹d − P c; at rest E x = g(E x − u), g the projection on (−∞, b]
+    Qi = np.linalg.inv(Q)
+    Si = np.linalg.inv(A @ Qi @ A.T)
+    P = Qi - Qi @ A.T @ Si @ A @ Qi
+    s = Qi @ A.T @ Si @ d - P @ c
+    sol = solve(qp, "sdnn", tol=1e-12, max_iter=5_000_000)
+    assert sol.status == "optimal"
+    u = sol.state
+    x = P @ E.T @ u + s
+    v = E @ x
+    assert np.max(np.abs(np.minimum(v - u, qp.b) - v)) <= 1e-9 * max(1.0, np.max(np.abs(u)))
+    assert np.allclose(x, np.r_[sol.pose_rate, sol.tau], rtol=0, atol=1e-12)
+    ex = solve(qp, "exact")
+    assert np.max(np.abs(x[6:] - ex.tau)) <= 1e-8 * np.max(np.abs(ex.tau))
+    assert np.max(np.abs(x[:6] - ex.pose_rate)) <= 1e-8 * np.max(np.abs(ex.pose_rate))
+
+
+@pytest.mark.parametrize("seed", SEEDS[:3])
+def test_lvi_rest_point_is_the_projection_equations_fixed_point(seed):
+    qp = _with_reference(random_instance(seed, extra_limit=True)[0], seed)
+    Q, c, A, d, E = _published(qp)
+    n_eq, k = A.shape[0], qp.k
+    # the LVI of eq (23)'s KKT conditions over y = (z, λ, μ), Ω = R^(12+6+m) × R^k_+:
+    # H = [[Q, −Aᵀ, Eᵀ], [A, 0, 0], [−E, 0, 0]], p = (c, −d, b); at rest y = P_Ω(y − Hy − p)
+    H = np.block([[Q, -A.T, E.T], [A, np.zeros((n_eq, n_eq + k))],
+                  [-E, np.zeros((k, n_eq + k))]])
+    p = np.r_[c, -d, qp.b]
+    sol = solve(qp, "lvi", tol=1e-12, max_iter=5_000_000)
+    assert sol.status == "optimal"
+    y = sol.state
+    w = y - (H @ y + p)
+    w[12 + n_eq:] = np.maximum(w[12 + n_eq:], 0.0)
+    assert np.max(np.abs(w - y)) <= 1e-10 * max(1.0, np.max(np.abs(y)))
+    ex = solve(qp, "exact")
+    assert np.max(np.abs(y[6:12] - ex.tau)) <= 1e-8 * np.max(np.abs(ex.tau))
+    assert np.max(np.abs(y[:6] - ex.pose_rate)) <= 1e-8 * np.max(np.abs(ex.pose_rate))
 
 
 def test_penalty_step_shrinks_like_one_over_sigma():
