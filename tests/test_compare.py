@@ -57,6 +57,8 @@ def test_compare_quick_writes_its_table_and_verdicts(tmp_path, capsys):
     gaps = [x["gap_tau"] for x in sig["rows"]]
     assert all(b < a for a, b in zip(gaps, gaps[1:], strict=False))
     assert all(x["steps_from_rest"] > 0 for x in sig["rows"])
+    # from the previous tick's rest point each decade of accuracy costs a decade of steps
+    assert 0.8 <= sig["steps_exponent_from_previous"] <= 1.2
     stab = r["stability"]["networks"]
     assert list(stab) == ["dnn", *NEURAL]
     for x in stab.values():
@@ -66,6 +68,8 @@ def test_compare_quick_writes_its_table_and_verdicts(tmp_path, capsys):
         assert all(0 <= i < len(r["rows"]) for i in v["rows"])
     claims = {v["claim"].split(":")[0]: v["holds"] for v in r["verdicts"]}
     assert claims["Sec. IV"] is True
+    decade = [v for v in r["verdicts"] if "decade" in v["claim"]][0]
+    assert decade["holds"] is True
     for x in r["learned"]:
         assert "not simulated" in text and x["method"] in text
     assert "| claim | measured | rows | holds | verdict |" in text

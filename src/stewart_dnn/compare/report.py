@@ -91,20 +91,28 @@ def _sigma(r: dict) -> list[str]:
              f"state), within {sig.get('max_iter', 0):.0e} steps. The dual network's gap on "
              f"the same QP: {sig['dnn_gap_tau']:.2e} m/s.", "",
              "| σ | max\\|τ − τ*\\| (m/s) | rel. objective gap | constraint violation "
-             "| Euler step (t/ε) | time step ε·s (s) | steps, warm-started | steps from rest |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| Euler step (t/ε) | time step ε·s (s) | steps from the previous tick's rest "
+             "| steps from zero | steps from the previous σ's rest |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for x in sig["rows"]:
+        prev = (f"{x['steps_from_previous']} ({x['status_from_previous']})"
+                if "steps_from_previous" in x else "–")
         lines.append(f"| {x['sigma']:g} | {x['gap_tau']:.3e} | {x['rel_objective_gap']:.3e} "
                      f"| {x['violation']:.3e} | {x['step_phi']:.3e} | {x['step_s']:.3e} "
-                     f"| {x['steps']} ({x['status']}) "
-                     f"| {x['steps_from_rest']} ({x['status_from_rest']}) |")
+                     f"| {prev} | {x['steps_from_rest']} ({x['status_from_rest']}) "
+                     f"| {x['steps']} ({x['status']}) |")
+    prev = sig.get("steps_exponent_from_previous")
     cold, warm = sig.get("steps_exponent_from_rest"), sig.get("steps_exponent_warm")
+    decade = prev is not None and 0.8 <= prev <= 1.2
     lines += ["", f"Fitted: gap ∝ σ^{sig['gap_exponent']:.3f} (σ ≥ 1000), step ∝ "
-              f"σ^{sig['step_exponent']:.3f}; steps to rest ∝ σ^{_f(cold, '.2f')} from rest, "
-              f"σ^{_f(warm, '.2f')} warm-started (σ ≥ 100, the runs that reached rest)"
-              + (": from rest, each decade of accuracy costs a decade of steps; "
-                 "continuation hides it." if cold is not None and 0.8 <= cold <= 1.2 else "."),
-              ""]
+              f"σ^{sig['step_exponent']:.3f}; steps to rest (σ ≥ 100, the runs that reached "
+              f"it) ∝ σ^{_f(prev, '.2f')} from the previous tick's rest point (the loop's warm "
+              f"start), σ^{_f(cold, '.2f')} from zero, σ^{_f(warm, '.2f')} from the previous "
+              "σ's" + (": from the previous tick, each decade of accuracy costs a decade of "
+                       "steps. From zero (Λ = I, π̇_r = 0 on this rig) the directions the "
+                       "constraints leave free start at their rest value and are never "
+                       "excited, and continuation over σ starts each run at a nearby rest "
+                       "point: both hide the cost." if decade else "."), ""]
     return lines
 
 

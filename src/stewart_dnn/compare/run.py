@@ -18,7 +18,7 @@ from .rows import (
     TIGHT_ETA,
     measure_row,
 )
-from .study import convergence, sigma_study, stability_study, study_qp
+from .study import convergence, sigma_study, stability_study, study_ticks
 from .verdicts import verdicts
 
 
@@ -54,9 +54,10 @@ def run_compare(scenarios: Sequence[str] = PAPER_SCENARIOS, quick: bool = False,
                                     False if method == "dnn" else None))
     log("  one tick's QP: the penalty method against σ, each network's convergence and "
         "stability limit ...")
-    qp, eps = study_qp(quick)
+    previous, qp, eps = study_ticks()
     sigmas = [1e1, 1e2, 1e3, 1e4] if quick else [1e1, 1e2, 1e3, 1e4, 1e5, 1e6]
-    sig = sigma_study(qp, eps, sigmas, max_iter=2_000_000 if quick else 10_000_000)
+    sig = sigma_study(qp, eps, sigmas, max_iter=2_000_000 if quick else 10_000_000,
+                      previous=previous)
     conv = convergence(qp, eps, 10_000 if quick else 1_000_000)
     tol = float(Scenario.load("circle").tol)
     stab = stability_study(qp, eps, tol, 200_000 if quick else 10_000_000)

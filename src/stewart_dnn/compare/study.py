@@ -29,34 +29,43 @@ from ..timing import start_pose
 from .rows import TIGHT_ETA, label
 
 
-def study_qp(quick: bool) -> tuple[RedundancyQP, float]:
-    """One tick's QP with the speed bound active: the tight circle's (η = TIGHT_ETA) at
-    the tick where the exact solver's answer is most constrained."""
+def study_ticks() -> tuple[RedundancyQP, RedundancyQP, float]:
+    """The QPs of two consecutive ticks of the tight circle (η = TIGHT_ETA), the second
+    the first tick after the start-up (50 ticks) whose exact answer meets the bound, and
+    the network's ε."""
     sc = Scenario.load("circle").with_overrides(eta=TIGHT_ETA, duration=0.6)
     ctrl = sc.with_overrides(solver="exact", gain=sc.sampled_gain).controller()
     plant = KinematicPlant(sc.geometry, start_pose(sc))
     dt = 1.0 / sc.rate
     pose = plant.pose
-    best: RedundancyQP | None = None
+    previous: RedundancyQP | None = None
     for i in range(int(0.6 * sc.rate)):
         tau = ctrl.step(i * dt, pose)
         qp = ctrl.build_qp(i * dt, pose)
-        if np.max(np.abs(tau)) >= TIGHT_ETA - 1e-9 and best is None and i > 50:
-            best = qp
-            break
+        if np.max(np.abs(tau)) >= TIGHT_ETA - 1e-9 and i > 50 and previous is not None:
+            return previous, qp, sc.eps
+        previous = qp
         pose = plant.apply(tau, dt)
-    if best is None:
-        raise RuntimeError("compare: the tight circle never reached its speed bound")
-    return best, sc.eps
+    raise RuntimeError("compare: the tight circle never reached its speed bound")
+
+
+def study_qp(quick: bool = True) -> tuple[RedundancyQP, float]:
+    """One tick's QP with the speed bound active (:func:`study_ticks`' second) and ε."""
+    _, qp, eps = study_ticks()
+    return qp, eps
 
 
 def sigma_study(qp: RedundancyQP, eps: float, sigmas: Sequence[float],
-                max_iter: int) -> dict[str, Any]:
+                max_iter: int, previous: RedundancyQP | None = None) -> dict[str, Any]:
     """The penalty method on ``qp`` for each σ: the gap of its rest point to daqp's
     optimum, its constraint violation, its Euler step (in ``φ = t/ε`` and in seconds) and
     the steps to its rest point, warm from the previous σ's (continuation) and from rest
-    (zero state), and the exponents of gap ∝ σ^slope (fitted over σ ≥ 1000, where the
-    active set has settled) and of steps ∝ σ^slope (over the runs that reached rest)."""
+    (zero state) and, with ``previous`` (the QP of the tick before), from the previous
+    tick's rest point (the loop's warm start); and the exponents of gap ∝ σ^slope (fitted
+    over σ ≥ 1000, where the active set has settled) and of steps ∝ σ^slope (over the runs
+    that reached rest). From zero, with Λ = I and π̇_r = 0, the directions the
+    constraints leave free start at their rest value (zero) and stay there: only a warm
+    start from another tick's rest point moves them, at the slow rate."""
     ex = solve(qp, "exact")
     f_star = qp.objective(ex.pose_rate, ex.tau)
     rows: list[dict[str, Any]] = []
@@ -67,6 +76,11 @@ def sigma_study(qp: RedundancyQP, eps: float, sigmas: Sequence[float],
         sol = solve(qp, "penalty", sigma=float(sigma), state0=z, tol=tol, max_iter=max_iter)
         z = sol.state
         cold = solve(qp, "penalty", sigma=float(sigma), tol=tol, max_iter=max_iter)
+        if previous is not None:
+            before = solve(previous, "penalty", sigma=float(sigma), tol=tol,
+                           max_iter=max_iter).state
+            tick = solve(qp, "penalty", sigma=float(sigma), state0=before, tol=tol,
+                         max_iter=max_iter)
         viol = max(sol.kkt["leg_equality"], sol.kkt["task_equality"], sol.kkt["inequality"])
         s = penalty_step(qp, sigma)
         rows.append({"sigma": float(sigma), "gap_tau": float(np.max(np.abs(sol.tau - ex.tau))),
@@ -74,6 +88,9 @@ def sigma_study(qp: RedundancyQP, eps: float, sigmas: Sequence[float],
                      / f_star, "violation": float(viol), "step_phi": s, "step_s": s * eps,
                      "steps": sol.iterations, "status": sol.status,
                      "steps_from_rest": cold.iterations, "status_from_rest": cold.status})
+        if previous is not None:
+            rows[-1].update(steps_from_previous=tick.iterations,
+                            status_from_previous=tick.status)
     use = [r for r in rows if r["sigma"] >= 1000 and r["status"] == "approximate"]
     slope = float(np.polyfit(np.log([r["sigma"] for r in use]),
                              np.log([r["gap_tau"] for r in use]), 1)[0]) if len(use) >= 2 \
@@ -84,6 +101,9 @@ def sigma_study(qp: RedundancyQP, eps: float, sigmas: Sequence[float],
             "steps_exponent_warm": _steps_exponent(rows, "steps", "status"),
             "steps_exponent_from_rest": _steps_exponent(rows, "steps_from_rest",
                                                         "status_from_rest"),
+            "steps_exponent_from_previous": _steps_exponent(rows, "steps_from_previous",
+                                                            "status_from_previous")
+            if previous is not None else None,
             "max_iter": int(max_iter),
             "dnn_gap_tau": float(np.max(np.abs(solve(qp, "dnn").tau - ex.tau)))}
 

@@ -105,15 +105,22 @@ def _kennedy_chua(r: dict) -> list[dict[str, Any]]:
               if holds is None else ("holds" if holds else "does not hold"))]
     dc = select(r, "continuous", "dnn")
     kcc = select(r, "continuous", "kennedy_chua")
-    dg, kg = worst(dc, "max_gap_tau"), worst(kcc, "max_gap_tau")
-    holds = None if dg is None or kg is None else dg <= EXACT_GAP < kg
-    closer = "" if dg is None or kg is None else (
-        "; Kennedy–Chua is the closer of the two" if kg < dg else "; eq (33) is the closer")
+    pairs = [(x, y) for _, x in dc for _, y in kcc
+             if (x["scenario"], x["eta"]) == (y["scenario"], y["eta"])]
+    holds = None if not pairs else all(
+        x["max_gap_tau"] <= EXACT_GAP < y["max_gap_tau"] for x, y in pairs)
+    closer = [f"{x['scenario']} η={x['eta']:g}" for x, y in pairs
+              if y["max_gap_tau"] < x["max_gap_tau"]]
     out.append(_v(claim + " (continuous, the paper's setting)", holds, dc + kcc,
-                  f"max|τ − τ*| eq (33) {_g(dg)} m/s, Kennedy–Chua {_g(kg)} m/s",
-                  {"dnn_gap_tau": dg, "kennedy_chua_gap_tau": kg},
+                  "max|τ − τ*|, eq (33) against Kennedy–Chua: " + "; ".join(
+                      f"{x['scenario']} η={x['eta']:g} {x['max_gap_tau']:.2e} against "
+                      f"{y['max_gap_tau']:.2e} m/s" for x, y in pairs),
+                  {f"{x['scenario']} η={x['eta']:g}": [x["max_gap_tau"], y["max_gap_tau"]]
+                   for x, y in pairs},
                   "no continuous rows" if holds is None else
-                  ("holds" if holds else "does not hold" + closer)))
+                  ("holds" if holds else "does not hold" + (
+                      f": Kennedy–Chua is the closer on {', '.join(closer)}" if closer
+                      else ": neither network reaches the optimum"))))
     return out
 
 
@@ -174,9 +181,10 @@ def _optimality(r: dict) -> list[dict[str, Any]]:
     cont = select(r, "continuous", "dnn")
     gc = worst(cont, "max_gap_tau")
     holds = None if gc is None else gc <= EXACT_GAP
+    per = "; ".join(f"{x['scenario']} η={x['eta']:g} {x['max_gap_tau']:.2e}" for _, x in cont)
     out.append(_v("Table I, this paper: optimality yes (continuous, the paper's runs)", holds,
-                  cont, f"max|τ − τ*| {_g(gc)} m/s (the network's lag behind a moving "
-                  "optimum, time constant ε)", {"gap_tau": gc},
+                  cont, f"eq (33), max|τ − τ*| (m/s): {per} (the network's lag behind a "
+                  "moving optimum, time constant ε)", {"gap_tau": gc},
                   "no continuous rows" if holds is None else
                   ("holds" if holds else "does not hold: the network lags the optimum")))
     return out
@@ -246,19 +254,26 @@ def _precision(r: dict) -> dict[str, Any]:
 
 def _decade(r: dict) -> dict[str, Any]:
     sig = r["sigma"]
+    prev = sig.get("steps_exponent_from_previous")
     cold, warm = sig.get("steps_exponent_from_rest"), sig.get("steps_exponent_warm")
-    holds = None if cold is None else 0.8 <= cold <= 1.2
-    steps = ", ".join(f"σ = {x['sigma']:g}: {x['steps_from_rest']}"
-                      + ("" if x["status_from_rest"] == "approximate" else " (budget, not at rest)")
-                      for x in sig["rows"])
+    holds = None if prev is None else 0.8 <= prev <= 1.2
+
+    def steps(key: str, status: str) -> str:
+        return ", ".join(f"σ = {x['sigma']:g}: {x[key]}"
+                         + ("" if x[status] == "approximate" else " (budget)")
+                         for x in sig["rows"] if key in x)
     return _v("Sec. IV (the penalty method, measured): each decade of accuracy costs a decade "
               "of steps", holds, [],
-              f"steps from rest: {steps}; steps ∝ σ^{_g(cold, '.2f')} from rest, "
-              f"σ^{_g(warm, '.2f')} warm-started from the previous σ",
-              {"steps_exponent_from_rest": cold, "steps_exponent_warm": warm},
-              "fewer than two σ ≥ 100 reached rest from rest" if holds is None else
-              ("holds from rest (warm-started, continuation hides it)" if holds
-               else "does not hold"))
+              f"one tick's QP, steps to the rest point from the previous tick's rest point "
+              f"(the loop's warm start): {steps('steps_from_previous', 'status_from_previous')} "
+              f"(∝ σ^{_g(prev, '.2f')}); from zero: ∝ σ^{_g(cold, '.2f')}; warm-started from "
+              f"the previous σ on the same tick: ∝ σ^{_g(warm, '.2f')}",
+              {"steps_exponent_from_previous": prev, "steps_exponent_from_rest": cold,
+               "steps_exponent_warm": warm},
+              "fewer than two σ ≥ 100 reached rest from the previous tick's" if holds is None
+              else ("holds from the previous tick's rest point (from zero the free "
+                    "directions are never excited; continuation over σ hides it)" if holds
+                    else "does not hold"))
 
 
 def verdicts(r: dict) -> list[dict[str, Any]]:
