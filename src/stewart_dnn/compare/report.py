@@ -44,17 +44,17 @@ def _intro(r: dict) -> list[str]:
         "network step is `stewart-dnn bench`'s part (k). The simplified dual network's "
         "output layer solves its equality rows (a Cholesky factor, each tick), so its steps "
         "are not like-for-like with the others'.", "",
-        "| scenario | mode | method | max\\|τ\\|/η (compliance) | max\\|τ − τ*\\| (m/s) "
+        "| # | scenario | mode | method | max\\|τ\\|/η (compliance) | max\\|τ − τ*\\| (m/s) "
         "| at rest (share of ticks) | max\\|τ − τ*\\| at rest | max rel. objective gap "
         "| max tracking error (m) | mean / max steps a tick | µs a tick | training |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
 
 def _table(r: dict) -> list[str]:
     lines = []
-    for x in r["rows"]:
+    for i, x in enumerate(r["rows"]):
         name = label(x["method"], x.get("polish"))
-        head = f"| {x['scenario']} η={x['eta']:g} | {x['mode']} | {name} "
+        head = f"| {i} | {x['scenario']} η={x['eta']:g} | {x['mode']} | {name} "
         if x.get("status") == "failed":
             lines.append(head + f"| **the run failed: {x['message']}** | – | – | – | – | – "
                          "| – | – | – | none |")
@@ -75,7 +75,7 @@ def _table(r: dict) -> list[str]:
                      f"| {_f(x['max_rel_objective_gap'])} | {_f(x['max_error_m'])} | {steps} "
                      f"| {x['us_per_tick']:.0f} | {x['training']} |")
     for item in r["learned"]:
-        lines.append(f"| – | – | {item['method']} | not simulated | – | – | – | – | – | – "
+        lines.append(f"| – | – | – | {item['method']} | not simulated | – | – | – | – | – | – "
                      f"| – | {item['training']} |")
     return lines
 
@@ -161,13 +161,13 @@ def markdown(r: dict, figure: str | None = None) -> str:
     convergence figure and the verdicts, from ``run_compare``'s dict."""
     lines = _intro(r) + _table(r) + _sigma(r) + _stability(r) + _convergence(r, figure)
     lines += ["", "## The paper's claims and the verdicts", "",
-              "Each verdict rests on the rows named (their numbers in the table above, "
-              "counted from 0) or on the one-tick studies; a claim about optimality is "
+              "Each verdict rests on the rows named (the # of the table above), on the "
+              "one-tick studies or on the networks' structure; a claim about optimality is "
               "judged at rest and in continuous time, never on ticks that ran out of steps; "
               f"a τ counts as the optimum within {EXACT_GAP:g} m/s.", "",
               "| claim | measured | rows | holds | verdict |", "|---|---|---|---|---|"]
     lines += [f"| {v['claim']} | {v['numbers']} | "
-              f"{', '.join(map(str, v['rows'])) or 'one-tick study'} | **{_holds(v)}** "
+              f"{', '.join(map(str, v['rows'])) or v.get('basis', '–')} | **{_holds(v)}** "
               f"| {v['verdict']} |" for v in r["verdicts"]]
     lines += ["", f"(run time {r['wall_s']:.0f} s)", ""]
     return "\n".join(lines)

@@ -1,9 +1,10 @@
 """The paper's claims, each judged from the rows that can carry it (:func:`verdicts`).
 
-A verdict is ``{"claim", "holds", "rows", "numbers", "values", "verdict"}``: ``holds`` is
-``True``, ``False`` or ``None`` (not decided: no row can carry it), ``rows`` the indices
-into ``r["rows"]`` it rests on, ``values`` its numbers and ``numbers``/``verdict`` the
-same in words. A claim about optimality is judged at rest — on the ticks where the network
+A verdict is ``{"claim", "holds", "rows", "basis", "numbers", "values", "verdict"}``:
+``holds`` is ``True``, ``False`` or ``None`` (not decided: no row can carry it), ``rows``
+the indices into ``r["rows"]`` it rests on (``basis``: ``"rows"``, or ``"one-tick study"``
+/ ``"structure"`` when it rests on none), ``values`` its numbers and
+``numbers``/``verdict`` the same in words. A claim about optimality is judged at rest — on the ticks where the network
 met its own stopping rule before its budget, or on one tick's QP run to rest (the σ and
 stability studies) — and, separately, in continuous time; never on a sampled row's ticks
 that ran out of steps. The paper's network is judged pure (eq 33 alone); the polish is
@@ -52,9 +53,10 @@ def _rest_text(rows: list[tuple[int, dict]]) -> str:
 
 
 def _v(claim: str, holds: bool | None, rows: list[tuple[int, dict]], numbers: str,
-       values: dict[str, Any], verdict: str) -> dict[str, Any]:
+       values: dict[str, Any], verdict: str, basis: str = "one-tick study"
+       ) -> dict[str, Any]:
     return {"claim": claim, "holds": holds, "rows": sorted({i for i, _ in rows}),
-            "numbers": numbers, "values": values,
+            "basis": "rows" if rows else basis, "numbers": numbers, "values": values,
             "verdict": "not decided: " + verdict if holds is None else verdict}
 
 
@@ -136,7 +138,7 @@ def _projection(r: dict) -> list[dict[str, Any]]:
               f"neurons with dynamics: LVI projection network {sizes['lvi']} (12 primal + "
               f"{6 + conv['m']} + {conv['k']} dual), dual network {sizes['dnn']}, simplified "
               f"dual network [23] {sizes['sdnn']}",
-              dict(sizes), "holds (structure)")]
+              dict(sizes), "holds (structure)", basis="structure")]
     stab = r.get("stability", {}).get("networks", {})
     gaps: dict[str, float | None] = {}
     for k, rows in nets.items():
