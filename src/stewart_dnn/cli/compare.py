@@ -13,7 +13,9 @@ from .common import log_to_stderr, out_dir, output_file, path_arg
 
 def add_parsers(sub: Any) -> None:
     cmp_ = sub.add_parser("compare", help="every solver of eq (23) on the paper's experiments: "
-                          "a measured Table I, the penalty σ study, the paper's claims tested")
+                          "a measured Table I (eq (33) pure and polished, each network's "
+                          "share of ticks at rest), the σ and stability studies, the paper's "
+                          "claims judged")
     cmp_.add_argument("--scenarios", nargs="+", choices=["circle", "infinity", "square"],
                       default=["circle", "infinity", "square"], help="default: all three")
     cmp_.add_argument("--out", type=path_arg, help="also write compare.md, compare.json and "
@@ -24,7 +26,8 @@ def add_parsers(sub: Any) -> None:
                       "and its figure beside it")
     cmp_.add_argument("--json", action="store_true", help="print one JSON object")
     cmp_.add_argument("--quick", action="store_true",
-                      help="0.1-s runs, σ up to 1e4, 10⁴ steps of convergence (a check)")
+                      help="0.1-s runs, σ up to 1e4, 10⁴ steps of convergence, smaller "
+                      "budgets (a check: every field of the full run kept)")
     cmp_.set_defaults(func=_compare)
 
 
