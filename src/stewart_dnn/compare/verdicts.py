@@ -4,11 +4,11 @@ A verdict is ``{"claim", "holds", "rows", "basis", "numbers", "values", "verdict
 ``holds`` is ``True``, ``False`` or ``None`` (not decided: no row can carry it), ``rows``
 the indices into ``r["rows"]`` it rests on (``basis``: ``"rows"``, or ``"one-tick study"``
 / ``"structure"`` when it rests on none), ``values`` its numbers and
-``numbers``/``verdict`` the same in words. A claim about optimality is judged at rest — on the ticks where the network
-met its own stopping rule before its budget, or on one tick's QP run to rest (the σ and
-stability studies) — and, separately, in continuous time; never on a sampled row's ticks
-that ran out of steps. The paper's network is judged pure (eq 33 alone); the polish is
-reported as what it buys.
+``numbers``/``verdict`` the same in words. A claim about optimality is judged at rest —
+on the ticks where the network met its own stopping rule before its budget, or on one
+tick's QP run to rest (the σ and stability studies) — and, separately, in continuous
+time; never on a sampled row's ticks that ran out of steps. The paper's network is judged
+pure (eq 33 alone); the polish is reported as what it buys.
 """
 
 from __future__ import annotations
@@ -155,13 +155,13 @@ def _projection(r: dict) -> list[dict[str, Any]]:
                   "network [23]) reach the optimum at rest", holds,
                   [p for rows in nets.values() for p in _at_rest(rows)], text,
                   {f"{k}_gap_tau": g for k, g in gaps.items()},
-                  f"no rest point of {', '.join(missing)}" if holds is None else
-                  ("holds at rest" + (f"; within the step budget {', '.join(short)} do not "
-                                      "reach rest on every tick" if short else ""))
-                  if holds else "does not hold: " + ", ".join(
-                      f"{names[k]} rests {g:.1e} m/s from it" for k, g in gaps.items()
-                      if g is not None and g > EXACT_GAP)
-                  + " (its own stopping rule met, not its budget)"))
+                  (f"no rest point of {', '.join(missing)}" if holds is None else
+                   "holds at rest" if holds else "does not hold: " + ", ".join(
+                       f"{names[k]} rests {g:.1e} m/s from it" for k, g in gaps.items()
+                       if g is not None and g > EXACT_GAP)
+                   + " (its own stopping rule met, not its budget)")
+                  + (f"; within the step budget {', '.join(short)} do not reach rest on "
+                     "every tick" if short else "")))
     return out
 
 
