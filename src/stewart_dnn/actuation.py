@@ -21,7 +21,14 @@ from numpy.typing import ArrayLike
 from . import _kernels as K
 from ._validate import as_array, as_matrix
 
-__all__ = ["Actuation", "Prismatic", "Rotary", "ROTARY_KEYS"]
+__all__ = ["Actuation", "Prismatic", "Rotary", "ROTARY_KEYS", "PAPER_LEG_SPEED",
+           "HOBBY_SERVO_SPEED"]
+
+#: The paper's leg-speed bound η (m/s, Sec. VII-B), for its metre-sized platform.
+PAPER_LEG_SPEED = 0.25
+#: A hobby servo's datasheet speed "0.1 s / 60°" (rad/s, 10.47): a rotary rig's bound when
+#: none is given (:attr:`~stewart_dnn.geometry.Geometry.default_speed`).
+HOBBY_SERVO_SPEED = math.radians(60.0) / 0.1
 
 # A shaft axis shorter than this (before normalising) is no direction; a zero-angle crank
 # direction is perpendicular to its axis when their cosine is below this.

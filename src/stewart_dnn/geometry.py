@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike
 
 from . import _kernels as K
 from ._validate import as_matrix, is_number, read_text_file, toml_loads
-from .actuation import Actuation, Prismatic, Rotary
+from .actuation import HOBBY_SERVO_SPEED, PAPER_LEG_SPEED, Actuation, Prismatic, Rotary
 from .pose import Pose
 
 __all__ = ["Geometry", "GEOMETRY_PRESETS"]
@@ -269,6 +269,23 @@ class Geometry:
         if isinstance(self.actuation, Rotary):
             return self.actuation.angle_limits
         return self.stroke
+
+    @property
+    def default_speed(self) -> float:
+        """The actuator speed bound ``η`` assumed when none is given (``ik``, ``analyze``,
+        ``workspace``): a rotary rig's servos at a hobby servo's "0.1 s / 60°"
+        (:data:`~stewart_dnn.actuation.HOBBY_SERVO_SPEED`, rad/s), a prismatic rig's legs
+        at the paper's 0.25 m/s (:data:`~stewart_dnn.actuation.PAPER_LEG_SPEED`) in its
+        own unit of length (:attr:`length_unit`)."""
+        if isinstance(self.actuation, Rotary):
+            return HOBBY_SERVO_SPEED
+        return PAPER_LEG_SPEED * self.length_unit
+
+    @property
+    def speed_unit(self) -> str:
+        """The unit of an actuator rate ``τ`` and of ``η``: ``"rad/s"`` for servos,
+        ``"m/s"`` for legs (lengths in metres by convention)."""
+        return "rad/s" if isinstance(self.actuation, Rotary) else "m/s"
 
     def condition(self, J: np.ndarray) -> float:
         """The condition number of a Jacobian ``A1`` (eq 19) of this geometry in its own

@@ -52,6 +52,7 @@ if TYPE_CHECKING:
     from .statics import GRAVITY, gravity_leg_forces, leg_forces, platform_wrench
     from .workspaces import (
         WorkspaceMap,
+        default_box,
         orientation_workspace,
         reachability,
         workspace,
@@ -71,6 +72,7 @@ _EXPORTS = {
     "required_speed_bound": ".speed",
     "speed_capability": ".speed",
     "WorkspaceMap": ".workspaces",
+    "default_box": ".workspaces",
     "orientation_workspace": ".workspaces",
     "reachability": ".workspaces",
     "workspace": ".workspaces",
@@ -84,7 +86,7 @@ _EXPORTS = {
 }
 
 __all__ = [
-    "GRAVITY", "INDEX_NAMES", "SingularPoses", "WorkspaceMap", "euler_matrices",
+    "GRAVITY", "INDEX_NAMES", "SingularPoses", "WorkspaceMap", "default_box", "euler_matrices",
     "gravity_leg_forces", "indices", "is_feasible", "leg_forces", "load_geometry",
     "minimum_speed_bound", "orientation_workspace", "platform_wrench", "reachability",
     "required_speed_bound", "singularities", "speed_capability", "workspace", "workspace_bench",

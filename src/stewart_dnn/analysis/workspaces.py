@@ -232,6 +232,17 @@ class WorkspaceMap:
         return path
 
 
+def default_box(geometry: Geometry) -> tuple[float, float, float, float, float, float]:
+    """The box of positions a workspace map takes when none is given: a cube of side
+    ``2/3`` of the geometry's :attr:`~stewart_dnn.geometry.Geometry.size` centred on its home
+    position (``±0.25 m`` about ``(0, 0, 1)`` for the paper's, ``±25 mm`` for the hobby
+    rig): ``(xmin, xmax, ymin, ymax, zmin, zmax)``."""
+    g = check_geometry(geometry)
+    half = g.size / 3.0
+    x, y, z = (float(v) for v in g.home().position)
+    return (x - half, x + half, y - half, y + half, z - half, z + half)
+
+
 def workspace_grid(geometry: Geometry, box: object, n: int | Sequence[int] = 41,
                    rotation: object = None, **options: Any) -> WorkspaceMap:
     """:func:`workspace` on the grid ``box = (xmin, xmax, ymin, ymax, zmin, zmax)`` (m)

@@ -8,16 +8,21 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..analysis.names import INDEX_NAMES
+from ..analysis.names import INDEX_NAMES, SPEED_INDICES
 from .common import count, geometry_arg, out_dir, path_arg, positive, print_json
+
+
+_ETA_HELP = ("actuator speed bound η of the speed indices: m/s for a prismatic rig's legs, "
+             "rad/s for a rotary rig's servos (default: the rig's own, Geometry.default_speed: "
+             "0.25 m/s for the paper's legs, 10.47 rad/s for hobby servos)")
 
 
 def add_parsers(sub: Any) -> None:
     an = sub.add_parser("analyze", help="indices, leg forces and speed capability at one pose")
     an.add_argument("--geometry", type=path_arg, help="geometry or scenario file (.toml/.json, "
                     "prismatic or rotary) or a preset (paper, hobby); default: the paper's")
-    an.add_argument("--position", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"),
-                    help="platform position, m")
+    an.add_argument("--position", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                    help="platform position, m (default: the geometry's home position)")
     an.add_argument("--euler-deg", "--euler", type=float, nargs=3, default=[0.0, 0.0, 0.0],
                     metavar=("TX", "TY", "TZ"), help="paper Euler angles (eq 8), degrees")
     an.add_argument("--wrench", type=float, nargs=6, metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
@@ -26,8 +31,7 @@ def add_parsers(sub: Any) -> None:
     an.add_argument("--mass", type=positive, help="payload mass, kg (gravity leg forces)")
     an.add_argument("--com", type=float, nargs=3, metavar=("X", "Y", "Z"),
                     help="payload centre of mass in the platform frame, m (default origin)")
-    an.add_argument("--eta", type=positive, default=0.25,
-                    help="leg-speed bound η, m/s (default 0.25, the paper's)")
+    an.add_argument("--eta", type=positive, help=_ETA_HELP)
     an.add_argument("--offset", type=float, nargs=3, metavar=("X", "Y", "Z"),
                     help="end-effector point e' in the platform frame, m (default origin)")
     an.add_argument("--direction", type=float, nargs=3, metavar=("DX", "DY", "DZ"),
@@ -44,7 +48,8 @@ def add_parsers(sub: Any) -> None:
                     "prismatic or rotary) or a preset (paper, hobby); default: the paper's")
     ws.add_argument("--box", type=float, nargs=6,
                     metavar=("XMIN", "XMAX", "YMIN", "YMAX", "ZMIN", "ZMAX"),
-                    help="the box of positions, m")
+                    help="the box of positions, m (default: a cube of side 2/3 of the "
+                    "geometry's size about its home position)")
     ws.add_argument("--n", type=count(1, 100_000), default=41,
                     help="grid points per axis (default 41)")
     ws.add_argument("--euler-deg", "--euler", type=float, nargs=3, default=[0.0, 0.0, 0.0],
@@ -52,8 +57,7 @@ def add_parsers(sub: Any) -> None:
                     help="platform orientation, paper Euler angles (eq 8), degrees")
     ws.add_argument("--index", choices=INDEX_NAMES, default="condition",
                     help="index per point (default condition)")
-    ws.add_argument("--eta", type=positive, default=0.25,
-                    help="leg-speed bound η for the speed indices, m/s (default 0.25)")
+    ws.add_argument("--eta", type=positive, help=_ETA_HELP)
     ws.add_argument("--offset", type=float, nargs=3, metavar=("X", "Y", "Z"),
                     help="end-effector point e' in the platform frame, m (default origin)")
     ws.add_argument("--length", type=positive, default=1.0,
@@ -65,6 +69,8 @@ def add_parsers(sub: Any) -> None:
     ws.add_argument("--bench", type=count(1, 100_000_000), nargs="?", const=1_000_000,
                     metavar="N",
                     help="time a map of N poses (default 10⁶) against a per-pose Python loop")
+    ws.add_argument("--json", action="store_true",
+                    help="print one JSON object (the map's summary, or the --bench timings)")
     ws.set_defaults(func=_workspace)
 
 
@@ -82,11 +88,14 @@ def _analyze(args: argparse.Namespace) -> int:
     from ..pose import Pose
 
     g = geometry_arg(args.geometry, scenario_files=True)
-    pose = Pose.from_euler(args.euler_deg, position=args.position, degrees=True)
+    position = g.home().position if args.position is None else args.position
+    pose = Pose.from_euler(args.euler_deg, position=position, degrees=True)
     P, R = pose.position[None], pose.rotation[None]
     r = actuator_coordinates(g, pose)
     idx = indices(g, P, R, length=args.length)
-    cap = speed_capability(g, P, R, eta=args.eta, offset=args.offset,
+    eta = g.default_speed if args.eta is None else args.eta
+    unit = g.speed_unit
+    cap = speed_capability(g, P, R, eta=eta, offset=args.offset,
                            direction=args.direction)
     out: dict = {
         "geometry": g.name,
@@ -100,7 +109,7 @@ def _analyze(args: argparse.Namespace) -> int:
         "indices": {k: float(v[0]) for k, v in idx.items() if k != "singular_values"},
         "characteristic_length_m": args.length,
         "singular_values": idx["singular_values"][0].tolist(),
-        "speed_capability": {"eta_m_s": args.eta, "offset_m": list(args.offset or [0, 0, 0]),
+        "speed_capability": {_eta_key(g): eta, "offset_m": list(args.offset or [0, 0, 0]),
                              **{f"{k}_m_s" if k != "gain" else k: float(v[0])
                                 for k, v in cap.items()}},
     }
@@ -132,9 +141,9 @@ def _analyze(args: argparse.Namespace) -> int:
               "machine)")
     for k, v in out["indices"].items():
         print(f"  {k:22s} {v:.6g}")
-    print(f"  speed capability at η = {args.eta:g} {'rad/s' if g.is_rotary else 'm/s'}:")
+    print(f"  speed capability at η = {eta:g} {unit} (platform speeds in m/s):")
     for k, v in out["speed_capability"].items():
-        if k not in ("eta_m_s", "offset_m", "direction"):
+        if k not in (_eta_key(g), "offset_m", "direction"):
             print(f"    {k:20s} {v:.6g}")
     label = "servo torques (N m)" if g.is_rotary else "leg forces (N)"
     if force in out:
@@ -146,6 +155,11 @@ def _analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _eta_key(g: Any) -> str:
+    """The speed bound's key in the output, its unit the actuation's."""
+    return "eta_rad_s" if g.is_rotary else "eta_m_s"
+
+
 def _workspace(args: argparse.Namespace) -> int:
     from ..analysis import workspace_bench
     from ..geometry import Geometry
@@ -153,6 +167,9 @@ def _workspace(args: argparse.Namespace) -> int:
     g = geometry_arg(args.geometry, scenario_files=True) if args.geometry else None
     if args.bench is not None:
         out = workspace_bench(args.bench, geometry=g, box=args.box)
+        if args.json:
+            print_json(out)
+            return 0
         print(f"workspace map of {out['n_poses']} poses ({out['geometry']}, index "
               f"{out['index']}, {out['threads']} threads, best of {out['repeat']}): "
               f"{out['vectorised_s']:.3f} s, "
@@ -164,8 +181,6 @@ def _workspace(args: argparse.Namespace) -> int:
               f"reachability mismatches, max relative difference of κ "
               f"{out['max_rel_diff_condition']:.2g}")
         return 0
-    if args.box is None:
-        raise ValueError("--box: required (XMIN XMAX YMIN YMAX ZMIN ZMAX, m) unless --bench")
     with out_dir(args) as out:
         return _workspace_into(args, g or Geometry.paper(), out)
 
@@ -173,21 +188,33 @@ def _workspace(args: argparse.Namespace) -> int:
 def _workspace_into(args: argparse.Namespace, g, out: Path | None) -> int:
     import numpy as np
 
-    from ..analysis import workspace_figures, workspace_grid
+    from ..analysis import default_box, workspace_figures, workspace_grid
     from ..pose import Pose
 
     R = Pose.from_euler(args.euler_deg, degrees=True).rotation
-    wmap = workspace_grid(g, args.box, args.n, R, index=args.index, eta=args.eta,
+    box = default_box(g) if args.box is None else args.box
+    eta = g.default_speed if args.eta is None else args.eta
+    wmap = workspace_grid(g, box, args.n, R, index=args.index, eta=eta,
                           offset=args.offset, length=args.length)
     vals = wmap.values[args.index][wmap.reachable]
     vals = vals[np.isfinite(vals)]
-    print(f"{g.name or 'geometry'}: {wmap.reachable.size} points, "
-          f"{100 * wmap.fraction_reachable:.1f} % reachable")
-    if vals.size:
-        print(f"  {args.index} over the reachable points: min {vals.min():.6g}, "
-              f"median {np.median(vals):.6g}, max {vals.max():.6g}")
-    else:
-        print("  no reachable point in the box")
+    summary: dict[str, Any] = {
+        "geometry": g.name, "box_m": [float(v) for v in box], "n": args.n,
+        "points": int(wmap.reachable.size),
+        "fraction_reachable": float(wmap.fraction_reachable), "index": args.index,
+        _eta_key(g): eta,
+        "index_over_reachable": ({"min": float(vals.min()), "median": float(np.median(vals)),
+                                  "max": float(vals.max())} if vals.size else None)}
+    if not args.json:
+        print(f"{g.name or 'geometry'}: {wmap.reachable.size} points in the box "
+              f"{np.round(box, 6).tolist()} m, {100 * wmap.fraction_reachable:.1f} % "
+              "reachable" + (f" (speed indices at η = {eta:g} {g.speed_unit})"
+                             if args.index in SPEED_INDICES else ""))
+        if vals.size:
+            print(f"  {args.index} over the reachable points: min {vals.min():.6g}, "
+                  f"median {np.median(vals):.6g}, max {vals.max():.6g}")
+        else:
+            print("  no reachable point in the box")
     if out is not None:
         from ..outputs import atomic_path, staged
 
@@ -201,5 +228,10 @@ def _workspace_into(args: argparse.Namespace, g, out: Path | None) -> int:
             print(f"stewart-dnn: interrupted; wrote {out}/workspace.npz, not the figures",
                   file=sys.stderr)
             return 130
-        print(f"wrote {out}/workspace.npz, slices.png, reachable3d.png, speed_gain.png")
+        summary["wrote"] = [str(out / f) for f in ("workspace.npz", "slices.png",
+                                                   "reachable3d.png", "speed_gain.png")]
+        if not args.json:
+            print(f"wrote {out}/workspace.npz, slices.png, reachable3d.png, speed_gain.png")
+    if args.json:
+        print_json(summary)
     return 0

@@ -1,5 +1,7 @@
 """``stewart-dnn ik`` and ``fk``: the actuator coordinates of a pose, and the pose of six
-actuator coordinates (:mod:`stewart_dnn.kinematics`)."""
+actuator coordinates (:mod:`stewart_dnn.kinematics`). Both print one JSON object (their
+result is a handful of numbers a script reads); ``--json`` is accepted for symmetry with the
+other commands and changes nothing."""
 
 from __future__ import annotations
 
@@ -10,15 +12,17 @@ from .common import coordinate, geometry_arg, length, path_arg, print_json
 
 _GEOMETRY_HELP = ("geometry file (.toml/.json, prismatic or rotary) or a preset "
                   "(paper, hobby); default: the paper's")
+_JSON_HELP = "print one JSON object (the default output: accepted for symmetry)"
 
 
 def add_parsers(sub: Any) -> None:
     ik = sub.add_parser("ik", help="leg lengths and Jacobian condition at a pose")
     ik.add_argument("--geometry", type=path_arg, help=_GEOMETRY_HELP)
-    ik.add_argument("--position", type=coordinate, nargs=3, default=[0.0, 0.0, 1.0],
-                    metavar=("X", "Y", "Z"), help="platform position, m (default 0 0 1)")
+    ik.add_argument("--position", type=coordinate, nargs=3, metavar=("X", "Y", "Z"),
+                    help="platform position, m (default: the geometry's home position)")
     ik.add_argument("--euler-deg", type=coordinate, nargs=3, default=[0.0, 0.0, 0.0],
                     metavar=("TX", "TY", "TZ"), help="paper Euler angles (eq 8), degrees")
+    ik.add_argument("--json", action="store_true", help=_JSON_HELP)
     ik.set_defaults(func=_ik)
 
     fk = sub.add_parser("fk", help="the pose for six leg lengths (Newton from the home pose)")
@@ -27,6 +31,7 @@ def add_parsers(sub: Any) -> None:
     fk.add_argument("--servo-deg", type=coordinate, nargs=6, metavar="Q",
                     help="six servo angles, degrees (a rotary geometry, instead of R)")
     fk.add_argument("--geometry", type=path_arg, help=_GEOMETRY_HELP)
+    fk.add_argument("--json", action="store_true", help=_JSON_HELP)
     fk.set_defaults(func=_fk)
 
 
@@ -38,7 +43,8 @@ def _ik(args: argparse.Namespace) -> int:
     from ..pose import Pose
 
     g = geometry_arg(args.geometry)
-    pose = Pose.from_euler(args.euler_deg, position=args.position, degrees=True)
+    position = g.home().position if args.position is None else args.position
+    pose = Pose.from_euler(args.euler_deg, position=position, degrees=True)
     cond = float(np.linalg.cond(jacobian(g, pose)))
     q = actuator_coordinates(g, pose)
     out = {
@@ -48,10 +54,10 @@ def _ik(args: argparse.Namespace) -> int:
     }
     if g.is_rotary:  # servo angles (docs/rotary.md), degrees as every file gives them
         out["servo_angles_deg"] = np.degrees(q).tolist()
-        out["within_range"] = g.within_stroke(q)
         out["crank_margins"] = crank_margins(g, pose).tolist()
     else:
         out["leg_lengths_m"] = q.tolist()
+    out.update(_range_report(g, q))
     # null when the Jacobian is exactly singular (an infinite condition number)
     out["jacobian_condition"] = cond
     out["singular"] = not (np.isfinite(cond) and cond <= SINGULAR_COND)
@@ -89,6 +95,23 @@ def _fk(args: argparse.Namespace) -> int:
         "rotation": res.pose.rotation.tolist(),
         "residual_m": res.residual,
         "iterations": res.iterations,
+        **_range_report(g, q),
     }
     print_json(out, indent=2)
     return 0
+
+
+def _range_report(g: Any, q: Any) -> dict[str, Any]:
+    """Whether the actuator coordinates ``q`` lie in the geometry's range (the stroke, m,
+    or the servo angle range, degrees in the output), and which legs do not."""
+    import numpy as np
+
+    rng = g.actuator_range
+    if rng is None:
+        return {"within_range": True, "outside_range": []}
+    lo, hi = rng
+    q = np.asarray(q, dtype=float)
+    outside = [int(i) for i in np.flatnonzero((q < lo) | (q > hi))]
+    key = "angle_limits_deg" if g.is_rotary else "stroke_m"
+    shown = [float(np.degrees(lo)), float(np.degrees(hi))] if g.is_rotary else [lo, hi]
+    return {"within_range": not outside, "outside_range": outside, key: shown}
