@@ -11,7 +11,8 @@ file. File layout (every key optional unless marked)::
     [trajectory]  type = "circle" | "infinity" | "square"  (required), and its parameters
     [controller]  eta, eps, gain, L1, L2 (6 numbers: a diagonal, or 6×6), length_scale,
                   stroke, stroke_margin, cond_threshold, orientation_gain
-    [run]         mode = "continuous" | "sampled", solver, duration, rate
+    [run]         mode = "sampled" (default) | "continuous" (the paper's), solver, duration,
+                  rate
     [sampled]     gain, tol, max_iter, polish  (used when the run is sampled)
     [solver]      sigma: the penalty gain σ of run.solver = "penalty" | "kennedy_chua"
                   (docs/neural-solvers.md; sampled and continuous runs)

@@ -121,7 +121,9 @@ class Scenario:
 
     Every field is checked here, whatever built the scenario (a file, :meth:`with_overrides`,
     the command line), before any computation; a wrong value is a :class:`ScenarioError`
-    naming its key. Fields beyond the paper's:
+    naming its key. ``mode`` defaults to ``"sampled"`` (the controller a rig runs, at
+    ``rate`` Hz with the gain ``sampled_gain``); the paper's ``"continuous"`` mode only
+    when asked (``[run] mode``). Fields beyond the paper's:
 
     ``stroke``, ``stroke_margin``
         Keep the legs inside the geometry's stroke at velocity level, ``stroke_margin`` (m)
@@ -157,7 +159,9 @@ class Scenario:
     eta: float
     eps: float = 0.01
     gain: float = 0.0
-    mode: str = "continuous"
+    # the sampled controller unless asked: the paper's continuous mode (the network ODE
+    # with the legs) is a model of the paper, a rig runs sampled
+    mode: str = "sampled"
     solver: str = "dnn"
     duration: float = 2.0
     rate: float = 1000.0

@@ -44,7 +44,8 @@ TRAJECTORY_KEYS = {
 SCHEMA: dict[str, dict[str, str]] = {
     "": {"name": "str", "description": "str"},
     "geometry": {"preset": "str", "file": "str", "name": "str", "base_points": "any",
-                 "platform_points": "any", "stroke": "any", "home_height": "pos"},
+                 "platform_points": "any", "stroke": "any", "home_height": "pos",
+                 "actuation": "any"},
     "controller": {"eta": "pos", "eps": "pos", "gain": "nonneg", "L1": "any", "L2": "any",
                    "length_scale": "pos", "stroke": "bool", "stroke_margin": "nonneg",
                    "cond_threshold": "pos", "orientation_gain": "nonneg"},
