@@ -14,8 +14,8 @@ import numpy as np
 if TYPE_CHECKING:
     from .scenario import Scenario
 
-__all__ = ["Result", "json_safe", "dumps", "solver_options_in_force", "tool_frame",
-           "TOOL_FILE"]
+__all__ = ["Result", "json_safe", "dumps", "solver_options_in_force", "task_gains",
+           "tool_frame", "TOOL_FILE"]
 
 #: A saved run's tool frame (:meth:`Result.save`, read by :mod:`stewart_dnn.animate`), when
 #: its task stack has one (:func:`tool_frame`).
@@ -93,14 +93,23 @@ class Result:
 
     @property
     def label(self) -> str:
+        """``name-mode-solver-K<gain>-eta<η>``: the gain that ran — a task stack's own
+        (its distinct gains joined by ``/``), else the position task's ``K``."""
         sc = self.scenario
-        return (f"{sc.name}-{sc.mode}-{sc.solver}-K{sc.gain:g}-eta{sc.eta:g}"
+        gains = task_gains(sc.tasks)
+        k = "/".join(f"{v:g}" for v in sorted({g for t in gains for g in t.values()})) \
+            if sc.tasks else f"{sc.gain:g}"
+        return (f"{sc.name}-{sc.mode}-{sc.solver}-K{k}-eta{sc.eta:g}"
                 + ("" if sc.plant == "kinematic" else f"-{sc.plant}"))
 
     def summary(self) -> dict:
+        """What ran: ``gain`` is the position task's ``K`` (None for a task stack, whose
+        tasks' gains are ``task_gains``, one mapping per task)."""
         sc = self.scenario
+        stack = {"task_gains": task_gains(sc.tasks)} if sc.tasks else {}
         return {
-            "scenario": sc.name, "mode": sc.mode, "solver": sc.solver, "gain": sc.gain,
+            "scenario": sc.name, "mode": sc.mode, "solver": sc.solver,
+            "gain": None if sc.tasks else sc.gain, **stack,
             "eta": sc.eta, "eps": sc.eps, "rate": sc.rate, "duration": sc.duration,
             "orientation_gain": sc.orientation_gain,
             "plant": sc.plant,
@@ -148,6 +157,11 @@ class Result:
                            header=",".join(names), comments="", fmt="%.10g")
             stage.path(d / "metrics.json").write_text(dumps(self.summary(), indent=2) + "\n")
         return d
+
+
+def task_gains(tasks: Any) -> list[dict[str, float]]:
+    """Each task's feedback gains by name (:attr:`~stewart_dnn.tasks.Task.gains`, 1/s)."""
+    return [dict(t.gains) for t in tasks or ()]
 
 
 def solver_options_in_force(sc: Scenario) -> dict:

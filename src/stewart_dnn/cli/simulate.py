@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..scenarios import SHIPPED_SCENARIOS
 from .common import (
     count,
     nonneg,
@@ -22,8 +23,9 @@ from .common import (
 
 
 def add_parsers(sub: Any) -> None:
-    sim = sub.add_parser("simulate", help="run one scenario (circle, infinity, square or a file)")
-    sim.add_argument("scenario", help="circle | infinity | square | path/to/scenario.toml")
+    sim = sub.add_parser("simulate", help="run one scenario (a shipped one or a file)")
+    sim.add_argument("scenario", help=" | ".join(SHIPPED_SCENARIOS) + " (shipped) | "
+                     "path/to/scenario.toml")
     sim.add_argument("--mode", choices=["continuous", "sampled"],
                      help="continuous: network ODE + plant (paper); sampled: fixed-rate "
                      "controller (default: the scenario's)")
@@ -34,10 +36,14 @@ def add_parsers(sub: Any) -> None:
                      help="QP solver: the network (dnn), the exact QP, the pseudo-inverse, or "
                      "a neural solver of docs/neural-solvers.md (continuous mode: dnn or a "
                      "neural solver; a penalty network's σ: [solver] sigma of the scenario)")
-    sim.add_argument("--gain", type=nonneg, help="K (1/s) of α = ṗd + K(pd − p)")
+    sim.add_argument("--gain", type=nonneg, help="K (1/s) of α = ṗd + K(pd − p); on a task "
+                     "stack ([[tasks]]) every gain of every task (position, rotation, axis) "
+                     "(default: the scenario's: [sampled] gain, or its tasks' own)")
     sim.add_argument("--rate", type=positive, help="control / sample rate, Hz")
-    sim.add_argument("--eps", type=positive, help="network scaling factor ε, s")
-    sim.add_argument("--eta", type=positive, help="leg-speed bound η, m/s")
+    sim.add_argument("--eps", type=positive, help="network scaling factor ε, s (continuous "
+                     "mode: a sampled network counts its steps in t/ε and does not use it)")
+    sim.add_argument("--eta", type=positive, help="actuator speed bound η: m/s for a "
+                     "prismatic rig's legs, rad/s for a rotary rig's servos")
     sim.add_argument("--duration", type=positive, help="run length, s")
     sim.add_argument("--orientation-gain", type=nonneg, metavar="K",
                      help="k (1/s) of the preferred rotation rate back to the initial "
@@ -55,7 +61,7 @@ def add_parsers(sub: Any) -> None:
     sim.add_argument("--compare-exact", choices=["all", "sampled", "off"],
                      help="sampled network runs: also solve the ticks' QPs exactly (daqp) "
                      "for max_gap_to_exact: every tick, every tick up to 10⁴ and 10⁴ evenly "
-                     "spaced ones of a longer run (default), or none")
+                     "spaced ones of a longer run (default), or none (sampled runs only)")
     sim.add_argument("--record", choices=["series", "metrics"], default="series",
                      help="keep every tick's series (default; at most MAX_SERIES_TICKS, the "
                      "2 GB budget), or only the running metrics: bounded memory for any "
@@ -89,6 +95,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from ..scenario import Scenario
 
     sc = Scenario.load(args.scenario)  # errors in the file stop here, before any computation
+    _refuse_unused(args, sc)
     if args.animate is not None and args.record == "metrics":
         raise ScenarioError("--animate: an animation needs the series (not --record metrics)")
     if args.animate is not None:  # a bad file name fails here, before the run
@@ -150,6 +157,21 @@ def _simulate_into(args: argparse.Namespace, sc, out: Path | None) -> int:
     return run_verdict(res, args.strict)
 
 
+def _refuse_unused(args: argparse.Namespace, sc) -> None:
+    """Every option applies to what runs, or the command stops here (exit 2) saying why."""
+    from ..errors import ScenarioError
+
+    plant = args.plant or sc.plant
+    mode = args.mode or ("sampled" if plant == "mujoco" else sc.mode)
+    if mode == "sampled" and args.eps is not None:
+        raise ScenarioError("--eps: ε is the continuous network's time constant; a sampled "
+                            "run's network counts its steps in φ = t/ε and does not depend on "
+                            "it (use --mode continuous, or --rate)")
+    if mode == "continuous" and args.compare_exact not in (None, "off"):
+        raise ScenarioError("--compare-exact: the exact comparison is made per tick of a "
+                            "sampled run (use --mode sampled)")
+
+
 def _save_run(res, out: Path, figures: bool) -> None:
     """Save a run (its figures, or none). Everything it imports is imported before the run:
     a Ctrl-C during an import would leave a half-imported module that breaks the save made
@@ -184,8 +206,33 @@ def run_verdict(res, strict: bool) -> int:
                       "paper-faithful continuous network is not clipped)")
     if issues:
         print(f"stewart-dnn: warning: {'; '.join(issues)}", file=sys.stderr)
-        return 3 if strict else 0
-    return 0
+    for line in _did_not_track(res):
+        print(f"stewart-dnn: warning: {line}", file=sys.stderr)
+    return 3 if strict and issues else 0
+
+
+def _did_not_track(res) -> list[str]:
+    """The end-of-run lines of a run that did not do what was asked, whatever ``--strict``
+    says: most ticks relaxed, or an error larger than the motion itself."""
+    import numpy as np
+
+    m, lines = res.metrics, []
+    ticks = m.get("samples", 0)
+    if ticks and 2 * m.get("relaxed_ticks", 0) > ticks:
+        lines.append(f"most ticks were relaxed ({m['relaxed_ticks']} of {ticks}): the task "
+                     "is infeasible within the limits for most of the run, so the platform "
+                     "did not follow it")
+    pd = res.series.get("p_d") if res.series else None
+    err = m.get("max_error_m")
+    if pd is not None and len(pd) and err is not None and np.isfinite(err):
+        pd = np.asarray(pd, dtype=float)
+        motion = float(np.max(np.linalg.norm(pd - pd[0], axis=1)))
+        # above round-off, so that holding a point still is no "error above the motion"
+        floor = 1e-6 * res.scenario.geometry.length_unit
+        if np.isfinite(motion) and err > max(motion, floor):
+            lines.append(f"the max error {err:.3g} m exceeds the motion asked ({motion:.3g} "
+                         "m from the start): the run did not track its reference")
+    return lines
 
 
 def _animate(args: argparse.Namespace) -> int:

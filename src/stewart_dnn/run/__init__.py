@@ -34,8 +34,8 @@ from ..tasks import Task, check_tasks
 from . import compiled, continuous, sampled
 from .record import Progress, check_series_size, finished, n_ticks
 
-__all__ = ["simulate", "simulate_batch", "check_series_size", "LOOPS", "RECORDS",
-           "COMPARE_EXACT", "COMPARE_TICKS"]
+__all__ = ["simulate", "simulate_batch", "check_series_size", "stack_with_gain", "LOOPS",
+           "RECORDS", "COMPARE_EXACT", "COMPARE_TICKS"]
 
 LOOPS = ("auto", "python")
 #: What a run keeps: every tick's series, or only the running metrics (bounded memory).
@@ -65,7 +65,8 @@ def simulate(
     ``mode`` and ``solver`` default to the scenario's. ``overrides`` replace scenario fields
     (``gain``, ``eta``, ``eps``, ``duration``, ``rate``, ``tol``, ``max_iter``, ``plant``,
     ...). In sampled mode the gain is ``overrides["gain"]`` if given, else the scenario's
-    ``sampled_gain``. ``compare_exact`` (:data:`COMPARE_EXACT`: ``"all"`` or ``True``,
+    ``sampled_gain``; for a scenario with a task stack, a given ``gain`` sets every gain
+    of every task (:func:`stack_with_gain`) and the stack's own gains run otherwise. ``compare_exact`` (:data:`COMPARE_EXACT`: ``"all"`` or ``True``,
     ``"sampled"``, ``"off"`` or ``False``; default ``"sampled"`` for sampled ``dnn`` runs,
     else off) solves the ticks' QPs exactly too and reports ``max_gap_to_exact`` over them
     (metrics ``gap_to_exact_ticks``, and ``gap_to_exact_s``, its time, beside ``wall_s``).
@@ -182,9 +183,20 @@ def _scenario_of(scenario: Scenario | str, mode: str | None, solver: str | None,
     solver = solver or scenario.solver
     if solver not in METHODS:
         raise ScenarioError(f"solver: expected one of {', '.join(METHODS)}, got {solver!r}")
+    if scenario.tasks and overrides.get("gain") is not None:
+        # a stack's tasks carry their own gains: K is theirs, every one of them
+        overrides["tasks"] = stack_with_gain(scenario.tasks, overrides["gain"])
     if mode == "sampled" and overrides.get("gain") is None:
         overrides["gain"] = scenario.sampled_gain
     return scenario.with_overrides(mode=mode, solver=solver, plant=plant, **overrides)
+
+
+def stack_with_gain(tasks: Sequence[Task], gain: float) -> tuple[Task, ...]:
+    """A task stack with every feedback gain of every task (``gain``, ``rotation_gain``,
+    ``axis_gain``: :attr:`~stewart_dnn.tasks.Task.gains`) set to ``gain`` (1/s): what
+    ``simulate(..., gain=K)`` runs for a scenario with ``[[tasks]]``."""
+    return tuple(t.with_gains(**dict.fromkeys(t.gains, gain)) if t.gains else t
+                 for t in tasks)
 
 
 def _check_continuous(sc: Scenario, tasks: list, limits: list, record: str) -> None:

@@ -4,6 +4,7 @@ before any work (``docs/robustness.md``, "Budgets")."""
 from __future__ import annotations
 
 from .._validate import MAX_MAGNITUDE
+from ..scenarios import PAPER_SCENARIOS, SHIPPED_SCENARIOS
 
 __all__ = ["PAPER_SCENARIOS", "SHIPPED_SCENARIOS", "MODES", "MAX_TICKS", "MAX_RATE_HZ",
            "MAX_DURATION_S", "MAX_ITER", "MAX_TIME_CONSTANTS", "MAX_MAGNITUDE", "MIN_TIME_S",
@@ -11,11 +12,7 @@ __all__ = ["PAPER_SCENARIOS", "SHIPPED_SCENARIOS", "MODES", "MAX_TICKS", "MAX_RA
            "SERIES_BYTES_PER_TICK", "MAX_SERIES_TICKS", "PHYSICS_STEP_COST_S",
            "MAX_PHYSICS_STEPS", "TICK_COST_S", "MAX_SWEEP_TICKS", "MAX_WORKERS_PER_CORE"]
 
-PAPER_SCENARIOS = ("circle", "infinity", "square")
-#: Every scenario shipped in :mod:`stewart_dnn.scenarios`: the paper's, a motion seat's 6-DOF
-#: profile from a CSV file (``motion_seat``), a 5-DOF pointing task (``pointing``) and the
-#: hobby-size rotary (6-RSS) rig (``rotary``, docs/rotary.md).
-SHIPPED_SCENARIOS = (*PAPER_SCENARIOS, "motion_seat", "pointing", "rotary", "rotary_seat")
+# PAPER_SCENARIOS, SHIPPED_SCENARIOS: defined beside the files (stewart_dnn.scenarios).
 MODES = ("continuous", "sampled")
 
 #: Most ticks (sampled) or recorded samples (continuous) in one run: ``duration × rate``;
