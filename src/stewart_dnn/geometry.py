@@ -531,29 +531,39 @@ class Geometry:
         path = Path(path)
         if path.suffix not in (".toml", ".json"):
             raise ValueError(f"{path}: expected a .toml or .json file")
-        text = read_text_file(path, "geometry file")
+        return cls.from_text(read_text_file(path, "geometry file"), path.suffix, str(path))
+
+    @classmethod
+    def from_text(cls, text: str, suffix: str, source: str = "geometry") -> Geometry:
+        """A geometry from the text of a ``.toml`` or ``.json`` file (``suffix``), checked as
+        :meth:`load` checks a file (errors name ``source`` and the key)."""
+        if suffix not in (".toml", ".json"):
+            raise ValueError(f"{source}: expected a .toml or .json file")
         try:
-            if path.suffix == ".json":
-                data = json.loads(text)
-            else:
-                data = toml_loads(text)
+            data = json.loads(text) if suffix == ".json" else toml_loads(text)
         except RecursionError:
-            raise ValueError(f"{path}: nested too deeply to be a geometry file") from None
+            raise ValueError(f"{source}: nested too deeply to be a geometry file") from None
         except ValueError as exc:  # JSONDecodeError, TOMLDecodeError, over-long integers
-            kind = "JSON" if path.suffix == ".json" else "TOML"
-            raise ValueError(f"{path}: not valid {kind} ({exc})") from None
-        return cls.from_dict(data, source=str(path))
+            kind = "JSON" if suffix == ".json" else "TOML"
+            raise ValueError(f"{source}: not valid {kind} ({exc})") from None
+        return cls.from_dict(data, source=source)
+
+    def to_text(self, suffix: str) -> str:
+        """The text of this geometry's ``.toml`` or ``.json`` file (``suffix``): what
+        :meth:`save` writes and :meth:`from_text` reads back."""
+        d = self.to_dict()
+        if suffix == ".json":
+            return json.dumps(d, indent=2) + "\n"
+        if suffix == ".toml":
+            return _to_toml(d)
+        raise ValueError(f"{suffix or 'no suffix'}: expected a .toml or .json file")
 
     def save(self, path: str | Path) -> None:
         """Write to ``.toml`` or ``.json`` (chosen by the suffix); :meth:`load` reads it back."""
         path = Path(path)
-        d = self.to_dict()
-        if path.suffix == ".json":
-            path.write_text(json.dumps(d, indent=2) + "\n")
-        elif path.suffix == ".toml":
-            path.write_text(_to_toml(d))
-        else:
+        if path.suffix not in (".toml", ".json"):
             raise ValueError(f"{path}: expected a .toml or .json file")
+        path.write_text(self.to_text(path.suffix))
 
     def __repr__(self) -> str:
         kind = ", actuation='rotary'" if isinstance(self.actuation, Rotary) else ""

@@ -11,6 +11,7 @@ stderr instead of going silent. ``stewart-dnn compile`` is :func:`warm` with pro
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -29,6 +30,16 @@ class Stage:
     name: str
     kernels: tuple[str, ...]
     run: Callable[[], object]
+
+    @property
+    def slug(self) -> str:
+        """The name as a command line takes it, without spaces or quotes
+        (``controller-tick-network``): ``compile --stage`` accepts either."""
+        return re.sub(r"[^a-z0-9]+", "-", self.name.lower()).strip("-")
+
+    def named(self, names: set[str]) -> bool:
+        """Whether ``names`` holds this stage's name or its :attr:`slug`."""
+        return self.name in names or self.slug in names
 
 
 def _kinematics(forward: bool) -> Callable[[], None]:
@@ -179,20 +190,21 @@ def _is_cached(name: str) -> bool:
 
 
 def cold_stages(names: Iterable[str] | None = None) -> list[Stage]:
-    """The stages (all, or those named) whose kernels are not in the cache for this machine."""
+    """The stages (all, or those named: names or slugs) whose kernels are not in the cache for this machine."""
     wanted = None if names is None else set(names)
-    return [s for s in STAGES if (wanted is None or s.name in wanted)
+    return [s for s in STAGES if (wanted is None or s.named(wanted))
             and not all(_is_cached(k) for k in s.kernels)]
 
 
 def warm(names: Iterable[str] | None = None,
          report: Callable[[int, int, str, float, bool], None] | None = None
          ) -> list[tuple[str, float, bool]]:
-    """Compile (or load) the kernels of every stage (or of those named), in order.
+    """Compile (or load) the kernels of every stage (or of those named: names or slugs), in
+    order.
 
     ``report(i, n, name, seconds, was_cold)`` is called after each stage. Returns
     ``[(name, seconds, was_cold), ...]``."""
-    stages = STAGES if names is None else [s for s in STAGES if s.name in set(names)]
+    stages = STAGES if names is None else [s for s in STAGES if s.named(set(names))]
     done = []
     for i, stage in enumerate(stages):
         cold = not all(_is_cached(k) for k in stage.kernels)

@@ -13,13 +13,13 @@ import signal
 import sys
 
 from .. import __version__
-from . import analyze, bench, compare, compile, ik, reproduce, simulate, sweep, view
+from . import analyze, bench, compare, compile, geometry, ik, reproduce, simulate, sweep, view
 from .common import Parser
 
 __all__ = ["build_parser", "main"]
 
 # In the order of the help text.
-_COMMANDS = (ik, simulate, view, reproduce, analyze, sweep, bench, compare, compile)
+_COMMANDS = (ik, geometry, simulate, view, reproduce, analyze, sweep, bench, compare, compile)
 
 
 def build_parser() -> argparse.ArgumentParser:

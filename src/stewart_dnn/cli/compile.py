@@ -13,9 +13,10 @@ from .common import LazyChoices, count
 def add_parsers(sub: Any) -> None:
     com = sub.add_parser("compile", help="compile the kernels into numba's cache now, with "
                          "progress (a fresh machine's first run does it otherwise)")
-    stage = com.add_argument("--stage", action="append",
-                             help="only this stage (repeatable; default: all)")
-    stage.choices = LazyChoices(_stage_names)  # warmup imports numpy: read when used
+    stage = com.add_argument("--stage", action="append", metavar="STAGE",
+                             help="only this stage (repeatable; default: all): "
+                             "%(choices)s (or its full name, as the progress lines print it)")
+    stage.choices = _StageChoices(_stage_names)  # warmup imports numpy: read when used
     com.add_argument("--profile", type=count(1, 1000), nargs="?", const=25, default=0,
                      metavar="N", help="print the N kernels that took longest to compile "
                      "(default 25; meaningful with an empty cache, e.g. a fresh "
@@ -26,7 +27,16 @@ def add_parsers(sub: Any) -> None:
 def _stage_names() -> list[str]:
     from ..warmup import STAGES
 
-    return [s.name for s in STAGES]
+    return [s.slug for s in STAGES]
+
+
+class _StageChoices(LazyChoices):
+    """The slugs (what help lists and error messages show), and the full names accepted."""
+
+    def __contains__(self, value: object) -> bool:
+        from ..warmup import STAGES
+
+        return super().__contains__(value) or any(s.name == value for s in STAGES)
 
 
 def _compile(args: argparse.Namespace) -> int:
