@@ -1,5 +1,6 @@
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -46,7 +47,8 @@ def imported_by(*argv):
 
 @pytest.mark.parametrize("argv", [["--version"], ["--help"], [], ["simulate", "--help"],
                                   ["workspace", "--help"], ["ik", "--help"],
-                                  ["bench", "--help"], ["live", "--help"]])
+                                  ["bench", "--help"], ["live", "--help"],
+                                  ["geometry", "--help"]])
 def test_version_and_help_import_no_numpy_scipy_numba_matplotlib(argv):
     # counted, not timed: what start-up costs is what it imports
     assert imported_by(*argv) == (0, [])
@@ -78,13 +80,14 @@ def test_compile_stage_choices_are_the_warmup_stages(capsys):
 
     with pytest.raises(SystemExit):
         cli.main(["compile", "--help"])
-    assert STAGES[0].name in capsys.readouterr().out  # read when the help is printed
+    out = re.sub(r"-\s+", "-", capsys.readouterr().out)  # help wraps after a hyphen
+    assert all(s.slug in out for s in STAGES)  # read when the help is printed
     with pytest.raises(SystemExit) as exc:
         cli.main(["compile", "--stage", "no such stage"])
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "invalid choice: 'no such stage'" in err
-    assert all(repr(s.name) in err for s in STAGES)
+    assert all(repr(s.slug) in err for s in STAGES)  # names a shell takes as they are
 
 
 @pytest.mark.slow
@@ -329,3 +332,142 @@ def test_ctrl_c_of_a_sweep_prints_no_worker_tracebacks(tmp_path):
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert err.rstrip().endswith(f"interrupted: finished cells are saved in {tmp_path / 's'}"
                                  "/parts; run again with --resume to continue")
+
+
+# ---------------------------------------------------------------- the first hour (issue 30)
+def test_ik_on_the_hobby_rig_defaults_to_its_home_pose():
+    # the paper's (0, 0, 1) m is out of reach of a 12 cm rig: the default is the rig's home
+    p = run("ik", "--geometry", "hobby")
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    assert out["position_m"][2] == pytest.approx(0.1165473489694766)
+    assert out["within_range"] and out["outside_range"] == []
+    assert np.allclose(out["servo_angles_deg"], 0.0, atol=1e-9)  # horns level at home
+    assert json.loads(run("ik", "--geometry", "hobby", "--json").stdout) == out
+
+
+def test_analyze_on_a_rotary_rig_speaks_rad_per_s_at_its_own_bound():
+    from stewart_dnn.actuation import HOBBY_SERVO_SPEED
+
+    p = run("analyze", "--geometry", "hobby", "--json")
+    assert p.returncode == 0, p.stderr
+    cap = json.loads(p.stdout)["speed_capability"]
+    assert cap["eta_rad_s"] == HOBBY_SERVO_SPEED and "eta_m_s" not in cap
+    text = run("analyze", "--geometry", "hobby").stdout
+    assert f"η = {HOBBY_SERVO_SPEED:g} rad/s" in text
+    paper = json.loads(run("analyze", "--json").stdout)  # the paper's: home, 0.25 m/s
+    assert paper["position_m"] == [0.0, 0.0, 1.0] and paper["speed_capability"]["eta_m_s"] == 0.25
+    assert "rad/s for a rotary rig" in run("analyze", "--help").stdout
+
+
+def test_workspace_defaults_to_a_box_about_the_home_pose_and_prints_json():
+    p = run("workspace", "--geometry", "hobby", "--n", "5", "--json")
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    x0, x1, _, _, z0, z1 = out["box_m"]
+    assert x1 - x0 == pytest.approx(2 * 0.075 / 3) and z0 < 0.1165 < z1
+    assert out["fraction_reachable"] > 0.5 and out["eta_rad_s"] > 10
+
+
+def _stack_error(*extra):
+    p = run("simulate", "motion_seat", "--duration", "0.2", "--json", *extra)
+    return p.returncode, (json.loads(p.stdout) if p.stdout else None), p.stderr
+
+
+def test_gain_on_a_task_stack_sets_the_tasks_gains_and_the_label_says_what_ran():
+    rc, base, err = _stack_error()
+    assert rc == 0, err
+    assert base["gain"] is None and base["task_gains"] == [{"gain": 20.0, "rotation_gain": 20.0}]
+    rc, five, err = _stack_error("--gain", "5")
+    assert rc == 0, err
+    assert five["task_gains"] == [{"gain": 5.0, "rotation_gain": 5.0}]
+    assert five["metrics"]["max_error_m"] != base["metrics"]["max_error_m"]  # it ran K = 5
+    label = run("simulate", "motion_seat", "--duration", "0.05").stdout.splitlines()[0]
+    assert "-K20-" in label
+
+
+def test_options_a_run_would_not_use_are_refused():
+    p = run("simulate", "circle", "--mode", "sampled", "--eps", "0.001", "--duration", "0.01")
+    assert p.returncode == 2 and "--eps" in p.stderr and "sampled" in p.stderr
+    p = run("simulate", "circle", "--compare-exact", "all", "--duration", "0.01")
+    assert p.returncode == 2 and "--compare-exact" in p.stderr
+
+
+def test_a_run_that_does_not_track_says_so_at_the_end_whatever_strict_says():
+    # 1 mm/s legs for a 8 cm circle in 2 s: every tick relaxed, the error above the radius
+    p = run("simulate", "circle", "--mode", "sampled", "--eta", "0.001")
+    assert p.returncode == 0
+    assert "most ticks were relaxed" in p.stderr and "exceeds the motion" in p.stderr
+    ok = run("simulate", "circle", "--mode", "sampled", "--duration", "0.05")
+    assert ok.returncode == 0 and "most ticks" not in ok.stderr
+
+
+def test_help_lists_every_shipped_scenario():
+    from stewart_dnn.scenario import SHIPPED_SCENARIOS
+
+    text = run("simulate", "--help").stdout
+    assert all(name in text for name in SHIPPED_SCENARIOS)
+    assert "rad/s" in text  # --eta follows the actuation
+
+
+def test_geometry_writes_a_file_that_round_trips_through_ik(tmp_path):
+    from stewart_dnn import Geometry
+
+    f = tmp_path / "rig.toml"
+    args = ("geometry", "rotary-symmetric", "-o", str(f), "--base-radius", "0.08",
+            "--platform-radius", "0.06", "--base-spread-deg", "30", "--platform-spread-deg",
+            "40", "--crank-length", "0.025", "--rod-length", "0.13", "--name", "mine")
+    p = run(*args)
+    assert p.returncode == 0, p.stderr
+    want = Geometry.rotary_symmetric(0.08, 0.06, 30, 40, 0.025, 0.13, name="mine")
+    g = Geometry.load(f)
+    assert g.name == "mine" and g.is_rotary and g.home_height == want.home_height
+    np.testing.assert_array_equal(g.platform_points, want.platform_points)
+    out = json.loads(run("ik", "--geometry", str(f)).stdout)
+    assert out["geometry"] == "mine" and out["within_range"]
+    assert out["position_m"][2] == pytest.approx(want.home_height)
+    again = run(*args)  # never over a file without --overwrite
+    assert again.returncode == 2 and "--overwrite" in again.stderr
+    assert run(*args, "--overwrite").returncode == 0
+    j = tmp_path / "paper.json"
+    assert run("geometry", "paper", "-o", str(j)).returncode == 0
+    np.testing.assert_array_equal(Geometry.load(j).base_points, Geometry.paper().base_points)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["paper", "--stroke", "1", "2"], "--stroke: a preset takes no parameters"),
+    (["symmetric", "--base-radius", "1", "--platform-radius", "1",
+      "--base-spread-deg", "10", "--platform-spread-deg", "10", "--rod-length", "1"],
+     "--rod-length: not a parameter of symmetric"),
+    (["rotary-symmetric", "--base-radius", "1"], "--platform-radius: required"),
+    (["symmetric", "--base-radius", "1", "--platform-radius", "1", "--base-spread-deg",
+      "130", "--platform-spread-deg", "10"], "base_spread_deg"),  # checked as at load
+])
+def test_geometry_refuses_what_it_cannot_write(tmp_path, argv, message):
+    f = tmp_path / "g.toml"
+    p = run("geometry", *argv, "-o", str(f))
+    assert p.returncode == 2 and message in p.stderr and not f.exists()
+
+
+def test_fk_flags_an_out_of_range_servo_and_leg(tmp_path):
+    p = run("fk", "--geometry", "hobby", "--servo-deg", "62", "62", "62", "62", "62", "62")
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    assert out["within_range"] is False and out["outside_range"] == [0, 1, 2, 3, 4, 5]
+    assert out["angle_limits_deg"] == pytest.approx([-60.0, 60.0])
+    inside = json.loads(run("fk", "--geometry", "hobby", "--servo-deg", *["10"] * 6).stdout)
+    assert inside["within_range"] and inside["outside_range"] == []
+    f = tmp_path / "hex.toml"
+    assert run("geometry", "symmetric", "-o", str(f), "--base-radius", "1", "--platform-radius",
+               "0.7", "--base-spread-deg", "20", "--platform-spread-deg", "20", "--stroke",
+               "0.9", "1.3").returncode == 0
+    legs = json.loads(run("fk", "--geometry", str(f), *["1.35"] * 3, *["1.25"] * 3).stdout)
+    assert legs["within_range"] is False and legs["outside_range"] == [0, 1, 2]
+    assert legs["stroke_m"] == [0.9, 1.3]
+
+
+def test_compile_stage_names_are_slugs_and_the_old_names_still_parse():
+    parser = cli.build_parser()
+    args = parser.parse_args(["compile", "--stage", "neural-solvers-runs",
+                              "--stage", "neural solvers' runs"])
+    assert args.stage == ["neural-solvers-runs", "neural solvers' runs"]

@@ -139,3 +139,24 @@ def test_layout_checks_are_in_the_geometry_s_own_unit(s):
     # a stroke's default home height, found by bisection from the base plane up
     mid = Geometry(s * g.base_points, s * g.platform_points, stroke=(1.1 * s, 1.3 * s))
     assert np.mean(leg_lengths(mid, mid.home())) == pytest.approx(1.2 * s, rel=1e-9)
+
+
+def test_each_rig_has_its_own_default_speed_and_unit():
+    from stewart_dnn.actuation import HOBBY_SERVO_SPEED, PAPER_LEG_SPEED
+
+    assert HOBBY_SERVO_SPEED == pytest.approx(10.471975511965976, rel=1e-15)
+    assert (Geometry.paper().default_speed, Geometry.paper().speed_unit) == \
+        (PAPER_LEG_SPEED, "m/s")
+    assert (Geometry.hobby().default_speed, Geometry.hobby().speed_unit) == \
+        (HOBBY_SERVO_SPEED, "rad/s")
+    mm = Geometry(Geometry.paper().base_points * 1000, Geometry.paper().platform_points * 1000)
+    assert mm.default_speed == 250.0  # the paper's legs in the rig's own unit
+
+
+@pytest.mark.parametrize("suffix", [".toml", ".json"])
+def test_to_text_and_from_text_round_trip(suffix):
+    g = Geometry.hobby()
+    back = Geometry.from_text(g.to_text(suffix), suffix, "here")
+    assert back.to_dict() == g.to_dict()
+    with pytest.raises(ValueError, match="here: not valid"):
+        Geometry.from_text("[", suffix, "here")

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stewart_dnn.scenario import PAPER_SCENARIOS, Scenario, ScenarioError
+from stewart_dnn.scenario import PAPER_SCENARIOS, SHIPPED_SCENARIOS, Scenario, ScenarioError
 
 
 def shipped(name):
@@ -248,3 +248,36 @@ def test_the_controller_of_a_scenario_is_its_sampled_run_s():
     ref = sc.with_overrides(polish=False).controller(exact=True)
     assert (ref.solver, ref.options.safety.rho, ref.options.safety.cond_threshold) == (
         "exact", RHO, 0.0)
+
+
+# ---------------------------------------------------------------- the first hour (issue 30)
+def _rotary_text(run_table: str = "") -> str:
+    """A scenario of a rotary rig given inline ([geometry] and [geometry.actuation], as
+    ``stewart-dnn geometry`` writes a file), without a [run] table unless given."""
+    from stewart_dnn import Geometry
+
+    geometry = Geometry.hobby().to_text(".toml").replace("[actuation]", "[geometry.actuation]")
+    return (f'name = "mine"\n[geometry]\n{geometry}\n[trajectory]\ntype = "circle"\n'
+            "center = [0.0, 0.0, 0.115]\nradius = 0.015\nperiod = 1.0\n"
+            "[controller]\neta = 10.471975511965976\nlength_scale = 0.075\n" + run_table)
+
+
+def test_a_rotary_rig_inline_without_run_runs_the_sampled_controller_and_tracks():
+    from stewart_dnn import simulate
+
+    sc = Scenario.from_toml(_rotary_text())
+    assert sc.geometry.is_rotary and sc.mode == "sampled"
+    res = simulate(sc, duration=0.5)
+    assert res.scenario.mode == "sampled" and res.scenario.gain == sc.sampled_gain
+    assert res.metrics["max_error_m"] < 1e-4
+    asked = Scenario.from_toml(_rotary_text('[run]\nmode = "continuous"\n'))
+    assert asked.mode == "continuous"  # the paper's mode when asked
+
+
+def test_every_shipped_and_test_scenario_names_its_mode():
+    # the default mode changed (sampled): no shipped or reference answer may change with it
+    root = Path(__file__).parent / "data" / "runtime"
+    files = [resources.files("stewart_dnn.scenarios").joinpath(f"{n}.toml")
+             for n in SHIPPED_SCENARIOS] + sorted(root.glob("*.toml"))
+    for f in files:
+        assert re.search(r'^mode = "(sampled|continuous)"', f.read_text(), re.M), f

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 
@@ -127,3 +128,13 @@ def test_simulate_of_task_stacks_and_rotary_rigs_compiles_nothing_after_compile(
     # and the stages before "solvers from Python" leave solve()'s kernels to the first call
     before = [s.name for s in STAGES].index("solvers from Python")
     assert "neural.penalty_run_into" in _new_after_compile(str(before), "solve")["solve"]
+
+
+def test_stage_slugs_are_shell_words_and_name_their_stage():
+    slugs = [s.slug for s in STAGES]
+    assert len(set(slugs)) == len(slugs)
+    assert all(re.fullmatch(r"[a-z0-9]+(-[a-z0-9]+)*", s) for s in slugs)
+    for stage in STAGES:  # compile --stage and cold_stages take either
+        assert [s for s in STAGES if s.named({stage.slug})] == [stage]
+        assert [s for s in STAGES if s.named({stage.name})] == [stage]
+    assert STAGES[9].slug == "neural-solvers-runs"

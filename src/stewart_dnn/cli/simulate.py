@@ -226,12 +226,16 @@ def _did_not_track(res) -> list[str]:
     err = m.get("max_error_m")
     if pd is not None and len(pd) and err is not None and np.isfinite(err):
         pd = np.asarray(pd, dtype=float)
-        motion = float(np.max(np.linalg.norm(pd - pd[0], axis=1)))
+        # the motion's size: how far the reference goes from the centre of its box (a
+        # circle's radius), so that a platform left at the start counts as not tracking
+        centre = 0.5 * (pd.min(axis=0) + pd.max(axis=0))
+        motion = float(np.max(np.linalg.norm(pd - centre, axis=1)))
         # above round-off, so that holding a point still is no "error above the motion"
         floor = 1e-6 * res.scenario.geometry.length_unit
         if np.isfinite(motion) and err > max(motion, floor):
-            lines.append(f"the max error {err:.3g} m exceeds the motion asked ({motion:.3g} "
-                         "m from the start): the run did not track its reference")
+            lines.append(f"the max error {err:.3g} m exceeds the motion asked (the reference "
+                         f"stays within {motion:.3g} m of its centre): the run did not track "
+                         "it")
     return lines
 
 
