@@ -408,7 +408,7 @@ def main_rc(args):
 @pytest.mark.parametrize("args, match", [
     (["workspace", "--box", "0.1", "-0.1", "0", "0.1", "0.9", "1.1"], "axis 0 is empty"),
     (["workspace", "--box", "0", "0.1", "0", "0.1", "nan", "1.1"], "NaN"),
-    (["workspace", "--n", "5"], "--box"),
+    # (workspace without --box: no longer an error, the box defaults to the rig's: issue 30)
     (["workspace", "--box", "0", "0.1", "0", "0.1", "0.9", "1.1", "--n", "0"], "n:"),
     (["workspace", "--geometry", "nowhere.toml", "--box", "0", "1", "0", "1", "0", "1"],
      "nowhere.toml"),

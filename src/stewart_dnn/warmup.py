@@ -190,7 +190,8 @@ def _is_cached(name: str) -> bool:
 
 
 def cold_stages(names: Iterable[str] | None = None) -> list[Stage]:
-    """The stages (all, or those named: names or slugs) whose kernels are not in the cache for this machine."""
+    """The stages (all, or those named: names or slugs) whose kernels are not in the cache
+    for this machine."""
     wanted = None if names is None else set(names)
     return [s for s in STAGES if (wanted is None or s.named(wanted))
             and not all(_is_cached(k) for k in s.kernels)]

@@ -11,7 +11,6 @@ from typing import Any
 from ..analysis.names import INDEX_NAMES, SPEED_INDICES
 from .common import count, geometry_arg, out_dir, path_arg, positive, print_json
 
-
 _ETA_HELP = ("actuator speed bound η of the speed indices: m/s for a prismatic rig's legs, "
              "rad/s for a rotary rig's servos (default: the rig's own, Geometry.default_speed: "
              "0.25 m/s for the paper's legs, 10.47 rad/s for hobby servos)")
