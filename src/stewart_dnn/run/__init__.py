@@ -69,7 +69,8 @@ def simulate(
     of every task (:func:`stack_with_gain`) and the stack's own gains run otherwise.
     ``compare_exact`` (:data:`COMPARE_EXACT`: ``"all"`` or ``True``, ``"sampled"``,
     ``"off"`` or ``False``; default ``"sampled"`` for sampled ``dnn`` runs, else off)
-    solves the ticks' QPs exactly too and reports ``max_gap_to_exact`` over them (metrics ``gap_to_exact_ticks``, and ``gap_to_exact_s``, its time, beside ``wall_s``).
+    solves the ticks' QPs exactly too and reports ``max_gap_to_exact`` over them (metrics
+    ``gap_to_exact_ticks``, and ``gap_to_exact_s``, its time, beside ``wall_s``).
     ``progress(fraction)`` is called now and then. ``loop="auto"`` runs a sampled network
     run (the paper's or a neural solver's) as one compiled loop; ``loop="python"`` ticks
     :class:`Controller` and :class:`KinematicPlant` from Python (the two agree to
