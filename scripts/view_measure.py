@@ -50,11 +50,18 @@ def time_to_first_frame(b, run_dir: Path) -> tuple[float, float, float]:
     page = b.new_page(viewport=browser.VIEWPORT)
     t0 = time.monotonic()
     proc = subprocess.Popen([sys.executable, "-m", "stewart_dnn.cli", "view", str(run_dir),
-                             "--port", str(port)], stderr=subprocess.DEVNULL)
+                             "--port", str(port)], stderr=subprocess.PIPE, text=True)
     try:
+        assert proc.stderr is not None
+        url = ""
+        while " open " not in url:  # the page's URL (with its token), once it is served
+            url = proc.stderr.readline()
+            if not url and proc.poll() is not None:
+                raise RuntimeError("stewart-dnn view ended before serving")
+        url = url.split(" open ", 1)[1].split()[0]
         while True:  # the user's browser, reloading until the page is served
             try:
-                page.goto(f"http://127.0.0.1:{port}", timeout=5000)
+                page.goto(url, timeout=5000)
                 break
             except Exception:
                 if proc.poll() is not None or time.monotonic() - t0 > 120:
@@ -99,7 +106,7 @@ _READER = """
 import asyncio, sys, viser, websockets
 async def main():
     async with websockets.connect(sys.argv[1], subprotocols=[f"viser-v{viser.__version__}"],
-                                  max_size=None) as ws:
+                                  origin=sys.argv[2], max_size=None) as ws:
         n = 0
         async for _ in ws:
             n += 1
@@ -123,7 +130,7 @@ def live_jitter(b, seconds: float, rounds: int = 3, picture_path: Path | None = 
     server, live = serve_live("circle", port=0, block=False, process=kind == "process",
                               priority=priority or "auto")
     loop = live.loop
-    url = f"http://127.0.0.1:{server.get_port()}"
+    url = server.stewart_guard.url
     got: dict[str, list[np.ndarray]] = {"alone": [], "client": [], "browser": []}
     frames, wall = 0, 0.0
     try:
@@ -133,7 +140,8 @@ def live_jitter(b, seconds: float, rounds: int = 3, picture_path: Path | None = 
             time.sleep(seconds)
             got["alone"].append(loop.periods(k))
             reader = subprocess.Popen([sys.executable, "-c", _READER,
-                                       url.replace("http", "ws")])
+                                       url.replace("http", "ws", 1),
+                                       f"http://{server.stewart_guard.authority}"])
             try:
                 time.sleep(2.0)  # connected, the page's backlog sent
                 k = loop.ticks

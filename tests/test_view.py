@@ -220,7 +220,7 @@ def test_view_draws_the_platform_and_its_time_slider_moves_it(chromium, view_ser
     from stewart_dnn.view import browser
 
     server, view = view_server
-    tab = browser.open_page(chromium, f"http://127.0.0.1:{server.get_port()}")
+    tab = browser.open_page(chromium, server.stewart_guard.url)
     try:
         browser.dismiss_notices(tab)
         browser.wait_for_platform(tab)
@@ -275,7 +275,7 @@ def test_live_slider_reaches_the_controller_and_a_dragged_target_moves_the_platf
 
     server, live = live_server
     loop = live.loop
-    tab = browser.open_page(chromium, f"http://127.0.0.1:{server.get_port()}")
+    tab = browser.open_page(chromium, server.stewart_guard.url)
     try:
         browser.dismiss_notices(tab)
         browser.wait_for_platform(tab)
@@ -499,7 +499,7 @@ def test_view_draws_a_rotary_run(chromium, rotary_run):
 
     server, view = serve_run(rotary_run, port=0, block=False)
     try:
-        tab = browser.open_page(chromium, f"http://127.0.0.1:{server.get_port()}")
+        tab = browser.open_page(chromium, server.stewart_guard.url)
         try:
             browser.dismiss_notices(tab)
             browser.wait_for_platform(tab)

@@ -9,6 +9,16 @@ from typing import Any
 from .common import count, path_arg
 
 
+def host_arg(text: str) -> str:
+    """An argparse type: an address or a host name to serve on (``view.access.check_host``)."""
+    from ..view.access import check_host  # the standard library only
+
+    try:
+        return check_host(text, flag="")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix(": ")) from None
+
+
 def add_parsers(sub: Any) -> None:
     viw = sub.add_parser("view", help="a saved run (simulate --out DIR) in the browser: 3-D, "
                          "time slider, error / leg speed / status plots (the 'view' extra)")
@@ -16,8 +26,9 @@ def add_parsers(sub: Any) -> None:
                      help="a directory written by --out")
     viw.add_argument("--port", type=count(0, 65535), default=8080,
                      help="port of the page (default 8080; 0: a free one)")
-    viw.add_argument("--host", default="127.0.0.1",
-                     help="address to serve on (default 127.0.0.1; 0.0.0.0 for every one)")
+    viw.add_argument("--host", type=host_arg, default="127.0.0.1",
+                     help="address to serve on (default 127.0.0.1: this machine only; another "
+                         "one, e.g. 0.0.0.0 for every one: with a warning)")
     viw.set_defaults(func=_view)
 
     liv = sub.add_parser("live", help="the controller running live, steered from the browser: "
@@ -27,8 +38,9 @@ def add_parsers(sub: Any) -> None:
                      help="what the commands drive (default kinematic: ideal legs)")
     liv.add_argument("--port", type=count(0, 65535), default=8080,
                      help="port of the page (default 8080; 0: a free one)")
-    liv.add_argument("--host", default="127.0.0.1",
-                     help="address to serve on (default 127.0.0.1; 0.0.0.0 for every one)")
+    liv.add_argument("--host", type=host_arg, default="127.0.0.1",
+                     help="address to serve on (default 127.0.0.1: this machine only; another "
+                         "one, e.g. 0.0.0.0 for every one: with a warning)")
     liv.add_argument("--priority", choices=["auto", "realtime", "high", "normal"],
                      default="auto",
                      help="scheduling priority of the loop's own process (default auto: "
