@@ -78,6 +78,8 @@ def test_simulate_animate_writes_a_gif(tmp_path):
     ("garbage-series", "series.npz: corrupt"),
     ("short-series", "series.npz: corrupt"),
     ("garbage-metrics", "metrics.json: corrupt"),
+    ("bomb", "more than a saved run of"),
+    ("half-written", "half-written"),
 ])
 def test_bad_run_directories_are_clear_errors(run_dir, tmp_path, damage, match):
     d = tmp_path / "broken"
@@ -96,6 +98,15 @@ def test_bad_run_directories_are_clear_errors(run_dir, tmp_path, damage, match):
             np.savez(d / "series.npz", **series)
         elif damage == "garbage-metrics":
             (d / "metrics.json").write_text("{not json")
+        elif damage == "bomb":  # a small file declaring a member of 16 MB
+            with np.load(run_dir / "series.npz") as z:
+                series = {k: z[k] for k in z.files}
+            np.savez_compressed(d / "series.npz", **series, bomb=np.zeros(2 * 10**6))
+            assert (d / "series.npz").stat().st_size < 10**6
+        elif damage == "half-written":  # its writer killed between two of its files
+            from stewart_dnn.outputs import INCOMPLETE_NAME
+
+            (d / INCOMPLETE_NAME).write_text("being written by pid 1\n")
     with pytest.raises(StewartDnnError, match=match):
         load_run(d)
     p = run("animate", str(d), "-o", str(tmp_path / "x.gif"))

@@ -329,3 +329,85 @@ def test_ctrl_c_of_a_sweep_prints_no_worker_tracebacks(tmp_path):
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert err.rstrip().endswith(f"interrupted: finished cells are saved in {tmp_path / 's'}"
                                  "/parts; run again with --resume to continue")
+
+
+def _never_runs(monkeypatch):
+    """Make the runs and comparisons fail the test if a refused command starts them."""
+    import importlib
+
+    def boom(*a, **k):
+        raise AssertionError("the work started")
+
+    monkeypatch.setattr(importlib.import_module("stewart_dnn.run"), "simulate", boom)
+    monkeypatch.setattr(importlib.import_module("stewart_dnn.compare"), "run_compare", boom)
+    monkeypatch.setattr(importlib.import_module("stewart_dnn.animate"), "animate", boom)
+
+
+@pytest.mark.parametrize("make, match", [
+    ("file", "exists; add --overwrite"),
+    ("link", "is a symbolic link"),
+    ("fifo", "not a regular file"),
+])
+@pytest.mark.parametrize("args, flag", [
+    (["compare", "--quick", "--doc"], "--doc"),
+    (["simulate", "circle", "--animate"], "--animate"),
+    (["animate", "RUN", "-o"], "--output"),
+])
+def test_an_output_file_option_follows_the_rule_of_out(tmp_path, monkeypatch, capsys, args,
+                                                       flag, make, match):
+    _never_runs(monkeypatch)
+    target = tmp_path / "x.gif"
+    precious = tmp_path / "precious.txt"
+    precious.write_text("precious")
+    if make == "file":
+        target.write_text("old")
+    elif make == "link":
+        target.symlink_to(precious)
+    else:
+        os.mkfifo(target)
+    args = [str(tmp_path) if a == "RUN" else a for a in args]
+    assert cli.main([*args, str(target)]) == 2
+    err = capsys.readouterr().err
+    assert f"{flag} {target}" in err and match in err, err
+    assert precious.read_text() == "precious"
+    if make == "file":
+        assert target.read_text() == "old"
+
+
+def test_doc_checks_its_figure_too_and_overwrite_lets_it_replace(tmp_path, monkeypatch,
+                                                                 capsys):
+    _never_runs(monkeypatch)
+    os.mkfifo(tmp_path / "c-kkt.png")  # the figure beside the document
+    assert cli.main(["compare", "--quick", "--doc", str(tmp_path / "c.md")]) == 2
+    assert "c-kkt.png" in capsys.readouterr().err
+    (tmp_path / "c-kkt.png").unlink()
+    (tmp_path / "c.md").write_text("old")
+    with pytest.raises(AssertionError, match="the work started"):  # allowed: it starts
+        cli.main(["compare", "--quick", "--doc", str(tmp_path / "c.md"), "--overwrite"])
+
+
+def test_animate_refuses_a_half_written_run_and_overwrite_replaces(tmp_path, capsys):
+    from stewart_dnn.outputs import INCOMPLETE_NAME
+
+    d = tmp_path / "run"
+    assert cli.main(["simulate", "circle", "--mode", "sampled", "--duration", "0.05",
+                     "--compare-exact", "off", "--out", str(d)]) == 0
+    gif = tmp_path / "x.gif"
+    gif.write_text("old")
+    assert cli.main(["animate", str(d), "-o", str(gif), "--overwrite", "--fps", "2"]) == 0
+    assert gif.read_bytes()[:3] == b"GIF"
+    (d / INCOMPLETE_NAME).write_text("being written by pid 1\n")
+    capsys.readouterr()
+    assert cli.main(["animate", str(d), "-o", str(tmp_path / "y.gif")]) == 2
+    assert "half-written" in capsys.readouterr().err
+    assert not (tmp_path / "y.gif").exists()
+
+
+def test_sweep_budget_is_passed_to_the_spec(tmp_path, capsys):
+    pytest.importorskip("dask")
+    assert cli.main(["sweep", "gains", "--budget", "0.001", "--out", str(tmp_path / "s"),
+                     "--baseline", "0"]) == 2
+    assert "above the budget of 0.001 s" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+    with pytest.raises(SystemExit):
+        cli.main(["sweep", "gains", "--budget", "-1"])

@@ -39,12 +39,12 @@ import numpy as np
 
 from .errors import Interrupted, StewartDnnError
 from .geometry import Geometry
-from .outputs import atomic_path, write_bytes
+from .outputs import OutputError, atomic_path, check_complete, write_bytes
 from .pose import paper_euler_matrix
 from .result import TOOL_FILE, tool_frame
 
 __all__ = ["RunData", "load_run", "frame_indices", "animate", "check_output", "RENDERERS",
-           "tool_frame", "TOOL_FILE"]
+           "tool_frame", "TOOL_FILE", "check_series_size"]
 
 RENDERERS = ("matplotlib", "mujoco")
 _NEEDED = ("t", "p", "p_d", "theta", "r", "tau")
@@ -79,6 +79,11 @@ def load_run(run_dir: str | Path) -> RunData:
         if not f.is_file():
             raise StewartDnnError(f"{d}: not a saved run ({f.name} is missing)")
     try:
+        check_complete(d)
+    except OutputError as exc:
+        raise StewartDnnError(str(exc)) from None
+    check_series_size(npz)
+    try:
         summary = json.loads(meta.read_text())
         eta = float(summary["eta"])
         name = str(summary["scenario"])
@@ -107,6 +112,31 @@ def load_run(run_dir: str | Path) -> RunData:
              + ("" if plant == "kinematic" else f"-{plant}"))
     return RunData(series, geometry, eta, title, plant, summary.get("plant_options") or {},
                    _load_tool(d / TOOL_FILE))
+
+
+def check_series_size(npz: Path) -> None:
+    """Refuse, before reading any of it, a ``series.npz`` whose members declare more bytes
+    than a saved run of its samples can hold: at most ``min(n, MAX_SERIES_TICKS) ×
+    SERIES_BYTES_PER_TICK`` for ``n`` samples (the length its ``t`` declares), the memory
+    budget of a run's series; a small file declaring a huge member (a decompression bomb)
+    costs nothing but this look at its directory."""
+    import zipfile
+
+    from .scenario.budgets import MAX_SERIES_TICKS, SERIES_BYTES_PER_TICK
+
+    try:
+        with zipfile.ZipFile(npz) as zf:
+            infos = zf.infolist()
+    except (OSError, zipfile.BadZipFile, ValueError) as exc:
+        raise StewartDnnError(f"{npz}: corrupt ({type(exc).__name__}: {exc})") from None
+    samples = max((i.file_size for i in infos if i.filename == "t.npy"), default=0) // 8
+    bound = min(samples, MAX_SERIES_TICKS) * SERIES_BYTES_PER_TICK + 256 * len(infos)
+    declared = sum(i.file_size for i in infos)
+    if declared > bound:
+        raise StewartDnnError(
+            f"{npz}: its members declare {declared} bytes, more than a saved run of "
+            f"{samples} samples holds (at most {bound}: MAX_SERIES_TICKS × "
+            "SERIES_BYTES_PER_TICK); refusing to read it")
 
 
 def _load_tool(f: Path) -> tuple[np.ndarray, np.ndarray] | None:

@@ -11,7 +11,6 @@ import argparse
 import contextlib
 import math
 import sys
-import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
@@ -143,23 +142,13 @@ def out_dir(args: argparse.Namespace) -> Any:
                             command=args.command_line)
 
 
-def output_file(path: str, flag: str) -> None:
-    """Make sure the file ``path`` can be written, before any work: its directory exists
-    and takes a probe file, and ``path`` itself is not a directory."""
-    from ..outputs import os_error_message
+def output_file(path: str, flag: str, overwrite: bool = False) -> None:
+    """Make sure the file ``path`` can be written, before any work, under the rule of
+    ``--out`` (:func:`stewart_dnn.outputs.check_output_file`: not a link, a special file
+    or a directory; an existing file only with ``--overwrite``; its directory writable)."""
+    from ..outputs import check_output_file
 
-    p = Path(path)
-    try:
-        if p.is_dir():
-            raise ValueError(f"{flag} {path}: is a directory")
-        parent = p.parent
-        if not parent.is_dir():
-            raise ValueError(f"{flag} {path}: no such directory {str(parent)!r}")
-        with tempfile.TemporaryFile(dir=parent):
-            pass
-    except OSError as exc:
-        raise ValueError(f"{flag} {path}: cannot write there ({os_error_message(exc)})") \
-            from None
+    check_output_file(path, flag, overwrite=overwrite)
 
 
 def progress_printer(label: str, enabled: bool) -> Callable[[float], None] | None:

@@ -19,9 +19,10 @@ def add_parsers(sub: Any) -> None:
     cmp_.add_argument("--out", type=path_arg, help="also write compare.md, compare.json and "
                       "kkt.png into this directory (a new or empty one, unless --overwrite)")
     cmp_.add_argument("--overwrite", action="store_true",
-                      help="write into an existing, non-empty --out")
+                      help="write into an existing, non-empty --out, and over an existing "
+                      "--doc and its figure")
     cmp_.add_argument("--doc", type=path_arg, help="write the document (e.g. docs/compare.md) "
-                      "and its figure beside it")
+                      "and its figure (NAME-kkt.png) beside it (new files, unless --overwrite)")
     cmp_.add_argument("--json", action="store_true", help="print one JSON object")
     cmp_.add_argument("--quick", action="store_true",
                       help="0.1-s runs, σ up to 1e4, 10⁴ steps of convergence (a check)")
@@ -33,7 +34,9 @@ def _compare(args: argparse.Namespace) -> int:
     from ..outputs import write_text
 
     if args.doc is not None:
-        output_file(args.doc, "--doc")
+        output_file(args.doc, "--doc", args.overwrite)
+        doc = Path(args.doc)
+        output_file(str(doc.with_name(doc.stem + "-kkt.png")), "--doc", args.overwrite)
     with out_dir(args) as out:
         r = run_compare(args.scenarios, quick=args.quick, log=log_to_stderr(args.json))
         figure = None

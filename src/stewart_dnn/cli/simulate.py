@@ -49,7 +49,7 @@ def add_parsers(sub: Any) -> None:
                      "(a new or empty one, unless --overwrite)")
     sim.add_argument("--overwrite", action="store_true",
                      help="write into an existing, non-empty --out (its files of the same "
-                     "names are replaced)")
+                     "names are replaced), and over an existing --animate file")
     sim.add_argument("--animate", type=path_arg, metavar="FILE", help="also write a 3-D "
                      "animation (.gif, or .mp4 with ffmpeg)")
     sim.add_argument("--compare-exact", choices=["all", "sampled", "off"],
@@ -73,7 +73,10 @@ def add_parsers(sub: Any) -> None:
     ani.add_argument("run_dir", type=path_arg, metavar="RUN_DIR",
                      help="a directory written by --out")
     ani.add_argument("-o", "--output", type=path_arg, default="run.gif",
-                     help="output file, .gif or .mp4 (needs ffmpeg); default run.gif")
+                     help="output file, .gif or .mp4 (needs ffmpeg); default run.gif (a new "
+                     "file, unless --overwrite)")
+    ani.add_argument("--overwrite", action="store_true",
+                     help="replace an existing --output file")
     ani.add_argument("--renderer", choices=["matplotlib", "mujoco"], default="matplotlib",
                      help="matplotlib (everywhere) or MuJoCo's offscreen renderer "
                      "(EGL/OSMesa; MUJOCO_GL chooses)")
@@ -95,7 +98,7 @@ def _simulate(args: argparse.Namespace) -> int:
         from ..animate import check_output
 
         check_output(args.animate)
-        output_file(args.animate, "--animate")
+        output_file(args.animate, "--animate", args.overwrite)
     with out_dir(args) as out:  # locked until the run's files are written
         return _simulate_into(args, sc, out)
 
@@ -193,7 +196,7 @@ def _animate(args: argparse.Namespace) -> int:
     from ..errors import Interrupted
 
     check_output(args.output)
-    output_file(args.output, "--output")
+    output_file(args.output, "--output", args.overwrite)
     try:
         n = animate(args.run_dir, args.output, renderer=args.renderer, fps=args.fps,
                     every=args.every)

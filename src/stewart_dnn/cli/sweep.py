@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from .common import path_arg, print_json
+from .common import path_arg, positive, print_json
 
 
 def add_parsers(sub: Any) -> None:
@@ -22,6 +22,9 @@ def add_parsers(sub: Any) -> None:
     swp.add_argument("--chunk", type=int, metavar="N", help="cells per task")
     swp.add_argument("--resume", action="store_true",
                      help="continue an interrupted sweep in --out, skipping finished cells")
+    swp.add_argument("--budget", type=positive, metavar="SECONDS",
+                     help="the estimated cost a sweep may have before it is refused (default: "
+                     "the package's TIME_BUDGET_S, an hour on BUDGET_CORES cores)")
     swp.add_argument("--baseline", type=int, default=8, metavar="N",
                      help="cells also run in a plain loop over simulate, for the throughput "
                      "comparison (default 8; 0: none)")
@@ -43,7 +46,8 @@ def _sweep(args: argparse.Namespace) -> int:
             raise SweepError(f"{opt}: expected an integer ≥ {least}, got {v}")
     check_workers(args.workers, "--workers")
     require_extra()
-    spec = load_spec(args.spec)  # the file and every cell are checked before any work
+    # the file, every cell and the cost are checked before any work
+    spec = load_spec(args.spec) if args.budget is None else load_spec(args.spec, args.budget)
     if args.workers is not None and (args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")):
         raise SweepError("--workers: sizes the local cluster; a running cluster has its own")
     out = args.out or f"sweep-{spec.name}"
