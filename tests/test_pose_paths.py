@@ -19,8 +19,9 @@ RNG = np.random.default_rng(7)
 
 
 def _samples(n=9, T=2.0):
-    t = np.sort(RNG.uniform(0, T, n))
-    t[0] = 0.0
+    # uneven times, none much closer than the others (knots bunched together make the
+    # spline swing far from its samples: refused, test_a_swinging_spline_is_refused)
+    t = np.concatenate([[0.0], np.cumsum(RNG.uniform(0.5, 1.5, n - 1))]) * T / n
     p = RNG.normal(size=(n, 3)) * 0.05 + [0, 0, 1.0]
     rot = Rotation.from_rotvec(RNG.normal(size=(n, 3)) * 0.3)
     return t, p, rot
@@ -173,3 +174,57 @@ def test_csv_with_quaternions_or_degrees(tmp_path):
 def test_bad_csv_is_refused_naming_line_and_column(tmp_path, text, match):
     with pytest.raises(ValueError, match=match):
         PoseSamples.from_csv(_write(tmp_path, text))
+
+
+def _csv(tmp_path, rows: str, name: str = "p.csv"):
+    f = tmp_path / name
+    f.write_text("t,x,y,z,qx,qy,qz,qw\n" + rows)
+    return f
+
+
+def test_a_swinging_spline_is_refused_naming_file_and_line(tmp_path):
+    # knots at 0, 1e-12 s and 1 s: the spline reaches 2.5e9 m
+    f = _csv(tmp_path, "0,0,0,1,0,0,0,1\n1e-12,0.01,0,1,0,0,0,1\n1,0.02,0,1,0,0,0,1\n")
+    with pytest.raises(ValueError, match=rf"^{f}, line 3: the spline .* leaves the samples' "
+                       r"bounding box by 2.5e\+09 m"):
+        PoseSamples.from_csv(f)
+    with pytest.raises(ValueError, match="positions: sample 1: the spline"):
+        PoseSamples([0, 1e-12, 1], [[0, 0, 1], [0.01, 0, 1], [0.02, 0, 1]], np.eye(3)[None]
+                    .repeat(3, 0))
+
+
+@pytest.mark.parametrize("rows, match", [
+    ("0,0,0,1,0,0,0,1\n1e-300,1e300,0,1,0,0,0,1\n1,0.02,0,1,0,0,0,1\n",
+     "line 3: the spline to it is not finite"),
+    ("0,0,0,1,0,0,0,1\n1e-300,0,0,1,0,0,1,0\n1,0.02,0,1,0,0,0,1\n",
+     "line 3: the rotation spline to it is not finite"),
+])
+def test_scipys_failures_are_said_with_file_and_line(tmp_path, rows, match):
+    f = _csv(tmp_path, rows)
+    with pytest.raises(ValueError, match=match) as exc:
+        PoseSamples.from_csv(f)
+    assert str(exc.value).startswith(str(f))
+    assert "dydx" not in str(exc.value) and "infs or NaNs" not in str(exc.value)
+
+
+def test_a_header_line_is_not_echoed(tmp_path):
+    secret = "root:x:0:0:root:/root:/bin/bash"
+    f = tmp_path / "passwd"
+    f.write_text(secret + "\n")
+    with pytest.raises(ValueError) as exc:
+        PoseSamples.from_csv(f)
+    assert secret not in str(exc.value) and "line 1" in str(exc.value)
+    f.write_text(f"t,x,y,z,qx,qy,qz,qw,{secret}\n")
+    with pytest.raises(ValueError, match="unknown column") as exc:
+        PoseSamples.from_csv(f)
+    assert secret not in str(exc.value)
+
+
+def test_a_fifo_or_a_device_as_csv_is_not_a_regular_file(tmp_path):
+    import os
+
+    fifo = tmp_path / "fifo.csv"
+    os.mkfifo(fifo)
+    for f in (fifo, "/dev/zero"):
+        with pytest.raises(ValueError, match="not a regular file"):
+            PoseSamples.from_csv(f)

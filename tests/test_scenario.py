@@ -248,3 +248,43 @@ def test_the_controller_of_a_scenario_is_its_sampled_run_s():
     ref = sc.with_overrides(polish=False).controller(exact=True)
     assert (ref.solver, ref.options.safety.rho, ref.options.safety.cond_threshold) == (
         "exact", RHO, 0.0)
+
+
+def _seat(tmp_path, old: str = "", new: str = "", csv: str | None = None):
+    from stewart_dnn import Scenario
+
+    root = resources.files("stewart_dnn.scenarios")
+    text = root.joinpath("motion_seat.toml").read_text().replace(old, new)
+    (tmp_path / "s.toml").write_text(text)
+    if csv is None:
+        (tmp_path / "motion_seat.csv").write_text(root.joinpath("motion_seat.csv").read_text())
+    elif csv != "fifo":
+        (tmp_path / "motion_seat.csv").write_text(csv)
+    return lambda: Scenario.load(tmp_path / "s.toml")
+
+
+def test_a_task_gain_at_or_beyond_twice_the_rate_is_refused(tmp_path):
+    from stewart_dnn.errors import ScenarioError
+
+    _seat(tmp_path, "gain = 20.0 ", "gain = 1999.0 ")()  # below 2·rate: fine
+    with pytest.raises(ScenarioError, match=r"tasks\[0\]\.gain: K = 2000 1/s at 1000 Hz .*"
+                       r"need K < 2·rate = 2000 1/s"):
+        _seat(tmp_path, "gain = 20.0 ", "gain = 2000.0 ")()
+    with pytest.raises(ScenarioError, match=r"tasks\[0\]\.rotation_gain: K = 5000"):
+        _seat(tmp_path, "rotation_gain = 20.0", "rotation_gain = 5000.0")()
+
+
+def test_a_scenarios_csv_that_is_a_fifo_or_swings_is_refused_with_its_line(tmp_path):
+    import os
+
+    from stewart_dnn.errors import ScenarioError
+
+    load = _seat(tmp_path, csv="fifo")
+    os.mkfifo(tmp_path / "motion_seat.csv")
+    with pytest.raises(ScenarioError, match="tasks.*file: .* is not a regular file"):
+        load()
+    (tmp_path / "motion_seat.csv").unlink()
+    load = _seat(tmp_path, csv="t,x,y,z,roll_deg,pitch_deg,yaw_deg\n0,0,0,1,0,0,0\n"
+                 "1e-12,0.01,0,1,0,0,0\n2,0.02,0,1,0,0,0\n")
+    with pytest.raises(ScenarioError, match=r"motion_seat.csv, line 3: the spline"):
+        load()

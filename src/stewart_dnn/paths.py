@@ -38,12 +38,76 @@ from .pose import as_rotation_matrix
 from .trajectories import Trajectory, as_times
 
 __all__ = ["RotationPath", "FixedRotation", "SineRotation", "RotationSamples", "Point",
-           "PosePath", "PoseSamples", "ROTATION_METHODS", "path_code", "rotation_code"]
+           "PosePath", "PoseSamples", "ROTATION_METHODS", "path_code", "rotation_code",
+           "SampleError", "MAX_OVERSHOOT"]
 
 #: How :class:`RotationSamples` interpolates between its knots: ``"cubic"``, the C² spline in
 #: so(3) of scipy's ``RotationSpline`` (continuous angular velocity); ``"slerp"``, constant
 #: angular velocity on each interval (the angular velocity jumps at the knots).
 ROTATION_METHODS = ("cubic", "slerp")
+#: How far a :class:`PoseSamples` spline may leave its samples' bounding box, in multiples of
+#: the box's size (its largest side): beyond it the samples are refused.
+MAX_OVERSHOOT = 10.0
+
+
+class SampleError(ValueError):
+    """A sampled path refused at one of its samples (:attr:`sample`, its index), so that a
+    reader of a file can name that sample's line (:meth:`PoseSamples.from_csv`)."""
+
+    def __init__(self, key: str, sample: int, what: str) -> None:
+        super().__init__(f"{key}: sample {sample}: {what}")
+        self.sample, self.what = sample, what
+
+
+def _first_steep(t: np.ndarray, values: np.ndarray) -> int:
+    """The first sample whose step from the one before is no finite rate (else 1)."""
+    with np.errstate(all="ignore"):
+        rates = np.diff(values, axis=0) / np.diff(t)[:, None]
+    bad = np.flatnonzero(~np.all(np.isfinite(rates), axis=1))
+    return int(bad[0]) + 1 if bad.size else 1
+
+
+def _cubic_ranges(t: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The least and largest value of each piece of a piecewise cubic (scipy's ``c``, (4,
+    n − 1, 3): ``c0 s³ + c1 s² + c2 s + c3`` for ``s`` in ``[0, h]``), per axis: at the ends
+    and where its derivative vanishes inside."""
+    a, b, cc, d = c
+    h = np.diff(t)[:, None]
+    with np.errstate(all="ignore"):
+        A, B = 3.0 * a, 2.0 * b
+        sq = np.sqrt(np.maximum(B * B - 4.0 * A * cc, 0.0))
+        q = -0.5 * (B + np.where(B < 0, -sq, sq))  # the roots without cancellation
+        roots = [q / A, cc / q]
+        s = np.stack([np.zeros_like(a), np.broadcast_to(h, a.shape),
+                      *(np.clip(np.nan_to_num(r, nan=0.0), 0.0, h) for r in roots)])
+        vals = ((a * s + b) * s + cc) * s + d
+    return vals.min(axis=0), vals.max(axis=0)
+
+
+def _check_spline(t: np.ndarray, p: np.ndarray, c: np.ndarray, key: str) -> None:
+    """Refuse a position spline that leaves the samples' bounding box by more than
+    MAX_OVERSHOOT times its size, naming the sample its piece starts at: knots too close in
+    time for those around them make it swing far (samples at 0, 10⁻¹² s and 1 s put it
+    10⁹ m away)."""
+    if not np.all(np.isfinite(c)):
+        raise SampleError(key, _first_steep(t, p), "the spline to it is not finite (the "
+                          "step is too steep for its time)")
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    size = max(float(np.max(hi - lo)), 1e-9 * (1.0 + float(np.max(np.abs(p)))))
+    vmin, vmax = _cubic_ranges(t, c)
+    over = np.maximum(vmax - hi, lo - vmin).max(axis=1)
+    bad = np.flatnonzero(~(over <= MAX_OVERSHOOT * size))
+    if bad.size:
+        i = int(bad[0])
+        raise SampleError(key, i, f"the spline from it to the next sample leaves the samples' "
+                          f"bounding box by {over[i]:.3g} m, more than {MAX_OVERSHOOT:g} × its "
+                          f"size {size:.3g} m "
+                          "(samples too close in time for those around them?)")
+
+
+def _shown(text: str, most: int = 20) -> str:
+    """``text`` quoted for an error, shortened (a file that is no CSV is not echoed)."""
+    return repr(text if len(text) <= most else text[:most] + "…")
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -132,13 +196,21 @@ class RotationSamples(RotationPath):
         ts = _sample_times(t)
         rot = _rotations(rotations, ts.size, "rotations")
         n = ts.size
-        if method == "cubic":
-            spline = RotationSpline(ts, rot)
-            c = np.asarray(spline.interpolator.c)  # (4, n − 1, 3)
-        else:
-            steps = (rot[:-1].inv() * rot[1:]).as_rotvec()
-            c = np.zeros((4, n - 1, 3))
-            c[2] = steps / np.diff(ts)[:, None]
+        steps = (rot[:-1].inv() * rot[1:]).as_rotvec()
+        try:
+            with np.errstate(all="ignore"):
+                if method == "cubic":
+                    c = np.asarray(RotationSpline(ts, rot).interpolator.c)  # (4, n − 1, 3)
+                else:
+                    c = np.zeros((4, n - 1, 3))
+                    c[2] = steps / np.diff(ts)[:, None]
+        except ValueError:  # scipy's words name no sample
+            c = np.full((4, n - 1, 3), np.nan)
+        if not np.all(np.isfinite(c)):
+            raise SampleError("rotations", _first_steep(ts, np.vstack([np.zeros(3),
+                                                                       np.cumsum(steps, 0)])),
+                              "the rotation spline to it is not finite (the turn is too "
+                              "fast for its time)")
         Ri = rot[:-1].as_matrix()
         self.t, self.method = _readonly(ts), method
         self._code = _readonly(np.concatenate([[ROT_SPLINE, n], ts, Ri.ravel(), c.ravel()]))
@@ -163,12 +235,6 @@ def _position_eval(code: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndar
     v = np.empty((len(t), 3))
     position_path_eval_into(code, t, p, v)
     return p, v
-
-
-def spline_code(t: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """The PATH_SPLINE code of the not-a-knot cubic spline through ``p`` (n, 3) at ``t``."""
-    c = CubicSpline(t, p, axis=0).c  # (4, n − 1, 3)
-    return _readonly(np.concatenate([[PATH_SPLINE, t.size], t, c.ravel()]))
 
 
 class PosePath(Trajectory):
@@ -221,7 +287,13 @@ class PoseSamples(PosePath):
             raise ValueError(f"positions: sample {bad} has NaN or infinite entries")
         self.t = _readonly(ts)
         self.positions = _readonly(p)
-        self._code = spline_code(ts, p)
+        try:
+            with np.errstate(all="ignore"):
+                c = CubicSpline(ts, p, axis=0).c  # (4, n − 1, 3)
+        except ValueError:  # scipy's words name no sample
+            c = np.full((4, ts.size - 1, 3), np.nan)
+        _check_spline(ts, p, c, "positions")
+        self._code = _readonly(np.concatenate([[PATH_SPLINE, ts.size], ts, c.ravel()]))
         super().__init__(_Spline(self._code), RotationSamples(ts, rotations, rotation_method))
 
     @classmethod
@@ -249,11 +321,11 @@ class PoseSamples(PosePath):
             missing = [c for c in ["t", "x", "y", "z"] if c not in names]
             what = f"missing {', '.join(missing)}" if missing else \
                 "no rotation columns (qx, qy, qz, qw or roll_deg, pitch_deg, yaw_deg)"
-            raise ValueError(f"{where}, line {hline}: header {names}: {what}")
+            raise ValueError(f"{where}, line {hline}: the header row: {what}")
         unknown = [c for c in names if c not in cols]
         if unknown:
-            raise ValueError(f"{where}, line {hline}: unknown column {unknown[0]!r} (the "
-                             f"columns are {', '.join(cols)})")
+            raise ValueError(f"{where}, line {hline}: unknown column {_shown(unknown[0])} "
+                             f"(the columns are {', '.join(cols)})")
         index = [names.index(c) for c in cols]
         data = np.empty((len(rows) - 1, len(cols)))
         for r, (line_no, line) in enumerate(rows[1:]):
@@ -266,7 +338,7 @@ class PoseSamples(PosePath):
                     val = float(fields[j])
                 except ValueError:
                     raise ValueError(f"{where}, line {line_no}, column {c!r}: expected a "
-                                     f"number, got {fields[j].strip()!r}") from None
+                                     f"number, got {_shown(fields[j].strip())}") from None
                 if not np.isfinite(val):
                     raise ValueError(f"{where}, line {line_no}, column {c!r}: {val} is not "
                                      "a finite number")
@@ -290,7 +362,12 @@ class PoseSamples(PosePath):
             rot = Rotation.from_quat(quats / norms[:, None])
         else:
             rot = Rotation.from_euler("xyz", data[:, 4:7], degrees=True)
-        return cls(data[:, 0], data[:, 1:4], rot, rotation_method)
+        try:
+            return cls(data[:, 0], data[:, 1:4], rot, rotation_method)
+        except SampleError as exc:
+            raise ValueError(f"{where}, line {lines[exc.sample]}: {exc.what}") from None
+        except ValueError as exc:
+            raise ValueError(f"{where}, lines {lines[0]}-{lines[-1]}: {exc}") from None
 
 
 class _Spline(Trajectory):

@@ -294,6 +294,13 @@ class Scenario:
                 f"controller.orientation_gain: k = {self.orientation_gain:g} 1/s at "
                 f"{self.rate:g} Hz would make the sampled rotation feedback diverge; need "
                 f"k < 2·rate = {2 * self.rate:g} 1/s")
+        for i, task in enumerate(self.tasks if self.mode == "sampled" else ()):
+            for name, k in task.gains.items():
+                if k >= 2 * self.rate:
+                    raise ScenarioError(
+                        f"tasks[{i}].{name}: K = {k:g} 1/s at {self.rate:g} Hz makes the "
+                        f"sampled feedback e ← (1 − K/rate) e diverge; need K < 2·rate = "
+                        f"{2 * self.rate:g} 1/s")
         if self.cond_threshold < 1:
             raise ScenarioError(f"controller.cond_threshold: {self.cond_threshold:g} is below 1 "
                                 "(a condition number is at least 1)")

@@ -129,8 +129,10 @@ def _data_file(name: str, key: str, base: Path | None) -> Path:
     if not path.is_absolute():
         root = base if base is not None else Path(str(resources.files("stewart_dnn.scenarios")))
         path = root / path
-    if not path.is_file():
+    if not path.exists():
         raise ScenarioError(f"{key}: no such file {str(path)!r}")
+    if not path.is_file():
+        raise ScenarioError(f"{key}: {str(path)!r} is not a regular file")
     return path
 
 
