@@ -27,7 +27,20 @@ Targets (hypothesis generates the inputs; ``--n`` is split across them):
   for 60 ticks: its error and positions divided by ``s`` must be those at ``s = 1`` (to 1e-9
   of the error or 1e-12 of the rig's size; 1e-9 of the rig's size), its network steps and
   tick statuses the same —
-  else a *wrong* answer (one given silently).
+  else a *wrong* answer (one given silently);
+* ``paths``: ``PoseSamples.from_csv`` on generated CSV files (2-6 samples, times with
+  spacings from 1e-300 to 1 s, positions from 1e-3 to 1e300 m, sometimes a header line that
+  is no CSV's): an accepted file's spline, evaluated at 200 points of each piece, must stay
+  within ``MAX_OVERSHOOT`` × the samples' box (else *wrong*); a refusal must name the file,
+  and never echo a header field longer than 20 characters;
+* ``files``: an output-file option (``compare --doc``, ``animate -o``, ``simulate
+  --animate``) naming a symbolic link, a FIFO, a directory, an existing or a new file, with
+  or without ``--overwrite``; and ``load_run`` of a run whose ``series.npz`` declares a
+  random number of bytes (a decompression bomb) or is marked half-written: a refusal or an
+  acceptance other than the rule's is *wrong*, and a link's target must keep its bytes;
+* ``pages``: HTTP and websocket requests to a ``view`` server on 127.0.0.1 with random
+  ``Host``, ``Origin`` and token (in the query, a cookie, or none): served exactly when all
+  three are the page's (else *wrong*).
 
 An input passes when it returns normally (and its result holds no NaN/inf: scenario fields,
 geometry, solution arrays, CLI JSON) or raises ``StewartDnnError`` / ``ValueError`` with a
@@ -781,6 +794,227 @@ def fuzz_scaled(n: int, seed0: int) -> None:
     drive("scaled", scaled_input(), run_scaled, n, seed0)
 
 
+# --------------------------------------------------------------------------- files and pages
+_JUNK = st.text(st.characters(blacklist_categories=("Cs",), blacklist_characters="\n\r"),
+                min_size=21, max_size=60)
+
+
+@st.composite
+def csv_input(draw):
+    n = draw(st.integers(2, 6))
+    gaps = draw(st.lists(st.sampled_from([1e-300, 1e-12, 1e-6, 1e-3, 0.1, 1.0]),
+                         min_size=n - 1, max_size=n - 1))
+    t = np.concatenate([[0.0], np.cumsum(gaps)])
+    scale = draw(st.sampled_from([1e-3, 1.0, 1e3, 1e300]))
+    p = np.array(draw(st.lists(st.lists(st.floats(-1, 1), min_size=3, max_size=3),
+                               min_size=n, max_size=n))) * scale
+    yaw = draw(st.lists(st.floats(-180, 180), min_size=n, max_size=n))
+    junk = draw(st.one_of(st.none(), _JUNK))
+    return t.tolist(), p.tolist(), yaw, junk
+
+
+def run_paths(spec, tmp: Path) -> bool:
+    from stewart_dnn.paths import MAX_OVERSHOOT, PoseSamples
+
+    t, p, yaw, junk = spec
+    f = tmp / "poses.csv"
+    header = "t,x,y,z,roll_deg,pitch_deg,yaw_deg" + (f",{junk}" if junk else "")
+    rows = [f"{a!r},{b[0]!r},{b[1]!r},{b[2]!r},0,0,{c!r}" + (",0" if junk else "")
+            for a, b, c in zip(t, p, yaw, strict=True)]
+    f.write_text("\n".join([header, *rows]) + "\n")
+    try:
+        path = PoseSamples.from_csv(f)
+    except ValueError as exc:
+        msg = str(exc)
+        if not msg.startswith(str(f)):
+            raise Wrong(f"a refusal without its file: {msg[:200]}") from None
+        if junk and junk.strip() in msg:
+            raise Wrong("the header was echoed") from None
+        raise
+    ts = np.asarray(t)
+    q = np.concatenate([np.linspace(a, b, 200) for a, b in zip(ts[:-1], ts[1:], strict=True)])
+    P, _ = path(q)
+    pts = np.asarray(p)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    size = max(float(np.max(hi - lo)), 1e-9 * (1.0 + float(np.max(np.abs(pts)))))
+    over = float(np.max(np.maximum(P - hi, lo - P)))
+    if not over <= MAX_OVERSHOOT * size * (1 + 1e-9):
+        raise Wrong(f"an accepted spline leaves its samples' box by {over:.3g} (size {size:.3g})")
+    return _finite(P)
+
+
+def fuzz_paths(n: int, seed0: int, tmp: Path) -> None:
+    d = tmp / "paths"
+    d.mkdir()
+    drive("paths", csv_input(), lambda x: run_paths(x, d), n, seed0)
+
+
+_OPTIONS = (["compare", "--quick", "--doc"], ["simulate", "circle", "--animate"],
+            ["animate", "RUN", "-o"])
+
+
+def files_input():
+    return st.one_of(
+        st.tuples(st.just("option"), st.integers(0, len(_OPTIONS) - 1),
+                  st.sampled_from(["new", "file", "link", "fifo", "dir"]), st.booleans()),
+        st.tuples(st.just("bomb"), st.integers(0, 2 * 10**6), st.booleans()))
+
+
+def run_files(spec, tmp: Path, run_dir: Path) -> bool:
+    import os
+    import shutil
+
+    from stewart_dnn import outputs
+    from stewart_dnn.animate import load_run
+
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir()
+    if spec[0] == "bomb":
+        _, extra, half = spec
+        d = tmp / "run"
+        shutil.copytree(run_dir, d)
+        with np.load(run_dir / "series.npz") as z:
+            series = {k: z[k] for k in z.files}
+        np.savez_compressed(d / "series.npz", **series, extra=np.zeros(extra))
+        if half:
+            (d / outputs.INCOMPLETE_NAME).write_text("x\n")
+        samples = len(series["t"])
+        declared = sum(v.nbytes + 128 for v in series.values()) + 8 * extra + 128
+        refuse = half or declared > samples * 1000 + 256 * (len(series) + 1) + 200 * 8
+        try:
+            load_run(d)
+        except StewartDnnError:
+            if not refuse and declared < samples * 1000:
+                raise Wrong(f"a run of {samples} samples declaring {declared} B refused") \
+                    from None
+            raise
+        if refuse and (half or declared > samples * 2000):
+            raise Wrong(f"accepted: half-written {half}, {declared} B for {samples} samples")
+        return True
+    _, k, kind, overwrite = spec
+    target, precious = tmp / "x.gif", tmp / "precious"
+    precious.write_text("precious")
+    if kind == "file":
+        target.write_text("old")
+    elif kind == "link":
+        target.symlink_to(precious)
+    elif kind == "fifo":
+        os.mkfifo(target)
+    elif kind == "dir":
+        target.mkdir()
+    args = [str(run_dir) if a == "RUN" else a for a in _OPTIONS[k]]
+    args += [str(target)] + (["--overwrite"] if overwrite else [])
+    allowed = kind == "new" or (kind == "file" and overwrite)
+    with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            code = cli.main(args)
+        except Reached:
+            code = None
+    if precious.read_text() != "precious":
+        raise Wrong(f"{' '.join(args)} wrote through a link")
+    if allowed != (code is None):
+        raise Wrong(f"{' '.join(args)}: exit {code}, {'allowed' if allowed else 'refused'} "
+                    "by the rule")
+    if code is not None:
+        raise ValueError(f"refused (exit {code})")
+    return True
+
+
+def fuzz_files(n: int, seed0: int, tmp: Path) -> None:
+    import stewart_dnn.animate as animate_mod
+    import stewart_dnn.compare as compare_mod
+
+    run_dir = tmp / "saved-run"
+    sim_mod.simulate("circle", mode="sampled", duration=0.05, compare_exact="off").save(run_dir)
+
+    def reached(*a, **k):
+        raise Reached
+
+    old = (compare_mod.run_compare, animate_mod.animate)
+    compare_mod.run_compare = animate_mod.animate = reached
+    try:
+        drive("files", files_input(), lambda x: run_files(x, tmp / "files", run_dir), n, seed0)
+    finally:
+        compare_mod.run_compare, animate_mod.animate = old
+
+
+def page_input():
+    host = st.sampled_from(["own", "foreign", "localhost", "junk", "none"])
+    origin = st.sampled_from(["own", "foreign", "none", "junk", "https"])
+    token = st.sampled_from(["right", "wrong", "none", "cookie", "bad-cookie"])
+    return st.tuples(host, origin, token, st.booleans())
+
+
+def run_page(spec, server) -> bool:
+    import http.client
+
+    import viser
+    from websockets.exceptions import InvalidStatus, WebSocketException
+    from websockets.sync.client import connect
+
+    g = server.stewart_guard
+    host_k, origin_k, token_k, websocket = spec
+    if websocket and host_k == "none":  # the client always sends its own Host
+        host_k = "own"
+    hosts = {"own": g.authority, "foreign": f"evil.example:{g.port}",
+             "localhost": f"localhost:{g.port}", "junk": "a b\x7f", "none": None}
+    origins = {"own": f"http://{g.authority}", "foreign": "http://evil.example",
+               "none": None, "junk": "::", "https": f"https://{g.authority}"}
+    headers: dict[str, str] = {}
+    path = "/"
+    if token_k in ("right", "wrong"):
+        path = f"/?token={g.token if token_k == 'right' else g.token[:-1] + 'x'}"
+    elif token_k in ("cookie", "bad-cookie"):
+        headers["Cookie"] = f"{g.cookie}={g.token if token_k == 'cookie' else 'nope'}"
+    served_ok = (host_k == "own" and token_k in ("right", "cookie")
+                 and (origin_k == "own" or (origin_k == "none" and not websocket)))
+    if websocket:
+        if hosts[host_k] is not None and host_k != "own":
+            headers["Host"] = str(hosts[host_k])
+        try:
+            with connect(f"ws://{g.authority}{path}", origin=origins[origin_k],
+                         additional_headers=headers, open_timeout=20,
+                         subprotocols=[f"viser-v{viser.__version__}"]) as c:
+                c.recv(timeout=20)
+            status = 101
+        except InvalidStatus as exc:
+            status = exc.response.status_code
+        except WebSocketException:  # a header the handshake's parser refuses
+            status = 0
+    else:
+        c = http.client.HTTPConnection("127.0.0.1", g.port, timeout=20)
+        try:
+            c.putrequest("GET", path, skip_host=True)
+            for k, v in {**headers, "Host": hosts[host_k], "Origin": origins[origin_k]}.items():
+                if v is not None:
+                    c.putheader(k, v)
+            c.endheaders()
+            r = c.getresponse()
+            r.read()
+            status = r.status
+        except http.client.RemoteDisconnected:  # a header websockets' parser refuses
+            status = 0
+        finally:
+            c.close()
+    if (status in (101, 200)) != served_ok:
+        raise Wrong(f"{spec}: status {status}, {'served' if served_ok else 'refused'} "
+                    "by the rule")
+    if not served_ok:
+        raise ValueError(f"refused ({status})")
+    return True
+
+
+def fuzz_pages(n: int, seed0: int) -> None:
+    from stewart_dnn.view._server import start_server
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = start_server("127.0.0.1", 0)
+    try:
+        drive("pages", page_input(), lambda x: run_page(x, server), n, seed0)
+    finally:
+        server.stop()
+
+
 def warm_up() -> None:
     """Compile (or load from numba's cache) every kernel signature the inputs can reach, so
     that no input pays for a compilation: QPs with and without limits (their arrays differ
@@ -801,21 +1035,22 @@ def main(argv_: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=10_000, help="inputs in all (default 10000)")
     ap.add_argument("--seed", type=int, default=0, help="hypothesis seed (default 0)")
-    ap.add_argument("--targets", default="scenario,geometry,cli,solve,scaled",
-                    help="comma-separated subset of scenario, geometry, cli, solve, scaled "
-                    "(default all)")
+    ap.add_argument("--targets", default="scenario,geometry,cli,solve,scaled,paths,files,pages",
+                    help="comma-separated subset of scenario, geometry, cli, solve, scaled, "
+                    "paths, files, pages (default all)")
     ap.add_argument("--time-limit", type=float, default=LIMIT_S,
                     help=f"seconds an input may take, 0 for no limit (default {LIMIT_S:g}); "
                          "the work budget (network steps) is always checked")
     args = ap.parse_args(argv_)
     groups = {"scenario": ("scenario-toml", "scenario-dict"), "geometry": ("geometry-load",),
-              "cli": ("cli-parse", "cli-main"), "solve": ("solve",), "scaled": ("scaled",)}
+              "cli": ("cli-parse", "cli-main"), "solve": ("solve",), "scaled": ("scaled",),
+              "paths": ("paths",), "files": ("files",), "pages": ("pages",)}
     chosen = [g.strip() for g in args.targets.split(",") if g.strip()]
     for g in chosen:
         if g not in groups:
             ap.error(f"--targets: unknown target {g!r} (choose from {', '.join(groups)})")
-    if args.n < 14:
-        ap.error("--n: at least 14 (two inputs per target)")
+    if args.n < 2 * len(chosen):
+        ap.error(f"--n: at least {2 * len(chosen)} (two inputs per target)")
     if not (args.time_limit >= 0 and math.isfinite(args.time_limit)):
         ap.error(f"--time-limit: expected a finite number >= 0, got {args.time_limit}")
     TIME_LIMIT[0] = args.time_limit
@@ -823,7 +1058,8 @@ def main(argv_: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     n = args.n
     shares = {"scenario-toml": 0.3, "scenario-dict": 0.15, "geometry-load": 0.15,
-              "cli-parse": 0.1, "cli-main": 0.15, "solve": 0.15, "scaled": 0.02}
+              "cli-parse": 0.1, "cli-main": 0.15, "solve": 0.15, "scaled": 0.02,
+              "paths": 0.05, "files": 0.02, "pages": 0.02}
     shares = {t: w for t, w in shares.items() if any(t in groups[g] for g in chosen)}
     total = sum(shares.values())
     k = {name: max(2, int(n * w / total)) for name, w in shares.items()}
@@ -841,6 +1077,12 @@ def main(argv_: list[str] | None = None) -> int:
             fuzz_solve(k["solve"], args.seed + 30)
         if "scaled" in chosen:
             fuzz_scaled(k["scaled"], args.seed + 40)
+        if "paths" in chosen:
+            fuzz_paths(k["paths"], args.seed + 50, tmp)
+        if "files" in chosen:
+            fuzz_files(k["files"], args.seed + 60, tmp)
+        if "pages" in chosen:
+            fuzz_pages(k["pages"], args.seed + 70)
     wall = time.perf_counter() - t0
     t = TALLY
     for target, row in t.per_target.items():

@@ -21,7 +21,8 @@ SUMMARY = re.compile(r"^(\d+) inputs: (\d+) ok, (\d+) rejected with a message, (
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("targets, n", [("scenario,geometry,cli", 300), ("solve", 300)])
+@pytest.mark.parametrize("targets, n", [("scenario,geometry,cli", 300), ("solve", 300),
+                                      ("paths,files,pages", 150)])
 def test_fuzz(targets, n):
     # the timeout only keeps a hung process from hanging the suite: 60x a normal run
     p = subprocess.run([sys.executable, str(SCRIPT), "--n", str(n), "--targets", targets,

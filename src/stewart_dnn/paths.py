@@ -75,9 +75,12 @@ def _cubic_ranges(t: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     h = np.diff(t)[:, None]
     with np.errstate(all="ignore"):
         A, B = 3.0 * a, 2.0 * b
-        sq = np.sqrt(np.maximum(B * B - 4.0 * A * cc, 0.0))
+        m = np.maximum(np.maximum(np.abs(A), np.abs(B)), np.abs(cc))
+        m = np.where(m > 0, m, 1.0)  # the roots of A s² + B s + C are those scaled by 1/m
+        A, B, C = A / m, B / m, cc / m
+        sq = np.sqrt(np.maximum(B * B - 4.0 * A * C, 0.0))
         q = -0.5 * (B + np.where(B < 0, -sq, sq))  # the roots without cancellation
-        roots = [q / A, cc / q]
+        roots = [q / A, C / q]
         s = np.stack([np.zeros_like(a), np.broadcast_to(h, a.shape),
                       *(np.clip(np.nan_to_num(r, nan=0.0), 0.0, h) for r in roots)])
         vals = ((a * s + b) * s + cc) * s + d
@@ -92,6 +95,8 @@ def _check_spline(t: np.ndarray, p: np.ndarray, c: np.ndarray, key: str) -> None
     if not np.all(np.isfinite(c)):
         raise SampleError(key, _first_steep(t, p), "the spline to it is not finite (the "
                           "step is too steep for its time)")
+    unit = max(float(np.max(np.abs(p))), 1.0)  # in units of the samples: nothing overflows
+    p, c = p / unit, c / unit
     lo, hi = p.min(axis=0), p.max(axis=0)
     size = max(float(np.max(hi - lo)), 1e-9 * (1.0 + float(np.max(np.abs(p)))))
     vmin, vmax = _cubic_ranges(t, c)
@@ -100,8 +105,8 @@ def _check_spline(t: np.ndarray, p: np.ndarray, c: np.ndarray, key: str) -> None
     if bad.size:
         i = int(bad[0])
         raise SampleError(key, i, f"the spline from it to the next sample leaves the samples' "
-                          f"bounding box by {over[i]:.3g} m, more than {MAX_OVERSHOOT:g} × its "
-                          f"size {size:.3g} m "
+                          f"bounding box by {over[i] * unit:.3g} m, more than "
+                          f"{MAX_OVERSHOOT:g} × its size {size * unit:.3g} m "
                           "(samples too close in time for those around them?)")
 
 
