@@ -36,6 +36,13 @@ exits 1 otherwise.
 --overwrite`` processes (the circle and the infinity sign) into one directory, the second a
 random moment after the first; each must exit 0 or 2 naming the holder, and ``D`` must hold
 one whole run of a writer that exited 0 (``mixed or corrupt``, ``tracebacks`` must be 0).
+
+``--foreign-clients N`` runs the page check instead: ``stewart-dnn live circle --port 0`` (the
+real command), then N websocket clients in turn, each at random one of: the printed URL's
+own (served), a foreign ``Origin`` (a page of another site), a foreign ``Host`` (DNS
+rebinding), no token, a wrong token. Every foreign one must be refused with 403 and every
+own one served, with the page still up at the end (``wrongly served``, ``wrongly refused``
+must be 0).
 """
 
 from __future__ import annotations
@@ -372,6 +379,59 @@ def writer_check(trials: int, seed: int = 0, spread_s: float = 3.0, log=print) -
     return counts
 
 
+def page_check(clients: int, seed: int = 0, log=print) -> dict:
+    """``--foreign-clients N``: see the module's docstring."""
+    import viser
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    rng = random.Random(seed)
+    proc = subprocess.Popen([sys.executable, "-m", "stewart_dnn", "live", "circle", "--port",
+                             "0"], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                            text=True)
+    counts = {"clients": clients, "served": 0, "refused": 0, "wrongly served": 0,
+              "wrongly refused": 0, "not 403": 0, "page down": 0}
+    try:
+        assert proc.stderr is not None
+        line = ""
+        while " open " not in line:
+            line = proc.stderr.readline()
+            if not line and proc.poll() is not None:
+                raise RuntimeError("stewart-dnn live ended before serving")
+        url = line.split(" open ", 1)[1].split()[0]
+        authority, token = url.split("//", 1)[1].split("/?token=")
+        kinds = ("own", "foreign origin", "foreign host", "no token", "wrong token")
+        for _ in range(clients):
+            kind = rng.choice(kinds)
+            origin = "http://evil.example" if kind == "foreign origin" else f"http://{authority}"
+            query = {"no token": "", "wrong token": "?token=" + token[::-1]}.get(
+                kind, f"?token={token}")
+            headers = {"Host": "evil.example:" + authority.rsplit(":", 1)[1]} \
+                if kind == "foreign host" else {}
+            try:
+                with connect(f"ws://{authority}/{query}", origin=origin, open_timeout=30,
+                             additional_headers=headers,
+                             subprotocols=[f"viser-v{viser.__version__}"]) as c:
+                    c.recv(timeout=30)
+                served = True
+            except InvalidStatus as exc:
+                served = False
+                counts["not 403"] += exc.response.status_code != 403
+            if served != (kind == "own"):
+                counts["wrongly served" if served else "wrongly refused"] += 1
+            counts["served" if served else "refused"] += 1
+        counts["page down"] = int(proc.poll() is not None)
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+    counts["ok"] = not (counts["wrongly served"] or counts["wrongly refused"]
+                        or counts["not 403"] or counts["page down"])
+    return counts
+
+
 def _whole(text: str) -> int:
     try:
         v = int(text)
@@ -400,6 +460,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--writers", type=_whole, metavar="N",
                     help="instead of the soak: N times two simulate runs into one --out "
                     "directory at once, and check what it holds (see writer_check)")
+    ap.add_argument("--foreign-clients", type=_whole, metavar="N",
+                    help="instead of the soak: N websocket clients, own or foreign, to a "
+                    "running `stewart-dnn live` page (see page_check)")
     ap.add_argument("--seed", type=int, default=0, help="of the random moments (default 0)")
     ap.add_argument("--ticks", type=_whole, default=1_000_000)
     ap.add_argument("--noise", type=_non_negative, default=1e-6,
@@ -426,6 +489,14 @@ def main(argv: list[str] | None = None) -> int:
               f"refused while the other held it, {c['one after the other']} one after the "
               f"other, {c['other exit']} other exits; mixed or corrupt "
               f"{c['mixed or corrupt']}, lost {c['lost']}, tracebacks {c['tracebacks']}: "
+              f"{'ok' if c['ok'] else 'FAILED'}")
+        return 0 if c["ok"] else 1
+    if args.foreign_clients is not None:
+        c = page_check(args.foreign_clients, args.seed)
+        print(f"{c['clients']} clients to a live page: {c['served']} served, {c['refused']} "
+              f"refused; wrongly served {c['wrongly served']}, wrongly refused "
+              f"{c['wrongly refused']}, refused but not with 403 {c['not 403']}, page down "
+              f"{c['page down']}: "
               f"{'ok' if c['ok'] else 'FAILED'}")
         return 0 if c["ok"] else 1
     r = soak(args.ticks, args.noise, orientation_gain=args.orientation_gain,

@@ -145,3 +145,17 @@ def test_an_address_not_of_this_machine_is_refused_at_once():
 
     with pytest.raises(StewartDnnError, match="--host: cannot serve on '192.0.2.1'"):
         start_server("192.0.2.1", 0)  # TEST-NET-1: no interface of this machine has it
+
+
+@pytest.mark.slow
+def test_a_running_live_page_refuses_foreign_clients_and_serves_its_own():
+    pytest.importorskip("viser", reason="the 'view' extra is not installed (viser)")
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, str(root / "scripts" / "soak.py"),
+                          "--foreign-clients", "12", "--seed", "1"], capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "wrongly served 0, wrongly refused 0, refused but not with 403 0, page down 0: ok" \
+        in out.stdout
