@@ -288,3 +288,15 @@ def test_a_scenarios_csv_that_is_a_fifo_or_swings_is_refused_with_its_line(tmp_p
                  "1e-12,0.01,0,1,0,0,0\n2,0.02,0,1,0,0,0\n")
     with pytest.raises(ScenarioError, match=r"motion_seat.csv, line 3: the spline"):
         load()
+
+
+def test_a_sampled_path_beyond_ten_times_the_rigs_reach_is_refused_with_its_line(tmp_path):
+    from stewart_dnn.errors import ScenarioError
+
+    far = ("t,x,y,z,roll_deg,pitch_deg,yaw_deg\n0,0,0,1,0,0,0\n1,0,0,1,0,0,0\n"
+           "2,30,0,1,0,0,0\n")  # 30 m: beyond 10 × (0.75 m + the home height)
+    with pytest.raises(ScenarioError, match=r"tasks\[0\]\.path: .*motion_seat.csv, line 3: "
+                       r"the path from it to the next sample goes .* beyond 10 × the rig's "
+                       r"reach"):
+        _seat(tmp_path, csv=far)()
+    _seat(tmp_path, csv=far.replace("2,30,", "2,3,"))()  # 3 m: within it

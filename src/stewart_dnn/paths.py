@@ -281,6 +281,8 @@ class PoseSamples(PosePath):
     or ``"slerp"``). Held, with zero velocities, outside ``[t[0], t[-1]]``. At the knots
     both reproduce the samples."""
 
+    _source: tuple[str, list[int]] | None = None  # from_csv's file and sample lines
+
     def __init__(self, t: object, positions: object, rotations: object,
                  rotation_method: str = "cubic") -> None:
         ts = _sample_times(t)
@@ -300,6 +302,19 @@ class PoseSamples(PosePath):
         _check_spline(ts, p, c, "positions")
         self._code = _readonly(np.concatenate([[PATH_SPLINE, ts.size], ts, c.ravel()]))
         super().__init__(_Spline(self._code), RotationSamples(ts, rotations, rotation_method))
+
+    def position_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """The least and largest ``p_d`` (n − 1, 3) of each piece of the spline, from sample
+        ``i`` to ``i + 1`` (beyond ``[t[0], t[-1]]`` the path is held)."""
+        n = self.t.size
+        c = self._code[2 + n:].reshape(4, n - 1, 3)
+        return _cubic_ranges(np.asarray(self.t), c)
+
+    def where(self, sample: int) -> str:
+        """Where sample ``sample`` came from: its file and line (:meth:`from_csv`), or its
+        index."""
+        src = self._source
+        return f"{src[0]}, line {src[1][sample]}" if src else f"sample {sample}"
 
     @classmethod
     def from_csv(cls, path: str | Path, rotation_method: str = "cubic") -> PoseSamples:
@@ -368,7 +383,9 @@ class PoseSamples(PosePath):
         else:
             rot = Rotation.from_euler("xyz", data[:, 4:7], degrees=True)
         try:
-            return cls(data[:, 0], data[:, 1:4], rot, rotation_method)
+            samples = cls(data[:, 0], data[:, 1:4], rot, rotation_method)
+            samples._source = (where, lines)
+            return samples
         except SampleError as exc:
             raise ValueError(f"{where}, line {lines[exc.sample]}: {exc.what}") from None
         except ValueError as exc:

@@ -9,7 +9,8 @@ __all__ = ["PAPER_SCENARIOS", "SHIPPED_SCENARIOS", "MODES", "MAX_TICKS", "MAX_RA
            "MAX_DURATION_S", "MAX_ITER", "MAX_TIME_CONSTANTS", "MAX_MAGNITUDE", "MIN_TIME_S",
            "MIN_LENGTH_SCALE", "MEMORY_BUDGET_BYTES", "TIME_BUDGET_S", "BUDGET_CORES",
            "SERIES_BYTES_PER_TICK", "MAX_SERIES_TICKS", "PHYSICS_STEP_COST_S",
-           "MAX_PHYSICS_STEPS", "TICK_COST_S", "MAX_SWEEP_TICKS", "MAX_WORKERS_PER_CORE"]
+           "MAX_PHYSICS_STEPS", "TICK_COST_S", "MAX_SWEEP_TICKS", "MAX_WORKERS_PER_CORE",
+           "MAX_PATH_REACH"]
 
 PAPER_SCENARIOS = ("circle", "infinity", "square")
 #: Every scenario shipped in :mod:`stewart_dnn.scenarios`: the paper's, a motion seat's 6-DOF
@@ -72,3 +73,6 @@ MAX_SWEEP_TICKS = int(BUDGET_CORES * TIME_BUDGET_S / TICK_COST_S)
 #: Most local sweep workers per core (``--workers`` ≤ MAX_WORKERS_PER_CORE × os.cpu_count()):
 #: more only adds processes that wait (and memory, ≈ 100 MB each).
 MAX_WORKERS_PER_CORE = 4
+#: How far a task's sampled path (a CSV) may go from the base's origin, in multiples of the
+#: rig's reach (its size plus its home height): beyond it the path is refused at load.
+MAX_PATH_REACH = 10.0

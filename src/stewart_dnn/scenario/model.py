@@ -23,6 +23,7 @@ from ..faults import Fault
 from ..geometry import SINGULAR_COND, Geometry
 from ..kinematics import actuator_coordinates, forward_kinematics, jacobian
 from ..limits import LegSpeedLimit, Limit, StrokeLimit
+from ..paths import PoseSamples
 from ..plants import PLANTS
 from ..plants.mujoco import mujoco_options
 from ..pose import Pose
@@ -32,6 +33,7 @@ from ..solvers import METHODS, solver_entry
 from ..tasks import PositionTask, Task, check_stack, reference_pose
 from ..trajectories import Circle, Infinity, Square, Trajectory
 from .budgets import (
+    MAX_PATH_REACH,
     MAX_PHYSICS_STEPS,
     MAX_TICKS,
     MAX_TIME_CONSTANTS,
@@ -343,10 +345,31 @@ class Scenario:
             if len(_CHECKED_POSES) >= _CHECKED_POSES_MAX:
                 _CHECKED_POSES.clear()
             _CHECKED_POSES[key] = (g, pose, r0)
+        self._check_path_reach()
         if self.stroke and not g.within_stroke(r0, tol=-self.stroke_margin):
             raise ScenarioError(
                 f"initial: the initial pose puts leg lengths {np.round(r0, 4).tolist()} "
                 f"within stroke_margin = {self.stroke_margin:g} m of the stroke {g.stroke}")
+
+    def _check_path_reach(self) -> None:
+        """Refuse a task's sampled path whose spline goes beyond MAX_PATH_REACH times the
+        rig's reach (its size plus its home height) from the base's origin, naming the
+        sample (a CSV's file and line) where that piece starts."""
+        g = self.geometry
+        reach = g.size + g.home_height
+        for i, task in enumerate(self.tasks):
+            path = getattr(task, "path", None)
+            if not isinstance(path, PoseSamples):
+                continue
+            lo, hi = path.position_range()
+            far = np.maximum(np.abs(lo), np.abs(hi)).max(axis=1)
+            bad = np.flatnonzero(~(far <= MAX_PATH_REACH * reach))
+            if bad.size:
+                k = int(bad[0])
+                raise ScenarioError(
+                    f"tasks[{i}].path: {path.where(k)}: the path from it to the next sample "
+                    f"goes {far[k]:.3g} m from the base's origin, beyond {MAX_PATH_REACH:g} "
+                    f"× the rig's reach ({reach:.3g} m: its size plus its home height)")
 
     def _check_plant(self) -> None:
         if not isinstance(self.plant, str) or self.plant not in PLANTS:
