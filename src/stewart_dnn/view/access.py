@@ -123,7 +123,8 @@ class Guard:
         if len(origins) > 1:
             return "foreign Origin"
         origin = origins[0] if origins else None
-        if origin is not None or request.headers.get("Upgrade", "").lower() == "websocket":
+        upgrade = any(v.lower() == "websocket" for v in request.headers.get_all("Upgrade"))
+        if origin is not None or upgrade:
             parts = urlsplit(origin or "")
             if parts.scheme != "http" or not self._host_ok(parts.netloc) \
                     or parts.netloc.lower() != host.strip().lower():
