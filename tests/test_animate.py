@@ -46,8 +46,12 @@ def test_cli_animate_writes_the_expected_frames(run_dir, tmp_path, capsys):
     # 301 samples, every 40th and the last: 0, 40, ..., 280, 300.
     assert _frames(out) == math.ceil(300 / 40) + 1 == 9
     assert "9 frames" in capsys.readouterr().out
-    # Default: real time at --fps (1 kHz samples, 10 fps: every 100th).
-    assert cli.main(["animate", str(run_dir), "-o", str(out), "--fps", "10"]) == 0
+    # Default: real time at --fps (1 kHz samples, 10 fps: every 100th); over the first one
+    # only with --overwrite.
+    assert cli.main(["animate", str(run_dir), "-o", str(out), "--fps", "10"]) == 2
+    assert _frames(out) == 9
+    assert cli.main(["animate", str(run_dir), "-o", str(out), "--fps", "10",
+                     "--overwrite"]) == 0
     assert _frames(out) == 4
     with Image.open(out) as im:
         assert im.info["duration"] == 100
