@@ -46,8 +46,12 @@ def test_cli_animate_writes_the_expected_frames(run_dir, tmp_path, capsys):
     # 301 samples, every 40th and the last: 0, 40, ..., 280, 300.
     assert _frames(out) == math.ceil(300 / 40) + 1 == 9
     assert "9 frames" in capsys.readouterr().out
-    # Default: real time at --fps (1 kHz samples, 10 fps: every 100th).
-    assert cli.main(["animate", str(run_dir), "-o", str(out), "--fps", "10"]) == 0
+    # Default: real time at --fps (1 kHz samples, 10 fps: every 100th); over the first one
+    # only with --overwrite.
+    assert cli.main(["animate", str(run_dir), "-o", str(out), "--fps", "10"]) == 2
+    assert _frames(out) == 9
+    assert cli.main(["animate", str(run_dir), "-o", str(out), "--fps", "10",
+                     "--overwrite"]) == 0
     assert _frames(out) == 4
     with Image.open(out) as im:
         assert im.info["duration"] == 100
@@ -78,6 +82,8 @@ def test_simulate_animate_writes_a_gif(tmp_path):
     ("garbage-series", "series.npz: corrupt"),
     ("short-series", "series.npz: corrupt"),
     ("garbage-metrics", "metrics.json: corrupt"),
+    ("bomb", "more than a saved run of"),
+    ("half-written", "half-written"),
 ])
 def test_bad_run_directories_are_clear_errors(run_dir, tmp_path, damage, match):
     d = tmp_path / "broken"
@@ -96,6 +102,15 @@ def test_bad_run_directories_are_clear_errors(run_dir, tmp_path, damage, match):
             np.savez(d / "series.npz", **series)
         elif damage == "garbage-metrics":
             (d / "metrics.json").write_text("{not json")
+        elif damage == "bomb":  # a small file declaring a member of 16 MB
+            with np.load(run_dir / "series.npz") as z:
+                series = {k: z[k] for k in z.files}
+            np.savez_compressed(d / "series.npz", **series, bomb=np.zeros(2 * 10**6))
+            assert (d / "series.npz").stat().st_size < 10**6
+        elif damage == "half-written":  # its writer killed between two of its files
+            from stewart_dnn.outputs import INCOMPLETE_NAME
+
+            (d / INCOMPLETE_NAME).write_text("being written by pid 1\n")
     with pytest.raises(StewartDnnError, match=match):
         load_run(d)
     p = run("animate", str(d), "-o", str(tmp_path / "x.gif"))
