@@ -21,7 +21,11 @@ records none (the same keys; the two agree to round-off, tests/test_engine.py).
   ``max_cond`` and ``singular_ticks`` (the Jacobian's condition number, and the ticks above
   the controller's ``cond_threshold``); ``invalid_input_ticks`` (ticks refused: their
   measured pose or time was no pose) and ``failed_ticks`` (ticks whose solve left a
-  non-finite state); both sent a zero command and discarded the warm state.
+  non-finite state); both sent a zero command and discarded the warm state;
+  ``inaccurate_ticks`` (relaxed ticks whose KKT residual is above
+  ``_kernels.RELAXED_RTOL_MAX``: the relaxed QP solved only as well as round-off allows) and
+  ``state_resets`` (ticks that found their warm state beyond any answer of their QP and
+  reset it).
 * task stacks (``[[tasks]]``): ``max_error_m`` etc. are of the first point task's point;
   ``max_orientation_error_deg`` and ``max_orientation_error_after_transient_deg``, the angle
   of ``R_d Rᵀ`` of the first orientation or pose task; ``max_axis_error_deg`` and
@@ -104,6 +108,9 @@ def compute_metrics(scenario: Scenario, series: dict[str, np.ndarray], wall_s: f
         out["max_iter_ticks"] = int(np.sum(st == TICK_MAX_ITER))
         out["invalid_input_ticks"] = int(np.sum(st == TICK_INVALID_INPUT))
         out["failed_ticks"] = int(np.sum(st == TICK_FAILED))
+        out["inaccurate_ticks"] = int(np.sum(st == K.TICK_INACCURATE))
+        out["state_resets"] = int(np.sum(series["state_reset"])) if "state_reset" in series \
+            else 0
         bad = st != TICK_OPTIMAL
         out["max_task_residual"] = float(np.max(series["task_residual"][bad])) if bad.any() \
             else 0.0
@@ -166,6 +173,8 @@ def metrics_from_acc(sc: Scenario, acc: np.ndarray, wall_s: float) -> dict[str, 
         "max_iter_ticks": int(acc[K.ACC_MAX_ITER_TICKS]),
         "invalid_input_ticks": int(acc[K.ACC_INVALID_INPUT]),
         "failed_ticks": int(acc[K.ACC_FAILED]),
+        "inaccurate_ticks": int(acc[K.ACC_INACCURATE]),
+        "state_resets": int(acc[K.ACC_STATE_RESETS]),
         "max_task_residual": float(acc[K.ACC_TASK_MAX]),
         "max_cond": float(acc[K.ACC_COND_MAX]),
         "singular_ticks": int(acc[K.ACC_SINGULAR]),

@@ -87,6 +87,7 @@ from .layout import (  # noqa: F401
     ACC_ERR_MAX_SETTLE,
     ACC_ERR_SQ,
     ACC_FAILED,
+    ACC_INACCURATE,
     ACC_INVALID_INPUT,
     ACC_ITER_MAX,
     ACC_ITER_SUM,
@@ -97,6 +98,7 @@ from .layout import (  # noqa: F401
     ACC_RELAXED,
     ACC_SINGULAR,
     ACC_SIZE,
+    ACC_STATE_RESETS,
     ACC_TASK_MAX,
     ACC_TAU_SENT_MAX,
     ACC_TAU_SOLVER_MAX,
@@ -136,6 +138,7 @@ from .layout import (  # noqa: F401
     GUARD_ROTATION,
     GUARD_STATE,
     GUARD_TIME,
+    I_MAX_ITER,
     I_SIZE,
     I_SOLVER,
     IW_IOPT,
@@ -147,6 +150,7 @@ from .layout import (  # noqa: F401
     O_COND,
     O_ITER,
     O_KKT,
+    O_RESET,
     O_SIZE,
     O_STATUS,
     O_TASK,
@@ -197,6 +201,7 @@ from .layout import (  # noqa: F401
     TASK_WORK,
     TICK_APPROXIMATE,
     TICK_FAILED,
+    TICK_INACCURATE,
     TICK_INVALID_INPUT,
     TICK_MAX_ITER,
     TICK_OPTIMAL,
@@ -267,6 +272,7 @@ from .qp import (  # noqa: F401
     pinv_into,
 )
 from .relaxed import (  # noqa: F401
+    RELAXED_RTOL_MAX,
     active_set_into,
     relaxed_equilibrium_into,
     relaxed_primal_into,
@@ -284,6 +290,7 @@ from .tasks import (  # noqa: F401
 )
 from .tick import (  # noqa: F401
     STATE_BOUND,
+    STATE_RESET_FACTOR,
     assemble_packed,
     clip_to_rows,
     controller_tick_packed,

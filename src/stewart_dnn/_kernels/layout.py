@@ -57,6 +57,10 @@ TICK_FAILED = 4  # its solve left the network's state or answer non-finite (GUAR
 # A penalty network (SOLVER_PENALTY, SOLVER_KENNEDY_CHUA) at its own rest point, ‖∇E_σ‖∞ ≤
 # tol: an answer O(1/σ) from the optimum, its KKT residual of eq (24) above tol.
 TICK_APPROXIMATE = 5
+# A relaxed tick (note 8) whose KKT residual is within what double precision allows at its
+# multipliers' size (relaxed_tolerance) but above RELAXED_RTOL_MAX: the relaxed QP solved as
+# well as it can be, not to its tolerance. Handled as a relaxed tick, reported apart.
+TICK_INACCURATE = 6
 
 # What a tick found wrong (the tick returns it; 0: nothing). Inputs, checked before any
 # work (input_guard): t not finite; the measured position not finite, or farther from the
@@ -93,8 +97,9 @@ SOLVER_DNN, SOLVER_PENALTY, SOLVER_KENNEDY_CHUA, SOLVER_LVI, SOLVER_SDNN = 0, 1,
 # since the last tick (a fault: the next tick takes the certificate first), the power vector
 D_LMAX, D_RELAXED, D_CMAX, D_CMIN, D_LIMITS, D_VEC = 0, 1, 2, 3, 4, 5
 D_SIZE = D_VEC + 12
-O_ITER, O_KKT, O_CLIP, O_STATUS, O_TASK, O_COND = 0, 1, 2, 3, 4, 5
-O_SIZE = 6
+# (O_RESET: 1 when the tick found its warm state implausible and reset it, network_solve)
+O_ITER, O_KKT, O_CLIP, O_STATUS, O_TASK, O_COND, O_RESET = 0, 1, 2, 3, 4, 5, 6
+O_SIZE = 7
 
 
 @_jit
@@ -288,7 +293,9 @@ ACC_FAILED = 22
 # a task stack's angles (rad; metrics.py: degrees): its first orientation or pose task's
 # |log(R_d Rᵀ)|, its first pointing task's axis angle, over the run and after the transient
 ACC_ORIENT_MAX, ACC_ORIENT_AFTER, ACC_AXIS_MAX, ACC_AXIS_AFTER = 24, 25, 26, 27
-ACC_SIZE = 28
+ACC_INACCURATE = 28  # TICK_INACCURATE ticks
+ACC_STATE_RESETS = 29  # ticks whose warm state was reset as implausible (O_RESET)
+ACC_SIZE = 30
 # The metrics' windows (s): errors after the transient, and after settling (metrics.py).
 TRANSIENT_S = 0.1
 SETTLE_S = 0.3

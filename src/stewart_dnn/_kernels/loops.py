@@ -20,6 +20,7 @@ from .layout import (
     ACC_ERR_MAX_SETTLE,
     ACC_ERR_SQ,
     ACC_FAILED,
+    ACC_INACCURATE,
     ACC_INVALID_INPUT,
     ACC_ITER_MAX,
     ACC_ITER_SUM,
@@ -30,6 +31,7 @@ from .layout import (
     ACC_ORIENT_MAX,
     ACC_RELAXED,
     ACC_SINGULAR,
+    ACC_STATE_RESETS,
     ACC_TASK_MAX,
     ACC_TAU_SENT_MAX,
     ACC_TAU_SOLVER_MAX,
@@ -53,6 +55,7 @@ from .layout import (
     O_COND,
     O_ITER,
     O_KKT,
+    O_RESET,
     O_SIZE,
     O_STATUS,
     O_TASK,
@@ -89,6 +92,7 @@ from .layout import (
     SETTLE_S,
     SOLVER_DNN,
     TICK_FAILED,
+    TICK_INACCURATE,
     TICK_INVALID_INPUT,
     TICK_MAX_ITER,
     TICK_OPTIMAL,
@@ -186,7 +190,8 @@ def _run_ticks(tick, ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, r
                 row[REC_R + q] = lengths[q]
                 row[REC_TAU + q] = tau[q]
                 row[REC_TAU_SOLVER + q] = tau_solver[q]
-            xs = x_rel if out[O_STATUS] == TICK_RELAXED else x
+            xs = x_rel if out[O_STATUS] == TICK_RELAXED or out[O_STATUS] == TICK_INACCURATE \
+                else x
             for q in range(n):
                 row[REC_X + q] = xs[q]
             row[REC_OBJECTIVE] = obj
@@ -292,6 +297,9 @@ def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, out, cond_threshold, to
         acc[ACC_INVALID_INPUT] += 1.0
     elif out[O_STATUS] == TICK_FAILED:
         acc[ACC_FAILED] += 1.0
+    elif out[O_STATUS] == TICK_INACCURATE:
+        acc[ACC_INACCURATE] += 1.0
+    acc[ACC_STATE_RESETS] += out[O_RESET]
     if out[O_STATUS] != TICK_OPTIMAL:
         acc[ACC_TASK_MAX] = max(acc[ACC_TASK_MAX], out[O_TASK])
     acc[ACC_COND_MAX] = max(acc[ACC_COND_MAX], out[O_COND])

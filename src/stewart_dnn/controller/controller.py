@@ -560,7 +560,7 @@ class Controller:
         v, m = self._v, self._program.m
         out = v["out"]
         status = TICK_STATUS[int(out[K.O_STATUS])]
-        x = (v["x_rel"] if status == "relaxed" else v["x"]).copy()
+        x = (v["x_rel"] if status in ("relaxed", "inaccurate") else v["x"]).copy()
         kkt = dict(zip(KKT_KEYS, (float(q) for q in v["kkt"]), strict=True))
         kkt["max"] = float(out[K.O_KKT])
         # a neural solver's multipliers are in x, its own state in "neural"
@@ -596,8 +596,9 @@ class Controller:
                              rho=self._options.safety.rho)
             gap = float(np.max(np.abs(sol.tau - ex.tau))) if ex.status in (
                 "optimal", "relaxed") else np.inf
+        reset = solved is None and bool(v["out"][K.O_RESET])
         return Tick(t, v["tau"].copy(), sol, clip, gap, sol.status, sol.task_residual, cond,
-                    margin)
+                    margin, reset)
 
 
 def _write_task_rows(tasks: Sequence[Task], t: float, pose: Pose, A2: np.ndarray,
@@ -622,7 +623,7 @@ def _as_time(t: Any) -> float:
     if not isinstance(t, (str, bytes)):
         try:
             return float(t)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):  # 10**400: no float
             pass
     raise ValueError(f"t: expected a time (s), got {t!r}")
 
@@ -630,7 +631,7 @@ def _as_time(t: Any) -> float:
 def _as_array(value: object, shape: tuple[int, ...], key: str) -> np.ndarray:
     try:
         arr = np.ascontiguousarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f"{key}: expected numbers of shape {shape}, got {value!r}") from None
     if arr.shape != shape:
         raise ValueError(f"{key}: expected shape {shape}, got {arr.shape}")

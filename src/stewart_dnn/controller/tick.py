@@ -15,8 +15,10 @@ __all__ = ["Tick", "PackedController", "TICK_STATUS", "status_code"]
 # A tick's status by its code (``_kernels.TICK_*``): solved, relaxed (note 8), out of steps;
 # refused, its inputs no pose or no time; failed, its state or answer not finite (these two
 # send a zero command and discard the warm state, docs/robustness.md); a penalty network at
-# its own rest point, O(1/σ) from the optimum (docs/neural-solvers.md).
-TICK_STATUS = ("optimal", "relaxed", "max_iter", "invalid_input", "failed", "approximate")
+# its own rest point, O(1/σ) from the optimum (docs/neural-solvers.md); a relaxed tick whose
+# KKT residual is above ``_kernels.RELAXED_RTOL_MAX`` (docs/robustness.md).
+TICK_STATUS = ("optimal", "relaxed", "max_iter", "invalid_input", "failed", "approximate",
+               "inaccurate")
 
 
 def status_code(status: str) -> int:
@@ -42,6 +44,9 @@ class Tick:
     # a rotary rig's smallest crank margin |n̂ᵀw'| at the measured pose (docs/rotary.md;
     # 0: a crank singular), NaN for prismatic legs and ticks that solved nothing
     crank_margin: float = float("nan")
+    # whether this tick found its warm state beyond what any answer of its QP can be and
+    # reset it (the next tick starts afresh; the metrics' state_resets)
+    state_reset: bool = False
 
 
 @dataclass(frozen=True)

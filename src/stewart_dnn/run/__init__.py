@@ -83,7 +83,8 @@ def simulate(
     with ``status = "interrupted"``. ``record="metrics"`` keeps no series, only the running
     metrics of the compiled loop (bounded memory for any length; no exact comparison); a
     ``"series"`` run longer than :data:`~stewart_dnn.scenario.MAX_SERIES_TICKS` is refused
-    before any work.
+    before any work, and so is a sampled run whose worst case (every tick out of its
+    ``max_iter`` steps) is above :data:`~stewart_dnn.scenario.TIME_BUDGET_S`.
     """
     tasks, limits = _extensions(tasks, limits)
     if record not in RECORDS:
@@ -108,6 +109,8 @@ def simulate(
     check_series_size(n_ticks(sc))
     stride = _compare_stride(compare_exact, sc.solver, n_ticks(sc))
     ctrl = sc.controller(compare_exact=stride > 0, tasks=tasks, limits=limits)
+    if sc.solver == "dnn" or ctrl.packed.compiled:  # a network's steps: bounded by max_iter
+        compiled.check_step_budget([sc], [ctrl.packed])
     if _may_compile(sc, loop) and ctrl.packed.compiled:
         return finished(compiled.run_compiled([sc], [ctrl.packed], "series", progress, stride,
                                               tasks, limits)[0])
@@ -146,6 +149,7 @@ def simulate_batch(scenarios: list[Scenario], *, threads: int | None = None,
             _check_metrics_stack(sc)
     ctrls = [sc.controller(tasks=tasks, limits=limits) for sc in prepared]
     if not all(c.packed.compiled for c in ctrls):
+        compiled.check_step_budget(prepared, [c.packed for c in ctrls])
         return finished(_one_after_another(prepared, ctrls, record))
     packed = [c.packed for c in ctrls]
     if threads is None:

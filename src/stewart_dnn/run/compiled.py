@@ -21,10 +21,17 @@ from ..metrics import compute_metrics, metrics_from_acc
 from ..plants import KinematicPlant
 from ..result import Result
 from ..scenario import Scenario
+from ..scenario.budgets import (
+    BUDGET_CORES,
+    CHUNK_WORST_S,
+    STEP_COST_S,
+    STEP_COST_STATE,
+    TIME_BUDGET_S,
+)
 from ..tasks import Task
 from .record import Progress, interrupted_at, made_despite_ctrl_c, n_ticks, series_of
 
-__all__ = ["run_compiled", "gap_to_exact"]
+__all__ = ["run_compiled", "gap_to_exact", "worst_tick_s", "check_step_budget"]
 
 _RUN_MESSAGES = {
     K.RUN_STROKE: "a leg command would take a leg outside its stroke",
@@ -33,9 +40,43 @@ _RUN_MESSAGES = {
 # Trajectory samples held at once for a batch (platforms × ticks): bounds the memory of the
 # pre-computed p_d, ṗ_d to ~100 MB whatever the batch size or the run length.
 _CHUNK_SAMPLES = 1 << 21
-# Ticks per chunk at most: a Ctrl-C (raised in Python, between two chunks) and the progress
-# come every few tenths of a second of a single compiled run, not once at its end.
+# Ticks per chunk of trajectory samples at most; the loop itself runs them in chunks of at
+# most CHUNK_WORST_S of worst-case work (_work_chunk): a Ctrl-C or SIGTERM (raised in
+# Python, between two chunks) and the progress come within it, whatever max_iter.
 _CHUNK_TICKS = 1 << 14
+
+
+def worst_tick_s(ctrl: PackedController) -> float:
+    """The worst case of one tick of ``ctrl`` (s): its ``max_iter`` steps, each a product
+    with the ``(6 + m + k)``-square ``M`` (``STEP_COST_S`` at ``STEP_COST_STATE``
+    entries)."""
+    n = 6 + ctrl.m + ctrl.k
+    return float(ctrl.iw[K.IW_IOPT + K.I_MAX_ITER]) * STEP_COST_S \
+        * max(1.0, (n / STEP_COST_STATE) ** 2)
+
+
+def check_step_budget(scs: Sequence[Scenario], ctrls: Sequence[PackedController]) -> None:
+    """Refuse, before any work, a run whose worst case (every tick out of steps: ticks ×
+    ``max_iter`` × the step's cost, :func:`worst_tick_s`) is above ``TIME_BUDGET_S``, with
+    the numbers and the keys that set them."""
+    worst = sum(n_ticks(sc) * worst_tick_s(c) for sc, c in zip(scs, ctrls, strict=True))
+    if len(scs) > 1:
+        worst /= BUDGET_CORES
+    if worst > TIME_BUDGET_S:
+        sc, c = scs[0], ctrls[0]
+        raise ScenarioError(
+            f"sampled.max_iter: {int(c.iw[K.IW_IOPT + K.I_MAX_ITER])} steps a tick "
+            f"({worst_tick_s(c):.3g} s at worst) × {n_ticks(sc)} ticks (run.duration × "
+            f"run.rate){f' × {len(scs)} scenarios' if len(scs) > 1 else ''} could take "
+            f"{worst / 3600:.3g} h, above the budget of {TIME_BUDGET_S / 3600:g} h: lower "
+            "sampled.max_iter (or loosen sampled.tol), or shorten the run")
+
+
+def _work_chunk(ctrls: Sequence[PackedController]) -> int:
+    """Ticks per call of the compiled loop: as many as fit ``CHUNK_WORST_S`` of worst-case
+    work (every platform's ticks out of steps), at least one."""
+    worst = sum(worst_tick_s(c) for c in ctrls)
+    return max(1, min(_CHUNK_TICKS, int(CHUNK_WORST_S / max(worst, 1e-12))))
 
 
 @dataclass
@@ -49,8 +90,9 @@ class _Loop:
     runs: np.ndarray     # (N, BATCH_SIZE) status and ticks done
     acc: np.ndarray      # (N, ACC_SIZE) the running metrics
     rec: dict[str, np.ndarray]  # the recorded series, (N, T, ...) each (T = 0: none)
-    buf: np.ndarray      # (N, chunk, row) one chunk's record rows
-    chunk: int
+    buf: np.ndarray      # (N, work, row) one call's record rows
+    chunk: int           # ticks of trajectory samples computed at once
+    work: int            # ticks per call of the compiled loop (_work_chunk)
 
 
 def _loop_buffers(scs: list[Scenario], ctrls: list[PackedController], series: bool) -> _Loop:
@@ -72,9 +114,10 @@ def _loop_buffers(scs: list[Scenario], ctrls: list[PackedController], series: bo
     rec = {key: np.zeros((N, L, *shape)) for key, (_, shape) in K.REC_FIELDS.items()}
     rec["x"] = np.zeros((N, L, nmax))
     chunk = max(16, min(T, _CHUNK_SAMPLES // N, _CHUNK_TICKS))
-    buf = np.zeros((N, min(chunk, T) if series else 0, K.REC_X + nmax))
+    work = min(chunk, _work_chunk(ctrls))
+    buf = np.zeros((N, min(work, T) if series else 0, K.REC_X + nmax))
     return _Loop(ws, iw, plant, faults, np.zeros((N, K.BATCH_SIZE), dtype=np.int64),
-                 np.zeros((N, K.ACC_SIZE)), rec, buf, chunk)
+                 np.zeros((N, K.ACC_SIZE)), rec, buf, chunk, work)
 
 
 def _run_chunks(scs: list[Scenario], lp: _Loop, series: bool,
@@ -91,31 +134,35 @@ def _run_chunks(scs: list[Scenario], lp: _Loop, series: bool,
     runs, rec, buf = lp.runs, lp.rec, lp.buf
     kept = 0
     try:
-        for i0 in range(0, T, lp.chunk):
-            i1 = min(T, i0 + lp.chunk)
-            traj = np.empty((N, i1 - i0, 6))  # p_d, ṗ_d
+        for c0 in range(0, T, lp.chunk):
+            c1 = min(T, c0 + lp.chunk)
+            traj = np.empty((N, c1 - c0, 6))  # p_d, ṗ_d
             for i, sc in enumerate(scs):
                 if runs[i, K.BATCH_STATUS] == K.RUN_OK:
-                    traj[i, :, :3], traj[i, :, 3:] = sc.trajectory(ts[i0:i1])
-            if N == 1:  # no parallel loop to compile or start
-                status, done = single(lp.ws[0], lp.iw[0], lp.plant[0], lp.faults[0], dt,
-                                      traj[0], i0, T, buf[0], lp.acc[0], series)
-                runs[0] = status, runs[0, K.BATCH_TICKS] + done
-            else:
-                batch(lp.ws, lp.iw, lp.plant, lp.faults, dt, traj, i0, T, buf, lp.acc, runs,
-                      series)
-            if series:
-                rows = buf[:, :i1 - i0]
-                for key, (col, shape) in K.REC_FIELDS.items():
-                    size = int(np.prod(shape))
-                    rec[key][:, i0:i1] = rows[..., col:col + size].reshape(rows.shape[:2]
-                                                                           + shape)
-                rec["x"][:, i0:i1] = rows[..., K.REC_X:]
-            kept = i1
-            if progress is not None:
-                progress(i1 / T)
-            if not (runs[:, K.BATCH_STATUS] == K.RUN_OK).any():
-                break
+                    traj[i, :, :3], traj[i, :, 3:] = sc.trajectory(ts[c0:c1])
+            for i0 in range(c0, c1, lp.work):
+                i1 = min(c1, i0 + lp.work)
+                part = traj[:, i0 - c0:i1 - c0] if lp.work >= c1 - c0 \
+                    else np.ascontiguousarray(traj[:, i0 - c0:i1 - c0])
+                if N == 1:  # no parallel loop to compile or start
+                    status, done = single(lp.ws[0], lp.iw[0], lp.plant[0], lp.faults[0], dt,
+                                          part[0], i0, T, buf[0], lp.acc[0], series)
+                    runs[0] = status, runs[0, K.BATCH_TICKS] + done
+                else:
+                    batch(lp.ws, lp.iw, lp.plant, lp.faults, dt, part, i0, T, buf, lp.acc,
+                          runs, series)
+                if series:
+                    rows = buf[:, :i1 - i0]
+                    for key, (col, shape) in K.REC_FIELDS.items():
+                        size = int(np.prod(shape))
+                        rec[key][:, i0:i1] = rows[..., col:col + size].reshape(
+                            rows.shape[:2] + shape)
+                    rec["x"][:, i0:i1] = rows[..., K.REC_X:]
+                kept = i1
+                if progress is not None:
+                    progress(i1 / T)
+                if not (runs[:, K.BATCH_STATUS] == K.RUN_OK).any():
+                    return kept, False
     except KeyboardInterrupt:
         return kept, True
     return kept, False
@@ -137,6 +184,7 @@ def run_compiled(scs: list[Scenario], ctrls: list[PackedController], record: str
     dt = 1.0 / scs[0].rate
     ts = np.arange(T) * dt
     series = record == "series"
+    check_step_budget(scs, ctrls)
     lp = _loop_buffers(scs, ctrls, series)
     wall0 = time.perf_counter()
     kept, stopped = _run_chunks(scs, lp, series, progress)
@@ -168,6 +216,7 @@ def run_compiled(scs: list[Scenario], ctrls: list[PackedController], record: str
                                   "status": o[:, K.O_STATUS].copy(),
                                   "task_residual": o[:, K.O_TASK].copy(),
                                   "cond": o[:, K.O_COND].copy(),
+                                  "state_reset": o[:, K.O_RESET].copy(),
                                   "gap_to_exact": np.full(n_i, np.nan),
                               })
                 if compare_exact and not stopped:

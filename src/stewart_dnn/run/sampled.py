@@ -37,7 +37,7 @@ def run_sampled(sc: Scenario, ctrl: Controller, progress: Progress | None,
     ts = np.arange(total) * dt
     cols: dict[str, list] = {k: [] for k in (
         "p", "R", "r", "tau", "tau_solver", "x", "objective", "kkt", "iterations", "clip",
-        "gap", "status", "task", "cond", *probes)}
+        "gap", "status", "task", "cond", "reset", *probes)}
     L1 = length_scaled_weight(sc.L1, sc.length_scale)
     L2 = np.eye(6) if sc.L2 is None else sc.L2
     wall0 = time.perf_counter()
@@ -71,6 +71,7 @@ def run_sampled(sc: Scenario, ctrl: Controller, progress: Progress | None,
             cols["status"].append(status_code(s.status))
             cols["task"].append(tick.task_residual)
             cols["cond"].append(tick.cond)
+            cols["reset"].append(float(tick.state_reset))
             for name, probe in probes.items():
                 cols[name].append(probe())
             if i < total - 1:
@@ -106,6 +107,7 @@ def run_sampled(sc: Scenario, ctrl: Controller, progress: Progress | None,
                                "status": np.array(cols["status"], dtype=float),
                                "task_residual": np.array(cols["task"]),
                                "cond": np.array(cols["cond"]),
+                               "state_reset": np.array(cols["reset"]),
                                **{name: np.array(cols[name]) for name in probes},
                            })
         extra = dict(plant.metrics()) if hasattr(plant, "metrics") else {}

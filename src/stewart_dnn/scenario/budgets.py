@@ -9,7 +9,8 @@ __all__ = ["PAPER_SCENARIOS", "SHIPPED_SCENARIOS", "MODES", "MAX_TICKS", "MAX_RA
            "MAX_DURATION_S", "MAX_ITER", "MAX_TIME_CONSTANTS", "MAX_MAGNITUDE", "MIN_TIME_S",
            "MIN_LENGTH_SCALE", "MEMORY_BUDGET_BYTES", "TIME_BUDGET_S", "BUDGET_CORES",
            "SERIES_BYTES_PER_TICK", "MAX_SERIES_TICKS", "PHYSICS_STEP_COST_S",
-           "MAX_PHYSICS_STEPS", "TICK_COST_S", "MAX_SWEEP_TICKS", "MAX_WORKERS_PER_CORE"]
+           "MAX_PHYSICS_STEPS", "TICK_COST_S", "MAX_SWEEP_TICKS", "MAX_WORKERS_PER_CORE",
+           "STEP_COST_S", "STEP_COST_STATE", "CHUNK_WORST_S"]
 
 PAPER_SCENARIOS = ("circle", "infinity", "square")
 #: Every scenario shipped in :mod:`stewart_dnn.scenarios`: the paper's, a motion seat's 6-DOF
@@ -66,6 +67,17 @@ PHYSICS_STEP_COST_S = 1.3e-5
 MAX_PHYSICS_STEPS = int(TIME_BUDGET_S / PHYSICS_STEP_COST_S)
 #: Cost of one compiled network tick (s), measured: 10⁶ ticks in 10.9 s.
 TICK_COST_S = 1.1e-5
+#: Cost of one network step (an Euler step of eq 33, or a neural solver's) at a state of
+#: STEP_COST_STATE entries (the paper's 6 + 3 + 12), measured: ``[sampled] tol = 1e-300``,
+#: ``max_iter = 10⁶`` spends 0.21 s a tick. A step is a product with the square matrix
+#: ``M``: at a larger state it costs ``(n / STEP_COST_STATE)²`` times more. A run's worst case
+#: is ticks × ``max_iter`` × this (every tick out of steps), held to TIME_BUDGET_S.
+STEP_COST_S = 2.5e-7
+STEP_COST_STATE = 21
+#: The worst case of one chunk of the compiled loop (s): a Ctrl-C or SIGTERM, seen between
+#: chunks, is honoured within it whatever ``max_iter`` (chunks are sized by worst-case work,
+#: at least one tick; one tick's worst case is under it for every ``max_iter ≤ MAX_ITER``).
+CHUNK_WORST_S = 0.25
 #: Most ticks in one sweep (cells × ticks per cell): BUDGET_CORES × TIME_BUDGET_S /
 #: TICK_COST_S ≈ 6.5·10⁸.
 MAX_SWEEP_TICKS = int(BUDGET_CORES * TIME_BUDGET_S / TICK_COST_S)
