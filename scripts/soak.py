@@ -17,8 +17,10 @@ docs/paper-notes.md).
 ``--glitch-every N`` injects one glitch every N ticks, the attacks in turn (ATTACKS): a
 measured position of 1e160, NaN or inf, a rotation that is no rotation (scaled, reflected,
 zero), a NaN time, and a corrupt network state (NaN, or a finite 1e200, written into the
-warm state). The glitch tick must send a zero command with status "invalid_input" (the
-state attacks: "failed"), and the controller must recover at once: the next tick
+warm state; or 1e20, below STATE_BOUND but beyond any answer of the QP). The glitch tick
+must send a zero command with status "invalid_input" (the NaN and 1e200 states: "failed";
+the 1e20 state: "max_iter", its warm state reset, its command inside η), and the controller
+must recover at once: the next tick
 "optimal", its command a fresh controller's at that tick to 1e-12. Every other tick must be neither.
 
 Prints one line per block and a verdict with the counts; exits 1 if any check fails or the
@@ -79,6 +81,9 @@ ATTACKS = {
     "NaN time": (lambda t, p, R: (np.nan, p, R), "invalid_input"),
     "corrupt state": (None, "failed"),  # NaN written into the warm state, then a good tick
     "huge state": (1e200, "failed"),  # a finite but absurd warm state, then a good tick
+    # finite, below STATE_BOUND, but beyond any answer of the QP: reset (issue 27), the
+    # command that tick the relaxed answer inside the box, not zero
+    "implausible state": (1e20, "max_iter"),
 }
 
 
@@ -137,7 +142,9 @@ def soak(ticks: int, noise: float = 1e-6, blocks: int = 10, seed: int = 0,
                     warnings.simplefilter("ignore", RuntimeWarning)  # counted below
                     tau = ctrl.step_arrays(tg, pg, Rg)
                 status = ctrl.last.status
-                if status != expected or np.any(tau != 0.0):
+                held = np.all(np.abs(tau) <= sc.eta) and ctrl.last.state_reset \
+                    if expected == "max_iter" else np.all(tau == 0.0)
+                if status != expected or not held:
                     wrong.append(f"tick {k} ({name}): status {status!r}, max|τ| "
                                  f"{np.max(np.abs(tau)):.3g}")
             else:

@@ -5,6 +5,7 @@ import subprocess
 import sys
 import threading
 import time
+from importlib.resources import files
 
 import numpy as np
 import pytest
@@ -195,6 +196,33 @@ def test_interrupted_simulate_keeps_the_samples_reached(tmp_path, sig):
         assert len(z["t"]) == n and z["p"].shape == (n, 3)
     assert len((d / "series.csv").read_text().splitlines()) == n + 1  # header + rows
     assert not [f for f in d.iterdir() if f.name.startswith(".")]  # no lock, no partial
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_costly_compiled_run_is_stopped_by_a_signal_midway(tmp_path, sig):
+    # issue 27: tol = 1e-300, max_iter = 10⁶ spends every tick's whole budget, and the
+    # signal was seen only after a chunk of 2¹⁴ ticks (the whole run here). Counted, not
+    # timed: the run stops before its last tick and keeps the ticks it reached.
+    text = (files("stewart_dnn.scenarios") / "circle.toml").read_text()
+    text = text.replace("tol = 1e-9 ", "tol = 1e-300 ").replace("max_iter = 5000 ",
+                                                                 "max_iter = 1000000 ")
+    src = tmp_path / "costly.toml"
+    src.write_text(text)
+    d = tmp_path / "d"
+    p = _start("simulate", str(src), "--mode", "sampled", "--duration", "0.2",
+               "--compare-exact", "off", "--out", str(d), "--progress")
+    lines, reader = _wait_for_progress(p)
+    p.send_signal(sig)
+    assert p.wait(timeout=300) == 130  # a hang guard, not a measure of speed
+    reader.join(timeout=60)
+    err = "".join(lines)
+    assert "Traceback" not in err and "stewart-dnn: interrupted at t = " in err
+    summary = json.loads((d / "metrics.json").read_text())
+    assert summary["status"] == "interrupted"
+    n = summary["metrics"]["samples"]
+    assert 0 < n < 201
+    assert summary["metrics"]["max_iterations"] == 1_000_000  # the costly ticks it ran
 
 
 @pytest.mark.slow

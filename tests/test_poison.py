@@ -230,10 +230,11 @@ def test_any_layout_and_dtype_is_converted_without_a_compile():
 _SAMPLED = Scenario.load("circle").with_overrides(mode="sampled", solver="dnn", gain=50.0)
 
 
-def _loop(sc: Scenario, faults, T: int, corrupt_at: int | None = None):
+def _loop(sc: Scenario, faults, T: int, corrupt_at: int | None = None,
+          corrupt_value: float = np.nan):
     """The compiled loop of ``simulate`` on ``sc`` for ``T`` ticks, with fault rows
     ``faults`` (FAULT_*), recording every tick; with ``corrupt_at``, the network state is
-    overwritten with NaN before that tick (the loop run in two chunks)."""
+    overwritten with ``corrupt_value`` before that tick (the loop run in two chunks)."""
     ctrl = sc.controller().packed
     ws, iw = ctrl.ws.copy(), ctrl.iw.copy()
     plant = KinematicPlant(sc.geometry, sc.initial_pose).packed.copy()
@@ -249,7 +250,7 @@ def _loop(sc: Scenario, faults, T: int, corrupt_at: int | None = None):
     cuts = [0, T] if corrupt_at is None else [0, corrupt_at, T]
     for i0, i1 in zip(cuts[:-1], cuts[1:], strict=False):
         if i0 == corrupt_at:
-            x[:] = np.nan
+            x[:] = corrupt_value
         st, done = K.sampled_loop(ws, iw, plant, f, dt, traj[i0:i1], i0, T, rec[i0:i1], acc,
                                   True)
         assert st == K.RUN_OK and done == i1 - i0
@@ -374,3 +375,51 @@ def test_soak_refuses_bad_arguments(soak_script, argv, capsys):
         soak_script.main(argv)
     err = capsys.readouterr().err
     assert exc.value.code == 2 and f"argument {argv[0]}: expected a " in err, err
+
+
+def test_a_time_or_array_beyond_float_is_a_value_error():
+    # issue 27: step_arrays(10**400, ...) raised OverflowError (documented: ValueError)
+    c = _ctrl()
+    with pytest.raises(ValueError, match="t: expected a time"):
+        c.step_arrays(10**400, P0, np.eye(3))
+    with pytest.raises(ValueError, match="position"):
+        c.step_arrays(0.0, [10**400, 0, 1], np.eye(3))
+
+
+@pytest.mark.parametrize("bad", [1e8, 1e20, 1e149, -1e60])
+def test_an_implausible_warm_state_below_the_bound_is_reset(bad):
+    # issue 27: a warm state of 1e8 … 1e149 (below STATE_BOUND) ran every later tick out of
+    # steps; it cannot be an answer of this QP (far beyond ρ‖α‖₂): reset, and said so
+    c = _ctrl()
+    c.step_arrays(0.000, P0, np.eye(3))
+    c._v["x"][:] = bad
+    c.step_arrays(0.001, P0, np.eye(3))
+    first = c.last
+    assert first.status == "max_iter" and first.state_reset
+    assert np.all(np.abs(first.tau) <= 0.25)  # the relaxed answer, clipped: inside the box
+    assert np.all(c._v["x"] == 0) and np.all(c._v["x_rel"] == 0)
+    tau = c.step_arrays(0.002, P0, np.eye(3)).copy()
+    assert c.last.status == "optimal" and not c.last.state_reset
+    np.testing.assert_array_equal(tau, _fresh_tau(0.002))  # as a fresh controller's tick
+    for t in (0.003, 0.004):
+        c.step_arrays(t, P0, np.eye(3))
+        assert c.last.status == "optimal" and not c.last.state_reset
+
+
+def test_a_plausible_state_out_of_steps_is_kept():
+    # the reset is for states no answer has: a tick merely out of steps goes on from it
+    c = _ctrl(max_iter=3)
+    for i in range(5):
+        c.step_arrays(0.001 * i, P0, np.eye(3))
+        assert c.last.status == "max_iter" and not c.last.state_reset
+    assert np.any(c._v["x"] != 0)
+
+
+def test_the_compiled_loop_counts_state_resets():
+    sc = _SAMPLED
+    rec, acc = _loop(sc, [], 200, corrupt_at=120, corrupt_value=1e20)
+    out = _col(rec, "out")
+    assert out[120, K.O_STATUS] == K.TICK_MAX_ITER and out[120, K.O_RESET] == 1.0
+    assert np.flatnonzero(out[:, K.O_RESET]).tolist() == [120]
+    assert acc[K.ACC_STATE_RESETS] == 1
+    assert np.all(out[121:, K.O_STATUS] == K.TICK_OPTIMAL)

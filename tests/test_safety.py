@@ -370,3 +370,29 @@ def test_unreachable_target_is_relaxed_bounded_and_agrees_with_daqp():
     assert m["max_iterations"] <= 40  # no tick spends a budget (measured 28)
     assert m["max_gap_to_exact"] <= 1e-6  # multipliers of 1.6e8 (note 8); measured 8.0e-7
     assert m["max_abs_command"] <= sc.eta + 1e-12
+    assert m["inaccurate_ticks"] == 0  # relaxed, and solved to its tolerance
+
+
+def test_a_relaxed_tick_far_from_its_optimum_says_inaccurate():
+    # issue 27: a target 1000 km out with gain 1e6 was "relaxed" with a KKT residual far
+    # above the relaxed tolerance (the round-off allowance grows with the multipliers)
+    from stewart_dnn import Controller, ControllerOptions
+    from stewart_dnn import _kernels as K
+    from stewart_dnn.limits import LegSpeedLimit
+    from stewart_dnn.tasks import PositionTask
+
+    g = Geometry.paper()
+    p0 = np.array([0.04, 0.06, 1.05])
+    far = Controller(g, [PositionTask(np.array([1e6, 0.0, 1.0]), gain=1e6)],
+                     [LegSpeedLimit(0.5)], solver="dnn", options=ControllerOptions.of())
+    tau = far.step_arrays(0.0, p0, np.eye(3))
+    tick = far.last
+    assert tick.solution.kkt_residual > K.RELAXED_RTOL_MAX
+    assert tick.status == "inaccurate" and tick.solution.status == "inaccurate"
+    assert np.all(np.abs(tau) <= 0.5)  # the command stays in the box either way
+    # within reach of round-off: still "relaxed", and its residual within RELAXED_RTOL_MAX
+    near = Controller(g, [PositionTask(np.array([1000.0, 0.0, 1.0]))], [LegSpeedLimit(0.5)],
+                      solver="dnn")
+    near.step_arrays(0.0, p0, np.eye(3))
+    assert near.last.status == "relaxed"
+    assert near.last.solution.kkt_residual <= K.RELAXED_RTOL_MAX

@@ -108,3 +108,37 @@ def test_bad_mode_and_solver():
         simulate("circle", mode="continuous", solver="exact")
     with pytest.raises(ScenarioError, match="duration"):
         simulate(Scenario.load("circle"), duration=-1.0)
+
+
+def test_a_run_whose_worst_case_is_over_the_time_budget_is_refused():
+    # issue 27: tol = 1e-300 with max_iter = 10⁶ made every tick spend 0.21 s, unbounded
+    from stewart_dnn.scenario import TIME_BUDGET_S
+
+    sc = Scenario.load("circle").with_overrides(mode="sampled", tol=1e-300, max_iter=1_000_000,
+                                                duration=100.0)
+    with pytest.raises(ScenarioError, match=r"sampled\.max_iter: 1000000 steps a tick") as e:
+        simulate(sc, compare_exact=False)
+    msg = str(e.value)
+    assert "run.duration × run.rate" in msg and f"{TIME_BUDGET_S / 3600:g} h" in msg
+    with pytest.raises(ScenarioError, match=r"sampled\.max_iter"):
+        simulate(sc, compare_exact=False, record="metrics")
+    with pytest.raises(ScenarioError, match=r"sampled\.max_iter"):
+        simulate(sc, compare_exact=False, loop="python")
+
+
+def test_compiled_chunks_are_sized_by_worst_case_work():
+    # a chunk's worst case (every tick out of its max_iter steps) within CHUNK_WORST_S, so
+    # that a Ctrl-C, seen between chunks, is honoured within it whatever the settings
+    from stewart_dnn.run import compiled
+    from stewart_dnn.scenario.budgets import CHUNK_WORST_S
+
+    seen = []
+    sc = Scenario.load("circle").with_overrides(mode="sampled", max_iter=1_000_000,
+                                                duration=0.01)
+    packed = sc.controller().packed
+    assert compiled.worst_tick_s(packed) <= CHUNK_WORST_S
+    simulate(sc, compare_exact=False, progress=seen.append)
+    assert len(seen) == 11  # one tick a chunk: 11 ticks
+    seen.clear()
+    simulate(sc.with_overrides(max_iter=5000), compare_exact=False, progress=seen.append)
+    assert len(seen) == 1  # the same 11 ticks in one chunk

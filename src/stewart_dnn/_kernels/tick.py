@@ -325,10 +325,13 @@ def network_solve(qp, x, x_rel, tick_state, s, lmax, fopt, iopt, ans, out, work)
             _copy1(x, xt)  # out of steps: the next tick goes on from where this one stopped
     reset = 0.0
     if status == TICK_MAX_ITER and rho > 0.0 and _implausible_state(x, x_rel, qp, rho):
-        # a warm state no answer of this QP has: the next tick starts afresh
+        # a warm state no answer of this QP has: discarded as by safe_stop (a pending change
+        # of the limits kept), so that the next tick starts as a fresh controller's would
         _zero(x)
         _zero(x_rel)
-        tick_state[D_RELAXED] = 0.0
+        limits = tick_state[D_LIMITS]
+        _zero(tick_state)
+        tick_state[D_LIMITS] = limits
         reset = 1.0
     if status == TICK_RELAXED and res > RELAXED_RTOL_MAX:
         status = TICK_INACCURATE  # the relaxed QP solved only to round-off's allowance
