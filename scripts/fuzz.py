@@ -27,7 +27,12 @@ Targets (hypothesis generates the inputs; ``--n`` is split across them):
   for 60 ticks: its error and positions divided by ``s`` must be those at ``s = 1`` (to 1e-9
   of the error or 1e-12 of the rig's size; 1e-9 of the rig's size), its network steps and
   tick statuses the same —
-  else a *wrong* answer (one given silently).
+  else a *wrong* answer (one given silently);
+* ``tick``: a controller's tick under issue 27's attacks: a point task up to 10⁷ m out of
+  reach with a gain up to 10⁶ (its command within η; "relaxed" only with a KKT residual
+  within ``RELAXED_RTOL_MAX``, "optimal" only within ``tol``), a warm state of ±1e8 … 1e149
+  written into the buffer (reset, or failed, and the next tick "optimal"), a time of
+  ``10**k`` beyond any float (a ValueError).
 
 An input passes when it returns normally (and its result holds no NaN/inf: scenario fields,
 geometry, solution arrays, CLI JSON) or raises ``StewartDnnError`` / ``ValueError`` with a
@@ -781,6 +786,63 @@ def fuzz_scaled(n: int, seed0: int) -> None:
     drive("scaled", scaled_input(), run_scaled, n, seed0)
 
 
+# ------------------------------------------------------------------ the controller's tick
+_P0 = np.array([0.04, 0.06, 1.05])
+
+
+def tick_input():
+    """Issue 27's tick attacks: a point task far out of reach with a huge gain (its status
+    must say how well its relaxed QP was solved), a warm state below STATE_BOUND but beyond
+    any answer (it must be reset and the next tick solved), a time beyond any float."""
+    return st.one_of(
+        st.tuples(st.just("target"), st.floats(0.0, 7.0), st.floats(-2.0, 6.0)),
+        st.tuples(st.just("state"), st.floats(8.0, 149.0), st.sampled_from([1.0, -1.0])),
+        st.tuples(st.just("time"), st.integers(309, 2000), st.just(0.0)))
+
+
+def run_tick(spec: tuple[str, float, float]) -> bool:
+    from stewart_dnn import Controller
+    from stewart_dnn import _kernels as K
+    from stewart_dnn.limits import LegSpeedLimit
+    from stewart_dnn.trajectories import Circle
+
+    kind, a, b = spec
+    eta = 0.5
+    if kind == "target":
+        target = np.array([10.0 ** a, 0.0, 1.0])
+        c = Controller(Geometry.paper(), [PositionTask(target, gain=10.0 ** b)],
+                       [LegSpeedLimit(eta)], solver="dnn")
+        tau = c.step_arrays(0.0, _P0, np.eye(3))
+        tick = c.last
+        if not np.max(np.abs(tau)) <= eta:
+            raise Wrong(f"max|τ| = {np.max(np.abs(tau)):.6g} above η = {eta}")
+        kkt = tick.solution.kkt_residual
+        if tick.status == "relaxed" and not kkt <= K.RELAXED_RTOL_MAX:
+            raise Wrong(f"status 'relaxed' with a KKT residual of {kkt:.3g}")
+        if tick.status == "optimal" and not kkt <= c.tol:
+            raise Wrong(f"status 'optimal' with a KKT residual of {kkt:.3g}")
+        return _finite(tau)
+    c = Controller(Geometry.paper(), Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0),
+                   [LegSpeedLimit(eta)], solver="dnn", gain=50.0)
+    if kind == "time":
+        c.step_arrays(10 ** int(a), _P0, np.eye(3))  # a ValueError: rejected with a message
+        raise Wrong(f"t = 10**{int(a)} accepted")
+    c.step_arrays(0.0, _P0, np.eye(3))
+    c._v["x"][:] = b * 10.0 ** a  # a stray write into the controller's buffer
+    c.step_arrays(0.001, _P0, np.eye(3))
+    if not (c.last.status == "failed" or c.last.state_reset):
+        raise Wrong(f"a warm state of {b * 10.0 ** a:.3g} kept (status {c.last.status!r})")
+    tau = c.step_arrays(0.002, _P0, np.eye(3))
+    if c.last.status != "optimal":
+        raise Wrong(f"the tick after a warm state of {b * 10.0 ** a:.3g} is "
+                    f"{c.last.status!r}")
+    return _finite(tau)
+
+
+def fuzz_tick(n: int, seed0: int) -> None:
+    drive("tick", tick_input(), run_tick, n, seed0)
+
+
 def warm_up() -> None:
     """Compile (or load from numba's cache) every kernel signature the inputs can reach, so
     that no input pays for a compilation: QPs with and without limits (their arrays differ
@@ -801,15 +863,16 @@ def main(argv_: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=10_000, help="inputs in all (default 10000)")
     ap.add_argument("--seed", type=int, default=0, help="hypothesis seed (default 0)")
-    ap.add_argument("--targets", default="scenario,geometry,cli,solve,scaled",
-                    help="comma-separated subset of scenario, geometry, cli, solve, scaled "
-                    "(default all)")
+    ap.add_argument("--targets", default="scenario,geometry,cli,solve,scaled,tick",
+                    help="comma-separated subset of scenario, geometry, cli, solve, scaled, "
+                    "tick (default all)")
     ap.add_argument("--time-limit", type=float, default=LIMIT_S,
                     help=f"seconds an input may take, 0 for no limit (default {LIMIT_S:g}); "
                          "the work budget (network steps) is always checked")
     args = ap.parse_args(argv_)
     groups = {"scenario": ("scenario-toml", "scenario-dict"), "geometry": ("geometry-load",),
-              "cli": ("cli-parse", "cli-main"), "solve": ("solve",), "scaled": ("scaled",)}
+              "cli": ("cli-parse", "cli-main"), "solve": ("solve",), "scaled": ("scaled",),
+              "tick": ("tick",)}
     chosen = [g.strip() for g in args.targets.split(",") if g.strip()]
     for g in chosen:
         if g not in groups:
@@ -823,7 +886,8 @@ def main(argv_: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     n = args.n
     shares = {"scenario-toml": 0.3, "scenario-dict": 0.15, "geometry-load": 0.15,
-              "cli-parse": 0.1, "cli-main": 0.15, "solve": 0.15, "scaled": 0.02}
+              "cli-parse": 0.1, "cli-main": 0.15, "solve": 0.15, "scaled": 0.02,
+              "tick": 0.02}
     shares = {t: w for t, w in shares.items() if any(t in groups[g] for g in chosen)}
     total = sum(shares.values())
     k = {name: max(2, int(n * w / total)) for name, w in shares.items()}
@@ -841,6 +905,8 @@ def main(argv_: list[str] | None = None) -> int:
             fuzz_solve(k["solve"], args.seed + 30)
         if "scaled" in chosen:
             fuzz_scaled(k["scaled"], args.seed + 40)
+        if "tick" in chosen:
+            fuzz_tick(k["tick"], args.seed + 50)
     wall = time.perf_counter() - t0
     t = TALLY
     for target, row in t.per_target.items():

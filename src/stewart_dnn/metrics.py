@@ -22,7 +22,7 @@ records none (the same keys; the two agree to round-off, tests/test_engine.py).
   the controller's ``cond_threshold``); ``invalid_input_ticks`` (ticks refused: their
   measured pose or time was no pose) and ``failed_ticks`` (ticks whose solve left a
   non-finite state); both sent a zero command and discarded the warm state;
-  ``inaccurate_ticks`` (relaxed ticks whose KKT residual is above
+  ``inaccurate_ticks`` (those of the relaxed ticks whose KKT residual is above
   ``_kernels.RELAXED_RTOL_MAX``: the relaxed QP solved only as well as round-off allows) and
   ``state_resets`` (ticks that found their warm state beyond any answer of their QP and
   reset it).
@@ -104,7 +104,7 @@ def compute_metrics(scenario: Scenario, series: dict[str, np.ndarray], wall_s: f
         out["max_clip"] = 0.0
     if "status" in series:
         st = series["status"]
-        out["relaxed_ticks"] = int(np.sum(st == TICK_RELAXED))
+        out["relaxed_ticks"] = int(np.sum((st == TICK_RELAXED) | (st == K.TICK_INACCURATE)))
         out["max_iter_ticks"] = int(np.sum(st == TICK_MAX_ITER))
         out["invalid_input_ticks"] = int(np.sum(st == TICK_INVALID_INPUT))
         out["failed_ticks"] = int(np.sum(st == TICK_FAILED))

@@ -291,14 +291,15 @@ def _accumulate(acc, i, dt, p, pd, tau, tau_solver, obj, out, cond_threshold, to
     acc[ACC_TICKS] += 1.0
     if out[O_STATUS] == TICK_RELAXED:
         acc[ACC_RELAXED] += 1.0
+    elif out[O_STATUS] == TICK_INACCURATE:  # relaxed too: counted there, and apart
+        acc[ACC_RELAXED] += 1.0
+        acc[ACC_INACCURATE] += 1.0
     elif out[O_STATUS] == TICK_MAX_ITER:
         acc[ACC_MAX_ITER_TICKS] += 1.0
     elif out[O_STATUS] == TICK_INVALID_INPUT:
         acc[ACC_INVALID_INPUT] += 1.0
     elif out[O_STATUS] == TICK_FAILED:
         acc[ACC_FAILED] += 1.0
-    elif out[O_STATUS] == TICK_INACCURATE:
-        acc[ACC_INACCURATE] += 1.0
     acc[ACC_STATE_RESETS] += out[O_RESET]
     if out[O_STATUS] != TICK_OPTIMAL:
         acc[ACC_TASK_MAX] = max(acc[ACC_TASK_MAX], out[O_TASK])

@@ -174,10 +174,13 @@ def run_verdict(res, strict: bool) -> int:
     issues = [f"{m[k]} {label}" for k, label in (
         ("relaxed_ticks", "ticks relaxed (task infeasible within the limits; max task "
          f"residual {m.get('max_task_residual', 0.0):.3g} m/s)"),
+        ("inaccurate_ticks", "of them inaccurate (their relaxed QP met only within round-off's "
+         "allowance)"),
         ("clipped_ticks", "ticks clipped to the limits"),
         ("max_iter_ticks", "ticks out of network steps"),
         ("invalid_input_ticks", "ticks refused (the measured pose was no pose; command zero)"),
         ("failed_ticks", "ticks failed (non-finite network state; command zero)"),
+        ("state_resets", "ticks reset an implausible network state"),
         ("singular_ticks", "ticks near a singularity")) if m.get(k, 0)]
     if m.get("max_bound_violation", 0.0) > 0:
         issues.append(f"legs driven beyond η by up to {m['max_bound_violation']:.3g} m/s (the "

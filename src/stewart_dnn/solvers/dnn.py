@@ -292,7 +292,9 @@ def solve_dnn(qp: RedundancyQP, eps: float = 0.01, state0: np.ndarray | None = N
     task is feasible at all: if so the network goes on (up to ``max_iter`` steps in all);
     if not, the relaxed problem (note 8: the task penalised by ``½ρ‖A2π̇ − α‖²``, the limits
     kept) is solved by the same network instead: status ``"relaxed"``, with its
-    ``task_residual``. ``rho = 0`` runs the original network alone for ``max_iter`` steps.
+    ``task_residual`` (``"inaccurate"`` when its KKT residual is above
+    ``_kernels.RELAXED_RTOL_MAX``: solved only as well as round-off allows). ``rho = 0``
+    runs the original network alone for ``max_iter`` steps.
     """
     if not (np.isfinite(rho) and rho >= 0):
         raise ValueError(f"rho: expected a non-negative number, got {rho!r}")
@@ -316,6 +318,8 @@ def solve_dnn(qp: RedundancyQP, eps: float = 0.01, state0: np.ndarray | None = N
                                                 float(rho), float(tol), int(max_iter - it), 10,
                                                 bool(polish), K.Answer(pr, tau, kkt))
     status = "relaxed" if res <= rtol else "max_iter"
+    if status == "relaxed" and res > K.RELAXED_RTOL_MAX:
+        status = "inaccurate"  # solved only within round-off's allowance (docs/robustness.md)
     lam1, lam2, mu = net.split(x_rel)
     return Solution.make(qp, tau, pr, lam1, lam2, mu, status, it + it2, "dnn",
                          rho=rho).with_state(x_rel)
