@@ -103,6 +103,20 @@ def test_the_safety_record():
     assert m["singular_ticks"] == 0
 
 
+def test_inaccurate_ticks_and_state_resets():
+    # issue 27: an inaccurate tick (code 6) is a relaxed one, counted apart too
+    s = _series(n=5)
+    s["status"] = np.array([0, 1, 6, 2, 6])
+    s["task_residual"] = np.array([0.0, 0.1, 0.3, 0.2, 0.4])
+    s["cond"] = np.full(5, 2.0)
+    s["state_reset"] = np.array([0.0, 0.0, 0.0, 1.0, 0.0])
+    m = compute_metrics(_scenario(), s, 0.0, {})
+    assert (m["relaxed_ticks"], m["inaccurate_ticks"], m["max_iter_ticks"]) == (3, 2, 1)
+    assert m["state_resets"] == 1 and m["max_task_residual"] == 0.4
+    del s["state_reset"]  # a series without it (a run from before): none
+    assert compute_metrics(_scenario(), s, 0.0, {})["state_resets"] == 0
+
+
 def test_solver_record_and_the_gap_to_exact():
     s = _series(n=4)
     s.update(kkt_residual=np.array([1e-12, 3e-10, 1e-11, 0.0]),

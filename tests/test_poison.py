@@ -52,9 +52,10 @@ def _glitch_then_recover(c: Controller, p_bad, R_bad, t_bad=0.001):
 
 def test_statuses_agree_with_the_kernels():
     codes = [K.TICK_OPTIMAL, K.TICK_RELAXED, K.TICK_MAX_ITER, K.TICK_INVALID_INPUT,
-             K.TICK_FAILED, K.TICK_APPROXIMATE]
+             K.TICK_FAILED, K.TICK_APPROXIMATE, K.TICK_INACCURATE]
     assert [TICK_STATUS[c] for c in codes] == ["optimal", "relaxed", "max_iter",
-                                               "invalid_input", "failed", "approximate"]
+                                               "invalid_input", "failed", "approximate",
+                                               "inaccurate"]
     assert len(TICK_STATUS) == len(codes)
 
 

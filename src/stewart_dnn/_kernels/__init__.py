@@ -273,6 +273,7 @@ from .qp import (  # noqa: F401
 )
 from .relaxed import (  # noqa: F401
     RELAXED_RTOL_MAX,
+    STATE_RESET_FACTOR,
     active_set_into,
     relaxed_equilibrium_into,
     relaxed_primal_into,
@@ -290,7 +291,6 @@ from .tasks import (  # noqa: F401
 )
 from .tick import (  # noqa: F401
     STATE_BOUND,
-    STATE_RESET_FACTOR,
     assemble_packed,
     clip_to_rows,
     controller_tick_packed,

@@ -280,3 +280,46 @@ def relaxed_primal_into(x, qp, rho, n_free, ans, work=None):
         pose_rate[i] = sol[i]
         tau[i] = t_new[i]
     return True
+
+
+# How far beyond the relaxed QP's multiplier scale (see implausible_state) a warm state may
+# be before it is taken for corrupt: room for the amplification through A1 = J and B.
+STATE_RESET_FACTOR = 100.0
+
+
+@_jit
+def implausible_state(x, x_rel, qp, rho):
+    """Whether the warm states ``x``, ``x_rel`` are larger than any answer of this tick's QP
+    can be, by ``STATE_RESET_FACTOR``: ``max(‖x‖∞, ‖x_rel‖∞) > F (ρ‖α‖₂ + w (max(‖b‖∞,
+    ‖π̇_r‖∞) + 1))``, ``w = ‖Λ1‖∞ + ‖Λ2‖∞``.
+
+    The reasoning (note 8): ``π̇ = 0``, ``τ = 0`` keeps every box limit with ``b ≥ 0`` (every
+    leg within its stroke), so the relaxed optimum's objective is at most ``½ρ‖α‖² +
+    ½π̇_rᵀΛ1π̇_r`` and its task residual ``r`` at most ``‖α‖₂`` (plus ``O(ρ^-½)``): its task
+    multipliers ``λ2 = ρ (A2π̇ − α)`` are at most ``ρ‖α‖₂``. The stationarity of eq (23) in
+    ``τ`` and ``π̇`` (``Λ2τ + λ1 + Bᵀμ = 0``, ``Λ1(π̇ − π̇_r) = A1ᵀλ1 − A2ᵀλ2``) ties
+    ``λ1`` and ``μ`` to ``λ2`` and to the weights times the rates the limits allow; the
+    factor leaves room for the conditioning of ``A1`` in that tie. A feasible eq (23) is
+    accepted only where its relaxed residual shrinks like ``1/ρ`` (its ``λ2`` within the
+    same scale). Called on a tick out of steps only: a normal tick pays nothing."""
+    a2 = 0.0
+    for i in range(qp.alpha.shape[0]):
+        a2 += qp.alpha[i] * qp.alpha[i]
+    bm = 1.0
+    for i in range(qp.b.shape[0]):
+        bm = max(bm, abs(qp.b[i]) + 1.0)
+    for i in range(6):
+        bm = max(bm, abs(qp.pose_rate_ref[i]) + 1.0)
+    w = 0.0
+    for i in range(6):
+        r1 = 0.0
+        r2 = 0.0
+        for j in range(6):
+            r1 += abs(qp.L1[i, j])
+            r2 += abs(qp.L2[i, j])
+        w = max(w, r1 + r2)
+    bound = STATE_RESET_FACTOR * (rho * np.sqrt(a2) + w * bm)
+    xm = 0.0
+    for i in range(x.shape[0]):
+        xm = max(xm, abs(x[i]), abs(x_rel[i]))
+    return xm > bound

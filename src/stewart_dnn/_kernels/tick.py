@@ -106,7 +106,13 @@ from .linalg import _condition_warm
 from .network import equilibrium_into, fresh_polish_memo, network_matrices_into, tick_step_size
 from .neural import NetAnswer, neural_solve
 from .qp import Answer, NetworkConstants, QPArrays, TickQP, _task_residual, affine_limits_into
-from .relaxed import RELAXED_RTOL, RELAXED_RTOL_MAX, RHO_RATIO, relaxed_equilibrium_into
+from .relaxed import (
+    RELAXED_RTOL,
+    RELAXED_RTOL_MAX,
+    RHO_RATIO,
+    implausible_state,
+    relaxed_equilibrium_into,
+)
 from .tasks import (
     position_task_into,
     preferred_rate_into,
@@ -175,49 +181,6 @@ def _detect(qp, x, x_rel, xt, tick_state, s, tol, iopt, ans, memo, ew):
             it2, res = _feasible_steps(xt, qp, s, tol, first - it, check, polish, ans, memo, ew)
             it += it2
     return it, res, cert, relaxed_before
-
-
-# How far beyond the relaxed QP's multiplier scale (see _implausible_state) a warm state may
-# be before it is taken for corrupt: room for the amplification through A1 = J and B.
-STATE_RESET_FACTOR = 100.0
-
-
-@_jit
-def _implausible_state(x, x_rel, qp, rho):
-    """Whether the warm states ``x``, ``x_rel`` are larger than any answer of this tick's QP
-    can be, by ``STATE_RESET_FACTOR``: ``max(‖x‖∞, ‖x_rel‖∞) > F (ρ‖α‖₂ + w (max(‖b‖∞,
-    ‖π̇_r‖∞) + 1))``, ``w = ‖Λ1‖∞ + ‖Λ2‖∞``.
-
-    The reasoning (note 8): ``π̇ = 0``, ``τ = 0`` keeps every box limit with ``b ≥ 0`` (every
-    leg within its stroke), so the relaxed optimum's objective is at most ``½ρ‖α‖² +
-    ½π̇_rᵀΛ1π̇_r`` and its task residual ``r`` at most ``‖α‖₂`` (plus ``O(ρ^-½)``): its task
-    multipliers ``λ2 = ρ (A2π̇ − α)`` are at most ``ρ‖α‖₂``. The stationarity of eq (23) in
-    ``τ`` and ``π̇`` (``Λ2τ + λ1 + Bᵀμ = 0``, ``Λ1(π̇ − π̇_r) = A1ᵀλ1 − A2ᵀλ2``) ties
-    ``λ1`` and ``μ`` to ``λ2`` and to the weights times the rates the limits allow; the
-    factor leaves room for the conditioning of ``A1`` in that tie. A feasible eq (23) is
-    accepted only where its relaxed residual shrinks like ``1/ρ`` (its ``λ2`` within the
-    same scale). Called on a tick out of steps only: a normal tick pays nothing."""
-    a2 = 0.0
-    for i in range(qp.alpha.shape[0]):
-        a2 += qp.alpha[i] * qp.alpha[i]
-    bm = 1.0
-    for i in range(qp.b.shape[0]):
-        bm = max(bm, abs(qp.b[i]) + 1.0)
-    for i in range(6):
-        bm = max(bm, abs(qp.pose_rate_ref[i]) + 1.0)
-    w = 0.0
-    for i in range(6):
-        r1 = 0.0
-        r2 = 0.0
-        for j in range(6):
-            r1 += abs(qp.L1[i, j])
-            r2 += abs(qp.L2[i, j])
-        w = max(w, r1 + r2)
-    bound = STATE_RESET_FACTOR * (rho * np.sqrt(a2) + w * bm)
-    xm = 0.0
-    for i in range(x.shape[0]):
-        xm = max(xm, abs(x[i]), abs(x_rel[i]))
-    return xm > bound
 
 
 @_jit
@@ -324,7 +287,7 @@ def network_solve(qp, x, x_rel, tick_state, s, lmax, fopt, iopt, ans, out, work)
         elif cert != CERT_INFEASIBLE:
             _copy1(x, xt)  # out of steps: the next tick goes on from where this one stopped
     reset = 0.0
-    if status == TICK_MAX_ITER and rho > 0.0 and _implausible_state(x, x_rel, qp, rho):
+    if status == TICK_MAX_ITER and rho > 0.0 and implausible_state(x, x_rel, qp, rho):
         # a warm state no answer of this QP has: discarded as by safe_stop (a pending change
         # of the limits kept), so that the next tick starts as a fresh controller's would
         _zero(x)
