@@ -136,9 +136,11 @@ def test_compiled_chunks_are_sized_by_worst_case_work():
     sc = Scenario.load("circle").with_overrides(mode="sampled", max_iter=1_000_000,
                                                 duration=0.01)
     packed = sc.controller().packed
-    assert compiled.worst_tick_s(packed) <= CHUNK_WORST_S
+    worst = compiled.worst_tick_s(packed)
+    assert CHUNK_WORST_S / 3 < worst <= CHUNK_WORST_S  # one tick of 10⁶ steps fits a chunk
+    per = int(CHUNK_WORST_S // worst)  # 1 or 2 ticks a chunk
     simulate(sc, compare_exact=False, progress=seen.append)
-    assert len(seen) == 11  # one tick a chunk: 11 ticks
+    assert len(seen) == -(-11 // per) and seen[-1] == 1.0  # 11 ticks in chunks of per
     seen.clear()
     simulate(sc.with_overrides(max_iter=5000), compare_exact=False, progress=seen.append)
     assert len(seen) == 1  # the same 11 ticks in one chunk

@@ -74,8 +74,12 @@ def check_step_budget(scs: Sequence[Scenario], ctrls: Sequence[PackedController]
 
 def _work_chunk(ctrls: Sequence[PackedController]) -> int:
     """Ticks per call of the compiled loop: as many as fit ``CHUNK_WORST_S`` of worst-case
-    work (every platform's ticks out of steps), at least one."""
-    worst = sum(worst_tick_s(c) for c in ctrls)
+    work (every tick out of steps; a batch's platforms shared among numba's threads), at
+    least one."""
+    import numba
+
+    rounds = -(-len(ctrls) // max(1, numba.get_num_threads()))  # platforms a thread runs
+    worst = max(worst_tick_s(c) for c in ctrls) * rounds
     return max(1, min(_CHUNK_TICKS, int(CHUNK_WORST_S / max(worst, 1e-12))))
 
 

@@ -77,7 +77,7 @@ STEP_COST_STATE = 21
 #: The worst case of one chunk of the compiled loop (s): a Ctrl-C or SIGTERM, seen between
 #: chunks, is honoured within it whatever ``max_iter`` (chunks are sized by worst-case work,
 #: at least one tick; one tick's worst case is under it for every ``max_iter ≤ MAX_ITER``).
-CHUNK_WORST_S = 0.25
+CHUNK_WORST_S = 0.5
 #: Most ticks in one sweep (cells × ticks per cell): BUDGET_CORES × TIME_BUDGET_S /
 #: TICK_COST_S ≈ 6.5·10⁸.
 MAX_SWEEP_TICKS = int(BUDGET_CORES * TIME_BUDGET_S / TICK_COST_S)
