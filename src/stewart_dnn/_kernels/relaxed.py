@@ -288,7 +288,7 @@ STATE_RESET_FACTOR = 100.0
 
 
 @_jit
-def implausible_state(x, x_rel, qp, rho):
+def implausible_state(x, x_rel, qp, rho, ceiling):
     """Whether the warm states ``x``, ``x_rel`` are larger than any answer of this tick's QP
     can be, by ``STATE_RESET_FACTOR``: ``max(‖x‖∞, ‖x_rel‖∞) > F (ρ‖α‖₂ + w (max(‖b‖∞,
     ‖π̇_r‖∞) + 1))``, ``w = ‖Λ1‖∞ + ‖Λ2‖∞``.
@@ -301,7 +301,8 @@ def implausible_state(x, x_rel, qp, rho):
     ``λ1`` and ``μ`` to ``λ2`` and to the weights times the rates the limits allow; the
     factor leaves room for the conditioning of ``A1`` in that tie. A feasible eq (23) is
     accepted only where its relaxed residual shrinks like ``1/ρ`` (its ``λ2`` within the
-    same scale). Called on a tick out of steps only: a normal tick pays nothing."""
+    same scale). A state above ``ceiling`` (or not finite) is left to the tick's own check
+    (TICK_FAILED). Called on a tick out of steps only: a normal tick pays nothing."""
     a2 = 0.0
     for i in range(qp.alpha.shape[0]):
         a2 += qp.alpha[i] * qp.alpha[i]
@@ -322,4 +323,4 @@ def implausible_state(x, x_rel, qp, rho):
     xm = 0.0
     for i in range(x.shape[0]):
         xm = max(xm, abs(x[i]), abs(x_rel[i]))
-    return xm > bound
+    return bound < xm <= ceiling

@@ -287,7 +287,8 @@ def network_solve(qp, x, x_rel, tick_state, s, lmax, fopt, iopt, ans, out, work)
         elif cert != CERT_INFEASIBLE:
             _copy1(x, xt)  # out of steps: the next tick goes on from where this one stopped
     reset = 0.0
-    if status == TICK_MAX_ITER and rho > 0.0 and implausible_state(x, x_rel, qp, rho):
+    if status == TICK_MAX_ITER and rho > 0.0 and implausible_state(x, x_rel, qp, rho,
+                                                                 STATE_BOUND):
         # a warm state no answer of this QP has: discarded as by safe_stop (a pending change
         # of the limits kept), so that the next tick starts as a fresh controller's would
         _zero(x)
