@@ -354,7 +354,7 @@ def soak_script():
 def test_soak_recovers_after_every_glitch(soak_script):
     r = soak_script.soak(4000, blocks=2, orientation_gain=1.0, glitch_every=400,
                          log=lambda msg: None, time_check=False)
-    # ten glitches, the nine attacks in turn (the two corrupt states once each)
+    # ten glitches, the ten attacks in turn (each once)
     assert r["glitches"] == 10 and r["checked"] == r["recovered"] == 10, r["wrong"]
     # 10 attacks, one each: 7 refused, 2 failed (NaN, 1e200), 1 reset (1e20: "max_iter")
     assert (r["invalid_input_ticks"], r["failed_ticks"], r["unexpected_bad_ticks"]) == (7, 2, 0)
