@@ -31,7 +31,7 @@ Targets (hypothesis generates the inputs; ``--n`` is split across them):
 * ``tick``: a controller's tick under issue 27's attacks: a point task up to 10⁷ m out of
   reach with a gain up to 10⁶ (its command within η; "relaxed" only with a KKT residual
   within ``RELAXED_RTOL_MAX``, "optimal" only within ``tol``), a warm state of ±1e8 … 1e149
-  written into the buffer (reset, or failed, and the next tick "optimal"), a time of
+  written into the buffer (solved at once, reset, or failed; the next tick "optimal"), a time of
   ``10**k`` beyond any float (a ValueError).
 
 An input passes when it returns normally (and its result holds no NaN/inf: scenario fields,
@@ -830,7 +830,8 @@ def run_tick(spec: tuple[str, float, float]) -> bool:
     c.step_arrays(0.0, _P0, np.eye(3))
     c._v["x"][:] = b * 10.0 ** a  # a stray write into the controller's buffer
     c.step_arrays(0.001, _P0, np.eye(3))
-    if not (c.last.status == "failed" or c.last.state_reset):
+    # solved at once (a negative μ is projected back), failed, or reset: never kept
+    if not (c.last.status in ("optimal", "failed") or c.last.state_reset):
         raise Wrong(f"a warm state of {b * 10.0 ** a:.3g} kept (status {c.last.status!r})")
     tau = c.step_arrays(0.002, _P0, np.eye(3))
     if c.last.status != "optimal":
