@@ -42,6 +42,7 @@ from .layout import (
     O_COND,
     O_ITER,
     O_KKT,
+    O_RESET,
     O_STATUS,
     O_TASK,
     PIN_PD,
@@ -91,6 +92,7 @@ from .layout import (
     SEG_X,
     SEG_X_REL,
     TICK_FAILED,
+    TICK_INACCURATE,
     TICK_INVALID_INPUT,
     TICK_MAX_ITER,
     TICK_OPTIMAL,
@@ -104,7 +106,13 @@ from .linalg import _condition_warm
 from .network import equilibrium_into, fresh_polish_memo, network_matrices_into, tick_step_size
 from .neural import NetAnswer, neural_solve
 from .qp import Answer, NetworkConstants, QPArrays, TickQP, _task_residual, affine_limits_into
-from .relaxed import RELAXED_RTOL, RHO_RATIO, relaxed_equilibrium_into
+from .relaxed import (
+    RELAXED_RTOL,
+    RELAXED_RTOL_MAX,
+    RHO_RATIO,
+    implausible_state,
+    relaxed_equilibrium_into,
+)
 from .tasks import (
     position_task_into,
     preferred_rate_into,
@@ -278,6 +286,20 @@ def network_solve(qp, x, x_rel, tick_state, s, lmax, fopt, iopt, ans, out, work)
             tick_state[D_RELAXED] = 1.0
         elif cert != CERT_INFEASIBLE:
             _copy1(x, xt)  # out of steps: the next tick goes on from where this one stopped
+    reset = 0.0
+    if status == TICK_MAX_ITER and rho > 0.0 and implausible_state(x, x_rel, qp, rho,
+                                                                 STATE_BOUND):
+        # a warm state no answer of this QP has: discarded as by safe_stop (a pending change
+        # of the limits kept), so that the next tick starts as a fresh controller's would
+        _zero(x)
+        _zero(x_rel)
+        limits = tick_state[D_LIMITS]
+        _zero(tick_state)
+        tick_state[D_LIMITS] = limits
+        reset = 1.0
+    if status == TICK_RELAXED and res > RELAXED_RTOL_MAX:
+        status = TICK_INACCURATE  # the relaxed QP solved only to round-off's allowance
+    out[O_RESET] = reset
     out[O_ITER] = it
     out[O_KKT] = res
     out[O_STATUS] = status
