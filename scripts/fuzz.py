@@ -45,7 +45,12 @@ Targets (hypothesis generates the inputs; ``--n`` is split across them):
   reach with a gain up to 10⁶ (its command within η; "relaxed" only with a KKT residual
   within ``RELAXED_RTOL_MAX``, "optimal" only within ``tol``), a warm state of ±1e8 … 1e149
   written into the buffer (solved at once, reset, or failed; the next tick "optimal"), a time of
-  ``10**k`` beyond any float (a ValueError).
+  ``10**k`` beyond any float (a ValueError);
+* ``sweeps``: sweep files with random names (path separators, ``..``), axis lengths up to
+  10¹¹, Monte Carlo sizes up to 10⁶, run lengths and budgets: accepted only within
+  ``MAX_SWEEP_CELLS`` and the budget, with a plain name, a refusal naming the file; and an
+  output directory whose lock file is a link, a second name of a file or a FIFO: refused,
+  its target untouched.
 
 An input passes when it returns normally (and its result holds no NaN/inf: scenario fields,
 geometry, solution arrays, CLI JSON) or raises ``StewartDnnError`` / ``ValueError`` with a
@@ -1092,14 +1097,88 @@ def warm_up() -> None:
         cli.main(["fk", "1", "1", "1", "1", "1", "1"])
 
 
+# --------------------------------------------------------------------------- sweeps and locks
+_NAMES = ["ok", "my sweep", "x/../../escape", "..", ".", "a\\b", "tab\there", "/abs", ""]
+
+
+def sweeps_input():
+    return st.one_of(
+        st.tuples(st.just("spec"), st.sampled_from(_NAMES),
+                  st.sampled_from([1, 7, 300, 10**6, 10**11]),
+                  st.sampled_from([1, 2, 10**6]), st.booleans(),
+                  st.sampled_from([0.01, 1.0, 100.0]), st.sampled_from([100.0, 1000.0, 1e5]),
+                  st.sampled_from([None, 10.0, 3600.0, 1e6])),
+        st.tuples(st.just("lock"), st.sampled_from(["link", "hardlink", "fifo", "file"])))
+
+
+def run_sweeps(spec, tmp: Path) -> bool:
+    """A sweep file with a random name, axis length, Monte Carlo size, run length and
+    budget: accepted only within MAX_SWEEP_CELLS and the budget, with a plain name (else
+    *wrong*); a refusal names the file. A lock file that is a link, a second name of a
+    file or a FIFO: refused, its target untouched (else *wrong*)."""
+    import os
+    import shutil
+
+    from stewart_dnn.outputs import LOCK_NAME, output_directory
+    from stewart_dnn.sweep.spec import MAX_SWEEP_CELLS, estimate_cost, load_spec
+
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir()
+    if spec[0] == "lock":
+        target, d = tmp / "precious.txt", tmp / "out"
+        target.write_text("precious\n")
+        d.mkdir()
+        kind = spec[1]
+        {"link": lambda: (d / LOCK_NAME).symlink_to(target),
+         "hardlink": lambda: os.link(target, d / LOCK_NAME),
+         "fifo": lambda: os.mkfifo(d / LOCK_NAME),
+         "file": lambda: (d / LOCK_NAME).write_text("pid 1 (gone)\n")}[kind]()
+        try:
+            with output_directory(d, "--out", overwrite=True):
+                pass
+        except StewartDnnError:
+            if kind == "file":
+                raise Wrong("a lock left by a killed writer was refused") from None
+        else:
+            if kind != "file":
+                raise Wrong(f"a lock that is a {kind} was accepted") from None
+        if target.read_text() != "precious\n":
+            raise Wrong("the lock wrote through to another file")
+        return True
+    _, name, num, n_mc, with_mc, duration, rate, budget = spec
+    axes = f"eta = {{from = 0.1, to = 0.3, num = {num}}}\n"
+    if with_mc:
+        axes += f'"geometry.perturb" = {{normal = 0.001, n = {n_mc}}}\n'
+    f = tmp / "s.toml"
+    f.write_text(f"name = {json.dumps(name)}\nbase = \"circle\"\n[set]\nmode = \"sampled\"\n"
+                 f"duration = {duration!r}\nrate = {rate!r}\n[axes]\n{axes}")
+    try:
+        sw = load_spec(f) if budget is None else load_spec(f, budget_s=budget)
+    except StewartDnnError as exc:
+        if not str(exc).startswith(str(f)):
+            raise Wrong(f"a refusal without its file: {str(exc)[:200]}") from None
+        raise
+    cells = sw.cells()
+    if len(cells) > MAX_SWEEP_CELLS or "/" in sw.name or sw.name in (".", ".."):
+        raise Wrong(f"accepted {len(cells)} cells named {sw.name!r}")
+    cost = estimate_cost([c.scenario for c in cells if c.scenario is not None])
+    if cost > (3600.0 if budget is None else budget):
+        raise Wrong(f"accepted a sweep of {cost:.3g} s over its budget")
+    return True
+
+
+def fuzz_sweeps(n: int, seed0: int, tmp: Path) -> None:
+    drive("sweeps", sweeps_input(), lambda x: run_sweeps(x, tmp / "sweeps"), n, seed0)
+
+
 def main(argv_: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=10_000, help="inputs in all (default 10000)")
     ap.add_argument("--seed", type=int, default=0, help="hypothesis seed (default 0)")
     ap.add_argument("--targets",
-                    default="scenario,geometry,cli,solve,scaled,paths,files,pages,tick",
+                    default="scenario,geometry,cli,solve,scaled,paths,files,pages,tick,sweeps",
                     help="comma-separated subset of scenario, geometry, cli, solve, scaled, "
-                    "paths, files, pages, tick (default all)")
+                    "paths, files, pages, tick, sweeps (default all)")
 
     ap.add_argument("--time-limit", type=float, default=LIMIT_S,
                     help=f"seconds an input may take, 0 for no limit (default {LIMIT_S:g}); "
@@ -1108,7 +1187,7 @@ def main(argv_: list[str] | None = None) -> int:
     groups = {"scenario": ("scenario-toml", "scenario-dict"), "geometry": ("geometry-load",),
               "cli": ("cli-parse", "cli-main"), "solve": ("solve",), "scaled": ("scaled",),
               "paths": ("paths",), "files": ("files",), "pages": ("pages",),
-              "tick": ("tick",)}
+              "tick": ("tick",), "sweeps": ("sweeps",)}
     chosen = [g.strip() for g in args.targets.split(",") if g.strip()]
     for g in chosen:
         if g not in groups:
@@ -1123,7 +1202,7 @@ def main(argv_: list[str] | None = None) -> int:
     n = args.n
     shares = {"scenario-toml": 0.3, "scenario-dict": 0.15, "geometry-load": 0.15,
               "cli-parse": 0.1, "cli-main": 0.15, "solve": 0.15, "scaled": 0.02,
-              "paths": 0.05, "files": 0.02, "pages": 0.02, "tick": 0.02}
+              "paths": 0.05, "files": 0.02, "pages": 0.02, "tick": 0.02, "sweeps": 0.02}
     shares = {t: w for t, w in shares.items() if any(t in groups[g] for g in chosen)}
     total = sum(shares.values())
     k = {name: max(2, int(n * w / total)) for name, w in shares.items()}
@@ -1149,6 +1228,8 @@ def main(argv_: list[str] | None = None) -> int:
             fuzz_pages(k["pages"], args.seed + 70)
         if "tick" in chosen:
             fuzz_tick(k["tick"], args.seed + 80)
+        if "sweeps" in chosen:
+            fuzz_sweeps(k["sweeps"], args.seed + 90, tmp)
     wall = time.perf_counter() - t0
     t = TALLY
     for target, row in t.per_target.items():
