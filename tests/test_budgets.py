@@ -233,3 +233,23 @@ def test_a_sweep_file_nested_too_deeply_is_a_clean_error(tmp_path):
     f.write_text('base = "circle"\nx = ' + "[" * 50_000 + "]" * 50_000 + "\n")
     with pytest.raises(SweepError, match="not valid TOML .*nested too deeply"):
         load_spec(f)
+
+
+def test_a_runs_worst_case_is_bounded_by_its_own_budget():
+    from stewart_dnn.run import compiled
+
+    # tol = 1e-300: every tick may spend its max_iter steps; 10⁶ steps × 2001 ticks
+    sc = Scenario.load("circle").with_overrides(mode="sampled", tol=1e-300, max_iter=1_000_000)
+    ctrl = sc.controller()
+    worst = compiled.n_ticks(sc) * compiled.worst_tick_s(ctrl.packed)
+    with pytest.raises(ScenarioError, match=r"sampled.max_iter: .*\(run.budget_s\)"):
+        compiled.check_step_budget([sc.with_overrides(budget_s=worst / 2)], [ctrl.packed])
+    compiled.check_step_budget([sc.with_overrides(budget_s=worst * 2)], [ctrl.packed])
+    with pytest.raises(ScenarioError, match="run.budget_s: expected a positive number"):
+        sc.with_overrides(budget_s=-1.0)
+
+
+def test_simulate_takes_a_budget_from_the_command_line(capsys):
+    code, err = main(["simulate", "circle", "--mode", "sampled", "--duration", "100",
+                      "--rate", "100000", "--record", "metrics", "--budget", "10"], capsys)
+    assert code == 2 and "run.budget_s" in err and "--budget" in err

@@ -62,6 +62,10 @@ def add_parsers(sub: Any) -> None:
                      help="sampled network runs: also solve the ticks' QPs exactly (daqp) "
                      "for max_gap_to_exact: every tick, every tick up to 10⁴ and 10⁴ evenly "
                      "spaced ones of a longer run (default), or none (sampled runs only)")
+    sim.add_argument("--budget", type=positive, metavar="SECONDS",
+                     help="CPU seconds the run may take at worst, every tick out of its steps "
+                     "(default the scenario's run.budget_s, 3600); a run over it is refused "
+                     "before it starts")
     sim.add_argument("--record", choices=["series", "metrics"], default="series",
                      help="keep every tick's series (default; at most MAX_SERIES_TICKS, the "
                      "2 GB budget), or only the running metrics: bounded memory for any "
@@ -120,7 +124,8 @@ def _simulate_into(args: argparse.Namespace, sc, out: Path | None) -> int:
         res = simulate(sc, mode=args.mode, solver=args.solver, gain=args.gain, rate=args.rate,
                        eps=args.eps, eta=args.eta, duration=args.duration, plant=args.plant,
                        orientation_gain=args.orientation_gain, compare_exact=args.compare_exact,
-                       record=args.record, progress=progress_printer(sc.name, show))
+                       record=args.record, budget_s=args.budget,
+                       progress=progress_printer(sc.name, show))
     except Interrupted as exc:
         if exc.result is None:  # nothing computed yet: nothing to keep
             raise

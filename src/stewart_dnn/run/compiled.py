@@ -26,7 +26,6 @@ from ..scenario.budgets import (
     CHUNK_WORST_S,
     STEP_COST_S,
     STEP_COST_STATE,
-    TIME_BUDGET_S,
 )
 from ..tasks import Task
 from .record import Progress, interrupted_at, made_despite_ctrl_c, n_ticks, series_of
@@ -57,19 +56,22 @@ def worst_tick_s(ctrl: PackedController) -> float:
 
 def check_step_budget(scs: Sequence[Scenario], ctrls: Sequence[PackedController]) -> None:
     """Refuse, before any work, a run whose worst case (every tick out of steps: ticks ×
-    ``max_iter`` × the step's cost, :func:`worst_tick_s`) is above ``TIME_BUDGET_S``, with
+    ``max_iter`` × the step's cost, :func:`worst_tick_s`) is above its ``budget_s``
+    (default ``TIME_BUDGET_S``), with
     the numbers and the keys that set them."""
     worst = sum(n_ticks(sc) * worst_tick_s(c) for sc, c in zip(scs, ctrls, strict=True))
     if len(scs) > 1:
         worst /= BUDGET_CORES
-    if worst > TIME_BUDGET_S:
+    budget = min(sc.budget_s for sc in scs)
+    if worst > budget:
         sc, c = scs[0], ctrls[0]
         raise ScenarioError(
             f"sampled.max_iter: {int(c.iw[K.IW_IOPT + K.I_MAX_ITER])} steps a tick "
             f"({worst_tick_s(c):.3g} s at worst) × {n_ticks(sc)} ticks (run.duration × "
             f"run.rate){f' × {len(scs)} scenarios' if len(scs) > 1 else ''} could take "
-            f"{worst / 3600:.3g} h, above the budget of {TIME_BUDGET_S / 3600:g} h: lower "
-            "sampled.max_iter (or loosen sampled.tol), or shorten the run")
+            f"{worst / 3600:.3g} h, above the budget of {budget:g} s (run.budget_s): lower "
+            "sampled.max_iter (or loosen sampled.tol), shorten the run, or raise the budget "
+            "(run.budget_s, --budget SECONDS)")
 
 
 def _work_chunk(ctrls: Sequence[PackedController]) -> int:

@@ -190,6 +190,8 @@ class Scenario:
     length_scale: float | None = None
     tasks: tuple[Task, ...] = ()
     solver_options: dict = dataclasses.field(default_factory=dict)
+    # the CPU seconds a sampled network run may take at worst (every tick out of steps)
+    budget_s: float = TIME_BUDGET_S
 
     def __post_init__(self) -> None:
         self._check_types()
@@ -272,6 +274,11 @@ class Scenario:
         self._set("solver_options", checked)
 
     def _check_run_size(self) -> None:
+        b = self.budget_s
+        if isinstance(b, bool) or not isinstance(b, (int, float)) or not (
+                math.isfinite(b) and b > 0):
+            raise ScenarioError(f"run.budget_s: expected a positive number of seconds, got "
+                                f"{b!r}")
         ticks = self.duration * self.rate
         if ticks < 1:
             raise ScenarioError("run.duration × run.rate: fewer than one tick in the run")

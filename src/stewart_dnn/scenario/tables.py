@@ -49,7 +49,8 @@ SCHEMA: dict[str, dict[str, str]] = {
     "controller": {"eta": "pos", "eps": "pos", "gain": "nonneg", "L1": "any", "L2": "any",
                    "length_scale": "pos", "stroke": "bool", "stroke_margin": "nonneg",
                    "cond_threshold": "pos", "orientation_gain": "nonneg"},
-    "run": {"mode": "str", "solver": "str", "duration": "pos", "rate": "pos"},
+    "run": {"mode": "str", "solver": "str", "duration": "pos", "rate": "pos",
+            "budget_s": "pos"},
     "sampled": {"gain": "nonneg", "tol": "pos", "max_iter": "count", "polish": "bool"},
     "solver": {"sigma": "pos"},
     "initial": {"position": "vec3", "euler_deg": "vec3"},
@@ -320,7 +321,7 @@ def scenario_kwargs(data: dict, source: str = "", base: Path | None = None) -> d
               "orientation_gain", "length_scale"):
         if k in ctrl:
             kw[k] = ctrl[k]
-    for k in ("mode", "solver", "duration", "rate"):
+    for k in ("mode", "solver", "duration", "rate", "budget_s"):
         if k in run:
             kw[k] = run[k]
     for src, dst in (("gain", "sampled_gain"), ("tol", "tol"), ("max_iter", "max_iter"),
