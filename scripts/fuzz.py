@@ -43,9 +43,9 @@ Targets (hypothesis generates the inputs; ``--n`` is split across them):
   three are the page's (else *wrong*).
 * ``tick``: a controller's tick under issue 27's attacks: a point task up to 10⁷ m out of
   reach with a gain up to 10⁶ (its command within η; "relaxed" only with a KKT residual
-  within ``RELAXED_RTOL_MAX``, "optimal" only within ``tol``), a warm state of ±1e8 … 1e149
-  written into the buffer (solved at once, reset, or failed; the next tick "optimal"), a time of
-  ``10**k`` beyond any float (a ValueError);
+  within ``RELAXED_TOL_FACTOR`` × ``tol``, "optimal" only within ``tol``), a warm state of
+  ±1e8 … 1e149 written into the buffer (solved at once, reset, or failed; the next tick
+  "optimal"), a time of ``10**k`` beyond any float (a ValueError);
 * ``sweeps``: sweep files with random names (path separators, ``..``), axis lengths up to
   10¹¹, Monte Carlo sizes up to 10⁶, run lengths and budgets: accepted only within
   ``MAX_SWEEP_CELLS`` and the budget, with a plain name, a refusal naming the file; and an
@@ -1054,7 +1054,7 @@ def run_tick(spec: tuple[str, float, float]) -> bool:
         if not np.max(np.abs(tau)) <= eta:
             raise Wrong(f"max|τ| = {np.max(np.abs(tau)):.6g} above η = {eta}")
         kkt = tick.solution.kkt_residual
-        if tick.status == "relaxed" and not kkt <= K.RELAXED_RTOL_MAX:
+        if tick.status == "relaxed" and not kkt <= K.RELAXED_TOL_FACTOR * c.tol:
             raise Wrong(f"status 'relaxed' with a KKT residual of {kkt:.3g}")
         if tick.status == "optimal" and not kkt <= c.tol:
             raise Wrong(f"status 'optimal' with a KKT residual of {kkt:.3g}")

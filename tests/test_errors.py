@@ -1,3 +1,4 @@
+import subprocess
 import sys
 
 import pytest
@@ -20,7 +21,14 @@ def test_core_is_reexported_and_plots_are_not_imported():
         assert hasattr(stewart_dnn, name), name
     for name in stewart_dnn.__all__:
         assert hasattr(stewart_dnn, name), name
-    assert "stewart_dnn.plots" not in sys.modules or "matplotlib.pyplot" not in sys.modules
+    # in a fresh process (other tests import the figures): the whole core, no figures
+    code = ("import sys, stewart_dnn\n"
+            "[getattr(stewart_dnn, n) for n in stewart_dnn.__all__]\n"
+            "print('stewart_dnn.plots' in sys.modules, 'matplotlib.pyplot' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "False"]
 
 
 def test_cli_catches_the_base_class(monkeypatch, capsys):

@@ -331,8 +331,8 @@ def test_metrics_and_the_run_verdict_count_refused_and_failed_ticks(capsys):
               "task_residual": np.zeros(n), "cond": np.ones(n)}
     m = compute_metrics(sc, series, 0.0, {})
     assert (m["invalid_input_ticks"], m["failed_ticks"], m["relaxed_ticks"]) == (2, 1, 1)
-    res = types.SimpleNamespace(status="ok", metrics={"invalid_input_ticks": 2,
-                                                      "failed_ticks": 1})
+    res = types.SimpleNamespace(status="ok", series={}, metrics={"invalid_input_ticks": 2,
+                                                                 "failed_ticks": 1})
     assert run_verdict(res, strict=True) == 3
     err = capsys.readouterr().err
     assert "2 ticks refused" in err and "1 ticks failed" in err

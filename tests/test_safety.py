@@ -175,8 +175,10 @@ def test_cli_warns_and_strict_exits_3(capsys):
     assert cli.main(argv) == 0
     assert "warning" in capsys.readouterr().err
     assert cli.main(argv + ["--strict"]) == 3
-    err = capsys.readouterr().err
-    assert "relaxed" in err and err.count("\n") == 1
+    err = capsys.readouterr().err.splitlines()
+    # the warning, then the end-of-run lines a run that did not track always gets
+    assert "relaxed" in err[0] and len(err) == 3
+    assert "most ticks were relaxed" in err[1] and "exceeds the motion" in err[2]
     assert cli.main(["simulate", "circle", "--mode", "sampled", "--duration", "0.05",
                      "--strict"]) == 0
 
@@ -387,12 +389,12 @@ def test_a_relaxed_tick_far_from_its_optimum_says_inaccurate():
                      [LegSpeedLimit(0.5)], solver="dnn", options=ControllerOptions.of())
     tau = far.step_arrays(0.0, p0, np.eye(3))
     tick = far.last
-    assert tick.solution.kkt_residual > K.RELAXED_RTOL_MAX
+    assert tick.solution.kkt_residual > K.RELAXED_TOL_FACTOR * far.tol
     assert tick.status == "inaccurate" and tick.solution.status == "inaccurate"
     assert np.all(np.abs(tau) <= 0.5)  # the command stays in the box either way
-    # within reach of round-off: still "relaxed", and its residual within RELAXED_RTOL_MAX
+    # within reach of round-off: still "relaxed", its residual within RELAXED_TOL_FACTOR × tol
     near = Controller(g, [PositionTask(np.array([1000.0, 0.0, 1.0]))], [LegSpeedLimit(0.5)],
                       solver="dnn")
     near.step_arrays(0.0, p0, np.eye(3))
     assert near.last.status == "relaxed"
-    assert near.last.solution.kkt_residual <= K.RELAXED_RTOL_MAX
+    assert near.last.solution.kkt_residual <= K.RELAXED_TOL_FACTOR * near.tol

@@ -23,7 +23,8 @@ records none (the same keys; the two agree to round-off, tests/test_engine.py).
   measured pose or time was no pose) and ``failed_ticks`` (ticks whose solve left a
   non-finite state); both sent a zero command and discarded the warm state;
   ``inaccurate_ticks`` (those of the relaxed ticks whose KKT residual is above
-  ``_kernels.RELAXED_RTOL_MAX``: the relaxed QP solved only as well as round-off allows) and
+  ``_kernels.RELAXED_TOL_FACTOR`` × the tick's tolerance: the relaxed QP solved only as
+  well as round-off allows) and
   ``state_resets`` (ticks that found their warm state beyond any answer of their QP and
   reset it).
 * task stacks (``[[tasks]]``): ``max_error_m`` etc. are of the first point task's point;

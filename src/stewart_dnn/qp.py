@@ -261,7 +261,8 @@ class Solution:
 
     ``status`` is ``"optimal"``, ``"relaxed"`` (the task could not be met within the limits:
     this is the relaxed problem's optimum, ``task_residual = ‖A2 π̇ − α‖``), ``"inaccurate"``
-    (relaxed, its KKT residual above ``_kernels.RELAXED_RTOL_MAX``), ``"max_iter"``,
+    (relaxed, its KKT residual above ``_kernels.RELAXED_TOL_FACTOR`` × the tick's
+    tolerance), ``"max_iter"``,
     ``"infeasible"``, ``"failed"`` or, for the baseline that ignores limits,
     ``"unconstrained"``. ``kkt_residual`` is the max of
     :meth:`RedundancyQP.kkt_residual`; ``kkt`` holds its parts.

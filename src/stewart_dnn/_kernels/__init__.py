@@ -272,7 +272,7 @@ from .qp import (  # noqa: F401
     pinv_into,
 )
 from .relaxed import (  # noqa: F401
-    RELAXED_RTOL_MAX,
+    RELAXED_TOL_FACTOR,
     STATE_RESET_FACTOR,
     active_set_into,
     relaxed_equilibrium_into,

@@ -58,7 +58,7 @@ TICK_FAILED = 4  # its solve left the network's state or answer non-finite (GUAR
 # tol: an answer O(1/σ) from the optimum, its KKT residual of eq (24) above tol.
 TICK_APPROXIMATE = 5
 # A relaxed tick (note 8) whose KKT residual is within what double precision allows at its
-# multipliers' size (relaxed_tolerance) but above RELAXED_RTOL_MAX: the relaxed QP solved as
+# multipliers' size (relaxed_tolerance) but above RELAXED_TOL_FACTOR × tol: the relaxed QP solved as
 # well as it can be, not to its tolerance. Handled as a relaxed tick, reported apart.
 TICK_INACCURATE = 6
 

@@ -49,11 +49,12 @@ RELAXED_RTOL = 1e-7
 # held to max(tol, RELAXED_RTOL, RELAXED_ROUNDOFF ‖x‖∞ ε ‖G‖∞) (:func:`relaxed_tolerance`):
 # on the paper's infeasible circle (‖x‖∞ ~ 1e5) that is RELAXED_RTOL still.
 RELAXED_ROUNDOFF = 64.0
-# Above this relative KKT residual a relaxed answer is no longer reported as "relaxed" but
-# as "inaccurate" (TICK_INACCURATE): the roundoff allowance above grows with ‖x‖∞ without
+# Above this many times the tick's own tolerance (in the rig's units, so that a rig in
+# millimetres says the same), a relaxed answer is no longer reported as "relaxed" but as
+# "inaccurate" (TICK_INACCURATE): the roundoff allowance above grows with ‖x‖∞ without
 # limit (ρ × a target kilometres away), and an answer that far from its own QP's optimum
-# must say so; its command is still clipped into the box.
-RELAXED_RTOL_MAX = 1e-5
+# must say so; its command is still clipped into the box. 1e-5 m/s at the default 1e-9.
+RELAXED_TOL_FACTOR = 1e4
 _EPS = 2.220446049250313e-16
 
 

@@ -108,7 +108,7 @@ from .neural import NetAnswer, neural_solve
 from .qp import Answer, NetworkConstants, QPArrays, TickQP, _task_residual, affine_limits_into
 from .relaxed import (
     RELAXED_RTOL,
-    RELAXED_RTOL_MAX,
+    RELAXED_TOL_FACTOR,
     RHO_RATIO,
     implausible_state,
     relaxed_equilibrium_into,
@@ -297,7 +297,7 @@ def network_solve(qp, x, x_rel, tick_state, s, lmax, fopt, iopt, ans, out, work)
         _zero(tick_state)
         tick_state[D_LIMITS] = limits
         reset = 1.0
-    if status == TICK_RELAXED and res > RELAXED_RTOL_MAX:
+    if status == TICK_RELAXED and res > RELAXED_TOL_FACTOR * tol:
         status = TICK_INACCURATE  # the relaxed QP solved only to round-off's allowance
     out[O_RESET] = reset
     out[O_ITER] = it

@@ -16,7 +16,7 @@ __all__ = ["Tick", "PackedController", "TICK_STATUS", "status_code"]
 # refused, its inputs no pose or no time; failed, its state or answer not finite (these two
 # send a zero command and discard the warm state, docs/robustness.md); a penalty network at
 # its own rest point, O(1/σ) from the optimum (docs/neural-solvers.md); a relaxed tick whose
-# KKT residual is above ``_kernels.RELAXED_RTOL_MAX`` (docs/robustness.md).
+# KKT residual is above ``_kernels.RELAXED_TOL_FACTOR`` × the tick's tolerance (docs/robustness.md).
 TICK_STATUS = ("optimal", "relaxed", "max_iter", "invalid_input", "failed", "approximate",
                "inaccurate")
 

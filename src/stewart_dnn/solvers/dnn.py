@@ -293,7 +293,7 @@ def solve_dnn(qp: RedundancyQP, eps: float = 0.01, state0: np.ndarray | None = N
     if not, the relaxed problem (note 8: the task penalised by ``½ρ‖A2π̇ − α‖²``, the limits
     kept) is solved by the same network instead: status ``"relaxed"``, with its
     ``task_residual`` (``"inaccurate"`` when its KKT residual is above
-    ``_kernels.RELAXED_RTOL_MAX``: solved only as well as round-off allows). ``rho = 0``
+    ``_kernels.RELAXED_TOL_FACTOR`` × ``tol``: solved only as well as round-off allows). ``rho = 0``
     runs the original network alone for ``max_iter`` steps.
     """
     if not (np.isfinite(rho) and rho >= 0):
@@ -318,7 +318,7 @@ def solve_dnn(qp: RedundancyQP, eps: float = 0.01, state0: np.ndarray | None = N
                                                 float(rho), float(tol), int(max_iter - it), 10,
                                                 bool(polish), K.Answer(pr, tau, kkt))
     status = "relaxed" if res <= rtol else "max_iter"
-    if status == "relaxed" and res > K.RELAXED_RTOL_MAX:
+    if status == "relaxed" and res > K.RELAXED_TOL_FACTOR * float(tol):
         status = "inaccurate"  # solved only within round-off's allowance (docs/robustness.md)
     lam1, lam2, mu = net.split(x_rel)
     return Solution.make(qp, tau, pr, lam1, lam2, mu, status, it + it2, "dnn",

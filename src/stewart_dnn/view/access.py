@@ -159,7 +159,11 @@ def _listening_servers(port: int) -> list[Any]:
 
     found = []
     for obj in gc.get_objects():
-        if isinstance(obj, Server):
+        try:
+            ours = isinstance(obj, Server)
+        except ReferenceError:  # a weak proxy whose object is gone: not a server
+            continue
+        if ours:
             try:
                 ports = {s.getsockname()[1] for s in obj.sockets}
             except (OSError, RuntimeError, AttributeError):
