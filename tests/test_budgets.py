@@ -242,7 +242,7 @@ def test_a_runs_worst_case_is_bounded_by_its_own_budget():
     sc = Scenario.load("circle").with_overrides(mode="sampled", tol=1e-300, max_iter=1_000_000)
     ctrl = sc.controller()
     worst = compiled.n_ticks(sc) * compiled.worst_tick_s(ctrl.packed)
-    with pytest.raises(ScenarioError, match=r"sampled.max_iter: .*\(run.budget_s\)"):
+    with pytest.raises(ScenarioError, match=r"sampled.max_iter: .*\(run.budget_s = "):
         compiled.check_step_budget([sc.with_overrides(budget_s=worst / 2)], [ctrl.packed])
     compiled.check_step_budget([sc.with_overrides(budget_s=worst * 2)], [ctrl.packed])
     with pytest.raises(ScenarioError, match="run.budget_s: expected a positive number"):

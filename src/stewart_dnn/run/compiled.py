@@ -69,7 +69,8 @@ def check_step_budget(scs: Sequence[Scenario], ctrls: Sequence[PackedController]
             f"sampled.max_iter: {int(c.iw[K.IW_IOPT + K.I_MAX_ITER])} steps a tick "
             f"({worst_tick_s(c):.3g} s at worst) × {n_ticks(sc)} ticks (run.duration × "
             f"run.rate){f' × {len(scs)} scenarios' if len(scs) > 1 else ''} could take "
-            f"{worst / 3600:.3g} h, above the budget of {budget:g} s (run.budget_s): lower "
+            f"{worst / 3600:.3g} h, above the budget of {budget / 3600:.3g} h (run.budget_s = "
+            f"{budget:g} s): lower "
             "sampled.max_iter (or loosen sampled.tol), shorten the run, or raise the budget "
             "(run.budget_s, --budget SECONDS)")
 
