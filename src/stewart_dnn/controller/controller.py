@@ -171,6 +171,10 @@ class Controller:
             self._solve = K.neural_solve_packed if neural else K.solve_packed
         self._fast = prog.fast
         self._tau = self._v["tau"]
+        # constants of the Tick built from the buffer (read once here, not per tick)
+        self._m, self._state_size = prog.m, prog.state_size
+        self._cond_on = options.safety.cond_threshold > 0
+        self._rotary = geometry.is_rotary
         # p_d(t), ṗ_d(t) of the tick: where the compiled tick reads them
         pin = self._v["pin"]
         self._pd, self._vd = pin[K.PIN_PD:K.PIN_VD], pin[K.PIN_VD:K.PIN_SIZE]
@@ -557,17 +561,18 @@ class Controller:
 
     def _buffer_solution(self) -> Solution:
         """The answer the compiled solve wrote into the buffer, as a :class:`Solution`."""
-        v, m = self._v, self._program.m
-        out = v["out"]
+        v, m = self._v, self._m
+        out = v["out"].tolist()  # one conversion: the scalars below are Python numbers
         status = TICK_STATUS[int(out[K.O_STATUS])]
+        # one private copy of the state; the multipliers are views of it (never of the buffer)
         x = (v["x_rel"] if status in ("relaxed", "inaccurate") else v["x"]).copy()
-        kkt = dict(zip(KKT_KEYS, (float(q) for q in v["kkt"]), strict=True))
-        kkt["max"] = float(out[K.O_KKT])
+        kkt = dict(zip(KKT_KEYS, v["kkt"].tolist(), strict=True))
+        kkt["max"] = out[K.O_KKT]
         # a neural solver's multipliers are in x, its own state in "neural"
-        state = v["neural"][:self._program.state_size].copy() if self._neural else x
-        return Solution(v["tau_solver"].copy(), v["pose_rate"].copy(), x[:6].copy(),
-                        x[6:6 + m].copy(), x[6 + m:].copy(), status, int(out[K.O_ITER]),
-                        kkt["max"], self.solver, kkt, state, float(out[K.O_TASK]))
+        state = v["neural"][:self._state_size].copy() if self._neural else x
+        return Solution(v["tau_solver"].copy(), v["pose_rate"].copy(), x[:6], x[6:6 + m],
+                        x[6 + m:], status, int(out[K.O_ITER]), out[K.O_KKT], self.solver, kkt,
+                        state, out[K.O_TASK])
 
     def _build_tick(self, t: float) -> Tick:
         v = self._v
@@ -575,17 +580,18 @@ class Controller:
         qp: RedundancyQP | None = None
         if solved is not None:
             sol, qp, clip, cond = solved.solution, solved.qp, solved.clip, np.nan
+            reset = False
         else:
             sol = self._buffer_solution()
-            clip = float(v["out"][K.O_CLIP])
+            out = v["out"].tolist()
+            clip = out[K.O_CLIP]
             if sol.status in ("invalid_input", "failed"):  # no QP solved: no gap, no cond
                 return Tick(t, v["tau"].copy(), sol, clip, np.nan, sol.status,
                             sol.task_residual, np.nan)
-            cond = float(v["out"][K.O_COND]) if self._options.safety.cond_threshold > 0 \
-                else np.nan
-        margin = np.nan
-        if self.geometry.is_rotary:
-            margin = float(np.min(v["act"][K.ACT_MARGIN:K.ACT_MARGIN + 6]))
+            cond = out[K.O_COND] if self._cond_on else np.nan
+            reset = bool(out[K.O_RESET])
+        margin = float(np.min(v["act"][K.ACT_MARGIN:K.ACT_MARGIN + 6])) if self._rotary \
+            else np.nan
         gap = np.nan
         if self.compare_exact:
             if qp is None:
@@ -596,7 +602,6 @@ class Controller:
                              rho=self._options.safety.rho)
             gap = float(np.max(np.abs(sol.tau - ex.tau))) if ex.status in (
                 "optimal", "relaxed") else np.inf
-        reset = solved is None and bool(v["out"][K.O_RESET])
         return Tick(t, v["tau"].copy(), sol, clip, gap, sol.status, sol.task_residual, cond,
                     margin, reset)
 
