@@ -3,8 +3,9 @@
 Every limit is a :class:`Limit`: its :meth:`~Limit.matrices` give its rows ``(B, b)`` at a
 pose, and :meth:`~Limit.affine` its compiled form ``B τ ≤ b0 + S r`` (``r`` the actuator
 coordinates: the leg lengths, or the servo angles of a rotary geometry) when it has one;
-:func:`stack_limits` composes several by stacking rows. ``docs/extending.md`` shows how to
-write one.
+a limit whose bounds move with the previous command (:class:`ActuatorAccelerationLimit`)
+adds ``P τ_prev`` to them (:meth:`~Limit.previous`). :func:`stack_limits` composes several
+by stacking rows. ``docs/extending.md`` shows how to write one.
 """
 
 from __future__ import annotations
@@ -20,8 +21,9 @@ from .geometry import Geometry
 from .pose import Pose
 
 __all__ = ["Limit", "LegSpeedLimit", "StrokeLimit", "ActuatorSpeedLimit",
-           "ActuatorRangeLimit", "LockedLeg", "LinearLimit", "stack_limits",
-           "affine_rows", "box_rows", "has_affine_form", "check_limits"]
+           "ActuatorRangeLimit", "ActuatorAccelerationLimit", "LockedLeg", "LinearLimit",
+           "stack_limits", "affine_rows", "previous_rows", "box_rows", "has_affine_form",
+           "check_limits"]
 
 Rows = tuple[np.ndarray, np.ndarray, np.ndarray]
 
@@ -50,6 +52,13 @@ class Limit(ABC):  # noqa: B024
         """``(B, b0, S)``: the rows as ``B τ ≤ b0 + S r`` for ``geometry`` (``B``, ``S`` of
         shape (k, 6), ``b0`` (k,)), or ``None`` (the default): no affine form, the rows are
         :meth:`matrices` at each tick's pose."""
+        return None
+
+    def previous(self, geometry: Geometry) -> np.ndarray | None:
+        """``P`` (k, 6) of rows whose bounds move with the previous command ``τ_prev``:
+        ``B τ ≤ b0 + S r + P τ_prev`` (the controller adds ``P τ_prev`` every tick, in the
+        compiled tick and the Python path alike; :meth:`matrices` is the rows at
+        ``τ_prev = 0``), or ``None`` (the default): the bounds do not depend on it."""
         return None
 
     @property
@@ -183,6 +192,53 @@ class StrokeLimit(ActuatorRangeLimit):
 
 
 @dataclass(frozen=True)
+class ActuatorAccelerationLimit(Limit):
+    """``|τ_i − τ_prev,i| ≤ a_max,i Δt``: each actuator's rate changes by at most ``a_max``
+    (m/s² of a leg, rad/s² of a servo) over one tick of ``dt`` (s), ``τ_prev`` the previous
+    tick's command (zero at a fresh controller, and after a tick that sent zero). Per-leg
+    box rows ``B = [I6; −I6]`` whose bounds move with the previous command: ``b = [a Δt;
+    a Δt] + [I6; −I6] τ_prev`` (:meth:`previous`), so a target that jumps is reached along
+    commands that ramp at ``a_max``, never by an infinite acceleration. The command is
+    clipped into these rows like into every box (``_kernels.clip_to_rows``), and the
+    zonotope certificate reads them as the box of this tick. Where they contradict another
+    box limit (a stroke end nearer than ``a_max`` can brake for, a leg locked while it
+    moves) the rows admit no command and the tick's command is zero, as for any
+    contradictory rows. ``a_max`` scalar or (6,)."""
+
+    a_max: float | np.ndarray
+    dt: float
+
+    def __post_init__(self) -> None:
+        a = as_array(self.a_max, "a_max")
+        a = as_vector(np.full(6, a) if a.ndim == 0 else a, 6, "a_max")
+        if not np.all(np.isfinite(a) & (a > 0)):
+            raise ValueError(f"a_max: accelerations must be positive and finite, got {a}")
+        dt = float(as_array(self.dt, "dt"))
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt: expected a positive tick period (s), got {self.dt!r}")
+        a = a.copy()
+        a.setflags(write=False)
+        object.__setattr__(self, "a_max", a)
+        object.__setattr__(self, "dt", dt)
+
+    @property
+    def step(self) -> np.ndarray:
+        """``a_max Δt`` (6,): how far each actuator's rate may move in one tick."""
+        return np.asarray(self.a_max) * self.dt
+
+    def affine(self, geometry: Geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        step = self.step
+        return _BOX_B.copy(), np.concatenate([step, step]), np.zeros((12, 6))
+
+    def previous(self, geometry: Geometry) -> np.ndarray:
+        return _BOX_B.copy()
+
+    def matrices(self, geometry: Geometry, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+        step = self.step
+        return _BOX_B.copy(), np.concatenate([step, step])
+
+
+@dataclass(frozen=True)
 class LockedLeg(Limit):
     """A leg that cannot move: ``τ_leg = 0`` (rows ``τ_leg ≤ 0``, ``−τ_leg ≤ 0``)."""
 
@@ -270,6 +326,27 @@ def affine_rows(limits: Sequence[Limit], geometry: Geometry) -> Rows | None:
                              f"{np.shape(S)}")
     return (np.vstack([r[0] for r in rows]), np.concatenate([r[1] for r in rows]),
             np.vstack([r[2] for r in rows]))
+
+
+def previous_rows(limits: Sequence[Limit], geometry: Geometry) -> np.ndarray | None:
+    """The stacked ``P`` of ``B τ ≤ b0 + S r + P τ_prev`` (zero rows for the limits that do
+    not depend on ``τ_prev``: :meth:`Limit.previous`), or ``None`` when none does."""
+    blocks = [lim.previous(geometry) for lim in limits]
+    if all(P is None for P in blocks):
+        return None
+    out = []
+    for lim, P in zip(limits, blocks, strict=True):
+        rows = lim.affine(geometry)
+        k = (rows[0] if rows is not None else lim.matrices(geometry, geometry.home())[0]
+             ).shape[0]
+        if P is None:
+            out.append(np.zeros((k, 6)))
+        elif np.shape(P) != (k, 6):
+            raise ValueError(f"{type(lim).__name__}.previous: expected shape ({k}, 6), got "
+                             f"{np.shape(P)}")
+        else:
+            out.append(np.asarray(P, dtype=np.float64))
+    return np.vstack(out)
 
 
 def stack_limits(

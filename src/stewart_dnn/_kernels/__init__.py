@@ -270,6 +270,7 @@ from .qp import (  # noqa: F401
     TickQP,
     kkt_residuals_into,
     pinv_into,
+    previous_command_into,
 )
 from .relaxed import (  # noqa: F401
     RELAXED_TOL_FACTOR,

@@ -343,7 +343,8 @@ def _segment(name: str, shape: Callable[[SegmentSizes], tuple[int, ...]]) -> int
 
 
 # Constants: base and platform points, the end-effector offset, Λ1, Λ2, their inverse
-# factors, the limits B τ ≤ b0 + S r (eq 22) and each row's box leg, the float options.
+# factors, the limits B τ ≤ b0 + S r + P τ_prev (eq 22; τ_prev the previous command, in
+# the ``tau`` segment when a tick starts) and each row's box leg, the float options.
 SEG_A = _segment("a", lambda d: (6, 3))
 SEG_B_PRIME = _segment("b_prime", lambda d: (6, 3))
 SEG_OFFSET = _segment("offset", lambda d: (3,))
@@ -354,6 +355,7 @@ SEG_W2 = _segment("W2", lambda d: (6, 6))
 SEG_B = _segment("B", lambda d: (d.k, 6))
 SEG_B0 = _segment("b0", lambda d: (d.k,))
 SEG_S = _segment("S", lambda d: (d.k, 6))
+SEG_P = _segment("P", lambda d: (d.k, 6))
 SEG_ROWLEG = _segment("rowleg", lambda d: (d.k,))
 SEG_FOPT = _segment("fopt", lambda d: (F_SIZE,))
 # Warm states: the network's state and relaxed state, ``tick_state`` (D_*).

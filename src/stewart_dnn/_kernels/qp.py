@@ -1,4 +1,4 @@
-"""The QP of eq (23): affine limits (eq 22), KKT residuals (eq 24), the pinv baseline."""
+"""The QP of eq (23): affine limits (eq 22, and the rows of the previous command), KKT residuals (eq 24), the pinv baseline."""
 
 from __future__ import annotations
 
@@ -33,6 +33,18 @@ def affine_limits_into(b0, S, r, b):
         for j in range(6):
             s += S[i, j] * r[j]
         b[i] = s
+
+
+@_jit
+def previous_command_into(P, tau_prev, b):
+    """``b += P τ_prev``: the rows whose bounds move with the previous command (an
+    acceleration limit's ``|τ − τ_prev| ≤ a_max Δt``), ``b = b0 + S r + P τ_prev``. Only the
+    non-zero entries of ``P`` are added, so a row that does not depend on ``τ_prev`` keeps
+    its ``b0 + S r`` bit for bit."""
+    for i in range(P.shape[0]):
+        for j in range(6):
+            if P[i, j] != 0.0:
+                b[i] += P[i, j] * tau_prev[j]
 
 
 @_jit

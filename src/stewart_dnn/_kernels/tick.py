@@ -74,6 +74,7 @@ from .layout import (
     SEG_NEURAL_WORK,
     SEG_OFFSET,
     SEG_OUT,
+    SEG_P,
     SEG_PIN,
     SEG_POSE_RATE,
     SEG_POSE_RATE_REF,
@@ -105,7 +106,15 @@ from .layout import (
 from .linalg import _condition_warm
 from .network import equilibrium_into, fresh_polish_memo, network_matrices_into, tick_step_size
 from .neural import NetAnswer, neural_solve
-from .qp import Answer, NetworkConstants, QPArrays, TickQP, _task_residual, affine_limits_into
+from .qp import (
+    Answer,
+    NetworkConstants,
+    QPArrays,
+    TickQP,
+    _task_residual,
+    affine_limits_into,
+    previous_command_into,
+)
 from .relaxed import (
     RELAXED_RTOL,
     RELAXED_TOL_FACTOR,
@@ -646,7 +655,8 @@ def prepare_packed(ws, iw, t, p, R):
 
 @_jit
 def assemble_packed(ws, iw, p, R, pd, vd):
-    """Fill ``J`` (``A1``, eq 19), ``r``, ``A2``, ``α`` (eq 20), ``b`` (eq 22) and the
+    """Fill ``J`` (``A1``, eq 19), ``r``, ``A2``, ``α`` (eq 20), ``b`` (eq 22: ``b0 + S r +
+    P τ_prev``, ``τ_prev`` the command of the previous tick) and the
     preferred rate (note 9) of the packed buffer at the measured pose: the QP of eq (23) that
     :func:`solve_packed` (or another solver) then solves. A task program of no tasks
     (``TP_COUNT`` 0) leaves ``A2`` and ``α`` to the caller (tasks stacked in Python)."""
@@ -664,7 +674,9 @@ def assemble_packed(ws, iw, p, R, pd, vd):
     else:
         position_task_into(p, R, segment(ws, iw, SEG_OFFSET), pd, vd, fopt[F_GAIN],
                            _mat(segment(ws, iw, SEG_A2), 3, 6), segment(ws, iw, SEG_ALPHA))
-    affine_limits_into(segment(ws, iw, SEG_B0), _mat(segment(ws, iw, SEG_S), k, 6), r,
-                       segment(ws, iw, SEG_BOUND))
+    b = segment(ws, iw, SEG_BOUND)
+    affine_limits_into(segment(ws, iw, SEG_B0), _mat(segment(ws, iw, SEG_S), k, 6), r, b)
+    # the tau segment still holds the previous tick's command (zero after a safe stop)
+    previous_command_into(_mat(segment(ws, iw, SEG_P), k, 6), segment(ws, iw, SEG_TAU), b)
     preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT],
                         segment(ws, iw, SEG_POSE_RATE_REF), segment(ws, iw, SEG_WORK))

@@ -368,6 +368,30 @@ class Controller:
         for at, values in writes:  # validated all first: a bad one changes nothing
             prog[at:at + values.size] = values
 
+    def set_previous_command(self, tau: np.ndarray) -> None:
+        """The command the rig was sent last, ``τ_prev`` (6,) of the limits whose bounds
+        move with it (:class:`~stewart_dnn.limits.ActuatorAccelerationLimit`): the
+        controller's own last command unless the caller sent another (a supervisor's zero
+        on a stale state). The last :class:`Tick` keeps its command."""
+        prev = _as_array(tau, (6,), "tau")
+        if not np.all(np.isfinite(prev)):
+            raise ValueError(f"tau: expected finite rates, got {tau!r}")
+        _ = self.last  # built from the buffers before they change
+        self._tau[:] = prev
+
+    def replace(self, *, tasks: Trajectory | Task | Sequence[Task] | None = None,
+                limits: Limit | Sequence[Limit] | None = None) -> Controller:
+        """A new controller of the same geometry, solver, gains in force, offset, options
+        and solver options, with ``tasks`` and ``limits`` in place of this one's (None:
+        this one's); its warm state fresh."""
+        new = Controller(self.geometry, (self._trajectory if self._stack is None else
+                                         self._stack) if tasks is None else tasks,
+                         self.limits if limits is None else limits, self.solver,
+                         gain=self._gain, offset=self.offset, options=self._options,
+                         solver_options=self.solver_options)
+        new.set_orientation_gain(self._orientation_gain)
+        return new
+
     def reset(self) -> None:
         """Forget the network state (the next tick starts from zero, like the paper)."""
         for name in ("x", "x_rel", "tick_state", "neural"):
@@ -394,7 +418,12 @@ class Controller:
         pref = self._v["pose_rate_ref"]  # this tick's, where every path leaves it
         K.preferred_rate_into(np.ascontiguousarray(pose.rotation), self._v["Rref"],
                               self._orientation_gain, pref)
-        return RedundancyQP.build(self.geometry, pose, tasks, self._qp_limits, self.L1,
+        limits: list[Limit] = self._qp_limits
+        if self._program.previous:  # the rows at the previous command (b + P τ_prev)
+            B, b = stack_limits(limits, self.geometry, pose)
+            K.previous_command_into(self._v["P"], self._tau, b)
+            limits = [LinearLimit(B, b)]
+        return RedundancyQP.build(self.geometry, pose, tasks, limits, self.L1,
                                   self.L2, pose_rate_ref=pref.copy())
 
     # ------------------------------------------------------------------ ticks
@@ -491,6 +520,8 @@ class Controller:
                              "the home pose: a limit's rows must keep their number")
         v["B"][:] = B
         v["b"][:] = b
+        if self._program.previous:
+            K.previous_command_into(v["P"], self._tau, v["b"])
         v["rowleg"][:] = box_rows(B)
         K.network_constants_into(np.ascontiguousarray(B, dtype=np.float64), v["W2"],
                                  6 + self._program.m, v["M_limits"], v["gram_limits"])

@@ -4,10 +4,11 @@ compiled.
 A controller's constants, warm states and scratch live in one buffer
 (:func:`~stewart_dnn._kernels.layout.controller_layout`). :func:`build_program` lays it out
 once: the geometry and actuation, the weights, the limits' affine rows ``B τ ≤ b0 + S r``
-(eq 22), the task program of the stack's compiled forms (or the shorthand's path), the
-options by name. What has no compiled form is named in :attr:`Program.reason` and stacked in
-Python every tick into the same segments (:class:`Program.python_tasks`,
-:attr:`Program.python_limits`), so that one solve serves both paths.
+(eq 22; ``+ P τ_prev`` for rows that move with the previous command), the task program of
+the stack's compiled forms (or the shorthand's path), the options by name. What has no
+compiled form is named in :attr:`Program.reason` and stacked in Python every tick into the
+same segments (:class:`Program.python_tasks`, :attr:`Program.python_limits`), so that one
+solve serves both paths.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import numpy as np
 from .. import _kernels as K
 from .._kernels import layout as L
 from ..geometry import Geometry
-from ..limits import LegSpeedLimit, Limit, affine_rows, box_rows
+from ..limits import LegSpeedLimit, Limit, affine_rows, box_rows, previous_rows
 from ..paths import path_code
 from ..pose import ORTHO_TOL
 from ..qp import length_scaled_weight, spd_weight
@@ -118,7 +119,9 @@ class Program:
     registry entry's ``fn`` from Python). ``reason``: why the whole tick is not one compiled
     call ("" when it is, :attr:`fast`). ``path``: the shorthand's path when Python evaluates
     it every tick (None otherwise). ``speed``: the first :class:`LegSpeedLimit`'s index
-    among the limits (None: there is none), which faults change.
+    among the limits (None: there is none), which faults change. ``previous``: some limit's
+    bounds move with the previous command (``b = b0 + S r + P τ_prev``: the ``P`` segment,
+    :meth:`~stewart_dnn.limits.Limit.previous`).
     """
 
     ws: np.ndarray
@@ -137,6 +140,7 @@ class Program:
     programmed: bool
     speed: int | None
     state_size: int
+    previous: bool = False
 
     @property
     def fast(self) -> bool:
@@ -241,6 +245,9 @@ def build_program(geometry: Geometry, stack: list[Task], shorthand: Trajectory |
     L1, L2 = spd_weight(L1, "L1"), spd_weight(weights.L2, "L2")
     _write_constants(views, geometry, offset, L1, L2)
     _write_limits(views, rows, limits, geometry, m)
+    P = previous_rows(limits, geometry)
+    if P is not None:  # the compiled assembly and the Python path both add P τ_prev
+        views["P"][:] = P
     sigma = float(entry.defaults.get("sigma", 0.0))
     _write_options(views, options, kind, gain, options.network.tol * geometry.length_unit,
                    reach_bound(geometry), sigma)
@@ -261,5 +268,6 @@ def build_program(geometry: Geometry, stack: list[Task], shorthand: Trajectory |
     return Program(ws, iw, views, m, k, L1, L2, records is not None and python_limits is None,
                    entry.kernel, reason, None if records is not None else tuple(stack),
                    python_limits, path, bool(records), speed,
-                   entry.state_size(m, k) if entry.state_size is not None else 0)
+                   entry.state_size(m, k) if entry.state_size is not None else 0,
+                   P is not None)
 
