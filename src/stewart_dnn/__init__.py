@@ -19,18 +19,19 @@ __version__ = "0.1.0"
 _EXPORTS = {
     **dict.fromkeys(("Prismatic", "Rotary"), "actuation"),
     **dict.fromkeys(("Controller", "ControllerOptions", "Tick"), "controller"),
-    **dict.fromkeys(("KinematicsError", "ScenarioError", "SolverError", "StewartDnnError"),
-                    "errors"),
+    **dict.fromkeys(("KinematicsError", "ScenarioError", "SolverError", "StewartDnnError",
+                     "SupervisorError"), "errors"),
     "Geometry": "geometry",
     **dict.fromkeys(("actuator_coordinates", "crank_margins", "forward_kinematics", "jacobian",
                      "leg_lengths", "leg_vectors"), "kinematics"),
-    **dict.fromkeys(("ActuatorRangeLimit", "ActuatorSpeedLimit", "LegSpeedLimit", "Limit",
-                     "LinearLimit", "stack_limits"), "limits"),
+    **dict.fromkeys(("ActuatorAccelerationLimit", "ActuatorRangeLimit", "ActuatorSpeedLimit",
+                     "LegSpeedLimit", "Limit", "LinearLimit", "stack_limits"), "limits"),
     "KinematicPlant": "plants",
     "Pose": "pose",
     **dict.fromkeys(("RedundancyQP", "Solution"), "qp"),
     "Result": "result",
     "Scenario": "scenario",
+    **dict.fromkeys(("Supervised", "Supervisor", "SupervisorOptions"), "supervisor"),
     **dict.fromkeys(("simulate", "simulate_batch"), "run"),
     **dict.fromkeys(("DualNeuralNetwork", "minimum_speed_bound", "solve"), "solvers"),
     **dict.fromkeys(("HeightTask", "LinearTask", "OrientationTask", "PoseTask", "PositionTask",
@@ -42,7 +43,13 @@ _EXPORTS = {
 if TYPE_CHECKING:
     from .actuation import Prismatic, Rotary
     from .controller import Controller, ControllerOptions, Tick
-    from .errors import KinematicsError, ScenarioError, SolverError, StewartDnnError
+    from .errors import (
+        KinematicsError,
+        ScenarioError,
+        SolverError,
+        StewartDnnError,
+        SupervisorError,
+    )
     from .geometry import Geometry
     from .kinematics import (
         actuator_coordinates,
@@ -53,6 +60,7 @@ if TYPE_CHECKING:
         leg_vectors,
     )
     from .limits import (
+        ActuatorAccelerationLimit,
         ActuatorRangeLimit,
         ActuatorSpeedLimit,
         LegSpeedLimit,
@@ -67,6 +75,7 @@ if TYPE_CHECKING:
     from .run import simulate, simulate_batch
     from .scenario import Scenario
     from .solvers import DualNeuralNetwork, minimum_speed_bound, solve
+    from .supervisor import Supervised, Supervisor, SupervisorOptions
     from .tasks import (
         HeightTask,
         LinearTask,
@@ -79,13 +88,15 @@ if TYPE_CHECKING:
     from .trajectories import Circle, FromFunction, FromSamples, Infinity, Square, Trajectory
 
 __all__ = [
-    "ActuatorRangeLimit", "ActuatorSpeedLimit", "Prismatic", "Rotary", "actuator_coordinates",
+    "ActuatorAccelerationLimit", "ActuatorRangeLimit", "ActuatorSpeedLimit", "Prismatic",
+    "Rotary", "actuator_coordinates",
     "crank_margins", "Circle", "Controller", "ControllerOptions", "DualNeuralNetwork",
     "FromFunction", "FromSamples", "Geometry",
     "HeightTask", "Infinity", "KinematicPlant", "KinematicsError", "LegSpeedLimit", "Limit",
     "LinearLimit", "LinearTask", "OrientationTask", "Pose", "PoseTask", "PositionTask",
     "RedundancyQP", "Result", "Scenario", "ScenarioError", "Solution", "SolverError",
-    "Square", "StewartDnnError", "Task", "Tick", "Trajectory", "forward_kinematics",
+    "Square", "StewartDnnError", "Supervised", "Supervisor", "SupervisorError",
+    "SupervisorOptions", "Task", "Tick", "Trajectory", "forward_kinematics",
     "jacobian", "leg_lengths", "leg_vectors", "minimum_speed_bound", "simulate",
     "simulate_batch", "solve", "stack_limits", "stack_tasks", "__version__",
 ]

@@ -8,7 +8,7 @@ carries what an interrupted run had computed.
 from __future__ import annotations
 
 __all__ = ["StewartDnnError", "KinematicsError", "ScenarioError", "SolverError", "OutputError",
-           "Interrupted"]
+           "SupervisorError", "Interrupted"]
 
 
 class StewartDnnError(Exception):
@@ -30,6 +30,10 @@ class SolverError(StewartDnnError, ValueError):
 class OutputError(StewartDnnError, ValueError):
     """An output path that cannot be written, or that another writer holds; the message
     names the path (and the holder)."""
+
+
+class SupervisorError(StewartDnnError, ValueError):
+    """A supervisor's option or setting that cannot be used; the message names it."""
 
 
 class Interrupted(KeyboardInterrupt):

@@ -1,4 +1,5 @@
-"""The QP of eq (23): affine limits (eq 22, and the rows of the previous command), KKT residuals (eq 24), the pinv baseline."""
+"""The QP of eq (23): affine limits (eq 22; rows that move with the previous command), KKT
+residuals (eq 24), the pinv baseline."""
 
 from __future__ import annotations
 
