@@ -10,6 +10,7 @@ from stewart_dnn.errors import ScenarioError
 from stewart_dnn.faults import Fault
 from stewart_dnn.kinematics import jacobian
 from stewart_dnn.limits import (
+    ActuatorAccelerationLimit,
     LegSpeedLimit,
     Limit,
     LinearLimit,
@@ -18,10 +19,13 @@ from stewart_dnn.limits import (
     affine_rows,
     box_rows,
     has_affine_form,
+    previous_rows,
     stack_limits,
 )
+from stewart_dnn.paths import Point
 from stewart_dnn.plants import KinematicPlant
 from stewart_dnn.run import simulate, simulate_batch
+from stewart_dnn.tasks import PositionTask
 
 
 # ---------------------------------------------------------------- limits a user writes
@@ -284,3 +288,117 @@ def test_a_leg_sped_up_again_is_no_longer_clipped(user):
     b = np.array([t.tau for t in _ticks(fresh, sc, 30)])
     np.testing.assert_array_equal(a, b)
     assert np.abs(a[:, 0]).max() > 1e-3  # leg 0 moves again
+
+
+# ---------------------------------------------------------------- the acceleration limit
+def _accel_rig():
+    g = Geometry.symmetric(0.8, 0.5, 20, 20, stroke=(0.8, 1.6), home_height=1.0)
+    return g, g.home(), Point(g.home().position + np.array([0.04, -0.02, 0.03]))
+
+
+class PythonAcceleration(Limit):
+    """:class:`ActuatorAccelerationLimit`'s rows with no affine form: stacked in Python
+    every tick, ``P τ_prev`` added there."""
+
+    def __init__(self, a_max, dt):
+        self.inner = ActuatorAccelerationLimit(a_max, dt)
+
+    def matrices(self, geometry, pose):
+        return self.inner.matrices(geometry, pose)
+
+    def previous(self, geometry):
+        return self.inner.previous(geometry)
+
+
+def _step_run(limits, n=300, dt=1e-3):
+    g, home, target = _accel_rig()
+    ctrl = Controller(g, [PositionTask(target, gain=30.0)], limits)
+    plant = KinematicPlant(g, home)
+    taus = []
+    for i in range(n):
+        pose = plant.pose
+        taus.append(ctrl.step_arrays(i * dt, pose.position, pose.rotation).copy())
+        plant.apply(taus[-1], dt)
+    return ctrl, np.array(taus), plant.pose.position - target.point
+
+
+def test_acceleration_limit_is_checked_where_it_is_made():
+    for bad in (0.0, -1.0, np.nan, np.inf, [1.0, 2.0]):
+        with pytest.raises(ValueError, match="a_max"):
+            ActuatorAccelerationLimit(bad, 1e-3)
+    for bad in (0.0, -1e-3, np.nan):
+        with pytest.raises(ValueError, match="dt"):
+            ActuatorAccelerationLimit(1.0, bad)
+    lim = ActuatorAccelerationLimit([1, 2, 3, 4, 5, 6], 0.01)
+    np.testing.assert_allclose(lim.step, [0.01, 0.02, 0.03, 0.04, 0.05, 0.06])
+    g = Geometry.paper()
+    B, b0, S = lim.affine(g)
+    np.testing.assert_array_equal(lim.previous(g), B)
+    np.testing.assert_array_equal(b0, np.concatenate([lim.step, lim.step]))
+    assert not S.any() and np.all(box_rows(B) != 0)
+    P = previous_rows([LegSpeedLimit(0.1), lim], g)
+    assert P.shape == (24, 6) and not P[:12].any()
+    np.testing.assert_array_equal(P[12:], B)
+    assert previous_rows([LegSpeedLimit(0.1)], g) is None
+
+
+def test_a_step_target_ramps_at_the_acceleration_limit():
+    a, dt, eta = 20.0, 1e-3, 0.25
+    ctrl, taus, err = _step_run([LegSpeedLimit(eta), ActuatorAccelerationLimit(a, dt)])
+    assert ctrl.compiled and ctrl.reason == ""
+    steps = np.abs(np.diff(np.vstack([np.zeros(6), taus]), axis=0))
+    assert steps.max() <= a * dt + 1e-12
+    assert np.abs(taus).max() <= eta + 1e-12
+    assert steps[0].max() == pytest.approx(a * dt)  # the first command is the limit's ramp
+    assert np.linalg.norm(err) < 1e-4
+    # without the limit the same step asks for its whole speed at once
+    _, free, _ = _step_run([LegSpeedLimit(eta)], n=2)
+    assert np.abs(free[0]).max() > 10 * a * dt
+
+
+def test_the_python_path_adds_the_previous_command_as_the_compiled_tick():
+    a, dt = 20.0, 1e-3
+    fast, taus, _ = _step_run([LegSpeedLimit(0.25), ActuatorAccelerationLimit(a, dt)], n=80)
+    slow, taus_py, _ = _step_run([LegSpeedLimit(0.25), PythonAcceleration(a, dt)], n=80)
+    assert fast.compiled and not slow.compiled
+    np.testing.assert_allclose(taus_py, taus, rtol=0, atol=1e-12)
+    # build_qp's rows are the tick's: b0 + P τ_prev
+    qp = fast.build_qp(80e-3, _accel_rig()[1])
+    np.testing.assert_allclose(qp.b[12:], np.concatenate([a * dt + taus[-1],
+                                                          a * dt - taus[-1]]))
+
+
+def test_the_previous_command_can_be_the_one_sent():
+    a, dt = 20.0, 1e-3
+    ctrl, taus, _ = _step_run([LegSpeedLimit(0.25), ActuatorAccelerationLimit(a, dt)], n=40)
+    last = ctrl.last
+    ctrl.set_previous_command(np.zeros(6))  # the rig was sent a zero instead
+    np.testing.assert_array_equal(ctrl.last.tau, taus[-1])
+    g, home, _ = _accel_rig()
+    tau = ctrl.step_arrays(40e-3, home.position, home.rotation)
+    assert np.abs(tau).max() <= a * dt + 1e-15
+    assert last is not ctrl.last
+    with pytest.raises(ValueError, match="tau"):
+        ctrl.set_previous_command([np.nan] * 6)
+
+
+def test_the_certificate_reads_the_acceleration_rows_as_this_ticks_box():
+    import stewart_dnn._kernels as K
+
+    a, dt = 20.0, 1e-3
+    ctrl, _, _ = _step_run([LegSpeedLimit(0.25), ActuatorAccelerationLimit(a, dt)], n=1)
+    view = ctrl.packed.segment
+    J, A2, alpha = view("J"), view("A2"), view("alpha")
+    B, b, rowleg = view("B"), view("b").copy(), view("rowleg")
+    # the first tick's box is ±a dt: the step target's α (gain × 0.054 m) is out of it
+    assert K.box_task_certificate(J, A2, alpha, B, b, rowleg) == K.CERT_INFEASIBLE
+    assert ctrl.last_status == "relaxed"
+    # a task inside it is decided feasible, and one the speed box alone admits is not
+    inside = 0.1 * A2 @ np.linalg.solve(J, np.full(6, a * dt))
+    assert K.box_task_certificate(J, A2, inside, B, b, rowleg) == K.CERT_FEASIBLE
+    wide = A2 @ np.linalg.solve(J, np.full(6, 0.2))
+    assert K.box_task_certificate(J, A2, wide, B, b, rowleg) == K.CERT_INFEASIBLE
+    b_speed = b.copy()
+    b_speed[12:] = np.inf  # without the acceleration rows: feasible
+    assert K.box_task_certificate(J, A2, wide, B[:12], b_speed[:12],
+                                  rowleg[:12]) == K.CERT_FEASIBLE
