@@ -59,7 +59,7 @@ import numpy as np
 
 from .controller import REACH_FACTOR, Controller, reach_bound
 from .errors import KinematicsError, SupervisorError
-from .kinematics import actuator_coordinates, forward_kinematics
+from .kinematics import actuator_coordinates, fk_tolerance, forward_kinematics_arrays
 from .limits import ActuatorAccelerationLimit, LegSpeedLimit
 from .paths import Point
 from .pose import Pose
@@ -74,10 +74,16 @@ SUPERVISOR_STATUS = ("waiting", "holding", "tracking", "stale", "stopped")
 # a rotary rig's in radians (a hobby servo's potentiometer reads to a few tenths of a degree).
 _FLOOR_M = 1e-4
 _FLOOR_RAD = 1e-2
+_FK_ITER = 50  # Newton steps of forward kinematics at most (warm: a few)
+_ORTHO_EVERY = 64  # forward kinematics between two re-orthonormalisations of R
 _ZERO = np.zeros(6)
 _ZERO.setflags(write=False)
 _COUNTS = ("ticks", "stale_ticks", "measurements", "glitches", "targets", "refused_targets",
            "relaxed", "refused_ticks")
+
+
+def _fmt(a: np.ndarray) -> str:
+    return np.array2string(np.asarray(a), precision=6)
 
 
 def _positive(name: str, value: Any) -> float:
@@ -209,10 +215,17 @@ class Supervisor:
         self._unit = unit
         self._floor = options.jump_floor if options.jump_floor is not None else \
             (_FLOOR_RAD if g.is_rotary else _FLOOR_M * g.length_unit)
+        self._fk_tol = fk_tolerance(g)
+        self._act = np.array(g.packed_actuation)
         self._reach = reach_bound(g) / REACH_FACTOR  # the farthest any pose puts p
         self._eta: np.ndarray | None = None  # a speed bound set here (set_eta), else None
         self._acc = options.acceleration
+        # the last good measurement's pose as arrays (the per-tick path), its Pose built
+        # when asked; how many forward kinematics since R was last re-orthonormalised
+        self._p: np.ndarray | None = None
+        self._R = np.eye(3)
         self._pose: Pose | None = None
+        self._fk_count = 0
         self._q: np.ndarray | None = None
         self._t_meas = -math.inf
         self._target_p = np.zeros(3)
@@ -237,7 +250,7 @@ class Supervisor:
             acc = ActuatorAccelerationLimit(self._acc, self.options.period)
             base = base.replace(limits=[*base.limits, acc])
         self._follow = base
-        home = self._pose if self._pose is not None else self.geometry.home()
+        home = self.pose if self._p is not None else self.geometry.home()
         stack, self._held, self._offset = _held_stack(base, home)
         self._hold_ctrl = base.replace(tasks=stack)
         for c in (self._follow, self._hold_ctrl):
@@ -245,7 +258,7 @@ class Supervisor:
                 for leg in range(6):
                     c.set_leg_speed(leg, float(self._eta[leg]))
             c.set_previous_command(self._sent)
-        if self._pose is not None:
+        if self._p is not None:
             self._hold(self._target_p, self._target_R)
         self._active = self._follow if self._mode == "follow" else self._hold_ctrl
 
@@ -273,6 +286,8 @@ class Supervisor:
     @property
     def pose(self) -> Pose | None:
         """The forward kinematics of the last good measurement (None before the first)."""
+        if self._pose is None and self._p is not None:
+            self._pose = Pose._trusted(self._p, self._R)
         return self._pose
 
     @property
@@ -284,7 +299,7 @@ class Supervisor:
     def target(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The held target ``(position, rotation)`` in the base frame (the position of the
         tool point, :attr:`offset`); None before the first measurement."""
-        if self._pose is None:
+        if self._p is None:
             return None
         return self._target_p.copy(), self._target_R.copy()
 
@@ -299,7 +314,7 @@ class Supervisor:
         :data:`SUPERVISOR_STATUS`; ``"stale"`` is decided at the tick, by its time)."""
         if self._stopped:
             return "stopped"
-        if self._pose is None:
+        if self._p is None:
             return "waiting"
         return "holding" if self._mode == "holding" else "tracking"
 
@@ -326,53 +341,75 @@ class Supervisor:
         if q.shape != (6,):
             return self._refuse("glitches", f"measurement: expected 6 actuator positions, "
                                 f"got shape {q.shape}")
-        if not np.all(np.isfinite(q)):
-            return self._refuse("glitches", f"measurement: NaN or infinite positions {q}")
+        if not np.isfinite(q).all():
+            return self._refuse("glitches", f"measurement: NaN or infinite positions "
+                                f"{_fmt(q)}")
         reason = self._implausible(t, q)
         if reason:
             return self._refuse("glitches", reason)
-        guess = self._pose if self._pose is not None else self.geometry.home()
-        try:
-            pose = forward_kinematics(self.geometry, q, guess)
-        except (KinematicsError, ValueError) as exc:
-            return self._refuse("glitches", f"measurement: no forward kinematics ({exc})")
-        first = self._pose is None
-        self._pose, self._q, self._t_meas = pose, q, t
+        if not self._forward(q):
+            return self._refuse("glitches", f"measurement: no forward kinematics of {_fmt(q)} "
+                                f"{self._unit} (unreachable, or far from the last good pose)")
+        first = self._q is None
+        self._q, self._t_meas = q, t
         if first:  # start-up: hold what is measured
-            self._target_p = pose.transform(self._offset)
-            self._target_R = np.array(pose.rotation)
+            assert self._p is not None
+            self._target_p = self._p + self._R @ self._offset
+            self._target_R = self._R.copy()
             self._hold(self._target_p, self._target_R)
         return None
 
+    def _forward(self, q: np.ndarray) -> bool:
+        """The pose of actuator positions ``q`` (eq 11 inverted, Newton from the last good
+        pose) made the measured one; False (nothing changed) when it does not converge (a
+        residual not finite does not either)."""
+        g = self.geometry
+        if self._p is None:
+            home = g.home()
+            p0, R0 = home.position, home.rotation
+        else:
+            p0, R0 = self._p, self._R
+        p, R, _, _, status = forward_kinematics_arrays(
+            g.base_points, g.platform_points, q, p0, R0, self._fk_tol, _FK_ITER, self._act)
+        if status != 0:
+            return False
+        self._fk_count += 1
+        if self._fk_count >= _ORTHO_EVERY:
+            # a step of the polar iteration: each FK starts from the last one's R, so the
+            # round-off of its exp-map products must not accumulate over measurements
+            R = 1.5 * R - 0.5 * (R @ R.T) @ R
+            self._fk_count = 0
+        self._p, self._R, self._pose = p, R, None
+        return True
+
     def _implausible(self, t: float, q: np.ndarray) -> str:
-        """Why ``q`` at ``t`` is no state of the rig ("" when it may be one)."""
+        """Why ``q`` at ``t`` is no state of the rig ("" when it may be one). (The
+        per-measurement path: array methods, the messages built only for a refusal.)"""
         floor = self._floor
-        with np.printoptions(precision=6):
-            if self._range is not None:
-                lo, hi = self._range
-                if np.any(q < lo - floor) or np.any(q > hi + floor):
-                    what = "servo range" if self.geometry.is_rotary else "stroke"
-                    return (f"measurement: {q} {self._unit} is outside the {what} "
-                            f"[{lo}, {hi}] {self._unit}")
-            elif not self.geometry.is_rotary and np.any(q <= 0):
-                return f"measurement: {q} m has a leg of no positive length"
-            if self._q is None:
-                return ""
-            dt = t - self._t_meas
-            if dt < 0:
-                return (f"measurement: its time {t} s is before the last good one's "
-                        f"({self._t_meas} s)")
-            box = self._active.box
-            if box is None:
-                return ""
-            allowed = np.asarray(box) * dt * self.options.jump_margin + floor
-            jump = np.abs(q - self._q)
-            if np.any(jump > allowed):
-                i = int(np.argmax(jump - allowed))
-                return (f"measurement: actuator {i} moved {jump[i]:.6g} {self._unit} in "
-                        f"{dt:.6g} s, more than it can ({allowed[i]:.6g} {self._unit}: its "
-                        f"speed bound × elapsed × {self.options.jump_margin:g} + "
-                        f"{floor:g}): a glitch")
+        if self._range is not None:
+            lo, hi = self._range
+            if q.min() < lo - floor or q.max() > hi + floor:
+                what = "servo range" if self.geometry.is_rotary else "stroke"
+                return (f"measurement: {_fmt(q)} {self._unit} is outside the {what} "
+                        f"[{lo}, {hi}] {self._unit}")
+        elif not self.geometry.is_rotary and q.min() <= 0:
+            return f"measurement: {_fmt(q)} m has a leg of no positive length"
+        if self._q is None:
+            return ""
+        dt = t - self._t_meas
+        if dt < 0:
+            return (f"measurement: its time {t} s is before the last good one's "
+                    f"({self._t_meas} s)")
+        box = self._active.box
+        if box is None:
+            return ""
+        excess = np.abs(q - self._q) - (box * (dt * self.options.jump_margin) + floor)
+        if excess.max() > 0:
+            i = int(excess.argmax())
+            jump = abs(q[i] - self._q[i])
+            return (f"measurement: actuator {i} moved {jump:.6g} {self._unit} in {dt:.6g} s, "
+                    f"more than it can ({jump - excess[i]:.6g} {self._unit}: its speed "
+                    f"bound × elapsed × {self.options.jump_margin:g} + {floor:g}): a glitch")
         return ""
 
     def set_target(self, position: Any, rotation: Any = None) -> str | None:
@@ -395,7 +432,7 @@ class Supervisor:
         if not self._held:
             return self._refuse(key, "target: the controller's tasks hold no point or "
                                 "rotation (no task of it has a reference to hold)")
-        if self._pose is None:
+        if self._p is None:
             return self._refuse(key, "target: no measurement yet (the rig's pose is "
                                 "unknown)")
         try:
@@ -511,7 +548,7 @@ class Supervisor:
         self.counts["ticks"] += 1
         if self._stopped:
             return Supervised(_ZERO, "stopped", self._stop_reason, None, t)
-        if self._pose is None:
+        if self._p is None:
             return self._zero(t, "waiting", "no measurement yet")
         age = t - self._t_meas
         if not age <= self.options.state_timeout:
@@ -527,8 +564,7 @@ class Supervisor:
             if self._t0 is None:
                 self._t0 = t
             tc = t - self._t0
-        pose = self._pose
-        tau = c.step_arrays(tc, pose.position, pose.rotation).copy()
+        tau = c.step_arrays(tc, self._p, self._R).copy()
         tau.setflags(write=False)
         self._sent = tau
         tick_status = c.last_status
