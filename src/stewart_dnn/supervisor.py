@@ -171,9 +171,9 @@ def _held_stack(controller: Controller, pose: Pose) -> tuple[list[Task], list[in
     stack = controller.stack
     if getattr(stack[0], "path", True) is None and controller.trajectory is not None:
         # the shorthand (its stack is one rate task): its point task, held
-        task = PositionTask(Point(pose.transform(controller.offset)), gain=controller.gain,
-                            offset=controller.offset)
-        return [task], [0], np.array(controller.offset, dtype=np.float64)
+        point: Task = PositionTask(Point(pose.transform(controller.offset)),
+                                   gain=controller.gain, offset=controller.offset)
+        return [point], [0], np.array(controller.offset, dtype=np.float64)
     out: list[Task] = []
     held: list[int] = []
     for i, task in enumerate(stack):
@@ -250,8 +250,9 @@ class Supervisor:
             acc = ActuatorAccelerationLimit(self._acc, self.options.period)
             base = base.replace(limits=[*base.limits, acc])
         self._follow = base
-        home = self.pose if self._p is not None else self.geometry.home()
-        stack, self._held, self._offset = _held_stack(base, home)
+        pose = self.pose
+        stack, self._held, self._offset = _held_stack(
+            base, pose if pose is not None else self.geometry.home())
         self._hold_ctrl = base.replace(tasks=stack)
         for c in (self._follow, self._hold_ctrl):
             if self._eta is not None:

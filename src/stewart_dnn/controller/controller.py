@@ -384,8 +384,10 @@ class Controller:
         """A new controller of the same geometry, solver, gains in force, offset, options
         and solver options, with ``tasks`` and ``limits`` in place of this one's (None:
         this one's); its warm state fresh."""
-        new = Controller(self.geometry, (self._trajectory if self._stack is None else
-                                         self._stack) if tasks is None else tasks,
+        own: Trajectory | list[Task] | None = self._stack if self._stack is not None else \
+            self._trajectory
+        assert own is not None  # the shorthand's path, or the stack
+        new = Controller(self.geometry, own if tasks is None else tasks,
                          self.limits if limits is None else limits, self.solver,
                          gain=self._gain, offset=self.offset, options=self._options,
                          solver_options=self.solver_options)
