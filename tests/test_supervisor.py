@@ -236,3 +236,20 @@ def test_a_supervised_tick_is_a_frozen_record():
         s.tau[0] = 1.0
     assert set(sup.counts) >= {"ticks", "stale_ticks", "glitches", "refused_targets",
                                "relaxed"}
+
+
+def test_the_callers_controller_is_left_as_it_was():
+    g = _geometry()
+    ctrl = Controller(g, Circle(g.home().position, 0.03), [LegSpeedLimit(ETA)], gain=20.0)
+    sup = Supervisor(ctrl, SupervisorOptions(acceleration=A_MAX))
+    plant = KinematicPlant(g, g.home())
+    sup.measure(0.0, plant.lengths)
+    sup.tick(0.0)
+    sup.set_gain(3.0)
+    sup.set_orientation_gain(1.0)
+    sup.set_eta(0.1)
+    assert sup.controller is not ctrl and ctrl.last is None
+    assert ctrl.gain == 20.0 and ctrl.orientation_gain == 0.0
+    np.testing.assert_array_equal(ctrl.box, np.full(6, ETA))
+    assert SupervisorOptions(acceleration=2.0) == SupervisorOptions(acceleration=2.0)
+    assert SupervisorOptions(acceleration=[1, 2, 3, 4, 5, 6]).acceleration == (1, 2, 3, 4, 5, 6)

@@ -96,7 +96,9 @@ def _positive(name: str, value: Any) -> float:
     return x
 
 
-def _acceleration(value: Any) -> np.ndarray | None:
+def _acceleration(value: Any) -> float | tuple[float, ...] | None:
+    """``a_max`` checked: a float (one for every actuator) or six (a tuple: the options
+    stay a hashable, comparable record), or None."""
     if value is None:
         return None
     try:
@@ -104,12 +106,11 @@ def _acceleration(value: Any) -> np.ndarray | None:
     except (TypeError, ValueError):
         raise SupervisorError(f"acceleration: expected a positive number or six, got "
                               f"{value!r}") from None
-    a = np.full(6, float(a)) if a.ndim == 0 else a
-    if a.shape != (6,) or not np.all(np.isfinite(a) & (a > 0)):
+    full = np.full(6, float(a)) if a.ndim == 0 else a
+    if full.shape != (6,) or not np.all(np.isfinite(full) & (full > 0)):
         raise SupervisorError(f"acceleration: expected a positive finite a_max (actuator "
                               f"units/s²), or six, got {value!r}")
-    a.setflags(write=False)
-    return a
+    return float(a) if a.ndim == 0 else tuple(float(x) for x in full)
 
 
 @dataclass(frozen=True)
@@ -130,7 +131,7 @@ class SupervisorOptions:
 
     state_timeout: float = 0.02
     jump_margin: float = 2.0
-    acceleration: float | np.ndarray | None = None
+    acceleration: float | tuple[float, ...] | None = None
     period: float = 1e-3
     jump_floor: float | None = None
 
@@ -246,9 +247,10 @@ class Supervisor:
         """The held and the path controllers, from the one given (the acceleration limit
         added), with the settings made here reapplied."""
         base = self._base
+        limits = list(base.limits)
         if self._acc is not None:
-            acc = ActuatorAccelerationLimit(self._acc, self.options.period)
-            base = base.replace(limits=[*base.limits, acc])
+            limits.append(ActuatorAccelerationLimit(self._acc, self.options.period))
+        base = base.replace(limits=limits)  # a copy: the caller's controller is not ticked
         self._follow = base
         pose = self.pose
         stack, self._held, self._offset = _held_stack(
@@ -506,11 +508,15 @@ class Supervisor:
         g = float(gain) if not isinstance(gain, str) else math.nan
         if not (math.isfinite(g) and g >= 0):
             raise SupervisorError(f"gain: expected a non-negative number, got {gain!r}")
-        self._base.set_gain(g)
-        stack = self._base.stack
-        if not (getattr(stack[0], "path", True) is None and self._base.trajectory is not None):
-            self._base = self._base.replace(tasks=[
-                t.with_gains(gain=g) if "gain" in t.gains else t for t in stack])
+        base = self._base
+        stack = base.stack
+        if getattr(stack[0], "path", True) is None and base.trajectory is not None:
+            base = base.replace()  # the shorthand: its gain (not the caller's controller's)
+            base.set_gain(g)
+        else:
+            base = base.replace(tasks=[t.with_gains(gain=g) if "gain" in t.gains else t
+                                       for t in stack])
+        self._base = base
         self._rebuild()
 
     def set_orientation_gain(self, gain: float) -> None:
@@ -519,11 +525,12 @@ class Supervisor:
         if not (math.isfinite(g) and g >= 0):
             raise SupervisorError(f"orientation_gain: expected a non-negative number, got "
                                   f"{gain!r}")
+        self._base = self._base.replace()  # (not the caller's controller)
         self._base.set_orientation_gain(g)
         for c in (self._follow, self._hold_ctrl):
             c.set_orientation_gain(g)
 
-    def set_acceleration(self, a_max: float | np.ndarray | None) -> None:
+    def set_acceleration(self, a_max: float | tuple[float, ...] | None) -> None:
         """The acceleration limit's ``a_max`` (None: none) from the next tick on; the
         controllers are rebuilt (their warm state fresh, the last command kept as
         ``τ_prev``)."""
@@ -554,6 +561,8 @@ class Supervisor:
         age = t - self._t_meas
         if not age <= self.options.state_timeout:
             self.counts["stale_ticks"] += 1
+            if not math.isfinite(age):
+                return self._zero(t, "stale", f"the tick's time {t!r} is not finite")
             return self._zero(t, "stale", f"no good measurement for {age:.6g} s (state_timeout "
                               f"{self.options.state_timeout:g} s)")
         c = self._active
