@@ -33,9 +33,9 @@ STEP = np.array([0.02, -0.01, 0.01])  # the target's jump from the start pose (m
 
 def _setup(sc: Scenario, acceleration: float | None, dt: float
            ) -> tuple[Supervisor, KinematicPlant]:
-    """A supervisor of the scenario's sampled controller that has measured the rig at its
-    start pose and holds a target ``STEP`` away; the plant."""
-    ctrl = sc.with_overrides(mode="sampled", solver="dnn").controller()
+    """A supervisor of the scenario's sampled controller (its sampled gain) that has
+    measured the rig at its start pose and holds a target ``STEP`` away; the plant."""
+    ctrl = sc.with_overrides(mode="sampled", solver="dnn", gain=sc.sampled_gain).controller()
     sup = Supervisor(ctrl, SupervisorOptions(acceleration=acceleration, period=dt))
     plant = KinematicPlant(sc.geometry, start_pose(sc))
     if sup.measure(0.0, plant.lengths) is not None:

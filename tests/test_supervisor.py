@@ -179,7 +179,7 @@ def test_follow_runs_the_controllers_path_from_where_the_rig_is():
 
 def test_a_rotary_rig_measures_crank_angles():
     sc = Scenario.load("rotary")
-    ctrl = sc.with_overrides(mode="sampled").controller()
+    ctrl = sc.with_overrides(mode="sampled", gain=sc.sampled_gain).controller()
     sup = Supervisor(ctrl, SupervisorOptions(acceleration=200.0, period=1.0 / sc.rate))
     theta = actuator_coordinates(sc.geometry, sc.initial_pose)
     assert sup.measure(0.0, theta) is None
@@ -253,3 +253,13 @@ def test_the_callers_controller_is_left_as_it_was():
     np.testing.assert_array_equal(ctrl.box, np.full(6, ETA))
     assert SupervisorOptions(acceleration=2.0) == SupervisorOptions(acceleration=2.0)
     assert SupervisorOptions(acceleration=[1, 2, 3, 4, 5, 6]).acceleration == (1, 2, 3, 4, 5, 6)
+
+
+def test_a_controller_without_feedback_gain_is_refused():
+    g = _geometry()
+    open_loop = Controller(g, Circle(g.home().position, 0.03), [LegSpeedLimit(ETA)])
+    with pytest.raises(SupervisorError, match="no feedback gain"):
+        Supervisor(open_loop)
+    sup, _ = _started()
+    with pytest.raises(SupervisorError, match="gain"):
+        sup.set_gain(0.0)

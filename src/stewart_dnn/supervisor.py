@@ -249,12 +249,19 @@ class Supervisor:
         base = self._base
         limits = list(base.limits)
         if self._acc is not None:
-            limits.append(ActuatorAccelerationLimit(self._acc, self.options.period))
+            limits.append(ActuatorAccelerationLimit(np.asarray(self._acc), self.options.period))
         base = base.replace(limits=limits)  # a copy: the caller's controller is not ticked
         self._follow = base
         pose = self.pose
         stack, self._held, self._offset = _held_stack(
             base, pose if pose is not None else self.geometry.home())
+        for i in self._held:
+            gains = stack[i].gains
+            if gains and not any(v > 0 for v in gains.values()):
+                raise SupervisorError(
+                    f"gain: task {i} ({type(stack[i]).__name__}) has no feedback gain "
+                    f"({gains}): a held target would never be reached. Give the controller "
+                    "a gain (a scenario's: Scenario.with_overrides(gain=sc.sampled_gain))")
         self._hold_ctrl = base.replace(tasks=stack)
         for c in (self._follow, self._hold_ctrl):
             if self._eta is not None:
@@ -503,11 +510,13 @@ class Supervisor:
                 c.set_leg_speed(leg, float(e[leg]))
 
     def set_gain(self, gain: float) -> None:
-        """The feedback gain ``K`` (1/s) of the shorthand's position task (the controller's
-        :meth:`~Controller.set_gain`) and of the held target's position task."""
+        """The feedback gain ``K`` (1/s, positive) of the shorthand's position task (the
+        controller's :meth:`~Controller.set_gain`), or the tasks' ``gain``, and of the held
+        target's; the controllers are rebuilt (as by :meth:`set_acceleration`)."""
         g = float(gain) if not isinstance(gain, str) else math.nan
-        if not (math.isfinite(g) and g >= 0):
-            raise SupervisorError(f"gain: expected a non-negative number, got {gain!r}")
+        if not (math.isfinite(g) and g > 0):
+            raise SupervisorError(f"gain: expected a positive number (with none a held "
+                                  f"target is never reached), got {gain!r}")
         base = self._base
         stack = base.stack
         if getattr(stack[0], "path", True) is None and base.trajectory is not None:
