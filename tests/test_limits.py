@@ -402,3 +402,16 @@ def test_the_certificate_reads_the_acceleration_rows_as_this_ticks_box():
     b_speed[12:] = np.inf  # without the acceleration rows: feasible
     assert K.box_task_certificate(J, A2, wide, B[:12], b_speed[:12],
                                   rowleg[:12]) == K.CERT_FEASIBLE
+
+
+def test_simulate_and_batch_keep_the_acceleration_limit():
+    a, dt = 20.0, 1e-3
+    sc = _circle(0.1)
+    res = simulate(sc, limits=[ActuatorAccelerationLimit(a, dt)])
+    free = simulate(sc, compare_exact=False)
+    for r in (res, *simulate_batch([sc, sc.with_overrides(eta=0.2)],
+                                   limits=[ActuatorAccelerationLimit(a, dt)])):
+        steps = np.abs(np.diff(np.vstack([np.zeros(6), r.series["tau"]]), axis=0))
+        assert r.status == "ok" and steps.max() <= a * dt + 1e-12
+    assert res.metrics["max_gap_to_exact"] < 1e-8  # the exact QP has the same rows
+    assert np.abs(free.series["tau"][0]).max() > 2 * a * dt  # free, the start jumps

@@ -185,7 +185,12 @@ def test_a_rotary_rig_measures_crank_angles():
     assert sup.measure(0.0, theta) is None
     np.testing.assert_allclose(sup.pose.position, sc.initial_pose.position, atol=1e-9)
     assert "servo range" in sup.measure(1e-3, theta + 3.0)
-    assert sup.tick(1e-3).status == "holding"
+    assert sup.tick(1e-3).status == "holding" and sup.measured_at == 0.0
+    p0 = sup.target[0]
+    assert "unreachable" in sup.set_target(p0 + [0, 0, 0.05])  # no rod reaches up there
+    assert "servo range" in sup.set_target(p0 + [0, 0, -0.02])
+    assert "reach" in sup.set_target(p0 + [0, 0, 1.0])
+    assert sup.set_target(p0 + [0.005, 0, 0]) is None
 
 
 # ---------------------------------------------------------------- settings and records

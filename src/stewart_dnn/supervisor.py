@@ -47,6 +47,18 @@ The statuses (:data:`SUPERVISOR_STATUS`) and what each guarantees:
 
 A controller's tick that is refused or fails (``"invalid_input"``, ``"failed"``) sends zero
 too, under its supervisor status; :attr:`Supervised.reason` says why.
+
+A user's own loop (``rig`` reads the actuators and writes rates; any I/O)::
+
+    sup = Supervisor(controller, SupervisorOptions(acceleration=20.0, period=1e-3))
+    try:
+        while running:
+            t = time.monotonic()
+            sup.measure(t, rig.read_positions())  # None, or why it was refused
+            rig.write_rates(sup.tick(t).tau)
+            sleep_until_next_tick()
+    finally:
+        rig.write_rates(sup.stop().tau)  # zero, also on Ctrl-C
 """
 
 from __future__ import annotations
@@ -299,6 +311,12 @@ class Supervisor:
         if self._pose is None and self._p is not None:
             self._pose = Pose._trusted(self._p, self._R)
         return self._pose
+
+    @property
+    def measured_at(self) -> float | None:
+        """The time (s) of the last good measurement (None before the first): a tick more
+        than ``state_timeout`` after it is ``"stale"``."""
+        return None if self._q is None else self._t_meas
 
     @property
     def positions(self) -> np.ndarray | None:
