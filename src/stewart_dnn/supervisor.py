@@ -224,8 +224,7 @@ class Supervisor:
         g = controller.geometry
         self.geometry = g
         self._range = g.actuator_range
-        unit = "rad" if g.is_rotary else "m"
-        self._unit = unit
+        self._unit = "rad" if g.is_rotary else "m"
         self._floor = options.jump_floor if options.jump_floor is not None else \
             (_FLOOR_RAD if g.is_rotary else _FLOOR_M * g.length_unit)
         self._fk_tol = fk_tolerance(g)
@@ -245,7 +244,6 @@ class Supervisor:
         self._target_R = np.eye(3)
         self._mode = "holding"  # "holding", "target", "follow"
         self._t0: float | None = None
-        self._follow_t0: float | None = None  # None with _mode "follow": the next tick's t
         self._stopped = False
         self._stop_reason = ""
         self._resync = False  # the active controller's τ_prev is not what was sent last
@@ -311,6 +309,11 @@ class Supervisor:
         if self._pose is None and self._p is not None:
             self._pose = Pose._trusted(self._p, self._R)
         return self._pose
+
+    @property
+    def acceleration(self) -> float | tuple[float, ...] | None:
+        """The acceleration limit's ``a_max`` in force (:meth:`set_acceleration`)."""
+        return self._acc
 
     @property
     def measured_at(self) -> float | None:
@@ -505,8 +508,7 @@ class Supervisor:
         is (its gain pulls the rig onto the path, within every limit)."""
         if t0 is not None and not math.isfinite(float(t0)):
             raise SupervisorError(f"t0: expected a finite time (s), got {t0!r}")
-        self._follow_t0 = None if t0 is None else float(t0)
-        self._t0 = self._follow_t0
+        self._t0 = None if t0 is None else float(t0)  # None: the next tick's time
         self._mode = "follow"
         self._switch(self._follow)
 
@@ -544,7 +546,7 @@ class Supervisor:
             base = base.replace(tasks=[t.with_gains(gain=g) if "gain" in t.gains else t
                                        for t in stack])
         self._base = base
-        self._rebuild()
+        self._build()
 
     def set_orientation_gain(self, gain: float) -> None:
         """The orientation hold's gain (1/s, note 9) of both controllers."""
@@ -562,12 +564,7 @@ class Supervisor:
         controllers are rebuilt (their warm state fresh, the last command kept as
         ``τ_prev``)."""
         self._acc = _acceleration(a_max)
-        self._rebuild()
-
-    def _rebuild(self) -> None:
-        follow_t0 = self._t0
         self._build()
-        self._t0 = follow_t0
 
     # ------------------------------------------------------------------ ticks
     def _zero(self, t: float, status: str, reason: str) -> Supervised:
