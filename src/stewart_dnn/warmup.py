@@ -12,6 +12,7 @@ stderr instead of going silent. ``stewart-dnn compile`` is :func:`warm` with pro
 from __future__ import annotations
 
 import re
+import sys
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -237,8 +238,7 @@ class CompileProfile:
     def on_end(self, ev) -> None:
         t0, children = self._stack.pop()
         dt = time.process_time() - t0
-        fn = ev.data["dispatcher"].py_func
-        name = f"{fn.__module__.replace('stewart_dnn.', '')}.{fn.__qualname__}"
+        name = _kernel_name(ev)
         self.exclusive[name] = self.exclusive.get(name, 0.0) + dt - children
         self.inclusive[name] = self.inclusive.get(name, 0.0) + dt
         self.count[name] = self.count.get(name, 0) + 1
@@ -262,7 +262,7 @@ class CompileProfile:
                        for k in self.exclusive), key=lambda r: -r[1])
 
 
-def _listener_for(profile: CompileProfile):
+def _listener_for(profile: CompileProfile | CompileLines):
     from numba.core import event
 
     class Listener(event.Listener):
@@ -273,3 +273,61 @@ def _listener_for(profile: CompileProfile):
             profile.on_end(ev)
 
     return Listener()
+
+
+class CompileLines:
+    """Progress while numba compiles (``with CompileLines(): ...``, or :meth:`start` for the
+    rest of the process): a line on ``stream`` when a kernel's compile starts — at most one
+    a second for the kernels it calls — and one when a kernel compiled from Python ends,
+    with its seconds, so that a cold compile never sits silent for longer than its longest
+    single kernel."""
+
+    def __init__(self, stream=None, every_s: float = 1.0) -> None:
+        self.stream = sys.stderr if stream is None else stream
+        self.every_s = every_s
+        self.depth = 0
+        self.lines = 0
+        self._last = -np.inf
+        self._t0: list[float] = []
+
+    def on_start(self, ev) -> None:
+        now = time.perf_counter()
+        self._t0.append(now)
+        self.depth += 1
+        if self.depth == 1 or now - self._last >= self.every_s:
+            self._say(f"  compiling {_kernel_name(ev)} ...", now)
+
+    def on_end(self, ev) -> None:
+        now = time.perf_counter()
+        t0 = self._t0.pop()
+        self.depth -= 1
+        if self.depth == 0:
+            self._say(f"  compiled {_kernel_name(ev)} in {now - t0:.1f} s", now)
+
+    def _say(self, line: str, now: float) -> None:
+        print(line, file=self.stream, flush=True)
+        self._last = now
+        self.lines += 1
+
+    def start(self) -> CompileLines:
+        from numba.core import event
+
+        self._listener = _listener_for(self)
+        event.register("numba:compile", self._listener)
+        return self
+
+    def stop(self) -> None:
+        from numba.core import event
+
+        event.unregister("numba:compile", self._listener)
+
+    def __enter__(self) -> CompileLines:
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def _kernel_name(ev) -> str:
+    fn = ev.data["dispatcher"].py_func
+    return f"{fn.__module__.replace('stewart_dnn.', '')}.{fn.__qualname__}"

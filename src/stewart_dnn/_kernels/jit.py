@@ -17,7 +17,7 @@ import os
 from pathlib import Path
 
 from numba import njit, types
-from numba.core import caching
+from numba.core import caching, config
 from numba.core.imputils import impl_ret_borrowed
 from numba.extending import intrinsic
 from numba.np.arrayobj import make_array, populate_array
@@ -96,39 +96,49 @@ _pjit = njit(cache=True, error_model="numpy", parallel=True)
 _jit_inline = njit(cache=True, error_model="numpy", inline="always")
 
 
-@intrinsic
-def _as_matrix(typingctx, a, rows, cols):
-    """A ``(rows, cols)`` C-contiguous view of the 1-D C-contiguous ``a``, built directly:
-    numba's general ``reshape`` costs ~40 ns a call, and a tick takes some thirty views of
-    its buffers. The caller guarantees ``a.size == rows · cols`` (:func:`_mat`)."""
-    if not (isinstance(a, types.Array) and a.ndim == 1 and a.layout == "C"
-            and isinstance(rows, types.Integer) and isinstance(cols, types.Integer)):
-        return None
+if config.DISABLE_JIT:
+    # NUMBA_DISABLE_JIT=1: the kernels run as Python over numpy arrays, the same operations
+    # in the same order (the CLI's first answer on a machine whose cache is still cold,
+    # :mod:`stewart_dnn.first_run`); an intrinsic has no Python form, so these two are what
+    # they stand for.
+    def _as_matrix(a, rows, cols):  # noqa: D103
+        return a.reshape((rows, cols))
 
-    def codegen(context, builder, sig, args):
-        ary = make_array(sig.args[0])(context, builder, args[0])
-        n = context.cast(builder, args[1], sig.args[1], types.intp)
-        m = context.cast(builder, args[2], sig.args[2], types.intp)
-        out = make_array(sig.return_type)(context, builder)
-        populate_array(out, data=ary.data, shape=[n, m],
-                       strides=[builder.mul(m, ary.itemsize), ary.itemsize],
-                       itemsize=ary.itemsize, meminfo=ary.meminfo, parent=ary.parent)
-        return impl_ret_borrowed(context, builder, sig.return_type, out._getvalue())
+    def runtime(x):  # noqa: D103
+        return x
+else:
+    @intrinsic
+    def _as_matrix(typingctx, a, rows, cols):
+        """A ``(rows, cols)`` C-contiguous view of the 1-D C-contiguous ``a``, built directly:
+        numba's general ``reshape`` costs ~40 ns a call, and a tick takes some thirty views of
+        its buffers. The caller guarantees ``a.size == rows · cols`` (:func:`_mat`)."""
+        if not (isinstance(a, types.Array) and a.ndim == 1 and a.layout == "C"
+                and isinstance(rows, types.Integer) and isinstance(cols, types.Integer)):
+            return None
 
-    return a.copy(ndim=2, layout="C")(a, rows, cols), codegen
+        def codegen(context, builder, sig, args):
+            ary = make_array(sig.args[0])(context, builder, args[0])
+            n = context.cast(builder, args[1], sig.args[1], types.intp)
+            m = context.cast(builder, args[2], sig.args[2], types.intp)
+            out = make_array(sig.return_type)(context, builder)
+            populate_array(out, data=ary.data, shape=[n, m],
+                           strides=[builder.mul(m, ary.itemsize), ary.itemsize],
+                           itemsize=ary.itemsize, meminfo=ary.meminfo, parent=ary.parent)
+            return impl_ret_borrowed(context, builder, sig.return_type, out._getvalue())
 
+        return a.copy(ndim=2, layout="C")(a, rows, cols), codegen
 
-@intrinsic
-def runtime(typingctx, x):
-    """``x`` as an ordinary (non-literal) value of its type: ``f(a, runtime(50))`` compiles
-    ``f`` for ``int64``, the one specialisation every call shares, where ``f(a, 50)`` would
-    compile it for the literal 50. Free at run time (LLVM folds the constant back in)."""
-    ty = types.unliteral(x)
+    @intrinsic
+    def runtime(typingctx, x):
+        """``x`` as an ordinary (non-literal) value of its type: ``f(a, runtime(50))`` compiles
+        ``f`` for ``int64``, the one specialisation every call shares, where ``f(a, 50)`` would
+        compile it for the literal 50. Free at run time (LLVM folds the constant back in)."""
+        ty = types.unliteral(x)
 
-    def codegen(context, builder, sig, args):
-        return context.cast(builder, args[0], sig.args[0], sig.return_type)
+        def codegen(context, builder, sig, args):
+            return context.cast(builder, args[0], sig.args[0], sig.return_type)
 
-    return ty(x), codegen
+        return ty(x), codegen
 
 
 @_jit_inline

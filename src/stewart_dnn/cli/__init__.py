@@ -68,7 +68,8 @@ def _main(argv: list[str]) -> int:
     from ..outputs import os_error_message
 
     try:
-        compile.notice_if_cold(args.command)
+        if args.command != "simulate":  # simulate's own: it may answer before compiling
+            compile.notice_if_cold(args.command)
         return int(args.func(args))
     except OSError as exc:  # "PATH: what is wrong", not "[Errno 36] File name too long"
         print(f"stewart-dnn: error: {os_error_message(exc)}".splitlines()[0], file=sys.stderr)

@@ -60,7 +60,10 @@ def _compile(args: argparse.Namespace) -> int:
         for name, excl, incl, n in prof.rows()[:args.profile]:
             print(f"{excl:11.2f} {incl:11.2f} {n:5d}  {name}")
     else:
-        done = warm(names, report)
+        from ..warmup import CompileLines
+
+        with CompileLines():
+            done = warm(names, report)
     total = sum(s for _, s, _ in done)
     print(f"done: {sum(c for *_, c in done)} of {len(done)} stages compiled, {total:.1f} s",
           file=sys.stderr)
@@ -96,3 +99,6 @@ def notice_if_cold(command: str) -> None:
         print("stewart-dnn: compiling kernels for this machine, once: "
               f"{', '.join(s.name for s in cold)} (later runs load them from numba's cache; "
               "`stewart-dnn compile` does this ahead)", file=sys.stderr, flush=True)
+        from ..warmup import CompileLines
+
+        CompileLines().start()  # for the rest of the command: a line a kernel

@@ -100,7 +100,13 @@ def add_parsers(sub: Any) -> None:
 def _simulate(args: argparse.Namespace) -> int:
     from ..errors import ScenarioError
     from ..scenario import Scenario
+    from . import first_run
+    from .compile import STAGES_OF, notice_if_cold
 
+    # a cold cache: the answer may come sooner from the kernels run as Python, in a child
+    code = first_run.try_interpreted(args.command_line, STAGES_OF["simulate"])
+    if code is not None:
+        return code
     sc = Scenario.load(args.scenario)  # errors in the file stop here, before any computation
     _refuse_unused(args, sc)
     if args.animate is not None and args.record == "metrics":
@@ -110,6 +116,11 @@ def _simulate(args: argparse.Namespace) -> int:
 
         check_output(args.animate)
         output_file(args.animate, "--animate", args.overwrite)
+    ticks = (args.duration or sc.duration) * (args.rate or sc.rate)
+    handed_back = first_run.child_goes_ahead(ticks, STAGES_OF["simulate"])
+    if handed_back is not None:
+        return handed_back
+    notice_if_cold("simulate")
     with out_dir(args) as out:  # locked until the run's files are written
         return _simulate_into(args, sc, out)
 

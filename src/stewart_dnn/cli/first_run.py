@@ -1,0 +1,111 @@
+"""A first answer on a machine whose kernels are not compiled yet.
+
+Compiling the kernels a ``simulate`` needs costs about a minute of CPU once per machine;
+executing them as Python (numba's ``NUMBA_DISABLE_JIT``) costs a few milliseconds a tick and
+performs the same floating-point operations in the same order, so the answer is the same bit
+for bit (``tests/test_first_run.py`` compares the series of every shipped scenario). On a
+cold cache ``simulate`` runs itself again in a child process with the kernels as Python; the
+child, once it has read the scenario, answers a run of at most
+:data:`INTERPRETED_MAX_TICKS` ticks itself while ``stewart-dnn compile`` builds the kernels
+in the background (at the lowest priority) for the runs after it, and hands a longer run
+back to its parent, which compiles first, as before.
+
+``STEWART_DNN_KERNELS`` chooses: ``auto`` (the default: as above), ``compiled`` (always
+compile first), ``interpreted`` (always run the kernels as Python, whatever the length; no
+background compile).
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+import subprocess
+import sys
+from collections.abc import Sequence
+
+__all__ = ["KERNELS_ENV", "KERNELS_MODES", "INTERPRETED_MAX_TICKS", "kernels_mode",
+           "try_interpreted", "child_goes_ahead"]
+
+KERNELS_ENV = "STEWART_DNN_KERNELS"
+KERNELS_MODES = ("auto", "compiled", "interpreted")
+# The longest run the Python kernels answer on a cold cache: a tick costs them a few
+# milliseconds where compiling the tick chain costs about a minute, so beyond a few
+# thousand ticks compiling first is the quicker answer.
+INTERPRETED_MAX_TICKS = 6000
+# the child's exit code that hands a long run back to its parent (BSD's EX_TEMPFAIL)
+_COMPILE_FIRST = 75
+_CHILD_ENV = "STEWART_DNN_FIRST_RUN"  # set in the child: "auto" or "interpreted"
+
+
+def kernels_mode() -> str:
+    """The ``STEWART_DNN_KERNELS`` setting (``auto`` when unset); a ValueError names the
+    valid ones."""
+    mode = os.environ.get(KERNELS_ENV, "auto").strip().lower() or "auto"
+    if mode not in KERNELS_MODES:
+        raise ValueError(f"{KERNELS_ENV}={os.environ[KERNELS_ENV]!r}: expected one of "
+                         f"{', '.join(KERNELS_MODES)}")
+    return mode
+
+
+def try_interpreted(command_line: str, stages: Sequence[str]) -> int | None:
+    """In the parent, before anything is computed: when asked (``interpreted``), or in
+    ``auto`` mode when a stage of ``stages`` is not compiled for this machine, run
+    ``command_line`` (as :func:`stewart_dnn.cli.main` records it) again in a child process
+    with the kernels executed as Python, and return its exit code; ``None`` when this
+    process should run the command itself (warm, ``compiled``, or a long run the child
+    handed back). Ctrl-C reaches the child (same process group), which keeps its run so far
+    as every run does."""
+    from numba.core import config
+
+    mode = kernels_mode()
+    if config.DISABLE_JIT or mode == "compiled":
+        return None
+    if mode == "auto":
+        from ..warmup import cold_stages
+
+        if not cold_stages(stages):
+            return None
+    argv = shlex.split(command_line)[1:]
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1", _CHILD_ENV: mode}
+    child = subprocess.Popen([sys.executable, "-m", "stewart_dnn", *argv], env=env)
+    while True:
+        try:
+            code = child.wait()
+            break
+        except KeyboardInterrupt:  # the child heard it too: wait for it to save and exit
+            continue
+    return None if code == _COMPILE_FIRST else code
+
+
+def child_goes_ahead(ticks: float, stages: Sequence[str]) -> int | None:
+    """In the child of :func:`try_interpreted`, once the scenario is read: ``None`` to go
+    ahead with the Python kernels (after starting the background compile of ``stages`` in
+    ``auto`` mode and saying so on stderr), or the exit code that hands a run of more than
+    :data:`INTERPRETED_MAX_TICKS` ticks back to the parent. Outside such a child: ``None``,
+    nothing done."""
+    mode = os.environ.get(_CHILD_ENV)
+    if mode not in ("auto", "interpreted"):
+        return None
+    if mode == "auto" and ticks > INTERPRETED_MAX_TICKS:
+        return _COMPILE_FIRST
+    if mode == "interpreted":
+        print(f"stewart-dnn: {KERNELS_ENV}=interpreted: this run executes the kernels as "
+              "Python (the same operations, the same answer; a few ms a tick)",
+              file=sys.stderr, flush=True)
+        return None
+    print("stewart-dnn: the kernels are not compiled for this machine yet: this run "
+          "executes them as Python (the same operations, the same answer; a few ms a tick) "
+          "while they compile in the background for the next runs (`stewart-dnn compile` "
+          "shows that progress)", file=sys.stderr, flush=True)
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_DISABLE_JIT", _CHILD_ENV)}
+    argv = [sys.executable, "-m", "stewart_dnn", "compile"]
+    for stage in stages:
+        argv += ["--stage", stage]
+    subprocess.Popen(argv, env={**env, KERNELS_ENV: "compiled"}, stdin=subprocess.DEVNULL,
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                     preexec_fn=_lowest_priority if os.name == "posix" else None)
+    return None
+
+
+def _lowest_priority() -> None:
+    os.nice(19)
