@@ -436,6 +436,8 @@ def test_help_lists_every_shipped_scenario():
     text = run("simulate", "--help").stdout
     assert all(name in text for name in SHIPPED_SCENARIOS)
     assert "rad/s" in text  # --eta follows the actuation
+    text = run("live", "--help").stdout
+    assert all(name in text for name in SHIPPED_SCENARIOS)
 
 
 def test_geometry_writes_a_file_that_round_trips_through_ik(tmp_path):

@@ -228,3 +228,131 @@ def test_a_fifo_or_a_device_as_csv_is_not_a_regular_file(tmp_path):
     for f in (fifo, "/dev/zero"):
         with pytest.raises(ValueError, match="not a regular file"):
             PoseSamples.from_csv(f)
+
+
+# ---------------------------------------------------------------- position_method (issue 30)
+def _heave_step(step=0.010):
+    """A 10 mm heave step in 10 Hz samples, 1 m high: z = 1 before t = 1 s, 1 + step after."""
+    t = np.linspace(0.0, 2.0, 21)
+    p = np.column_stack([np.zeros_like(t), np.zeros_like(t), 1.0 + np.where(t >= 1.0, step, 0)])
+    return t, p, Rotation.identity(t.size)
+
+
+def _step_csv(tmp_path, name="step.csv"):
+    t, p, _ = _heave_step()
+    rows = "".join(f"{t[i]:.17g},{p[i, 0]:.17g},{p[i, 1]:.17g},{p[i, 2]:.17g},0,0,0,1\n"
+                   for i in range(t.size))
+    return _csv(tmp_path, rows, name)
+
+
+def _overshoot(path, step=0.010):
+    """How far the heave leaves [1, 1 + step] between the knots, as a fraction of the step."""
+    z = path(np.linspace(0.0, 2.0, 20001))[0][:, 2]
+    return max(z.max() - (1.0 + step), 1.0 - z.min()) / step
+
+
+def test_a_step_rings_with_cubic_and_not_with_pchip(tmp_path):
+    f = _step_csv(tmp_path)
+    # why pchip exists: the not-a-knot spline overshoots a 10 mm step by 1.08 mm each side
+    assert 0.10 < _overshoot(PoseSamples.from_csv(f)) < 0.11
+    assert _overshoot(PoseSamples.from_csv(f, position_method="pchip")) < 1e-3
+    assert _overshoot(PoseSamples.from_csv(f, position_method="linear")) < 1e-3
+    t, p, rot = _heave_step()
+    assert _overshoot(PoseSamples(t, p, rot, position_method="pchip")) < 1e-3
+
+
+@pytest.mark.parametrize("method", ["cubic", "pchip", "linear"])
+def test_every_position_method_reproduces_the_knots_and_its_rate_is_its_derivative(method):
+    t, p, rot = _samples()
+    path = PoseSamples(t, p, rot, position_method=method)
+    assert path.position_method == method
+    np.testing.assert_allclose(path(t)[0], p, atol=1e-12)
+    # inside each interval (linear's rate jumps at the knots): central differences, whose
+    # error is h² |p'''| / 6 ≈ 1e-13 m/s plus rounding ≈ 1e-16 / 1e-6: 1e-8 covers both
+    h = 1e-6
+    for tq in np.concatenate([0.5 * (t[1:] + t[:-1]), 0.3 * t[1:] + 0.7 * t[:-1]]):
+        fd = (path(tq + h)[0] - path(tq - h)[0]) / (2 * h)
+        np.testing.assert_allclose(path(tq)[1], fd, rtol=0, atol=1e-8)
+
+
+def test_pchip_and_linear_are_scipys_and_numpys_interpolants():
+    from scipy.interpolate import PchipInterpolator
+
+    t, p, rot = _samples()
+    tq = np.linspace(t[0], t[-1], 301)
+    P, V = PoseSamples(t, p, rot, position_method="pchip")(tq)
+    ref = PchipInterpolator(t, p, axis=0)
+    np.testing.assert_allclose(P, ref(tq), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(V, ref(tq, 1), rtol=0, atol=1e-11)
+    P, V = PoseSamples(t, p, rot, position_method="linear")(tq)
+    for d in range(3):
+        np.testing.assert_allclose(P[:, d], np.interp(tq, t, p[:, d]), rtol=0, atol=1e-13)
+    # piecewise linear: on each interval the rate is the chord's slope
+    i = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2)
+    np.testing.assert_allclose(V, ((p[1:] - p[:-1]) / np.diff(t)[:, None])[i], rtol=0,
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("method", ["pchip", "linear"])
+def test_the_compiled_tick_follows_the_same_reference_as_the_python_path(method):
+    from stewart_dnn import Controller, Geometry
+    from stewart_dnn.limits import LegSpeedLimit
+    from stewart_dnn.plants import KinematicPlant
+    from stewart_dnn.tasks import PoseTask, Task
+
+    class Rows(Task):  # the built-in task's own rows through the Python path
+        def __init__(self, task):
+            self.task = task
+
+        def matrices(self, pose):
+            raise AssertionError("a task on a path is asked for its rows at a time")
+
+        def rows_at(self, t, pose):
+            return self.task.rows_at(t, pose)
+
+    g = Geometry.paper()
+    t = np.linspace(0.0, 0.06, 7)  # a 10 mm heave step at 30 ms, crossed by the ticks
+    p = np.column_stack([np.zeros(7), np.zeros(7), g.home().position[2]
+                         + np.where(t >= 0.03, 0.010, 0.0)])
+    task = PoseTask(PoseSamples(t, p, np.repeat(g.home().rotation[None], 7, 0),
+                                position_method=method), gain=20.0)
+    fast = Controller(g, [task], [LegSpeedLimit(0.5)])
+    slow = Controller(g, [Rows(task)], [LegSpeedLimit(0.5)])
+    assert fast.compiled and not slow.compiled
+    taus = []
+    for ctrl in (fast, slow):
+        plant = KinematicPlant(g, g.home())
+        out = []
+        for k in range(60):
+            out.append(ctrl.step(k * 1e-3, plant.pose))
+            plant.apply(out[-1], 1e-3)
+        taus.append(out)
+    assert np.ptp(np.asarray(taus[0])) > 1e-3  # the step moved the legs
+    np.testing.assert_allclose(taus[0], taus[1], rtol=0, atol=1e-9)
+
+
+def test_a_bad_position_method_is_refused_naming_the_valid_ones(tmp_path):
+    t, p, rot = _samples()
+    want = r"position_method: expected one of cubic, pchip, linear, got 'spline'"
+    with pytest.raises(ValueError, match=want):
+        PoseSamples(t, p, rot, position_method="spline")
+    with pytest.raises(ValueError, match=want):
+        PoseSamples.from_csv(_step_csv(tmp_path), position_method="spline")
+
+
+def test_a_scenario_names_the_position_method_and_a_bad_one_exits_2(tmp_path, capsys):
+    from stewart_dnn import Scenario, cli
+
+    _step_csv(tmp_path)
+    text = ('name = "step"\n[geometry]\npreset = "paper"\n[[tasks]]\nkind = "pose"\n'
+            'gain = 20.0\n[tasks.path]\ntype = "samples"\nfile = "step.csv"\n'
+            'position_method = "{}"\n[controller]\neta = 0.5\n'
+            '[run]\nmode = "sampled"\nduration = 0.01\n')
+    for method, ring in (("cubic", True), ("pchip", False), ("linear", False)):
+        sc = Scenario.from_toml(text.format(method), base=tmp_path)
+        assert (_overshoot(sc.tasks[0].path) > 0.1) == ring
+    f = tmp_path / "bad.toml"
+    f.write_text(text.format("spline"))
+    assert cli.main(["simulate", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert "position_method: expected one of cubic, pchip, linear, got 'spline'" in err

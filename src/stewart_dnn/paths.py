@@ -20,7 +20,7 @@ import csv
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import CubicSpline, PchipInterpolator
 from scipy.spatial.transform import Rotation, RotationSpline
 
 from ._kernels.paths import rotation_path_eval_into
@@ -38,13 +38,20 @@ from .pose import as_rotation_matrix
 from .trajectories import Trajectory, as_times
 
 __all__ = ["RotationPath", "FixedRotation", "SineRotation", "RotationSamples", "Point",
-           "PosePath", "PoseSamples", "ROTATION_METHODS", "path_code", "rotation_code",
+           "PosePath", "PoseSamples", "POSITION_METHODS", "ROTATION_METHODS", "path_code",
+           "rotation_code",
            "SampleError", "MAX_OVERSHOOT"]
 
 #: How :class:`RotationSamples` interpolates between its knots: ``"cubic"``, the C² spline in
 #: so(3) of scipy's ``RotationSpline`` (continuous angular velocity); ``"slerp"``, constant
 #: angular velocity on each interval (the angular velocity jumps at the knots).
 ROTATION_METHODS = ("cubic", "slerp")
+#: How :class:`PoseSamples` interpolates its positions between the knots: ``"cubic"``, the
+#: not-a-knot C² spline of scipy's ``CubicSpline`` (smooth, but it rings at a step in the
+#: samples); ``"pchip"``, scipy's ``PchipInterpolator`` (C¹, each piece monotone, so between
+#: its two samples: no overshoot at a step); ``"linear"``, constant velocity on each interval
+#: (the velocity jumps at the knots).
+POSITION_METHODS = ("cubic", "pchip", "linear")
 #: How far a :class:`PoseSamples` spline may leave its samples' bounding box, in multiples of
 #: the box's size (its largest side): beyond it the samples are refused.
 MAX_OVERSHOOT = 10.0
@@ -85,6 +92,34 @@ def _cubic_ranges(t: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]
                       *(np.clip(np.nan_to_num(r, nan=0.0), 0.0, h) for r in roots)])
         vals = ((a * s + b) * s + cc) * s + d
     return vals.min(axis=0), vals.max(axis=0)
+
+
+def _check_position_method(method: object) -> None:
+    if method not in POSITION_METHODS:
+        raise ValueError(f"position_method: expected one of {', '.join(POSITION_METHODS)}, "
+                         f"got {method!r}")
+
+
+def _position_coefficients(t: np.ndarray, p: np.ndarray, method: str) -> np.ndarray:
+    """The piecewise cubic of the positions ``p`` (n, 3) at the knots ``t``, as scipy's
+    ``PPoly.c`` (4, n − 1, 3): ``c0 s³ + c1 s² + c2 s + c3``, ``s = t − t_i`` on interval i
+    (the one form ``_kernels.trajectories.position_path_at_into`` evaluates). ``"pchip"``:
+    the Hermite cubic on each interval with the slopes of Fritsch and Butland's harmonic mean
+    (scipy's ``PchipInterpolator``); ``"linear"``: ``c2`` the interval's slope, ``c0 = c1 =
+    0``. NaN where the rates overflow (refused by :func:`_check_spline`)."""
+    n = t.size
+    try:
+        with np.errstate(all="ignore"):
+            if method == "cubic":
+                return np.asarray(CubicSpline(t, p, axis=0).c)
+            if method == "pchip":
+                return np.asarray(PchipInterpolator(t, p, axis=0).c)
+            c = np.zeros((4, n - 1, 3))
+            c[2] = np.diff(p, axis=0) / np.diff(t)[:, None]
+            c[3] = p[:-1]
+            return c
+    except ValueError:  # scipy's words name no sample
+        return np.full((4, n - 1, 3), np.nan)
 
 
 def _check_spline(t: np.ndarray, p: np.ndarray, c: np.ndarray, key: str) -> None:
@@ -276,15 +311,18 @@ class PosePath(Trajectory):
 class PoseSamples(PosePath):
     """Interpolated sampled poses: ``positions`` (n, 3) and ``rotations`` (n, 3, 3 matrices,
     n, 4 quaternions ``[x, y, z, w]``, or a scipy ``Rotation``) at strictly increasing
-    times ``t`` (n,). The position is a not-a-knot cubic spline (its velocity the spline's
-    derivative), the rotation a :class:`RotationSamples` (``rotation_method``: ``"cubic"``
-    or ``"slerp"``). Held, with zero velocities, outside ``[t[0], t[-1]]``. At the knots
-    both reproduce the samples."""
+    times ``t`` (n,). The position is a piecewise cubic in time (``position_method``, one of
+    :data:`POSITION_METHODS`: the not-a-knot cubic spline, ``"pchip"``'s shape-preserving
+    Hermite cubic — the one for measured data with steps — or ``"linear"``), its velocity the
+    piecewise cubic's derivative; the rotation a :class:`RotationSamples`
+    (``rotation_method``: ``"cubic"`` or ``"slerp"``). Held, with zero velocities, outside
+    ``[t[0], t[-1]]``. At the knots both reproduce the samples."""
 
     _source: tuple[str, list[int]] | None = None  # from_csv's file and sample lines
 
     def __init__(self, t: object, positions: object, rotations: object,
-                 rotation_method: str = "cubic") -> None:
+                 rotation_method: str = "cubic", position_method: str = "cubic") -> None:
+        _check_position_method(position_method)
         ts = _sample_times(t)
         p = np.asarray(positions, dtype=np.float64)
         if p.shape != (ts.size, 3):
@@ -294,11 +332,8 @@ class PoseSamples(PosePath):
             raise ValueError(f"positions: sample {bad} has NaN or infinite entries")
         self.t = _readonly(ts)
         self.positions = _readonly(p)
-        try:
-            with np.errstate(all="ignore"):
-                c = CubicSpline(ts, p, axis=0).c  # (4, n − 1, 3)
-        except ValueError:  # scipy's words name no sample
-            c = np.full((4, ts.size - 1, 3), np.nan)
+        self.position_method = position_method
+        c = _position_coefficients(ts, p, position_method)
         _check_spline(ts, p, c, "positions")
         self._code = _readonly(np.concatenate([[PATH_SPLINE, ts.size], ts, c.ravel()]))
         super().__init__(_Spline(self._code), RotationSamples(ts, rotations, rotation_method))
@@ -317,12 +352,15 @@ class PoseSamples(PosePath):
         return f"{src[0]}, line {src[1][sample]}" if src else f"sample {sample}"
 
     @classmethod
-    def from_csv(cls, path: str | Path, rotation_method: str = "cubic") -> PoseSamples:
+    def from_csv(cls, path: str | Path, rotation_method: str = "cubic",
+                 position_method: str = "cubic") -> PoseSamples:
         """Read sampled poses from a CSV file with a header row naming its columns:
         ``t, x, y, z`` (s, m) and either ``qx, qy, qz, qw`` (a unit quaternion) or
         ``roll_deg, pitch_deg, yaw_deg`` (degrees: ``R = Rz(yaw) Ry(pitch) Rx(roll)``, about
         the fixed base axes). Lines starting with ``#`` and blank lines are skipped. A bad
-        file raises a ``ValueError`` naming the file, line and column."""
+        file raises a ``ValueError`` naming the file, line and column; ``rotation_method`` and
+        ``position_method`` as in :class:`PoseSamples`."""
+        _check_position_method(position_method)
         text = read_text_file(path, "file")
         rows = [(i + 1, line) for i, line in enumerate(text.splitlines())
                 if line.strip() and not line.lstrip().startswith("#")]
@@ -383,7 +421,7 @@ class PoseSamples(PosePath):
         else:
             rot = Rotation.from_euler("xyz", data[:, 4:7], degrees=True)
         try:
-            samples = cls(data[:, 0], data[:, 1:4], rot, rotation_method)
+            samples = cls(data[:, 0], data[:, 1:4], rot, rotation_method, position_method)
             samples._source = (where, lines)
             return samples
         except SampleError as exc:

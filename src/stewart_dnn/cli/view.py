@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from ..scenarios import SHIPPED_SCENARIOS
 from .common import count, path_arg
 
 
@@ -33,7 +34,8 @@ def add_parsers(sub: Any) -> None:
 
     liv = sub.add_parser("live", help="the controller running live, steered from the browser: "
                          "drag the target, tune η, K, the orientation gain (the 'view' extra)")
-    liv.add_argument("scenario", help="circle | infinity | square | path/to/scenario.toml")
+    liv.add_argument("scenario", help=" | ".join(SHIPPED_SCENARIOS) + " (shipped) | "
+                     "path/to/scenario.toml")
     liv.add_argument("--plant", choices=["kinematic", "mujoco"], default="kinematic",
                      help="what the commands drive (default kinematic: ideal legs)")
     liv.add_argument("--port", type=count(0, 65535), default=8080,

@@ -99,7 +99,7 @@ _TASK_KEYS: dict[str, dict[str, str]] = {
 }
 # a path table's types beyond [trajectory]'s, and a rotation table's
 _PATH_KEYS = {"point": {"position": "vec3"},
-              "samples": {"file": "str", "rotation_method": "str"}}
+              "samples": {"file": "str", "rotation_method": "str", "position_method": "str"}}
 _ROTATION_KEYS = {"fixed": {"rpy_deg": "vec3"},
                   "sine": {"amplitude_deg": "vec3", "frequency": "any", "phase_deg": "vec3",
                            "base_rpy_deg": "vec3"}}
@@ -151,7 +151,8 @@ def _path(spec: Any, key: str, base: Path | None) -> Trajectory:
         raise ScenarioError(f"{key}.file: missing (the CSV file of the samples)")
     method = vals.get("rotation_method", "cubic")
     try:
-        return PoseSamples.from_csv(_data_file(vals["file"], f"{key}.file", base), method)
+        return PoseSamples.from_csv(_data_file(vals["file"], f"{key}.file", base), method,
+                                    vals.get("position_method", "cubic"))
     except ValueError as exc:
         raise ScenarioError(f"{key}: {exc}") from None
 
