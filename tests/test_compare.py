@@ -4,6 +4,7 @@ share of ticks at rest), the σ and stability studies, the verdicts (issues 20, 
 import json
 
 import numpy as np
+import pytest
 
 from stewart_dnn.cli import main
 from stewart_dnn.compare import (
@@ -14,6 +15,14 @@ from stewart_dnn.compare import (
     network_steps,
     sliding_mode_run,
     verdicts,
+)
+from stewart_dnn.compare.flops import kkt, step_flops, tick_flops
+from stewart_dnn.compare.solvers_doc import (
+    BEGIN,
+    measured_section,
+    rewrite_solvers_doc,
+    solvers_data,
+    solvers_tables,
 )
 from stewart_dnn.compare.study import stability_limit
 from stewart_dnn.scenario import Scenario
@@ -40,6 +49,11 @@ def test_compare_quick_writes_its_table_and_verdicts(tmp_path, capsys):
         assert ("polish" in x) == (x["method"] == "dnn")
         if x["mode"] == "sampled" and x["method"] in ("dnn", *NEURAL):
             assert 0.0 <= x["rest_fraction"] <= 1.0 and "max_gap_tau_at_rest" in x
+            # the flops of the mean tick, from the algorithm and the QP's sizes
+            assert x["flops_per_tick"] == tick_flops(x["method"], x["m"], x["k"],
+                                                     x["mean_iterations"]) > 0
+        if x["mode"] == "sampled" and x["method"] == "exact":
+            assert x["flops_per_tick"] is None
     rows = {(x["method"], x["mode"], x["eta"], x.get("polish")): x for x in r["rows"]}
     assert all(x["polish"] is False for x in r["rows"]
                if x["method"] == "dnn" and x["mode"] == "continuous")
@@ -175,3 +189,80 @@ def test_network_steps_times_every_network_over_all_its_steps():
     assert nets["dnn"]["ratio"] == 1.0
     text = format_network_steps(b)
     assert all(name in text for name in nets) and "kernel only" in text
+
+
+# ------------------------------------------------------------------ flops a tick
+def test_the_flops_of_a_dual_network_tick_against_a_hand_count():
+    # m = 1 task row, k = 2 limit rows: n = 9 neurons, the free block 7, the step's matrix 9
+    m, k = 1, 2
+    # eq (24)'s residuals: (24a) 3·36 + A1ᵀλ1 72 + A2ᵀλ2 12; (24b) Λ2τ 72 + Bᵀμ 24;
+    # (24c) A1π̇ 72; (24d) A2π̇ 12 + λ2/ρ 2; (23d) Bτ 24; μ·(Bτ − b) 2
+    assert kkt(m, k) == 108 + 72 + 12 + 72 + 24 + 72 + 12 + 2 + 24 + 2 == 400
+    # a step of eq (44): M x + c, 81 multiply-adds; x − y, v − x, s·(), x += : 4 × 9
+    assert step_flops("dnn", m, k) == 2 * 81 + 4 * 9 == 198
+    # the tick's set-up: Z1 = U W1ᵀ, G and Z1ᵀZ1 (21 multiply-adds a free row each), the
+    # free block of M (28 entries of 6 multiply-adds, added to the constant part), Z1ᵀW2
+    # (36 of 6), c (6 + 1 rows of 6, and α), two power steps on the 9-square M (81
+    # multiply-adds and 4 · 9 each), the Cholesky test (9³/3)
+    setup = 3 * 42 * 7 + 28 * 12 + 28 + 36 * 12 + (72 + 12 + 1) + 2 * (162 + 36) + 243
+    check = 2 * 6 * 9 + 72 + 400  # π̇ = G x, τ = A1 π̇, eq (24)
+    assert setup == 2402
+    assert tick_flops("dnn", m, k, 0) == setup + check  # the first check alone
+    assert tick_flops("dnn", m, k, 20) == setup + 20 * 198 + 3 * check == 8102
+    # the penalty network's gradient: 9 residuals (12 each) and their σ-scaling, Λ1(π̇ − π̇_r)
+    # 108, A1ᵀ 72, A2ᵀ 12, Λ2τ 72, Bᵀ 24; a step adds z ← z − s g (24)
+    assert step_flops("penalty", m, k) == 9 * 12 + 9 + 108 + 72 + 12 + 72 + 24 + 24 == 429
+    assert step_flops("sdnn", m, k) == 2 * 4 + 4 * 2  # Ms u + qs; w, out, the step
+    assert tick_flops("exact", m, k) is None
+    for method in ("dnn", "penalty", "kennedy_chua", "lvi", "sdnn"):
+        per = tick_flops(method, 3, 12, 110) - tick_flops(method, 3, 12, 100)
+        assert per >= 10 * step_flops(method, 3, 12)  # each step, and the checks between
+
+
+def test_a_flop_count_needs_a_known_method_and_a_count_of_steps():
+    with pytest.raises(ValueError, match="method: expected one of exact, dnn"):
+        tick_flops("newton", 3, 12)
+    with pytest.raises(ValueError, match="steps"):
+        tick_flops("dnn", 3, 12, float("nan"))
+
+
+# ------------------------------------------------- docs/neural-solvers.md's tables
+def _page():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "docs"
+    return (root / "neural-solvers.md").read_text(), json.loads(
+        (root / "neural-solvers.json").read_text())
+
+
+def test_the_solvers_page_tables_are_what_the_generator_prints_for_its_data():
+    text, data = _page()
+    assert measured_section(text) == solvers_tables(data)
+    assert solvers_data(data) == data  # the saved part is all the page reads
+    # the flops a tick the page quotes are the count's at each row's mean steps
+    for x in data["rows"]:
+        if x["mode"] == "sampled":
+            assert x["flops_per_tick"] == tick_flops(x["method"], x["m"], x["k"],
+                                                     x["mean_iterations"])
+
+
+def test_compare_from_a_saved_run_rewrites_the_measured_section_only(tmp_path, capsys):
+    text, data = _page()
+    saved = tmp_path / "run.json"
+    saved.write_text(json.dumps(data))
+    page = tmp_path / "page.md"
+    page.write_text("# prose kept\n\n" + BEGIN + "\nstale numbers\n<!-- end of measured -->\n"
+                    "tail kept\n")
+    assert main(["compare", "--from", str(saved), "--solvers-doc", str(page)]) == 0
+    out = page.read_text()
+    assert out.startswith("# prose kept\n\n") and out.endswith("\ntail kept\n")
+    assert measured_section(out) == measured_section(text)
+    assert json.loads((tmp_path / "page.json").read_text()) == data
+    # a page without the section, or a saved part where a whole run is needed: exit 2
+    page.write_text("# no section\n")
+    assert main(["compare", "--from", str(saved), "--solvers-doc", str(page)]) == 2
+    assert "no measured section" in capsys.readouterr().err
+    assert main(["compare", "--from", str(saved), "--doc", str(tmp_path / "c.md")]) == 2
+    assert "not a saved compare run (no 'verdicts'" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="no measured section"):
+        rewrite_solvers_doc("nothing", data)

@@ -9,7 +9,8 @@ from typing import Any
 from .rows import EXACT_GAP, EXACT_SAMPLES, TRANSIENT_EPS, label
 
 
-def _f(v: Any, spec: str = ".2e") -> str:
+def cell(v: Any, spec: str = ".2e") -> str:
+    """A table cell: ``v`` formatted by ``spec``, or "–" when missing or not finite."""
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "–"
     return format(v, spec)
@@ -44,11 +45,15 @@ def _intro(r: dict) -> list[str]:
         "the Controller's Python path (its overhead included); the kernel-only cost of one "
         "network step is `stewart-dnn bench`'s part (k). The simplified dual network's "
         "output layer solves its equality rows (a Cholesky factor, each tick), so its steps "
-        "are not like-for-like with the others'.", "",
+        "are not like-for-like with the others'; its flops a tick show that factor. **flops "
+        "a tick**: the solver's part of one sampled tick at its mean steps, counted from its "
+        "algorithm and the QP's sizes (`compare.flops`: eq (33)'s polish solves not counted; "
+        "the exact QP has no fixed count).", "",
         "| # | scenario | mode | method | max\\|τ\\|/η (compliance) | max\\|τ − τ*\\| (m/s) "
         "| at rest (share of ticks) | max\\|τ − τ*\\| at rest | max rel. objective gap "
-        "| max tracking error (m) | mean / max steps a tick | µs a tick | training |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        "| max tracking error (m) | mean / max steps a tick | µs a tick | flops a tick "
+        "| training |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
 
 def _table(r: dict) -> list[str]:
@@ -71,13 +76,14 @@ def _table(r: dict) -> list[str]:
             steps += (f"; **the ODE solver stalled: stopped at t = {x['t_reached']:.3f} s** "
                       f"(of the run's samples, those reached are measured)")
         rest = x.get("rest_fraction")
-        lines.append(head + f"| {x['tau_over_eta']:.4f} | {_f(x['max_gap_tau'])} "
-                     f"| {_f(rest, '.3f')} | {_f(x.get('max_gap_tau_at_rest'))} "
-                     f"| {_f(x['max_rel_objective_gap'])} | {_f(x['max_error_m'])} | {steps} "
-                     f"| {x['us_per_tick']:.0f} | {x['training']} |")
+        lines.append(head + f"| {x['tau_over_eta']:.4f} | {cell(x['max_gap_tau'])} "
+                     f"| {cell(rest, '.3f')} | {cell(x.get('max_gap_tau_at_rest'))} "
+                     f"| {cell(x['max_rel_objective_gap'])} | {cell(x['max_error_m'])} | {steps} "
+                     f"| {x['us_per_tick']:.0f} | {cell(x.get('flops_per_tick'), '.3g')} "
+                     f"| {x['training']} |")
     for item in r["learned"]:
         lines.append(f"| – | – | – | {item['method']} | not simulated | – | – | – | – | – | – "
-                     f"| – | {item['training']} |")
+                     f"| – | – | {item['training']} |")
     return lines
 
 
@@ -107,8 +113,8 @@ def _sigma(r: dict) -> list[str]:
     decade = prev is not None and 0.8 <= prev <= 1.2
     lines += ["", f"Fitted: gap ∝ σ^{sig['gap_exponent']:.3f} (σ ≥ 1000), step ∝ "
               f"σ^{sig['step_exponent']:.3f}; steps to rest (σ ≥ 100, the runs that reached "
-              f"it) ∝ σ^{_f(prev, '.2f')} from the previous tick's rest point (the loop's warm "
-              f"start), σ^{_f(cold, '.2f')} from zero, σ^{_f(warm, '.2f')} from the previous "
+              f"it) ∝ σ^{cell(prev, '.2f')} from the previous tick's rest point (the loop's warm "
+              f"start), σ^{cell(cold, '.2f')} from zero, σ^{cell(warm, '.2f')} from the previous "
               "σ's" + (": from the previous tick, each decade of accuracy costs a decade of "
                        "steps. From zero (Λ = I, π̇_r = 0 on this rig) the directions the "
                        "constraints leave free start at their rest value and are never "
@@ -132,7 +138,7 @@ def _stability(r: dict) -> list[str]:
              "| steps to rest | at rest | max\\|τ − τ*\\| (m/s) |",
              "|---|---|---|---|---|---|---|---|"]
     for k, x in st["networks"].items():
-        lines.append(f"| {label(k, False)} | {x['default_step']:.3e} | {_f(x['limit'], '.3e')} "
+        lines.append(f"| {label(k, False)} | {x['default_step']:.3e} | {cell(x['limit'], '.3e')} "
                      f"| {x['default_over_limit']:.3f} | {x['step']:.3e} | {x['steps']} "
                      f"| {'yes' if x['at_rest'] else '**no** (budget)'} | {x['gap_tau']:.2e} |")
     return lines + [""]

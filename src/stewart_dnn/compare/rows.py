@@ -31,6 +31,7 @@ from ..scenario import Scenario
 from ..solvers import NEURAL, solve
 from ..solvers.neural import SIGMA, default_options
 from ..timing import start_pose
+from .flops import tick_flops
 
 #: The methods of the sampled runs (``dnn`` twice: pure and polished; ``sliding_mode``:
 #: :func:`sliding_mode_run`).
@@ -169,8 +170,9 @@ def _against_exact(sc: Scenario, t: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
     """max|τ − τ*| and the largest objective gap (relative to ``f*``) over evenly spaced
     samples, ``τ*`` daqp's optimum of the QP at the sample's pose (the scenario's task,
     feedback and limits; with ``alphas``, the task velocity the method itself asked
-    for); with ``rest`` (a mask of the ticks at rest) also the gap over those samples at
-    rest (``None`` when none of them is)."""
+    for), and that QP's sizes (``m`` task rows, ``k`` limit rows); with ``rest`` (a mask of
+    the ticks at rest) also the gap over those samples at rest (``None`` when none of them
+    is)."""
     ctrl = sc.with_overrides(solver="exact").controller()
     idx = np.unique(np.linspace(0, len(t) - 1, min(len(t), EXACT_SAMPLES)).astype(int))
     gaps, objs = np.empty(len(idx)), np.empty(len(idx))
@@ -189,7 +191,8 @@ def _against_exact(sc: Scenario, t: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
         objs[n] = abs(f - f_star) / max(f_star, 1e-300)
     out: dict[str, Any] = {"max_gap_tau": float(np.max(gaps)),
                            "max_rel_objective_gap": float(np.max(objs)),
-                           "exact_samples": len(idx)}
+                           "exact_samples": len(idx), "m": int(qp.A2.shape[0]),
+                           "k": int(qp.B.shape[0])}
     if rest is not None:
         at = rest[idx]
         out["rest_samples"] = int(np.sum(at))
@@ -203,6 +206,7 @@ def _failed(sc: Scenario, mode: str, method: str, exc: Exception) -> dict[str, A
             "status": "failed", "message": str(exc), "tau_over_eta": nan, "max_abs_tau": nan,
             "max_gap_tau": nan, "max_rel_objective_gap": nan, "max_error_m": nan,
             "us_per_tick": nan, "mean_iterations": nan, "max_iterations": 0,
+            "flops_per_tick": None,
             "training": "none", "ode_evaluations": 0, "wall_s": nan, "ticks": 0}
 
 
@@ -228,7 +232,9 @@ def measure_row(sc: Scenario, mode: str, method: str, log: Callable[[str], None]
     paper's network alone, no polish and no relaxation) or polished (``True``); continuous,
     eq (33) is pure by nature. A sampled network's row says on what share of its ticks it
     met its own stopping rule before the step budget (``rest_fraction``) and its gap on
-    those ticks (``max_gap_tau_at_rest``)."""
+    those ticks (``max_gap_tau_at_rest``). ``flops_per_tick``: a sampled tick's flops at its
+    mean steps (:func:`~stewart_dnn.compare.flops.tick_flops`; ``None`` for the exact QP and
+    in continuous time)."""
     t0 = time.perf_counter()
     if method == "dnn":
         polish = bool(polish) and mode == "sampled"
@@ -255,6 +261,8 @@ def measure_row(sc: Scenario, mode: str, method: str, log: Callable[[str], None]
     row.update(scenario=sc.name, eta=float(sc.eta), mode=mode, method=method,
                tau_over_eta=row["max_abs_tau"] / float(sc.eta),
                us_per_tick=row["wall_s"] / max(row["ticks"], 1) * 1e6, training="none")
+    row["flops_per_tick"] = (tick_flops(method, row["m"], row["k"], row["mean_iterations"])
+                             if mode == "sampled" else None)
     if method == "dnn":
         row["polish"] = polish
     rest = row.get("rest_fraction")
