@@ -88,6 +88,7 @@ def test_compare_quick_writes_its_table_and_verdicts(tmp_path, capsys):
         assert "not simulated" in text and x["method"] in text
     assert "| claim | measured | rows | holds | verdict |" in text
     assert text == (out / "compare.md").read_text().replace("kkt.png", "compare-kkt.png")
+    assert "equal_steps" not in r  # an option: the default run has none
     assert "# The paper's comparisons, measured" in capsys.readouterr().out
 
 
@@ -266,3 +267,57 @@ def test_compare_from_a_saved_run_rewrites_the_measured_section_only(tmp_path, c
     assert "not a saved compare run (no 'verdicts'" in capsys.readouterr().err
     with pytest.raises(ValueError, match="no measured section"):
         rewrite_solvers_doc("nothing", data)
+
+
+# ------------------------------------------------------- equal steps in the loop
+def test_an_equal_step_run_at_scale_one_is_the_controllers_own_loop():
+    from stewart_dnn.compare.equal_steps import equal_step_run
+    from stewart_dnn.plants import KinematicPlant
+    from stewart_dnn.timing import start_pose
+
+    base = Scenario.load("circle").with_overrides(eta=TIGHT_ETA, duration=0.01,
+                                                  mode="sampled")
+    for method in NEURAL:
+        sc = base.with_overrides(solver=method)
+        s = equal_step_run(sc, method, 1.0)
+        ctrl, plant = sc.controller(), KinematicPlant(sc.geometry, start_pose(sc))
+        pose = plant.pose
+        for i, t in enumerate(s["t"]):
+            tau = ctrl.step(float(t), pose)
+            np.testing.assert_array_equal(tau, s["command"][i], err_msg=f"{method} tick {i}")
+            np.testing.assert_array_equal(ctrl.last.solution.tau, s["tau"][i])
+            assert ctrl.last.solution.iterations == s["iterations"][i]
+            pose = plant.apply(tau, 1.0 / sc.rate)
+
+
+def test_a_larger_step_share_takes_fewer_steps_and_bad_ones_are_refused():
+    from stewart_dnn.compare.equal_steps import equal_step_run, step_scales
+
+    sc = Scenario.load("circle").with_overrides(eta=TIGHT_ETA, duration=0.02, mode="sampled")
+    one, two = (equal_step_run(sc, "dnn", f) for f in (1.0, 2.0))
+    assert np.sum(two["iterations"]) < 0.9 * np.sum(one["iterations"])
+    stab = {"fraction": 0.5, "networks": {"dnn": {"limit": 0.3, "default_step": 0.15},
+                                          "lvi": {"limit": float("inf"), "default_step": 1}}}
+    assert step_scales(stab) == {"dnn": 0.5 * 0.3 / 0.15, "lvi": 1.0}
+    with pytest.raises(ValueError, match="method: expected one of dnn, penalty"):
+        equal_step_run(sc, "exact", 1.0)
+    with pytest.raises(ValueError, match="scale: expected a positive number"):
+        equal_step_run(sc, "lvi", 0.0)
+
+
+def test_equal_step_rows_are_measured_and_reported():
+    from stewart_dnn.compare.equal_steps import EQUAL_STEP_METHODS, equal_step_rows
+
+    sc = Scenario.load("circle").with_overrides(eta=TIGHT_ETA, duration=0.005, mode="sampled")
+    stab = {"fraction": 0.5, "networks": {m: {"limit": 2.0, "default_step": 1.0}
+                                          for m in EQUAL_STEP_METHODS}}
+    eq = equal_step_rows([sc], stab, lambda msg: None)
+    assert [x["method"] for x in eq["rows"]] == list(EQUAL_STEP_METHODS)
+    for x in eq["rows"]:
+        assert x["step_scale"] == 1.0 and 0.0 <= x["rest_fraction"] <= 1.0
+        assert x["flops_per_tick"] == tick_flops(x["method"], 3, 12, x["mean_iterations"])
+    r = _fake(1e-4, -1.0)
+    r["verdicts"] = verdicts(r)
+    assert "Equal steps in the loop" not in markdown(r)  # the option's rows only
+    r["equal_steps"] = eq
+    assert "Equal steps in the loop" in markdown(r) and "| 1.000 |" in markdown(r)

@@ -25,6 +25,10 @@ def add_parsers(sub: Any) -> None:
                       "--doc and its figure")
     cmp_.add_argument("--doc", type=path_arg, help="write the document (e.g. docs/compare.md) "
                       "and its figure (NAME-kkt.png) beside it (new files, unless --overwrite)")
+    cmp_.add_argument("--equal-steps", action="store_true",
+                      help="also run every network sampled at the same share of its own "
+                      "measured Euler stability limit (the stability study's), Python-"
+                      "ticked; the default rows keep each network's own step")
     cmp_.add_argument("--solvers-doc", type=path_arg, metavar="PAGE",
                       help="rewrite the measured section of PAGE (docs/neural-solvers.md) "
                       "from the run, and write the data it is made from beside it "
@@ -93,8 +97,9 @@ def _compare(args: argparse.Namespace) -> int:
         saved = _saved(args.source, args.doc is not None or args.out is not None
                        or not args.json and args.solvers_doc is None)
     with out_dir(args) as out:
-        r = saved if saved is not None else run_compare(args.scenarios, quick=args.quick,
-                                                        log=log_to_stderr(args.json))
+        r = saved if saved is not None else run_compare(
+            args.scenarios, quick=args.quick, log=log_to_stderr(args.json),
+            equal_steps=args.equal_steps)
         if args.solvers_doc is not None:
             _solvers_doc(args.solvers_doc, r)
         if saved is not None and args.doc is None and out is None:

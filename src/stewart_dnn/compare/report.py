@@ -131,9 +131,10 @@ def _stability(r: dict) -> list[str]:
              "The same tick's QP. Each network's Euler stability limit is measured by "
              f"bisection (from rest, {st['probe_steps']} steps; bounded or not); then each "
              f"runs from rest at {st['fraction']:g} × its own limit to its stopping rule "
-             f"({st['tol']:g}), within {st['budget']:.0e} steps. This is done on this one "
-             "tick only: the sampled runs above keep each network's default step (the "
-             "column 'default / limit' says how far that is from equal).", "",
+             f"({st['tol']:g}), within {st['budget']:.0e} steps. The sampled runs above keep "
+             "each network's default step (the column 'default / limit' says how far that "
+             "is from equal); `compare --equal-steps` also runs them at this share of each "
+             "network's limit.", "",
              "| network | default step | measured limit | default / limit | step used "
              "| steps to rest | at rest | max\\|τ − τ*\\| (m/s) |",
              "|---|---|---|---|---|---|---|---|"]
@@ -141,6 +142,30 @@ def _stability(r: dict) -> list[str]:
         lines.append(f"| {label(k, False)} | {x['default_step']:.3e} | {cell(x['limit'], '.3e')} "
                      f"| {x['default_over_limit']:.3f} | {x['step']:.3e} | {x['steps']} "
                      f"| {'yes' if x['at_rest'] else '**no** (budget)'} | {x['gap_tau']:.2e} |")
+    return lines + [""]
+
+
+def equal_steps_table(r: dict) -> list[str]:
+    """The rows of ``compare --equal-steps`` (none without them): every network sampled at
+    the same share of its own measured stability limit."""
+    eq = r.get("equal_steps")
+    if not eq:
+        return []
+    lines = [f"**Equal steps in the loop** (`compare --equal-steps`): every network sampled "
+             f"with its default step × (the stability study's {eq['fraction']:g} × its "
+             "measured limit / its default step, on the study's tick) at every tick, "
+             "warm-started, within the scenario's budget; Python-ticked "
+             "(`Controller.build_qp`, the kinematic plant), so µs a tick is not the compiled "
+             "loop's.", "",
+             "| scenario | network | step × | at rest | mean / max steps a tick "
+             "| flops a tick | max\\|τ − τ*\\| (m/s) | at rest | max tracking error (m) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for x in eq["rows"]:
+        lines.append(f"| {x['scenario']} η={x['eta']:g} | {label(x['method'], False)} "
+                     f"| {x['step_scale']:.3f} | {x['rest_fraction']:.3f} "
+                     f"| {x['mean_iterations']:.1f} / {x['max_iterations']} "
+                     f"| {cell(x['flops_per_tick'], '.3g')} | {cell(x['max_gap_tau'])} "
+                     f"| {cell(x.get('max_gap_tau_at_rest'))} | {cell(x['max_error_m'])} |")
     return lines + [""]
 
 
@@ -166,7 +191,8 @@ def _holds(v: dict) -> str:
 def markdown(r: dict, figure: str | None = None) -> str:
     """``docs/compare.md``: the measured Table I, the σ and stability studies, the
     convergence figure and the verdicts, from ``run_compare``'s dict."""
-    lines = _intro(r) + _table(r) + _sigma(r) + _stability(r) + _convergence(r, figure)
+    lines = (_intro(r) + _table(r) + _sigma(r) + _stability(r) + equal_steps_table(r)
+             + _convergence(r, figure))
     lines += ["", "## The paper's claims and the verdicts", "",
               "Each verdict rests on the rows named (the # of the table above), on the "
               "one-tick studies or on the networks' structure; a claim about optimality is "

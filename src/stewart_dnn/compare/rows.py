@@ -163,10 +163,10 @@ def _rotations(sc: Scenario, series: dict) -> np.ndarray:
     return out
 
 
-def _against_exact(sc: Scenario, t: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
-                   taus: np.ndarray, rates: np.ndarray | None, objective: np.ndarray | None,
-                   alphas: np.ndarray | None = None,
-                   rest: np.ndarray | None = None) -> dict[str, Any]:
+def measure_against_exact(sc: Scenario, t: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
+                          taus: np.ndarray, rates: np.ndarray | None,
+                          objective: np.ndarray | None, alphas: np.ndarray | None = None,
+                          rest: np.ndarray | None = None) -> dict[str, Any]:
     """max|τ − τ*| and the largest objective gap (relative to ``f*``) over evenly spaced
     samples, ``τ*`` daqp's optimum of the QP at the sample's pose (the scenario's task,
     feedback and limits; with ``alphas``, the task velocity the method itself asked
@@ -220,8 +220,8 @@ def _sliding_row(sc: Scenario) -> dict[str, Any]:
         "wall_s": float(s["wall_s"]), "ticks": len(s["t"]), "path": "Python tick",
         "max_iter_ticks": 0}
     # optimality of the leg rates for the motion it commands: the QP with its α
-    row.update(_against_exact(sc, s["t"], s["p"], s["R"], s["tau"], s["pose_rate"], None,
-                              s["alpha"]))
+    row.update(measure_against_exact(sc, s["t"], s["p"], s["R"], s["tau"], s["pose_rate"],
+                                     None, s["alpha"]))
     return row
 
 
@@ -303,6 +303,6 @@ def _network_row(res: Result, sc: Scenario, mode: str, method: str) -> dict[str,
         row.update(ode_evaluations=m["ode_evaluations"], path="LSODA",
                    ode_restarts=int(m.get("ode_restarts", 0)))
     Rs = _rotations(res.scenario, se)
-    row.update(_against_exact(res.scenario, se["t"], se["p"], Rs, se["tau_solver"], None,
-                              se["objective"], rest=rest))
+    row.update(measure_against_exact(res.scenario, se["t"], se["p"], Rs, se["tau_solver"],
+                                     None, se["objective"], rest=rest))
     return row

@@ -9,6 +9,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..scenario import PAPER_SCENARIOS, Scenario
+from .equal_steps import equal_step_rows
 from .rows import (
     CONTINUOUS,
     LEARNED,
@@ -27,12 +28,15 @@ def _log(msg: str) -> None:
 
 
 def run_compare(scenarios: Sequence[str] = PAPER_SCENARIOS, quick: bool = False,
-                log: Callable[[str], None] = _log) -> dict[str, Any]:
+                log: Callable[[str], None] = _log, equal_steps: bool = False
+                ) -> dict[str, Any]:
     """Every method on each scenario (and the tight circle), sampled and continuous —
     eq (33) sampled twice, pure and polished —, the σ study, the convergence curves and
     the stability study on one tick's QP, and the verdicts: the dict that ``compare
     --json`` prints. ``quick``: 0.1-s runs, σ up to 1e4, 10⁴ steps of convergence, smaller
-    budgets (a check; every field kept)."""
+    budgets (a check; every field kept). ``equal_steps``: also every network sampled at
+    the stability study's fraction of its own limit (:func:`~.equal_steps.equal_step_rows`,
+    under ``"equal_steps"``; the rows above keep each network's default step)."""
     for name in scenarios:
         if name not in PAPER_SCENARIOS:
             raise ValueError(f"scenarios: expected some of {', '.join(PAPER_SCENARIOS)}, got "
@@ -65,6 +69,9 @@ def run_compare(scenarios: Sequence[str] = PAPER_SCENARIOS, quick: bool = False,
            "rows": rows, "sigma": sig, "convergence": conv, "stability": stab,
            "learned": [{"method": m, "training": t} for m, t in LEARNED],
            "sliding_mode": {"gain": SLIDING_GAIN, "layer": SLIDING_LAYER}}
+    if equal_steps:
+        log("  every network sampled at the same share of its own stability limit ...")
+        out["equal_steps"] = equal_step_rows(scs, stab, log)
     out["verdicts"] = verdicts(out)
     out["wall_s"] = time.perf_counter() - t0
     return out

@@ -8,7 +8,7 @@ from __future__ import annotations
 from typing import Any
 
 from .flops import step_flops, tick_flops
-from .report import cell
+from .report import cell, equal_steps_table
 from .rows import NETWORK_METHODS, label
 
 #: The lines that enclose the measured section of the page.
@@ -27,11 +27,14 @@ def solvers_data(r: dict[str, Any]) -> dict[str, Any]:
     (sampled and continuous), the σ study, the stability study and the study tick's sizes
     (itself, for a dict that is already such a part)."""
     conv = r["convergence"]
-    return {"quick": bool(r["quick"]),
-            "rows": [{k: x[k] for k in _ROW_KEYS if k in x} for x in r["rows"]
-                     if x["method"] in NETWORK_METHODS],
-            "sigma": r["sigma"], "stability": r["stability"],
-            "convergence": {k: conv[k] for k in ("m", "k", "state_sizes")}}
+    out = {"quick": bool(r["quick"]),
+           "rows": [{k: x[k] for k in _ROW_KEYS if k in x} for x in r["rows"]
+                    if x["method"] in NETWORK_METHODS],
+           "sigma": r["sigma"], "stability": r["stability"],
+           "convergence": {k: conv[k] for k in ("m", "k", "state_sizes")}}
+    if r.get("equal_steps"):
+        out["equal_steps"] = r["equal_steps"]
+    return out
 
 
 def _name(x: dict) -> str:
@@ -125,7 +128,7 @@ def solvers_tables(d: dict[str, Any]) -> str:
              "From one `stewart-dnn compare` run"
              + (" (--quick: 0.1-s runs, smaller budgets)" if d["quick"] else "")
              + " ([compare.md](compare.md) has every method's rows and the verdicts).", ""]
-    lines += _stability(d) + _sampled(d) + _continuous(d) + _sigma(d)
+    lines += _stability(d) + equal_steps_table(d) + _sampled(d) + _continuous(d) + _sigma(d)
     return "\n".join(lines + [END])
 
 
