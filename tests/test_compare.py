@@ -321,3 +321,18 @@ def test_equal_step_rows_are_measured_and_reported():
     assert "Equal steps in the loop" not in markdown(r)  # the option's rows only
     r["equal_steps"] = eq
     assert "Equal steps in the loop" in markdown(r) and "| 1.000 |" in markdown(r)
+
+
+def test_a_network_that_diverges_at_its_equal_step_is_a_failed_row():
+    from stewart_dnn.compare.equal_steps import EQUAL_STEP_METHODS, equal_step_rows
+
+    sc = Scenario.load("circle").with_overrides(eta=TIGHT_ETA, duration=0.005, mode="sampled")
+    stab = {"fraction": 0.5, "networks": {m: {"limit": 200.0, "default_step": 1.0}
+                                          for m in EQUAL_STEP_METHODS}}
+    with np.errstate(all="ignore"):
+        eq = equal_step_rows([sc], stab, lambda msg: None)
+    assert all(x["status"] == "failed" and x["message"] for x in eq["rows"])
+    r = _fake(1e-4, -1.0)
+    r["equal_steps"] = eq
+    r["verdicts"] = verdicts(r)
+    assert "**the run failed: " in markdown(r)

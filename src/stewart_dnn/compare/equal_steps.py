@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import SolverError, StewartDnnError
 from ..plants import KinematicPlant
 from ..scenario import Scenario
 from ..solvers import NEURAL
@@ -28,20 +29,23 @@ EQUAL_STEP_METHODS = ("dnn", *NEURAL)
 
 def _network_tick(method: str, qp: Any, y: np.ndarray | None, scale: float, tol: float,
                   budget: int, eps: float, options: dict
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float]:
     """One tick of network ``method`` on ``qp`` from its warm state ``y`` (``None``: rest)
-    with ``scale`` × its default Euler step: ``(state, τ, π̇, steps)``."""
+    with ``scale`` × its default Euler step: ``(state, τ, π̇, steps, residual)``, the
+    residual its stopping rule's (eq 24, or ``‖∇E_σ‖∞`` for the penalty networks)."""
     if method == "dnn":
         net = DualNeuralNetwork(qp, eps)
         net.step = scale * net.step
-        x, it, _ = net.equilibrium(y, tol=tol, max_iter=budget, polish=False)
-        return x, net.output(x), net.pose_rate(x), it
+        x, it, res = net.equilibrium(y, tol=tol, max_iter=budget, polish=False)
+        if not np.all(np.isfinite(x)):  # diverged: said by the caller
+            return x, np.full(6, np.nan), np.full(6, np.nan), it, np.inf
+        return x, net.output(x), net.pose_rate(x), it, res
     kind = NETWORKS[method]
     d = kind.prepare(qp_arrays(qp), {**default_options(method), **options})
     state = np.zeros(kind.size(qp.m, qp.k)) if y is None else y
     ans = answer_buffers(qp.m, qp.k)
-    it, _ = kind.run(state, d, scale * kind.step(d), tol, budget, ans)
-    return state, ans.tau.copy(), ans.pose_rate.copy(), int(it)
+    it, res = kind.run(state, d, scale * kind.step(d), tol, budget, ans)
+    return state, ans.tau.copy(), ans.pose_rate.copy(), int(it), float(res)
 
 
 def box_clip(qp: Any, tau: np.ndarray) -> np.ndarray:
@@ -66,7 +70,9 @@ def equal_step_run(sc: Scenario, method: str, scale: float) -> dict[str, np.ndar
     controller's, ``Controller.build_qp``; the command the solver's τ clipped into the
     leg-speed box, :func:`box_clip`). Returns the series ``t``, ``p``, ``R``, ``error``
     (the position task's), ``tau`` (the solver's), ``command``, ``pose_rate``,
-    ``iterations``, ``wall_s``."""
+    ``iterations``, ``residual`` (its stopping rule's), ``wall_s``. A network that diverges
+    (a τ, a state or its residual not finite) is a
+    ``SolverError``; legs that no pose has, the plant's ``KinematicsError``."""
     if method not in EQUAL_STEP_METHODS:
         raise ValueError(f"method: expected one of {', '.join(EQUAL_STEP_METHODS)}, got "
                          f"{method!r}")
@@ -76,20 +82,23 @@ def equal_step_run(sc: Scenario, method: str, scale: float) -> dict[str, np.ndar
     plant = KinematicPlant(sc.geometry, start_pose(sc))
     dt, n = 1.0 / sc.rate, int(round(sc.duration * sc.rate)) + 1
     out: dict[str, list] = {k: [] for k in ("t", "p", "R", "error", "tau", "command",
-                                             "pose_rate", "iterations")}
+                                             "pose_rate", "iterations", "residual")}
     pose, y = plant.pose, None
     t0 = time.perf_counter()
     for i in range(n):
         t = i * dt
         qp = ctrl.build_qp(t, pose)
-        y, tau, rate, it = _network_tick(method, qp, y, scale, float(sc.tol), int(sc.max_iter),
+        y, tau, rate, it, res = _network_tick(method, qp, y, scale, float(sc.tol), int(sc.max_iter),
                                          float(sc.eps), dict(sc.solver_options))
+        if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(y)) and np.isfinite(res)):
+            raise SolverError(f"{method}: the network diverged at t = {t:.3f} s (its step × "
+                              f"{scale:.3g})")
         command = box_clip(qp, tau)
         pd = sc.trajectory(t)[0]
         for key, v in (("t", t), ("p", np.array(pose.position)),
                        ("R", np.array(pose.rotation)), ("error", pd - pose.position),
                        ("tau", tau), ("command", command), ("pose_rate", rate),
-                       ("iterations", it)):
+                       ("iterations", it), ("residual", res)):
             out[key].append(v)
         if i < n - 1:
             pose = plant.apply(command, dt)
@@ -118,11 +127,18 @@ def equal_step_rows(scs: list[Scenario], stability: dict[str, Any],
     for sc in scs:
         for method in EQUAL_STEP_METHODS:
             t0 = time.perf_counter()
-            s = equal_step_run(sc, method, scales[method])
-            rest = s["iterations"] < sc.max_iter
+            try:
+                s = equal_step_run(sc, method, scales[method])
+            except StewartDnnError as exc:  # diverged: a row that says so
+                log(f"    {sc.name} η={sc.eta:g} equal steps {method:13s} failed: {exc}")
+                rows.append({"scenario": sc.name, "eta": float(sc.eta), "mode": "sampled",
+                             "method": method, "step_scale": scales[method],
+                             "status": "failed", "message": str(exc)})
+                continue
+            rest = s["residual"] <= sc.tol  # its stopping rule met (before the budget)
             row: dict[str, Any] = {
                 "scenario": sc.name, "eta": float(sc.eta), "mode": "sampled",
-                "method": method, "step_scale": scales[method],
+                "method": method, "step_scale": scales[method], "status": "ok",
                 "rest_fraction": float(np.mean(rest)), "rest_ticks": int(np.sum(rest)),
                 "mean_iterations": float(np.mean(s["iterations"])),
                 "max_iterations": int(np.max(s["iterations"])),

@@ -161,8 +161,12 @@ def equal_steps_table(r: dict) -> list[str]:
              "| flops a tick | max\\|τ − τ*\\| (m/s) | at rest | max tracking error (m) |",
              "|---|---|---|---|---|---|---|---|---|"]
     for x in eq["rows"]:
-        lines.append(f"| {x['scenario']} η={x['eta']:g} | {label(x['method'], False)} "
-                     f"| {x['step_scale']:.3f} | {x['rest_fraction']:.3f} "
+        head = (f"| {x['scenario']} η={x['eta']:g} | {label(x['method'], False)} "
+                f"| {x['step_scale']:.3f} ")
+        if x.get("status") == "failed":
+            lines.append(head + f"| **the run failed: {x['message']}** | – | – | – | – | – |")
+            continue
+        lines.append(head + f"| {x['rest_fraction']:.3f} "
                      f"| {x['mean_iterations']:.1f} / {x['max_iterations']} "
                      f"| {cell(x['flops_per_tick'], '.3g')} | {cell(x['max_gap_tau'])} "
                      f"| {cell(x.get('max_gap_tau_at_rest'))} | {cell(x['max_error_m'])} |")
