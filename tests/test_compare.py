@@ -264,30 +264,28 @@ def test_compare_from_a_saved_run_rewrites_the_measured_section_only(tmp_path, c
     assert main(["compare", "--from", str(saved), "--solvers-doc", str(page)]) == 2
     assert "no measured section" in capsys.readouterr().err
     assert main(["compare", "--from", str(saved), "--doc", str(tmp_path / "c.md")]) == 2
-    assert "not a saved compare run (no 'verdicts'" in capsys.readouterr().err
+    assert "not a saved compare run (no 'learned'" in capsys.readouterr().err
     with pytest.raises(ValueError, match="no measured section"):
         rewrite_solvers_doc("nothing", data)
 
 
 # ------------------------------------------------------- equal steps in the loop
-def test_an_equal_step_run_at_scale_one_is_the_controllers_own_loop():
+def test_an_equal_step_run_at_scale_one_is_the_compiled_loop_bit_for_bit():
     from stewart_dnn.compare.equal_steps import equal_step_run
-    from stewart_dnn.plants import KinematicPlant
-    from stewart_dnn.timing import start_pose
+    from stewart_dnn.run import simulate
 
-    base = Scenario.load("circle").with_overrides(eta=TIGHT_ETA, duration=0.01,
-                                                  mode="sampled")
+    sc = Scenario.load("circle").with_overrides(eta=TIGHT_ETA, duration=0.02)  # continuous
     for method in NEURAL:
-        sc = base.with_overrides(solver=method)
         s = equal_step_run(sc, method, 1.0)
-        ctrl, plant = sc.controller(), KinematicPlant(sc.geometry, start_pose(sc))
-        pose = plant.pose
-        for i, t in enumerate(s["t"]):
-            tau = ctrl.step(float(t), pose)
-            np.testing.assert_array_equal(tau, s["command"][i], err_msg=f"{method} tick {i}")
-            np.testing.assert_array_equal(ctrl.last.solution.tau, s["tau"][i])
-            assert ctrl.last.solution.iterations == s["iterations"][i]
-            pose = plant.apply(tau, 1.0 / sc.rate)
+        se = simulate(sc, mode="sampled", solver=method, compare_exact=False).series
+        np.testing.assert_array_equal(se["tau"], s["command"], err_msg=method)
+        np.testing.assert_array_equal(se["tau_solver"], s["tau"], err_msg=method)
+        np.testing.assert_array_equal(se["iterations"], s["iterations"], err_msg=method)
+    # eq (33): the compiled tick brackets λ_max (a step ≤ 1e-4 shorter), the Python one
+    # solves for it: the same rest points, to the stopping rule's tolerance
+    s = equal_step_run(sc, "dnn", 1.0)
+    se = simulate(sc.with_overrides(polish=False), mode="sampled", compare_exact=False).series
+    np.testing.assert_allclose(se["tau_solver"], s["tau"], rtol=0, atol=1e-7)
 
 
 def test_a_larger_step_share_takes_fewer_steps_and_bad_ones_are_refused():

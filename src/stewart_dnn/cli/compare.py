@@ -44,7 +44,8 @@ def add_parsers(sub: Any) -> None:
 
 
 def _saved(path: str, need_run: bool) -> dict:
-    """A saved compare run (``--from``), checked for what the documents read."""
+    """A saved compare run (``--from``), checked for what the documents read; its verdicts
+    judged again from its rows (by this version's rules)."""
     import json
 
     from .._validate import read_text_file
@@ -55,12 +56,16 @@ def _saved(path: str, need_run: bool) -> dict:
         raise ValueError(f"--from: {path}: not JSON ({exc})") from None
     keys = ["rows", "sigma", "stability", "convergence", "quick"]
     if need_run:
-        keys += ["verdicts", "learned", "wall_s"]
+        keys += ["learned", "wall_s"]
     missing = [k for k in keys if not isinstance(r, dict) or k not in r]
     if missing:
         raise ValueError(f"--from: {path}: not a saved compare run (no {missing[0]!r}"
                             + ("; --doc and --out need a whole run: compare.json" if need_run
                                else "") + ")")
+    if need_run:
+        from ..compare import verdicts
+
+        r["verdicts"] = verdicts(r)
     return r
 
 

@@ -10,10 +10,13 @@ continuous (LSODA, as the paper). Each run is compared, sample by sample, with d
 optimum of the QP at the pose it reached; each sampled network says on what share of its
 ticks it reached rest (its own stopping rule before the budget), and its gap there.
 
-The modules: :mod:`.rows` (one measured run), :mod:`.study` (one tick's QP: the σ study,
-the convergence curves, each network's measured stability limit and its steps to rest at
-the same fraction of it), :mod:`.verdicts` (each claim judged from the rows that can carry
-it), :mod:`.report` (``docs/compare.md``), :mod:`.run` (:func:`run_compare`) and
+The modules: :mod:`.rows` (one measured run), :mod:`.flops` (a tick's floating-point
+operations, counted from each solver's algorithm), :mod:`.study` (one tick's QP: the σ
+study, the convergence curves, each network's measured stability limit and its steps to rest
+at the same fraction of it), :mod:`.equal_steps` (the sampled loop with every network at
+that fraction of its own limit, ``--equal-steps``), :mod:`.verdicts` (each claim judged from
+the rows that can carry it), :mod:`.report` (``docs/compare.md``), :mod:`.solvers_doc`
+(``docs/neural-solvers.md``'s measured section), :mod:`.run` (:func:`run_compare`) and
 :mod:`.bench` (the kernel-only cost, ``stewart-dnn bench``'s part k).
 """
 

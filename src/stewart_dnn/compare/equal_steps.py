@@ -27,6 +27,12 @@ from .rows import measure_against_exact
 EQUAL_STEP_METHODS = ("dnn", *NEURAL)
 
 
+def sampled(sc: Scenario) -> Scenario:
+    """``sc`` as ``simulate(sc, mode="sampled")`` runs it: the sampled mode, its feedback
+    gain ``K`` the scenario's ``sampled_gain``."""
+    return sc.with_overrides(mode="sampled", gain=sc.sampled_gain)
+
+
 def _network_tick(method: str, qp: Any, y: np.ndarray | None, scale: float, tol: float,
                   budget: int, eps: float, options: dict
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float]:
@@ -64,7 +70,7 @@ def box_clip(qp: Any, tau: np.ndarray) -> np.ndarray:
 
 
 def equal_step_run(sc: Scenario, method: str, scale: float) -> dict[str, np.ndarray]:
-    """``sc`` sampled with network ``method`` at ``scale`` × its default Euler step every
+    """``sc`` sampled (whatever its mode) with network ``method`` at ``scale`` × its default Euler step every
     tick, warm-started from the last tick's state, within the scenario's step budget and
     tolerance, on the kinematic plant (Python-ticked: the QP of each tick is the
     controller's, ``Controller.build_qp``; the command the solver's τ clipped into the
@@ -78,6 +84,7 @@ def equal_step_run(sc: Scenario, method: str, scale: float) -> dict[str, np.ndar
                          f"{method!r}")
     if not (scale > 0 and np.isfinite(scale)):
         raise ValueError(f"scale: expected a positive number, got {scale!r}")
+    sc = sampled(sc)
     ctrl = sc.with_overrides(solver="exact").controller()
     plant = KinematicPlant(sc.geometry, start_pose(sc))
     dt, n = 1.0 / sc.rate, int(round(sc.duration * sc.rate)) + 1
@@ -124,7 +131,7 @@ def equal_step_rows(scs: list[Scenario], stability: dict[str, Any],
     rest (the stopping rule met before the budget), the gaps, steps and flops a tick."""
     scales = step_scales(stability)
     rows = []
-    for sc in scs:
+    for sc in map(sampled, scs):
         for method in EQUAL_STEP_METHODS:
             t0 = time.perf_counter()
             try:
