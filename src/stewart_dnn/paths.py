@@ -39,8 +39,7 @@ from .trajectories import Trajectory, as_times
 
 __all__ = ["RotationPath", "FixedRotation", "SineRotation", "RotationSamples", "Point",
            "PosePath", "PoseSamples", "POSITION_METHODS", "ROTATION_METHODS", "path_code",
-           "rotation_code",
-           "SampleError", "MAX_OVERSHOOT"]
+           "rotation_code", "SampleError", "MAX_OVERSHOOT"]
 
 #: How :class:`RotationSamples` interpolates between its knots: ``"cubic"``, the C² spline in
 #: so(3) of scipy's ``RotationSpline`` (continuous angular velocity); ``"slerp"``, constant
