@@ -70,15 +70,17 @@ def box_clip(qp: Any, tau: np.ndarray) -> np.ndarray:
 
 
 def equal_step_run(sc: Scenario, method: str, scale: float) -> dict[str, np.ndarray]:
-    """``sc`` sampled (whatever its mode) with network ``method`` at ``scale`` × its default Euler step every
-    tick, warm-started from the last tick's state, within the scenario's step budget and
-    tolerance, on the kinematic plant (Python-ticked: the QP of each tick is the
-    controller's, ``Controller.build_qp``; the command the solver's τ clipped into the
-    leg-speed box, :func:`box_clip`). Returns the series ``t``, ``p``, ``R``, ``error``
-    (the position task's), ``tau`` (the solver's), ``command``, ``pose_rate``,
+    """``sc`` sampled (as :func:`sampled`, whatever its mode) with network ``method`` at
+    ``scale`` × its default Euler step every tick, warm-started from the last tick's state,
+    within the scenario's step budget and tolerance, on the kinematic plant. Python-ticked:
+    each tick's QP is the controller's (``Controller.build_qp``), the command the solver's
+    τ clipped into the leg-speed box (:func:`box_clip`); at ``scale`` 1 the compiled loop's
+    run of a neural solver, bit for bit (the test). Returns the series ``t``, ``p``, ``R``,
+    ``error`` (``p_d − p``, the platform's position), ``tau`` (the solver's), ``command``,
+    ``pose_rate``,
     ``iterations``, ``residual`` (its stopping rule's), ``wall_s``. A network that diverges
-    (a τ, a state or its residual not finite) is a
-    ``SolverError``; legs that no pose has, the plant's ``KinematicsError``."""
+    (a τ, a state or its residual not finite) is a ``SolverError``; legs that no pose has,
+    the plant's ``KinematicsError``."""
     if method not in EQUAL_STEP_METHODS:
         raise ValueError(f"method: expected one of {', '.join(EQUAL_STEP_METHODS)}, got "
                          f"{method!r}")
