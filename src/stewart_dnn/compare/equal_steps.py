@@ -77,10 +77,9 @@ def equal_step_run(sc: Scenario, method: str, scale: float) -> dict[str, np.ndar
     τ clipped into the leg-speed box (:func:`box_clip`); at ``scale`` 1 the compiled loop's
     run of a neural solver, bit for bit (the test). Returns the series ``t``, ``p``, ``R``,
     ``error`` (``p_d − p``, the platform's position), ``tau`` (the solver's), ``command``,
-    ``pose_rate``,
-    ``iterations``, ``residual`` (its stopping rule's), ``wall_s``. A network that diverges
-    (a τ, a state or its residual not finite) is a ``SolverError``; legs that no pose has,
-    the plant's ``KinematicsError``."""
+    ``pose_rate``, ``iterations``, ``residual`` (its stopping rule's), ``wall_s``. A network
+    that diverges (a τ, a state or its residual not finite) is a ``SolverError``; legs that
+    no pose has, the plant's ``KinematicsError``."""
     if method not in EQUAL_STEP_METHODS:
         raise ValueError(f"method: expected one of {', '.join(EQUAL_STEP_METHODS)}, got "
                          f"{method!r}")
