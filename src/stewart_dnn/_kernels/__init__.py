@@ -37,6 +37,7 @@ The package re-exports, by name, what the rest of the package uses. Modules, by 
 * ``loops``: whole sampled loops (controller + kinematic plant), one platform or a batch in
   parallel (``prange``).
 * ``analysis``: batched design analysis: singular values, speed capability, workspace.
+* ``washout``: the classical washout's per-sample step (motion cueing, ``docs/cueing.md``).
 """
 
 from __future__ import annotations
@@ -316,4 +317,15 @@ from .trajectories import (  # noqa: F401
     position_path_eval_into,
     trajectory_at_into,
     trajectory_eval_into,
+)
+from .washout import (  # noqa: F401
+    WO_CONSTS,
+    WO_GRAVITY,
+    WO_MAX_STEP,
+    WO_OUT,
+    WO_SIN_MAX,
+    WO_TILT,
+    WO_TILT_GAIN,
+    washout_step_into,
+    washout_steps_into,
 )

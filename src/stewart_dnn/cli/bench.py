@@ -21,9 +21,10 @@ def add_parsers(sub: Any) -> None:
     ben.add_argument("--no-cold", action="store_true",
                      help="skip the cold-start (empty numba cache) measurement")
     ben.add_argument("--json", action="store_true", help="print one JSON object")
-    ben.add_argument("--part", choices=["all", "rotary", "solvers"], default="all",
+    ben.add_argument("--part", choices=["all", "rotary", "solvers", "cue"], default="all",
                      help="all parts (default), or only (i): a rotary tick against a "
-                     "prismatic one, or only (k): every solver's tick against the network's")
+                     "prismatic one, or only (k): every solver's tick against the network's, "
+                     "or only (cue): the washout's step against a tick")
     ben.set_defaults(func=_bench)
 
 
@@ -39,6 +40,12 @@ def _bench(args: argparse.Namespace) -> int:
 
         q = neural_ticks(ticks=min(args.ticks, 300), runs=min(args.runs, 3))
         print(main_json({"solvers": q}) if args.json else format_neural_ticks(q))
+        return 0
+    if args.part == "cue":
+        from ..cueing.bench import cue_ticks, format_cue_ticks
+
+        c = cue_ticks(ticks=args.ticks, runs=min(args.runs, 3))
+        print(main_json({"cue": c}) if args.json else format_cue_ticks(c))
         return 0
     r = run_bench(ticks=args.ticks, batch=tuple(args.batch), cold=not args.no_cold,
                   runs=args.runs, log=log_to_stderr(args.json))

@@ -1,11 +1,16 @@
 """``stewart-dnn cue``: vehicle motion in, platform motion out (:mod:`stewart_dnn.cueing`).
 
 A vehicle log (``LOG.csv``, :meth:`~stewart_dnn.cueing.VehicleMotion.from_csv`; the shipped
-``car`` and ``aircraft`` by name) is turned into a platform pose path by the rig's classical
-washout (:func:`~stewart_dnn.cueing.washout_for`) and tracked by the controller on the
-kinematic plant at 1 kHz within every limit of the rig; the run's metrics, the actuators
-against their bound and the cue measures at the head are printed, and with ``--out`` the
-series (``cue.npz``, ``cue.csv``) and a figure (``cue.png``) are written.
+``car`` and ``aircraft`` by name) runs as a scenario with a ``[cueing]`` table — the rig's
+washout (:func:`~stewart_dnn.cueing.task.cue_task`, the one mapping of a scenario file's
+``[cueing]``) tracked by a pose task within the rig's actuator bounds, sampled at
+``--rate`` on the kinematic or the MuJoCo plant (``--plant``), for the whole log or
+``--seconds``. A live stream (``udp://HOST:PORT``, the datagram of
+:mod:`stewart_dnn.cueing.udp`) is cued for ``--seconds`` of wall-clock ticks
+(:func:`~stewart_dnn.cueing.live.run_live`). The run's metrics (``--json``: as
+``simulate --json`` prints them for a log), the actuators against their bound and the cue
+measures at the head are printed; with ``--out`` the series (``cue.npz``, ``cue.csv``) and a
+figure (``cue.png``) are written.
 """
 
 from __future__ import annotations
@@ -14,23 +19,35 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from .common import count, geometry_arg, out_dir, path_arg, positive, print_json
+from .common import count, geometry_arg, number, out_dir, path_arg, positive, print_json
 
-SHIPPED_LOGS = ("car", "aircraft")
+SHIPPED_LOGS = ("car", "aircraft")  # cueing.task.SHIPPED_LOGS (not imported for --help)
+# a live run keeps every tick's pose and sample in memory: at most this long (s)
+MAX_LIVE_SECONDS = 600.0
 
 
 def add_parsers(sub: Any) -> None:
-    cue = sub.add_parser("cue", help="motion cueing: a vehicle log through the washout and the "
-                         "controller, the cue measured at the head")
+    cue = sub.add_parser("cue", help="motion cueing: a vehicle log or a UDP stream through the "
+                         "washout and the controller, the cue measured at the head")
     cue.add_argument("log", type=path_arg,
-                     help=f"vehicle log (CSV: t, ax..az or fx..fz, p..r; docs/cueing.md) or a "
-                     f"shipped one ({', '.join(SHIPPED_LOGS)})")
+                     help=f"vehicle log (CSV: t, ax..az or fx..fz, p..r; docs/cueing.md), a "
+                     f"shipped one ({', '.join(SHIPPED_LOGS)}), or udp://HOST:PORT (a live "
+                     "stream of the documented datagram; needs --seconds)")
     cue.add_argument("--geometry", type=path_arg,
                      help="a preset with a washout preset (paper, hobby); default: the paper's")
     cue.add_argument("--gain", type=positive, default=20.0,
                      help="the pose task's feedback gain K, 1/s (default 20)")
     cue.add_argument("--rate", type=count(100, 100_000), default=1000,
                      help="control rate, Hz (default 1000)")
+    cue.add_argument("--plant", choices=["kinematic", "mujoco"], default="kinematic",
+                     help="the plant of a log's run (default kinematic; mujoco: the physics "
+                     "model, docs/mujoco.md)")
+    cue.add_argument("--seconds", type=number(maximum=MAX_LIVE_SECONDS),
+                     help="run this long (s): a log's first seconds (default: all of it); a "
+                     f"stream's ticks of wall-clock time (required, at most "
+                     f"{MAX_LIVE_SECONDS:g} s)")
+    cue.add_argument("--wait", type=number(maximum=3600.0), default=5.0,
+                     help="udp: seconds to wait for the first datagram (default 5)")
     cue.add_argument("--out", type=path_arg, help="directory for cue.npz, cue.csv, cue.png "
                      "(a new or empty one, unless --overwrite)")
     cue.add_argument("--overwrite", action="store_true",
@@ -39,47 +56,100 @@ def add_parsers(sub: Any) -> None:
     cue.set_defaults(func=_cue)
 
 
-def _log_path(text: str) -> Path:
-    from importlib import resources
-
-    if text in SHIPPED_LOGS and not Path(text).exists():
-        return Path(str(resources.files("stewart_dnn.scenarios").joinpath(f"cue_{text}.csv")))
-    return Path(text)
-
-
-def _cue(args: argparse.Namespace) -> int:
-    from ..cueing import VehicleMotion
-    from ..cueing.evaluate import run_qp
+def _rig(args: argparse.Namespace) -> Any:
     from ..cueing.presets import PRESETS
 
     g = geometry_arg(args.geometry)
     if g.name not in PRESETS:
         raise ValueError(f"--geometry: no washout preset for {g.name!r} (presets: "
                          f"{', '.join(PRESETS)}; docs/cueing.md says how to tune one)")
-    motion = VehicleMotion.from_csv(_log_path(args.log))
+    return g
+
+
+def cue_scenario(args: argparse.Namespace, geometry: Any) -> Any:
+    """The scenario ``stewart-dnn cue LOG`` runs: the tables a file would give (its
+    ``[cueing]`` the log and the gain), the rig's speed bound and range, its size as the
+    weights' length scale."""
+    from ..cueing.presets import actuator_bound
+    from ..scenario import Scenario
+
+    name = args.geometry or "paper"
+    spec = {"preset": name} if name in ("paper", "hobby") and not Path(name).exists() \
+        else {"file": name}
+    run: dict[str, Any] = {"mode": "sampled", "rate": float(args.rate)}
+    if args.seconds is not None:
+        run["duration"] = args.seconds
+    data = {"name": f"cue_{Path(args.log).stem}", "geometry": spec,
+            "cueing": {"log": args.log, "gain": args.gain},
+            "controller": {"eta": actuator_bound(geometry), "length_scale": geometry.size,
+                           "stroke": geometry.actuator_range is not None},
+            "run": run, "plant": {"kind": args.plant}}
+    return Scenario.from_dict(data, source="cue")
+
+
+def _cue(args: argparse.Namespace) -> int:
+    if args.log.startswith("udp://"):
+        return _cue_udp(args)
+    from ..cueing import VehicleMotion
+    from ..cueing.evaluate import result_run
+    from ..cueing.task import log_path
+    from ..run import simulate
+
+    g = _rig(args)
+    sc = cue_scenario(args, g)  # every error of the log and the settings, before the run
+    motion = VehicleMotion.from_csv(log_path(args.log))
     with out_dir(args) as out:  # checked and locked before the run
-        run = run_qp(g, motion, gain=args.gain, rate=float(args.rate))
-        report = _report(run)
+        res = simulate(sc)
+        run = result_run(g, motion, res, sc.tasks[0].offset)
+        report = {**res.summary(), **_report(run)}
+        report["max_bound_violation"] = res.metrics["max_bound_violation"]
         if out is not None:
             _save(out, run)
-    if args.json:
-        print_json(report)
-    else:
-        s = report
-        print(f"{s['log']} on {s['rig']}: max |τ|/bound {s['max_speed_ratio']:.3f} "
-              f"({'within' if s['max_bound_violation'] <= 0 else 'BEYOND'} the bound), "
-              f"{s['relaxed_ticks']} of {s['ticks']} ticks relaxed; specific force error "
-              f"RMS {s['cue']['f_rms']:.3f} m/s², angular velocity error RMS "
-              f"{s['cue']['omega_rms_deg']:.2f} °/s, {s['cue']['false_cues']} false cues")
+    _print(args, report)
     return 0
 
 
+def _cue_udp(args: argparse.Namespace) -> int:
+    from ..cueing import MotionReceiver
+    from ..cueing.live import run_live
+
+    host, _, port = args.log[len("udp://"):].rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"{args.log}: expected udp://HOST:PORT (a port 1..65535)")
+    if args.seconds is None:
+        raise ValueError("--seconds: a live stream runs for a bounded time; give it")
+    if args.plant != "kinematic":
+        raise ValueError("--plant: a live stream runs on the kinematic plant")
+    g = _rig(args)
+    with out_dir(args) as out, MotionReceiver(host, int(port)) as rx:
+        live = run_live(g, rx, args.seconds, rate=float(args.rate), gain=args.gain,
+                        wait=args.wait)
+        report = {**_report(live.cue), "samples": live.samples, "dropped": live.dropped,
+                  "rejected": live.rejected, "late_ticks": live.late_ticks,
+                  "status": "interrupted" if live.interrupted else "ok"}
+        if out is not None:
+            _save(out, live.cue)
+    _print(args, report)
+    return 130 if live.interrupted else 0
+
+
+def _print(args: argparse.Namespace, s: dict) -> None:
+    if args.json:
+        print_json(s)
+        return
+    print(f"{s['log']} on {s['rig']}: max |τ|/bound {s['max_speed_ratio']:.3f} "
+          f"({'within' if s['max_bound_violation'] <= 0 else 'BEYOND'} the bound), "
+          f"{s['relaxed_ticks']} of {s['ticks']} ticks relaxed; specific force error "
+          f"RMS {s['cue']['f_rms']:.3f} m/s², angular velocity error RMS "
+          f"{s['cue']['omega_rms_deg']:.2f} °/s, {s['cue']['false_cues']} false cues")
+
+
 def _report(run: Any) -> dict:
-    """What ``--json`` prints: the run's bound, relaxed ticks and the cue measures."""
+    """The cue's part of what ``--json`` prints: the bound, relaxed ticks, cue measures."""
     return {"log": run.log, "rig": run.rig, "method": run.method, "ticks": run.ticks,
             "max_speed_ratio": run.max_speed_ratio,
             # > 0: an actuator beyond its bound (never, by construction of the QP)
-            "max_bound_violation": run.max_speed_ratio - 1.0,
+            "max_bound_violation": max(0.0, run.max_speed_ratio - 1.0),
             "relaxed_ticks": run.relaxed_ticks, "inside_fraction": run.inside,
             "cue": run.measures.summary()}
 

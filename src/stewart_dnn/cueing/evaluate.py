@@ -13,6 +13,7 @@ the rig's excursion, and the cue measures at the head (:mod:`.measures`) on 100 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -31,7 +32,8 @@ from .parameters import scaled
 from .presets import EXCURSION, actuator_bound, rig_limits, washout_for
 from .washout import ClassicalWashout
 
-__all__ = ["CueRun", "run_qp", "run_clipped", "compare_rig", "cue_table", "CLIP_AXES"]
+__all__ = ["CueRun", "run_qp", "run_clipped", "result_run", "compare_rig", "cue_table",
+           "CLIP_AXES"]
 
 # samples per measure: the runs' 1 kHz ticks kept at 100 Hz (the logs' own rate)
 _KEEP = 10
@@ -108,6 +110,26 @@ def run_qp(geometry: Geometry, motion: VehicleMotion, path: PoseSamples | None =
             relaxed += ctrl.last_status != "optimal"
             pose = robot.apply(Tau[k], dt)
     return _measure(geometry, motion, method, t, P, Rs, Q, Tau, h, relaxed, 0)
+
+
+def result_run(geometry: Geometry, motion: VehicleMotion, result: Any, head: object = None,
+               method: str = "washout + QP") -> CueRun:
+    """The :class:`CueRun` of a run's :class:`~stewart_dnn.result.Result` (a ``[cueing]``
+    scenario's, as ``stewart-dnn cue`` runs it): its platform poses (``p``, and ``theta``
+    read back: the inverse of :func:`~stewart_dnn.pose.paper_euler_angles`), actuator coordinates
+    ``r``, commands ``tau`` and relaxed ticks; ``head`` the washout's."""
+    s = result.series
+    h = np.zeros(3) if head is None else np.asarray(head, dtype=np.float64)
+    relaxed = int(result.metrics.get("relaxed_ticks", 0))
+    return _measure(geometry, motion, method, np.asarray(s["t"]), np.asarray(s["p"]),
+                    _paper_rotations(np.asarray(s["theta"])), np.asarray(s["r"]),
+                    np.asarray(s["tau"]), h, relaxed, 0)
+
+
+def _paper_rotations(theta: np.ndarray) -> np.ndarray:
+    """``R`` (n, 3, 3) of the paper's angles ``θ`` (n, 3): ``Rz(−θz) Ry(−θy) Rx(−θx)``,
+    scipy's intrinsic ``"ZYX"`` of ``−(θz, θy, θx)`` (``pose.paper_euler_angles``)."""
+    return Rotation.from_euler("ZYX", -theta[:, ::-1]).as_matrix()
 
 
 def run_clipped(geometry: Geometry, motion: VehicleMotion, path: PoseSamples, method: str, *,

@@ -116,32 +116,26 @@ def rotation_filter(gain: float, frequency: float, damping: float, dt: float) ->
 
 
 class FilterBank:
-    """Several :class:`LinearFilter` stepped together, one input each: the DF2T recursion
-    of the module docstring on stacked coefficients (each filter's padded with zeros to the
-    highest order, which adds exact zeros: the same numbers as each filter's own
-    :meth:`LinearFilter.step` and :meth:`LinearFilter.run`), a few array operations a
-    sample, for a live stream."""
+    """Several :class:`LinearFilter` stacked for one step together, one input each: the
+    coefficients :attr:`b`, :attr:`a` (filters × highest order + 1; each filter's padded
+    with zeros, which adds exact zeros: the same numbers as each filter's own
+    :meth:`LinearFilter.step` and :meth:`LinearFilter.run`) and the DF2T state :attr:`z`
+    (same shape, a last column of zeros), views of one array :attr:`bank` (3, filters,
+    order + 1), for the compiled step of ``_kernels/washout.py`` (the recursion of the
+    module docstring)."""
 
     def __init__(self, filters: list[LinearFilter]) -> None:
         self.filters = list(filters)
         n = max(f.a.size for f in self.filters)
-        self._b = np.zeros((len(self.filters), n))
-        self._a = np.zeros((len(self.filters), n))
+        self.bank = np.zeros((3, len(self.filters), n))
+        self.b, self.a, self.z = self.bank[0], self.bank[1], self.bank[2]
         for i, f in enumerate(self.filters):
-            self._b[i, :f.b.size] = f.b
-            self._a[i, :f.a.size] = f.a
-        self._z = np.zeros((len(self.filters), n))  # a last column of zeros: z_n = 0
+            self.b[i, :f.b.size] = f.b
+            self.a[i, :f.a.size] = f.a
 
     def reset(self, u0: np.ndarray) -> None:
         """Every filter at rest for its constant input ``u0[i]``."""
-        self._z[:] = 0.0
+        self.z[:] = 0.0
         for i, (f, u) in enumerate(zip(self.filters, u0, strict=True)):
             f.reset(float(u))
-            self._z[i, :f.state.size] = f.state
-
-    def step(self, u: np.ndarray) -> np.ndarray:
-        """The outputs (m,) for the inputs ``u`` (m,)."""
-        z, b, a = self._z, self._b, self._a
-        y = b[:, 0] * u + z[:, 0]
-        z[:, :-1] = z[:, 1:] + b[:, 1:] * u[:, None] - a[:, 1:] * y[:, None]
-        return y
+            self.z[i, :f.state.size] = f.state

@@ -11,20 +11,34 @@ washout on the latest sample (``f``, ``ω``) and the controller asks :meth:`CueT
 ``ṗ_d = (p_d,k − p_d,k−1)/dt`` and ``ω_d = log(R_d,k R_d,k−1ᵀ)/dt`` (base frame) from the
 washout's last two outputs. The limits stay the controller's: every command within every
 bound, a cue they cannot meet reported as relaxed ticks.
+
+:func:`run_live` is that loop on a :class:`~stewart_dnn.cueing.MotionReceiver`'s stream, paced
+to the wall clock for a bounded time (``stewart-dnn cue udp://HOST:PORT --seconds S``).
 """
 
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from .._kernels import so3_log_into
+from .._kernels import WO_OUT, so3_log_into
+from .._validate import as_number
+from ..controller import Controller, ControllerOptions
+from ..geometry import Geometry
+from ..plants import KinematicPlant
 from ..pose import Pose, skew
 from ..tasks import Task
+from .motion import VehicleMotion
+from .presets import rig_limits, washout_for
+from .udp import MotionReceiver
 from .washout import ClassicalWashout
 
-__all__ = ["CueTask"]
+__all__ = ["CueTask", "LiveRun", "run_live"]
 
 
 def _rpy(angles: np.ndarray) -> np.ndarray:
@@ -50,7 +64,7 @@ class CueTask(Task):
     ``rotation_gain`` ``K_R`` (1/s; default ``K``). Call :meth:`reset` with the stream's
     first sample, then :meth:`update` once a tick, before the controller's step."""
 
-    __slots__ = ("washout", "gain", "rotation_gain", "p_d", "R_d", "v_d", "w_d")
+    __slots__ = ("washout", "gain", "rotation_gain", "p_d", "R_d", "v_d", "w_d", "_y")
 
     def __init__(self, washout: ClassicalWashout, gain: float = 20.0,
                  rotation_gain: float | None = None) -> None:
@@ -61,6 +75,7 @@ class CueTask(Task):
             if val is not None and not (np.isfinite(val) and val >= 0):
                 raise ValueError(f"{key}: expected a non-negative gain (1/s), got {val!r}")
         self.washout = washout
+        self._y = np.empty(WO_OUT)  # the washout's output, a tick's scratch
         self.gain = float(gain)
         self.rotation_gain = self.gain if rotation_gain is None else float(rotation_gain)
         self.reset()
@@ -74,10 +89,13 @@ class CueTask(Task):
         self.w_d = np.zeros(3)
 
     def update(self, f: np.ndarray, omega: np.ndarray) -> None:
-        """One washout step on the latest sample: the new reference and its rates."""
-        x, angles = self.washout.step(f, omega)
-        p = self.washout.neutral + x
-        R = _rpy(angles)
+        """One washout step on the latest sample (``f``, ``omega``: float64 arrays (3,), as
+        a :class:`~stewart_dnn.cueing.MotionSample` holds them): the new reference and its
+        rates."""
+        y = self._y
+        self.washout.step_into(f, omega, y)
+        p = self.washout.neutral + y[:3]
+        R = _rpy(y[3:6])
         dt = self.washout.dt
         self.v_d = (p - self.p_d) / dt
         self.w_d = _log(R @ self.R_d.T) / dt
@@ -96,3 +114,70 @@ class CueTask(Task):
         alpha = np.concatenate([self.v_d + self.gain * err_p,
                                 self.w_d + self.rotation_gain * err_R])
         return A2, alpha
+
+
+@dataclass(frozen=True)
+class LiveRun:
+    """A live cueing run (:func:`run_live`): the ``cue`` (a
+    :class:`~stewart_dnn.cueing.evaluate.CueRun` against the samples as the loop used them),
+    the ``samples`` taken (new ones the loop polled), the receiver's ``dropped`` and
+    ``rejected`` datagrams, the ``late_ticks`` (started after their time) and whether a
+    Ctrl-C stopped it (``interrupted``: the ticks until then are kept)."""
+
+    cue: Any
+    samples: int
+    dropped: int
+    rejected: int
+    late_ticks: int
+    interrupted: bool
+
+
+def run_live(geometry: Geometry, receiver: MotionReceiver, seconds: float, *,
+             rate: float = 1000.0, gain: float = 20.0, wait: float = 5.0,
+             clock: Callable[[], float] = time.monotonic) -> LiveRun:
+    """Cue the stream of ``receiver`` on the rig for ``seconds`` s of ticks at ``rate`` Hz,
+    paced by ``clock``: the first sample awaited at most ``wait`` s (``TimeoutError``), then
+    every tick the newest sample (or the last one held), one washout step
+    (:class:`CueTask`), the controller's step with :func:`rig_limits` (``"exact"``) and the
+    kinematic plant's. Every array is sized before the first tick."""
+    from .evaluate import _measure  # the measures of a run (evaluate imports this module)
+
+    dt = 1.0 / as_number(rate, "rate", "pos")
+    n = int(round(as_number(seconds, "seconds", "pos") * rate))
+    washout = washout_for(geometry, dt=dt)
+    task = CueTask(washout, gain=gain)
+    ctrl = Controller(geometry, [task], rig_limits(geometry, rate), "exact",
+                      options=ControllerOptions.of(length_scale=geometry.size))
+    robot = KinematicPlant(geometry, geometry.home())
+    P, Rs, Q = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 6))
+    Tau, F, W = np.zeros((n, 6)), np.empty((n, 3)), np.empty((n, 3))
+    s = receiver.receive(wait)
+    task.reset(s.f, s.omega)
+    samples, late, relaxed, k, stopped = 1, 0, 0, 0, False
+    pose = robot.pose
+    start = clock()
+    try:
+        for k in range(n):
+            ahead = start + k * dt - clock()
+            if ahead > 0:
+                time.sleep(ahead)
+            late += ahead < -dt
+            new = receiver.poll()
+            if new is not None:
+                s, samples = new, samples + 1
+            P[k], Rs[k], Q[k], F[k], W[k] = (pose.position, pose.rotation, robot.lengths,
+                                             s.f, s.omega)
+            task.update(s.f, s.omega)
+            Tau[k] = ctrl.step(k * dt, pose)
+            relaxed += ctrl.last_status != "optimal"
+            pose = robot.apply(Tau[k], dt)
+        k = n
+    except KeyboardInterrupt:
+        stopped = True
+    if k < 3:
+        raise KeyboardInterrupt("interrupted before three ticks: nothing to measure")
+    t = np.arange(k) * dt
+    vehicle = VehicleMotion(t, F[:k], W[:k], name="udp")
+    cue = _measure(geometry, vehicle, "live washout + QP", t, P[:k], Rs[:k], Q[:k], Tau[:k],
+                   washout.head, relaxed, 0)
+    return LiveRun(cue, samples, receiver.dropped, receiver.rejected, late, stopped)

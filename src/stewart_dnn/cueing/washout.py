@@ -30,7 +30,7 @@ channel), per axis ``i``:
 The filters run at ``dt`` (default 1 ms, the controller's rate; the log is interpolated to
 it) by the bilinear map (:class:`~stewart_dnn.cueing.filters.LinearFilter`): :meth:`run`
 over a whole log (vectorised filters, one pass of the rate limiter), :meth:`step` one sample
-at a time for a live stream, the same numbers.
+at a time for a live stream (compiled: ``_kernels/washout.py``), the same numbers.
 """
 
 from __future__ import annotations
@@ -41,6 +41,17 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .._kernels import (
+    WO_CONSTS,
+    WO_GRAVITY,
+    WO_MAX_STEP,
+    WO_OUT,
+    WO_SIN_MAX,
+    WO_TILT,
+    WO_TILT_GAIN,
+    washout_step_into,
+    washout_steps_into,
+)
 from .._validate import as_number, as_vector
 from ..paths import PoseSamples
 from .filters import FilterBank, LinearFilter, rotation_filter, tilt_filter, translation_filter
@@ -106,7 +117,10 @@ class ClassicalWashout:
         self._max_step = math.radians(p.tilt.rate_limit_deg) * self.dt
         self._sin_max = math.sin(math.radians(p.tilt.max_deg))
         self._bank = FilterBank([*self._translation, *self._rotation, *self._tilt_lp])
-        self._tilt = np.zeros(2)
+        self._consts = np.zeros(WO_CONSTS)
+        self._consts[[WO_GRAVITY, WO_TILT_GAIN, WO_SIN_MAX, WO_MAX_STEP]] = (
+            GRAVITY, p.tilt.gain, self._sin_max, self._max_step)
+        self._tilt = self._consts[WO_TILT:WO_TILT + 2]  # (φ, θ): the step's state, a view
         self.reset()
 
     @property
@@ -125,31 +139,41 @@ class ClassicalWashout:
         u = self._inputs(f[None, :])[0]
         self._bank.reset(np.concatenate([u[:3], w, u[3:]]))
         lp0 = np.array([[self._tilt_lp[0].dc_gain * u[3], self._tilt_lp[1].dc_gain * u[4]]])
-        self._tilt = self._tilt_target(lp0)[0]
+        self._tilt[:] = self._tilt_target(lp0)[0]
 
     def step(self, f: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One sample ``dt`` on: the specific force ``f`` (3,) and angular velocity ``omega``
         (3,) in (finite: a live stream's parser checks them), the translation (3,) (m) and
-        the angles (3,) (rad, roll-pitch-yaw) out. One :class:`FilterBank` step of the
-        eight filters, then the tilt's rate limit."""
-        u = np.empty(8)
-        u[:3] = f
-        u[2] -= GRAVITY
-        u[3:6] = omega
-        u[6:] = self.parameters.tilt.gain * u[:2]
-        if not np.all(np.isfinite(u)):
-            raise ValueError(f"f, omega: expected finite numbers, got {f!r}, {omega!r}")
-        y = self._bank.step(u)
-        # the tilt of _tilt_target and _rate_limit, on two scalars
-        s, g, h = self._sin_max, GRAVITY, self._max_step
-        theta = -math.asin(min(max(y[6] / g, -s), s))
-        phi = math.asin(min(max(y[7] / (g * math.cos(theta)), -s), s))
-        tilt = self._tilt
-        tilt[0] += min(max(phi - tilt[0], -h), h)
-        tilt[1] += min(max(theta - tilt[1], -h), h)
-        y[3] += tilt[0]
-        y[4] += tilt[1]
+        the angles (3,) (rad, roll-pitch-yaw) out: the eight filters and the tilt's rate
+        limit in one compiled step (``_kernels/washout.py``)."""
+        y = np.empty(WO_OUT)  # the caller keeps what step returns: a fresh array each call
+        self.step_into(_vector3(f), _vector3(omega), y)
         return y[:3], y[3:6]
+
+    def step_into(self, f: np.ndarray, omega: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`step` into ``out`` (8,: the translation, the angles, the tilt's low-pass)
+        that the caller owns, ``f``, ``omega`` float64 arrays (3,): what a live loop calls
+        once a tick (:class:`~stewart_dnn.cueing.CueTask`), nothing allocated."""
+        if f.shape != (3,) or omega.shape != (3,) or out.shape != (WO_OUT,):
+            raise ValueError(f"f, omega, out: expected shapes (3,), (3,), ({WO_OUT},), got "
+                             f"{f.shape}, {omega.shape}, {out.shape}")
+        if not washout_step_into(self._bank.bank, self._consts, f, omega, out):
+            raise ValueError(f"f, omega: expected finite numbers, got {f!r}, {omega!r}")
+
+    def steps(self, f: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` on every row of ``f``, ``omega`` (n, 3), in one compiled loop: the
+        translations (n, 3) and the angles (n, 3)."""
+        F = np.ascontiguousarray(f, dtype=np.float64)
+        W = np.ascontiguousarray(omega, dtype=np.float64)
+        if F.ndim != 2 or F.shape[1:] != (3,) or W.shape != F.shape:
+            raise ValueError(f"f, omega: expected (n, 3) arrays of one shape, got {F.shape}, "
+                             f"{W.shape}")
+        out = np.empty((F.shape[0], WO_OUT))
+        done = washout_steps_into(self._bank.bank, self._consts, F, W, out)
+        if done < F.shape[0]:
+            raise ValueError(f"f, omega, row {done}: expected finite numbers, got "
+                             f"{F[done]!r}, {W[done]!r}")
+        return out[:, :3], out[:, 3:6]
 
     # ------------------------------------------------------------------ a whole log
     def run(self, motion: VehicleMotion) -> WashoutRun:
@@ -171,7 +195,7 @@ class ClassicalWashout:
         for k in range(target.shape[0]):
             last = _rate_limit(last, target[k], self._max_step)
             tilt[k] = last
-        self._tilt = last.copy()
+        self._tilt[:] = last
         angles = beta + np.column_stack([tilt, np.zeros(len(tilt))])
         return WashoutRun(m.t, x, angles, tilt)
 
@@ -198,6 +222,16 @@ class ClassicalWashout:
         theta = -np.arcsin(np.clip(lp[:, 0] / GRAVITY, -s, s))
         phi = np.arcsin(np.clip(lp[:, 1] / (GRAVITY * np.cos(theta)), -s, s))
         return np.column_stack([phi, theta])
+
+
+def _vector3(v: object) -> np.ndarray:
+    """``v`` as a float64 (3,) array (itself when it is one: the live loop's case)."""
+    if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (3,):
+        return v
+    a = np.asarray(v, dtype=np.float64)
+    if a.shape != (3,):
+        raise ValueError(f"f, omega: expected 3 numbers each, got shape {a.shape}")
+    return a
 
 
 def _rate_limit(last: np.ndarray, target: np.ndarray, max_step: float) -> np.ndarray:

@@ -249,13 +249,76 @@ def _task(kind: str, vals: dict[str, Any]) -> Task:
                         gain=gain, axis_gain=vals.get("axis_gain"), offset=vals.get("offset"))
 
 
+# [cueing]: its keys and kinds; a table per channel of the washout (cueing.task.CHANNELS)
+CUEING_KEYS = {"log": "str", "preset": "str", "gain": "nonneg", "rotation_gain": "nonneg",
+               "head": "vec3"}
+
+
+def cueing_stack(data: dict, geometry_spec: dict, rate: float, base: Path | None
+                 ) -> tuple[tuple[Task, ...], Trajectory, float]:
+    """The ``[cueing]`` table as the scenario's task stack (the washout's pose task,
+    :func:`~stewart_dnn.cueing.task.cue_task`: what ``stewart-dnn cue`` runs), its path and
+    the log's duration."""
+    from ..cueing import task as cue
+    from ..cueing.motion import VehicleMotion
+
+    spec = data["cueing"]
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"cueing: expected a table, got {type(spec).__name__}")
+    for other in ("trajectory", "tasks"):
+        if other in data:
+            raise ScenarioError(f"cueing: the washout's pose task is the scenario's task "
+                                f"stack; remove [{other}]")
+    allowed = [*CUEING_KEYS, *cue.CHANNELS]
+    vals, channels = {}, {}
+    for k, v in spec.items():
+        if k in cue.CHANNELS:
+            if not isinstance(v, dict):
+                raise ScenarioError(f"cueing.{k}: expected a table, got {type(v).__name__}")
+            keys = cue.channel_keys(k)
+            for key, x in v.items():
+                if key not in keys:
+                    raise ScenarioError(f"cueing.{k}.{key}: unknown key (allowed: "
+                                        f"{', '.join(keys)})")
+            channels[k] = {key: scenario_value(x, "num", f"cueing.{k}.{key}")
+                           for key, x in v.items()}
+        elif k in CUEING_KEYS:
+            vals[k] = scenario_value(v, CUEING_KEYS[k], f"cueing.{k}")
+        else:
+            raise ScenarioError(f"cueing.{k}: unknown key (allowed: {', '.join(allowed)})")
+    if "log" not in vals:
+        raise ScenarioError(f"cueing.log: missing (a vehicle log: a CSV file, or "
+                            f"{' or '.join(cue.SHIPPED_LOGS)})")
+    geometry = geometry_of(geometry_spec, base)
+    preset = vals.get("preset", geometry.name)
+    if preset not in cue.PRESETS:
+        said = f"{preset!r}" if "preset" in vals else f"missing, and none for the rig {preset!r}"
+        raise ScenarioError(f"cueing.preset: {said} (presets: {', '.join(cue.PRESETS)})")
+    try:
+        params = cue.washout_parameters_of(preset, channels)
+    except ValueError as exc:
+        raise ScenarioError(f"cueing.{exc}") from None
+    path = cue.log_path(vals["log"], base)
+    if not path.is_file():
+        raise ScenarioError(f"cueing.log: no such file {str(path)!r} (or a shipped log: "
+                            f"{', '.join(cue.SHIPPED_LOGS)})")
+    try:
+        motion = VehicleMotion.from_csv(path)
+        settings = cue.CueSettings(params, vals.get("head", (0.0, 0.0, 0.0)),
+                                   vals.get("gain", 20.0), vals.get("rotation_gain"))
+        task = cue.cue_task(geometry, motion, settings, rate)
+    except ValueError as exc:
+        raise ScenarioError(f"cueing.log: {exc}") from None
+    return (task,), task.path, motion.duration
+
+
 def scenario_kwargs(data: dict, source: str = "", base: Path | None = None) -> dict[str, Any]:
     """The keyword arguments of :class:`~stewart_dnn.scenario.Scenario` from the parsed
     tables of a file (see the package doc), each key checked; ``base``: the folder files
     named in it are relative to."""
     if not isinstance(data, dict):
         raise ScenarioError(f"expected a table of keys, got {type(data).__name__}")
-    top = [*SCHEMA[""], *[k for k in SCHEMA if k], "trajectory", "faults", "tasks"]
+    top = [*SCHEMA[""], *[k for k in SCHEMA if k], "trajectory", "faults", "tasks", "cueing"]
     for key in data:
         if key not in top:
             raise ScenarioError(f"{key}: unknown key (allowed: {', '.join(top)})")
@@ -267,14 +330,19 @@ def scenario_kwargs(data: dict, source: str = "", base: Path | None = None) -> d
         out = {}
         for k, v in table.items():
             full = k if section == "" else f"{section}.{k}"
-            if section == "" and (k in SCHEMA or k in ("trajectory", "faults", "tasks")):
+            if section == "" and (k in SCHEMA or k in ("trajectory", "faults", "tasks",
+                                                        "cueing")):
                 continue
             if k not in keys:
                 raise ScenarioError(f"{full}: unknown key (allowed: {', '.join(keys)})")
             out[k] = scenario_value(v, keys[k], full)
         vals[section] = out
     tasks: tuple[Task, ...] = ()
-    if "tasks" in data and "trajectory" not in data:
+    log_duration = None
+    if "cueing" in data:  # the washout's pose task, at the run's rate (Scenario's default)
+        tasks, traj, log_duration = cueing_stack(data, vals["geometry"],
+                                                 vals["run"].get("rate", 1000.0), base)
+    elif "tasks" in data and "trajectory" not in data:
         tasks = task_stack(data["tasks"], None, base)
         paths = (getattr(t, "path", None) for t in tasks)
         first = next((q for q in paths if isinstance(q, Trajectory)), None)
@@ -324,6 +392,8 @@ def scenario_kwargs(data: dict, source: str = "", base: Path | None = None) -> d
     for k in ("mode", "solver", "duration", "rate", "budget_s"):
         if k in run:
             kw[k] = run[k]
+    if log_duration is not None and "duration" not in run:
+        kw["duration"] = log_duration  # a [cueing] run: the whole log
     for src, dst in (("gain", "sampled_gain"), ("tol", "tol"), ("max_iter", "max_iter"),
                      ("polish", "polish")):
         if src in smp:
