@@ -16,6 +16,7 @@ figure (``cue.png``) are written.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -123,7 +124,9 @@ def _cue_udp(args: argparse.Namespace) -> int:
     g = _rig(args)
     with out_dir(args) as out, MotionReceiver(host, int(port)) as rx:
         live = run_live(g, rx, args.seconds, rate=float(args.rate), gain=args.gain,
-                        wait=args.wait)
+                        wait=args.wait, ready=lambda: print(
+                            f"stewart-dnn cue: listening on {args.log} (the first datagram "
+                            f"within {args.wait:g} s)", file=sys.stderr, flush=True))
         report = {**_report(live.cue), "samples": live.samples, "dropped": live.dropped,
                   "rejected": live.rejected, "late_ticks": live.late_ticks,
                   "status": "interrupted" if live.interrupted else "ok"}

@@ -134,12 +134,14 @@ class LiveRun:
 
 def run_live(geometry: Geometry, receiver: MotionReceiver, seconds: float, *,
              rate: float = 1000.0, gain: float = 20.0, wait: float = 5.0,
-             clock: Callable[[], float] = time.monotonic) -> LiveRun:
+             clock: Callable[[], float] = time.monotonic,
+             ready: Callable[[], None] | None = None) -> LiveRun:
     """Cue the stream of ``receiver`` on the rig for ``seconds`` s of ticks at ``rate`` Hz,
     paced by ``clock``: the first sample awaited at most ``wait`` s (``TimeoutError``), then
     every tick the newest sample (or the last one held), one washout step
     (:class:`CueTask`), the controller's step with :func:`rig_limits` (``"exact"``) and the
-    kinematic plant's. Every array is sized before the first tick."""
+    kinematic plant's. Every array is sized before the first tick; ``ready()`` is called
+    when the loop is built and waits for the first sample."""
     from .evaluate import _measure  # the measures of a run (evaluate imports this module)
 
     dt = 1.0 / as_number(rate, "rate", "pos")
@@ -151,6 +153,8 @@ def run_live(geometry: Geometry, receiver: MotionReceiver, seconds: float, *,
     robot = KinematicPlant(geometry, geometry.home())
     P, Rs, Q = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 6))
     Tau, F, W = np.zeros((n, 6)), np.empty((n, 3)), np.empty((n, 3))
+    if ready is not None:
+        ready()
     s = receiver.receive(wait)
     task.reset(s.f, s.omega)
     samples, late, relaxed, k, stopped = 1, 0, 0, 0, False
