@@ -26,8 +26,8 @@ import numpy as np
 
 from .jit import _jit, _jit_inline
 
-__all__ = ["WO_GRAVITY", "WO_TILT_GAIN", "WO_SIN_MAX", "WO_MAX_STEP", "WO_TILT", "WO_CONSTS", "WO_OUT",
-           "washout_step_into", "washout_steps_into"]
+__all__ = ["WO_GRAVITY", "WO_TILT_GAIN", "WO_SIN_MAX", "WO_MAX_STEP", "WO_TILT", "WO_CONSTS",
+           "WO_OUT", "washout_step_into", "washout_steps_into"]
 
 # slots of the array ``c``: g, the tilt gain K_t, sin(max tilt), ṙ dt; the tilt state φ, θ
 WO_GRAVITY, WO_TILT_GAIN, WO_SIN_MAX, WO_MAX_STEP, WO_TILT = 0, 1, 2, 3, 4

@@ -4,10 +4,10 @@ Measured by turns in one run (:func:`~stewart_dnn.timing.interleaved`), on the c
 the paper's platform: the **tick** — ``step_arrays`` + ``apply`` of the controller tracking
 the washout's pose path (the compiled pose tick, what a ``[cueing]`` scenario and
 ``stewart-dnn cue`` run) — and the **washout step** a live stream adds to each tick —
-one :meth:`ClassicalWashout.step_into` call from Python, what :class:`CueTask` calls (the
-compiled step of ``_kernels/washout.py`` and its call) — with their ratio; and the step alone inside a
-compiled loop (:meth:`ClassicalWashout.steps` over the log, per step), the cost when the
-step is called from compiled code.
+one :meth:`ClassicalWashout.step_into` call from Python, what :class:`CueTask` calls
+(the compiled step of ``_kernels/washout.py`` and its call) — with their ratio; and the
+step alone inside a compiled loop (:meth:`ClassicalWashout.steps` over the log, per step),
+the cost when the step is called from compiled code.
 """
 
 from __future__ import annotations

@@ -32,8 +32,8 @@ from .parameters import scaled
 from .presets import EXCURSION, actuator_bound, rig_limits, washout_for
 from .washout import ClassicalWashout
 
-__all__ = ["CueRun", "run_qp", "run_clipped", "result_run", "compare_rig", "cue_table",
-           "CLIP_AXES"]
+__all__ = ["CueRun", "Ticks", "measured", "run_qp", "run_clipped", "result_run",
+           "compare_rig", "cue_table", "CLIP_AXES"]
 
 # samples per measure: the runs' 1 kHz ticks kept at 100 Hz (the logs' own rate)
 _KEEP = 10
@@ -63,6 +63,27 @@ class CueRun:
     inside: float
     measures: CueMeasures
     platform: VehicleMotion
+
+
+@dataclass(frozen=True)
+class Ticks:
+    """A run's ticks: times ``t`` (n,), the platform's ``positions`` (n, 3) and
+    ``rotations`` (n, 3, 3), actuator coordinates ``q`` (n, 6) and commands ``tau`` (n, 6)."""
+
+    t: np.ndarray
+    positions: np.ndarray
+    rotations: np.ndarray
+    q: np.ndarray
+    tau: np.ndarray
+
+
+def measured(geometry: Geometry, log: VehicleMotion, method: str, ticks: Ticks,
+             head: np.ndarray, relaxed: int = 0, clipped: int = 0) -> CueRun:
+    """The :class:`CueRun` of a run's ``ticks`` against the vehicle's ``log`` (the measures
+    at the head ``head``, platform frame, on every tenth tick), with its ``relaxed`` and
+    ``clipped`` tick counts."""
+    return _measure(geometry, log, method, ticks.t, ticks.positions, ticks.rotations, ticks.q,
+                    ticks.tau, head, relaxed, clipped)
 
 
 def _measure(geometry: Geometry, log: VehicleMotion, method: str, t: np.ndarray,

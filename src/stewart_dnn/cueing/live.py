@@ -22,7 +22,6 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -33,6 +32,7 @@ from ..geometry import Geometry
 from ..plants import KinematicPlant
 from ..pose import Pose, skew
 from ..tasks import Task
+from .evaluate import CueRun, Ticks, measured
 from .motion import VehicleMotion
 from .presets import rig_limits, washout_for
 from .udp import MotionReceiver
@@ -124,7 +124,7 @@ class LiveRun:
     ``rejected`` datagrams, the ``late_ticks`` (started after their time) and whether a
     Ctrl-C stopped it (``interrupted``: the ticks until then are kept)."""
 
-    cue: Any
+    cue: CueRun
     samples: int
     dropped: int
     rejected: int
@@ -142,8 +142,6 @@ def run_live(geometry: Geometry, receiver: MotionReceiver, seconds: float, *,
     (:class:`CueTask`), the controller's step with :func:`rig_limits` (``"exact"``) and the
     kinematic plant's. Every array is sized before the first tick; ``ready()`` is called
     when the loop is built and waits for the first sample."""
-    from .evaluate import _measure  # the measures of a run (evaluate imports this module)
-
     dt = 1.0 / as_number(rate, "rate", "pos")
     n = int(round(as_number(seconds, "seconds", "pos") * rate))
     washout = washout_for(geometry, dt=dt)
@@ -182,6 +180,6 @@ def run_live(geometry: Geometry, receiver: MotionReceiver, seconds: float, *,
         raise KeyboardInterrupt("interrupted before three ticks: nothing to measure")
     t = np.arange(k) * dt
     vehicle = VehicleMotion(t, F[:k], W[:k], name="udp")
-    cue = _measure(geometry, vehicle, "live washout + QP", t, P[:k], Rs[:k], Q[:k], Tau[:k],
-                   washout.head, relaxed, 0)
+    cue = measured(geometry, vehicle, "live washout + QP",
+                   Ticks(t, P[:k], Rs[:k], Q[:k], Tau[:k]), washout.head, relaxed)
     return LiveRun(cue, samples, receiver.dropped, receiver.rejected, late, stopped)

@@ -8,7 +8,7 @@ import re
 from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -276,7 +276,7 @@ def cueing_stack(data: dict, geometry_spec: dict, rate: float, base: Path | None
             if not isinstance(v, dict):
                 raise ScenarioError(f"cueing.{k}: expected a table, got {type(v).__name__}")
             keys = cue.channel_keys(k)
-            for key, x in v.items():
+            for key in v:
                 if key not in keys:
                     raise ScenarioError(f"cueing.{k}.{key}: unknown key (allowed: "
                                         f"{', '.join(keys)})")
@@ -309,7 +309,7 @@ def cueing_stack(data: dict, geometry_spec: dict, rate: float, base: Path | None
         task = cue.cue_task(geometry, motion, settings, rate)
     except ValueError as exc:
         raise ScenarioError(f"cueing.log: {exc}") from None
-    return (task,), task.path, motion.duration
+    return (task,), cast(Trajectory, task.path), motion.duration  # cue_task's PoseSamples
 
 
 def scenario_kwargs(data: dict, source: str = "", base: Path | None = None) -> dict[str, Any]:
