@@ -506,9 +506,10 @@ def test_the_cue_command_keeps_every_actuator_within_its_bound(tmp_path, capsys,
     assert code == 0 and rep["rig"] == rig and rep["ticks"] == 2001
     assert rep["max_bound_violation"] <= 0.0 < rep["max_speed_ratio"]
     assert rep["cue"]["f_rms"] > 0 and {"false_cues", "back_to_neutral_s"} <= set(rep["cue"])
-    assert sorted(p.name for p in out.iterdir()) == ["cue.csv", "cue.npz", "cue.png"]
+    assert {"cue.csv", "cue.npz", "cue.png", "series.npz", "metrics.json"} <= {
+        p.name for p in out.iterdir()}  # the cue's files and the run's (for `view`)
     saved = np.load(out / "cue.npz")
-    assert saved["f"].shape == (saved["t"].size, 3)
+    assert saved["f"].shape == saved["f_vehicle"].shape == (saved["t"].size, 3)
 
 
 def test_the_cue_command_refuses_what_it_cannot_run(tmp_path, capsys):

@@ -120,3 +120,28 @@ def test_the_cue_command_runs_a_logs_first_seconds(tmp_path, capsys):
     assert rep["ticks"] == 501 and rep["duration"] == 0.5
     assert cli.main(["cue", "car", "--seconds", "0.2"]) == 0
     assert "cue_car.csv on paper" in capsys.readouterr().out
+
+
+def test_view_shows_the_cue_beside_the_platform(tmp_path, capsys):
+    pytest.importorskip("viser", reason="the 'view' extra is not installed (viser)")
+    from stewart_dnn import cli
+    from stewart_dnn.cueing.saved import cue_plots
+    from stewart_dnn.view.run import serve_run
+
+    out = tmp_path / "out"
+    assert cli.main(["cue", str(_short_log(tmp_path / "surge.csv")), "--out", str(out)]) == 0
+    capsys.readouterr()
+    plots = cue_plots(out)
+    assert len(plots) == 2 and all(y.shape == x.shape for x, y in plots.values())
+    server, page = serve_run(out, port=0, block=False)
+    try:
+        assert set(plots) <= set(page.plots) and {"error", "speed"} <= set(page.plots)
+        page.show(page.n // 2)  # the cue plots' markers move with the time shown
+        x, _, marker = page.plots[next(iter(plots))].data
+        assert marker[0] > marker[-1]
+    finally:
+        page.close()
+        server.stop()
+    assert cue_plots(tmp_path) == {}  # no cue.npz: no cue plots
+    np.savez(tmp_path / "cue.npz", t=np.arange(3.0))
+    assert cue_plots(tmp_path) == {}  # not a cue's

@@ -105,7 +105,7 @@ def _cue(args: argparse.Namespace) -> int:
         report = {**res.summary(), **_report(run)}
         report["max_bound_violation"] = res.metrics["max_bound_violation"]
         if out is not None:
-            _save(out, run)
+            _save(out, run, motion, res)
     _print(args, report)
     return 0
 
@@ -131,7 +131,7 @@ def _cue_udp(args: argparse.Namespace) -> int:
                   "rejected": live.rejected, "late_ticks": live.late_ticks,
                   "status": "interrupted" if live.interrupted else "ok"}
         if out is not None:
-            _save(out, live.cue)
+            _save(out, live.cue, live.vehicle)
     _print(args, report)
     return 130 if live.interrupted else 0
 
@@ -157,36 +157,48 @@ def _report(run: Any) -> dict:
             "cue": run.measures.summary()}
 
 
-def _save(out: Path, run: Any) -> None:
-    import numpy as np
-
+def _save(out: Path, run: Any, vehicle: Any, res: Any = None) -> None:
+    """The cue's files (``cueing.saved``) and figure; with a run's Result ``res``, the run's
+    own files too (``stewart-dnn view OUT`` then shows the platform and the cue)."""
+    from ..cueing.presets import actuator_bound
+    from ..cueing.saved import cue_arrays, save_cue
     from ..outputs import staged
 
-    plat = run.platform
+    if res is not None:
+        res.save(out)
+    speeds = None if res is None else (res.series["t"], res.series["tau"] /
+                                       actuator_bound(res.scenario.geometry))
     with staged() as stage:
-        np.savez(stage.path(out / "cue.npz"), t=plat.t, f=plat.f, omega=plat.omega)
-        rows = np.column_stack([plat.t, plat.f, plat.omega])
-        np.savetxt(stage.path(out / "cue.csv"), rows, delimiter=",",
-                   header="t,fx,fy,fz,p,q,r", comments="")
-        _figure(stage.path(out / "cue.png"), run)
+        save_cue(stage.path(out / "cue.npz"), stage.path(out / "cue.csv"), run, vehicle)
+        _figure(stage.path(out / "cue.png"), run, cue_arrays(run, vehicle), speeds)
 
 
-def _figure(path: Path, run: Any) -> None:
+def _figure(path: Path, run: Any, a: dict, speeds: Any) -> None:
+    """The vehicle's (dashed) and the platform's specific force and angular velocity at the
+    head, and the actuators' speeds against their bound."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    plat = run.platform
-    fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    rows = 2 if speeds is None else 3
+    fig, axes = plt.subplots(rows, 1, figsize=(8, 2.4 * rows + 0.6), sharex=True)
     for i, name in enumerate("xyz"):
-        axes[0].plot(plat.t, plat.f[:, i], label=f"f{name}")
-        axes[1].plot(plat.t, plat.omega[:, i], label="pqr"[i])
+        line = axes[0].plot(a["t"], a["f"][:, i], label=f"f{name}")[0]
+        axes[0].plot(a["t"], a["f_vehicle"][:, i], "--", color=line.get_color(), lw=0.8)
+        line = axes[1].plot(a["t"], a["omega"][:, i], label="pqr"[i])[0]
+        axes[1].plot(a["t"], a["omega_vehicle"][:, i], "--", color=line.get_color(), lw=0.8)
     axes[0].set_ylabel("specific force at the head (m/s²)")
     axes[1].set_ylabel("angular velocity (rad/s)")
-    axes[1].set_xlabel("t (s)")
-    for ax in axes:
+    if speeds is not None:
+        axes[2].plot(speeds[0], speeds[1], lw=0.8)
+        axes[2].axhline(1.0, color="k", ls=":")
+        axes[2].axhline(-1.0, color="k", ls=":")
+        axes[2].set_ylabel("actuator speed / bound")
+    axes[-1].set_xlabel("t (s)")
+    for ax in axes[:2]:
         ax.legend(loc="upper right", ncols=3)
-    fig.suptitle(f"{run.log} on {run.rig}: the platform's cue ({run.method})")
+    fig.suptitle(f"{run.log} on {run.rig}: the platform's cue (solid) and the vehicle's "
+                 f"(dashed), {run.method}")
     fig.savefig(path, format="png", dpi=100)
     plt.close(fig)

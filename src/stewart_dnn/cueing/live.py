@@ -119,12 +119,14 @@ class CueTask(Task):
 @dataclass(frozen=True)
 class LiveRun:
     """A live cueing run (:func:`run_live`): the ``cue`` (a
-    :class:`~stewart_dnn.cueing.evaluate.CueRun` against the samples as the loop used them),
+    :class:`~stewart_dnn.cueing.evaluate.CueRun` against the samples as the loop used them,
+    ``vehicle``, one a tick),
     the ``samples`` taken (new ones the loop polled), the receiver's ``dropped`` and
     ``rejected`` datagrams, the ``late_ticks`` (started after their time) and whether a
     Ctrl-C stopped it (``interrupted``: the ticks until then are kept)."""
 
     cue: CueRun
+    vehicle: VehicleMotion
     samples: int
     dropped: int
     rejected: int
@@ -182,4 +184,4 @@ def run_live(geometry: Geometry, receiver: MotionReceiver, seconds: float, *,
     vehicle = VehicleMotion(t, F[:k], W[:k], name="udp")
     cue = measured(geometry, vehicle, "live washout + QP",
                    Ticks(t, P[:k], Rs[:k], Q[:k], Tau[:k]), washout.head, relaxed)
-    return LiveRun(cue, samples, receiver.dropped, receiver.rejected, late, stopped)
+    return LiveRun(cue, vehicle, samples, receiver.dropped, receiver.rejected, late, stopped)

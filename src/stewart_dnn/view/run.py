@@ -202,6 +202,11 @@ def serve_run(run_dir: str | Path, port: int = 8080, host: str = "127.0.0.1",
     server = start_server(host, port)
     try:
         page = RunView(server, run, run_tool(run_dir, run))
+        if (Path(run_dir) / "cue.npz").is_file():  # a cueing run's (stewart-dnn cue --out)
+            from ..cueing.saved import cue_plots
+
+            for title, (x, y) in cue_plots(run_dir).items():
+                page.plots[title] = page._plot(title, x, y)
     except BaseException:
         server.stop()
         raise
