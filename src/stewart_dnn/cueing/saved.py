@@ -33,7 +33,8 @@ def cue_arrays(run: CueRun, vehicle: VehicleMotion) -> dict[str, np.ndarray]:
 def save_cue(npz: Path, csv: Path, run: CueRun, vehicle: VehicleMotion) -> None:
     """Write ``cue.npz`` and ``cue.csv`` of ``run`` against ``vehicle``."""
     a = cue_arrays(run, vehicle)
-    np.savez(npz, **a)
+    np.savez(npz, t=a["t"], f=a["f"], omega=a["omega"], f_vehicle=a["f_vehicle"],
+             omega_vehicle=a["omega_vehicle"])
     np.savetxt(csv, np.column_stack([a["t"], a["f"], a["omega"], a["f_vehicle"],
                                      a["omega_vehicle"]]), delimiter=",", comments="",
                header="t,fx,fy,fz,p,q,r,fx_vehicle,fy_vehicle,fz_vehicle,p_vehicle,"
