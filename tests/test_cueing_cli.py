@@ -73,8 +73,9 @@ def test_the_udp_cue_is_bounded_before_it_starts_and_hears_ctrl_c():
         proc = _cue(*argv)
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 2 and what in err, err
-    with pytest.raises(SystemExit):  # argparse: beyond MAX_LIVE_SECONDS
-        cli.build_parser().parse_args(["cue", "udp://127.0.0.1:9", "--seconds", "1e6"])
+    assert cli.main(["cue", "udp://127.0.0.1:9", "--seconds", "601"]) == 2
+    with pytest.raises(SystemExit):  # argparse: not a positive number
+        cli.main(["cue", "udp://127.0.0.1:9", "--seconds", "-1"])
     # no datagram within --wait: a clear error, not a hang
     proc = _cue(f"udp://127.0.0.1:{_free_port()}", "--seconds", "1", "--wait", "0.2")
     _, err = proc.communicate(timeout=60)

@@ -43,7 +43,7 @@ def add_parsers(sub: Any) -> None:
     cue.add_argument("--plant", choices=["kinematic", "mujoco"], default="kinematic",
                      help="the plant of a log's run (default kinematic; mujoco: the physics "
                      "model, docs/mujoco.md)")
-    cue.add_argument("--seconds", type=number(maximum=MAX_LIVE_SECONDS),
+    cue.add_argument("--seconds", type=number(),
                      help="run this long (s): a log's first seconds (default: all of it); a "
                      f"stream's ticks of wall-clock time (required, at most "
                      f"{MAX_LIVE_SECONDS:g} s)")
@@ -119,6 +119,9 @@ def _cue_udp(args: argparse.Namespace) -> int:
         raise ValueError(f"{args.log}: expected udp://HOST:PORT (a port 1..65535)")
     if args.seconds is None:
         raise ValueError("--seconds: a live stream runs for a bounded time; give it")
+    if args.seconds > MAX_LIVE_SECONDS:
+        raise ValueError(f"--seconds: a live run keeps every tick in memory: at most "
+                         f"{MAX_LIVE_SECONDS:g} s, got {args.seconds:g}")
     if args.plant != "kinematic":
         raise ValueError("--plant: a live stream runs on the kinematic plant")
     g = _rig(args)
