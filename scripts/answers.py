@@ -47,7 +47,7 @@ def _runs():
         runs.append((f"reproduce{i:02d}-{r.scenario}-{r.mode}-{r.solver}-{r.plant}"
                      f"{''.join(f'-{k}{v}' for k, v in r.overrides.items())}", rep))
     shipped = ("circle", "infinity", "square", "motion_seat", "pointing", "rotary",
-               "rotary_seat")
+               "rotary_seat", "cue_car")
     for name in shipped:
         for solver in ("dnn", "exact", "pinv", "penalty", "kennedy_chua", "lvi", "sdnn"):
             dur = {} if solver == "dnn" else {"duration": 0.5}

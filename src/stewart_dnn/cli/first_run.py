@@ -58,7 +58,7 @@ def try_interpreted(command_line: str, stages: Sequence[str]) -> int | None:
     from numba.core import config
 
     mode = kernels_mode()
-    if config.DISABLE_JIT or mode == "compiled":
+    if config.DISABLE_JIT or mode == "compiled":  # type: ignore[attr-defined]
         return None
     if mode == "auto":
         from ..warmup import cold_stages

@@ -159,7 +159,7 @@ def run_clipped(geometry: Geometry, motion: VehicleMotion, path: PoseSamples, me
     the rig's bound)."""
     h = np.zeros(3) if head is None else np.asarray(head, dtype=np.float64)
     shifted = PoseSamples(path.t - path.t[0], path.positions,
-                          path.rotation_path(path.t)[0])
+                          path.rotation_path(path.t)[0], position_method=path.position_method)
     played = play_clipped(geometry, shifted, actuator_bound(geometry), motion.duration, rate, h)
     return _measure(geometry, motion, method, played.t, played.positions, played.rotations,
                     played.q, played.tau, h, 0, played.clipped)
