@@ -13,14 +13,15 @@ import signal
 import sys
 
 from .. import __version__
-from . import analyze, bench, compare, compile, cue, geometry, ik, reproduce, simulate, sweep, view
+from . import (analyze, bench, compare, compile, cue, geometry, ik, reproduce, ros2, simulate, sweep,
+               view)
 from .common import Parser
 
 __all__ = ["build_parser", "main"]
 
 # In the order of the help text.
 _COMMANDS = (ik, geometry, simulate, view, reproduce, analyze, sweep, cue, bench, compare,
-             compile)
+             compile, ros2)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,72 @@
+"""``stewart-dnn ros2``: the supervised controller as a ROS 2 node (:mod:`stewart_dnn.ros2`;
+the 'ros' extra, imported by this command only, when it runs)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ..scenarios import SHIPPED_SCENARIOS
+from .common import count, path_arg, positive
+
+
+def namespace_arg(text: str) -> str:
+    """An argparse type: a ROS 2 namespace (``/`` and ``[A-Za-z0-9_]`` tokens, none starting
+    with a digit), checked here so that a bad one is a usage error, not a traceback of rcl."""
+    from ..ros2.names import check_namespace  # the standard library only
+
+    try:
+        return check_namespace(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def remap_arg(text: str) -> str:
+    """An argparse type: ``FROM:=TO``, both sides non-empty (rcl checks the names)."""
+    src, sep, dst = text.partition(":=")
+    if not (sep and src.strip() and dst.strip()):
+        raise argparse.ArgumentTypeError(f"expected FROM:=TO, got {text!r}")
+    return text
+
+
+def add_parsers(sub: Any) -> None:
+    ros = sub.add_parser(
+        "ros2", help="the supervised controller as a ROS 2 node: targets and joint states in, "
+        "actuator velocities out, /diagnostics (the 'ros' extra; docs/ros2.md)")
+    ros.add_argument("source", type=path_arg, metavar="SCENARIO_OR_GEOMETRY",
+                     help=" | ".join(SHIPPED_SCENARIOS) + " (shipped scenarios) | "
+                     "path/to/scenario.toml | paper | hobby (geometry presets) | "
+                     "path/to/geometry.toml (the rig held at its home pose)")
+    ros.add_argument("--namespace", type=namespace_arg, default="/stewart",
+                     help="namespace of the topics target_pose, joint_states, commands, pose "
+                     "(default /stewart)")
+    ros.add_argument("--rate", type=positive, metavar="HZ",
+                     help="control rate (default: the scenario's; a geometry: 1000)")
+    ros.add_argument("--fake-hardware", choices=["kinematic", "mujoco"],
+                     help="run this plant inside the node and publish joint_states from it "
+                     "(for trying the node with no rig)")
+    ros.add_argument("--follow", action="store_true",
+                     help="run the scenario's path, from wherever the rig is (default: hold "
+                     "the pose it starts at until a target arrives)")
+    ros.add_argument("--frame", default="base", metavar="FRAME_ID",
+                     help="frame_id of the base frame: every target must be in it, every "
+                     "pose is published in it (default base)")
+    ros.add_argument("--state-timeout", type=positive, metavar="SECONDS", default=0.02,
+                     help="no joint state for this long: zero commands, status stale "
+                     "(default 0.02)")
+    ros.add_argument("--remap", type=remap_arg, action="append", metavar="FROM:=TO",
+                     help="rename a topic (rcl's remapping, e.g. commands:=/forward_velocity_"
+                     "controller/commands for ros2_control; repeatable)")
+    ros.add_argument("--domain-id", type=count(0, 232), metavar="ID",
+                     help="ROS_DOMAIN_ID (default: the environment's)")
+    ros.set_defaults(func=_ros2)
+
+
+def _ros2(args: argparse.Namespace) -> int:
+    from ..ros2 import NodeSettings, run_node  # rclpy: imported by this command only
+
+    settings = NodeSettings(namespace=args.namespace, rate=args.rate,
+                            fake_hardware=args.fake_hardware, follow=args.follow,
+                            frame=args.frame, state_timeout=args.state_timeout)
+    ros_args = [a for remap in args.remap or () for a in ("-r", remap)]
+    return run_node(args.source, settings, domain_id=args.domain_id, ros_args=ros_args)
