@@ -33,6 +33,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from stewart_dnn import cli
 from stewart_dnn.kinematics import actuator_coordinates
 from stewart_dnn.ros2.messages import (
     quaternion_xyzw,
@@ -42,6 +43,9 @@ from stewart_dnn.ros2.messages import (
 )
 from stewart_dnn.ros2.names import LEG_NAMES, check_namespace
 from stewart_dnn.scenario import Scenario
+
+# rosidl's parser (lark) imports sre_parse when a message type is first used: not ours
+pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
 
 RATE = 200.0  # Hz: the node's rate here (a rig's would be higher; this one spares the CPU)
 DEADLINE = 60.0  # s: a wait longer than this is a hang
@@ -256,16 +260,16 @@ def test_a_glitching_measurement_is_refused_and_malformed_ones_dropped(node):
     # one at a time: joint states are kept last-only (a rig's latest is what counts), so a
     # burst of them would be dropped before the node reads them
     for glitch in ([0.05, 0, 0, 0, 0, 0], [1e20, 0, 0, 0, 0, 0]):  # 5 cm in one message; absurd
-        refused = ros.count(ns, "refused_measurement")
-        wait_for("a glitch refused", lambda: ros.count(ns, "refused_measurement") > refused,
-                 again=lambda: rig.publish(rig.r + glitch))
+        refused = ros.count(ns, "glitches")
+        wait_for("a glitch refused", lambda n=refused: ros.count(ns, "glitches") > n,
+                 again=lambda g=glitch: rig.publish(rig.r + g))
     for names, r in [(("leg_0", "leg_1", "leg_2", "leg_3", "leg_4", "leg_9"), rig.r),
                      (LEG_NAMES, np.r_[rig.r, 0.0]),  # seven positions for six names
                      (LEG_NAMES, rig.r + [0, math.nan, 0, 0, 0, 0])]:
         malformed = ros.count(ns, "malformed_joint_states")
         wait_for("a malformed joint state dropped",
-                 lambda: ros.count(ns, "malformed_joint_states") > malformed,
-                 again=lambda: rig.publish(r, names))
+                 lambda n=malformed: ros.count(ns, "malformed_joint_states") > n,
+                 again=lambda r=r, names=names: rig.publish(r, names))
     n = len(rig.poses)
     wait_for("more poses", lambda: len(rig.poses) > n + 20)
     assert rig.near(goal, 1e-4), (rig.poses[-1] - goal, ros.diag(ns))
@@ -331,6 +335,7 @@ def test_parameters_change_while_it_runs_and_bad_ones_are_refused(node):
     assert max(np.max(np.abs(c)) for c in slow) <= 0.1 * (1 + 1e-9)
     assert max(np.max(np.abs(c)) for c in slow) > 0.09  # it did use the new bound
     for bad, says in [({"eta": 1.0}, "above the speed bound"), ({"eta": -0.1}, "non-negative"),
+                      ({"eta": 0}, "positive"),
                       ({"gain": math.nan}, "finite"), ({"gain": 1e6}, "rate"),
                       ({"orientation_gain": "fast"}, "number"),
                       ({"acceleration": math.inf}, "finite")]:
@@ -376,14 +381,17 @@ def test_ros2_help_imports_no_rclpy_and_no_numpy():
     assert out == ["0", "[]"]
 
 
-def test_bad_options_are_usage_errors_before_rclpy_starts():
+def test_bad_options_are_usage_errors_before_rclpy_starts(capsys):
     for argv, says in [(["circle", "--namespace", "/1bad"], "namespace"),
                        (["circle", "--remap", "commands"], "FROM:=TO"),
                        (["paper", "--follow"], "no path to follow"),
                        (["no_such_thing"], "neither a scenario")]:
-        p = subprocess.run([sys.executable, "-m", "stewart_dnn", "ros2", *argv],
-                           capture_output=True, text=True, timeout=120)
-        assert p.returncode == 2 and says in p.stderr and "Traceback" not in p.stderr, p.stderr
+        try:
+            code = cli.main(["ros2", *argv])
+        except SystemExit as exc:  # argparse's usage errors
+            code = exc.code
+        err = capsys.readouterr().err
+        assert code == 2 and says in err, err
 
 
 def pose_msg(p=(0.0, 0.0, 1.0), q=(0.0, 0.0, 0.0, 1.0), frame="base") -> PoseStamped:

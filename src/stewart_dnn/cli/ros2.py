@@ -54,6 +54,9 @@ def add_parsers(sub: Any) -> None:
     ros.add_argument("--state-timeout", type=positive, metavar="SECONDS", default=0.02,
                      help="no joint state for this long: zero commands, status stale "
                      "(default 0.02)")
+    ros.add_argument("--acceleration", type=positive, metavar="A_MAX",
+                     help="actuator acceleration limit |τ_k − τ_k−1| ≤ A_MAX·Δt (m/s² or "
+                     "rad/s²; default none; the parameter acceleration changes it)")
     ros.add_argument("--remap", type=remap_arg, action="append", metavar="FROM:=TO",
                      help="rename a topic (rcl's remapping, e.g. commands:=/forward_velocity_"
                      "controller/commands for ros2_control; repeatable)")
@@ -67,6 +70,7 @@ def _ros2(args: argparse.Namespace) -> int:
 
     settings = NodeSettings(namespace=args.namespace, rate=args.rate,
                             fake_hardware=args.fake_hardware, follow=args.follow,
-                            frame=args.frame, state_timeout=args.state_timeout)
+                            frame=args.frame, state_timeout=args.state_timeout,
+                            acceleration=args.acceleration)
     ros_args = [a for remap in args.remap or () for a in ("-r", remap)]
     return run_node(args.source, settings, domain_id=args.domain_id, ros_args=ros_args)

@@ -2,16 +2,15 @@
 ``docs/ros2.md``): :class:`~stewart_dnn.ros2.node.StewartNode` over a
 :class:`~stewart_dnn.supervisor.Supervisor`.
 
-Importing this package imports nothing (numpy, rclpy) until a name is used: :func:`run_node` and the node's module import it
+Importing this package imports nothing (numpy, rclpy) until a name is
+used: :func:`run_node` and the node's module import it
 when they run; :class:`NodeSettings`, :class:`RigSetup` and the message readers
 (:mod:`.messages`) need none.
 """
 
 from __future__ import annotations
 
-from typing import Any
-
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from .run import run_node

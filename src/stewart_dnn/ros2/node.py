@@ -68,19 +68,18 @@ class StewartNode(Node):
         sc = rig.scenario
         self.rig, self.settings = rig, settings
         self.dt = 1.0 / float(sc.rate)
-        self.controller = sc.controller()
-        self.options = options or SupervisorOptions(state_timeout=settings.state_timeout)
-        self.supervisor = Supervisor(self.controller, options=self.options)
+        self.options = options or SupervisorOptions(state_timeout=settings.state_timeout,
+                                                    acceleration=settings.acceleration,
+                                                    period=self.dt)
+        self.supervisor = Supervisor(sc.controller(), options=self.options)
         #: the speed bound the node was started with: a parameter may lower it, never raise it
         self.eta_max = float(sc.eta)
+        #: the node's own counts (the supervisor's: ``supervisor.counts``)
         self.counts = {"malformed_target": 0, "malformed_joint_states": 0,
-                       "refused_target": 0, "refused_measurement": 0, "relaxed_ticks": 0,
                        "withheld_commands": 0, "plant_refused": 0}
         self.stats = TickStats()
         self._fresh = False  # a measurement accepted since the last tick
-        self._last_measured: float | None = None
-        self._last_reason = ""  # the last refused input's
-        self._reason = ""  # the last tick's (the supervisor's)
+        self._status, self._reason = self.supervisor.status, ""  # the last tick's
         self._tau = np.zeros(6)
         self._zero = np.zeros(6)
         self.plant = self._fake_plant() if settings.fake_hardware else None
@@ -109,12 +108,13 @@ class StewartNode(Node):
         any_number = ParameterDescriptor(dynamic_typing=True)  # 1 as well as 1.0
         self.declare_parameter("eta", float(sc.eta), _described(
             any_number, f"actuator speed bound (m/s or rad/s), at most {sc.eta:g}"))
-        self.declare_parameter("gain", float(self.controller.gain), _described(
-            any_number, f"task feedback gain K (1/s), at most the rate {sc.rate:g}"))
-        self.declare_parameter("orientation_gain", float(self.controller.orientation_gain),
+        ctrl = self.supervisor.controller
+        self.declare_parameter("gain", float(sc.gain), _described(
+            any_number, f"task feedback gain K (1/s), positive, at most the rate {sc.rate:g}"))
+        self.declare_parameter("orientation_gain", float(ctrl.orientation_gain),
                                _described(any_number, "orientation feedback gain (1/s)"))
-        a = self.options.acceleration
-        self.declare_parameter("acceleration", 0.0 if a is None else float(a), _described(
+        a = self.supervisor.acceleration
+        self.declare_parameter("acceleration", 0.0 if a is None else float(np.max(a)), _described(
             any_number, "actuator acceleration limit (m/s² or rad/s²; 0: none)"))
         self.add_on_set_parameters_callback(self._on_parameters)
 
@@ -142,6 +142,9 @@ class StewartNode(Node):
         x = float(value)
         if not (math.isfinite(x) and x >= 0.0):
             return None, f"expected a non-negative finite number, got {value!r}"
+        if x == 0.0 and name in ("eta", "gain"):
+            return None, ("0 would stop every actuator for good (eta) or never reach a "
+                          "target (gain): expected a positive number")
         if name == "eta" and x > self.eta_max:
             return None, (f"{x:g} is above the speed bound the node started with "
                           f"({self.eta_max:g}): it can be lowered at run time, not raised")
@@ -151,16 +154,15 @@ class StewartNode(Node):
         return x, ""
 
     def _apply_parameter(self, name: str, value: float) -> None:
-        for ctrl in _controllers(self.supervisor, self.controller):
-            if name == "eta":
-                for leg in range(6):
-                    ctrl.set_leg_speed(leg, value)
-            elif name == "gain":
-                ctrl.set_gain(value)
-            elif name == "orientation_gain":
-                ctrl.set_orientation_gain(value)
-        if name == "acceleration":
-            self.supervisor.set_acceleration(value if value > 0 else None)
+        sup = self.supervisor
+        if name == "eta":
+            sup.set_eta(value)
+        elif name == "gain":
+            sup.set_gain(value)
+        elif name == "orientation_gain":
+            sup.set_orientation_gain(value)
+        else:
+            sup.set_acceleration(value if value > 0 else None)
 
     # ------------------------------------------------------------------ inputs
     def _on_target(self, msg: PoseStamped) -> None:
@@ -172,8 +174,6 @@ class StewartNode(Node):
             return
         refused = self.supervisor.set_target(*target)
         if refused is not None:
-            self.counts["refused_target"] += 1
-            self._last_reason = f"target refused: {refused}"
             self.get_logger().warning(f"target_pose refused: {refused}",
                                       throttle_duration_sec=_WARN_EVERY)
 
@@ -189,22 +189,17 @@ class StewartNode(Node):
     def _measure(self, t: float, r: np.ndarray) -> None:
         refused = self.supervisor.measure(t, r)
         if refused is not None:
-            self.counts["refused_measurement"] += 1
-            self._last_reason = f"measurement refused: {refused}"
             self.get_logger().warning(f"joint_states refused: {refused}",
                                       throttle_duration_sec=_WARN_EVERY)
             return
         self._fresh = True
-        self._last_measured = t
 
     # ------------------------------------------------------------------ the tick
     def _tick(self) -> None:
         now = time.monotonic()
         self.stats.tick(now)
         out = self.supervisor.tick(now)
-        self._reason = out.reason
-        if out.tick_status == "relaxed":
-            self.counts["relaxed_ticks"] += 1
+        self._status, self._reason = out.status, out.reason
         tau = self._within_bound(out.tau)
         self.publish_command(tau)
         if self.plant is not None:
@@ -216,7 +211,7 @@ class StewartNode(Node):
     def _within_bound(self, tau: np.ndarray) -> np.ndarray:
         """``tau`` when it is finite and within the speed bound in force, else a zero
         command (counted): the last check before anything leaves the node."""
-        box = self.controller.box
+        box = self.supervisor.controller.box
         if box is None:
             box = np.full(6, self.eta_max)
         ok = bool(np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= box * (1 + _BOUND_TOL)))
@@ -237,8 +232,8 @@ class StewartNode(Node):
     def stop(self, timeout: float = 0.5) -> None:
         """A zero command published (:meth:`Supervisor.stop`) and, up to ``timeout`` s,
         acknowledged by every reliable subscriber: what the node does before it exits."""
-        out = self.supervisor.stop()
-        self.publish_command(np.zeros(6) if not np.all(out.tau == 0) else out.tau)
+        self.supervisor.stop("the node stopped")
+        self.publish_command(self._zero)
         self._commands.wait_for_all_acked(Duration(seconds=timeout))
 
     # ------------------------------------------------------------------ fake hardware
@@ -287,17 +282,17 @@ class StewartNode(Node):
     def diagnostics(self) -> dict[str, str]:
         """The values of the next ``/diagnostics`` status, by key."""
         sup = self.supervisor
-        now = time.monotonic()
-        stale = math.inf if self._last_measured is None else now - self._last_measured
+        measured = sup.measured_at
+        stale = math.inf if measured is None else time.monotonic() - measured
         p50, p99 = self.stats.periods()
-        values = {"status": sup.status, "reason": self._reason,
-                  "last_refused": self._last_reason,
+        values = {"status": self._status, "reason": self._reason,
+                  "last_refusal": sup.last_refusal,
                   "max_abs_tau_over_eta": f"{self.stats.take_max_ratio():.6g}",
                   "tick_period_p50_ms": f"{1e3 * p50:.4g}",
                   "tick_period_p99_ms": f"{1e3 * p99:.4g}",
-                  "stale_time_s": f"{stale:.4g}", "ticks": str(self.stats.ticks)}
+                  "stale_time_s": f"{stale:.4g}"}
+        values.update({k: str(v) for k, v in sup.counts.items()})
         values.update({k: str(v) for k, v in self.counts.items()})
-        values.update({f"supervisor_{k}": str(v) for k, v in sup.counts.items()})
         return values
 
     def _publish_diagnostics(self) -> None:
@@ -317,10 +312,6 @@ class StewartNode(Node):
 
 def _described(descriptor: ParameterDescriptor, text: str) -> ParameterDescriptor:
     return ParameterDescriptor(dynamic_typing=descriptor.dynamic_typing, description=text)
-
-
-def _controllers(supervisor: Supervisor, controller: Any) -> tuple[Any, ...]:
-    return tuple(getattr(supervisor, "controllers", (controller,)))
 
 
 def init_context(args: list[str] | None, domain_id: int | None) -> None:

@@ -35,7 +35,12 @@ def run_node(source: str | Path, settings: NodeSettings, domain_id: int | None =
     node = None
     executor = SingleThreadedExecutor()
     stop = threading.Event()
-    with _stopped_by_signals(lambda: (stop.set(), executor.wake())):
+
+    def stopped() -> None:
+        stop.set()
+        executor.wake()
+
+    with _stopped_by_signals(stopped):
         try:
             node = StewartNode(rig, settings)
             executor.add_node(node)

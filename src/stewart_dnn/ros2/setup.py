@@ -27,8 +27,9 @@ class NodeSettings:
     """The node's settings (``stewart-dnn ros2``'s options): the topics' namespace, the
     control rate (None: the scenario's), a plant run inside the node in place of a rig
     (``"kinematic"``, ``"mujoco"``), whether it runs the scenario's path (else it holds the
-    pose it starts at until a target arrives), the base frame's ``frame_id`` and how long
-    without a joint state is stale (s)."""
+    pose it starts at until a target arrives), the base frame's ``frame_id``, how long
+    without a joint state is stale (s) and the actuators' acceleration limit (units/s²; None:
+    none)."""
 
     namespace: str = "/stewart"
     rate: float | None = None
@@ -36,6 +37,7 @@ class NodeSettings:
     follow: bool = False
     frame: str = "base"
     state_timeout: float = 0.02
+    acceleration: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "namespace", check_namespace(self.namespace))
@@ -45,6 +47,10 @@ class NodeSettings:
         if self.fake_hardware not in (None, *FAKE_HARDWARE):
             raise ValueError(f"fake_hardware: expected one of {', '.join(FAKE_HARDWARE)}, got "
                              f"{self.fake_hardware!r}")
+        if self.acceleration is not None and not (math.isfinite(self.acceleration)
+                                                  and self.acceleration > 0):
+            raise ValueError(f"acceleration: expected a positive a_max, got "
+                             f"{self.acceleration!r}")
         if not (math.isfinite(self.state_timeout) and self.state_timeout > 0):
             raise ValueError(f"state_timeout: expected a positive time (s), got "
                              f"{self.state_timeout!r}")
