@@ -13,8 +13,20 @@ import signal
 import sys
 
 from .. import __version__
-from . import (analyze, bench, compare, compile, cue, geometry, ik, reproduce, ros2, simulate, sweep,
-               view)
+from . import (
+    analyze,
+    bench,
+    compare,
+    compile,
+    cue,
+    geometry,
+    ik,
+    reproduce,
+    ros2,
+    simulate,
+    sweep,
+    view,
+)
 from .common import Parser
 
 __all__ = ["build_parser", "main"]
