@@ -83,6 +83,7 @@ class StewartNode(Node):
         self._tau = np.zeros(6)
         self._zero = np.zeros(6)
         self.plant = self._fake_plant() if settings.fake_hardware else None
+        self._plant_t: float | None = None  # the fake plant's last step (monotonic s)
         self._declare_parameters(sc)
         reliable = QoSProfile(depth=10)
         self._commands = self.create_publisher(Float64MultiArray, "commands", reliable)
@@ -245,10 +246,24 @@ class StewartNode(Node):
         return make_plant(self.settings.fake_hardware or "kinematic", sc.geometry, sc.initial_pose,
                           **options)
 
+    def _held_for(self, now: float) -> float:
+        """How long the last command was held (s): the time since the last tick, at most two
+        periods (a rig moves for as long as a command is held, not for the nominal period:
+        else the jump test would see a late timer's catch-up ticks as glitches); a whole
+        number of physics timesteps, at least one, for MuJoCo."""
+        last, self._plant_t = self._plant_t, now
+        held = self.dt if last is None else min(now - last, 2.0 * self.dt)
+        step = getattr(self.plant, "timestep", None)
+        if step is not None:
+            held = max(1, round(held / step)) * step
+        return held
+
     def _step_plant(self, tau: np.ndarray, now: float) -> None:
         assert self.plant is not None
+        held = self._held_for(now)
         try:
-            self.plant.apply(tau, self.dt)
+            if held > 0.0:
+                self.plant.apply(tau, held)
         except StewartDnnError as exc:  # e.g. a leg at the end of its stroke: it stays put
             self.counts["plant_refused"] += 1
             self.get_logger().warning(f"the fake plant refused the command: {exc}",
