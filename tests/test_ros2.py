@@ -344,7 +344,18 @@ def test_parameters_change_while_it_runs_and_bad_ones_are_refused(node):
     assert get_parameter(ros, ns, "eta") == 0.1  # as it was
     assert all(res.successful for res in set_parameters(ros, ns, eta=ETA, gain=30.0))
     assert get_parameter(ros, ns, "gain") == 30.0
+    a_max = 5.0  # m/s²: a ramp of 0.025 m/s per tick at 200 Hz
+    (ok,) = set_parameters(ros, ns, acceleration=a_max)
+    assert ok.successful, ok.reason
+    n = len(rig.commands)
     rig.reach(p0())
+    ramped = rig.commands[n + 1:]
+    steps = [np.max(np.abs(b - a)) for a, b in zip(ramped, ramped[1:], strict=False)
+             if np.any(a) and np.any(b)]  # (a stale tick's zero is a stop, not a ramp)
+    assert max(steps) <= a_max / RATE * (1 + 1e-6)
+    assert max(steps) > 0.5 * a_max / RATE  # the ramp was what bounded it
+    (ok,) = set_parameters(ros, ns, acceleration=0.0)
+    assert ok.successful, ok.reason
     assert rig.within_bound()
 
 
