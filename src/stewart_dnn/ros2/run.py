@@ -11,7 +11,7 @@ from typing import Any
 
 from .setup import NodeSettings, RigSetup
 
-__all__ = ["run_node", "spin"]
+__all__ = ["run_node", "spin", "new_executor"]
 
 # An executor's wait is given a timeout: spun with none (``Executor.spin()``), a node here was
 # never discovered by another process (its DDS participant stayed silent), at any tick rate.
@@ -27,13 +27,12 @@ def run_node(source: str | Path, settings: NodeSettings, domain_id: int | None =
     environment's ``ROS_DOMAIN_ID``)."""
     rig = RigSetup.of(source, settings)  # every setting checked before rclpy starts
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
 
     from .node import StewartNode, init_context
 
     init_context(["--ros-args", *ros_args] if ros_args else None, domain_id)
     node = None
-    executor = SingleThreadedExecutor()
+    executor = new_executor()
     stop = threading.Event()
 
     def stopped() -> None:
@@ -46,7 +45,7 @@ def run_node(source: str | Path, settings: NodeSettings, domain_id: int | None =
             executor.add_node(node)
             node.get_logger().info(f"running {rig.scenario.name} at {rig.scenario.rate:g} Hz "
                                    f"in {settings.namespace}")
-            spin(executor, stop)
+            spin(executor, stop, rclpy.get_default_context())
         finally:
             if node is not None:
                 node.stop()
@@ -57,10 +56,23 @@ def run_node(source: str | Path, settings: NodeSettings, domain_id: int | None =
     return 0
 
 
-def spin(executor: Any, stop: threading.Event) -> None:
-    """``executor`` spun until ``stop`` is set or its context shuts down, each wait at most
+def new_executor() -> Any:
+    """rclpy's events executor where it has one (its wait and dispatch in C++: a 1 kHz timer
+    keeps its period there, where the single-threaded executor's Python wait set, rebuilt
+    every spin, falls behind), else the single-threaded executor. Either runs every callback
+    in the thread that spins it."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor()
+    return EventsExecutor()
+
+
+def spin(executor: Any, stop: threading.Event, context: Any) -> None:
+    """``executor`` spun until ``stop`` is set or ``context`` shuts down, each wait at most
     ``_WAIT_S``."""
-    context = executor.context
     while context.ok() and not stop.is_set():
         executor.spin_once(timeout_sec=_WAIT_S)
 
