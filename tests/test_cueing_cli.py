@@ -62,7 +62,7 @@ def test_the_cue_command_tracks_a_udp_stream_within_the_bound():
     assert rep["cue"]["f_rms"] >= 0 and "false_cues" in rep["cue"]
 
 
-def test_the_udp_cue_is_bounded_before_it_starts_and_hears_ctrl_c():
+def test_the_udp_cue_is_bounded_before_it_starts_and_hears_ctrl_c(capsys):
     from stewart_dnn import cli
 
     for argv, what in ((["udp://127.0.0.1:9"], "--seconds"),
@@ -70,9 +70,9 @@ def test_the_udp_cue_is_bounded_before_it_starts_and_hears_ctrl_c():
                        (["udp://127.0.0.1:70000", "--seconds", "1"], "udp://HOST:PORT"),
                        (["udp://127.0.0.1:9", "--seconds", "1", "--plant", "mujoco"],
                         "--plant")):
-        proc = _cue(*argv)
-        _, err = proc.communicate(timeout=60)
-        assert proc.returncode == 2 and what in err, err
+        assert cli.main(["cue", *argv]) == 2  # refused before any socket is opened
+        err = capsys.readouterr().err
+        assert what in err, err
     assert cli.main(["cue", "udp://127.0.0.1:9", "--seconds", "601"]) == 2
     with pytest.raises(SystemExit):  # argparse: not a positive number
         cli.main(["cue", "udp://127.0.0.1:9", "--seconds", "-1"])

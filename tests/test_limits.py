@@ -387,9 +387,9 @@ def test_the_certificate_reads_the_acceleration_rows_as_this_ticks_box():
 
     a, dt = 20.0, 1e-3
     ctrl, _, _ = _step_run([LegSpeedLimit(0.25), ActuatorAccelerationLimit(a, dt)], n=1)
-    view = ctrl.packed.segment
-    J, A2, alpha = view("J"), view("A2"), view("alpha")
-    B, b, rowleg = view("B"), view("b").copy(), view("rowleg")
+    # writable copies, all alike: each mix of read-only views would compile the kernel anew
+    J, A2, alpha, B, b, rowleg = (ctrl.packed.segment(k).copy()
+                                  for k in ("J", "A2", "alpha", "B", "b", "rowleg"))
     # the first tick's box is ±a dt: the step target's α (gain × 0.054 m) is out of it
     assert K.box_task_certificate(J, A2, alpha, B, b, rowleg) == K.CERT_INFEASIBLE
     assert ctrl.last_status == "relaxed"

@@ -216,9 +216,12 @@ def test_any_layout_and_dtype_is_converted_without_a_compile():
     cols = np.zeros((3, 2))
     cols[:, 0] = p
     R32 = R.astype(np.float32)
+    p_ro, R_ro = p.copy(), R.copy()  # read-only, as a Pose's arrays are
+    p_ro.flags.writeable = R_ro.flags.writeable = False
     for i, (pp, RR, RC) in enumerate([(p, np.asfortranarray(R), R), (p, wide[:, ::2], R),
                                       (cols[:, 0], R, R), (p, R32, R32.astype(np.float64)),
-                                      (p.astype(np.float32), R, R), (list(p), R.tolist(), R)]):
+                                      (p.astype(np.float32), R, R), (list(p), R.tolist(), R),
+                                      (p_ro, R, R), (p, R_ro, R), (p_ro, R_ro, R)]):
         t = (i + 1) * 1e-3
         tau = c.step_arrays(t, pp, RR).copy()
         pc = np.array(pp, dtype=np.float32).astype(np.float64) if i == 4 else p

@@ -146,6 +146,23 @@ def _scenarios(*names: str) -> Callable[[], None]:
     return run
 
 
+def _analysis() -> None:
+    """What ``stewart-dnn analyze`` and ``workspace`` compute at their defaults, on a
+    prismatic and a rotary rig (the batched kernels of :mod:`stewart_dnn.analysis`)."""
+    from .analysis import default_box, indices, reachability, speed_capability, workspace_grid
+    from .geometry import Geometry
+    from .pose import Pose
+
+    for g in (Geometry.paper(), Geometry.hobby()):
+        pose = Pose.from_euler([0.0, 0.0, 0.0], position=g.home().position, degrees=True)
+        P, R = pose.position[None], pose.rotation[None]
+        indices(g, P, R, length=1.0)
+        speed_capability(g, P, R, eta=g.default_speed)
+        reachability(g, P, R)
+        workspace_grid(g, default_box(g), 3, Pose.from_euler([0.0, 0.0, 0.0]).rotation,
+                       index="condition", eta=g.default_speed, offset=None, length=1.0)
+
+
 STAGES: tuple[Stage, ...] = (
     Stage("inverse kinematics", ("jacobian_lengths", "leg_vectors"), _kinematics(False)),
     Stage("forward kinematics", ("forward_kinematics_into",), _kinematics(True)),
@@ -163,6 +180,7 @@ STAGES: tuple[Stage, ...] = (
           _scenarios("motion_seat", "pointing")),
     Stage("rotary rigs", ("rotary_angles_into", "rotary_jacobian_into"),
           _scenarios("rotary", "rotary_seat")),
+    Stage("analysis", ("speed_capability_batch", "workspace_batch"), _analysis),
 )
 
 

@@ -73,7 +73,8 @@ def _compile(args: argparse.Namespace) -> int:
 # The stages of stewart_dnn.warmup that each command compiles on first use, for the notice.
 STAGES_OF = {
     "ik": ("inverse kinematics",), "fk": ("forward kinematics",),
-    "analyze": ("inverse kinematics",), "workspace": ("inverse kinematics",),
+    "analyze": ("inverse kinematics", "analysis"), "workspace": ("inverse kinematics",
+                                                                 "analysis"),
     "simulate": ("controller tick (network)", "kinematic plant", "sampled run"),
     "reproduce": ("controller tick (network)", "controller tick (exact, pinv)",
                   "kinematic plant", "sampled run", "continuous run"),

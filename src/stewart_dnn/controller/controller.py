@@ -171,6 +171,7 @@ class Controller:
             self._solve = K.neural_solve_packed if neural else K.solve_packed
         self._fast = prog.fast
         self._tau = self._v["tau"]
+        self._in_position, self._in_rotation = np.empty(3), np.empty((3, 3))
         # constants of the Tick built from the buffer (read once here, not per tick)
         self._m, self._state_size = prog.m, prog.state_size
         self._cond_on = options.safety.cond_threshold > 0
@@ -460,12 +461,16 @@ class Controller:
         """
         # (the checks are ordered cheapest first: this is the per-tick path; an array of
         # another dtype or layout would compile the tick once more)
+        # A read-only array (a Pose's) is another type to numba: it is copied into the
+        # controller's own input buffer, so that one compiled tick serves every caller.
         if not (type(position) is np.ndarray and position.dtype is _F64
-                and position.shape == (3,) and position.flags.c_contiguous):
-            position = _as_array(position, (3,), "position")
+                and position.shape == (3,) and position.flags.c_contiguous
+                and position.flags.writeable):
+            position = _as_input(position, (3,), "position", self._in_position)
         if not (type(rotation) is np.ndarray and rotation.dtype is _F64
-                and rotation.shape == (3, 3) and rotation.flags.c_contiguous):
-            rotation = _as_array(rotation, (3, 3), "rotation")
+                and rotation.shape == (3, 3) and rotation.flags.c_contiguous
+                and rotation.flags.writeable):
+            rotation = _as_input(rotation, (3, 3), "rotation", self._in_rotation)
         if not (type(t) is float and t - t == 0.0):  # a finite float: one compiled signature
             t = _as_time(t)  # NaN and inf are the tick's to refuse
         path = self._program.path
@@ -664,6 +669,18 @@ def _as_time(t: Any) -> float:
         except (TypeError, ValueError, OverflowError):  # 10**400: no float
             pass
     raise ValueError(f"t: expected a time (s), got {t!r}")
+
+
+def _as_input(value: object, shape: tuple[int, ...], key: str, buffer: np.ndarray
+              ) -> np.ndarray:
+    """``value`` as a writable C-contiguous float64 array of ``shape``: itself when it is one
+    already, else converted (:func:`_as_array`) and, when read-only, copied into
+    ``buffer``."""
+    arr = _as_array(value, shape, key)
+    if arr.flags.writeable:
+        return arr
+    buffer[...] = arr
+    return buffer
 
 
 def _as_array(value: object, shape: tuple[int, ...], key: str) -> np.ndarray:
