@@ -123,7 +123,7 @@ def test_simulate_of_task_stacks_and_rotary_rigs_compiles_nothing_after_compile(
     names = ("motion_seat", "pointing", "rotary", "rotary_seat", "solve")
     assert _new_after_compile("all", *names) == {n: [] for n in names}
     # the stages before "task stacks" leave the task stack's own kernels to the first run
-    before = len([s for s in STAGES if s.name not in ("task stacks", "rotary rigs")])
+    before = [s.name for s in STAGES].index("task stacks")
     assert "tasks.task_rows_into" in _new_after_compile(str(before), "motion_seat")["motion_seat"]
     # and the stages before "solvers from Python" leave solve()'s kernels to the first call
     before = [s.name for s in STAGES].index("solvers from Python")
