@@ -210,14 +210,16 @@ def test_any_layout_and_dtype_is_converted_without_a_compile():
     c.step_arrays(0.0, p, R)  # compiled (or loaded) for C float64
     ref = _ctrl()
     ref.step_arrays(0.0, p, R)
+    p_ro, R_ro = p.copy(), R.copy()  # read-only, as a Pose's arrays are
+    p_ro.flags.writeable = R_ro.flags.writeable = False
+    c.step_arrays(0.0005, p_ro, R_ro)  # both read-only: the other compiled tick (loaded)
+    ref.step_arrays(0.0005, p_ro, R_ro)
     before = len(K.controller_tick_packed.signatures)
     wide = np.zeros((3, 6))
     wide[:, ::2] = R
     cols = np.zeros((3, 2))
     cols[:, 0] = p
     R32 = R.astype(np.float32)
-    p_ro, R_ro = p.copy(), R.copy()  # read-only, as a Pose's arrays are
-    p_ro.flags.writeable = R_ro.flags.writeable = False
     for i, (pp, RR, RC) in enumerate([(p, np.asfortranarray(R), R), (p, wide[:, ::2], R),
                                       (cols[:, 0], R, R), (p, R32, R32.astype(np.float64)),
                                       (p.astype(np.float32), R, R), (list(p), R.tolist(), R),

@@ -64,12 +64,16 @@ def _controller(solver: str) -> Callable[[], None]:
         from .controller import Controller
         from .geometry import Geometry
         from .limits import LegSpeedLimit
+        from .pose import Pose
         from .trajectories import Circle
 
         c = Controller(Geometry.paper(), Circle([-0.04, 0.06, 1.05], 0.08, 45, 2.0),
                        [LegSpeedLimit(0.25)], solver=solver, gain=50.0)
         for t in (0.0, 0.001):
             c.step_arrays(t, np.array([0.04, 0.06, 1.05]), np.eye(3))
+        # a Pose's arrays are read-only, another type to numba: the tick compiled for them
+        # too (Controller.step, and step_arrays from a plant's pose)
+        c.step(0.002, Pose(np.array([0.04, 0.06, 1.05]), np.eye(3)))
     return run
 
 

@@ -461,16 +461,18 @@ class Controller:
         """
         # (the checks are ordered cheapest first: this is the per-tick path; an array of
         # another dtype or layout would compile the tick once more)
-        # A read-only array (a Pose's) is another type to numba: it is copied into the
-        # controller's own input buffer, so that one compiled tick serves every caller.
         if not (type(position) is np.ndarray and position.dtype is _F64
-                and position.shape == (3,) and position.flags.c_contiguous
-                and position.flags.writeable):
-            position = _as_input(position, (3,), "position", self._in_position)
+                and position.shape == (3,) and position.flags.c_contiguous):
+            position = _as_array(position, (3,), "position")
         if not (type(rotation) is np.ndarray and rotation.dtype is _F64
-                and rotation.shape == (3, 3) and rotation.flags.c_contiguous
-                and rotation.flags.writeable):
-            rotation = _as_input(rotation, (3, 3), "rotation", self._in_rotation)
+                and rotation.shape == (3, 3) and rotation.flags.c_contiguous):
+            rotation = _as_array(rotation, (3, 3), "rotation")
+        # read-only arrays (a Pose's) are another type to numba: the tick is compiled for
+        # both arrays read-only (`stewart-dnn compile` does it) or both writable; a mix
+        # is made writable in the controller's own buffers rather than compiled a third time
+        if position.flags.writeable is not rotation.flags.writeable:
+            position, rotation = _writable(position, self._in_position), \
+                _writable(rotation, self._in_rotation)
         if not (type(t) is float and t - t == 0.0):  # a finite float: one compiled signature
             t = _as_time(t)  # NaN and inf are the tick's to refuse
         path = self._program.path
@@ -671,15 +673,11 @@ def _as_time(t: Any) -> float:
     raise ValueError(f"t: expected a time (s), got {t!r}")
 
 
-def _as_input(value: object, shape: tuple[int, ...], key: str, buffer: np.ndarray
-              ) -> np.ndarray:
-    """``value`` as a writable C-contiguous float64 array of ``shape``: itself when it is one
-    already, else converted (:func:`_as_array`) and, when read-only, copied into
-    ``buffer``."""
-    arr = _as_array(value, shape, key)
-    if arr.flags.writeable:
-        return arr
-    buffer[...] = arr
+def _writable(a: np.ndarray, buffer: np.ndarray) -> np.ndarray:
+    """``a`` itself when writable, else ``a`` copied into ``buffer`` (of its shape)."""
+    if a.flags.writeable:
+        return a
+    buffer[...] = a
     return buffer
 
 
