@@ -140,6 +140,7 @@ from .layout import (  # noqa: F401
     GUARD_STATE,
     GUARD_TIME,
     I_MAX_ITER,
+    I_PREVIOUS,
     I_SIZE,
     I_SOLVER,
     IW_IOPT,

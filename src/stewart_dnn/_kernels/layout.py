@@ -82,8 +82,9 @@ GUARD_STATE = 7
 # (F_SIGMA: the penalty networks' σ, Kennedy–Chua's gain s; I_SOLVER: a SOLVER_* kind)
 F_GAIN, F_TOL, F_RHO, F_COND, F_ORIENT, F_REACH, F_ORTHO_TOL, F_SIGMA = 0, 1, 2, 3, 4, 5, 6, 7
 F_SIZE = 8
-I_MAX_ITER, I_CHECK, I_POLISH, I_DETECT, I_PROBE, I_SOLVER = 0, 1, 2, 3, 4, 5
-I_SIZE = 6
+# (I_PREVIOUS: 1 when some limit's bounds move with the previous command, the P segment)
+I_MAX_ITER, I_CHECK, I_POLISH, I_DETECT, I_PROBE, I_SOLVER, I_PREVIOUS = 0, 1, 2, 3, 4, 5, 6
+I_SIZE = 7
 
 # Which network the compiled tick runs (iopt[I_SOLVER]): the paper's dual network (eq 33,
 # :func:`network_solve`), or one of the neural solvers of ``docs/neural-solvers.md``

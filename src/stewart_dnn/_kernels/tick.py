@@ -32,6 +32,7 @@ from .layout import (
     I_DETECT,
     I_MAX_ITER,
     I_POLISH,
+    I_PREVIOUS,
     I_PROBE,
     I_SIZE,
     I_SOLVER,
@@ -676,7 +677,7 @@ def assemble_packed(ws, iw, p, R, pd, vd):
                            _mat(segment(ws, iw, SEG_A2), 3, 6), segment(ws, iw, SEG_ALPHA))
     b = segment(ws, iw, SEG_BOUND)
     affine_limits_into(segment(ws, iw, SEG_B0), _mat(segment(ws, iw, SEG_S), k, 6), r, b)
-    # the tau segment still holds the previous tick's command (zero after a safe stop)
-    previous_command_into(_mat(segment(ws, iw, SEG_P), k, 6), segment(ws, iw, SEG_TAU), b)
+    if iw[IW_IOPT + I_PREVIOUS]:  # the tau segment still holds the previous command
+        previous_command_into(_mat(segment(ws, iw, SEG_P), k, 6), segment(ws, iw, SEG_TAU), b)
     preferred_rate_into(R, _mat(segment(ws, iw, SEG_RREF), 3, 3), fopt[F_ORIENT],
                         segment(ws, iw, SEG_POSE_RATE_REF), segment(ws, iw, SEG_WORK))

@@ -251,6 +251,7 @@ def build_program(geometry: Geometry, stack: list[Task], shorthand: Trajectory |
     sigma = float(entry.defaults.get("sigma", 0.0))
     _write_options(views, options, kind, gain, options.network.tol * geometry.length_unit,
                    reach_bound(geometry), sigma)
+    views["iopt"][L.I_PREVIOUS] = P is not None
     views["Rref"][:] = np.eye(3) if options.orientation.reference is None or \
         options.orientation.gain <= 0 else options.orientation.reference
     path = None
