@@ -377,6 +377,27 @@ def test_sigint_sends_a_zero_command_and_exits_cleanly_and_mujoco_reaches_a_targ
     assert rig.commands and np.all(rig.commands[-1] == 0.0)
 
 
+def test_follow_runs_the_scenarios_path_from_wherever_the_rig_is(ros, domain):
+    ns = f"/f{os.getpid()}"
+    proc = start_node(domain, ns, "--fake-hardware", "kinematic", "--follow")
+    rig = Rig(ros, ns)
+    rig.paused = True  # the node's own plant: its joint states
+    circle = SCENARIO.trajectory
+    try:
+        wait_for("a pose published", lambda: rig.poses or proc.poll() is not None)
+        # on the circle (a point of it, wherever: the node's clock is its own) and moving
+        wait_for("the rig on the circle", lambda: len(rig.poses) > 40 and all(
+            abs(np.linalg.norm(q - circle.center) - circle.radius) < 2e-3
+            for q in rig.poses[-20:]))
+        seen = np.array(rig.poses[-20:])
+        wait_for("the rig moving along it", lambda: np.linalg.norm(
+            rig.poses[-1] - seen[0]) > 0.25 * circle.radius)
+        assert rig.within_bound()
+    finally:
+        code, err = stop_node(proc)
+    assert code == 0 and "Traceback" not in err, err
+
+
 # ---------------------------------------------------------------------- without ROS
 def test_ros2_help_imports_no_rclpy_and_no_numpy():
     code = ("import contextlib, io, runpy, sys\n"
