@@ -6,7 +6,7 @@ from stewart_dnn import Geometry
 from stewart_dnn.limits import LegSpeedLimit, LinearLimit
 from stewart_dnn.qp import RedundancyQP
 from stewart_dnn.solvers import minimum_speed_bound, solve
-from stewart_dnn.tasks import HeightTask, LinearTask, OrientationTask, PositionTask
+from stewart_dnn.tasks import HeightTask, LinearTask, OrientationTask, PositionTask, Task
 
 from .conftest import random_pose_near
 
@@ -58,3 +58,17 @@ def random_instance(seed, weights=True, extra_limit=False):
     if extra_limit:
         limits.append(LinearLimit(rng.normal(size=(1, 6)), [eta * 3]))
     return RedundancyQP.build(g, pose, tasks, limits, L1, L2), eta
+
+
+class PythonRows(Task):
+    """A built-in task's own rows, as a user's Python task: the controller's Python path
+    (asked for its rows at a time, never by pose alone)."""
+
+    def __init__(self, task):
+        self.task = task
+
+    def matrices(self, pose):
+        raise AssertionError("a task on a path is asked for its rows at a time")
+
+    def rows_at(self, t, pose):
+        return self.task.rows_at(t, pose)

@@ -298,17 +298,9 @@ def test_the_compiled_tick_follows_the_same_reference_as_the_python_path(method)
     from stewart_dnn import Controller, Geometry
     from stewart_dnn.limits import LegSpeedLimit
     from stewart_dnn.plants import KinematicPlant
-    from stewart_dnn.tasks import PoseTask, Task
+    from stewart_dnn.tasks import PoseTask
 
-    class Rows(Task):  # the built-in task's own rows through the Python path
-        def __init__(self, task):
-            self.task = task
-
-        def matrices(self, pose):
-            raise AssertionError("a task on a path is asked for its rows at a time")
-
-        def rows_at(self, t, pose):
-            return self.task.rows_at(t, pose)
+    from .instances import PythonRows as Rows  # the built-in task's rows, the Python path
 
     g = Geometry.paper()
     t = np.linspace(0.0, 0.06, 7)  # a 10 mm heave step at 30 ms, crossed by the ticks

@@ -369,15 +369,7 @@ def test_the_shorthand_is_a_position_task_on_its_trajectory_bit_for_bit():
 
 
 def test_compiled_stack_equals_the_same_rows_through_the_python_path():
-    class Rows(Task):  # the built-in task's own rows, but a Python task: the Python path
-        def __init__(self, task):
-            self.task = task
-
-        def matrices(self, pose):
-            raise AssertionError("a task on a path is asked for its rows at a time")
-
-        def rows_at(self, t, pose):
-            return self.task.rows_at(t, pose)
+    from .instances import PythonRows as Rows  # the built-in task's rows, the Python path
 
     sc = _circle(0.05)
     task = _path_tasks()["pointing"]

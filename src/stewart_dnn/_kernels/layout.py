@@ -296,7 +296,11 @@ ACC_FAILED = 22
 ACC_ORIENT_MAX, ACC_ORIENT_AFTER, ACC_AXIS_MAX, ACC_AXIS_AFTER = 24, 25, 26, 27
 ACC_INACCURATE = 28  # TICK_INACCURATE ticks
 ACC_STATE_RESETS = 29  # ticks whose warm state was reset as implausible (O_RESET)
-ACC_SIZE = 30
+# a loop call's scratch (a task's error, the origin, its angles and their work), zeroed at
+# each call: here rather than allocated, so that a run of many calls allocates nothing
+ACC_SCRATCH = 30
+ACC_SCRATCH_SIZE = 20
+ACC_SIZE = ACC_SCRATCH + ACC_SCRATCH_SIZE
 # The metrics' windows (s): errors after the transient, and after settling (metrics.py).
 TRANSIENT_S = 0.1
 SETTLE_S = 0.3

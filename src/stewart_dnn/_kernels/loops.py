@@ -30,6 +30,8 @@ from .layout import (
     ACC_ORIENT_AFTER,
     ACC_ORIENT_MAX,
     ACC_RELAXED,
+    ACC_SCRATCH,
+    ACC_SCRATCH_SIZE,
     ACC_SINGULAR,
     ACC_STATE_RESETS,
     ACC_TASK_MAX,
@@ -159,10 +161,13 @@ def _run_ticks(tick, ctrl, iw, plant, faults, dt, traj, i0, n_total, rec, acc, r
     pd = pin[PIN_PD:PIN_PD + 3]
     # a task program's error is its first point task's, p_d − (p + R e'): accumulated as
     # (err, 0) in place of (p_d, p) (the same arithmetic: err − 0 = err)
-    task_err = np.zeros(3)
-    origin = np.zeros(3)
-    angles = np.zeros(2)  # its orientation and axis errors (task_angle_errors_into)
-    angle_work = np.zeros(12)
+    scratch = acc[ACC_SCRATCH:ACC_SCRATCH + ACC_SCRATCH_SIZE]
+    for q in range(ACC_SCRATCH_SIZE):
+        scratch[q] = 0.0
+    task_err = scratch[0:3]
+    origin = scratch[3:6]
+    angles = scratch[6:8]  # its orientation and axis errors (task_angle_errors_into)
+    angle_work = scratch[8:20]
     R = _mat(pose[POSE_R:POSE_R + 9], 3, 3)
     nt = traj.shape[0]
     for j in range(nt):
