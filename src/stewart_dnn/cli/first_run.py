@@ -3,9 +3,9 @@
 Compiling the kernels a ``simulate`` needs costs about a minute of CPU once per machine;
 executing them as Python (numba's ``NUMBA_DISABLE_JIT``) costs a few milliseconds a tick and
 performs the same floating-point operations in the same order, so the answer is the same bit
-for bit (``tests/test_first_run.py`` compares the series of every shipped scenario). On a
-cold cache ``simulate`` runs itself again in a child process with the kernels as Python; the
-child, once it has read the scenario, answers a run of at most
+for bit (``tests/test_first_run.py`` compares the series of every shipped scenario but
+``cue_car``). On a cold cache ``simulate`` runs itself again in a child process with the
+kernels as Python; the child, once it has read the scenario, answers a run of at most
 :data:`INTERPRETED_MAX_TICKS` ticks itself while ``stewart-dnn compile`` builds the kernels
 in the background (at the lowest priority) for the runs after it, and hands a longer run
 back to its parent, which compiles first, as before.
