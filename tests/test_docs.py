@@ -39,7 +39,7 @@ def test_three_solvers_example_output_is_in_the_docs():
 def test_readme_is_a_front_door():
     readme = (ROOT / "README.md").read_text()
     assert len(readme.encode()) <= 10_000
-    for command in ('python -m pip install -e . && stewart-dnn reproduce',
+    for command in ('python -m pip install --no-compile -e . && stewart-dnn reproduce',
                     'python -m pip install -e ".[test]" && python -m pytest'):
         assert command in readme
     # every page of docs/ is on the map, and every link of the map leads to a file
