@@ -114,5 +114,28 @@ def test_the_parent_returns_the_childs_code_or_runs_a_handed_back_run(monkeypatc
     assert got == (None if code == 75 else code)
 
 
+def test_a_signal_to_the_parent_alone_reaches_the_child(monkeypatch):
+    sent = []
+
+    class _Child:
+        calls = 0
+
+        def wait(self, timeout=None):
+            _Child.calls += 1
+            if _Child.calls == 1:
+                raise KeyboardInterrupt  # a SIGTERM (or SIGINT by pid) to the parent
+            if timeout is not None and not sent:
+                raise subprocess.TimeoutExpired("stewart-dnn", timeout)
+            return 130
+
+        def send_signal(self, sig):
+            sent.append(sig)
+
+    import signal
+
+    assert first_run._wait(_Child()) == 130
+    assert sent == [signal.SIGINT]
+
+
 def _no_child(*a, **kw):
     raise AssertionError("a child process was started on a warm cache")

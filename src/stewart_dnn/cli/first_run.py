@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 import shlex
+import signal
 import subprocess
 import sys
 from collections.abc import Sequence
@@ -68,13 +69,24 @@ def try_interpreted(command_line: str, stages: Sequence[str]) -> int | None:
     argv = shlex.split(command_line)[1:]
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1", _CHILD_ENV: mode}
     child = subprocess.Popen([sys.executable, "-m", "stewart_dnn", *argv], env=env)
+    code = _wait(child)
+    return None if code == _COMPILE_FIRST else code
+
+
+def _wait(child: subprocess.Popen) -> int:
+    """The child's exit code. A Ctrl-C at the terminal reaches the child too (one process
+    group): wait for it to keep its run and exit. A signal sent to this process alone (a
+    SIGTERM, a SIGINT by pid) is passed on when the child has not ended a second later."""
     while True:
         try:
-            code = child.wait()
-            break
-        except KeyboardInterrupt:  # the child heard it too: wait for it to save and exit
-            continue
-    return None if code == _COMPILE_FIRST else code
+            return child.wait()
+        except KeyboardInterrupt:
+            try:
+                return child.wait(timeout=1.0)
+            except subprocess.TimeoutExpired:
+                child.send_signal(signal.SIGINT)
+            except KeyboardInterrupt:
+                continue
 
 
 def child_goes_ahead(ticks: float, stages: Sequence[str]) -> int | None:
