@@ -1,3 +1,5 @@
+import signal
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, settings
@@ -11,6 +13,12 @@ from stewart_dnn.pose import so3_exp
 settings.register_profile("stewart-dnn", deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("stewart-dnn")
+
+# A suite started in the background by a non-interactive shell (`.ci/run &`) inherits SIGINT
+# ignored, and so would every command the tests start and then interrupt with SIGINT (a
+# Ctrl-C): they are to hear it, as from a terminal.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture
