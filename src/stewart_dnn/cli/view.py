@@ -20,16 +20,21 @@ def host_arg(text: str) -> str:
         raise argparse.ArgumentTypeError(str(exc).removeprefix(": ")) from None
 
 
+def _serve_options(parser: Any) -> None:
+    """``--port`` and ``--host``, as ``view`` and ``live`` both serve a page."""
+    parser.add_argument("--port", type=count(0, 65535), default=8080,
+                        help="port of the page (default 8080; 0: a free one)")
+    parser.add_argument("--host", type=host_arg, default="127.0.0.1",
+                        help="address to serve on (default 127.0.0.1: this machine only; "
+                        "another one, e.g. 0.0.0.0 for every one: with a warning)")
+
+
 def add_parsers(sub: Any) -> None:
     viw = sub.add_parser("view", help="a saved run (simulate --out DIR) in the browser: 3-D, "
                          "time slider, error / leg speed / status plots (the 'view' extra)")
     viw.add_argument("run_dir", type=path_arg, metavar="RUN_DIR",
                      help="a directory written by --out")
-    viw.add_argument("--port", type=count(0, 65535), default=8080,
-                     help="port of the page (default 8080; 0: a free one)")
-    viw.add_argument("--host", type=host_arg, default="127.0.0.1",
-                     help="address to serve on (default 127.0.0.1: this machine only; another "
-                         "one, e.g. 0.0.0.0 for every one: with a warning)")
+    _serve_options(viw)
     viw.set_defaults(func=_view)
 
     liv = sub.add_parser("live", help="the controller running live, steered from the browser: "
@@ -38,11 +43,7 @@ def add_parsers(sub: Any) -> None:
                      "path/to/scenario.toml")
     liv.add_argument("--plant", choices=["kinematic", "mujoco"], default="kinematic",
                      help="what the commands drive (default kinematic: ideal legs)")
-    liv.add_argument("--port", type=count(0, 65535), default=8080,
-                     help="port of the page (default 8080; 0: a free one)")
-    liv.add_argument("--host", type=host_arg, default="127.0.0.1",
-                     help="address to serve on (default 127.0.0.1: this machine only; another "
-                         "one, e.g. 0.0.0.0 for every one: with a warning)")
+    _serve_options(liv)
     liv.add_argument("--priority", choices=["auto", "realtime", "high", "normal"],
                      default="auto",
                      help="scheduling priority of the loop's own process (default auto: "
