@@ -9,6 +9,7 @@ hang into a failure: nothing here asserts a time.
 
 from __future__ import annotations
 
+import ast
 import math
 import os
 import random
@@ -68,10 +69,11 @@ def wait_for(what: str, condition, deadline: float = DEADLINE, again=None) -> No
         time.sleep(0.01)
 
 
-def start_node(domain: int, namespace: str, *extra: str) -> subprocess.Popen:
+def start_node(domain: int, namespace: str, *extra: str, command: tuple[str, ...] = (
+        "ros2", "circle")) -> subprocess.Popen:
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    cmd = [sys.executable, "-m", "stewart_dnn", "ros2", "circle", "--namespace", namespace,
-           "--rate", str(RATE), "--domain-id", str(domain), *extra]
+    cmd = [sys.executable, "-m", "stewart_dnn", *command, "--namespace", namespace,
+           "--rate", f"{RATE:g}", "--domain-id", str(domain), *extra]
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
 
@@ -135,6 +137,7 @@ class Rig:
         self.r = actuator_coordinates(SCENARIO.geometry, SCENARIO.initial_pose)
         self.commands: list[np.ndarray] = []
         self.poses: list[np.ndarray] = []
+        self.rotations: list[np.ndarray] = []
         self.paused = False
         self._last: float | None = None
         self._tau = np.zeros(6)
@@ -156,7 +159,8 @@ class Rig:
             self.publish(self.r)
 
     def _on_pose(self, msg: PoseStamped) -> None:
-        p = msg.pose.position
+        p, o = msg.pose.position, msg.pose.orientation
+        self.rotations.append(rotation_of(np.array([o.x, o.y, o.z, o.w])))
         self.poses.append(np.array([p.x, p.y, p.z]))
 
     def publish(self, r: np.ndarray, names: tuple[str, ...] = LEG_NAMES) -> None:
@@ -398,10 +402,89 @@ def test_follow_runs_the_scenarios_path_from_wherever_the_rig_is(ros, domain):
     assert code == 0 and "Traceback" not in err, err
 
 
+def pitch_deg(R: np.ndarray) -> np.ndarray:
+    """The platform's tilt about the base's y axis (°), of one rotation or (n, 3, 3)."""
+    R = np.asarray(R)
+    return np.degrees(np.arctan2(R[..., 0, 2], R[..., 2, 2]))
+
+
+CUE_LAUNCH = (2.0, 6.0)  # s of the car log: its launch (3 m/s² from 2 s: make_cue_logs.py)
+
+
+def launch_scenario(command: tuple[str, ...]) -> Scenario:
+    """The scenario a cue command of the node runs (built here as its command builds it)."""
+    if command[0] == "ros2":
+        return Scenario.load(command[1])
+    from stewart_dnn.cli.cue import cue_scenario
+    from stewart_dnn.geometry import Geometry
+
+    args = cli.build_parser().parse_args([*command, "--rate", f"{RATE:g}"])
+    return cue_scenario(args, Geometry.paper())
+
+
+@pytest.mark.parametrize("command", [
+    ("cue", "car", "--ros2", "--seconds", f"{CUE_LAUNCH[1]:g}"),  # a log, as a user's
+    ("ros2", "cue_car", "--follow"),  # the shipped scenario of its [cueing] table
+], ids=["cue-ros2", "ros2-cue_car"])
+def test_a_logs_washout_runs_in_the_node_within_the_bound(ros, domain, command):
+    """The node follows the car log's washout path on its fake kinematic plant: during the
+    launch the platform surges forward and tilts as the path does (at least half of the
+    path's own extremes there, and not far beyond them), every command within η."""
+    sc = launch_scenario(command)
+    p, _, R, _ = sc.tasks[0].path.pose(np.linspace(*CUE_LAUNCH, 401))
+    surge = p[:, 0] - sc.initial_pose.position[0]
+    pitch = pitch_deg(R)
+    surge_max, pitch_min = float(np.max(surge)), float(np.min(pitch))
+    assert surge_max > 0.01 and pitch_min < -1.0  # the launch asks for a motion at all
+
+    ns = f"/c{os.getpid()}_{command[0]}"
+    proc = start_node(domain, ns, "--fake-hardware", "kinematic", command=command)
+    rig = Rig(ros, ns)
+    rig.paused = True  # the node's own plant: its joint states
+    x0 = sc.initial_pose.position[0]
+    try:
+        wait_for("a pose published", lambda: rig.poses or proc.poll() is not None)
+        assert proc.poll() is None, stop_node(proc)
+        wait_for("the launch's surge and tilt", lambda: max(
+            q[0] - x0 for q in rig.poses) > 0.5 * surge_max and min(
+            pitch_deg(list(rig.rotations))) < 0.5 * pitch_min or proc.poll() is not None)
+        assert proc.poll() is None, stop_node(proc)
+        assert sc.eta == 0.25 and rig.within_bound(sc.eta)  # the paper's legs: 0.25 m/s
+        seen_surge = max(q[0] - x0 for q in rig.poses)
+        seen_pitch = float(np.min(pitch_deg(list(rig.rotations))))
+        assert seen_surge < 1.2 * surge_max + 1e-3, (seen_surge, surge_max)
+        assert seen_pitch > 1.2 * pitch_min - 0.1, (seen_pitch, pitch_min)
+        assert np.max(np.abs(rig.commands)) > 0.0
+    finally:
+        code, err = stop_node(proc)
+    assert code == 0 and "Traceback" not in err, err
+    assert rig.commands and np.all(rig.commands[-1] == 0.0)
+
+
+def test_cue_ros2_refuses_what_the_node_cannot_do(capsys):
+    for argv, says in [(["car", "--ros2", "--plant", "mujoco"], "--plant with --ros2"),
+                       (["car", "--ros2", "--json"], "--json with --ros2"),
+                       (["car", "--ros2", "--out", "runs/x"], "--out with --ros2"),
+                       (["udp://127.0.0.1:5555", "--ros2", "--seconds", "1"],
+                        "a live stream has none ahead"),
+                       (["car", "--fake-hardware", "kinematic"], "only with --ros2"),
+                       (["car", "--ros2", "--namespace", "/1bad"], "namespace"),
+                       (["car", "--ros2", "--rate", "20000"], "10000"),
+                       (["no_such_log.csv", "--ros2"], "no_such_log.csv")]:
+        try:
+            code = cli.main(["cue", *argv])
+        except SystemExit as exc:  # argparse's usage errors
+            code = exc.code
+        err = capsys.readouterr().err
+        assert code == 2 and says in err, (argv, err)
+
+
 # ---------------------------------------------------------------------- without ROS
-def test_ros2_help_imports_no_rclpy_and_no_numpy():
+def imported(*argv: str) -> tuple[int, list[str]]:
+    """``stewart-dnn ARGV`` in a fresh interpreter: its exit code, and which of rclpy, numpy
+    and numba it imported."""
     code = ("import contextlib, io, runpy, sys\n"
-            "sys.argv = ['stewart-dnn', 'ros2', '--help']\n"
+            f"sys.argv = ['stewart-dnn', *{list(argv)!r}]\n"
             "try:\n"
             "    with contextlib.redirect_stdout(io.StringIO()):\n"
             "        runpy.run_module('stewart_dnn', run_name='__main__')\n"
@@ -409,8 +492,18 @@ def test_ros2_help_imports_no_rclpy_and_no_numpy():
             "    print(exc.code, sorted({m.split('.')[0] for m in sys.modules}\n"
             "                           & {'rclpy', 'numpy', 'numba'}))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, timeout=120).stdout.split()
-    assert out == ["0", "[]"]
+                         check=True, timeout=120).stdout.split(maxsplit=1)
+    return int(out[0]), ast.literal_eval(out[1])
+
+
+def test_ros2_help_imports_no_rclpy_and_no_numpy():
+    assert imported("ros2", "--help") == (0, [])
+    assert imported("cue", "--help") == (0, [])
+
+
+def test_cue_without_ros2_imports_no_rclpy():
+    code, modules = imported("cue", "car", "--seconds", "0.5", "--rate", "100")
+    assert code == 0 and "numpy" in modules and "rclpy" not in modules, modules
 
 
 def test_bad_options_are_usage_errors_before_rclpy_starts(capsys):

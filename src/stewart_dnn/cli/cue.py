@@ -10,7 +10,9 @@ washout (:func:`~stewart_dnn.cueing.task.cue_task`, the one mapping of a scenari
 (:func:`~stewart_dnn.cueing.live.run_live`). The run's metrics (``--json``: as
 ``simulate --json`` prints them for a log), the actuators against their bound and the cue
 measures at the head are printed; with ``--out`` the series (``cue.npz``, ``cue.csv``) and a
-figure (``cue.png``) are written.
+figure (``cue.png``) are written. With ``--ros2`` a log's scenario (the same one) runs in
+the ROS 2 node instead (:func:`~stewart_dnn.cli.ros2.run_from_args`, following its path
+from wherever the rig is; rclpy imported then only), on a rig or ``--fake-hardware``.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from . import ros2 as ros2_cli
 from .common import count, geometry_arg, number, out_dir, path_arg, positive, print_json
 
 SHIPPED_LOGS = ("car", "aircraft")  # cueing.task.SHIPPED_LOGS (not imported for --help)
@@ -54,6 +57,12 @@ def add_parsers(sub: Any) -> None:
     cue.add_argument("--overwrite", action="store_true",
                      help="write into an existing, non-empty --out")
     cue.add_argument("--json", action="store_true", help="print one JSON object")
+    node = cue.add_argument_group(
+        "on a rig (--ros2)", "a log's cue run by the ROS 2 node until Ctrl-C, its path followed "
+        "from wherever the rig is (docs/ros2.md; not with udp://, --plant mujoco, --out, --json)")
+    node.add_argument("--ros2", action="store_true",
+                      help="run the cue in the ROS 2 node (the 'ros' extra), not the simulation")
+    ros2_cli.add_node_options(node)
     cue.set_defaults(func=_cue)
 
 
@@ -89,6 +98,12 @@ def cue_scenario(args: argparse.Namespace, geometry: Any) -> Any:
 
 
 def _cue(args: argparse.Namespace) -> int:
+    if args.ros2:
+        return _cue_ros2(args)
+    given = [k for k, v in ros2_cli.NODE_DEFAULTS.items() if getattr(args, k) != v]
+    if given:
+        raise ValueError(f"--{given[0].replace('_', '-')}: an option of the ROS 2 node, only "
+                         "with --ros2")
     if args.log.startswith("udp://"):
         return _cue_udp(args)
     from ..cueing import VehicleMotion
@@ -108,6 +123,27 @@ def _cue(args: argparse.Namespace) -> int:
             _save(out, run, motion, res)
     _print(args, report)
     return 0
+
+
+# the options a node's run cannot honour, and why
+_NOT_WITH_ROS2 = {
+    "plant": "the node's plant is the rig, or --fake-hardware kinematic|mujoco",
+    "out": "the node writes no series (record its topics: ros2 bag record)",
+    "json": "the node runs until Ctrl-C and prints no summary (its /diagnostics has the counts)",
+}
+
+
+def _cue_ros2(args: argparse.Namespace) -> int:
+    """A log's cue scenario (:func:`cue_scenario`) run by the ROS 2 node, ``--follow`` on."""
+    if args.log.startswith("udp://"):
+        raise ValueError(f"{args.log}: --ros2 runs a log's washout path, computed before the "
+                         "node starts; a live stream has none ahead (cue it without --ros2)")
+    for name, why in _NOT_WITH_ROS2.items():
+        if getattr(args, name) not in (None, False, "kinematic"):
+            raise ValueError(f"--{name} with --ros2: {why}")
+    g = _rig(args)
+    sc = cue_scenario(args, g)  # every error of the log and the settings, before rclpy starts
+    return ros2_cli.run_from_args(args, sc, rate=float(args.rate), follow=True)
 
 
 def _cue_udp(args: argparse.Namespace) -> int:

@@ -37,40 +37,61 @@ def add_parsers(sub: Any) -> None:
                      help=" | ".join(SHIPPED_SCENARIOS) + " (shipped scenarios) | "
                      "path/to/scenario.toml | paper | hobby (geometry presets) | "
                      "path/to/geometry.toml (the rig held at its home pose)")
-    ros.add_argument("--namespace", type=namespace_arg, default="/stewart",
-                     help="namespace of the topics target_pose, joint_states, commands, pose "
-                     "(default /stewart)")
     ros.add_argument("--rate", type=positive, metavar="HZ",
                      help="control rate (default: the scenario's; a geometry: 1000)")
-    ros.add_argument("--fake-hardware", choices=["kinematic", "mujoco"],
-                     help="run this plant inside the node and publish joint_states from it "
-                     "(for trying the node with no rig)")
     ros.add_argument("--follow", action="store_true",
                      help="run the scenario's path, from wherever the rig is (default: hold "
                      "the pose it starts at until a target arrives)")
-    ros.add_argument("--frame", default="base", metavar="FRAME_ID",
-                     help="frame_id of the base frame: every target must be in it, every "
-                     "pose is published in it (default base)")
-    ros.add_argument("--state-timeout", type=positive, metavar="SECONDS", default=0.02,
-                     help="no joint state for this long: zero commands, status stale "
-                     "(default 0.02)")
-    ros.add_argument("--acceleration", type=positive, metavar="A_MAX",
-                     help="actuator acceleration limit |τ_k − τ_k−1| ≤ A_MAX·Δt (m/s² or "
-                     "rad/s²; default none; the parameter acceleration changes it)")
-    ros.add_argument("--remap", type=remap_arg, action="append", metavar="FROM:=TO",
-                     help="rename a topic (rcl's remapping, e.g. commands:=/forward_velocity_"
-                     "controller/commands for ros2_control; repeatable)")
-    ros.add_argument("--domain-id", type=count(0, 232), metavar="ID",
-                     help="ROS_DOMAIN_ID (default: the environment's)")
+    add_node_options(ros)
     ros.set_defaults(func=_ros2)
 
 
-def _ros2(args: argparse.Namespace) -> int:
-    from ..ros2 import NodeSettings, run_node  # rclpy: imported by this command only
+#: the defaults of :func:`add_node_options` (``cue`` refuses any other value without --ros2)
+NODE_DEFAULTS: dict[str, Any] = {"namespace": "/stewart", "fake_hardware": None,
+                                 "frame": "base", "state_timeout": 0.02,
+                                 "acceleration": None, "remap": None, "domain_id": None}
 
-    settings = NodeSettings(namespace=args.namespace, rate=args.rate,
-                            fake_hardware=args.fake_hardware, follow=args.follow,
+
+def add_node_options(parser: Any) -> None:
+    """The node's options beside its source, rate and ``--follow`` (``ros2``'s, and ``cue
+    --ros2``'s: one list, read back by :func:`run_from_args`)."""
+    parser.add_argument("--namespace", type=namespace_arg,
+                        help="namespace of the topics target_pose, joint_states, commands, "
+                        "pose (default /stewart)")
+    parser.add_argument("--fake-hardware", choices=["kinematic", "mujoco"],
+                        help="run this plant inside the node and publish joint_states from "
+                        "it (for trying the node with no rig)")
+    parser.add_argument("--frame", metavar="FRAME_ID",
+                        help="frame_id of the base frame: every target must be in it, every "
+                        "pose is published in it (default base)")
+    parser.add_argument("--state-timeout", type=positive, metavar="SECONDS",
+                        help="no joint state for this long: zero commands, status stale "
+                        "(default 0.02)")
+    parser.add_argument("--acceleration", type=positive, metavar="A_MAX",
+                        help="actuator acceleration limit |τ_k − τ_k−1| ≤ A_MAX·Δt (m/s² or "
+                        "rad/s²; default none; the parameter acceleration changes it)")
+    parser.add_argument("--remap", type=remap_arg, action="append", metavar="FROM:=TO",
+                        help="rename a topic (rcl's remapping, e.g. commands:=/forward_"
+                        "velocity_controller/commands for ros2_control; repeatable)")
+    parser.add_argument("--domain-id", type=count(0, 232), metavar="ID",
+                        help="ROS_DOMAIN_ID (default: the environment's)")
+    parser.set_defaults(**NODE_DEFAULTS)
+
+
+def run_from_args(args: argparse.Namespace, source: Any, rate: float | None,
+                  follow: bool) -> int:
+    """:func:`~stewart_dnn.ros2.run_node` of ``source`` (a scenario's name or file, a
+    geometry, or a built :class:`~stewart_dnn.scenario.Scenario`) with the options of
+    :func:`add_node_options`; rclpy imported here, when it runs."""
+    from ..ros2 import NodeSettings, run_node
+
+    settings = NodeSettings(namespace=args.namespace, rate=rate,
+                            fake_hardware=args.fake_hardware, follow=follow,
                             frame=args.frame, state_timeout=args.state_timeout,
                             acceleration=args.acceleration)
     ros_args = [a for remap in args.remap or () for a in ("-r", remap)]
-    return run_node(args.source, settings, domain_id=args.domain_id, ros_args=ros_args)
+    return run_node(source, settings, domain_id=args.domain_id, ros_args=ros_args)
+
+
+def _ros2(args: argparse.Namespace) -> int:
+    return run_from_args(args, args.source, args.rate, args.follow)

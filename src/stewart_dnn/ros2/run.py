@@ -19,12 +19,12 @@ _WAIT_S = 0.1
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
-def run_node(source: str | Path, settings: NodeSettings, domain_id: int | None = None,
+def run_node(source: str | Path | Any, settings: NodeSettings, domain_id: int | None = None,
              ros_args: list[str] | None = None) -> int:
-    """Run the node of ``source`` (a scenario or a geometry: :meth:`RigSetup.of`) until
-    SIGINT or SIGTERM; exit code 0. ``ros_args``: rcl's own arguments (``["-r",
-    "commands:=/x/commands"]``, a remapping), ``domain_id`` the ROS domain (default: the
-    environment's ``ROS_DOMAIN_ID``)."""
+    """Run the node of ``source`` (a scenario, its name or file, or a geometry:
+    :meth:`RigSetup.of`) until SIGINT or SIGTERM; exit code 0. ``ros_args``: rcl's own
+    arguments (``["-r", "commands:=/x/commands"]``, a remapping), ``domain_id`` the ROS domain
+    (default: the environment's ``ROS_DOMAIN_ID``)."""
     rig = RigSetup.of(source, settings)  # every setting checked before rclpy starts
     import rclpy
 

@@ -78,13 +78,16 @@ class RigSetup:
         return self.scenario.initial_pose
 
     @classmethod
-    def of(cls, source: str | Path, settings: NodeSettings) -> RigSetup:
-        """A shipped scenario or a scenario file; a geometry preset or a geometry file."""
+    def of(cls, source: Any, settings: NodeSettings) -> RigSetup:
+        """A shipped scenario or a scenario file; a geometry preset or a geometry file; or a
+        built :class:`~stewart_dnn.scenario.Scenario` (``stewart-dnn cue --ros2``'s)."""
         from ..paths import Point
         from ..scenario import Scenario
 
-        text = str(source)
-        if text in GEOMETRY_PRESETS and not Path(text).exists():
+        text = source.name if isinstance(source, Scenario) else str(source)
+        if isinstance(source, Scenario):
+            sc, has_path = source, True
+        elif text in GEOMETRY_PRESETS and not Path(text).exists():
             geometry, has_path, sc = Geometry.preset(text), False, None
         elif text in SHIPPED_SCENARIOS:
             sc, has_path = Scenario.load(text), True
