@@ -423,7 +423,7 @@ def launch_scenario(command: tuple[str, ...]) -> Scenario:
 
 
 @pytest.mark.parametrize("command", [
-    ("cue", "car", "--ros2", "--seconds", f"{CUE_LAUNCH[1]:g}"),  # a log, as a user's
+    ("cue", "car", "--ros2"),  # a log, as a user's
     ("ros2", "cue_car", "--follow"),  # the shipped scenario of its [cueing] table
 ], ids=["cue-ros2", "ros2-cue_car"])
 def test_a_logs_washout_runs_in_the_node_within_the_bound(ros, domain, command):
@@ -465,6 +465,7 @@ def test_cue_ros2_refuses_what_the_node_cannot_do(capsys):
     for argv, says in [(["car", "--ros2", "--plant", "mujoco"], "--plant with --ros2"),
                        (["car", "--ros2", "--json"], "--json with --ros2"),
                        (["car", "--ros2", "--out", "runs/x"], "--out with --ros2"),
+                       (["car", "--ros2", "--seconds", "5"], "the whole log"),
                        (["udp://127.0.0.1:5555", "--ros2", "--seconds", "1"],
                         "a live stream has none ahead"),
                        (["car", "--fake-hardware", "kinematic"], "only with --ros2"),

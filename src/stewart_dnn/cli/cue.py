@@ -59,7 +59,8 @@ def add_parsers(sub: Any) -> None:
     cue.add_argument("--json", action="store_true", help="print one JSON object")
     node = cue.add_argument_group(
         "on a rig (--ros2)", "a log's cue run by the ROS 2 node until Ctrl-C, its path followed "
-        "from wherever the rig is (docs/ros2.md; not with udp://, --plant mujoco, --out, --json)")
+        "from wherever the rig is (docs/ros2.md; not with udp://, --plant mujoco, --seconds, "
+        "--out, --json)")
     node.add_argument("--ros2", action="store_true",
                       help="run the cue in the ROS 2 node (the 'ros' extra), not the simulation")
     ros2_cli.add_node_options(node)
@@ -130,6 +131,8 @@ _NOT_WITH_ROS2 = {
     "plant": "the node's plant is the rig, or --fake-hardware kinematic|mujoco",
     "out": "the node writes no series (record its topics: ros2 bag record)",
     "json": "the node runs until Ctrl-C and prints no summary (its /diagnostics has the counts)",
+    "seconds": "the node follows the whole log, then holds its last pose until Ctrl-C (cut "
+               "the log's rows to run a part of it)",
 }
 
 
