@@ -1,7 +1,8 @@
 """What `stewart-dnn` costs before it does anything: CPU seconds (user + system, the median of
 `--runs` fresh processes) of the bare interpreter, `--version`, `--help`, a command's
-`--help`, and commands whose own work is tiny (`ik`, `analyze`), with the heavy packages
-each one imported. CPU seconds, not wall seconds: they hold on a shared machine.
+`--help`, and commands whose own work is tiny (`ik`, `fk`, `analyze`, `geometry`, a 10 ms
+`simulate`: its imports and the compiled loop loaded from numba's cache), with the heavy
+packages each one imported. CPU seconds, not wall seconds: they hold on a shared machine.
 
 Run: python scripts/startup.py [--runs 7]   (PYTHONPATH=src for a worktree)
 """
@@ -13,10 +14,16 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 
 HEAVY = ("numpy", "scipy", "numba", "matplotlib")
+_OUT = os.path.join(tempfile.mkdtemp(prefix="startup-"), "rig.toml")
 CASES = ([], ["--version"], ["--help"], ["simulate", "--help"], ["workspace", "--help"],
-         ["ik"], ["analyze", "--position", "0", "0", "1"])
+         ["ik"], ["ik", "--geometry", "hobby"], ["fk", "--geometry", "hobby", "--servo-deg",
+                                                 "0", "0", "0", "0", "0", "0"],
+         ["analyze"], ["analyze", "--geometry", "hobby"],
+         ["geometry", "hobby", "-o", _OUT, "--overwrite"],
+         ["simulate", "circle", "--mode", "sampled", "--duration", "0.01"])
 # the package's entry point as `python -m stewart_dnn` runs it; prints the heavy packages
 PROBE = ("import contextlib, io, runpy, sys\n"
          "sys.argv = ['stewart-dnn', *sys.argv[1:]]\n"

@@ -104,6 +104,27 @@ def test_every_kernel_is_stamped_with_the_whole_package(tmp_path):
     assert jit.kernels_source_stamp(copy) != before
 
 
+def test_the_re_export_table_holds_no_kernel_and_no_stamp(tmp_path):
+    # `_kernels/__init__.py` is left out of the stamp, which is right only while it defines
+    # no kernel: every name it exports comes from a sibling module
+    import shutil
+
+    import stewart_dnn._kernels as package
+    from stewart_dnn._kernels import jit
+
+    tree = ast.parse((_DIR / "__init__.py").read_text())
+    defined = [n.name for n in tree.body if isinstance(n, ast.FunctionDef | ast.ClassDef)]
+    assert sorted(defined) == ["__dir__", "__getattr__"]  # no kernel, decorated or not
+    called = {ast.unparse(n.func) for n in ast.walk(tree) if isinstance(n, ast.Call)}
+    assert not {c for c in called if "jit" in c}, called
+    assert len(package._EXPORTS) > 200 and "controller_tick_packed" in dir(package)
+    copy = tmp_path / "k"
+    shutil.copytree(_DIR, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    before = jit.kernels_source_stamp(copy)
+    (copy / "__init__.py").write_text((copy / "__init__.py").read_text() + "\n# changed\n")
+    assert jit.kernels_source_stamp(copy) == before
+
+
 # Issue 16: narrow signatures. A kernel that needs more groups them into the declared
 # named tuples of ``_kernels.qp`` (QPArrays, TickQP, Answer, NetworkConstants) or a buffer
 # with a named layout (``_kernels.layout``).

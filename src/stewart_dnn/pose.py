@@ -11,13 +11,17 @@ passive form), and ``Qz``'s second row has a typo (``θy`` for ``θz``, errata 1
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial.transform import Rotation
 
 from ._validate import as_matrix, as_vector
+
+if TYPE_CHECKING:
+    from scipy.spatial.transform import Rotation
 
 __all__ = [
     "Pose",
@@ -79,6 +83,14 @@ def paper_euler_matrix(theta: np.ndarray) -> np.ndarray:
     return _qz(theta[2]) @ _qy(theta[1]) @ _qx(theta[0])
 
 
+def _rotation_type() -> type[Rotation]:
+    """scipy's ``Rotation``, imported when first used: importing it costs a command that
+    never converts Euler sequences (``ik``, ``fk``, ``--help``) a large part of its start-up."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation
+
+
 def paper_euler_angles(R: np.ndarray) -> np.ndarray:
     """Inverse of :func:`paper_euler_matrix`: ``θ = (θx, θy, θz)`` with ``|θy| ≤ π/2``.
 
@@ -86,14 +98,16 @@ def paper_euler_angles(R: np.ndarray) -> np.ndarray:
     Rx(-θx)``, which is scipy's intrinsic ``"ZYX"`` sequence of ``(-θz, -θy, -θx)``.
     A stack ``(N, 3, 3)`` gives ``(N, 3)``.
     """
-    zyx = Rotation.from_matrix(R).as_euler("ZYX")
+    zyx = _rotation_type().from_matrix(R).as_euler("ZYX")
     return -zyx[..., ::-1].copy()
 
 
 def as_rotation_matrix(rotation: object) -> np.ndarray:
     """``rotation`` (a 3×3 matrix or a single scipy ``Rotation``) as a checked rotation
     matrix: orthonormal to :data:`_ORTHO_TOL`, determinant +1 (a ``ValueError`` otherwise)."""
-    if isinstance(rotation, Rotation):
+    # a Rotation exists only once scipy's module is imported: no import to ask
+    scipy_rotations = sys.modules.get("scipy.spatial.transform")
+    if scipy_rotations is not None and isinstance(rotation, scipy_rotations.Rotation):
         if not rotation.single:
             raise ValueError("rotation: expected a single Rotation, got a stack")
         return rotation.as_matrix()
@@ -172,19 +186,19 @@ class Pose:
             theta = np.deg2rad(theta)
         if convention == "paper":
             return cls(position, paper_euler_matrix(theta))
-        return cls(position, Rotation.from_euler(convention, theta).as_matrix())
+        return cls(position, _rotation_type().from_euler(convention, theta).as_matrix())
 
     def euler(self, convention: str = "paper", degrees: bool = False) -> np.ndarray:
         """Euler angles of ``R``; ``"paper"`` is eq (8), anything else a scipy sequence."""
         if convention == "paper":
             out = paper_euler_angles(self.rotation)
         else:
-            out = Rotation.from_matrix(self.rotation).as_euler(convention)
+            out = _rotation_type().from_matrix(self.rotation).as_euler(convention)
         return np.rad2deg(out) if degrees else out
 
     def as_rotation(self) -> Rotation:
         """The rotation as a ``scipy.spatial.transform.Rotation``."""
-        return Rotation.from_matrix(self.rotation)
+        return _rotation_type().from_matrix(self.rotation)
 
     def transform(self, points: np.ndarray) -> np.ndarray:
         """Map platform-frame points ``(…, 3)`` to the base frame (eq 7)."""
@@ -203,7 +217,7 @@ class Pose:
         """``(|Δp|, angle of R_otherᵀ R)`` in metres and radians."""
         dp = float(np.linalg.norm(self.position - other.position))
         dR = other.rotation.T @ self.rotation
-        ang = float(np.linalg.norm(Rotation.from_matrix(dR).as_rotvec()))
+        ang = float(np.linalg.norm(_rotation_type().from_matrix(dR).as_rotvec()))
         return dp, ang
 
     def __repr__(self) -> str:

@@ -36,20 +36,26 @@ def _package_hash(stamps: tuple[tuple[str, float, int], ...]) -> bytes:
     return h.digest()
 
 
+def _kernel_files(directory: Path) -> list[Path]:
+    return sorted(f for f in directory.glob("*.py") if f.name != "__init__.py")
+
+
 def kernels_source_stamp(directory: Path = _KERNELS_DIR) -> bytes:
     """The cache stamp of every kernel: a hash of the whole package's source.
 
     Numba stamps a cached kernel with its own file only, but a kernel's cached machine code
     contains every kernel it calls, from other files: after a change to ``plant.py`` a
     cached ``loops.sampled_loop`` would still run the old ``plant_step``. With this stamp a
-    change to any kernel module recompiles them all (as when they were one file)."""
+    change to any kernel module recompiles them all (as when they were one file).
+    ``__init__.py`` is left out: it holds no kernel, only the table of names it re-exports,
+    which no machine code contains."""
     if directory != _KERNELS_DIR:  # (a test's copy of the package)
         h = hashlib.sha256()
-        for f in sorted(directory.glob("*.py")):
+        for f in _kernel_files(directory):
             h.update(f.name.encode())
             h.update(f.read_bytes())
         return h.digest()
-    files = sorted(_KERNELS_DIR.glob("*.py"))
+    files = _kernel_files(_KERNELS_DIR)
     return _package_hash(tuple((f.name, f.stat().st_mtime, f.stat().st_size) for f in files))
 
 

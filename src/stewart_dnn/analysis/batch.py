@@ -8,7 +8,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .._kernels import MIN_LEG_LENGTH, actuator_jacobian_batch, jacobian_batch
 from .._validate import TOMLDecodeError, as_array, as_vector, read_text_file, toml_loads
@@ -205,4 +204,7 @@ def euler_matrices(angles: object) -> np.ndarray:
         raise ValueError(f"angles: expected shape (N, 3), got {given}")
     if not np.all(np.isfinite(A)):
         raise ValueError("angles: contains NaN or infinite entries")
+    # imported here: `load_geometry` (every command's --geometry) must not pay for scipy
+    from scipy.spatial.transform import Rotation
+
     return Rotation.from_euler("ZYX", -A[:, ::-1]).as_matrix()
