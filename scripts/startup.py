@@ -24,6 +24,9 @@ CASES = ([], ["--version"], ["--help"], ["simulate", "--help"], ["workspace", "-
          ["analyze"], ["analyze", "--geometry", "hobby"],
          ["geometry", "hobby", "-o", _OUT, "--overwrite"],
          ["simulate", "circle", "--mode", "sampled", "--duration", "0.01"])
+# the one-pose commands again with their kernels loaded compiled (stewart_dnn.cli.first_run)
+COMPILED = (["ik"], ["fk", "--geometry", "hobby", "--servo-deg", "0", "0", "0", "0", "0", "0"],
+            ["analyze"])
 # the package's entry point as `python -m stewart_dnn` runs it; prints the heavy packages
 PROBE = ("import contextlib, io, runpy, sys\n"
          "sys.argv = ['stewart-dnn', *sys.argv[1:]]\n"
@@ -32,13 +35,14 @@ PROBE = ("import contextlib, io, runpy, sys\n"
          "        runpy.run_module('stewart_dnn', run_name='__main__')\n"
          "except SystemExit:\n"
          "    pass\n"
-         f"print(*sorted({{m.split('.')[0] for m in sys.modules}} & {set(HEAVY)!r}), "
+         f"print('heavy:', *sorted({{m.split('.')[0] for m in sys.modules}} & {set(HEAVY)!r}), "
          "file=sys.stderr)\n")
 
 
-def cpu_seconds(cmd: list[str]) -> float:
+def cpu_seconds(cmd: list[str], env: dict[str, str] | None = None) -> float:
     """User + system CPU seconds of one run of ``cmd`` (its output discarded)."""
-    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         env=None if env is None else {**os.environ, **env})
     _, status, usage = os.wait4(p.pid, 0)
     p.returncode = os.waitstatus_to_exitcode(status)
     return usage.ru_utime + usage.ru_stime
@@ -49,15 +53,19 @@ def main() -> int:
     ap.add_argument("--runs", type=int, default=7, help="fresh processes per case (7)")
     args = ap.parse_args()
     print(f"{'stewart-dnn ...':32s} {'CPU s':>6}  heavy packages imported")
-    for argv in CASES:
+    compiled = {"STEWART_DNN_KERNELS": "compiled"}
+    for argv, env in [(a, None) for a in CASES] + [(a, compiled) for a in COMPILED]:
         if argv:
             cmd = [sys.executable, "-m", "stewart_dnn", *argv]
             heavy = subprocess.run([sys.executable, "-c", PROBE, *argv], capture_output=True,
-                                   text=True, timeout=300).stderr.split()
+                                   text=True, timeout=300,
+                                   env=None if env is None else {**os.environ, **env}
+                                   ).stderr.splitlines()
+            heavy = next((h.split()[1:] for h in heavy if h.startswith("heavy:")), ["?"])
         else:
             cmd, heavy = [sys.executable, "-c", "pass"], []
-        s = statistics.median(cpu_seconds(cmd) for _ in range(args.runs))
-        label = " ".join(argv) if argv else "(python -c pass)"
+        s = statistics.median(cpu_seconds(cmd, env) for _ in range(args.runs))
+        label = (" ".join(argv) if argv else "(python -c pass)") + (" [compiled]" if env else "")
         print(f"{label:32s} {s:6.2f}  {' '.join(heavy) or '-'}")
     return 0
 

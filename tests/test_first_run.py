@@ -139,3 +139,46 @@ def test_a_signal_to_the_parent_alone_reaches_the_child(monkeypatch):
 
 def _no_child(*a, **kw):
     raise AssertionError("a child process was started on a warm cache")
+
+
+# A one-pose command in its own process: its kernels run as Python (numba's JIT off, so
+# numba's code generator never starts), and its answer is the compiled kernels' answer.
+_ONE_POSE = """
+import contextlib, io, json, runpy, sys
+sys.argv = ["stewart-dnn", *json.loads(sys.argv[1])]
+out = io.StringIO()
+with contextlib.redirect_stdout(out):
+    try:
+        runpy.run_module("stewart_dnn", run_name="__main__")
+    except SystemExit as exc:
+        code = exc.code
+from numba.core import config
+print(json.dumps({"code": code, "disabled": bool(config.DISABLE_JIT), "out": out.getvalue()}))
+"""
+
+
+@pytest.mark.parametrize("argv", [["ik", "--geometry", "hobby"], ["analyze"],
+                                  ["fk", "--geometry", "hobby", "--servo-deg", "1", "2", "3",
+                                   "4", "5", "6"]])
+def test_a_one_pose_command_runs_its_kernels_as_python_with_the_same_answer(argv):
+    def run(mode: str) -> dict:
+        env = {**os.environ, first_run.KERNELS_ENV: mode}
+        env.pop("NUMBA_DISABLE_JIT", None)
+        done = subprocess.run([sys.executable, "-c", _ONE_POSE, json.dumps(argv)],
+                              capture_output=True, text=True, env=env, timeout=300)
+        assert done.returncode == 0, done.stderr
+        return json.loads(done.stdout.splitlines()[-1])
+
+    auto, compiled = run("auto"), run("compiled")
+    assert auto["code"] == compiled["code"] == 0
+    assert auto["disabled"] and not compiled["disabled"]
+    assert auto["out"] == compiled["out"] and auto["out"].strip()
+
+
+def test_a_library_process_keeps_its_kernels_compiled(monkeypatch):
+    # main(argv) is a caller's process (a test, a notebook): numba is read once per process,
+    # so the one-pose shortcut is taken only by the CLI's own process
+    monkeypatch.delenv("NUMBA_DISABLE_JIT", raising=False)
+    assert main(["ik", "--geometry", "hobby"]) == 0
+    assert "NUMBA_DISABLE_JIT" not in os.environ
+    assert first_run.interpret_one_pose("simulate") is False

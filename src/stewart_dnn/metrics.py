@@ -42,7 +42,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.integrate import trapezoid
 
 from . import _kernels as K
 from ._kernels import CLIP_ROUNDOFF, SETTLE_S, TRANSIENT_S
@@ -92,7 +91,7 @@ def compute_metrics(scenario: Scenario, series: dict[str, np.ndarray], wall_s: f
         "max_abs_command": float(np.max(np.abs(tau_sent))),
         "eta": eta,
         "max_bound_violation": float(max(0.0, np.max(np.abs(tau_sent)) - eta)),
-        "energy": float(trapezoid(series["objective"], t)),
+        "energy": float(np.trapezoid(series["objective"], t)),
         "wall_s": float(wall_s),
         "samples": int(len(t)),
     }

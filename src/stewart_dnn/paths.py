@@ -18,10 +18,9 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicSpline, PchipInterpolator
-from scipy.spatial.transform import Rotation, RotationSpline
 
 from ._kernels.paths import rotation_path_eval_into
 from ._kernels.trajectories import (
@@ -34,8 +33,14 @@ from ._kernels.trajectories import (
     position_path_eval_into,
 )
 from ._validate import as_vector, read_text_file
-from .pose import as_rotation_matrix
+from .pose import as_rotation_matrix, is_scipy_rotation
 from .trajectories import Trajectory, as_times
+
+if TYPE_CHECKING:
+    from scipy.spatial.transform import Rotation
+
+# scipy's splines and rotations are imported where a path is built from samples: a command
+# whose paths are the built-in ones does not pay for importing them
 
 __all__ = ["RotationPath", "FixedRotation", "SineRotation", "RotationSamples", "Point",
            "PosePath", "PoseSamples", "POSITION_METHODS", "ROTATION_METHODS", "path_code",
@@ -106,6 +111,8 @@ def _position_coefficients(t: np.ndarray, p: np.ndarray, method: str) -> np.ndar
     the Hermite cubic on each interval with the slopes of Fritsch and Butland's harmonic mean
     (scipy's ``PchipInterpolator``); ``"linear"``: ``c2`` the interval's slope, ``c0 = c1 =
     0``. NaN where the rates overflow (refused by :func:`_check_spline`)."""
+    from scipy.interpolate import CubicSpline, PchipInterpolator
+
     n = t.size
     try:
         with np.errstate(all="ignore"):
@@ -239,6 +246,8 @@ class RotationSamples(RotationPath):
         try:
             with np.errstate(all="ignore"):
                 if method == "cubic":
+                    from scipy.spatial.transform import RotationSpline
+
                     c = np.asarray(RotationSpline(ts, rot).interpolator.c)  # (4, n − 1, 3)
                 else:
                     c = np.zeros((4, n - 1, 3))
@@ -408,6 +417,8 @@ class PoseSamples(PosePath):
             i = int(bad[0]) + 1
             raise ValueError(f"{where}, line {lines[i]}, column 't': times must be strictly "
                              f"increasing ({data[i, 0]:g} follows {data[i - 1, 0]:g})")
+        from scipy.spatial.transform import Rotation
+
         if cols[4] == "qx":
             quats = data[:, 4:8]
             norms = np.linalg.norm(quats, axis=1)
@@ -466,7 +477,7 @@ def _three(value: object, key: str) -> np.ndarray:
 
 
 def _rotation(value: object, key: str) -> np.ndarray:
-    if isinstance(value, Rotation):
+    if is_scipy_rotation(value):
         if not value.single:
             raise ValueError(f"{key}: expected one rotation, got {len(value)}")
         return value.as_matrix()
@@ -475,6 +486,8 @@ def _rotation(value: object, key: str) -> np.ndarray:
         nq = float(np.linalg.norm(arr))
         if not (np.isfinite(nq) and abs(nq - 1.0) <= 1e-3):
             raise ValueError(f"{key}: a quaternion [x, y, z, w] of norm 1 expected, norm {nq:g}")
+        from scipy.spatial.transform import Rotation
+
         return Rotation.from_quat(arr / nq).as_matrix()
     try:
         return as_rotation_matrix(arr)
@@ -483,6 +496,8 @@ def _rotation(value: object, key: str) -> np.ndarray:
 
 
 def _rotations(value: object, n: int, key: str) -> Rotation:
+    from scipy.spatial.transform import Rotation
+
     if isinstance(value, Rotation):
         if value.single or len(value) != n:
             raise ValueError(f"{key}: expected {n} rotations")

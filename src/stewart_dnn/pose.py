@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeGuard
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -29,6 +29,7 @@ __all__ = [
     "so3_exp",
     "paper_euler_matrix",
     "paper_euler_angles",
+    "is_scipy_rotation",
 ]
 
 # Orthonormality tolerance for user-supplied rotation matrices: loose enough for
@@ -83,6 +84,13 @@ def paper_euler_matrix(theta: np.ndarray) -> np.ndarray:
     return _qz(theta[2]) @ _qy(theta[1]) @ _qx(theta[0])
 
 
+def is_scipy_rotation(value: object) -> TypeGuard[Rotation]:
+    """Whether ``value`` is a ``scipy.spatial.transform.Rotation`` (single or a stack),
+    without importing scipy: a Rotation exists only once its module is imported."""
+    module = sys.modules.get("scipy.spatial.transform")
+    return module is not None and isinstance(value, module.Rotation)
+
+
 def _rotation_type() -> type[Rotation]:
     """scipy's ``Rotation``, imported when first used: importing it costs a command that
     never converts Euler sequences (``ik``, ``fk``, ``--help``) a large part of its start-up."""
@@ -105,9 +113,7 @@ def paper_euler_angles(R: np.ndarray) -> np.ndarray:
 def as_rotation_matrix(rotation: object) -> np.ndarray:
     """``rotation`` (a 3×3 matrix or a single scipy ``Rotation``) as a checked rotation
     matrix: orthonormal to :data:`_ORTHO_TOL`, determinant +1 (a ``ValueError`` otherwise)."""
-    # a Rotation exists only once scipy's module is imported: no import to ask
-    scipy_rotations = sys.modules.get("scipy.spatial.transform")
-    if scipy_rotations is not None and isinstance(rotation, scipy_rotations.Rotation):
+    if is_scipy_rotation(rotation):
         if not rotation.single:
             raise ValueError("rotation: expected a single Rotation, got a stack")
         return rotation.as_matrix()

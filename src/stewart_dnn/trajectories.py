@@ -11,8 +11,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.spatial.transform import Rotation
 
 from ._kernels import (
     PATH_SPLINE,
@@ -86,6 +84,8 @@ class _Builtin(Trajectory):
         tilt = float(tilt_deg)
         if not np.isfinite(tilt):
             raise ValueError(f"tilt_deg: expected a finite number, got {tilt_deg}")
+        from scipy.spatial.transform import Rotation  # here: only a tilted path needs it
+
         R = Rotation.from_euler("x", tilt, degrees=True).as_matrix()
         code = np.concatenate([[self._kind, time, size], center, R.ravel()])
         code.setflags(write=False)
@@ -214,6 +214,8 @@ class FromSamples(Trajectory):
         if np.any(np.diff(t) <= 0):
             raise ValueError("t: sample times must be strictly increasing")
         self.t0, self.t1 = float(t[0]), float(t[-1])
+        from scipy.interpolate import CubicSpline  # here: only sampled positions need it
+
         self._spline = CubicSpline(t, p, axis=0)
         self._dspline = self._spline.derivative()
         # the same spline as a task's compiled reference evaluates it (PATH_SPLINE)

@@ -55,13 +55,17 @@ def _sigterm(signum: int, frame: object) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line ``argv`` (default ``sys.argv[1:]``: the process's own, which then
+    ends with the command, and may run a one-pose command's kernels as Python: see
+    :mod:`.first_run`); the exit code."""
+    own_process = argv is None
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         before = signal.signal(signal.SIGTERM, _sigterm)
     except ValueError:  # not the main thread: leave signals alone
         before = None
     try:
-        return _main(argv)
+        return _main(argv, own_process)
     except KeyboardInterrupt as exc:
         print(f"stewart-dnn: {str(exc) or 'interrupted'}", file=sys.stderr)
         return 130
@@ -70,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, before)
 
 
-def _main(argv: list[str]) -> int:
+def _main(argv: list[str], own_process: bool) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
@@ -81,6 +85,10 @@ def _main(argv: list[str]) -> int:
     from ..outputs import os_error_message
 
     try:
+        if own_process:
+            from .first_run import interpret_one_pose
+
+            interpret_one_pose(args.command)
         if args.command != "simulate":  # simulate's own: it may answer before compiling
             compile.notice_if_cold(args.command)
         return int(args.func(args))

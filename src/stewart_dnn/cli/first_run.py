@@ -10,9 +10,15 @@ kernels as Python; the child, once it has read the scenario, answers a run of at
 in the background (at the lowest priority) for the runs after it, and hands a longer run
 back to its parent, which compiles first, as before.
 
+The commands whose work is a few kernel calls at one pose (:data:`ONE_POSE_COMMANDS`:
+``ik``, ``fk``, ``analyze``, ``geometry``) run their kernels as Python in their own process
+whatever the cache holds: loading compiled code first starts numba's code generator, which
+imports its whole runtime (and scipy's BLAS bindings), a larger cost than the kernels' few
+calls interpreted (``scripts/startup.py`` prints both ways' CPU).
+
 ``STEWART_DNN_KERNELS`` chooses: ``auto`` (the default: as above), ``compiled`` (always
-compile first), ``interpreted`` (always run the kernels as Python, whatever the length; no
-background compile).
+compile first; one-pose commands load the compiled kernels), ``interpreted`` (always run the
+kernels as Python, whatever the length; no background compile).
 """
 
 from __future__ import annotations
@@ -24,8 +30,8 @@ import subprocess
 import sys
 from collections.abc import Sequence
 
-__all__ = ["KERNELS_ENV", "KERNELS_MODES", "INTERPRETED_MAX_TICKS", "kernels_mode",
-           "try_interpreted", "child_goes_ahead"]
+__all__ = ["KERNELS_ENV", "KERNELS_MODES", "INTERPRETED_MAX_TICKS", "ONE_POSE_COMMANDS",
+           "kernels_mode", "interpret_one_pose", "try_interpreted", "child_goes_ahead"]
 
 KERNELS_ENV = "STEWART_DNN_KERNELS"
 KERNELS_MODES = ("auto", "compiled", "interpreted")
@@ -36,6 +42,8 @@ INTERPRETED_MAX_TICKS = 6000
 # the child's exit code that hands a long run back to its parent (BSD's EX_TEMPFAIL)
 _COMPILE_FIRST = 75
 _CHILD_ENV = "STEWART_DNN_FIRST_RUN"  # set in the child: "auto" or "interpreted"
+#: the commands whose kernels run as Python unless ``STEWART_DNN_KERNELS=compiled``
+ONE_POSE_COMMANDS = ("ik", "fk", "analyze", "geometry")
 
 
 def kernels_mode() -> str:
@@ -46,6 +54,22 @@ def kernels_mode() -> str:
         raise ValueError(f"{KERNELS_ENV}={os.environ[KERNELS_ENV]!r}: expected one of "
                          f"{', '.join(KERNELS_MODES)}")
     return mode
+
+
+def interpret_one_pose(command: str) -> bool:
+    """For a command of :data:`ONE_POSE_COMMANDS` in a process that has not imported numba
+    yet, unless ``STEWART_DNN_KERNELS=compiled``: numba's JIT off for the rest of the process
+    (``NUMBA_DISABLE_JIT``, which numba reads when it is imported). Whether it did.
+
+    Only for a process that ends with the command (the CLI's own, :func:`stewart_dnn.cli.main`
+    called without arguments): numba reads the setting once, and a library process would
+    keep interpreting every kernel after it."""
+    if command not in ONE_POSE_COMMANDS or "numba" in sys.modules:
+        return False
+    if kernels_mode() == "compiled":
+        return False
+    os.environ["NUMBA_DISABLE_JIT"] = "1"
+    return True
 
 
 def try_interpreted(command_line: str, stages: Sequence[str]) -> int | None:

@@ -126,7 +126,8 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _simulate_into(args: argparse.Namespace, sc, out: Path | None) -> int:
-    from .. import plots  # noqa: F401 (imported before the run: see _save_run)
+    if out is not None:  # imported before the run (see _save_run); no figures, no matplotlib
+        from .. import plots  # noqa: F401
     from ..errors import Interrupted
     from ..run import simulate
 

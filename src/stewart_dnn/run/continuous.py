@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
-from scipy.integrate import LSODA
 
 from .. import _kernels as K
 from .._kernels import neural as NK
@@ -289,6 +288,8 @@ def lsoda(fun: Callable, y0: np.ndarray, ts: np.ndarray, **options: Any
     times it was started again."""
     t_end = float(ts[-1])
     skip = RESTART_SKIP * float(options.get("max_step", t_end - float(ts[0])))
+    from scipy.integrate import LSODA  # here: a sampled run does not import scipy.integrate
+
     solver = LSODA(fun, float(ts[0]), y0, t_end, **options)
     t_out, y_out = [], []
     i, failure, stopped = 0, "", False

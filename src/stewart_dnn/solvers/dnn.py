@@ -26,7 +26,6 @@ for arrays, :class:`DualNeuralNetwork` for one :class:`RedundancyQP`.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import solve_triangular
 
 from .. import _kernels as K
 from ..limits import box_rows
@@ -53,6 +52,8 @@ def inverse_factor(L: np.ndarray) -> np.ndarray:
     :class:`RedundancyQP`), so that ``Λ⁻¹ = Wᵀ W``: one triangular solve, once per
     controller, instead of two per product every tick."""
     C = np.linalg.cholesky(np.asarray(L, dtype=np.float64))
+    from scipy.linalg import solve_triangular
+
     return np.ascontiguousarray(solve_triangular(C, np.eye(C.shape[0]), lower=True))
 
 

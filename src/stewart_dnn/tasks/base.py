@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .._kernels import (
     PATH_NONE,
@@ -268,6 +267,8 @@ def point_errors(path: Trajectory, offset: np.ndarray, t: np.ndarray, P: np.ndar
 
 def rotation_error_deg(Rd: np.ndarray, Rs: np.ndarray) -> np.ndarray:
     """The angle (degrees) of ``R_d Rᵀ`` at each sample."""
+    from scipy.spatial.transform import Rotation  # here: start-up need not import scipy
+
     E = Rotation.from_matrix(Rd @ np.transpose(Rs, (0, 2, 1)))
     return np.degrees(np.linalg.norm(E.as_rotvec(), axis=1))
 
