@@ -15,8 +15,8 @@ from stewart_dnn.trajectories import Circle
 from stewart_dnn.warmup import STAGES, CompileProfile, cold_stages, warm
 
 
-def _run(args: list[str], cache: str) -> subprocess.CompletedProcess:
-    env = {**os.environ, "NUMBA_CACHE_DIR": cache, "MPLBACKEND": "Agg"}
+def _run(args: list[str], cache: str, **extra: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache, "MPLBACKEND": "Agg", **extra}
     return subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env,
                           timeout=300)
 
@@ -50,11 +50,16 @@ def test_warm_reports_each_stage_and_the_profile_sees_compiles():
 @pytest.mark.slow
 def test_cli_says_when_it_compiles_and_compile_warms_the_cache(tmp_path):
     cache = str(tmp_path)
-    first = _run(["-m", "stewart_dnn.cli", "ik"], cache)
+    # ik loading its kernels compiled (by default a one-pose command runs them as Python,
+    # compiling nothing: the second check)
+    first = _run(["-m", "stewart_dnn.cli", "ik"], cache, STEWART_DNN_KERNELS="compiled")
     assert first.returncode == 0, first.stderr
     assert "compiling kernels for this machine, once: inverse kinematics" in first.stderr
-    again = _run(["-m", "stewart_dnn.cli", "ik"], cache)
+    again = _run(["-m", "stewart_dnn.cli", "ik"], cache, STEWART_DNN_KERNELS="compiled")
     assert again.returncode == 0 and "compiling" not in again.stderr
+    interpreted = _run(["-m", "stewart_dnn.cli", "ik"], str(tmp_path / "empty"))
+    assert interpreted.returncode == 0 and "compiling" not in interpreted.stderr
+    assert interpreted.stdout == first.stdout
     # a fresh cache: `compile --stage kinematics` compiles it, a second call finds it cached
     fresh = str(tmp_path / "fresh")
     c1 = _run(["-m", "stewart_dnn.cli", "compile", "--stage", "inverse kinematics"], fresh)
