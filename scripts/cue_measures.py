@@ -5,7 +5,8 @@
 
 For each log (``src/stewart_dnn/scenarios/cue_*.csv``) and rig (``Geometry.paper()``,
 ``Geometry.hobby()``), five methods (:func:`stewart_dnn.cueing.evaluate.compare_rig`): the
-rig's washout preset tracked by the controller (``PoseTask`` under every actuator limit, on
+rig's washout preset for the log's vehicle (``"paper"`` or ``"hobby"`` on the car log,
+``"paper-aircraft"`` or ``"hobby-aircraft"`` on the aircraft's) tracked by the controller (``PoseTask`` under every actuator limit, on
 the kinematic plant at 1 kHz) and the same washout path played with clipped targets and
 saturated rates; the washout with twice the gains, both ways; the "scale and clip" axes
 played with clipping. Prints one markdown
@@ -24,6 +25,7 @@ from pathlib import Path
 from stewart_dnn import Geometry
 from stewart_dnn.cueing import VehicleMotion
 from stewart_dnn.cueing.evaluate import compare_rig, cue_table
+from stewart_dnn.cueing.presets import VEHICLES
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -38,8 +40,9 @@ def main(argv: list[str] | None = None) -> int:
     runs = []
     for name in logs:
         motion = VehicleMotion.from_csv(str(folder / name))
+        vehicle = _vehicle(name)
         for geometry in (Geometry.paper(), Geometry.hobby()):
-            runs.extend(compare_rig(geometry, motion, args.rate))
+            runs.extend(compare_rig(geometry, motion, args.rate, vehicle=vehicle))
     qp = [r for r in runs if r.method.endswith("+ QP")]
     worst = max(r.max_speed_ratio for r in qp)
     text = (cue_table(runs) + f"\n\nThe QP runs: largest |τ|/bound {worst:.6f}; relaxed "
@@ -48,6 +51,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.doc:
         _write_between(Path(args.doc), text)
     return 0 if worst <= 1.0 + 1e-9 else 1
+
+
+def _vehicle(log: str) -> str:
+    """The presets' vehicle of a shipped log ``cue_<vehicle>.csv`` (else the car's)."""
+    stem = log.removeprefix("cue_").removesuffix(".csv")
+    return stem if stem in VEHICLES else "car"
 
 
 def _write_between(page: Path, text: str) -> None:

@@ -77,10 +77,12 @@ def test_the_cue_command_runs_the_same_scenario(tmp_path, capsys):
 
 
 def test_channel_tables_override_the_preset(tmp_path):
-    base = _scenario(tmp_path, 'log = "surge.csv"')
+    # the paper preset's surge is off (docs/cueing.md, "Presets"): one table switches it on
+    base = _scenario(tmp_path, 'log = "surge.csv"\n[cueing.surge]\ngain = 0.3')
     loud = _scenario(tmp_path, 'log = "surge.csv"\n[cueing.surge]\ngain = 0.6\n'
                      '[cueing.tilt]\nrate_limit_deg = 2.0')
-    assert washout_parameters_of("paper").surge.gain == 0.3
+    assert washout_parameters_of("paper").surge.gain == 0.0
+    assert washout_parameters_of("paper", {"surge": {"gain": 0.3}}).surge.frequency == 2.5
     t = np.linspace(0, 1, 50)
     x0, x1 = (sc.tasks[0].path.pose(t)[0][:, 0] for sc in (base, loud))
     assert np.abs(x0).max() > 1e-4

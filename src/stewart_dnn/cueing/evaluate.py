@@ -104,11 +104,11 @@ def _measure(geometry: Geometry, log: VehicleMotion, method: str, t: np.ndarray,
 
 def run_qp(geometry: Geometry, motion: VehicleMotion, path: PoseSamples | None = None, *,
            gain: float = 20.0, rate: float = 1000.0, head: object = None,
-           method: str = "washout + QP") -> CueRun:
-    """Track ``path`` (default: the rig's washout of ``motion``) with
-    ``PoseTask(path, gain=gain, offset=head)`` and :func:`rig_limits`, the ``"dnn"`` solver,
-    on the kinematic plant at ``rate`` Hz for the log's duration."""
-    washout = washout_for(geometry, head=head, dt=1.0 / rate)
+           method: str = "washout + QP", vehicle: str = "car") -> CueRun:
+    """Track ``path`` (default: the washout of ``motion`` with the rig's preset for
+    ``vehicle``) with ``PoseTask(path, gain=gain, offset=head)`` and :func:`rig_limits`, the
+    ``"dnn"`` solver, on the kinematic plant at ``rate`` Hz for the log's duration."""
+    washout = washout_for(geometry, vehicle=vehicle, head=head, dt=1.0 / rate)
     if path is None:
         path = washout.path(motion)
     h = washout.head
@@ -166,13 +166,13 @@ def run_clipped(geometry: Geometry, motion: VehicleMotion, path: PoseSamples, me
 
 
 def compare_rig(geometry: Geometry, motion: VehicleMotion, rate: float = 1000.0,
-                overdrive: float = 2.0) -> list[CueRun]:
-    """The methods of ``docs/cueing.md`` on one log and rig: the rig's washout tracked by the
-    QP, and the same path played with clipping; the washout with every gain times
+                overdrive: float = 2.0, vehicle: str = "car") -> list[CueRun]:
+    """The methods of ``docs/cueing.md`` on one log and rig: the washout of the rig's preset
+    for ``vehicle`` tracked by the QP, and the same path played with clipping; the washout with every gain times
     ``overdrive`` (asking more than the rig can give) by the QP and by clipping; the
     scale-and-clip axes (:data:`CLIP_AXES`) played with clipping (what the hobby tools
     do)."""
-    washout = washout_for(geometry, dt=1.0 / rate)
+    washout = washout_for(geometry, vehicle=vehicle, dt=1.0 / rate)
     path = washout.path(motion)
     runs = [run_qp(geometry, motion, path, rate=rate),
             run_clipped(geometry, motion, path, "washout + clip", rate=rate)]

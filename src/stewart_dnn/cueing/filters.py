@@ -27,6 +27,8 @@ Part 1, eqs. 3–6; the forms of Nahon & Reid, J. Guidance 13(2), 1990):
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy import signal
 
@@ -49,7 +51,10 @@ class LinearFilter:
         if not (np.all(np.isfinite(self.num)) and np.all(np.isfinite(self.den))):
             raise ValueError("H(s): coefficients must be finite")
         self.dt = as_number(dt, "dt", "pos")
-        bd, ad, _ = signal.cont2discrete((self.num, self.den), self.dt, method="bilinear")
+        with warnings.catch_warnings():
+            if not np.any(self.num):  # a channel switched off (gain 0): H = 0, no warning due
+                warnings.simplefilter("ignore", signal.BadCoefficients)
+            bd, ad, _ = signal.cont2discrete((self.num, self.den), self.dt, method="bilinear")
         self.b = np.ascontiguousarray(np.atleast_1d(np.squeeze(bd)), dtype=np.float64)
         self.a = np.ascontiguousarray(ad, dtype=np.float64)
         self.b, self.a = self.b / self.a[0], self.a / self.a[0]

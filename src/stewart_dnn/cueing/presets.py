@@ -1,19 +1,30 @@
-"""Washout presets by rig, and the limits each rig's cueing runs within.
+"""Washout presets by rig and vehicle, and the limits each rig's cueing runs within.
 
 Two shipped rigs (``docs/cueing.md``, "Presets"):
 
 - ``"paper"``: ``Geometry.paper()``, the 1 m platform of Sec. VII-A (base radius 0.75 m,
   home 1.0 m above the base) as a motion seat; legs at most ``η = 0.25 m/s`` (the paper's
   bound). The paper gives no stroke; the cueing keeps the legs within ±0.15 m of their home
-  length (:data:`EXCURSION`, a 0.3 m stroke actuator, ours) most of the time.
+  length (:data:`EXCURSION`, a 0.3 m stroke actuator, ours).
 - ``"hobby"``: ``Geometry.hobby()``, the 6-RSS rig of six hobby servos (75 mm base radius,
   25 mm horns), servos at most 10.47 rad/s ("0.1 s / 60°") within their ±60° range.
 
-Both presets were tuned on the shipped logs (``cue_car.csv``, ``cue_aircraft.csv``) so the
-washout's pose stays inside :data:`EXCURSION` of every actuator on both, with a margin for
-the controller's feedback: the hobby rig's translations are the paper rig's scaled by its
-size (0.15 of the cue, against 0.3), its tilts and rotations alike or larger (a small
-rig tilts as far as a large one for the same servo travel).
+Two presets per rig (:data:`PRESETS`): ``"<rig>"``, tuned on the car log (a ground vehicle:
+its body's roll and pitch on its springs reproduced, the default of the rig), and
+``"<rig>-aircraft"``, tuned on the aircraft log (a coordinated turn: the bank not reproduced,
+since a coordinated turn has no side force, and a larger share of the sustained force as
+tilt). One preset per rig cannot serve both: the car's roll channel runs the rigs out of
+stroke on the aircraft's 25° bank, and the aircraft's stronger tilt makes false cues in the
+car's slalom (``docs/cueing.md``). :func:`preset_name` picks one by vehicle.
+
+Each was tuned on its log (``scripts/cue_measures.py``'s measures of the washout's own pose
+path, then checked through the QP) to lower the perceived specific-force error (the otolith
+model) with fewer false cues and a smaller perceived angular-velocity error than the "scale
+and clip" baseline's, the washout's pose inside 90 % of :data:`EXCURSION` and of the speed
+bound, and the tilt's rate kept at 3°/s (the canals' threshold). What the measures asked for:
+no surge translation (a high-pass onset cue, washed out within the braking, is felt as much
+backwards as forwards; the tilt gives the sustained part), no tilt low-pass to speak of (the
+rate limit is the slower filter), slow rotation washouts (``ω_n`` 0.2 rad/s) on the car.
 """
 
 from __future__ import annotations
@@ -27,25 +38,37 @@ from ..limits import ActuatorRangeLimit, ActuatorSpeedLimit, LegSpeedLimit, Limi
 from .parameters import RotationChannel, TiltCoordination, TranslationChannel, WashoutParameters
 from .washout import ClassicalWashout
 
-__all__ = ["PRESETS", "EXCURSION", "washout_parameters", "washout_for", "rig_limits",
-           "actuator_bound"]
+__all__ = ["PRESETS", "VEHICLES", "EXCURSION", "preset_name", "washout_parameters",
+           "washout_for", "rig_limits", "actuator_bound"]
 
+_T, _R, _TILT = TranslationChannel, RotationChannel, TiltCoordination
+_OFF = _T(0.0, 2.5, 1.0, 0.5)  # a translation switched off (its cue given by the tilt)
+_ROT_OFF = _R(0.0, 1.0, 1.0)
 
-def _preset(translation: float, heave: float, rotation: float, tilt_max_deg: float
-            ) -> WashoutParameters:
-    """The shipped shape: surge and sway ``ω_n = 2.5 rad/s``, heave 4 rad/s, all ``ζ = 1``,
-    third-order break ``ω_b = 0.5 rad/s``; rotations ``ω_n = 1 rad/s``; tilt: half the
-    sustained specific force, low-pass at 5 rad/s, 3°/s."""
-    surge = TranslationChannel(translation, 2.5, 1.0, 0.5)
-    rot = RotationChannel(rotation, 1.0, 1.0)
-    return WashoutParameters(surge=surge, sway=surge,
-                             heave=TranslationChannel(heave, 4.0, 1.0, 0.5),
-                             roll=rot, pitch=rot, yaw=rot,
-                             tilt=TiltCoordination(0.5, 5.0, 1.0, 3.0, tilt_max_deg))
+#: The washout parameters of each shipped rig, by name: ``"<rig>"`` (tuned on the car
+#: log) and ``"<rig>-aircraft"`` (on the aircraft log); the tilt's rate 3°/s in all four.
+PRESETS = {
+    "paper": WashoutParameters(
+        surge=_OFF, sway=_T(0.3, 2.2, 1.0, 0.2), heave=_T(0.5, 4.0, 1.0, 0.5),
+        roll=_R(1.0, 0.8, 1.0), pitch=_R(1.0, 0.65, 1.0), yaw=_R(0.1, 1.0, 1.0),
+        tilt=_TILT(0.5, 20.0, 0.5, 3.0, 10.0)),
+    "hobby": WashoutParameters(
+        surge=_OFF, sway=_T(0.033, 2.0, 1.0, 0.15), heave=_T(0.075, 4.0, 1.0, 0.5),
+        roll=_R(1.0, 0.7, 1.0), pitch=_R(1.0, 0.65, 1.0), yaw=_R(0.57, 1.1, 1.0),
+        tilt=_TILT(0.55, 20.0, 0.5, 3.0, 11.0)),
+    "paper-aircraft": WashoutParameters(
+        surge=_OFF, sway=_T(1.0, 3.5, 1.0, 1.5), heave=_OFF,
+        roll=_ROT_OFF, pitch=_R(0.8, 1.0, 1.0), yaw=_R(0.35, 1.5, 1.0),
+        tilt=_TILT(0.8, 20.0, 0.85, 3.0, 11.0)),
+    "hobby-aircraft": WashoutParameters(
+        surge=_OFF, sway=_T(0.3, 6.0, 1.0, 0.5), heave=_OFF,
+        roll=_ROT_OFF, pitch=_R(0.7, 1.2, 1.0), yaw=_ROT_OFF,
+        tilt=_TILT(0.88, 14.0, 0.95, 3.0, 13.0)),
+}
 
-
-#: The washout parameters of each shipped rig, by the geometry's name.
-PRESETS = {"paper": _preset(0.3, 0.5, 0.5, 8.0), "hobby": _preset(0.045, 0.075, 0.6, 12.0)}
+#: The vehicles the presets are tuned for: ``"car"`` (the rig's own preset) and
+#: ``"aircraft"``.
+VEHICLES = ("car", "aircraft")
 
 #: The largest actuator excursion from home each rig's cueing is tuned to stay within (m
 #: of leg length for ``"paper"``, rad of servo angle for ``"hobby"``: its ±60° range less 10°).
@@ -58,25 +81,36 @@ _SPEED = {"paper": 0.25, "hobby": math.radians(60.0) / 0.1}
 def _rig(geometry: object) -> str:
     if not isinstance(geometry, Geometry):
         raise ValueError(f"geometry: expected a Geometry, got {type(geometry).__name__}")
-    if geometry.name not in PRESETS:
+    if geometry.name not in _SPEED:
         raise ValueError(f"geometry: no cueing preset for {geometry.name!r} (presets: "
                          f"{', '.join(PRESETS)}); build ClassicalWashout(WashoutParameters("
                          "...), neutral=...) for your rig (docs/cueing.md)")
     return geometry.name
 
 
-def washout_parameters(geometry: Geometry) -> WashoutParameters:
-    """The preset of a shipped rig (by ``geometry.name``)."""
-    return PRESETS[_rig(geometry)]
+def preset_name(geometry: Geometry, vehicle: str = "car") -> str:
+    """The name in :data:`PRESETS` of a shipped rig's preset for ``vehicle`` (one of
+    :data:`VEHICLES`): ``"paper"``, ``"paper-aircraft"``, …"""
+    rig = _rig(geometry)
+    if vehicle not in VEHICLES:
+        raise ValueError(f"vehicle: expected one of {', '.join(VEHICLES)}, got {vehicle!r}")
+    return rig if vehicle == "car" else f"{rig}-{vehicle}"
 
 
-def washout_for(geometry: Geometry, *, head: object = None, dt: float = 1e-3,
-                knot_every: int = 10) -> ClassicalWashout:
-    """:class:`ClassicalWashout` with the rig's preset, neutral at its home pose (the head
-    ``head`` in the platform frame above its home position)."""
+def washout_parameters(geometry: Geometry, vehicle: str = "car") -> WashoutParameters:
+    """The preset of a shipped rig (by ``geometry.name``) for ``vehicle``."""
+    return PRESETS[preset_name(geometry, vehicle)]
+
+
+def washout_for(geometry: Geometry, *, vehicle: str = "car", head: object = None,
+                dt: float = 1e-3, knot_every: int = 10) -> ClassicalWashout:
+    """:class:`ClassicalWashout` with the rig's preset for ``vehicle`` (:data:`VEHICLES`),
+    neutral at its home pose (the head ``head`` in the platform frame above its home
+    position)."""
     h = np.zeros(3) if head is None else np.asarray(head, dtype=np.float64)
-    return ClassicalWashout(washout_parameters(geometry), neutral=geometry.home().position + h,
-                            head=h, dt=dt, knot_every=knot_every)
+    return ClassicalWashout(washout_parameters(geometry, vehicle),
+                            neutral=geometry.home().position + h, head=h, dt=dt,
+                            knot_every=knot_every)
 
 
 def actuator_bound(geometry: Geometry) -> float:
