@@ -4,15 +4,16 @@
                                                   [--doc docs/cueing.md]
 
 For each log (``src/stewart_dnn/scenarios/cue_*.csv``) and rig (``Geometry.paper()``,
-``Geometry.hobby()``), five methods (:func:`stewart_dnn.cueing.evaluate.compare_rig`): the
+``Geometry.hobby()``), six methods (:func:`stewart_dnn.cueing.evaluate.compare_rig`): the
 rig's washout preset for the log's vehicle (``"paper"`` or ``"hobby"`` on the car log,
-``"paper-aircraft"`` or ``"hobby-aircraft"`` on the aircraft's) tracked by the controller (``PoseTask`` under every actuator limit, on
-the kinematic plant at 1 kHz) and the same washout path played with clipped targets and
-saturated rates; the washout with twice the gains, both ways; the "scale and clip" axes
-played with clipping. Prints one markdown
-table (columns explained in docs/cueing.md; ``--doc``: also written between the page's
-``<!-- cue_measures:begin -->`` and ``<!-- cue_measures:end -->`` lines) and exits 1 if any
-QP run's actuator speed left its bound.
+``"paper-aircraft"`` or ``"hobby-aircraft"`` on the aircraft's) tracked by the controller
+(``PoseTask`` under every actuator limit, on the kinematic plant at 1 kHz) and the same
+washout path played with clipped targets and saturated rates; the rig's preset for the other
+vehicle, tracked by the controller; the washout with three times the gains, both ways; the "scale
+and clip" axes played with clipping. Prints one markdown table (columns explained in
+docs/cueing.md; ``--doc``: also written between the page's ``<!-- cue_measures:begin -->``
+and ``<!-- cue_measures:end -->`` lines) and exits 1 if any QP run's actuator speed left its
+bound.
 """
 
 from __future__ import annotations
@@ -42,7 +43,8 @@ def main(argv: list[str] | None = None) -> int:
         motion = VehicleMotion.from_csv(str(folder / name))
         vehicle = _vehicle(name)
         for geometry in (Geometry.paper(), Geometry.hobby()):
-            runs.extend(compare_rig(geometry, motion, args.rate, vehicle=vehicle))
+            other = next(v for v in VEHICLES if v != vehicle)
+            runs.extend(compare_rig(geometry, motion, args.rate, vehicle=vehicle, other=other))
     qp = [r for r in runs if r.method.endswith("+ QP")]
     worst = max(r.max_speed_ratio for r in qp)
     text = (cue_table(runs) + f"\n\nThe QP runs: largest |τ|/bound {worst:.6f}; relaxed "

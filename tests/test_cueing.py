@@ -447,6 +447,80 @@ def test_the_comparison_on_the_car(rig):
     assert runs["washout + QP"].relaxed_ticks == 0
 
 
+@pytest.mark.parametrize("name", ["paper", "hobby", "paper-aircraft", "hobby-aircraft"])
+def test_presets_tilt_below_perception_and_wash_out_a_sustained_cue(name):
+    """Every preset: the tilt at no more than 3°/s, and a sustained cue (a log the presets
+    were not tuned on: 6, 4, 3 m/s² and 10, 10, 15 °/s held 30 s) moving the platform
+    within the rig's reach and washed out to neutral."""
+    from stewart_dnn.cueing import PRESETS
+
+    params = PRESETS[name]
+    assert params.tilt.rate_limit_deg <= 3.0
+    t = np.arange(0.0, 31.0 + 1e-9, 0.01)
+    on = (t >= 1.0).astype(float)[:, None]
+    f = np.array([0.0, 0.0, GRAVITY]) + on * [6.0, 4.0, 3.0]
+    run = ClassicalWashout(params, dt=DT).run(VehicleMotion(t, f, on * np.radians([10, 10, 15])))
+    reach = {"paper": 0.2, "hobby": 0.03}[name.split("-")[0]]  # m: ~ the legs' excursion
+    x = np.abs(run.translation)
+    assert x.max() <= reach and x[-1].max() <= 0.05 * reach
+    rotation = np.degrees(np.abs(run.angles[:, :2] - run.tilt))  # roll, pitch less the tilt
+    yaw = np.degrees(np.abs(run.angles[:, 2]))
+    assert max(rotation.max(), yaw.max()) <= 6.0
+    assert max(rotation[-1].max(), yaw[-1]) < 0.1
+    rate = np.degrees(np.abs(np.diff(run.tilt, axis=0))).max() / DT
+    assert rate <= params.tilt.rate_limit_deg * (1 + 1e-9)
+
+
+def test_washout_for_picks_the_vehicles_preset():
+    from stewart_dnn.cueing import PRESETS
+    from stewart_dnn.cueing.presets import preset_name
+
+    g = Geometry.hobby()
+    assert washout_for(g).parameters is PRESETS["hobby"]
+    assert washout_for(g, vehicle="aircraft").parameters is PRESETS["hobby-aircraft"]
+    assert preset_name(Geometry.paper(), "aircraft") == "paper-aircraft"
+    with pytest.raises(ValueError, match="vehicle: expected one of car, aircraft"):
+        washout_for(g, vehicle="boat")
+
+
+@pytest.mark.parametrize("rig", ["paper", "hobby"])
+def test_the_qp_cues_the_take_off_better_than_scale_and_clip(rig):
+    """The aircraft's take-off roll (12.5 s): the aircraft preset tracked by the QP feels
+    closer to the vehicle than the scale-and-clip baseline on the same rig — the perceived
+    specific force and angular velocity — with no more false cues, inside every limit."""
+    from stewart_dnn.cueing import scale_and_clip
+    from stewart_dnn.cueing.evaluate import CLIP_AXES, run_clipped, run_qp
+
+    g = Geometry.preset(rig)
+    take_off = _head(VehicleMotion.from_csv(SCENARIOS / "cue_aircraft.csv"), 12.5)
+    qp = run_qp(g, take_off, vehicle="aircraft")
+    axes = scale_and_clip(take_off, CLIP_AXES[rig], washout_for(g).neutral)
+    clip = run_clipped(g, take_off, axes, "scale and clip")
+    a, b = qp.measures.summary(), clip.measures.summary()
+    assert qp.max_speed_ratio <= 1.0 + 1e-12 and qp.inside == 1.0 and qp.relaxed_ticks == 0
+    assert a["perceived_f_rms"] < 0.9 * b["perceived_f_rms"]
+    assert a["perceived_omega_rms_deg"] < b["perceived_omega_rms_deg"]
+    assert a["false_cues"] <= b["false_cues"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rig", ["paper", "hobby"])
+def test_the_comparison_on_the_aircraft(rig):
+    """docs/cueing.md's table on the aircraft log, its preset: every cue error of the QP
+    below the baseline's, fewer false cues, every actuator within its bound."""
+    from stewart_dnn.cueing.evaluate import compare_rig
+
+    runs = {r.method: r for r in compare_rig(
+        Geometry.preset(rig), VehicleMotion.from_csv(SCENARIOS / "cue_aircraft.csv"),
+        vehicle="aircraft")}
+    qp, clip = runs["washout + QP"], runs["scale and clip"]
+    a, b = qp.measures.summary(), clip.measures.summary()
+    assert qp.max_speed_ratio <= 1.0 + 1e-12 and qp.inside == 1.0
+    for key in ("perceived_f_rms", "perceived_omega_rms_deg", "f_rms", "omega_rms_deg"):
+        assert a[key] <= b[key], key
+    assert a["false_cues"] < b["false_cues"]
+
+
 def test_live_stream_over_loopback_is_tracked_within_the_limits():
     """A 1 m/s² step sent as datagrams, polled once per 10 ticks, stepped by the washout and
     tracked by the controller through CueTask: the platform pitches nose up, every command

@@ -166,9 +166,11 @@ def run_clipped(geometry: Geometry, motion: VehicleMotion, path: PoseSamples, me
 
 
 def compare_rig(geometry: Geometry, motion: VehicleMotion, rate: float = 1000.0,
-                overdrive: float = 2.0, vehicle: str = "car") -> list[CueRun]:
+                overdrive: float = 3.0, vehicle: str = "car", other: str | None = None
+                ) -> list[CueRun]:
     """The methods of ``docs/cueing.md`` on one log and rig: the washout of the rig's preset
-    for ``vehicle`` tracked by the QP, and the same path played with clipping; the washout with every gain times
+    for ``vehicle`` tracked by the QP, and the same path played with clipping; the rig's
+    preset for the ``other`` vehicle (if given) tracked by the QP; the washout with every gain times
     ``overdrive`` (asking more than the rig can give) by the QP and by clipping; the
     scale-and-clip axes (:data:`CLIP_AXES`) played with clipping (what the hobby tools
     do)."""
@@ -176,6 +178,10 @@ def compare_rig(geometry: Geometry, motion: VehicleMotion, rate: float = 1000.0,
     path = washout.path(motion)
     runs = [run_qp(geometry, motion, path, rate=rate),
             run_clipped(geometry, motion, path, "washout + clip", rate=rate)]
+    if other is not None:
+        alt = washout_for(geometry, vehicle=other, dt=1.0 / rate)
+        runs.append(run_qp(geometry, motion, alt.path(motion), rate=rate,
+                           method=f"{other} preset + QP"))
     if overdrive != 1.0:
         loud = ClassicalWashout(scaled(washout.parameters, overdrive), neutral=washout.neutral,
                                 dt=washout.dt)
