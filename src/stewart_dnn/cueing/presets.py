@@ -13,18 +13,23 @@ Two presets per rig (:data:`PRESETS`): ``"<rig>"``, tuned on the car log (a grou
 its body's roll and pitch on its springs reproduced, the default of the rig), and
 ``"<rig>-aircraft"``, tuned on the aircraft log (a coordinated turn: the bank not reproduced,
 since a coordinated turn has no side force, and a larger share of the sustained force as
-tilt). One preset per rig cannot serve both: the car's roll channel runs the rigs out of
-stroke on the aircraft's 25° bank, and the aircraft's stronger tilt makes false cues in the
-car's slalom (``docs/cueing.md``). :func:`preset_name` picks one by vehicle.
+tilt). One preset per rig cannot serve both: the car's roll channel makes a side force
+of the aircraft's 25° bank (false cues), and the aircraft's stronger tilt lingers after the
+car's launch and braking (``docs/cueing.md``). :func:`preset_name` picks one by vehicle.
 
-Each was tuned on its log (``scripts/cue_measures.py``'s measures of the washout's own pose
-path, then checked through the QP) to lower the perceived specific-force error (the otolith
-model) with fewer false cues and a smaller perceived angular-velocity error than the "scale
-and clip" baseline's, the washout's pose inside 90 % of :data:`EXCURSION` and of the speed
-bound, and the tilt's rate kept at 3°/s (the canals' threshold). What the measures asked for:
-no surge translation (a high-pass onset cue, washed out within the braking, is felt as much
-backwards as forwards; the tilt gives the sustained part), no tilt low-pass to speak of (the
-rate limit is the slower filter), slow rotation washouts (``ω_n`` 0.2 rad/s) on the car.
+Each was tuned on its log by a random search, every candidate run as the
+``washout + QP`` run of ``scripts/cue_measures.py`` (``evaluate.run_qp``), to lower the
+perceived specific-force error (the otolith model) with fewer false cues and a smaller
+perceived angular-velocity error than the "scale and clip" baseline's, every
+actuator inside :data:`EXCURSION` for the whole log, the tilt's rate kept at 3°/s (the
+canals' threshold), and each channel bounded on a log it was not tuned on: a sustained
+6, 4, 3 m/s² moves the head at most 0.2 m (paper) or 30 mm (hobby) and washes out
+(``ω_b > 0``), a sustained 10, 10, 15 °/s turns it at most 6°. What the measures asked for:
+no surge translation (a high-pass onset cue washed out within the braking is felt backwards
+as much as forwards; the tilt gives the sustained part), no tilt low-pass to speak of (the
+rate limit is the slower filter), the car's body roll and pitch reproduced, the aircraft's
+bank not. The aircraft presets meet the baseline's perceived specific-force error on both
+rigs; the car presets do not (``docs/cueing.md``, "Presets", says where and why).
 """
 
 from __future__ import annotations
