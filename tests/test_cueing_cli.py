@@ -146,3 +146,31 @@ def test_view_shows_the_cue_beside_the_platform(tmp_path, capsys):
     assert cue_plots(tmp_path) == {}  # no cue.npz: no cue plots
     np.savez(tmp_path / "cue.npz", t=np.arange(3.0))
     assert cue_plots(tmp_path) == {}  # not a cue's
+
+
+def test_cue_takes_the_rig_s_preset_for_the_vehicle_and_says_which(capsys):
+    from stewart_dnn.cli import cue as cue_cli
+    from stewart_dnn.cli import main
+    from stewart_dnn.cueing.presets import VEHICLES
+
+    assert cue_cli.VEHICLES == VEHICLES  # written out so that --help imports nothing
+    seen = {}
+    for argv, preset in ((["aircraft"], "paper-aircraft"),
+                         (["car", "--vehicle", "aircraft"], "paper-aircraft"),
+                         (["car"], "paper"),
+                         (["car", "--geometry", "hobby", "--vehicle", "aircraft"],
+                          "hobby-aircraft")):
+        assert main(["cue", *argv, "--seconds", "4", "--json"]) == 0  # the car's launch
+        out = json.loads(capsys.readouterr().out)
+        assert out["preset"] == preset, argv
+        seen[(argv[0], preset)] = out["cue"]["perceived_f_rms"]
+    # the preset changed what ran
+    assert seen[("car", "paper-aircraft")] != seen[("car", "paper")]
+
+
+def test_cue_refuses_a_run_too_short_to_measure(capsys):
+    from stewart_dnn.cli import main
+
+    assert main(["cue", "car", "--seconds", "0.005"]) == 2
+    err = capsys.readouterr().err
+    assert "at least 2 samples" in err and "Traceback" not in err

@@ -428,14 +428,15 @@ def launch_scenario(command: tuple[str, ...]) -> Scenario:
 ], ids=["cue-ros2", "ros2-cue_car"])
 def test_a_logs_washout_runs_in_the_node_within_the_bound(ros, domain, command):
     """The node follows the car log's washout path on its fake kinematic plant: during the
-    launch the platform surges forward and tilts as the path does (at least half of the
-    path's own extremes there, and not far beyond them), every command within η."""
+    launch the platform tilts as the path does (at least half of the path's own pitch there,
+    and not far beyond it) and surges no further than the path (the paper rig's car preset
+    gives the launch as a tilt, no surge), every command within η."""
     sc = launch_scenario(command)
     p, _, R, _ = sc.tasks[0].path.pose(np.linspace(*CUE_LAUNCH, 401))
     surge = p[:, 0] - sc.initial_pose.position[0]
     pitch = pitch_deg(R)
     surge_max, pitch_min = float(np.max(surge)), float(np.min(pitch))
-    assert surge_max > 0.01 and pitch_min < -1.0  # the launch asks for a motion at all
+    assert pitch_min < -1.0  # the launch asks for a motion at all
 
     ns = f"/c{os.getpid()}_{command[0]}"
     proc = start_node(domain, ns, "--fake-hardware", "kinematic", command=command)
@@ -445,14 +446,13 @@ def test_a_logs_washout_runs_in_the_node_within_the_bound(ros, domain, command):
     try:
         wait_for("a pose published", lambda: rig.poses or proc.poll() is not None)
         assert proc.poll() is None, stop_node(proc)
-        wait_for("the launch's surge and tilt", lambda: max(
-            q[0] - x0 for q in rig.poses) > 0.5 * surge_max and min(
-            pitch_deg(list(rig.rotations))) < 0.5 * pitch_min or proc.poll() is not None)
+        wait_for("the launch's tilt", lambda: min(pitch_deg(list(rig.rotations)))
+                 < 0.5 * pitch_min or proc.poll() is not None)
         assert proc.poll() is None, stop_node(proc)
         assert sc.eta == 0.25 and rig.within_bound(sc.eta)  # the paper's legs: 0.25 m/s
         seen_surge = max(q[0] - x0 for q in rig.poses)
         seen_pitch = float(np.min(pitch_deg(list(rig.rotations))))
-        assert seen_surge < 1.2 * surge_max + 1e-3, (seen_surge, surge_max)
+        assert seen_surge < 1.2 * max(surge_max, 0.0) + 1e-3, (seen_surge, surge_max)
         assert seen_pitch > 1.2 * pitch_min - 0.1, (seen_pitch, pitch_min)
         assert np.max(np.abs(rig.commands)) > 0.0
     finally:

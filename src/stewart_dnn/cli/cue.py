@@ -26,6 +26,7 @@ from . import ros2 as ros2_cli
 from .common import count, geometry_arg, number, out_dir, path_arg, positive, print_json
 
 SHIPPED_LOGS = ("car", "aircraft")  # cueing.task.SHIPPED_LOGS (not imported for --help)
+VEHICLES = ("car", "aircraft")  # cueing.presets.VEHICLES (not imported for --help)
 # a live run keeps every tick's pose and sample in memory: at most this long (s)
 MAX_LIVE_SECONDS = 600.0
 
@@ -39,6 +40,9 @@ def add_parsers(sub: Any) -> None:
                      "stream of the documented datagram; needs --seconds)")
     cue.add_argument("--geometry", type=path_arg,
                      help="a preset with a washout preset (paper, hobby); default: the paper's")
+    cue.add_argument("--vehicle", choices=VEHICLES,
+                     help="the rig's washout preset tuned for this vehicle (default: aircraft "
+                     "for the shipped aircraft log, car otherwise; docs/cueing.md, Presets)")
     cue.add_argument("--gain", type=positive, default=20.0,
                      help="the pose task's feedback gain K, 1/s (default 20)")
     cue.add_argument("--rate", type=count(100, 100_000), default=1000,
@@ -77,11 +81,18 @@ def _rig(args: argparse.Namespace) -> Any:
     return g
 
 
+def vehicle_of(args: argparse.Namespace) -> str:
+    """``--vehicle``, or the shipped aircraft log's own ("aircraft"), else "car"."""
+    if args.vehicle is not None:
+        return str(args.vehicle)
+    return "aircraft" if args.log in ("aircraft", "cue_aircraft.csv") else "car"
+
+
 def cue_scenario(args: argparse.Namespace, geometry: Any) -> Any:
     """The scenario ``stewart-dnn cue LOG`` runs: the tables a file would give (its
-    ``[cueing]`` the log and the gain), the rig's speed bound and range, its size as the
-    weights' length scale."""
-    from ..cueing.presets import actuator_bound
+    ``[cueing]`` the log, the rig's preset for the vehicle and the gain), the rig's speed
+    bound and range, its size as the weights' length scale."""
+    from ..cueing.presets import actuator_bound, preset_name
     from ..scenario import Scenario
 
     name = args.geometry or "paper"
@@ -91,7 +102,8 @@ def cue_scenario(args: argparse.Namespace, geometry: Any) -> Any:
     if args.seconds is not None:
         run["duration"] = args.seconds
     data = {"name": f"cue_{Path(args.log).stem}", "geometry": spec,
-            "cueing": {"log": args.log, "gain": args.gain},
+            "cueing": {"log": args.log, "gain": args.gain,
+                       "preset": preset_name(geometry, vehicle_of(args))},
             "controller": {"eta": actuator_bound(geometry), "length_scale": geometry.size,
                            "stroke": geometry.actuator_range is not None},
             "run": run, "plant": {"kind": args.plant}}
@@ -109,16 +121,18 @@ def _cue(args: argparse.Namespace) -> int:
         return _cue_udp(args)
     from ..cueing import VehicleMotion
     from ..cueing.evaluate import result_run
+    from ..cueing.presets import preset_name
     from ..cueing.task import log_path
     from ..run import simulate
 
     g = _rig(args)
     sc = cue_scenario(args, g)  # every error of the log and the settings, before the run
+    sc_preset = preset_name(g, vehicle_of(args))  # the one cue_scenario put in [cueing]
     motion = VehicleMotion.from_csv(log_path(args.log))
     with out_dir(args) as out:  # checked and locked before the run
         res = simulate(sc)
         run = result_run(g, motion, res, sc.tasks[0].offset)
-        report = {**res.summary(), **_report(run)}
+        report = {**res.summary(), **_report(run), "preset": sc_preset}
         report["max_bound_violation"] = res.metrics["max_bound_violation"]
         if out is not None:
             _save(out, run, motion, res)
@@ -152,6 +166,7 @@ def _cue_ros2(args: argparse.Namespace) -> int:
 def _cue_udp(args: argparse.Namespace) -> int:
     from ..cueing import MotionReceiver
     from ..cueing.live import run_live
+    from ..cueing.presets import preset_name
 
     host, _, port = args.log[len("udp://"):].rpartition(":")
     if not host or not port.isdigit() or not 0 < int(port) < 65536:
@@ -166,10 +181,12 @@ def _cue_udp(args: argparse.Namespace) -> int:
     g = _rig(args)
     with out_dir(args) as out, MotionReceiver(host, int(port)) as rx:
         live = run_live(g, rx, args.seconds, rate=float(args.rate), gain=args.gain,
+                        vehicle=vehicle_of(args),
                         wait=args.wait, ready=lambda: print(
                             f"stewart-dnn cue: listening on {args.log} (the first datagram "
                             f"within {args.wait:g} s)", file=sys.stderr, flush=True))
-        report = {**_report(live.cue), "samples": live.samples, "dropped": live.dropped,
+        report = {**_report(live.cue), "preset": preset_name(g, vehicle_of(args)),
+                  "samples": live.samples, "dropped": live.dropped,
                   "rejected": live.rejected, "late_ticks": live.late_ticks,
                   "status": "interrupted" if live.interrupted else "ok"}
         if out is not None:
@@ -182,7 +199,8 @@ def _print(args: argparse.Namespace, s: dict) -> None:
     if args.json:
         print_json(s)
         return
-    print(f"{s['log']} on {s['rig']}: max |τ|/bound {s['max_speed_ratio']:.3f} "
+    print(f"{s['log']} on {s['rig']} (washout preset {s['preset']!r}): max |τ|/bound "
+          f"{s['max_speed_ratio']:.3f} "
           f"({'within' if s['max_bound_violation'] <= 0 else 'BEYOND'} the bound), "
           f"{s['relaxed_ticks']} of {s['ticks']} ticks relaxed; specific force error "
           f"RMS {s['cue']['f_rms']:.3f} m/s², angular velocity error RMS "

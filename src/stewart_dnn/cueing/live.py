@@ -136,17 +136,18 @@ class LiveRun:
 
 def run_live(geometry: Geometry, receiver: MotionReceiver, seconds: float, *,
              rate: float = 1000.0, gain: float = 20.0, wait: float = 5.0,
-             clock: Callable[[], float] = time.monotonic,
+             vehicle: str = "car", clock: Callable[[], float] = time.monotonic,
              ready: Callable[[], None] | None = None) -> LiveRun:
     """Cue the stream of ``receiver`` on the rig for ``seconds`` s of ticks at ``rate`` Hz,
-    paced by ``clock``: the first sample awaited at most ``wait`` s (``TimeoutError``), then
-    every tick the newest sample (or the last one held), one washout step
-    (:class:`CueTask`), the controller's step with :func:`rig_limits` (``"exact"``) and the
-    kinematic plant's. Every array is sized before the first tick; ``ready()`` is called
-    when the loop is built and waits for the first sample."""
+    paced by ``clock``, with the rig's washout preset for ``vehicle``: the first sample
+    awaited at most ``wait`` s (``TimeoutError``), then every tick the newest sample (or the
+    last one held), one washout step (:class:`CueTask`), the controller's step with
+    :func:`rig_limits` (``"exact"``) and the kinematic plant's. Every array is sized before
+    the first tick; ``ready()`` is called when the loop is built and waits for the first
+    sample."""
     dt = 1.0 / as_number(rate, "rate", "pos")
     n = int(round(as_number(seconds, "seconds", "pos") * rate))
-    washout = washout_for(geometry, dt=dt)
+    washout = washout_for(geometry, vehicle=vehicle, dt=dt)
     task = CueTask(washout, gain=gain)
     ctrl = Controller(geometry, [task], rig_limits(geometry, rate), "exact",
                       options=ControllerOptions.of(length_scale=geometry.size))
@@ -181,7 +182,7 @@ def run_live(geometry: Geometry, receiver: MotionReceiver, seconds: float, *,
     if k < 3:
         raise KeyboardInterrupt("interrupted before three ticks: nothing to measure")
     t = np.arange(k) * dt
-    vehicle = VehicleMotion(t, F[:k], W[:k], name="udp")
-    cue = measured(geometry, vehicle, "live washout + QP",
+    stream = VehicleMotion(t, F[:k], W[:k], name="udp")
+    cue = measured(geometry, stream, "live washout + QP",
                    Ticks(t, P[:k], Rs[:k], Q[:k], Tau[:k]), washout.head, relaxed)
-    return LiveRun(cue, vehicle, samples, receiver.dropped, receiver.rejected, late, stopped)
+    return LiveRun(cue, stream, samples, receiver.dropped, receiver.rejected, late, stopped)

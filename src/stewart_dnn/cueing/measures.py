@@ -42,6 +42,9 @@ def head_motion(t: np.ndarray, positions: np.ndarray, rotations: np.ndarray,
     ``positions`` (n, 3), ``rotations`` (n, 3, 3) sampled at the uniform times ``t`` (n,)
     (second-order central differences; one-sided at the ends)."""
     t = np.asarray(t, dtype=np.float64)
+    if t.ndim != 1 or t.size < 2:
+        raise ValueError(f"{name}: the cue is measured from at least 2 samples of its motion, "
+                         f"got {t.size} (a run shorter than one step of the measures' grid)")
     R = np.asarray(rotations, dtype=np.float64)
     h = np.zeros(3) if head is None else np.asarray(head, dtype=np.float64)
     ph = np.asarray(positions, dtype=np.float64) + R @ h
