@@ -19,14 +19,17 @@ bound.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from importlib import resources
 from pathlib import Path
 
 from stewart_dnn import Geometry
 from stewart_dnn.cueing import VehicleMotion
-from stewart_dnn.cueing.evaluate import compare_rig, cue_table
-from stewart_dnn.cueing.presets import VEHICLES
+from stewart_dnn.cueing.baseline import scale_and_clip
+from stewart_dnn.cueing.evaluate import CLIP_AXES, compare_rig, cue_table, run_clipped, run_qp
+from stewart_dnn.cueing.presets import VEHICLES, washout_for
+from stewart_dnn.cueing.washout import ClassicalWashout
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -34,6 +37,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rate", type=float, default=1000.0, help="control rate (Hz)")
     ap.add_argument("--log", action="append", help="a shipped log's file name (repeatable)")
     ap.add_argument("--doc", help="a page to write the table into, between its markers")
+    ap.add_argument("--tilt-rate", type=float, metavar="DEG_S",
+                    help="instead: each preset with its tilt's rate limit set to DEG_S °/s "
+                    "(+ QP) beside scale and clip (the presets keep 3°/s, the canals' "
+                    "threshold: this shows what a faster, felt, tilt would give)")
     args = ap.parse_args(argv)
     folder = resources.files("stewart_dnn") / "scenarios"
     logs = args.log or sorted(p.name for p in folder.iterdir()  # type: ignore[attr-defined]
@@ -43,6 +50,10 @@ def main(argv: list[str] | None = None) -> int:
         motion = VehicleMotion.from_csv(str(folder / name))
         vehicle = _vehicle(name)
         for geometry in (Geometry.paper(), Geometry.hobby()):
+            if args.tilt_rate is not None:
+                runs.extend(_tilt_rate_rows(geometry, motion, args.rate, vehicle,
+                                            args.tilt_rate))
+                continue
             other = next(v for v in VEHICLES if v != vehicle)
             runs.extend(compare_rig(geometry, motion, args.rate, vehicle=vehicle, other=other))
     qp = [r for r in runs if r.method.endswith("+ QP")]
@@ -53,6 +64,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.doc:
         _write_between(Path(args.doc), text)
     return 0 if worst <= 1.0 + 1e-9 else 1
+
+
+def _tilt_rate_rows(geometry: Geometry, motion: VehicleMotion, rate: float, vehicle: str,
+                    deg_s: float) -> list:
+    """The preset with its tilt rate limit at ``deg_s`` tracked by the QP, and scale and clip."""
+    washout = washout_for(geometry, vehicle=vehicle, dt=1.0 / rate)
+    p = washout.parameters
+    faster = dataclasses.replace(p, tilt=dataclasses.replace(p.tilt, rate_limit_deg=deg_s))
+    path = ClassicalWashout(faster, neutral=washout.neutral, dt=washout.dt).path(motion)
+    axes = scale_and_clip(motion, CLIP_AXES[geometry.name], washout.neutral)
+    return [run_qp(geometry, motion, path, rate=rate, method=f"tilt {deg_s:g}°/s + QP"),
+            run_clipped(geometry, motion, axes, "scale and clip", rate=rate)]
 
 
 def _vehicle(log: str) -> str:
