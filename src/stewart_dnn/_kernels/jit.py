@@ -102,6 +102,19 @@ _pjit = njit(cache=True, error_model="numpy", parallel=True)
 _jit_inline = njit(cache=True, error_model="numpy", inline="always")
 
 
+def interpreted_as(form):
+    """A kernel decorator: the kernel itself, or ``form`` when numba's JIT is off
+    (``NUMBA_DISABLE_JIT=1``: the kernels run as Python, the first answer of
+    :mod:`stewart_dnn.cli.first_run`). ``form`` does the kernel's IEEE operations in the
+    same order on numpy slices (each element's products and sums rounded as the compiled
+    loop's scalars are) without a Python loop over the elements: for the few kernels whose
+    element loops dominate the interpreted tick. ``tests/test_first_run.py`` compares the
+    two ways' series to the bit."""
+    def choose(kernel):
+        return form if config.DISABLE_JIT else kernel
+    return choose
+
+
 if config.DISABLE_JIT:
     # NUMBA_DISABLE_JIT=1: the kernels run as Python over numpy arrays, the same operations
     # in the same order (the CLI's first answer on a machine whose cache is still cold,

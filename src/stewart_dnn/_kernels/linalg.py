@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .jit import _jit, _mat
+from .jit import _jit, _mat, interpreted_as
 from .layout import CONDITION_WORK
 
 # Cholesky pivots below this fraction of the largest diagonal entry count as singular: a
@@ -292,7 +292,19 @@ def _power_steps(A, v, n_steps, w):
     return theta
 
 
+def _matvec_slices(A, x, out, scale=1.0):
+    """:func:`_matvec_into` on slices (its form as Python, :func:`.jit.interpreted_as`):
+    the same sums in the same order, a column of ``A`` at a time."""
+    acc = np.zeros(A.shape[0])
+    for j in range(A.shape[1]):
+        acc += A[:, j] * x[j]
+    if scale != 1.0:
+        acc *= scale
+    out[:A.shape[0]] = acc
+
+
 @_jit
+@interpreted_as(_matvec_slices)
 def _matvec_into(A, x, out, scale=1.0):
     """``out = scale · A x`` for a small dense ``A`` (``out`` not ``x``).
 

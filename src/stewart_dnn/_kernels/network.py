@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .jit import _copy1, _jit, _jit_inline, _mat, runtime
+from .jit import _copy1, _jit, _jit_inline, _mat, interpreted_as, runtime
 from .layout import D_LMAX, D_VEC, equilibrium_work, polish_memo_size, solve_unclamped_work
 from .linalg import _matvec_into, _power_steps, cho_solve_into, cholesky_into, max_eigenvalue
 from .qp import _kkt_at_state_into
@@ -50,7 +50,64 @@ def network_constants_into(B, W2, n_free, M_limits, gram_limits):
             gram_limits[v, u] = s
 
 
+def _network_matrices_slices(qp, consts, gram, work=None):
+    """:func:`network_matrices_into` on slices (its form as Python,
+    :func:`.jit.interpreted_as`): every sum with the same terms in the same order, the
+    symmetric entries copied from the upper triangle as there."""
+    A1, A2, alpha, pose_rate_ref, b = qp.A1, qp.A2, qp.alpha, qp.pose_rate_ref, qp.b
+    M, c, G = qp.M, qp.c, qp.G
+    W1, W2, M_limits, gram_limits = consts
+    m = A2.shape[0]
+    k = b.shape[0]
+    nf = 6 + m
+    n = nf + k
+    U = np.concatenate((A1, A2))  # the free rows of U
+    Z1 = np.empty((nf, 6))
+    for q in range(6):
+        s = np.zeros(nf)
+        for u in range(q + 1):
+            s += W1[q, u] * U[:, u]
+        Z1[:, q] = s
+    M[:n, :n] = M_limits[:n, :n]
+    S = np.zeros((nf, nf))
+    for q in range(6):
+        S += Z1[:, q, None] * Z1[None, :, q]
+    T = M[:nf, :nf] + S
+    iu = np.triu_indices(nf)
+    M[iu] = T[iu]
+    M[iu[1], iu[0]] = T[iu]
+    G[:6, nf:n] = 0.0
+    for q in range(6):
+        s = np.zeros(nf)
+        for u in range(q, 6):
+            s += W1[u, q] * Z1[:, u]
+        G[q, :nf] = s
+    g11 = np.zeros((6, 6))
+    for j in range(nf):
+        g11 += Z1[j, :, None] * Z1[j, None, :]
+    i6 = np.triu_indices(6)
+    gram[i6] = g11[i6]
+    gram[i6[1], i6[0]] = g11[i6]
+    gram[6 + i6[0], 6 + i6[1]] = gram_limits[i6]
+    gram[6 + i6[1], 6 + i6[0]] = gram_limits[i6]
+    g12 = np.zeros((6, 6))
+    for j in range(6):
+        g12 += Z1[j, :, None] * W2[None, :, j]
+    gram[:6, 6:12] = g12
+    gram[6:12, :6] = g12.T
+    s = np.zeros(6)
+    for j in range(6):
+        s += A1[:6, j] * pose_rate_ref[j]
+    c[:6] = s
+    s = -alpha[:m]
+    for j in range(6):
+        s = s + A2[:m, j] * pose_rate_ref[j]
+    c[6:nf] = s
+    c[nf:n] = b[:k]
+
+
 @_jit
+@interpreted_as(_network_matrices_slices)
 def network_matrices_into(qp, consts, gram, work=None):
     """``qp.M``, ``qp.c`` of eq (40)/(45), ``qp.G = Λ1⁻¹ Uᵀ`` (eq 26) and the Gram matrix
     ``gram``, from the :data:`TickQP` ``qp``'s eq-(23) data and the
@@ -194,7 +251,18 @@ def tick_step_size(M, gram, tick_state, work):
     return s, lmax
 
 
+def _affine_slices(M, x, c, i0, y):
+    """:func:`_affine_into` on slices (its form as Python, :func:`.jit.interpreted_as`):
+    the same sums in the same order, ``j`` ascending, a row of ``M`` at a time."""
+    n = x.shape[0]
+    acc = c[i0:n].copy()
+    for j in range(n):
+        acc += M[j, i0:n] * x[j]
+    y[i0:n] = acc
+
+
 @_jit_inline
+@interpreted_as(_affine_slices)
 def _affine_into(M, x, c, i0, y):
     """``y_i = F(x)_i = c_i + Σ_j M_ij x_j`` for ``i ≥ i0`` (eq 40), for a symmetric ``M``
     (eq 40's ``M = Z Zᵀ`` is, by construction in :func:`network_matrices_into`).

@@ -7,7 +7,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from .jit import _jit
+from .jit import _jit, interpreted_as
 from .linalg import _matvec_into, cho_solve_into, cholesky_into
 
 # The data of one instant's QP, eq (23): ``A1`` (eq 19), the task ``A2``, ``α`` (eq 20), the
@@ -66,7 +66,52 @@ def kkt_residuals_into(qp, pose_rate, tau, lam1, lam2, mu, inv_rho, out):
     return _kkt_at_state_into(qp, pose_rate, tau, x, inv_rho, out)
 
 
+def _kkt_at_state_slices(qp, pose_rate, tau, x, inv_rho, out):
+    """:func:`_kkt_at_state_into` on slices (its form as Python,
+    :func:`.jit.interpreted_as`): each residual's sum with the same terms in the same
+    order, the maxima taken in the same order by the same ``max``."""
+    A1, A2, alpha, pose_rate_ref, B, b, L1, L2 = (qp.A1, qp.A2, qp.alpha, qp.pose_rate_ref, qp.B,
+                                                  qp.b, qp.L1, qp.L2)
+    m = A2.shape[0]
+    k = B.shape[0]
+    nf = 6 + m
+    s0 = np.zeros(6)
+    for j in range(6):
+        s0 += L1[:6, j] * (pose_rate[j] - pose_rate_ref[j]) - A1[j, :6] * x[j]
+    for j in range(m):
+        s0 -= A2[j, :6] * x[6 + j]
+    s1 = x[:6].copy()
+    for j in range(6):
+        s1 += L2[:6, j] * tau[j]
+    for j in range(k):
+        s1 += B[j, :6] * x[nf + j]
+    s2 = tau[:6].copy()
+    for j in range(6):
+        s2 -= A1[:6, j] * pose_rate[j]
+    s3 = alpha[:m] - inv_rho * x[6:nf]
+    for j in range(6):
+        s3 -= A2[:m, j] * pose_rate[j]
+    s4 = -b[:k]
+    for j in range(6):
+        s4 += B[:k, j] * tau[j]
+    mu = x[nf:nf + k]
+    r = [0.0] * 7
+    for i in range(6):
+        r[0] = max(r[0], abs(float(s0[i])))
+        r[1] = max(r[1], abs(float(s1[i])))
+        r[2] = max(r[2], abs(float(s2[i])))
+    for i in range(m):
+        r[3] = max(r[3], abs(float(s3[i])))
+    for i in range(k):
+        r[4] = max(r[4], float(s4[i]))
+        r[5] = max(r[5], float(-mu[i]))
+        r[6] = max(r[6], abs(float(mu[i] * s4[i])))
+    out[:7] = r
+    return max(r)
+
+
 @_jit
+@interpreted_as(_kkt_at_state_slices)
 def _kkt_at_state_into(qp, pose_rate, tau, x, inv_rho, out):
     """:func:`kkt_residuals_into` with the multipliers as one state ``x = [λ1, λ2, μ]``
     (indexed in place: slices of it would cost more than the arithmetic)."""
