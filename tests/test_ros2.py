@@ -422,10 +422,23 @@ def launch_scenario(command: tuple[str, ...]) -> Scenario:
     return cue_scenario(args, Geometry.paper())
 
 
-@pytest.mark.parametrize("command", [
-    ("cue", "car", "--ros2"),  # a log, as a user's
-    ("ros2", "cue_car", "--follow"),  # the shipped scenario of its [cueing] table
-], ids=["cue-ros2", "ros2-cue_car"])
+def test_the_two_routes_of_a_log_to_the_node_build_one_path():
+    # `cue car --ros2` and `ros2 cue_car --follow` give the node the same washout path, so
+    # the node's run below is made once, through the first
+    from stewart_dnn.cli.cue import cue_scenario
+    from stewart_dnn.geometry import Geometry
+
+    shipped = launch_scenario(("ros2", "cue_car", "--follow"))
+    args = cli.build_parser().parse_args(["cue", "car", "--ros2", "--rate",
+                                          f"{shipped.rate:g}"])
+    t = np.linspace(*CUE_LAUNCH, 41)
+    a = cue_scenario(args, Geometry.paper()).tasks[0].path.pose(t)
+    b = shipped.tasks[0].path.pose(t)
+    for x, y in zip(a, b):
+        assert np.array_equal(x, y)
+
+
+@pytest.mark.parametrize("command", [("cue", "car", "--ros2")], ids=["cue-ros2"])
 def test_a_logs_washout_runs_in_the_node_within_the_bound(ros, domain, command):
     """The node follows the car log's washout path on its fake kinematic plant: during the
     launch the platform tilts as the path does (at least half of the path's own pitch there,

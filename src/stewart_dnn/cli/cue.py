@@ -158,9 +158,10 @@ def _cue_ros2(args: argparse.Namespace) -> int:
     for name, why in _NOT_WITH_ROS2.items():
         if getattr(args, name) not in (None, False, "kinematic"):
             raise ValueError(f"--{name} with --ros2: {why}")
+    settings = ros2_cli.node_settings(args, float(args.rate), follow=True)  # before the work
     g = _rig(args)
     sc = cue_scenario(args, g)  # every error of the log and the settings, before rclpy starts
-    return ros2_cli.run_from_args(args, sc, rate=float(args.rate), follow=True)
+    return ros2_cli.run_from_args(args, sc, settings)
 
 
 def _cue_udp(args: argparse.Namespace) -> int:

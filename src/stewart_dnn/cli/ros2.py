@@ -78,20 +78,26 @@ def add_node_options(parser: Any) -> None:
     parser.set_defaults(**NODE_DEFAULTS)
 
 
-def run_from_args(args: argparse.Namespace, source: Any, rate: float | None,
-                  follow: bool) -> int:
-    """:func:`~stewart_dnn.ros2.run_node` of ``source`` (a scenario's name or file, a
-    geometry, or a built :class:`~stewart_dnn.scenario.Scenario`) with the options of
-    :func:`add_node_options`; rclpy imported here, when it runs."""
-    from ..ros2 import NodeSettings, run_node
+def node_settings(args: argparse.Namespace, rate: float | None, follow: bool) -> Any:
+    """The :class:`~stewart_dnn.ros2.NodeSettings` of the options of
+    :func:`add_node_options`, each checked (no rclpy, no numpy)."""
+    from ..ros2 import NodeSettings
 
-    settings = NodeSettings(namespace=args.namespace, rate=rate,
-                            fake_hardware=args.fake_hardware, follow=follow,
-                            frame=args.frame, state_timeout=args.state_timeout,
-                            acceleration=args.acceleration)
+    return NodeSettings(namespace=args.namespace, rate=rate, fake_hardware=args.fake_hardware,
+                        follow=follow, frame=args.frame, state_timeout=args.state_timeout,
+                        acceleration=args.acceleration)
+
+
+def run_from_args(args: argparse.Namespace, source: Any, settings: Any) -> int:
+    """:func:`~stewart_dnn.ros2.run_node` of ``source`` (a scenario's name or file, a
+    geometry, or a built :class:`~stewart_dnn.scenario.Scenario`) with ``settings``
+    (:func:`node_settings`) and the rest of :func:`add_node_options`; rclpy imported here,
+    when it runs."""
+    from ..ros2 import run_node
+
     ros_args = [a for remap in args.remap or () for a in ("-r", remap)]
     return run_node(source, settings, domain_id=args.domain_id, ros_args=ros_args)
 
 
 def _ros2(args: argparse.Namespace) -> int:
-    return run_from_args(args, args.source, args.rate, args.follow)
+    return run_from_args(args, args.source, node_settings(args, args.rate, args.follow))
