@@ -430,15 +430,34 @@ def test_the_pages_example_runs():
         os.chdir(cwd)
 
 
+def _qp_and_baseline(g: Geometry, motion: VehicleMotion, vehicle: str,
+                     overdrive: float | None = None) -> dict:
+    """The rows of docs/cueing.md's table that the tests judge (``evaluate.compare_rig``
+    without the clipped playbacks of the washout): the rig's preset by the QP, with every
+    gain times ``overdrive`` by the QP, and scale and clip."""
+    from stewart_dnn.cueing import scale_and_clip
+    from stewart_dnn.cueing.evaluate import CLIP_AXES, run_clipped, run_qp
+    from stewart_dnn.cueing.parameters import scaled
+
+    washout = washout_for(g, vehicle=vehicle)
+    runs = {"washout + QP": run_qp(g, motion, washout.path(motion))}
+    if overdrive is not None:
+        loud = ClassicalWashout(scaled(washout.parameters, overdrive), neutral=washout.neutral,
+                                dt=washout.dt)
+        runs[f"washout ×{overdrive:g} + QP"] = run_qp(g, motion, loud.path(motion))
+    axes = scale_and_clip(motion, CLIP_AXES[g.name], washout.neutral)
+    runs["scale and clip"] = run_clipped(g, motion, axes, "scale and clip")
+    return runs
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("rig", ["paper", "hobby"])
 def test_the_comparison_on_the_car(rig):
     """docs/cueing.md's table on the car log: no QP run beyond its bound; against scale and
     clip, the washout by the QP has fewer false cues and smaller angular-velocity errors."""
-    from stewart_dnn.cueing.evaluate import compare_rig
-
-    runs = {r.method: r for r in compare_rig(Geometry.preset(rig),
-                                             VehicleMotion.from_csv(SCENARIOS / "cue_car.csv"))}
+    runs = _qp_and_baseline(Geometry.preset(rig),
+                            VehicleMotion.from_csv(SCENARIOS / "cue_car.csv"), "car",
+                            overdrive=3.0)
     for name, r in runs.items():
         assert r.max_speed_ratio <= 1.0 + 1e-12, name
     qp, clip = runs["washout + QP"].measures, runs["scale and clip"].measures
@@ -508,11 +527,8 @@ def test_the_qp_cues_the_take_off_better_than_scale_and_clip(rig):
 def test_the_comparison_on_the_aircraft(rig):
     """docs/cueing.md's table on the aircraft log, its preset: every cue error of the QP
     below the baseline's, fewer false cues, every actuator within its bound."""
-    from stewart_dnn.cueing.evaluate import compare_rig
-
-    runs = {r.method: r for r in compare_rig(
-        Geometry.preset(rig), VehicleMotion.from_csv(SCENARIOS / "cue_aircraft.csv"),
-        vehicle="aircraft")}
+    runs = _qp_and_baseline(Geometry.preset(rig),
+                            VehicleMotion.from_csv(SCENARIOS / "cue_aircraft.csv"), "aircraft")
     qp, clip = runs["washout + QP"], runs["scale and clip"]
     a, b = qp.measures.summary(), clip.measures.summary()
     assert qp.max_speed_ratio <= 1.0 + 1e-12 and qp.inside == 1.0

@@ -155,12 +155,12 @@ def test_cue_takes_the_rig_s_preset_for_the_vehicle_and_says_which(capsys):
 
     assert cue_cli.VEHICLES == VEHICLES  # written out so that --help imports nothing
     seen = {}
-    for argv, preset in ((["aircraft"], "paper-aircraft"),
-                         (["car", "--vehicle", "aircraft"], "paper-aircraft"),
-                         (["car"], "paper"),
-                         (["car", "--geometry", "hobby", "--vehicle", "aircraft"],
-                          "hobby-aircraft")):
-        assert main(["cue", *argv, "--seconds", "4", "--json"]) == 0  # the car's launch
+    for argv, preset, seconds in ((["aircraft"], "paper-aircraft", "0.5"),
+                                  (["car", "--vehicle", "aircraft"], "paper-aircraft", "4"),
+                                  (["car"], "paper", "4"),  # 4 s: the car's launch
+                                  (["car", "--geometry", "hobby", "--vehicle", "aircraft"],
+                                   "hobby-aircraft", "0.5")):
+        assert main(["cue", *argv, "--seconds", seconds, "--json"]) == 0
         out = json.loads(capsys.readouterr().out)
         assert out["preset"] == preset, argv
         seen[(argv[0], preset)] = out["cue"]["perceived_f_rms"]

@@ -434,18 +434,25 @@ def test_the_two_routes_of_a_log_to_the_node_build_one_path():
     t = np.linspace(*CUE_LAUNCH, 41)
     a = cue_scenario(args, Geometry.paper()).tasks[0].path.pose(t)
     b = shipped.tasks[0].path.pose(t)
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         assert np.array_equal(x, y)
 
 
-@pytest.mark.parametrize("command", [("cue", "car", "--ros2")], ids=["cue-ros2"])
-def test_a_logs_washout_runs_in_the_node_within_the_bound(ros, domain, command):
-    """The node follows the car log's washout path on its fake kinematic plant: during the
-    launch the platform tilts as the path does (at least half of the path's own pitch there,
-    and not far beyond it) and surges no further than the path (the paper rig's car preset
-    gives the launch as a tilt, no surge), every command within η."""
+def test_a_logs_washout_runs_in_the_node_within_the_bound(ros, domain, tmp_path):
+    """The node follows a user's log's washout path on its fake kinematic plant (a launch of
+    3 m/s² from 0.2 s): during the launch the platform tilts as the path does (at least half
+    of the path's own pitch there, and not far beyond it) and surges no further than the
+    path (the paper rig's car preset gives the launch as a tilt, no surge), every command
+    within η."""
+    log = tmp_path / "launch.csv"
+    t = np.arange(301) * 0.01
+    z = 0.0 * t
+    np.savetxt(log, np.column_stack([t, np.where(t >= 0.2, 3.0, 0.0), z, z, z, z, z]),
+               delimiter=",", header="t,ax,ay,az,p,q,r", comments="")
+    command = ("cue", str(log), "--ros2")
+    launch = (0.2, 2.2)
     sc = launch_scenario(command)
-    p, _, R, _ = sc.tasks[0].path.pose(np.linspace(*CUE_LAUNCH, 401))
+    p, _, R, _ = sc.tasks[0].path.pose(np.linspace(*launch, 401))
     surge = p[:, 0] - sc.initial_pose.position[0]
     pitch = pitch_deg(R)
     surge_max, pitch_min = float(np.max(surge)), float(np.min(pitch))
