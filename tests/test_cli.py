@@ -422,8 +422,9 @@ def test_options_a_run_would_not_use_are_refused():
 
 
 def test_a_run_that_does_not_track_says_so_at_the_end_whatever_strict_says():
-    # 1 mm/s legs for a 8 cm circle in 2 s: every tick relaxed, the error above the radius
-    p = run("simulate", "circle", "--mode", "sampled", "--eta", "0.001")
+    # 1 mm/s legs for a 8 cm circle (its first 0.5 s): every tick relaxed, the error above
+    # the radius
+    p = run("simulate", "circle", "--mode", "sampled", "--eta", "0.001", "--duration", "0.5")
     assert p.returncode == 0
     assert "most ticks were relaxed" in p.stderr and "exceeds the motion" in p.stderr
     ok = run("simulate", "circle", "--mode", "sampled", "--duration", "0.05")

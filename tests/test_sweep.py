@@ -5,6 +5,7 @@ import importlib
 import json
 import os
 import re
+import shutil
 import signal
 import time
 from pathlib import Path
@@ -374,10 +375,20 @@ def test_resume_refuses_another_sweeps_directory(tmp_path, client):
     assert (rep["skipped"], rep["ran"]) == (2, 2)
 
 
+@pytest.fixture(scope="module")
+def one_axis_sweep(tmp_path_factory, client):
+    """A finished one-cell-a-part sweep, run once for the damage cases (each damages a copy)."""
+    base = tmp_path_factory.mktemp("damage")
+    spec = load_spec(write(base, GRID.replace("[2.0, 2.5, 3.0]", "[2.0]")))
+    full = run_sweep(spec, base / "out", client=client, chunk=1, baseline=0)
+    return spec, base / "out", full
+
+
 @pytest.mark.parametrize("damage", ["truncated", "garbage", "empty", "fifo", "no cell_id"])
-def test_resume_runs_the_cells_of_a_damaged_part_again(tmp_path, client, damage):
-    spec = load_spec(write(tmp_path, GRID.replace("[2.0, 2.5, 3.0]", "[2.0]")))
-    full = run_sweep(spec, tmp_path / "out", client=client, chunk=1, baseline=0)
+def test_resume_runs_the_cells_of_a_damaged_part_again(tmp_path, client, one_axis_sweep,
+                                                       damage):
+    spec, finished, full = one_axis_sweep
+    shutil.copytree(finished, tmp_path / "out")
     parts = sorted((tmp_path / "out" / "parts").glob("*.parquet"))
     victim = parts[0]
     if damage == "truncated":
