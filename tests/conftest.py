@@ -1,4 +1,6 @@
 import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -54,3 +56,22 @@ def symmetric_geometries(draw):
     except ValueError as exc:  # a singular layout is rejected by Geometry; draw another
         assume(False)
         raise AssertionError from exc
+
+
+HEAVY = ("numpy", "scipy", "numba", "matplotlib")
+
+
+def imported_by(*argv: str, packages: tuple[str, ...] = HEAVY) -> tuple[int, list[str]]:
+    """``stewart-dnn ARGV`` in a fresh interpreter (the entry point as ``python -m
+    stewart_dnn`` runs it): its exit code, and which of ``packages`` it imported (sorted)."""
+    code = ("import contextlib, io, runpy, sys\n"
+            f"sys.argv = ['stewart-dnn', *{list(argv)!r}]\n"
+            "try:\n"
+            "    with contextlib.redirect_stdout(io.StringIO()):\n"
+            "        runpy.run_module('stewart_dnn', run_name='__main__')\n"
+            "except SystemExit as exc:\n"
+            "    rc = exc.code\n"
+            f"print(rc, *sorted({{m.split('.')[0] for m in sys.modules}} & {set(packages)!r}))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=120).stdout.split()
+    return int(out[0]), out[1:]

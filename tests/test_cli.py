@@ -13,6 +13,8 @@ import pytest
 
 from stewart_dnn import cli
 
+from .conftest import imported_by
+
 
 def run(*args):
     return subprocess.run([sys.executable, "-m", "stewart_dnn", *args], capture_output=True,
@@ -25,25 +27,6 @@ def test_help_and_version():
     assert p.returncode == 0 and "simulate" in p.stdout and "reproduce" in p.stdout
     p = run("--version")
     assert p.returncode == 0 and p.stdout.startswith("stewart-dnn ")
-
-
-HEAVY = ("numpy", "scipy", "numba", "matplotlib")
-
-
-def imported_by(*argv):
-    """The heavy packages that ``stewart-dnn ARGV`` imports, run in a fresh interpreter
-    (the entry point as ``python -m stewart_dnn`` runs it), and its exit code."""
-    code = ("import contextlib, io, runpy, sys\n"
-            f"sys.argv = ['stewart-dnn', *{list(argv)!r}]\n"
-            "try:\n"
-            "    with contextlib.redirect_stdout(io.StringIO()):\n"
-            "        runpy.run_module('stewart_dnn', run_name='__main__')\n"
-            "except SystemExit as exc:\n"
-            "    rc = exc.code\n"
-            f"print(rc, *sorted({{m.split('.')[0] for m in sys.modules}} & {set(HEAVY)!r}))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, timeout=120).stdout.split()
-    return int(out[0]), out[1:]
 
 
 @pytest.mark.parametrize("argv", [["--version"], ["--help"], [], ["simulate", "--help"],

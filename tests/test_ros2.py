@@ -9,7 +9,6 @@ hang into a failure: nothing here asserts a time.
 
 from __future__ import annotations
 
-import ast
 import math
 import os
 import random
@@ -44,6 +43,8 @@ from stewart_dnn.ros2.messages import (
 )
 from stewart_dnn.ros2.names import LEG_NAMES, check_namespace
 from stewart_dnn.scenario import Scenario
+
+from .conftest import imported_by
 
 # rosidl's parser (lark) imports sre_parse when a message type is first used: not ours
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
@@ -504,17 +505,7 @@ def test_cue_ros2_refuses_what_the_node_cannot_do(capsys):
 def imported(*argv: str) -> tuple[int, list[str]]:
     """``stewart-dnn ARGV`` in a fresh interpreter: its exit code, and which of rclpy, numpy
     and numba it imported."""
-    code = ("import contextlib, io, runpy, sys\n"
-            f"sys.argv = ['stewart-dnn', *{list(argv)!r}]\n"
-            "try:\n"
-            "    with contextlib.redirect_stdout(io.StringIO()):\n"
-            "        runpy.run_module('stewart_dnn', run_name='__main__')\n"
-            "except SystemExit as exc:\n"
-            "    print(exc.code, sorted({m.split('.')[0] for m in sys.modules}\n"
-            "                           & {'rclpy', 'numpy', 'numba'}))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, timeout=120).stdout.split(maxsplit=1)
-    return int(out[0]), ast.literal_eval(out[1])
+    return imported_by(*argv, packages=("rclpy", "numpy", "numba"))
 
 
 def test_ros2_help_imports_no_rclpy_and_no_numpy():
