@@ -431,16 +431,22 @@ def test_the_pages_example_runs():
 
 
 def _qp_and_baseline(g: Geometry, motion: VehicleMotion, vehicle: str,
-                     overdrive: float | None = None) -> dict:
+                     overdrive: float | None = None, predictive: bool = False) -> dict:
     """The rows of docs/cueing.md's table that the tests judge (``evaluate.compare_rig``
     without the clipped playbacks of the washout): the rig's preset by the QP, with every
-    gain times ``overdrive`` by the QP, and scale and clip."""
+    gain times ``overdrive`` by the QP, the predictive cueing by the QP, and scale and
+    clip."""
     from stewart_dnn.cueing import scale_and_clip
     from stewart_dnn.cueing.evaluate import CLIP_AXES, run_clipped, run_qp
     from stewart_dnn.cueing.parameters import scaled
 
     washout = washout_for(g, vehicle=vehicle)
     runs = {"washout + QP": run_qp(g, motion, washout.path(motion))}
+    if predictive:
+        from stewart_dnn.cueing.presets import predictive_for
+
+        runs["predictive + QP"] = run_qp(g, motion, predictive_for(g, vehicle=vehicle)
+                                         .path(motion))
     if overdrive is not None:
         loud = ClassicalWashout(scaled(washout.parameters, overdrive), neutral=washout.neutral,
                                 dt=washout.dt)
@@ -457,13 +463,23 @@ def test_the_comparison_on_the_car(rig):
     clip, the washout by the QP has fewer false cues and smaller angular-velocity errors."""
     runs = _qp_and_baseline(Geometry.preset(rig),
                             VehicleMotion.from_csv(SCENARIOS / "cue_car.csv"), "car",
-                            overdrive=3.0)
+                            overdrive=3.0, predictive=True)
     for name, r in runs.items():
         assert r.max_speed_ratio <= 1.0 + 1e-12, name
-    qp, clip = runs["washout + QP"].measures, runs["scale and clip"].measures
-    assert qp.false_cues.sum() < clip.false_cues.sum()
-    assert qp.summary()["perceived_omega_rms_deg"] < clip.summary()["perceived_omega_rms_deg"]
-    assert runs["washout + QP"].relaxed_ticks == 0
+    clip = runs["scale and clip"].measures
+    for name in ("washout + QP", "predictive + QP"):
+        qp = runs[name].measures
+        assert qp.false_cues.sum() < clip.false_cues.sum(), name
+        assert (qp.summary()["perceived_omega_rms_deg"]
+                < clip.summary()["perceived_omega_rms_deg"]), name
+        assert runs[name].relaxed_ticks == 0 and runs[name].inside == 1.0, name
+    # the plan ahead: a smaller perceived specific-force error than the classical washout's
+    # on both rigs, and than scale and clip's on the paper's (docs/cueing.md: the hobby
+    # rig's 15 mm and 3°/s cannot give the slalom's side force that clipping's felt roll does)
+    ahead = runs["predictive + QP"].measures.summary()["perceived_f_rms"]
+    assert ahead < runs["washout + QP"].measures.summary()["perceived_f_rms"]
+    if rig == "paper":
+        assert ahead < clip.summary()["perceived_f_rms"]
 
 
 @pytest.mark.parametrize("name", ["paper", "hobby", "paper-aircraft", "hobby-aircraft"])

@@ -27,6 +27,7 @@ from .common import count, geometry_arg, number, out_dir, path_arg, positive, pr
 
 SHIPPED_LOGS = ("car", "aircraft")  # cueing.task.SHIPPED_LOGS (not imported for --help)
 VEHICLES = ("car", "aircraft")  # cueing.presets.VEHICLES (not imported for --help)
+METHODS = ("classical", "predictive")  # cueing.task.METHODS (not imported for --help)
 # a live run keeps every tick's pose and sample in memory: at most this long (s)
 MAX_LIVE_SECONDS = 600.0
 
@@ -43,6 +44,10 @@ def add_parsers(sub: Any) -> None:
     cue.add_argument("--vehicle", choices=VEHICLES,
                      help="the rig's washout preset tuned for this vehicle (default: aircraft "
                      "for the shipped aircraft log, car otherwise; docs/cueing.md, Presets)")
+    cue.add_argument("--method", choices=METHODS, default="classical",
+                     help="classical: the washout, sample by sample; predictive: the surge, "
+                     "sway and tilt planned 4 s ahead by a QP (a log only; docs/cueing.md, "
+                     "Predictive cueing). Default classical")
     cue.add_argument("--gain", type=positive, default=20.0,
                      help="the pose task's feedback gain K, 1/s (default 20)")
     cue.add_argument("--rate", type=count(100, 100_000), default=1000,
@@ -102,7 +107,7 @@ def cue_scenario(args: argparse.Namespace, geometry: Any) -> Any:
     if args.seconds is not None:
         run["duration"] = args.seconds
     data = {"name": f"cue_{Path(args.log).stem}", "geometry": spec,
-            "cueing": {"log": args.log, "gain": args.gain,
+            "cueing": {"log": args.log, "gain": args.gain, "method": args.method,
                        "preset": preset_name(geometry, vehicle_of(args))},
             "controller": {"eta": actuator_bound(geometry), "length_scale": geometry.size,
                            "stroke": geometry.actuator_range is not None},
@@ -131,7 +136,7 @@ def _cue(args: argparse.Namespace) -> int:
     motion = VehicleMotion.from_csv(log_path(args.log))
     with out_dir(args) as out:  # checked and locked before the run
         res = simulate(sc)
-        run = result_run(g, motion, res, sc.tasks[0].offset)
+        run = result_run(g, motion, res, sc.tasks[0].offset, method=_label(args))
         report = {**res.summary(), **_report(run), "preset": sc_preset}
         report["max_bound_violation"] = res.metrics["max_bound_violation"]
         if out is not None:
@@ -179,6 +184,9 @@ def _cue_udp(args: argparse.Namespace) -> int:
                          f"{MAX_LIVE_SECONDS:g} s, got {args.seconds:g}")
     if args.plant != "kinematic":
         raise ValueError("--plant: a live stream runs on the kinematic plant")
+    if args.method != "classical":
+        raise ValueError("--method predictive: plans a log's cue ahead, from its future; a "
+                         "live stream is cued sample by sample by the classical washout")
     g = _rig(args)
     with out_dir(args) as out, MotionReceiver(host, int(port)) as rx:
         live = run_live(g, rx, args.seconds, rate=float(args.rate), gain=args.gain,
@@ -196,11 +204,17 @@ def _cue_udp(args: argparse.Namespace) -> int:
     return 130 if live.interrupted else 0
 
 
+def _label(args: argparse.Namespace) -> str:
+    """The method as the cue measures name it (``docs/cueing.md``'s table)."""
+    return ("predictive" if args.method == "predictive" else "washout") + " + QP"
+
+
 def _print(args: argparse.Namespace, s: dict) -> None:
     if args.json:
         print_json(s)
         return
-    print(f"{s['log']} on {s['rig']} (washout preset {s['preset']!r}): max |τ|/bound "
+    print(f"{s['log']} on {s['rig']} ({s['method']}, washout preset {s['preset']!r}): max "
+          f"|τ|/bound "
           f"{s['max_speed_ratio']:.3f} "
           f"({'within' if s['max_bound_violation'] <= 0 else 'BEYOND'} the bound), "
           f"{s['relaxed_ticks']} of {s['ticks']} ticks relaxed; specific force error "

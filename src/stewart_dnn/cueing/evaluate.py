@@ -29,7 +29,7 @@ from .baseline import ScaleAndClip, play_clipped, scale_and_clip
 from .measures import CueMeasures, cue_measures, head_motion
 from .motion import VehicleMotion
 from .parameters import scaled
-from .presets import EXCURSION, actuator_bound, rig_limits, washout_for
+from .presets import EXCURSION, actuator_bound, predictive_for, rig_limits, washout_for
 from .washout import ClassicalWashout
 
 __all__ = ["CueRun", "Ticks", "measured", "run_qp", "run_clipped", "result_run",
@@ -169,7 +169,9 @@ def compare_rig(geometry: Geometry, motion: VehicleMotion, rate: float = 1000.0,
                 overdrive: float = 3.0, vehicle: str = "car", other: str | None = None
                 ) -> list[CueRun]:
     """The methods of ``docs/cueing.md`` on one log and rig: the washout of the rig's preset
-    for ``vehicle`` tracked by the QP, and the same path played with clipping; the rig's
+    for ``vehicle`` tracked by the QP, and the same path played with clipping; the
+    predictive cueing around it (:func:`~stewart_dnn.cueing.presets.predictive_for`, with
+    and without the log's future) by the QP; the rig's
     preset for the ``other`` vehicle (if given) tracked by the QP; the washout with every gain times
     ``overdrive`` (asking more than the rig can give) by the QP and by clipping; the
     scale-and-clip axes (:data:`CLIP_AXES`) played with clipping (what the hobby tools
@@ -178,6 +180,9 @@ def compare_rig(geometry: Geometry, motion: VehicleMotion, rate: float = 1000.0,
     path = washout.path(motion)
     runs = [run_qp(geometry, motion, path, rate=rate),
             run_clipped(geometry, motion, path, "washout + clip", rate=rate)]
+    for preview, tag in ((True, "predictive + QP"), (False, "predictive, no preview + QP")):
+        plan = predictive_for(geometry, vehicle=vehicle, dt=1.0 / rate, preview=preview)
+        runs.append(run_qp(geometry, motion, plan.path(motion), rate=rate, method=tag))
     if other is not None:
         alt = washout_for(geometry, vehicle=other, dt=1.0 / rate)
         runs.append(run_qp(geometry, motion, alt.path(motion), rate=rate,

@@ -35,16 +35,18 @@ rigs; the car presets do not (``docs/cueing.md``, "Presets", says where and why)
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from ..geometry import Geometry
 from ..limits import ActuatorRangeLimit, ActuatorSpeedLimit, LegSpeedLimit, Limit
 from .parameters import RotationChannel, TiltCoordination, TranslationChannel, WashoutParameters
+from .predictive import PredictiveCueing, PredictiveParameters
 from .washout import ClassicalWashout
 
-__all__ = ["PRESETS", "VEHICLES", "EXCURSION", "preset_name", "washout_parameters",
-           "washout_for", "rig_limits", "actuator_bound"]
+__all__ = ["PRESETS", "PLANS", "VEHICLES", "EXCURSION", "preset_name", "washout_parameters",
+           "washout_for", "predictive_for", "rig_limits", "actuator_bound"]
 
 _T, _R, _TILT = TranslationChannel, RotationChannel, TiltCoordination
 _OFF = _T(0.0, 2.5, 1.0, 0.5)  # a translation switched off (its cue given by the tilt)
@@ -70,6 +72,13 @@ PRESETS = {
         roll=_ROT_OFF, pitch=_R(0.7, 1.2, 1.0), yaw=_ROT_OFF,
         tilt=_TILT(0.88, 14.0, 0.95, 3.0, 13.0)),
 }
+
+#: The predictive cueing's plan of each shipped rig (``docs/cueing.md``, "Predictive
+#: cueing"): the head's horizontal reach (the "scale and clip" baseline's translation limits)
+#: and speed within the rig's excursion, 4 s looked ahead at 10 Hz; with either vehicle's
+#: washout preset (which gives the tilt's largest angle and rate, heave and the rotations).
+PLANS = {"paper": PredictiveParameters(translation_limit=0.1, speed_limit=0.15),
+         "hobby": PredictiveParameters(translation_limit=0.015, speed_limit=0.1)}
 
 #: The vehicles the presets are tuned for: ``"car"`` (the rig's own preset) and
 #: ``"aircraft"``.
@@ -116,6 +125,15 @@ def washout_for(geometry: Geometry, *, vehicle: str = "car", head: object = None
     return ClassicalWashout(washout_parameters(geometry, vehicle),
                             neutral=geometry.home().position + h, head=h, dt=dt,
                             knot_every=knot_every)
+
+
+def predictive_for(geometry: Geometry, *, vehicle: str = "car", head: object = None,
+                   dt: float = 1e-3, knot_every: int = 10, preview: bool = True
+                   ) -> PredictiveCueing:
+    """:class:`~stewart_dnn.cueing.predictive.PredictiveCueing` on a shipped rig: its plan
+    (:data:`PLANS`, ``preview`` as given) around :func:`washout_for`'s washout."""
+    washout = washout_for(geometry, vehicle=vehicle, head=head, dt=dt, knot_every=knot_every)
+    return PredictiveCueing(washout, replace(PLANS[_rig(geometry)], preview=preview))
 
 
 def actuator_bound(geometry: Geometry) -> float:

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -22,14 +23,19 @@ from ..geometry import Geometry
 from ..tasks import PoseTask
 from .motion import VehicleMotion
 from .parameters import RotationChannel, TiltCoordination, TranslationChannel, WashoutParameters
-from .presets import PRESETS
+from .predictive import PredictiveCueing, PredictiveParameters
+from .presets import PLANS, PRESETS
 from .washout import ClassicalWashout
 
-__all__ = ["SHIPPED_LOGS", "CHANNELS", "CueSettings", "log_path", "channel_keys",
-           "washout_parameters_of", "cue_task"]
+__all__ = ["SHIPPED_LOGS", "METHODS", "CHANNELS", "CueSettings", "log_path", "channel_keys",
+           "washout_parameters_of", "plan_of", "cue_task"]
 
 #: The vehicle logs shipped in :mod:`stewart_dnn.scenarios` (``cue_<name>.csv``), by name.
 SHIPPED_LOGS = ("car", "aircraft")
+
+#: The cueing methods: ``"classical"`` (:class:`~stewart_dnn.cueing.ClassicalWashout`) and
+#: ``"predictive"`` (:class:`~stewart_dnn.cueing.predictive.PredictiveCueing` around it).
+METHODS = ("classical", "predictive")
 
 #: Each channel of :class:`WashoutParameters` and its record.
 CHANNELS: dict[str, type] = {"surge": TranslationChannel, "sway": TranslationChannel,
@@ -74,14 +80,17 @@ def washout_parameters_of(preset: str, channels: dict[str, dict[str, float]] | N
 @dataclass(frozen=True)
 class CueSettings:
     """How a log is cued on a rig: the washout ``parameters`` (default: the rig's preset,
-    by the geometry's name), the head ``head`` (3,) in the platform frame (default its
-    origin), the pose task's ``gain`` ``K`` and ``rotation_gain`` ``K_R`` (1/s; default
-    ``K``)."""
+    by the geometry's name), the ``method`` (:data:`METHODS`) and, for ``"predictive"``,
+    its ``plan`` (default: the rig's, :data:`~stewart_dnn.cueing.presets.PLANS`), the head
+    ``head`` (3,) in the platform frame (default its origin), the pose task's ``gain`` ``K``
+    and ``rotation_gain`` ``K_R`` (1/s; default ``K``)."""
 
     parameters: WashoutParameters | None = None
     head: tuple[float, float, float] = (0.0, 0.0, 0.0)
     gain: float = 20.0
     rotation_gain: float | None = None
+    method: str = "classical"
+    plan: PredictiveParameters | None = None
 
     def __post_init__(self) -> None:
         if self.parameters is not None and not isinstance(self.parameters, WashoutParameters):
@@ -92,12 +101,33 @@ class CueSettings:
         if self.rotation_gain is not None:
             object.__setattr__(self, "rotation_gain",
                                as_number(self.rotation_gain, "rotation_gain", "nonneg"))
+        if self.method not in METHODS:
+            raise ValueError(f"method: expected one of {', '.join(METHODS)}, got "
+                             f"{self.method!r}")
+        if self.plan is not None and not isinstance(self.plan, PredictiveParameters):
+            raise ValueError(f"plan: expected a PredictiveParameters, got "
+                             f"{type(self.plan).__name__}")
+        if self.plan is not None and self.method != "predictive":
+            raise ValueError("plan: given for the classical washout; it is the predictive "
+                             "method's (method = \"predictive\")")
+
+
+def plan_of(values: dict[str, Any] | None, rig: str | None) -> PredictiveParameters:
+    """The rig's plan (:data:`~stewart_dnn.cueing.presets.PLANS`; the default plan for
+    another rig) with some fields replaced (``{"horizon": 20}``); a ``ValueError`` naming
+    the field."""
+    plan = PLANS.get(rig or "", PredictiveParameters())
+    try:
+        return replace(plan, **(values or {}))
+    except (TypeError, ValueError) as exc:  # an unknown field, a value out of range
+        raise ValueError(f"plan: {exc}") from None
 
 
 def cue_task(geometry: Geometry, motion: VehicleMotion, settings: CueSettings | None = None,
              rate: float = 1000.0) -> PoseTask:
-    """The pose task of ``motion`` cued on ``geometry`` (module docstring): the washout at
-    ``dt = 1/rate``, its path's clock starting at the log's first sample."""
+    """The pose task of ``motion`` cued on ``geometry`` (module docstring): the washout (or
+    the predictive cueing around it) at ``dt = 1/rate``, its path's clock starting at the
+    log's first sample."""
     s = settings if settings is not None else CueSettings()
     if not isinstance(geometry, Geometry):
         raise ValueError(f"geometry: expected a Geometry, got {type(geometry).__name__}")
@@ -114,5 +144,9 @@ def cue_task(geometry: Geometry, motion: VehicleMotion, settings: CueSettings | 
     dt = 1.0 / as_number(rate, "rate", "pos")
     washout = ClassicalWashout(params, neutral=geometry.home().position + h, head=h, dt=dt)
     start = VehicleMotion(motion.t - motion.t[0], motion.f, motion.omega, motion.name)
-    path = washout.path(start)
+    if s.method == "predictive":
+        plan = s.plan if s.plan is not None else plan_of(None, geometry.name)
+        path = PredictiveCueing(washout, plan).path(start)
+    else:
+        path = washout.path(start)
     return PoseTask(path, gain=s.gain, rotation_gain=s.rotation_gain, offset=h)

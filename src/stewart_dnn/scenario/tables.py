@@ -4,6 +4,7 @@ key, the trajectory, path, rotation and task tables, the geometry, and every err
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from collections.abc import Callable
 from importlib import resources
@@ -252,7 +253,21 @@ def _task(kind: str, vals: dict[str, Any]) -> Task:
 
 # [cueing]: its keys and kinds; a table per channel of the washout (cueing.task.CHANNELS)
 CUEING_KEYS = {"log": "str", "preset": "str", "gain": "nonneg", "rotation_gain": "nonneg",
-               "head": "vec3"}
+               "head": "vec3", "method": "str"}
+
+
+def _plan_table(v: object) -> dict:
+    """``[cueing.plan]``: fields of :class:`~stewart_dnn.cueing.predictive.PredictiveParameters`
+    (each checked by the record, with the rest of the plan)."""
+    from ..cueing.predictive import PredictiveParameters
+
+    if not isinstance(v, dict):
+        raise ScenarioError(f"cueing.plan: expected a table, got {type(v).__name__}")
+    keys = [f.name for f in dataclasses.fields(PredictiveParameters)]
+    for key in v:
+        if key not in keys:
+            raise ScenarioError(f"cueing.plan.{key}: unknown key (allowed: {', '.join(keys)})")
+    return dict(v)
 
 
 def cueing_stack(data: dict, geometry_spec: dict, rate: float, base: Path | None
@@ -270,10 +285,12 @@ def cueing_stack(data: dict, geometry_spec: dict, rate: float, base: Path | None
         if other in data:
             raise ScenarioError(f"cueing: the washout's pose task is the scenario's task "
                                 f"stack; remove [{other}]")
-    allowed = [*CUEING_KEYS, *cue.CHANNELS]
-    vals, channels = {}, {}
+    allowed = [*CUEING_KEYS, *cue.CHANNELS, "plan"]
+    vals, channels, plan = {}, {}, None
     for k, v in spec.items():
-        if k in cue.CHANNELS:
+        if k == "plan":
+            plan = _plan_table(v)
+        elif k in cue.CHANNELS:
             if not isinstance(v, dict):
                 raise ScenarioError(f"cueing.{k}: expected a table, got {type(v).__name__}")
             keys = cue.channel_keys(k)
@@ -303,10 +320,22 @@ def cueing_stack(data: dict, geometry_spec: dict, rate: float, base: Path | None
     if not path.is_file():
         raise ScenarioError(f"cueing.log: no such file {str(path)!r} (or a shipped log: "
                             f"{', '.join(cue.SHIPPED_LOGS)})")
+    method = vals.get("method", "classical")
+    if method not in cue.METHODS:
+        raise ScenarioError(f"cueing.method: expected one of {', '.join(cue.METHODS)}, got "
+                            f"{method!r}")
+    if plan is not None and method != "predictive":
+        raise ScenarioError("cueing.plan: a plan is the predictive method's; add "
+                            "method = \"predictive\" or remove [cueing.plan]")
+    try:
+        chosen = cue.plan_of(plan, geometry.name) if method == "predictive" else None
+    except ValueError as exc:
+        raise ScenarioError(f"cueing.{exc}") from None
     try:
         motion = VehicleMotion.from_csv(path)
         settings = cue.CueSettings(params, vals.get("head", (0.0, 0.0, 0.0)),
-                                   vals.get("gain", 20.0), vals.get("rotation_gain"))
+                                   vals.get("gain", 20.0), vals.get("rotation_gain"),
+                                   method, chosen)
         task = cue.cue_task(geometry, motion, settings, rate)
     except ValueError as exc:
         raise ScenarioError(f"cueing.log: {exc}") from None
