@@ -474,12 +474,10 @@ def test_the_comparison_on_the_car(rig):
                 < clip.summary()["perceived_omega_rms_deg"]), name
         assert runs[name].relaxed_ticks == 0 and runs[name].inside == 1.0, name
     # the plan ahead: a smaller perceived specific-force error than the classical washout's
-    # on both rigs, and than scale and clip's on the paper's (docs/cueing.md: the hobby
-    # rig's 15 mm and 3°/s cannot give the slalom's side force that clipping's felt roll does)
+    # and than scale and clip's, on both rigs (docs/cueing.md, "Predictive cueing")
     ahead = runs["predictive + QP"].measures.summary()["perceived_f_rms"]
     assert ahead < runs["washout + QP"].measures.summary()["perceived_f_rms"]
-    if rig == "paper":
-        assert ahead < clip.summary()["perceived_f_rms"]
+    assert ahead < clip.summary()["perceived_f_rms"]
 
 
 @pytest.mark.parametrize("name", ["paper", "hobby", "paper-aircraft", "hobby-aircraft"])

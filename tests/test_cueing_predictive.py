@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from stewart_dnn import Geometry
-from stewart_dnn.cueing import GRAVITY, VehicleMotion, head_motion, washout_for
+from stewart_dnn.cueing import GRAVITY, THRESHOLDS, VehicleMotion, head_motion, washout_for
 from stewart_dnn.cueing.predictive import PredictiveCueing, PredictiveParameters
 from stewart_dnn.cueing.presets import PLANS, predictive_for
 
@@ -35,15 +35,16 @@ def sustained_runs():
 
 def test_a_sustained_cue_tilts_within_the_rate_and_washes_the_translation_out(sustained_runs):
     """1 m/s² held 30 s: the platform pitches to asin(1/g) = 5.85° (nose up: θ < 0), at no
-    more than the tilt's 3°/s, the translation back to neutral, and the specific force at
-    the head (gravity included, through the exact rotation) 1 m/s² to 1 %."""
+    more than the canals' pitch threshold (3.6°/s), the translation back to neutral, and the
+    specific force at the head (gravity included, through the exact rotation) 1 m/s² to 1 %."""
     motion, runs = sustained_runs
     run = runs[False]
     pitch = run.angles[:, 1]
     assert abs(abs(pitch[-1]) - math.asin(1.0 / GRAVITY)) < math.radians(0.05)
     assert pitch[-1] < 0
-    rate = np.abs(np.diff(run.tilt, axis=0)) / DT
-    assert rate.max() <= math.radians(3.0) * (1 + 1e-9)
+    rate = np.abs(np.diff(run.tilt[:, 1])) / DT
+    assert rate.max() <= math.radians(THRESHOLDS.angular_velocity_deg[1]) * (1 + 1e-9)
+    assert rate.max() > math.radians(3.0)  # the plan uses the pitch threshold, not 3°/s
     assert np.abs(run.translation[-1000:, :2]).max() < 1e-3  # m: the last second at neutral
     head = head_motion(run.t[::10], run.translation[::10], run.rotations[::10])
     assert head.f[-1, 0] == pytest.approx(1.0, rel=0.01)
@@ -75,20 +76,40 @@ def test_the_plan_keeps_its_bounds_on_a_cue_beyond_the_rig(rig):
     slalom = np.where(t > 6.0, 4.0 * np.sin(np.pi * (t - 6.0)), 0.0)
     plan = predictive_for(g)
     run = plan.run(_motion(t, brake, slalom))
-    p, tilt = plan.parameters, plan.washout.parameters.tilt
+    p = plan.parameters
     steps = slice(None, None, int(round(p.step / DT)))
     x = run.translation[steps, :2]
     v = np.diff(run.translation[:, :2], axis=0)[steps] / DT
     assert np.abs(x).max() <= p.translation_limit * (1 + 1e-6)
     assert np.abs(x).max() > 0.5 * p.translation_limit  # the cue asks for all of it
     assert np.abs(v).max() <= p.speed_limit * 1.01  # one-sided difference over 1 ms
-    assert np.abs(run.tilt).max() <= math.radians(tilt.max_deg) * (1 + 1e-9)
-    rate = np.abs(np.diff(run.tilt, axis=0)) / DT
-    assert rate.max() <= math.radians(tilt.rate_limit_deg) * (1 + 1e-9)
+    assert np.abs(run.tilt).max() <= plan.tilt_max * (1 + 1e-9)
+    rate = np.abs(np.diff(run.tilt, axis=0)).max(axis=0) / DT  # (roll, pitch)
+    assert np.all(rate <= np.array(plan.tilt_rates) * (1 + 1e-9))
+    # the plan's rates are the canals' thresholds of each axis (below perception)
+    np.testing.assert_allclose(plan.tilt_rates, THRESHOLDS.angular_velocity[:2], rtol=1e-12)
+
+
+def test_the_tilt_limits_default_to_the_washout_s_and_can_be_set():
+    washout = washout_for(Geometry.paper())
+    tilt = washout.parameters.tilt
+    plan = PredictiveCueing(washout)
+    assert plan.tilt_max == pytest.approx(math.radians(tilt.max_deg), rel=1e-15)
+    assert plan.tilt_rates == pytest.approx((math.radians(tilt.rate_limit_deg),) * 2)
+    own = PredictiveCueing(washout, PredictiveParameters(tilt_max_deg=5.0,
+                                                         tilt_rate_deg=(1.0, 2.0)))
+    assert own.tilt_rates == pytest.approx((math.radians(1.0), math.radians(2.0)))
+    run = own.run(_sustained(1.0, 6.0))
+    assert np.abs(run.tilt).max() <= math.radians(5.0) * (1 + 1e-9)
+    rates = np.abs(np.diff(run.tilt, axis=0)).max(axis=0) / DT
+    assert rates[1] == pytest.approx(math.radians(2.0), rel=1e-9)  # the pitch at its rate
 
 
 @pytest.mark.parametrize("kwargs, match", [
     ({"horizon": 0}, r"horizon: expected an integer from 1 to 400"),
+    ({"tilt_max_deg": 95.0}, r"tilt_max_deg: expected less than 90"),
+    ({"tilt_rate_deg": (3.0,)}, r"tilt_rate_deg: expected 2 values"),
+    ({"tilt_rate_deg": (0.0, 3.0)}, r"tilt_rate_deg: expected two positive rates"),
     ({"horizon": 2.5}, r"horizon: "),
     ({"step": 0.0}, r"step: "),
     ({"translation_limit": -1.0}, r"translation_limit: "),

@@ -25,9 +25,10 @@ minimises::
          + w_position x_k² + w_speed v_k² + w_tilt θ_k²
 
 subject to ``|x_k| ≤ X``, ``|v_k| ≤ V``, ``|θ_k| ≤ Θ`` and ``|u_k| ≤ ṙ`` (the tilt's
-largest angle and its rate below the canals' threshold, the classical tilt coordination's):
-always feasible, since an unbounded ``a`` stops the head within one step; the bounds hold
-at the plan's steps (between them the head moves on the parabola of ``a``). With
+largest angle, and its rate at most the canals' threshold of the axis — the classical tilt
+coordination's one rate by default; the shipped rigs' plans take roll's 3.0 and pitch's
+3.6 °/s, :data:`~stewart_dnn.cueing.THRESHOLDS`): always feasible, since an unbounded
+``a`` stops the head within one step; the bounds hold at the plan's steps (between them the head moves on the parabola of ``a``). With
 ``preview`` the QP sees the log's future (a recorded ride, a scripted manoeuvre: the tilt
 starts before the braking); without it the vehicle's current specific force is held over the
 horizon (all a live stream allows). The cost weighs the raw error, not the perceived one
@@ -45,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .._validate import as_number
+from .._validate import as_number, as_vector
 from ..paths import PoseSamples
 from .motion import GRAVITY, VehicleMotion
 from .washout import ClassicalWashout, WashoutRun
@@ -62,12 +63,15 @@ class PredictiveParameters:
     ``w_speed`` pulling to neutral, ``w_acceleration``, ``w_rate`` on the tilt's rate, felt
     by the canals); ``preview``: the log's future known (a recorded ride) or the current cue
     held (a live stream). The tilt's largest angle and rate are the washout's
-    (:class:`~stewart_dnn.cueing.TiltCoordination`)."""
+    (:class:`~stewart_dnn.cueing.TiltCoordination`) unless ``tilt_max_deg`` or
+    ``tilt_rate_deg`` (roll, pitch) are given."""
 
     step: float = 0.1
     horizon: int = 40
     translation_limit: float = 0.1
     speed_limit: float = 0.15
+    tilt_max_deg: float | None = None
+    tilt_rate_deg: tuple[float, float] | None = None
     w_force: float = 1.0
     w_position: float = 1.0
     w_speed: float = 0.1
@@ -86,6 +90,17 @@ class PredictiveParameters:
                 and 1 <= self.horizon <= 400):
             raise ValueError(f"horizon: expected an integer from 1 to 400 (steps), got "
                              f"{self.horizon!r}")
+        if self.tilt_max_deg is not None:
+            largest = as_number(self.tilt_max_deg, "tilt_max_deg", "pos")
+            if largest >= 90.0:
+                raise ValueError(f"tilt_max_deg: expected less than 90°, got {largest!r}")
+            object.__setattr__(self, "tilt_max_deg", largest)
+        if self.tilt_rate_deg is not None:
+            rates = tuple(as_vector(self.tilt_rate_deg, 2, "tilt_rate_deg").tolist())
+            if not all(r > 0 for r in rates):
+                raise ValueError(f"tilt_rate_deg: expected two positive rates (°/s: roll, "
+                                 f"pitch), got {self.tilt_rate_deg!r}")
+            object.__setattr__(self, "tilt_rate_deg", rates)
         if not isinstance(self.preview, bool):
             raise ValueError(f"preview: expected true or false, got {self.preview!r}")
 
@@ -145,7 +160,8 @@ class PredictiveCueing:
     """Predictive cueing (module docstring) with ``parameters``, around the classical
     ``washout`` whose heave, yaw and rotation channels it keeps (its surge, sway and tilt
     coordination replaced by the plan). :meth:`run` and :meth:`path` as
-    :class:`~stewart_dnn.cueing.ClassicalWashout`'s."""
+    :class:`~stewart_dnn.cueing.ClassicalWashout`'s; :attr:`tilt_max` (rad) and
+    :attr:`tilt_rates` (roll, pitch; rad/s) the plan's tilt limits."""
 
     def __init__(self, washout: ClassicalWashout,
                  parameters: PredictiveParameters | None = None) -> None:
@@ -162,10 +178,14 @@ class PredictiveCueing:
         if abs(ratio - self._every) > 1e-9 or self._every < 1:
             raise ValueError(f"parameters.step: expected a multiple of the washout's dt "
                              f"({washout.dt:g} s), got {self.parameters.step:g} s")
-        tilt = washout.parameters.tilt
-        limits = (math.radians(tilt.max_deg), math.radians(tilt.rate_limit_deg))
-        self._plans = (_AxisPlan(self.parameters, -1.0, *limits),
-                       _AxisPlan(self.parameters, 1.0, *limits))
+        p, tilt = self.parameters, washout.parameters.tilt
+        largest = math.radians(tilt.max_deg if p.tilt_max_deg is None else p.tilt_max_deg)
+        roll, pitch = ((tilt.rate_limit_deg,) * 2 if p.tilt_rate_deg is None
+                       else p.tilt_rate_deg)
+        self._plans = (_AxisPlan(p, -1.0, largest, math.radians(pitch)),
+                       _AxisPlan(p, 1.0, largest, math.radians(roll)))
+        self.tilt_max = largest
+        self.tilt_rates = (math.radians(roll), math.radians(pitch))
 
     @property
     def head(self) -> np.ndarray:

@@ -29,7 +29,8 @@ no surge translation (a high-pass onset cue washed out within the braking is fel
 as much as forwards; the tilt gives the sustained part), no tilt low-pass to speak of (the
 rate limit is the slower filter), the car's body roll and pitch reproduced, the aircraft's
 bank not. The aircraft presets meet the baseline's perceived specific-force error on both
-rigs; the car presets do not (``docs/cueing.md``, "Presets", says where and why).
+rigs; the car presets do not (``docs/cueing.md``, "Presets", says where and why), the
+predictive cueing around them (:data:`PLANS`, :func:`predictive_for`) does.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from ..geometry import Geometry
 from ..limits import ActuatorRangeLimit, ActuatorSpeedLimit, LegSpeedLimit, Limit
 from .parameters import RotationChannel, TiltCoordination, TranslationChannel, WashoutParameters
 from .predictive import PredictiveCueing, PredictiveParameters
+from .vestibular import THRESHOLDS
 from .washout import ClassicalWashout
 
 __all__ = ["PRESETS", "PLANS", "VEHICLES", "EXCURSION", "preset_name", "washout_parameters",
@@ -51,6 +53,7 @@ __all__ = ["PRESETS", "PLANS", "VEHICLES", "EXCURSION", "preset_name", "washout_
 _T, _R, _TILT = TranslationChannel, RotationChannel, TiltCoordination
 _OFF = _T(0.0, 2.5, 1.0, 0.5)  # a translation switched off (its cue given by the tilt)
 _ROT_OFF = _R(0.0, 1.0, 1.0)
+_CANALS = (THRESHOLDS.angular_velocity_deg[0], THRESHOLDS.angular_velocity_deg[1])
 
 #: The washout parameters of each shipped rig, by name: ``"<rig>"`` (tuned on the car
 #: log) and ``"<rig>-aircraft"`` (on the aircraft log); the tilt's rate 3°/s in all four.
@@ -75,10 +78,14 @@ PRESETS = {
 
 #: The predictive cueing's plan of each shipped rig (``docs/cueing.md``, "Predictive
 #: cueing"): the head's horizontal reach (the "scale and clip" baseline's translation limits)
-#: and speed within the rig's excursion, 4 s looked ahead at 10 Hz; with either vehicle's
-#: washout preset (which gives the tilt's largest angle and rate, heave and the rotations).
-PLANS = {"paper": PredictiveParameters(translation_limit=0.1, speed_limit=0.15),
-         "hobby": PredictiveParameters(translation_limit=0.015, speed_limit=0.1)}
+#: and speed within the rig's excursion, 4 s looked ahead at 10 Hz, the tilt's rate at the
+#: canals' threshold of each axis (roll 3.0, pitch 3.6 °/s: :data:`~.vestibular.THRESHOLDS`)
+#: and, on the hobby rig, a tilt of up to 16° (inside its servos' excursion); with either
+#: vehicle's washout preset (heave, yaw and the vehicle's own roll and pitch).
+PLANS = {"paper": PredictiveParameters(translation_limit=0.1, speed_limit=0.15,
+                                       tilt_rate_deg=_CANALS),
+         "hobby": PredictiveParameters(translation_limit=0.015, speed_limit=0.1,
+                                       tilt_max_deg=16.0, tilt_rate_deg=_CANALS)}
 
 #: The vehicles the presets are tuned for: ``"car"`` (the rig's own preset) and
 #: ``"aircraft"``.
