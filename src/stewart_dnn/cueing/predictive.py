@@ -28,13 +28,14 @@ subject to ``|x_k| ≤ X``, ``|v_k| ≤ V``, ``|θ_k| ≤ Θ`` and ``|u_k| ≤ �
 largest angle, and its rate at most the canals' threshold of the axis — the classical tilt
 coordination's one rate by default; the shipped rigs' plans take roll's 3.0 and pitch's
 3.6 °/s, :data:`~stewart_dnn.cueing.THRESHOLDS`): always feasible, since an unbounded
-``a`` stops the head within one step; the bounds hold at the plan's steps (between them the head moves on the parabola of ``a``). With
-``preview`` the QP sees the log's future (a recorded ride, a scripted manoeuvre: the tilt
-starts before the braking); without it the vehicle's current specific force is held over the
-horizon (all a live stream allows). The cost weighs the raw error, not the perceived one
-(the otolith model's): with a horizon shorter than the otolith's memory (``τ_L = 5.33 s``)
-a plan on the perceived error chases, after a cue it could not give, the vehicle's
-lingering percept with the vehicle at rest (``docs/cueing.md``, "Predictive cueing").
+``a`` stops the head within one step; the bounds hold at the plan's steps (between them
+the head moves on the parabola of ``a``). With ``preview`` the QP sees the log's future (a
+recorded ride, a scripted manoeuvre: the tilt starts before the braking); without it the
+vehicle's current specific force is held over the horizon (all a live stream allows). The
+cost weighs the raw error, not the perceived one (the otolith model's): with a horizon
+shorter than the otolith's memory (``τ_L = 5.33 s``) a plan on the perceived error chases,
+after a cue it could not give, the vehicle's lingering percept with the vehicle at rest
+(``docs/cueing.md``, "Predictive cueing").
 The QP: daqp through ``qpsolvers``, its matrices condensed once.
 """
 
