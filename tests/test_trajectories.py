@@ -181,3 +181,16 @@ def test_the_compiled_tick_evaluates_a_builtin_curve_itself_unless_overridden():
     assert scalar and ts.shape == (1,)
     with pytest.raises(ValueError, match="t: expected a number or a 1-D array"):
         as_times(np.zeros((2, 2)))
+
+
+def test_the_tilt_matrix_is_scipy_s_to_the_bit():
+    """The built-in paths' R_x(tilt) is computed without scipy (a short run's start-up)
+    and must stay scipy's own, bit for bit (signed zeros included): the paper's answers
+    depend on it."""
+    from stewart_dnn.trajectories import _x_rotation
+
+    rng = np.random.default_rng(7)
+    for tilt in np.r_[0.0, -0.0, 30.0, -30.0, 90.0, 180.0, -180.0, 720.0,
+                      rng.uniform(-400.0, 400.0, 2000)]:
+        ref = Rotation.from_euler("x", tilt, degrees=True).as_matrix()
+        assert _x_rotation(float(tilt)).tobytes() == ref.tobytes(), tilt

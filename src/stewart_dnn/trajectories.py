@@ -64,6 +64,21 @@ class Trajectory:
         return self(t)[1]
 
 
+def _x_rotation(tilt_deg: float) -> np.ndarray:
+    """``R_x(tilt)`` (3, 3) as scipy's ``Rotation.from_euler("x", tilt_deg, degrees=True)
+    .as_matrix()`` computes it, to the bit (its unit quaternion ``(sin a/2, 0, 0, cos a/2)``
+    through the quaternion-to-matrix formula): the built-in paths without importing
+    ``scipy.spatial`` (half a second of a short run's start-up; tests/test_trajectories.py
+    compares the two)."""
+    a = np.deg2rad(tilt_deg)
+    x, y, z, w = np.sin(a / 2), 0.0, 0.0, np.cos(a / 2)
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    return np.array([[x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)],
+                     [2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)],
+                     [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2]])
+
+
 class _Builtin(Trajectory):
     """A built-in curve, held as the plain numbers of :func:`_kernels.trajectory_at_into`
     (one formula for the scalar, the vector and the compiled controller tick;
@@ -84,9 +99,7 @@ class _Builtin(Trajectory):
         tilt = float(tilt_deg)
         if not np.isfinite(tilt):
             raise ValueError(f"tilt_deg: expected a finite number, got {tilt_deg}")
-        from scipy.spatial.transform import Rotation  # here: only a tilted path needs it
-
-        R = Rotation.from_euler("x", tilt, degrees=True).as_matrix()
+        R = _x_rotation(tilt)
         code = np.concatenate([[self._kind, time, size], center, R.ravel()])
         code.setflags(write=False)
         for name, value in (("_code", code), ("center", code[3:6]), ("tilt_deg", tilt),

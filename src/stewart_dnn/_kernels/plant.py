@@ -28,6 +28,10 @@ from .layout import (
     RUN_STROKE,
 )
 
+#: The share of an actuator range's width that an overshoot by round-off may reach
+#: (:func:`plant_step`): 2 nrad of a ±60° servo, 0.3 nm of a 0.3 m stroke.
+RANGE_ROUNDOFF = 1e-9
+
 
 @_jit
 def plant_step(ws, r, tau, cap, dt, p, R):
@@ -37,15 +41,17 @@ def plant_step(ws, r, tau, cap, dt, p, R):
     pose ``(p, R)`` follows by FK (:func:`actuator_fk_work`).
 
     ``cap`` (6,) is what each leg can do whatever it is sent (``|τ_i| ≤ cap_i``: 0 for a
-    locked leg, a reduced speed for a slow one, ``inf`` when healthy). A length that
-    overshoots the stroke by round-off only (at most the FK tolerance ``ws[PLANT_TOL]``, the
-    round-off level of the legs: 1e-12 m for a metre-sized rig; a command computed to end
-    exactly on the stroke) is put on it. Updates ``r``, ``p``, ``R`` in place. Returns a
-    ``RUN_*`` status; on a failure nothing is changed.
+    locked leg, a reduced speed for a slow one, ``inf`` when healthy). A coordinate that
+    overshoots its range by round-off only — a command computed to end on the range (the
+    QP's range rows, met to its solver's tolerance) — is put on it: at most the FK tolerance
+    ``ws[PLANT_TOL]`` (1e-12 m for a metre-sized rig) or :data:`RANGE_ROUNDOFF` of the
+    range's width, whichever is larger (the width's share keeps the rule in the
+    coordinates' own unit: rad for a servo). Updates ``r``, ``p``, ``R`` in place. Returns
+    a ``RUN_*`` status; on a failure nothing is changed.
     """
     stroke_lo = ws[PLANT_LO]
     stroke_hi = ws[PLANT_HI]
-    roundoff = ws[PLANT_TOL]
+    roundoff = max(ws[PLANT_TOL], RANGE_ROUNDOFF * (stroke_hi - stroke_lo))
     work = ws[PLANT_WORK:PLANT_WORK + PLANT_STEP_WORK]
     r_new = work[0:6]
     for i in range(6):
