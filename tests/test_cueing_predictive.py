@@ -129,9 +129,19 @@ def test_the_plan_step_is_a_multiple_of_the_washout_interval():
         PredictiveCueing(object())  # type: ignore[arg-type]
 
 
-def test_the_shipped_rigs_have_plans():
+def test_the_shipped_rigs_have_plans_and_another_rig_one_of_its_size():
+    from stewart_dnn.cueing.task import plan_of
+
     assert set(PLANS) == {"paper", "hobby"}
     assert PLANS["hobby"].translation_limit < PLANS["paper"].translation_limit
+    assert plan_of(None, Geometry.hobby()) == PLANS["hobby"]
+    small = Geometry.symmetric(0.2, 0.1, 20, 30)  # a rig of its own, 0.2 m across
+    plan, base = plan_of({"horizon": 10}, small), PredictiveParameters()
+    assert plan.horizon == 10
+    assert plan.translation_limit == pytest.approx(base.translation_limit * small.size)
+    assert plan.speed_limit == pytest.approx(base.speed_limit * small.size)
+    with pytest.raises(ValueError, match=r"plan: .*look"):
+        plan_of({"look": 2}, small)
 
 
 def test_a_scenario_runs_the_predictive_method_with_its_plan_table(tmp_path):
@@ -149,21 +159,21 @@ def test_a_scenario_runs_the_predictive_method_with_its_plan_table(tmp_path):
             f'{cueing}\n[controller]\neta = 0.25\n[run]\nmode = "sampled"\n')
         return Scenario.load(tmp_path / "s.toml")
 
-    sc = load('method = "predictive"\n[cueing.plan]\nhorizon = 20')
+    sc = load('[cueing.plan]\nhorizon = 20')  # predictive: a log's default
     motion = VehicleMotion.from_csv(tmp_path / "surge.csv")
     ref = cue_task(Geometry.paper(), motion,
-                   CueSettings(method="predictive", plan=plan_of({"horizon": 20}, "paper")))
+                   CueSettings(plan=plan_of({"horizon": 20}, Geometry.paper())))
     times = np.linspace(0.0, 3.0, 301)
     np.testing.assert_array_equal(sc.tasks[0].path.pose(times)[0], ref.path.pose(times)[0])
-    classical = load("")
+    classical = load('method = "classical"')
     # the preview: the predictive path tilts before the surge begins at 1 s; the classical not
     before = times < 1.0
     assert np.abs(sc.tasks[0].path.pose(times)[0][before, 0]).max() > 1e-4
     assert np.abs(classical.tasks[0].path.pose(times)[0][before, 0]).max() < 1e-12
     for cueing, match in (('method = "mpc"', r"cueing\.method: expected one of classical, "
                                              r"predictive"),
-                          ('[cueing.plan]\nhorizon = 20', r"cueing\.plan: a plan is the "
-                                                          r"predictive method's"),
+                          ('method = "classical"\n[cueing.plan]\nhorizon = 20',
+                           r"cueing\.plan: a plan is the predictive method's"),
                           ('method = "predictive"\n[cueing.plan]\nlook = 2',
                            r"cueing\.plan\.look: unknown key \(allowed: step, horizon"),
                           ('method = "predictive"\n[cueing.plan]\nhorizon = 0',

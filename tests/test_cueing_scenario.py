@@ -78,9 +78,10 @@ def test_the_cue_command_runs_the_same_scenario(tmp_path, capsys):
 
 def test_channel_tables_override_the_preset(tmp_path):
     # the paper preset's surge is off (docs/cueing.md, "Presets"): one table switches it on
-    base = _scenario(tmp_path, 'log = "surge.csv"\n[cueing.surge]\ngain = 0.3')
-    loud = _scenario(tmp_path, 'log = "surge.csv"\n[cueing.surge]\ngain = 0.6\n'
-                     '[cueing.tilt]\nrate_limit_deg = 2.0')
+    base = _scenario(tmp_path, 'log = "surge.csv"\nmethod = "classical"\n'
+                     '[cueing.surge]\ngain = 0.3')
+    loud = _scenario(tmp_path, 'log = "surge.csv"\nmethod = "classical"\n'
+                     '[cueing.surge]\ngain = 0.6\n[cueing.tilt]\nrate_limit_deg = 2.0')
     assert washout_parameters_of("paper").surge.gain == 0.0
     assert washout_parameters_of("paper", {"surge": {"gain": 0.3}}).surge.frequency == 2.5
     t = np.linspace(0, 1, 50)
@@ -105,6 +106,11 @@ def test_channel_tables_override_the_preset(tmp_path):
     ('log = "surge.csv"\n[cueing.surge]\nfrequency = "fast"', r"cueing\.surge\.frequency: "),
     ('log = "surge.csv"\n[cueing.tilt]\nmax_deg = 95.0', r"cueing\.tilt: .*max_deg"),
     ('log = "surge.csv"\n[cueing.yaw]\ndamping = 0.0', r"cueing\.yaw: .*damping"),
+    # the predictive method (a log's default) plans surge, sway and the tilt's low-pass
+    ('log = "surge.csv"\n[cueing.surge]\ngain = 0.3', r"cueing\.surge\.gain: the predictive "
+     r"method plans surge, sway and the tilt itself"),
+    ('log = "surge.csv"\n[cueing.tilt]\nfrequency = 5.0', r"cueing\.tilt\.frequency: the "
+     r"predictive method"),
 ])
 def test_cueing_table_errors_name_the_key(tmp_path, cueing, match):
     with pytest.raises(ScenarioError, match=match):

@@ -44,10 +44,10 @@ def add_parsers(sub: Any) -> None:
     cue.add_argument("--vehicle", choices=VEHICLES,
                      help="the rig's washout preset tuned for this vehicle (default: aircraft "
                      "for the shipped aircraft log, car otherwise; docs/cueing.md, Presets)")
-    cue.add_argument("--method", choices=METHODS, default="classical",
-                     help="classical: the washout, sample by sample; predictive: the surge, "
-                     "sway and tilt planned 4 s ahead by a QP (a log only; docs/cueing.md, "
-                     "Predictive cueing). Default classical")
+    cue.add_argument("--method", choices=METHODS,
+                     help="predictive: the surge, sway and tilt planned 4 s ahead by a QP "
+                     "(a log's default; docs/cueing.md, Predictive cueing); classical: the "
+                     "washout, sample by sample (a stream's, its only one)")
     cue.add_argument("--gain", type=positive, default=20.0,
                      help="the pose task's feedback gain K, 1/s (default 20)")
     cue.add_argument("--rate", type=count(100, 100_000), default=1000,
@@ -107,7 +107,7 @@ def cue_scenario(args: argparse.Namespace, geometry: Any) -> Any:
     if args.seconds is not None:
         run["duration"] = args.seconds
     data = {"name": f"cue_{Path(args.log).stem}", "geometry": spec,
-            "cueing": {"log": args.log, "gain": args.gain, "method": args.method,
+            "cueing": {"log": args.log, "gain": args.gain, "method": method_of(args),
                        "preset": preset_name(geometry, vehicle_of(args))},
             "controller": {"eta": actuator_bound(geometry), "length_scale": geometry.size,
                            "stroke": geometry.actuator_range is not None},
@@ -184,7 +184,7 @@ def _cue_udp(args: argparse.Namespace) -> int:
                          f"{MAX_LIVE_SECONDS:g} s, got {args.seconds:g}")
     if args.plant != "kinematic":
         raise ValueError("--plant: a live stream runs on the kinematic plant")
-    if args.method != "classical":
+    if args.method not in (None, "classical"):
         raise ValueError("--method predictive: plans a log's cue ahead, from its future; a "
                          "live stream is cued sample by sample by the classical washout")
     g = _rig(args)
@@ -204,9 +204,14 @@ def _cue_udp(args: argparse.Namespace) -> int:
     return 130 if live.interrupted else 0
 
 
+def method_of(args: argparse.Namespace) -> str:
+    """``--method``, or a log's default, "predictive"."""
+    return "predictive" if args.method is None else str(args.method)
+
+
 def _label(args: argparse.Namespace) -> str:
     """The method as the cue measures name it (``docs/cueing.md``'s table)."""
-    return ("predictive" if args.method == "predictive" else "washout") + " + QP"
+    return ("predictive" if method_of(args) == "predictive" else "washout") + " + QP"
 
 
 def _print(args: argparse.Namespace, s: dict) -> None:

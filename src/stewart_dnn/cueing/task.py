@@ -27,7 +27,8 @@ from .predictive import PredictiveCueing, PredictiveParameters
 from .presets import PLANS, PRESETS
 from .washout import ClassicalWashout
 
-__all__ = ["SHIPPED_LOGS", "METHODS", "CHANNELS", "CueSettings", "log_path", "channel_keys",
+__all__ = ["SHIPPED_LOGS", "METHODS", "PLANNED_KEEPS", "CHANNELS",
+           "CueSettings", "log_path", "channel_keys",
            "washout_parameters_of", "plan_of", "cue_task"]
 
 #: The vehicle logs shipped in :mod:`stewart_dnn.scenarios` (``cue_<name>.csv``), by name.
@@ -36,6 +37,13 @@ SHIPPED_LOGS = ("car", "aircraft")
 #: The cueing methods: ``"classical"`` (:class:`~stewart_dnn.cueing.ClassicalWashout`) and
 #: ``"predictive"`` (:class:`~stewart_dnn.cueing.predictive.PredictiveCueing` around it).
 METHODS = ("classical", "predictive")
+
+#: Of each channel the fields the predictive method uses (it plans surge, sway and the tilt
+#: coordination, keeping of the latter its largest angle and rate): the rest of the washout.
+PLANNED_KEEPS: dict[str, tuple[str, ...]] = {
+    "heave": ("gain", "frequency", "damping", "third"),
+    "roll": ("gain", "frequency", "damping"), "pitch": ("gain", "frequency", "damping"),
+    "yaw": ("gain", "frequency", "damping"), "tilt": ("max_deg", "rate_limit_deg")}
 
 #: Each channel of :class:`WashoutParameters` and its record.
 CHANNELS: dict[str, type] = {"surge": TranslationChannel, "sway": TranslationChannel,
@@ -80,8 +88,9 @@ def washout_parameters_of(preset: str, channels: dict[str, dict[str, float]] | N
 @dataclass(frozen=True)
 class CueSettings:
     """How a log is cued on a rig: the washout ``parameters`` (default: the rig's preset,
-    by the geometry's name), the ``method`` (:data:`METHODS`) and, for ``"predictive"``,
-    its ``plan`` (default: the rig's, :data:`~stewart_dnn.cueing.presets.PLANS`), the head
+    by the geometry's name), the ``method`` (:data:`METHODS`; default ``"predictive"``, the
+    lower cue errors on every shipped log and rig: ``docs/cueing.md``) and, for it, its
+    ``plan`` (default: the rig's, :func:`plan_of`), the head
     ``head`` (3,) in the platform frame (default its origin), the pose task's ``gain`` ``K``
     and ``rotation_gain`` ``K_R`` (1/s; default ``K``)."""
 
@@ -89,7 +98,7 @@ class CueSettings:
     head: tuple[float, float, float] = (0.0, 0.0, 0.0)
     gain: float = 20.0
     rotation_gain: float | None = None
-    method: str = "classical"
+    method: str = "predictive"
     plan: PredictiveParameters | None = None
 
     def __post_init__(self) -> None:
@@ -112,11 +121,16 @@ class CueSettings:
                              "method's (method = \"predictive\")")
 
 
-def plan_of(values: dict[str, Any] | None, rig: str | None) -> PredictiveParameters:
-    """The rig's plan (:data:`~stewart_dnn.cueing.presets.PLANS`; the default plan for
-    another rig) with some fields replaced (``{"horizon": 20}``); a ``ValueError`` naming
-    the field."""
-    plan = PLANS.get(rig or "", PredictiveParameters())
+def plan_of(values: dict[str, Any] | None, geometry: Geometry) -> PredictiveParameters:
+    """The rig's plan — a shipped rig's :data:`~stewart_dnn.cueing.presets.PLANS` entry,
+    for another rig the default plan's reach and speed scaled by its size (``geometry.size``,
+    1 for the paper's platform) — with some fields replaced (``{"horizon": 20}``); a
+    ``ValueError`` naming the field."""
+    plan = PLANS.get(geometry.name)
+    if plan is None:
+        base = PredictiveParameters()
+        plan = replace(base, translation_limit=base.translation_limit * geometry.size,
+                       speed_limit=base.speed_limit * geometry.size)
     try:
         return replace(plan, **(values or {}))
     except (TypeError, ValueError) as exc:  # an unknown field, a value out of range
@@ -145,7 +159,7 @@ def cue_task(geometry: Geometry, motion: VehicleMotion, settings: CueSettings | 
     washout = ClassicalWashout(params, neutral=geometry.home().position + h, head=h, dt=dt)
     start = VehicleMotion(motion.t - motion.t[0], motion.f, motion.omega, motion.name)
     if s.method == "predictive":
-        plan = s.plan if s.plan is not None else plan_of(None, geometry.name)
+        plan = s.plan if s.plan is not None else plan_of(None, geometry)
         path = PredictiveCueing(washout, plan).path(start)
     else:
         path = washout.path(start)

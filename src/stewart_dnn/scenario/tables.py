@@ -320,15 +320,23 @@ def cueing_stack(data: dict, geometry_spec: dict, rate: float, base: Path | None
     if not path.is_file():
         raise ScenarioError(f"cueing.log: no such file {str(path)!r} (or a shipped log: "
                             f"{', '.join(cue.SHIPPED_LOGS)})")
-    method = vals.get("method", "classical")
+    method = vals.get("method", "predictive")
     if method not in cue.METHODS:
         raise ScenarioError(f"cueing.method: expected one of {', '.join(cue.METHODS)}, got "
                             f"{method!r}")
     if plan is not None and method != "predictive":
-        raise ScenarioError("cueing.plan: a plan is the predictive method's; add "
-                            "method = \"predictive\" or remove [cueing.plan]")
+        raise ScenarioError("cueing.plan: a plan is the predictive method's, not the "
+                            "classical washout's; remove [cueing.plan] or method")
+    if method == "predictive":
+        for name, given in channels.items():
+            unused = sorted(set(given) - set(cue.PLANNED_KEEPS.get(name, ())))
+            if unused:
+                raise ScenarioError(
+                    f"cueing.{name}.{unused[0]}: the predictive method plans surge, sway and "
+                    f"the tilt itself ([cueing.plan]; of [cueing.tilt] it keeps max_deg and "
+                    f"rate_limit_deg); set method = \"classical\" for the washout's")
     try:
-        chosen = cue.plan_of(plan, geometry.name) if method == "predictive" else None
+        chosen = cue.plan_of(plan, geometry) if method == "predictive" else None
     except ValueError as exc:
         raise ScenarioError(f"cueing.{exc}") from None
     try:
