@@ -74,3 +74,6 @@ def test_the_bench_part_prints_the_step_the_tick_and_their_ratio():
     assert q["ratio"] == pytest.approx(q["step_us"] / q["tick_us"])
     text = format_cue_ticks(q)
     assert "washout step" in text and "tick" in text and "%" in text
+    # the plan: two axis pairs, one QP each per 0.1 s of the 32-s log
+    assert q["log_s"] == 32.0 and q["plan_steps"] == 2 * 321 and q["plan_s"] > 0
+    assert "predictive plan of the whole log (642 QPs" in text

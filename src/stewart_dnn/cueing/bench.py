@@ -7,7 +7,9 @@ the washout's pose path (the compiled pose tick, what a ``[cueing]`` scenario an
 one :meth:`ClassicalWashout.step_into` call from Python, what :class:`CueTask` calls
 (the compiled step of ``_kernels/washout.py`` and its call) — with their ratio; and the
 step alone inside a compiled loop (:meth:`ClassicalWashout.steps` over the log, per step),
-the cost when the step is called from compiled code.
+the cost when the step is called from compiled code; and the predictive method's plan of
+the whole log (:class:`~stewart_dnn.cueing.PredictiveCueing`, done before the run: no cost
+per tick) against the log's duration.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from ..geometry import Geometry
 from ..plants import KinematicPlant
 from ..timing import interleaved, tick_stats
 from .motion import VehicleMotion
-from .presets import rig_limits, washout_for
+from .presets import predictive_for, rig_limits, washout_for
 from .task import CueSettings, cue_task
 
 __all__ = ["cue_ticks", "format_cue_ticks"]
@@ -81,6 +83,14 @@ def cue_ticks(ticks: int = 2000, runs: int = 3) -> dict:
                  "tick_us": tick_stats(times["tick"])["median_us"],
                  "step_us": tick_stats(times["step"])["median_us"],
                  "loop_step_us": float(best * 1e6)}
+    plan = predictive_for(g, dt=dt)
+    planned = np.inf
+    for _ in range(min(max(runs, 1), 2)):  # a second of CPU a run: two at most
+        t0 = time.perf_counter()
+        plan.run(car)
+        planned = min(planned, time.perf_counter() - t0)
+    out["plan_s"], out["log_s"] = float(planned), float(car.duration)
+    out["plan_steps"] = 2 * int(np.ceil(m.t.size / round(plan.parameters.step / dt)))
     out["ratio"] = out["step_us"] / out["tick_us"]
     out["loop_ratio"] = out["loop_step_us"] / out["tick_us"]
     return out
@@ -95,4 +105,7 @@ def format_cue_ticks(q: dict) -> str:
         f"  washout step (one ClassicalWashout.step_into call): {q['step_us']:.2f} µs = "
         f"{100 * q['ratio']:.1f} % of the tick",
         f"  washout step in a compiled loop ({q['log_steps']} steps): {q['loop_step_us']:.3f} "
-        f"µs = {100 * q['loop_ratio']:.1f} % of the tick"])
+        f"µs = {100 * q['loop_ratio']:.1f} % of the tick",
+        f"  predictive plan of the whole log ({q['plan_steps']} QPs, before the run): "
+        f"{q['plan_s']:.2f} s for {q['log_s']:g} s of log = {q['log_s'] / q['plan_s']:.0f}× "
+        f"real time"])
