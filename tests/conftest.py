@@ -1,3 +1,4 @@
+import os
 import signal
 import subprocess
 import sys
@@ -21,6 +22,37 @@ settings.load_profile("stewart-dnn")
 # Ctrl-C): they are to hear it, as from a terminal.
 if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def _log_compiles(path: str) -> None:
+    """``STEWART_DNN_LOG_COMPILES=PATH``: a JSON line per numba compile in this process (a
+    cache miss: the kernel, its argument types, the test running, the nesting depth and the
+    CPU seconds), to find the kernels a test compiles that ``stewart-dnn compile`` did not."""
+    import json
+    import time
+
+    from numba.core import event
+
+    stack: list[float] = []
+
+    class Log(event.Listener):
+        def on_start(self, ev) -> None:
+            stack.append(time.process_time())
+
+        def on_end(self, ev) -> None:
+            fn = ev.data["dispatcher"].py_func
+            row = {"test": os.environ.get("PYTEST_CURRENT_TEST", ""),
+                   "kernel": f"{fn.__module__}.{fn.__qualname__}",
+                   "args": [str(a) for a in ev.data["args"]], "depth": len(stack) - 1,
+                   "cpu_s": round(time.process_time() - stack.pop(), 3)}
+            with open(path, "a") as f:
+                f.write(json.dumps(row) + "\n")
+
+    event.register("numba:compile", Log())
+
+
+if os.environ.get("STEWART_DNN_LOG_COMPILES"):
+    _log_compiles(os.environ["STEWART_DNN_LOG_COMPILES"])
 
 
 @pytest.fixture
