@@ -118,6 +118,12 @@ def spd_weight(value: object, key: str) -> np.ndarray:
     return _spd(value, key)
 
 
+def _frozen(arr: np.ndarray) -> np.ndarray:
+    """``arr`` read-only, as every array of a QP (one array type to the kernels)."""
+    arr.setflags(write=False)
+    return arr
+
+
 def _spd(value: object, key: str) -> np.ndarray:
     if value is None:
         arr = np.eye(6)
@@ -163,13 +169,13 @@ class RedundancyQP:
         if np.linalg.matrix_rank(A2) < m:
             raise ValueError(f"A2: the {m} task rows are linearly dependent")
         B = np.asarray(B)
-        B = np.zeros((0, 6)) if B.size == 0 else as_matrix(B, 6, "B")
+        B = _frozen(np.zeros((0, 6))) if B.size == 0 else as_matrix(B, 6, "B")
         object.__setattr__(self, "A1", A1)
         object.__setattr__(self, "A2", A2)
         object.__setattr__(self, "alpha", as_vector(alpha, m, "alpha"))
         object.__setattr__(self, "B", B)
         object.__setattr__(self, "b", as_vector(b, B.shape[0], "b") if B.shape[0]
-                           else np.zeros(0))
+                           else _frozen(np.zeros(0)))
         object.__setattr__(self, "L1", _spd(L1, "L1"))
         object.__setattr__(self, "L2", _spd(L2, "L2"))
         pref = np.zeros(6) if pose_rate_ref is None else \

@@ -89,6 +89,18 @@ def as_rotations(rotations: object, n: int, key: str = "rotations") -> np.ndarra
     return np.broadcast_to(R, (n, 3, 3)) if R.shape[0] == 1 else R
 
 
+def read_only(a: np.ndarray) -> np.ndarray:
+    """``a`` as a C-contiguous read-only float64 array (a view when it is one already):
+    numba compiles a kernel once per argument type, writable and read-only arrays being
+    two, so the rotations reach the batched kernels read-only whatever the caller's flags,
+    the signature ``stewart-dnn compile`` builds."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if a.flags.writeable:
+        a = a.view()
+        a.flags.writeable = False
+    return a
+
+
 def as_offset(offset: object) -> np.ndarray:
     return np.zeros(3) if offset is None else np.array(as_vector(offset, 3, "offset"))
 
@@ -117,13 +129,13 @@ def jacobians(geometry: Geometry, P: np.ndarray, Rs: np.ndarray
         return J, q
     with np.errstate(divide="ignore", invalid="ignore"):
         return jacobian_batch(geometry.base_points, geometry.platform_points,
-                                np.ascontiguousarray(P), np.ascontiguousarray(Rs))
+                                np.ascontiguousarray(P), read_only(Rs))
 
 
 def rotary_jacobians(geometry: Geometry, P: np.ndarray, Rs: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``J_a``, servo angles and crank margins (``docs/rotary.md``) for every pose."""
-    Rs = np.ascontiguousarray(np.broadcast_to(Rs, (P.shape[0], 3, 3)))
+    Rs = read_only(np.broadcast_to(Rs, (P.shape[0], 3, 3)))
     with np.errstate(divide="ignore", invalid="ignore"):
         return actuator_jacobian_batch(np.array(geometry.packed_actuation),
                                          np.array(geometry.base_points),
@@ -186,7 +198,7 @@ def unit_directions(direction: object, n: int) -> np.ndarray:
     norm = np.linalg.norm(D, axis=1)
     if np.any(norm == 0.0):
         raise ValueError("direction: a zero vector has no direction")
-    return np.ascontiguousarray(np.broadcast_to(D / norm[:, None], (n, 3)))
+    return np.array(np.broadcast_to(D / norm[:, None], (n, 3)))  # writable, as compiled
 
 
 def euler_matrices(angles: object) -> np.ndarray:

@@ -16,6 +16,7 @@ from .batch import (
     check_geometry,
     defined_jacobians,
     raise_if_singular,
+    read_only,
     unit_directions,
 )
 
@@ -26,7 +27,7 @@ def speed_raw(J: np.ndarray, Rs: np.ndarray, offset: np.ndarray,
     if D is None:
         D = np.zeros((n, 3))
         D[:, 0] = 1.0
-    return speed_capability_batch(J, np.ascontiguousarray(Rs), offset, D)
+    return speed_capability_batch(J, read_only(Rs), offset, D)
 
 
 def speed_capability(geometry: Geometry, positions: object, rotations: object = None,

@@ -23,6 +23,7 @@ from .batch import (
     condition_numbers,
     euler_matrices,
     jacobians,
+    read_only,
     rotary_jacobians,
     scaled,
 )
@@ -81,7 +82,7 @@ def workspace(geometry: Geometry, positions: object, rotation: object = None,
             out[name] = np.empty(n)
     want_speed = any(name in SPEED_INDICES for name in names)
     one = Rs.strides[0] == 0  # one rotation for all: the kernel reads it once
-    R_arg = np.ascontiguousarray(Rs[:1]) if one else np.ascontiguousarray(Rs)
+    R_arg = read_only(Rs[:1] if one else Rs)
     if g.is_rotary:
         sv, sv_scaled, above, in_range, margin = _rotary_workspace(g, P, Rs, lo, hi, L)
         out["above_base"], out["in_stroke"], out["crank_margin"] = above, in_range, margin

@@ -175,10 +175,12 @@ def integrate(sc: Scenario, network: Callable[[ODEQP], ContinuousNetwork],
     A2, _ = stack_tasks([PositionTask(np.zeros(3))], pose0)
     B, b = stack_limits(sc.limits, g, pose0)
     L2 = np.eye(6) if sc.L2 is None else sc.L2
-    q = ODEQP(np.empty((6, 6)), np.ascontiguousarray(A2), np.empty(3), np.zeros(6),
-              np.ascontiguousarray(B, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64),
-              np.ascontiguousarray(length_scaled_weight(sc.L1, sc.length_scale)),
-              np.ascontiguousarray(L2, dtype=np.float64))
+    # writable copies (a scenario's weights and limits are read-only): the QP's arrays
+    # have one type to numba whatever the scenario sets, the one `stewart-dnn compile` built
+    q = ODEQP(np.empty((6, 6)), np.array(A2, dtype=np.float64), np.empty(3), np.zeros(6),
+              np.array(B, dtype=np.float64), np.array(b, dtype=np.float64),
+              np.array(length_scaled_weight(sc.L1, sc.length_scale), dtype=np.float64),
+              np.array(L2, dtype=np.float64))
     net = network(q)
     n = net.size
     offset, pd, vd, rr = np.zeros(3), np.empty(3), np.empty(3), np.empty(6)
@@ -188,6 +190,8 @@ def integrate(sc: Scenario, network: Callable[[ODEQP], ContinuousNetwork],
     Rref = np.ascontiguousarray(pose0.rotation)
     # a rotary rig (docs/rotary.md): r are servo angles, FK and J_a by its actuation
     act = np.array(g.packed_actuation) if g.is_rotary else None
+    if act is not None:  # writable, as the rotary plant's FK and Jacobian compiled them
+        a, bp = np.array(a), np.array(bp)
     fk_work = np.empty(K.FK_WORK)
 
     def qp_at(t: float, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

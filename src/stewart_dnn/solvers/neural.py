@@ -47,9 +47,11 @@ _CHECK = 10  # steps between two checks of the stopping rule
 
 
 def qp_arrays(qp: RedundancyQP) -> NK.QPArrays:
-    """The QP of eq (23) as the kernels read it (contiguous float64)."""
+    """The QP of eq (23) as the kernels read it: writable contiguous float64 copies (a
+    QP's arrays are read-only, another type to numba), the arrays the compiled ticks pass,
+    so a solve from Python runs the kernels they compiled, not a second specialisation."""
     def c(a: np.ndarray) -> np.ndarray:
-        return np.ascontiguousarray(a, dtype=np.float64)
+        return np.array(a, dtype=np.float64)
     return NK.QPArrays(c(qp.A1), c(qp.A2), c(qp.alpha), c(qp.pose_rate_ref),
                        c(qp.B).reshape(-1, 6), c(qp.b), c(qp.L1), c(qp.L2))
 
