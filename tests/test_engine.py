@@ -12,6 +12,7 @@ import pytest
 
 from stewart_dnn import Controller, Geometry, KinematicPlant, Scenario, simulate
 from stewart_dnn import _kernels as K
+from stewart_dnn._kernels.layout import equilibrium_work
 from stewart_dnn.bench import allocations_per_tick
 from stewart_dnn.run import simulate_batch
 from stewart_dnn.trajectories import Circle, FromFunction, Infinity, Square
@@ -296,12 +297,13 @@ def test_equilibrium_resumed_equals_one_run():
         x = np.zeros(n)
         pr, tau, kkt = np.empty(6), np.empty(6), np.empty(7)
         memo = np.zeros(K.polish_memo_size(n, 9), dtype=bool)
+        work = np.empty(equilibrium_work(n, 9))  # scratch, as the tick passes it
         it, res = 0, np.inf
         while res > 1e-9 and it < 600:
             qp = K.TickQP(M, v["c"], v["G"], v["J"], v["A2"], v["alpha"], v["pose_rate_ref"],
                           v["B"], v["b"], v["rowleg"], v["L1"], v["L2"])
             di, res = K.equilibrium_into(x, qp, 9, step, 1e-9, min(pieces, 600 - it), 10, True,
-                                         K.Answer(pr, tau, kkt), 0.0, memo)
+                                         K.Answer(pr, tau, kkt), 0.0, memo, work)
             it += di
         return it, x
 
@@ -322,7 +324,7 @@ def test_solve_free_on_a_singular_pattern_matches_least_squares():
     c = -M @ rng.normal(size=10)  # consistent: −c lies in the range of M
     inW = np.zeros(10, dtype=bool)
     y = np.empty(10)
-    K._solve_unclamped(M, c, 10, inW, y, np.empty(K.solve_unclamped_work(10)))
+    K._solve_unclamped(M, c, 10, inW, y, np.empty(K.solve_unclamped_work(10)), True)
     ref = np.linalg.lstsq(M, -c, rcond=None)[0]
     np.testing.assert_allclose(M @ y, -c, atol=1e-9 * np.abs(c).max())  # a solution
     # solutions differ by null vectors of M = Z Zᵀ, which Zᵀ (hence the outputs, eq 26)

@@ -390,18 +390,19 @@ def test_the_certificate_reads_the_acceleration_rows_as_this_ticks_box():
     # writable copies, all alike: each mix of read-only views would compile the kernel anew
     J, A2, alpha, B, b, rowleg = (ctrl.packed.segment(k).copy()
                                   for k in ("J", "A2", "alpha", "B", "b", "rowleg"))
+    work = np.empty(400)  # scratch, as the tick passes it (omitted: another signature)
     # the first tick's box is ±a dt: the step target's α (gain × 0.054 m) is out of it
-    assert K.box_task_certificate(J, A2, alpha, B, b, rowleg) == K.CERT_INFEASIBLE
+    assert K.box_task_certificate(J, A2, alpha, B, b, rowleg, work) == K.CERT_INFEASIBLE
     assert ctrl.last_status == "relaxed"
     # a task inside it is decided feasible, and one the speed box alone admits is not
     inside = 0.1 * A2 @ np.linalg.solve(J, np.full(6, a * dt))
-    assert K.box_task_certificate(J, A2, inside, B, b, rowleg) == K.CERT_FEASIBLE
+    assert K.box_task_certificate(J, A2, inside, B, b, rowleg, work) == K.CERT_FEASIBLE
     wide = A2 @ np.linalg.solve(J, np.full(6, 0.2))
-    assert K.box_task_certificate(J, A2, wide, B, b, rowleg) == K.CERT_INFEASIBLE
+    assert K.box_task_certificate(J, A2, wide, B, b, rowleg, work) == K.CERT_INFEASIBLE
     b_speed = b.copy()
     b_speed[12:] = np.inf  # without the acceleration rows: feasible
     assert K.box_task_certificate(J, A2, wide, B[:12], b_speed[:12],
-                                  rowleg[:12]) == K.CERT_FEASIBLE
+                                  rowleg[:12], work) == K.CERT_FEASIBLE
 
 
 def test_simulate_and_batch_keep_the_acceleration_limit():

@@ -258,7 +258,8 @@ def test_box_certificate_agrees_with_an_lp():
         # α near the zonotope's boundary: a feasible point scaled by 0.9..1.1
         alpha = A2 @ np.linalg.solve(J, rng.uniform(lo, hi)) * rng.uniform(0.5, 3.0)
         b = np.concatenate([hi, -lo])
-        v = K.box_task_certificate(J, np.ascontiguousarray(A2), alpha, B, b, rowleg)
+        v = K.box_task_certificate(J, np.ascontiguousarray(A2), alpha, B, b, rowleg,
+                                   np.empty(400))
         verdicts[v] += 1
         if v != K.CERT_UNKNOWN:
             assert (v == K.CERT_FEASIBLE) == _lp_feasible(J, A2, alpha, lo, hi), trial
@@ -330,7 +331,8 @@ def test_box_certificate_on_a_flat_zonotope_proves_nothing_false():
         hi = np.r_[0.0, 0.0, 0.0, 0.0, rng.uniform(0.05, 0.3, 2)]
         lo = -hi
         alpha = A2 @ np.linalg.solve(J, rng.uniform(lo, hi))
-        v = K.box_task_certificate(J, A2, alpha, B, np.concatenate([hi, -lo]), rowleg)
+        v = K.box_task_certificate(J, A2, alpha, B, np.concatenate([hi, -lo]), rowleg,
+                                   np.empty(400))
         assert v != K.CERT_INFEASIBLE
 
 
@@ -341,12 +343,13 @@ def test_box_certificate_does_not_apply_to_other_rows():
     A2 = np.ascontiguousarray(np.eye(3, 6))
     B = np.vstack([np.eye(6), -np.eye(6), np.ones((1, 6))])  # one general row
     b = np.full(13, 0.1)
-    assert K.box_task_certificate(J, A2, np.zeros(3), B, b, box_rows(B).astype(float)) \
+    assert K.box_task_certificate(J, A2, np.zeros(3), B, b, box_rows(B).astype(float),
+                                  np.empty(400)) \
         == K.CERT_UNKNOWN
     B = np.vstack([np.eye(6), -np.eye(6)])
     unbounded = np.concatenate([np.full(6, np.inf), np.full(6, 0.1)])
     assert K.box_task_certificate(J, A2, np.zeros(3), B, unbounded,
-                                  box_rows(B).astype(float)) == K.CERT_UNKNOWN
+                                  box_rows(B).astype(float), np.empty(400)) == K.CERT_UNKNOWN
 
 
 def test_task_turning_infeasible_mid_run_costs_no_detection_budget():

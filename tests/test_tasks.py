@@ -405,9 +405,8 @@ def test_bad_stacks_are_refused_at_construction():
 
 @pytest.mark.parametrize("kind", ["orientation", "pose", "pointing", "linear"])
 def test_a_compiled_stack_tick_allocates_nothing(kind):
-    import numba
 
-    from stewart_dnn.bench import nrt_allocations
+    from stewart_dnn.bench import noop_kernel, nrt_allocations
 
     sc = _circle(0.05)
     tasks = _path_tasks()
@@ -418,7 +417,7 @@ def test_a_compiled_stack_tick_allocates_nothing(kind):
     p, R = np.array(sc.initial_pose.position), np.array(sc.initial_pose.rotation)
     ws, iw = ctrl._ws, ctrl._iw
 
-    noop = numba.njit(lambda *args: None)
+    noop = noop_kernel()
 
     def ticks(n, fn):
         def run():

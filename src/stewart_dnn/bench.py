@@ -45,8 +45,22 @@ from .tasks import PositionTask, Task
 from .timing import interleaved, our_ticks, plain_tick_loop, plain_ticks, start_pose, tick_stats
 
 __all__ = ["run_bench", "plain_tick_loop", "plain_ticks", "our_ticks", "nrt_allocations",
-           "allocations_per_tick", "slow_ticks", "format_slow_ticks", "extension_ticks",
-           "scenario_ticks", "rotary_ticks", "format_rotary", "task_kind_ticks"]
+           "noop_kernel", "allocations_per_tick", "slow_ticks", "format_slow_ticks",
+           "extension_ticks", "scenario_ticks", "rotary_ticks", "format_rotary", "task_kind_ticks"]
+
+
+def _noop(*args):  # noqa: ANN002, ANN202 - compiled per argument types
+    return None
+
+
+@functools.cache
+def noop_kernel() -> Callable:
+    """A compiled call that does nothing (numba's on-disk cache, one dispatcher a process):
+    called with a tick's arguments it counts what boxing them allocates, apart from the
+    tick. A lambda jitted at each call would compile again every time."""
+    import numba
+
+    return numba.njit(cache=True)(_noop)
 
 
 def _gap(sc: Scenario, solver: str, ticks: int, dt: float = 1e-3) -> float:
@@ -266,7 +280,6 @@ def task_kind_ticks(ticks: int = 1000, runs: int = 3) -> dict:
     task program) on the circle at η = 0.5 m/s (every kind feasible), by turns with the
     position tick of the shorthand: median, p99, the median's ratio to the position tick's,
     whether it ran compiled, and numba's heap allocations a tick (beyond boxing)."""
-    import numba
 
     sc = Scenario.load("circle").with_overrides(mode="sampled", eta=0.5)
     stacks = _task_stacks(sc)
@@ -276,7 +289,7 @@ def task_kind_ticks(ticks: int = 1000, runs: int = 3) -> dict:
         factories[name] = functools.partial(_stack_ticks, sc, stack)
     times = interleaved(factories, ticks, runs=runs, skip=20)
     ref = float(np.median(times["position (shorthand)"]))
-    noop = numba.njit(lambda *args: None)
+    noop = noop_kernel()
     out: dict = {"ticks": ticks, "runs": runs, "eta": 0.5}
     p, R = np.array(start_pose(sc).position), np.array(start_pose(sc).rotation)
     for name in factories:
@@ -349,7 +362,6 @@ def allocations_per_tick(ticks: int = 200) -> dict:
     in the compiled loop of ``simulate``, in ``simulate_batch`` (2 platforms; each a run of
     ``2·ticks`` against one of ``ticks``, so set-up cancels) and in ``step_arrays`` +
     ``apply`` beyond the boxing of their arguments (a no-op compiled call with the same)."""
-    import numba
 
     from .faults import Fault
 
@@ -368,7 +380,7 @@ def allocations_per_tick(ticks: int = 200) -> dict:
              "failed_leg": base.with_overrides(faults=[locked]),
              # a neural solver's compiled tick (docs/neural-solvers.md): the largest scratch
              "neural_lvi": base.with_overrides(solver="lvi")}
-    noop = numba.njit(lambda *args: None)
+    noop = noop_kernel()
     out: dict = {"simulate": {}, "simulate_batch": {}, "step_arrays_apply": {}}
     for name, sc in cases.items():
         def single(n: int, sc: Scenario = sc) -> Callable[[], object]:

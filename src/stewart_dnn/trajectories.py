@@ -28,8 +28,10 @@ __all__ = ["Trajectory", "Circle", "Infinity", "Square", "FromFunction", "FromSa
 
 def as_times(t: float | np.ndarray) -> tuple[np.ndarray, bool]:
     """``t`` (a number or a 1-D array of finite times) as a 1-D array, and whether it was a
-    number: how every path is called."""
-    arr = np.asarray(t, dtype=np.float64)
+    number: how every path is called. A copy, writable and contiguous whatever ``t`` is (a
+    read-only or strided array would be another type to numba: the path's kernel compiled
+    once more)."""
+    arr = np.array(t, dtype=np.float64)
     if arr.ndim > 1:
         raise ValueError(f"t: expected a number or a 1-D array, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):

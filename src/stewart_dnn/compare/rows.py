@@ -122,6 +122,7 @@ def sliding_mode_run(sc: Scenario, gain: float = SLIDING_GAIN,
     n = int(round(sc.duration * sc.rate)) + 1
     J, r, A2, alpha = np.empty((6, 6)), np.empty(6), np.empty((3, 6)), np.empty(3)
     pd, vd, zero, eye = np.empty(3), np.empty(3), np.zeros(6), np.eye(6)
+    eye.setflags(write=False)  # the weights as a QP holds them: the pinv kernel compiled
     pr, tau, l1, l2 = np.empty(6), np.empty(6), np.empty(6), np.empty(3)
     out: dict[str, list] = {k: [] for k in ("t", "p", "R", "error", "tau", "pose_rate",
                                              "alpha")}

@@ -68,6 +68,7 @@ class KinematicPlant:
         ws[K.PLANT_LO], ws[K.PLANT_HI] = lo, hi
         ws[K.PLANT_TOL] = fk_tolerance(geometry)
         ws[K.PLANT_ACT:K.PLANT_ACT + K.ACT_SIZE] = geometry.packed_actuation
+        self._tau_in = np.empty(6)  # a read-only or strided command is copied here
         self._new_block()
 
     def _new_block(self) -> None:
@@ -140,6 +141,11 @@ class KinematicPlant:
             tau = np.asarray(tau, dtype=np.float64)
             if tau.shape != (6,):
                 raise ValueError(f"tau: expected 6 leg rates, got shape {tau.shape}")
+        if not (tau.flags.writeable and tau.flags.c_contiguous):
+            # another array type to numba (a Supervisor's frozen command, a column): the
+            # step runs on a writable contiguous copy, the one signature it is compiled for
+            self._tau_in[:] = tau
+            tau = self._tau_in
         if not (0.0 < dt < _INF):
             raise ValueError(f"dt: expected a positive number, got {dt}")
         j = self._j
