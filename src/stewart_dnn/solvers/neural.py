@@ -121,7 +121,7 @@ def sdnn_derivative_arrays(u: np.ndarray, qp: RedundancyQP, eps: float = 1.0) ->
     """``u̇`` of Liu–Wang's simplified dual network for eq (23)."""
     out = np.empty(qp.k)
     NK.sdnn_derivative_into(np.ascontiguousarray(u, dtype=np.float64), sdnn_matrices(qp),
-                            np.ascontiguousarray(qp.b, dtype=np.float64), float(eps), out)
+                            np.array(qp.b, dtype=np.float64), float(eps), out)
     return out
 
 
