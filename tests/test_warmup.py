@@ -143,3 +143,28 @@ def test_stage_slugs_are_shell_words_and_name_their_stage():
         assert [s for s in STAGES if s.named({stage.slug})] == [stage]
         assert [s for s in STAGES if s.named({stage.name})] == [stage]
     assert STAGES[9].slug == "neural-solvers-runs"
+
+
+def test_the_compile_command_lowers_numba_s_level_for_all_but_the_loops():
+    """`stewart-dnn compile` in a process of its own compiles the stages at NUMBA_OPT=1
+    but the run loops at the process's level, and restores it; with NUMBA_OPT set, or numba
+    already imported, every stage at the process's own level."""
+    from stewart_dnn.cli.compile import COMPILE_OPT
+
+    code = ("import dataclasses, sys; import stewart_dnn.warmup as w; seen = []; "
+            "w.STAGES = tuple(dataclasses.replace(s, run=lambda s=s: seen.append("
+            "(s.name, int(sys.modules['numba'].config.OPT)))) for s in w.STAGES); "
+            "from stewart_dnn.cli import main; main(['compile']); "
+            "print(repr((seen, int(sys.modules['numba'].config.OPT))))")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_OPT"}
+    for extra, low in (({}, COMPILE_OPT), ({"NUMBA_OPT": "2"}, 2)):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             env={**env, **extra}, timeout=300)
+        assert out.returncode == 0, out.stderr
+        seen, after = eval(out.stdout.strip())
+        own = int(extra.get("NUMBA_OPT", 3))
+        assert after == own
+        levels = {name: level for name, level in seen}
+        assert levels == {s.name: own if (s.loop or extra) else low for s in STAGES}
+        assert {s.name for s in STAGES if s.loop} == {"sampled run", "batch of runs",
+                                                       "neural solvers' runs"}

@@ -31,6 +31,9 @@ class Stage:
     name: str
     kernels: tuple[str, ...]
     run: Callable[[], object]
+    #: a run loop (the tick chain inlined for a whole run): compiled at numba's full
+    #: optimisation level even where :func:`warm` is given a lower one (``low_opt``)
+    loop: bool = False
 
     @property
     def slug(self) -> str:
@@ -167,24 +170,39 @@ def _analysis() -> None:
                        index="condition", eta=g.default_speed, offset=None, length=1.0)
 
 
+def _cueing() -> None:
+    """A live stream's washout step (:class:`~stewart_dnn.cueing.CueTask`'s call) and the
+    compiled loop over a log (``ClassicalWashout.steps``), on the paper rig's preset."""
+    from .cueing import VehicleMotion, washout_for
+    from .geometry import Geometry
+
+    washout = washout_for(Geometry.paper())
+    out = np.empty(8)
+    washout.step_into(np.array([0.0, 0.0, 9.81]), np.zeros(3), out)
+    rest = VehicleMotion.at_rest(0.03)
+    washout.steps(rest.f, rest.omega)
+
+
 STAGES: tuple[Stage, ...] = (
     Stage("inverse kinematics", ("jacobian_lengths", "leg_vectors"), _kinematics(False)),
     Stage("forward kinematics", ("forward_kinematics_into",), _kinematics(True)),
     Stage("controller tick (network)", ("controller_tick_packed",), _controller("dnn")),
     Stage("controller tick (exact, pinv)", ("prepare_packed", "pinv_into"), _controller("pinv")),
     Stage("kinematic plant", ("plant_step_packed",), _plant),
-    Stage("sampled run", ("sampled_loop",), _simulate("sampled")),
+    Stage("sampled run", ("sampled_loop",), _simulate("sampled"), loop=True),
     Stage("continuous run", ("network_derivative_into",), _simulate("continuous")),
-    Stage("batch of runs", ("batch_loop",), _batch),
+    Stage("batch of runs", ("batch_loop",), _batch, loop=True),
     # compiled apart from the network's tick and loops: a dnn run never compiles them
     Stage("controller tick (neural solvers)", ("neural_tick_packed",), _controller("lvi")),
-    Stage("neural solvers' runs", ("neural_sampled_loop", "neural_batch_loop"), _neural_runs),
+    Stage("neural solvers' runs", ("neural_sampled_loop", "neural_batch_loop"), _neural_runs,
+          loop=True),
     Stage("solvers from Python", ("penalty_derivative_into",), _solvers),
     Stage("task stacks", ("task_rows_into", "rotation_path_at_into", "position_path_at_into"),
           _scenarios("motion_seat", "pointing")),
     Stage("rotary rigs", ("rotary_angles_into", "rotary_jacobian_into"),
           _scenarios("rotary", "rotary_seat")),
     Stage("analysis", ("speed_capability_batch", "workspace_batch"), _analysis),
+    Stage("motion cueing", ("washout_step_into", "washout_steps_into"), _cueing),
 )
 
 
@@ -221,19 +239,30 @@ def cold_stages(names: Iterable[str] | None = None) -> list[Stage]:
 
 
 def warm(names: Iterable[str] | None = None,
-         report: Callable[[int, int, str, float, bool], None] | None = None
-         ) -> list[tuple[str, float, bool]]:
+         report: Callable[[int, int, str, float, bool], None] | None = None,
+         low_opt: int | None = None) -> list[tuple[str, float, bool]]:
     """Compile (or load) the kernels of every stage (or of those named: names or slugs), in
     order.
 
-    ``report(i, n, name, seconds, was_cold)`` is called after each stage. Returns
+    ``report(i, n, name, seconds, was_cold)`` is called after each stage. ``low_opt``: the
+    stages other than the run loops (:attr:`Stage.loop`) compiled at that numba
+    optimisation level instead of the process's own (numba's level is process-wide: only
+    a process of its own, ``stewart-dnn compile``, passes it). Returns
     ``[(name, seconds, was_cold), ...]``."""
+    from numba.core import config  # its NUMBA_* settings, set at import (unseen by mypy)
+
     stages = STAGES if names is None else [s for s in STAGES if s.named(set(names))]
+    own = config.OPT  # type: ignore[attr-defined]
     done = []
     for i, stage in enumerate(stages):
         cold = not all(_is_cached(k) for k in stage.kernels)
         t0 = time.perf_counter()
-        stage.run()
+        if low_opt is not None:  # read by numba at each compile's pass builders
+            config.OPT = own if stage.loop else type(own)(low_opt)  # type: ignore[attr-defined]
+        try:
+            stage.run()
+        finally:
+            config.OPT = own  # type: ignore[attr-defined]
         dt = time.perf_counter() - t0
         done.append((stage.name, dt, cold))
         if report is not None:

@@ -4,6 +4,7 @@ the notice a command prints before it compiles them on first use."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Any
 
@@ -39,7 +40,18 @@ class _StageChoices(LazyChoices):
         return super().__contains__(value) or any(s.name == value for s in STAGES)
 
 
+#: numba's optimisation level for the stages of a ``stewart-dnn compile`` process other
+#: than the run loops (unless NUMBA_OPT is set): LLVM's level 1 instead of numba's default 3
+#: — less compile CPU, the tick called from Python within the bench's noise, the answers
+#: bitwise the same; the loops, which inline the tick chain for a whole run, are slower at
+#: level 1 and stay at 3 (docs/performance.md, "NUMBA_OPT"). Only in a process of its own:
+#: numba's level is process-wide, and a user's functions are not ours to change.
+COMPILE_OPT = 1
+
+
 def _compile(args: argparse.Namespace) -> int:
+    own_process = "numba" not in sys.modules and "NUMBA_OPT" not in os.environ
+    low = COMPILE_OPT if own_process else None
     from ..warmup import STAGES, warm
 
     names = None if args.stage is None else args.stage
@@ -54,7 +66,7 @@ def _compile(args: argparse.Namespace) -> int:
         from ..warmup import CompileProfile
 
         with CompileProfile() as prof:
-            done = warm(names, report)
+            done = warm(names, report, low)
         print(f"{'exclusive s':>11} {'inclusive s':>11} {'count':>5}  kernel "
               "(process CPU time; exclusive includes re-optimising linked callees)")
         for name, excl, incl, n in prof.rows()[:args.profile]:
@@ -63,7 +75,7 @@ def _compile(args: argparse.Namespace) -> int:
         from ..warmup import CompileLines
 
         with CompileLines():
-            done = warm(names, report)
+            done = warm(names, report, low)
     total = sum(s for _, s, _ in done)
     print(f"done: {sum(c for *_, c in done)} of {len(done)} stages compiled, {total:.1f} s",
           file=sys.stderr)
@@ -84,6 +96,7 @@ STAGES_OF = {
     "compare": ("controller tick (network)", "controller tick (exact, pinv)", "kinematic plant",
                 "sampled run", "continuous run", "controller tick (neural solvers)",
                 "neural solvers' runs"),
+    "cue": ("controller tick (network)", "kinematic plant", "sampled run", "motion cueing"),
 }
 
 

@@ -54,7 +54,8 @@ def _tick_loop(g: Geometry, car: VehicleMotion, dt: float) -> Iterator[float]:
 def _step_loop(g: Geometry, m: VehicleMotion) -> Iterator[float]:
     washout = washout_for(g, dt=float(m.t[1] - m.t[0]))
     washout.reset(m.f[0], m.omega[0])
-    F, W, out = np.ascontiguousarray(m.f), np.ascontiguousarray(m.omega), np.empty(WO_OUT)
+    # writable copies (a VehicleMotion's arrays are read-only): a live loop's own buffers
+    F, W, out = np.array(m.f), np.array(m.omega), np.empty(WO_OUT)
     k = 0
     while True:
         f, w = F[k % m.t.size], W[k % m.t.size]

@@ -163,8 +163,10 @@ class ClassicalWashout:
     def steps(self, f: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`step` on every row of ``f``, ``omega`` (n, 3), in one compiled loop: the
         translations (n, 3) and the angles (n, 3)."""
-        F = np.ascontiguousarray(f, dtype=np.float64)
-        W = np.ascontiguousarray(omega, dtype=np.float64)
+        # writable C arrays whatever comes in (a VehicleMotion's are read-only): the one
+        # specialisation `stewart-dnn compile` builds
+        F = np.array(f, dtype=np.float64, order="C")
+        W = np.array(omega, dtype=np.float64, order="C")
         if F.ndim != 2 or F.shape[1:] != (3,) or W.shape != F.shape:
             raise ValueError(f"f, omega: expected (n, 3) arrays of one shape, got {F.shape}, "
                              f"{W.shape}")
@@ -225,10 +227,12 @@ class ClassicalWashout:
 
 
 def _vector3(v: object) -> np.ndarray:
-    """``v`` as a float64 (3,) array (itself when it is one: the live loop's case)."""
-    if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (3,):
+    """``v`` as a writable float64 (3,) array (itself when it is one: the live loop's case;
+    otherwise a copy, the one specialisation of the compiled step)."""
+    if (type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (3,)
+            and v.flags.writeable and v.flags.c_contiguous):
         return v
-    a = np.asarray(v, dtype=np.float64)
+    a = np.array(v, dtype=np.float64)
     if a.shape != (3,):
         raise ValueError(f"f, omega: expected 3 numbers each, got shape {a.shape}")
     return a
