@@ -190,6 +190,7 @@ class PredictiveCueing:
 
     @property
     def head(self) -> np.ndarray:
+        """The head in the platform frame (the washout's): the pose task's ``offset``."""
         return self.washout.head
 
     def run(self, motion: VehicleMotion) -> WashoutRun:
