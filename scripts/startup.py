@@ -2,7 +2,10 @@
 `--runs` fresh processes) of the bare interpreter, `--version`, `--help`, a command's
 `--help`, and commands whose own work is tiny (`ik`, `fk`, `analyze`, `geometry`, a 10 ms
 `simulate`: its imports and the compiled loop loaded from numba's cache), with the heavy
-packages each one imported. CPU seconds, not wall seconds: they hold on a shared machine.
+packages each one imported; and the floor any command that runs a compiled kernel stands on,
+numba's alone: a bare process importing numba and loading one cached function that calls
+``np.linalg.solve`` (numba's code generator started, scipy's BLAS bindings it checks for).
+CPU seconds, not wall seconds: they hold on a shared machine.
 
 Run: python scripts/startup.py [--runs 7]   (PYTHONPATH=src for a worktree)
 """
@@ -27,6 +30,12 @@ CASES = ([], ["--version"], ["--help"], ["simulate", "--help"], ["workspace", "-
 # the one-pose commands again with their kernels loaded compiled (stewart_dnn.cli.first_run)
 COMPILED = (["ik"], ["fk", "--geometry", "hobby", "--servo-deg", "0", "0", "0", "0", "0", "0"],
             ["analyze"])
+# numba's own start-up, nothing of the package: one cached kernel using np.linalg, loaded
+FLOOR = ("import sys\n\nimport numpy as np\nfrom numba import njit\n\n\n@njit(cache=True)\n"
+         "def solve(a, b):\n    return np.linalg.solve(a, b)\n\n\n"
+         "solve(np.eye(2), np.ones(2))\n"
+         f"print(*sorted({{m.split('.')[0] for m in sys.modules}} & {set(HEAVY)!r}), "
+         "file=sys.stderr)\n")
 # the package's entry point as `python -m stewart_dnn` runs it; prints the heavy packages
 PROBE = ("import contextlib, io, runpy, sys\n"
          "sys.argv = ['stewart-dnn', *sys.argv[1:]]\n"
@@ -67,6 +76,14 @@ def main() -> int:
         s = statistics.median(cpu_seconds(cmd, env) for _ in range(args.runs))
         label = (" ".join(argv) if argv else "(python -c pass)") + (" [compiled]" if env else "")
         print(f"{label:32s} {s:6.2f}  {' '.join(heavy) or '-'}")
+    floor = os.path.join(os.path.dirname(_OUT), "numba_floor.py")
+    with open(floor, "w") as fh:
+        fh.write(FLOOR)
+    probe = subprocess.run([sys.executable, floor], capture_output=True, text=True,
+                           timeout=300)  # compiles it into its cache; says what it imported
+    s = statistics.median(cpu_seconds([sys.executable, floor]) for _ in range(args.runs))
+    said = probe.stderr.strip().splitlines()
+    print(f"{'(numba: import + a cached kernel)':32s} {s:6.2f}  {said[-1] if said else '?'}")
     return 0
 
 
