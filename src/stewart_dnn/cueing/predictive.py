@@ -15,6 +15,7 @@ its acceleration ``a`` and the tilt's rate ``u`` held over each ``h``)::
     f_p = a + σ g (θ + β)           (the specific force at the head, first order in θ)
     e   = f_p − f_v = a + σ g θ − r,   r = f_v − σ g β
 
+(``r`` taken at each plan step's start: the log seen at ``1/h``, 10 Hz by default.)
 ``β`` is the classical washout's rotation cue of the same axis (the vehicle's own pitch or
 roll rate, high-passed: :class:`~stewart_dnn.cueing.RotationChannel`), known ahead and
 compensated; heave and yaw are the classical washout's. The QP per plan step, over the
