@@ -69,9 +69,8 @@ class Trajectory:
 def _x_rotation(tilt_deg: float) -> np.ndarray:
     """``R_x(tilt)`` (3, 3) as scipy's ``Rotation.from_euler("x", tilt_deg, degrees=True)
     .as_matrix()`` computes it, to the bit (its unit quaternion ``(sin a/2, 0, 0, cos a/2)``
-    through the quaternion-to-matrix formula): the built-in paths without importing
-    ``scipy.spatial`` (half a second of a short run's start-up; tests/test_trajectories.py
-    compares the two)."""
+    through the quaternion-to-matrix formula), so that building a path imports no
+    ``scipy.spatial`` (tests/test_trajectories.py compares the two to the bit)."""
     a = np.deg2rad(tilt_deg)
     x, y, z, w = np.sin(a / 2), 0.0, 0.0, np.cos(a / 2)
     x2, y2, z2, w2 = x * x, y * y, z * z, w * w
