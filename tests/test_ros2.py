@@ -514,7 +514,8 @@ def test_ros2_help_imports_no_rclpy_and_no_numpy():
 
 
 def test_cue_without_ros2_imports_no_rclpy():
-    code, modules = imported("cue", "car", "--seconds", "0.5", "--rate", "100")
+    code, modules = imported("cue", "car", "--seconds", "0.5", "--rate", "100", "--method",
+                             "classical")  # the imports are the question, not the plan
     assert code == 0 and "numpy" in modules and "rclpy" not in modules, modules
 
 
