@@ -440,11 +440,11 @@ def test_the_two_routes_of_a_log_to_the_node_build_one_path():
 
 
 def test_a_logs_washout_runs_in_the_node_within_the_bound(ros, domain, tmp_path):
-    """The node follows a user's log's washout path on its fake kinematic plant (a launch of
-    3 m/s² from 0.2 s): during the launch the platform tilts as the path does (at least half
-    of the path's own pitch there, and not far beyond it) and surges no further than the
-    path (the paper rig's car preset gives the launch as a tilt, no surge), every command
-    within η."""
+    """The node follows a user's log's cue path on its fake kinematic plant (a launch of
+    3 m/s² from 0.2 s): the platform tilts as the path does (at least half of the path's
+    pitch in the launch, and never far beyond the path's largest over the whole log: the
+    node follows it to the end and holds its last pose, however late the test looks) and
+    surges no further than the path does, every command within η."""
     log = tmp_path / "launch.csv"
     t = np.arange(301) * 0.01
     z = 0.0 * t
@@ -453,11 +453,11 @@ def test_a_logs_washout_runs_in_the_node_within_the_bound(ros, domain, tmp_path)
     command = ("cue", str(log), "--ros2")
     launch = (0.2, 2.2)
     sc = launch_scenario(command)
-    p, _, R, _ = sc.tasks[0].path.pose(np.linspace(*launch, 401))
-    surge = p[:, 0] - sc.initial_pose.position[0]
-    pitch = pitch_deg(R)
-    surge_max, pitch_min = float(np.max(surge)), float(np.min(pitch))
+    pitch_min = float(np.min(pitch_deg(sc.tasks[0].path.pose(np.linspace(*launch, 401))[2])))
     assert pitch_min < -1.0  # the launch asks for a motion at all
+    p, _, R, _ = sc.tasks[0].path.pose(np.linspace(0.0, float(t[-1]), 1201))  # the whole log
+    surge_max = float(np.max(p[:, 0] - sc.initial_pose.position[0]))
+    pitch_all = float(np.min(pitch_deg(R)))
 
     ns = f"/c{os.getpid()}_{command[0]}"
     proc = start_node(domain, ns, "--fake-hardware", "kinematic", command=command)
@@ -474,7 +474,7 @@ def test_a_logs_washout_runs_in_the_node_within_the_bound(ros, domain, tmp_path)
         seen_surge = max(q[0] - x0 for q in rig.poses)
         seen_pitch = float(np.min(pitch_deg(list(rig.rotations))))
         assert seen_surge < 1.2 * max(surge_max, 0.0) + 1e-3, (seen_surge, surge_max)
-        assert seen_pitch > 1.2 * pitch_min - 0.1, (seen_pitch, pitch_min)
+        assert seen_pitch > 1.2 * pitch_all - 0.1, (seen_pitch, pitch_all)
         assert np.max(np.abs(rig.commands)) > 0.0
     finally:
         code, err = stop_node(proc)
